@@ -1,0 +1,481 @@
+//! One BVH over all triangles of a mesh, on obvhs.
+
+use crate::mesh::TriangleMesh;
+use crate::ray::Ray;
+use crate::triangle::{ShearedRay, SurfaceInteraction, TriangleHit, interpolate_point};
+use crate::float::gamma;
+use glam::{UVec2, Vec3, Vec3A};
+use obvhs::aabb::Aabb;
+use obvhs::bvh2::Bvh2;
+use obvhs::cwbvh::CwBvh;
+use obvhs::cwbvh::node::CwBvhNode;
+use obvhs::ray::RayHit;
+use obvhs::{Boundable, BvhBuildParams};
+use std::time::Duration;
+
+/// Which obvhs hierarchy backs a [`Bvh`]. CWBVH is the default: on the
+/// benchmark `cargo bench -p sl-geometry` it traverses incoherent rays
+/// faster than BVH2 (numbers in README "Speed").
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub enum BvhKind {
+    /// obvhs's compressed 8-wide BVH (Ylitie et al. 2017).
+    #[default]
+    Cwbvh,
+    /// obvhs's binary BVH.
+    Bvh2,
+}
+
+enum Hierarchy {
+    Cwbvh(CwBvh),
+    Bvh2(Bvh2),
+}
+
+/// A BVH that owns its [`TriangleMesh`] and answers closest-hit and
+/// occlusion queries with watertight triangle tests.
+///
+/// Degenerate (zero-area) and non-finite triangles stay in the mesh, so
+/// triangle indices are unchanged, but are left out of the hierarchy: no
+/// ray can hit them.
+pub struct Bvh {
+    mesh: TriangleMesh,
+    hierarchy: Hierarchy,
+    /// Vertices in hierarchy leaf order, so a leaf reads contiguous memory.
+    leaf_vertices: Vec<[Vec3; 3]>,
+    /// Mesh triangle index of each leaf entry.
+    leaf_triangles: Vec<u32>,
+}
+
+/// A triangle's box, widened by a few ulps so that the quantised boxes of
+/// the CWBVH and the slab test's own rounding cannot lose a hit on a
+/// triangle that lies exactly in an axis plane (a zero-thickness box).
+struct PaddedBox(Aabb);
+
+impl Boundable for PaddedBox {
+    fn aabb(&self) -> Aabb {
+        self.0
+    }
+}
+
+fn padded_box(v: &[Vec3; 3]) -> Aabb {
+    let min = v[0].min(v[1]).min(v[2]);
+    let max = v[0].max(v[1]).max(v[2]);
+    let scale = min.abs().max(max.abs()).max_element().max((max - min).max_element());
+    let pad = Vec3::splat(scale * 1e-6);
+    Aabb::new(Vec3A::from(min - pad), Vec3A::from(max + pad))
+}
+
+impl Bvh {
+    /// Builds the default hierarchy (CWBVH) over `mesh`.
+    pub fn build(mesh: TriangleMesh) -> Self {
+        Self::build_with(mesh, BvhKind::Cwbvh)
+    }
+
+    /// Builds the given kind of hierarchy over `mesh`.
+    pub fn build_with(mesh: TriangleMesh, kind: BvhKind) -> Self {
+        let usable: Vec<u32> = (0..mesh.len() as u32)
+            .filter(|&i| {
+                let v = mesh.vertices(i);
+                v.iter().all(|p| p.is_finite()) && mesh.area_vector(i).length_squared() > 0.0
+            })
+            .collect();
+        let boxes: Vec<PaddedBox> = usable.iter().map(|&i| PaddedBox(padded_box(&mesh.vertices(i)))).collect();
+        let params = BvhBuildParams::medium_build();
+        let mut build_time = Duration::ZERO;
+        let (hierarchy, order) = if boxes.is_empty() {
+            (Hierarchy::Cwbvh(CwBvh::default()), Vec::new())
+        } else {
+            match kind {
+                BvhKind::Cwbvh => {
+                    let b = obvhs::cwbvh::builder::build_cwbvh(&boxes, params, &mut build_time);
+                    let order = b.primitive_indices.clone();
+                    (Hierarchy::Cwbvh(b), order)
+                }
+                BvhKind::Bvh2 => {
+                    let b = obvhs::bvh2::builder::build_bvh2(&boxes, params, &mut build_time);
+                    let order = b.primitive_indices.clone();
+                    (Hierarchy::Bvh2(b), order)
+                }
+            }
+        };
+        let leaf_triangles: Vec<u32> = order.iter().map(|&k| usable[k as usize]).collect();
+        let leaf_vertices = leaf_triangles.iter().map(|&i| mesh.vertices(i)).collect();
+        Self {
+            mesh,
+            hierarchy,
+            leaf_vertices,
+            leaf_triangles,
+        }
+    }
+
+    /// The mesh this BVH was built over.
+    pub fn mesh(&self) -> &TriangleMesh {
+        &self.mesh
+    }
+
+    /// Which hierarchy backs this BVH.
+    pub fn kind(&self) -> BvhKind {
+        match self.hierarchy {
+            Hierarchy::Cwbvh(_) => BvhKind::Cwbvh,
+            Hierarchy::Bvh2(_) => BvhKind::Bvh2,
+        }
+    }
+
+    /// The ray in obvhs's form. Its inverse direction is `1/d` with zero
+    /// components replaced by ±1e-30 (not obvhs's `±1/ε` clamp, which makes
+    /// slabs too narrow for near-axis rays in large scenes).
+    fn obvhs_ray(ray: &Ray, t_max: f32) -> obvhs::ray::Ray {
+        let safe = |x: f32| if x.abs() < 1e-30 { 1e-30f32.copysign(x) } else { x };
+        let d = ray.dir;
+        obvhs::ray::Ray {
+            origin: Vec3A::from(ray.origin),
+            direction: Vec3A::from(d),
+            inv_direction: Vec3A::new(1.0 / safe(d.x), 1.0 / safe(d.y), 1.0 / safe(d.z)),
+            tmin: 0.0,
+            tmax: t_max,
+        }
+    }
+
+    /// Walks the hierarchy, calling `visit(leaf_index, t_max)` for every
+    /// leaf entry whose box the ray meets; `visit` returns the new `t_max`
+    /// (a hit shortens the ray) or `None` to stop the walk (any-hit).
+    #[inline(always)]
+    fn traverse(&self, ray: &Ray, t_max: f32, mut visit: impl FnMut(usize, f32) -> Option<f32>) {
+        let mut oray = Self::obvhs_ray(ray, t_max);
+        match &self.hierarchy {
+            Hierarchy::Cwbvh(b) => {
+                let mut state = b.new_traversal(oray.direction);
+                let mut node: &CwBvhNode;
+                obvhs::traverse!(b, node, state, intersect_node(node, &oray, state.oct_inv4), {
+                    match visit(state.primitive_id as usize, oray.tmax) {
+                        Some(t) => oray.tmax = t,
+                        None => break,
+                    }
+                });
+            }
+            Hierarchy::Bvh2(b) => {
+                let mut stop = false;
+                let mut hit = RayHit::none();
+                b.ray_traverse(oray, &mut hit, |r, id| {
+                    if stop {
+                        return f32::INFINITY;
+                    }
+                    match visit(id, r.tmax) {
+                        Some(t) if t < r.tmax => t,
+                        Some(_) => f32::INFINITY,
+                        None => {
+                            stop = true;
+                            // A hit at the ray's start ends the walk: every
+                            // later box test fails against t_max ≈ 0.
+                            f32::MIN_POSITIVE
+                        }
+                    }
+                });
+            }
+        }
+    }
+
+    /// The closest hit with `0 < t < t_max` as the triangle index and its
+    /// [`TriangleHit`]; the cheap core of [`Bvh::intersect`].
+    #[inline]
+    pub fn intersect_triangle_hit(&self, ray: &Ray, t_max: f32) -> Option<(u32, TriangleHit)> {
+        if self.leaf_vertices.is_empty() || !(t_max > 0.0) {
+            return None;
+        }
+        let sheared = ShearedRay::new(ray);
+        let mut best: Option<(usize, TriangleHit)> = None;
+        self.traverse(ray, t_max, |id, t_max| {
+            let [p0, p1, p2] = self.leaf_vertices[id];
+            Some(match sheared.intersect(p0, p1, p2, t_max) {
+                Some(h) => {
+                    best = Some((id, h));
+                    h.t
+                }
+                None => t_max,
+            })
+        });
+        best.map(|(id, h)| (self.leaf_triangles[id], h))
+    }
+
+    /// The closest hit with `0 < t < t_max`, as a full surface interaction.
+    #[inline]
+    pub fn intersect(&self, ray: &Ray, t_max: f32) -> Option<SurfaceInteraction> {
+        let (tri, h) = self.intersect_triangle_hit(ray, t_max)?;
+        Some(self.interaction(tri, h))
+    }
+
+    /// The surface interaction of a known hit on triangle `tri`.
+    pub fn interaction(&self, tri: u32, h: TriangleHit) -> SurfaceInteraction {
+        let m = &self.mesh;
+        let b = [h.b0, h.b1, h.b2];
+        let (p, p_error) = interpolate_point(m.vertices(tri), b, 7);
+        let n_geom = m.geometric_normal(tri);
+        SurfaceInteraction {
+            t: h.t,
+            p,
+            p_error,
+            n_geom,
+            n_shading: m.shading_normal(tri, b, n_geom),
+            uv: m.texcoord(tri, b),
+            triangle: tri,
+            material_id: m.material_ids[tri as usize],
+        }
+    }
+
+    /// True when any triangle lies on the ray with `0 < t < t_max`. Stops at
+    /// the first one found (any-hit).
+    #[inline]
+    pub fn occluded(&self, ray: &Ray, t_max: f32) -> bool {
+        if self.leaf_vertices.is_empty() || !(t_max > 0.0) {
+            return false;
+        }
+        let sheared = ShearedRay::new(ray);
+        let mut blocked = false;
+        self.traverse(ray, t_max, |id, t_max| {
+            let [p0, p1, p2] = self.leaf_vertices[id];
+            if sheared.intersect(p0, p1, p2, t_max).is_some() {
+                blocked = true;
+                None
+            } else {
+                Some(t_max)
+            }
+        });
+        blocked
+    }
+
+    /// The obvhs CWBVH and the leaf-ordered vertices, for benchmarking bare
+    /// obvhs traversal against [`Bvh::intersect`] on the same hierarchy.
+    pub fn raw_cwbvh(&self) -> Option<(&CwBvh, &[[Vec3; 3]])> {
+        match &self.hierarchy {
+            Hierarchy::Cwbvh(b) => Some((b, &self.leaf_vertices)),
+            Hierarchy::Bvh2(_) => None,
+        }
+    }
+}
+
+/// Ray against the eight quantised child boxes of a CWBVH node; returns
+/// obvhs's hit mask. Unlike obvhs's own test it clamps entry at `t = 0`
+/// (obvhs clamps at a fixed 1e-4, which culls every box of a scene smaller
+/// than that) and widens exit by `1 + 2γ(3)` (pbrt-v4's conservative slab
+/// test), so no box a ray touches is skipped.
+#[inline(always)]
+fn intersect_node(node: &CwBvhNode, ray: &obvhs::ray::Ray, oct_inv4: u32) -> u32 {
+    let adj_dir_inv = node.compute_extent() * ray.inv_direction;
+    let adj_origin = (Vec3A::from(node.p) - ray.origin) * ray.inv_direction;
+    let widen = 1.0 + 2.0 * gamma(3);
+    let (neg_x, neg_y, neg_z) = (ray.direction.x < 0.0, ray.direction.y < 0.0, ray.direction.z < 0.0);
+    let (child_bits8, bit_index8) = node.get_child_and_index_bits(oct_inv4);
+    let mut hit_mask = 0u32;
+    for child in 0..8 {
+        let (lo_x, hi_x) = (node.child_min_x[child] as f32, node.child_max_x[child] as f32);
+        let (lo_y, hi_y) = (node.child_min_y[child] as f32, node.child_max_y[child] as f32);
+        let (lo_z, hi_z) = (node.child_min_z[child] as f32, node.child_max_z[child] as f32);
+        let near = Vec3A::new(
+            if neg_x { hi_x } else { lo_x },
+            if neg_y { hi_y } else { lo_y },
+            if neg_z { hi_z } else { lo_z },
+        );
+        let far = Vec3A::new(
+            if neg_x { lo_x } else { hi_x },
+            if neg_y { lo_y } else { hi_y },
+            if neg_z { lo_z } else { hi_z },
+        );
+        let t_near = near * adj_dir_inv + adj_origin;
+        let t_far = far * adj_dir_inv + adj_origin;
+        let t_enter = t_near.max_element().max(0.0);
+        let t_exit = (t_far.min_element() * widen).min(ray.tmax);
+        if t_enter <= t_exit {
+            let child_bits = ((child_bits8 >> (child * 8)) as u32) & 0xff;
+            let bit_index = ((bit_index8 >> (child * 8)) as u32) & 0xff;
+            hit_mask |= child_bits << bit_index;
+        }
+    }
+    hit_mask
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::ray::{SHADOW_EPSILON, spawn_ray, spawn_ray_to};
+    use crate::sampling::sample_uniform_sphere;
+    use glam::Vec2;
+    use rand_pcg::Pcg32;
+    use rand_pcg::rand_core::Rng;
+
+    fn uf(r: &mut Pcg32) -> f32 {
+        (r.next_u32() >> 8) as f32 * (1.0 / (1u32 << 24) as f32)
+    }
+
+    /// A closed unit cube (12 triangles, outward winding), scaled and moved.
+    fn cube(scale: f32, offset: Vec3) -> TriangleMesh {
+        let p: Vec<Vec3> = (0..8)
+            .map(|i| (Vec3::new((i & 1) as f32, ((i >> 1) & 1) as f32, ((i >> 2) & 1) as f32) - 0.5) * scale + offset)
+            .collect();
+        let quads = [[0, 2, 3, 1], [4, 5, 7, 6], [0, 1, 5, 4], [2, 6, 7, 3], [0, 4, 6, 2], [1, 3, 7, 5]];
+        let mut idx = Vec::new();
+        for q in quads {
+            idx.push([q[0], q[1], q[2]]);
+            idx.push([q[0], q[2], q[3]]);
+        }
+        let n = idx.len();
+        TriangleMesh::from_triangles(p, idx, vec![0; n])
+    }
+
+    /// A tessellated sphere: many small triangles at random orientations.
+    fn sphere(scale: f32, offset: Vec3, n: usize) -> TriangleMesh {
+        let mut pos = Vec::new();
+        let mut idx = Vec::new();
+        for i in 0..=n {
+            for j in 0..=2 * n {
+                let th = std::f32::consts::PI * i as f32 / n as f32;
+                let ph = std::f32::consts::PI * j as f32 / n as f32;
+                pos.push(Vec3::new(th.sin() * ph.cos(), th.sin() * ph.sin(), th.cos()) * scale + offset);
+            }
+        }
+        let w = 2 * n as u32 + 1;
+        for i in 0..n as u32 {
+            for j in 0..2 * n as u32 {
+                let a = i * w + j;
+                idx.push([a, a + w, a + 1]);
+                idx.push([a + 1, a + w, a + w + 1]);
+            }
+        }
+        let k = idx.len();
+        TriangleMesh::from_triangles(pos, idx, vec![1; k])
+    }
+
+    #[test]
+    fn every_ray_from_inside_a_closed_cube_hits_it() {
+        for kind in [BvhKind::Cwbvh, BvhKind::Bvh2] {
+            for scale in [1e-4f32, 1.0, 1e5] {
+                let bvh = Bvh::build_with(cube(scale, Vec3::splat(scale * 0.3)), kind);
+                let mut rng = Pcg32::new(1, 1);
+                for _ in 0..20_000 {
+                    let o = Vec3::new(uf(&mut rng), uf(&mut rng), uf(&mut rng)) - 0.5;
+                    let o = o * 0.999 * scale + Vec3::splat(scale * 0.3);
+                    let d = sample_uniform_sphere(Vec2::new(uf(&mut rng), uf(&mut rng)));
+                    assert!(bvh.intersect(&Ray::new(o, d), f32::INFINITY).is_some(), "{kind:?} {scale}");
+                }
+                // Rays aimed exactly at edges and corners.
+                let c = Vec3::splat(scale * 0.3);
+                for corner in 0..8 {
+                    let t = (Vec3::new((corner & 1) as f32, ((corner >> 1) & 1) as f32, ((corner >> 2) & 1) as f32) - 0.5) * scale + c;
+                    assert!(bvh.intersect(&Ray::new(c, t - c), f32::INFINITY).is_some());
+                    let e = Vec3::new(t.x, t.y, c.z);
+                    assert!(bvh.intersect(&Ray::new(c, e - c), f32::INFINITY).is_some());
+                }
+            }
+        }
+    }
+
+    #[test]
+    fn intersect_agrees_with_brute_force() {
+        let mut mesh = sphere(1.0, Vec3::ZERO, 12);
+        mesh.append(&cube(3.0, Vec3::ZERO));
+        let bvh = Bvh::build(mesh.clone());
+        let mut rng = Pcg32::new(9, 9);
+        for _ in 0..3000 {
+            let o = (Vec3::new(uf(&mut rng), uf(&mut rng), uf(&mut rng)) - 0.5) * 2.5;
+            let d = sample_uniform_sphere(Vec2::new(uf(&mut rng), uf(&mut rng)));
+            let ray = Ray::new(o, d);
+            let brute = (0..mesh.len() as u32)
+                .filter_map(|i| crate::intersect_triangle(&ray, f32::INFINITY, mesh.vertices(i)).map(|h| (i, h.t)))
+                .min_by(|a, b| a.1.total_cmp(&b.1));
+            let got = bvh.intersect(&ray, f32::INFINITY).map(|s| (s.triangle, s.t));
+            assert_eq!(got.map(|g| g.1), brute.map(|b| b.1));
+            assert_eq!(bvh.occluded(&ray, f32::INFINITY), brute.is_some());
+        }
+    }
+
+    /// pbrt's re-intersection test: rays leaving random points of random
+    /// triangles, in random directions, never hit the triangle they leave.
+    #[test]
+    fn spawned_rays_never_rehit_their_triangle_at_any_scale() {
+        let mut rng = Pcg32::new(4, 2);
+        for scale in [1e-4f32, 1e-2, 1.0, 1e2, 1e5] {
+            for _ in 0..200 {
+                let v: [Vec3; 3] = std::array::from_fn(|_| {
+                    (Vec3::new(uf(&mut rng), uf(&mut rng), uf(&mut rng)) - 0.5) * scale * 10.0 + Vec3::splat(scale * 3.0)
+                });
+                let mesh = TriangleMesh::from_triangles(v.to_vec(), vec![[0, 1, 2]], vec![0]);
+                if mesh.area(0) < (scale as f64 * scale as f64) * 1e-6 {
+                    continue;
+                }
+                let bvh = Bvh::build(mesh);
+                for _ in 0..100 {
+                    let (sp, _) = bvh.mesh().sample_area(0, Vec2::new(uf(&mut rng), uf(&mut rng)));
+                    let d = sample_uniform_sphere(Vec2::new(uf(&mut rng), uf(&mut rng)));
+                    let ray = spawn_ray(&sp, d);
+                    assert!(bvh.intersect(&ray, f32::INFINITY).is_none(), "scale {scale}: self-hit");
+                }
+            }
+        }
+    }
+
+    /// pbrt's no-false-occlusion test: two points on two facing triangles,
+    /// with nothing between them, are mutually visible at any scale.
+    #[test]
+    fn spawn_ray_to_is_never_falsely_occluded() {
+        let mut rng = Pcg32::new(8, 3);
+        for scale in [1e-4f32, 1e-2, 1.0, 1e2, 1e5] {
+            let mut mesh = cube(scale, Vec3::splat(scale * 2.0));
+            mesh.append(&sphere(scale * 0.01, Vec3::splat(scale * 2.0 + scale * 0.45), 4));
+            let bvh = Bvh::build(mesh);
+            let n = bvh.mesh().len() as u32;
+            let mut tested = 0;
+            while tested < 2000 {
+                let (i, j) = (rng.next_u32() % n, rng.next_u32() % n);
+                let (a, _) = bvh.mesh().sample_area(i, Vec2::new(uf(&mut rng), uf(&mut rng)));
+                let (b, _) = bvh.mesh().sample_area(j, Vec2::new(uf(&mut rng), uf(&mut rng)));
+                // Only pairs known to see each other: both inside faces of
+                // the cube (the cube's inward side), away from the sphere.
+                if i >= 12 || j >= 12 || a.n.dot(b.n) > -0.5 {
+                    continue;
+                }
+                let ray = spawn_ray_to(&a, &b);
+                if bvh.intersect(&ray, 1.0 - SHADOW_EPSILON).map(|h| h.triangle >= 12).unwrap_or(false) {
+                    continue; // the small sphere really is in the way
+                }
+                assert!(!bvh.occluded(&ray, 1.0 - SHADOW_EPSILON), "scale {scale}: false occlusion");
+                tested += 1;
+            }
+        }
+    }
+
+    #[test]
+    fn degenerate_and_nan_triangles_are_left_out() {
+        let mut mesh = cube(1.0, Vec3::ZERO);
+        let base = mesh.positions.len() as u32;
+        mesh.positions.extend([Vec3::ZERO, Vec3::X, Vec3::X * 2.0, Vec3::NAN]);
+        mesh.indices.extend([[base, base + 1, base + 2], [base, base + 1, base + 3]]);
+        mesh.material_ids.extend([5, 5]);
+        let bvh = Bvh::build(mesh);
+        let hit = bvh.intersect(&Ray::new(Vec3::ZERO, Vec3::Y), f32::INFINITY).unwrap();
+        assert_ne!(hit.material_id, 5);
+        assert!((hit.t - 0.5).abs() < 1e-6);
+        let empty = Bvh::build(TriangleMesh::default());
+        assert!(empty.intersect(&Ray::new(Vec3::ZERO, Vec3::Y), f32::INFINITY).is_none());
+        assert!(!empty.occluded(&Ray::new(Vec3::ZERO, Vec3::Y), f32::INFINITY));
+    }
+
+    #[test]
+    fn hit_point_error_bound_contains_the_exact_point() {
+        let mesh = sphere(1e3, Vec3::splat(5e3), 8);
+        let bvh = Bvh::build(mesh);
+        let mut rng = Pcg32::new(2, 2);
+        let c = Vec3::splat(5e3);
+        for _ in 0..1000 {
+            let d = sample_uniform_sphere(Vec2::new(uf(&mut rng), uf(&mut rng)));
+            let h = bvh.intersect(&Ray::new(c, d), f32::INFINITY).unwrap();
+            // The exact point (in f64) on the hit triangle's plane along the ray.
+            let [p0, p1, p2] = bvh.mesh().vertices(h.triangle).map(|v| v.as_dvec3());
+            let n = (p1 - p0).cross(p2 - p0);
+            let (o, dd) = (c.as_dvec3(), d.as_dvec3());
+            let t = (p0 - o).dot(n) / dd.dot(n);
+            let exact = o + dd * t;
+            let diff = (h.p.as_dvec3() - exact).abs();
+            // The bound covers the barycentric interpolation; allow the
+            // (tiny) error of the f32 barycentrics themselves on top.
+            assert!(diff.cmple(h.p_error.as_dvec3() * 4.0 + 1e-3).all(), "{diff:?} vs {:?}", h.p_error);
+        }
+    }
+}

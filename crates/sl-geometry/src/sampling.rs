@@ -1,0 +1,269 @@
+//! Sampling warps from the unit square to shapes and directions (pbrt-v4
+//! §A.5), and a discrete distribution for choosing among weighted items.
+//! Every warp states its pdf; the tests check each by a χ² test.
+
+use glam::{Vec2, Vec3};
+use std::f32::consts::{FRAC_1_PI, FRAC_PI_2, FRAC_PI_4, PI};
+
+/// Uniform barycentrics on a triangle (pbrt-v4 `SampleUniformTriangle`,
+/// Heitz 2019: area-preserving, no square root).
+#[inline]
+pub fn sample_uniform_triangle(u: Vec2) -> [f32; 3] {
+    let (b0, b1) = if u.x < u.y {
+        let b0 = u.x / 2.0;
+        (b0, u.y - b0)
+    } else {
+        let b1 = u.y / 2.0;
+        (u.x - b1, b1)
+    };
+    [b0, b1, 1.0 - b0 - b1]
+}
+
+/// A point on the unit disc, uniform in area (Shirley–Chiu concentric map).
+#[inline]
+pub fn sample_uniform_disk_concentric(u: Vec2) -> Vec2 {
+    let o = u * 2.0 - Vec2::ONE;
+    if o.x == 0.0 && o.y == 0.0 {
+        return Vec2::ZERO;
+    }
+    let (r, theta) = if o.x.abs() > o.y.abs() {
+        (o.x, FRAC_PI_4 * (o.y / o.x))
+    } else {
+        (o.y, FRAC_PI_2 - FRAC_PI_4 * (o.x / o.y))
+    };
+    Vec2::new(theta.cos(), theta.sin()) * r
+}
+
+/// A cosine-distributed direction about local +z (Malley's method).
+/// pdf = cosθ/π per steradian.
+#[inline]
+pub fn sample_cosine_hemisphere(u: Vec2) -> Vec3 {
+    let d = sample_uniform_disk_concentric(u);
+    let z = (1.0 - d.x * d.x - d.y * d.y).max(0.0).sqrt();
+    Vec3::new(d.x, d.y, z)
+}
+
+/// The pdf of [`sample_cosine_hemisphere`] per steradian.
+#[inline]
+pub fn cosine_hemisphere_pdf(cos_theta: f32) -> f32 {
+    cos_theta.max(0.0) * FRAC_1_PI
+}
+
+/// A uniform direction on the unit sphere; pdf `1/(4π)`.
+#[inline]
+pub fn sample_uniform_sphere(u: Vec2) -> Vec3 {
+    let z = 1.0 - 2.0 * u.x;
+    let r = (1.0 - z * z).max(0.0).sqrt();
+    let phi = 2.0 * PI * u.y;
+    Vec3::new(r * phi.cos(), r * phi.sin(), z)
+}
+
+/// The pdf of [`sample_uniform_sphere`].
+pub const UNIFORM_SPHERE_PDF: f32 = 1.0 / (4.0 * PI);
+
+/// A uniform direction in the cone about +z with half-angle
+/// `acos(cos_max)`; pdf `1/(2π(1 − cos_max))`.
+#[inline]
+pub fn sample_uniform_cone(u: Vec2, cos_max: f32) -> Vec3 {
+    let cos_theta = (1.0 - u.x) + u.x * cos_max;
+    let sin_theta = (1.0 - cos_theta * cos_theta).max(0.0).sqrt();
+    let phi = u.y * 2.0 * PI;
+    Vec3::new(phi.cos() * sin_theta, phi.sin() * sin_theta, cos_theta)
+}
+
+/// A discrete distribution over items with non-negative weights, sampled
+/// by inverting its CDF. Weights sum in f64 so millions of small items
+/// (emissive triangles, photons) keep their share.
+#[derive(Clone, Debug, Default)]
+pub struct Distribution1d {
+    cdf: Vec<f64>,
+    total: f64,
+}
+
+impl Distribution1d {
+    /// A distribution from weights; `None` when none is positive or a
+    /// weight is negative or not finite.
+    pub fn new(weights: impl IntoIterator<Item = f64>) -> Option<Self> {
+        let mut cdf = Vec::new();
+        let mut total = 0.0f64;
+        for w in weights {
+            if !(w >= 0.0 && w.is_finite()) {
+                return None;
+            }
+            total += w;
+            cdf.push(total);
+        }
+        (total > 0.0).then_some(Self { cdf, total })
+    }
+
+    /// Number of items.
+    pub fn len(&self) -> usize {
+        self.cdf.len()
+    }
+
+    /// True when there are no items.
+    pub fn is_empty(&self) -> bool {
+        self.cdf.is_empty()
+    }
+
+    /// Sum of all weights.
+    pub fn total(&self) -> f64 {
+        self.total
+    }
+
+    /// Probability of item `i`.
+    pub fn pmf(&self, i: usize) -> f64 {
+        let lo = if i == 0 { 0.0 } else { self.cdf[i - 1] };
+        (self.cdf[i] - lo) / self.total
+    }
+
+    /// An item for `u ∈ [0,1)`, with its probability. Items of zero weight
+    /// are never returned.
+    pub fn sample(&self, u: f32) -> (usize, f64) {
+        let target = u as f64 * self.total;
+        // First index whose cdf exceeds target.
+        let i = self.cdf.partition_point(|&c| c <= target).min(self.cdf.len() - 1);
+        // Rounding at u→1 may land on a trailing zero-weight item: step back.
+        let mut i = i;
+        while self.pmf(i) == 0.0 && i > 0 {
+            i -= 1;
+        }
+        (i, self.pmf(i))
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use rand_pcg::Pcg32;
+    use rand_pcg::rand_core::Rng;
+
+    fn u2(rng: &mut Pcg32) -> Vec2 {
+        let f = |r: &mut Pcg32| (r.next_u32() >> 8) as f32 * (1.0 / (1u32 << 24) as f32);
+        Vec2::new(f(rng), f(rng))
+    }
+
+    /// χ² statistic of observed counts against expected ones; the bound is
+    /// the 0.999 quantile for `bins − 1` degrees of freedom (Wilson–Hilferty).
+    fn chi2_passes(observed: &[f64], expected: &[f64]) -> bool {
+        let mut chi2 = 0.0;
+        let mut dof = 0i32;
+        for (o, e) in observed.iter().zip(expected) {
+            if *e > 5.0 {
+                chi2 += (o - e) * (o - e) / e;
+                dof += 1;
+            }
+        }
+        let k = (dof - 1) as f64;
+        let z = 3.09; // 0.999 one-sided
+        let bound = k * (1.0 - 2.0 / (9.0 * k) + z * (2.0 / (9.0 * k)).sqrt()).powi(3);
+        chi2 < bound
+    }
+
+    /// Bins directions by (cosθ, φ) and compares with the pdf integrated
+    /// over each bin (numerically).
+    fn check_direction_sampler(sample: impl Fn(Vec2) -> Vec3, pdf: impl Fn(Vec3) -> f32) {
+        let (nt, np, n) = (10usize, 20usize, 400_000usize);
+        let mut rng = Pcg32::new(7, 11);
+        let mut obs = vec![0.0; nt * np];
+        for _ in 0..n {
+            let d = sample(u2(&mut rng));
+            assert!((d.length() - 1.0).abs() < 1e-4);
+            let ct = ((d.z + 1.0) * 0.5 * nt as f32).min(nt as f32 - 1.0) as usize;
+            let phi = d.y.atan2(d.x).rem_euclid(2.0 * PI);
+            let pi = ((phi / (2.0 * PI)) * np as f32).min(np as f32 - 1.0) as usize;
+            obs[ct * np + pi] += 1.0;
+        }
+        let mut exp = vec![0.0; nt * np];
+        let sub = 8;
+        for (b, e) in exp.iter_mut().enumerate() {
+            let (ct, pi) = (b / np, b % np);
+            let mut acc = 0.0f64;
+            for i in 0..sub {
+                for j in 0..sub {
+                    let z = -1.0 + 2.0 * (ct as f32 + (i as f32 + 0.5) / sub as f32) / nt as f32;
+                    let phi = 2.0 * PI * (pi as f32 + (j as f32 + 0.5) / sub as f32) / np as f32;
+                    let r = (1.0 - z * z).max(0.0).sqrt();
+                    acc += pdf(Vec3::new(r * phi.cos(), r * phi.sin(), z)) as f64;
+                }
+            }
+            let solid_angle = 4.0 * PI as f64 / (nt * np) as f64;
+            *e = acc / (sub * sub) as f64 * solid_angle * n as f64;
+        }
+        assert!(chi2_passes(&obs, &exp));
+    }
+
+    #[test]
+    fn cosine_hemisphere_matches_its_pdf() {
+        check_direction_sampler(sample_cosine_hemisphere, |d| cosine_hemisphere_pdf(d.z));
+    }
+
+    #[test]
+    fn uniform_sphere_matches_its_pdf() {
+        check_direction_sampler(sample_uniform_sphere, |_| UNIFORM_SPHERE_PDF);
+    }
+
+    #[test]
+    fn uniform_cone_matches_its_pdf() {
+        let cos_max = 0.6f32;
+        check_direction_sampler(
+            |u| sample_uniform_cone(u, cos_max),
+            |d| if d.z >= cos_max { 1.0 / (2.0 * PI * (1.0 - cos_max)) } else { 0.0 },
+        );
+    }
+
+    #[test]
+    fn a_wrong_pdf_fails_the_test() {
+        // The χ² helper must be able to fail: uniform samples against a cosine pdf.
+        let r = std::panic::catch_unwind(|| {
+            check_direction_sampler(sample_uniform_sphere, |d| d.z.max(0.0) / PI)
+        });
+        assert!(r.is_err());
+    }
+
+    #[test]
+    fn triangle_samples_are_uniform() {
+        // Bin the unit right triangle into a grid of squares; expected counts
+        // are proportional to each square's area inside the triangle.
+        let (g, n) = (10usize, 200_000usize);
+        let mut rng = Pcg32::new(3, 5);
+        let mut obs = vec![0.0; g * g];
+        for _ in 0..n {
+            let b = sample_uniform_triangle(u2(&mut rng));
+            assert!(b.iter().all(|&x| (0.0..=1.0).contains(&x)));
+            let (x, y) = (b[1], b[2]);
+            let (i, j) = (((x * g as f32) as usize).min(g - 1), ((y * g as f32) as usize).min(g - 1));
+            obs[i * g + j] += 1.0;
+        }
+        let exp: Vec<f64> = (0..g * g)
+            .map(|k| {
+                let (i, j) = (k / g, k % g);
+                let s = i + j;
+                let area = if s + 1 < g { 1.0 } else if s + 1 == g { 0.5 } else { 0.0 };
+                area / (g * g) as f64 * 2.0 * n as f64
+            })
+            .collect();
+        assert!(chi2_passes(&obs, &exp));
+    }
+
+    #[test]
+    fn distribution_samples_in_proportion() {
+        let w = [1.0, 0.0, 3.0, 6.0, 0.0];
+        let d = Distribution1d::new(w).unwrap();
+        let mut rng = Pcg32::new(1, 2);
+        let mut obs = [0.0; 5];
+        let n = 100_000;
+        for _ in 0..n {
+            let (i, p) = d.sample(u2(&mut rng).x);
+            assert!((p - w[i] / 10.0).abs() < 1e-12);
+            obs[i] += 1.0;
+        }
+        assert_eq!(obs[1], 0.0);
+        assert_eq!(obs[4], 0.0);
+        let exp: Vec<f64> = w.iter().map(|x| x / 10.0 * n as f64).collect();
+        assert!(chi2_passes(&obs, &exp));
+        assert_eq!(d.sample(0.999_999_9).0, 3);
+        assert!(Distribution1d::new([0.0, 0.0]).is_none());
+        assert!(Distribution1d::new([1.0, f64::NAN]).is_none());
+    }
+}

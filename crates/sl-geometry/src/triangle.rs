@@ -1,0 +1,248 @@
+//! Watertight ray–triangle intersection (Woop, Benthin, Wald 2013, as in
+//! pbrt-v4 §6.5.3) and the surface interaction built from its barycentrics.
+
+use crate::float::{difference_of_products, gamma};
+use crate::ray::{Ray, SurfacePoint};
+use glam::{Vec2, Vec3};
+
+/// Where a ray meets a triangle: the ray parameter and barycentrics
+/// (`p = b0·p0 + b1·p1 + b2·p2`).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct TriangleHit {
+    /// Ray parameter of the hit, in units of the ray's `dir`.
+    pub t: f32,
+    /// Barycentric weight of vertex 0.
+    pub b0: f32,
+    /// Barycentric weight of vertex 1.
+    pub b1: f32,
+    /// Barycentric weight of vertex 2.
+    pub b2: f32,
+}
+
+/// The per-ray part of the watertight test: the axis permutation and shear
+/// that map the ray onto +z. Computed once per ray, used for every triangle.
+#[derive(Clone, Copy, Debug)]
+pub(crate) struct ShearedRay {
+    origin: Vec3,
+    kx: usize,
+    ky: usize,
+    kz: usize,
+    sx: f32,
+    sy: f32,
+    sz: f32,
+}
+
+impl ShearedRay {
+    #[inline]
+    pub(crate) fn new(ray: &Ray) -> Self {
+        let ad = ray.dir.abs();
+        let kz = if ad.x > ad.y {
+            if ad.x > ad.z { 0 } else { 2 }
+        } else if ad.y > ad.z {
+            1
+        } else {
+            2
+        };
+        let kx = if kz == 2 { 0 } else { kz + 1 };
+        let ky = if kx == 2 { 0 } else { kx + 1 };
+        let d = Vec3::new(ray.dir[kx], ray.dir[ky], ray.dir[kz]);
+        Self {
+            origin: ray.origin,
+            kx,
+            ky,
+            kz,
+            sx: -d.x / d.z,
+            sy: -d.y / d.z,
+            sz: 1.0 / d.z,
+        }
+    }
+
+    /// pbrt-v4 `IntersectTriangle`: the hit with `0 < t < t_max`, if any.
+    /// Edges shared by two triangles are never missed by both (watertight),
+    /// from either side.
+    #[inline]
+    pub(crate) fn intersect(&self, p0: Vec3, p1: Vec3, p2: Vec3, t_max: f32) -> Option<TriangleHit> {
+        let perm = |v: Vec3| Vec3::new(v[self.kx], v[self.ky], v[self.kz]);
+        let mut p0t = perm(p0 - self.origin);
+        let mut p1t = perm(p1 - self.origin);
+        let mut p2t = perm(p2 - self.origin);
+        p0t.x += self.sx * p0t.z;
+        p0t.y += self.sy * p0t.z;
+        p1t.x += self.sx * p1t.z;
+        p1t.y += self.sy * p1t.z;
+        p2t.x += self.sx * p2t.z;
+        p2t.y += self.sy * p2t.z;
+
+        let mut e0 = difference_of_products(p1t.x, p2t.y, p1t.y, p2t.x);
+        let mut e1 = difference_of_products(p2t.x, p0t.y, p2t.y, p0t.x);
+        let mut e2 = difference_of_products(p0t.x, p1t.y, p0t.y, p1t.x);
+        if e0 == 0.0 || e1 == 0.0 || e2 == 0.0 {
+            // On an edge in f32: decide it in f64 so neighbours agree.
+            let (p0x, p0y) = (p0t.x as f64, p0t.y as f64);
+            let (p1x, p1y) = (p1t.x as f64, p1t.y as f64);
+            let (p2x, p2y) = (p2t.x as f64, p2t.y as f64);
+            e0 = (p2y * p1x - p2x * p1y) as f32;
+            e1 = (p0y * p2x - p0x * p2y) as f32;
+            e2 = (p1y * p0x - p1x * p0y) as f32;
+        }
+        if (e0 < 0.0 || e1 < 0.0 || e2 < 0.0) && (e0 > 0.0 || e1 > 0.0 || e2 > 0.0) {
+            return None;
+        }
+        let det = e0 + e1 + e2;
+        if det == 0.0 {
+            return None;
+        }
+
+        p0t.z *= self.sz;
+        p1t.z *= self.sz;
+        p2t.z *= self.sz;
+        let t_scaled = e0 * p0t.z + e1 * p1t.z + e2 * p2t.z;
+        if det < 0.0 && (t_scaled >= 0.0 || t_scaled < t_max * det) {
+            return None;
+        }
+        if det > 0.0 && (t_scaled <= 0.0 || t_scaled > t_max * det) {
+            return None;
+        }
+
+        let inv_det = 1.0 / det;
+        let (b0, b1, b2) = (e0 * inv_det, e1 * inv_det, e2 * inv_det);
+        let t = t_scaled * inv_det;
+        if !(t < t_max) {
+            return None;
+        }
+
+        // Conservative bound on t's error: reject hits that may be behind
+        // the origin (pbrt-v4 §6.8.7). This is what makes spawned rays safe.
+        let max_zt = p0t.z.abs().max(p1t.z.abs()).max(p2t.z.abs());
+        let delta_z = gamma(3) * max_zt;
+        let max_xt = p0t.x.abs().max(p1t.x.abs()).max(p2t.x.abs());
+        let max_yt = p0t.y.abs().max(p1t.y.abs()).max(p2t.y.abs());
+        let delta_x = gamma(5) * (max_xt + max_zt);
+        let delta_y = gamma(5) * (max_yt + max_zt);
+        let delta_e = 2.0 * (gamma(2) * max_xt * max_yt + delta_y * max_xt + delta_x * max_yt);
+        let max_e = e0.abs().max(e1.abs()).max(e2.abs());
+        let delta_t =
+            3.0 * (gamma(3) * max_e * max_zt + delta_e * max_zt + delta_z * max_e) * inv_det.abs();
+        if t <= delta_t {
+            return None;
+        }
+        Some(TriangleHit { t, b0, b1, b2 })
+    }
+}
+
+/// Intersects one ray with one triangle (watertight, `0 < t < t_max`).
+/// For many triangles use [`crate::Bvh`], which shears the ray once.
+pub fn intersect_triangle(ray: &Ray, t_max: f32, p: [Vec3; 3]) -> Option<TriangleHit> {
+    ShearedRay::new(ray).intersect(p[0], p[1], p[2], t_max)
+}
+
+/// What a renderer needs to know about a ray's hit (pbrt's
+/// `SurfaceInteraction`): the point with its error bound, the normals, the
+/// texture coordinates, and which triangle and material it is on.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct SurfaceInteraction {
+    /// Ray parameter of the hit.
+    pub t: f32,
+    /// Hit point, from the barycentrics (more accurate than `o + t·d`).
+    pub p: Vec3,
+    /// Per-axis absolute error bound of `p`.
+    pub p_error: Vec3,
+    /// Unit geometric normal from the winding, `(p1 − p0) × (p2 − p0)`:
+    /// the front side, used for offsets and emission.
+    pub n_geom: Vec3,
+    /// Unit shading normal: interpolated vertex normals, or `n_geom`.
+    pub n_shading: Vec3,
+    /// Interpolated texture coordinates (zero when the mesh has none).
+    pub uv: Vec2,
+    /// Index of the triangle in its [`crate::TriangleMesh`].
+    pub triangle: u32,
+    /// The triangle's opaque material id.
+    pub material_id: u32,
+}
+
+impl SurfaceInteraction {
+    /// The point, its error and geometric normal, for spawning rays.
+    #[inline]
+    pub fn surface_point(&self) -> SurfacePoint {
+        SurfacePoint {
+            p: self.p,
+            p_error: self.p_error,
+            n: self.n_geom,
+        }
+    }
+}
+
+/// A point from barycentrics with its error bound: `γ(n)·Σ|bᵢ·pᵢ|`, with
+/// `n = 7` for barycentrics from intersection and `n = 6` for sampled ones.
+#[inline]
+pub(crate) fn interpolate_point(p: [Vec3; 3], b: [f32; 3], gamma_n: i32) -> (Vec3, Vec3) {
+    let (a, c, d) = (p[0] * b[0], p[1] * b[1], p[2] * b[2]);
+    let point = a + c + d;
+    let err = (a.abs() + c.abs() + d.abs()) * gamma(gamma_n);
+    (point, err)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn tri() -> [Vec3; 3] {
+        [
+            Vec3::new(0.0, 0.0, 0.0),
+            Vec3::new(1.0, 0.0, 0.0),
+            Vec3::new(0.0, 1.0, 0.0),
+        ]
+    }
+
+    #[test]
+    fn hits_from_both_sides_with_correct_barycentrics() {
+        for dz in [-1.0f32, 1.0] {
+            let ray = Ray::new(Vec3::new(0.25, 0.5, 3.0 * -dz), Vec3::new(0.0, 0.0, dz));
+            let h = intersect_triangle(&ray, f32::INFINITY, tri()).expect("hit");
+            assert!((h.t - 3.0).abs() < 1e-6);
+            assert!((h.b1 - 0.25).abs() < 1e-6 && (h.b2 - 0.5).abs() < 1e-6);
+            assert!((h.b0 + h.b1 + h.b2 - 1.0).abs() < 1e-6);
+        }
+    }
+
+    #[test]
+    fn misses_outside_behind_and_beyond_t_max() {
+        let t = tri();
+        let z = Vec3::new(0.0, 0.0, -1.0);
+        assert!(intersect_triangle(&Ray::new(Vec3::new(0.8, 0.8, 1.0), z), f32::INFINITY, t).is_none());
+        assert!(intersect_triangle(&Ray::new(Vec3::new(0.2, 0.2, -1.0), z), f32::INFINITY, t).is_none());
+        assert!(intersect_triangle(&Ray::new(Vec3::new(0.2, 0.2, 1.0), z), 0.99, t).is_none());
+        assert!(intersect_triangle(&Ray::new(Vec3::new(0.2, 0.2, 1.0), z), 1.01, t).is_some());
+    }
+
+    #[test]
+    fn degenerate_triangles_are_never_hit() {
+        let line = [Vec3::ZERO, Vec3::X, Vec3::X * 2.0];
+        let ray = Ray::new(Vec3::new(0.5, 0.0, 1.0), -Vec3::Z);
+        assert!(intersect_triangle(&ray, f32::INFINITY, line).is_none());
+    }
+
+    /// Rays through the shared edge of two triangles hit exactly one or
+    /// both, never neither — from either side, at any position on the edge.
+    #[test]
+    fn shared_edges_are_watertight() {
+        let (a, b, c, d) = (
+            Vec3::new(-1.3, -0.7, 0.1),
+            Vec3::new(1.1, 0.9, -0.2),
+            Vec3::new(-0.4, 1.7, 0.3),
+            Vec3::new(0.6, -1.5, -0.1),
+        );
+        let t1 = [a, b, c];
+        let t2 = [b, a, d];
+        for i in 0..10_000 {
+            let s = 0.01 + 0.98 * (i as f32 + 0.5) / 10_000.0;
+            let on_edge = a + (b - a) * s;
+            for dir in [Vec3::new(0.01, 0.02, -1.0), Vec3::new(-0.3, 0.1, 1.0)] {
+                let ray = Ray::new(on_edge - dir * 5.0, dir);
+                let h1 = intersect_triangle(&ray, f32::INFINITY, t1).is_some();
+                let h2 = intersect_triangle(&ray, f32::INFINITY, t2).is_some();
+                assert!(h1 || h2, "ray through edge point {s} fell through");
+            }
+        }
+    }
+}
