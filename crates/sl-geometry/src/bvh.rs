@@ -4,7 +4,7 @@ use crate::mesh::TriangleMesh;
 use crate::ray::Ray;
 use crate::triangle::{ShearedRay, SurfaceInteraction, TriangleHit, interpolate_point};
 use crate::float::gamma;
-use glam::{UVec2, Vec3, Vec3A};
+use glam::{UVec2, Vec3, Vec3A, Vec4};
 use obvhs::aabb::Aabb;
 use obvhs::bvh2::Bvh2;
 use obvhs::cwbvh::CwBvh;
@@ -257,37 +257,65 @@ impl Bvh {
 /// (obvhs clamps at a fixed 1e-4, which culls every box of a scene smaller
 /// than that) and widens exit by `1 + 2γ(3)` (pbrt-v4's conservative slab
 /// test), so no box a ray touches is skipped.
+///
+/// Four children at a time in glam's `Vec4` (SSE lanes on x86), without
+/// `unsafe`: the near/far planes are picked once per node from the ray's
+/// octant, then each axis is one multiply–add over four children.
 #[inline(always)]
 fn intersect_node(node: &CwBvhNode, ray: &obvhs::ray::Ray, oct_inv4: u32) -> u32 {
     let adj_dir_inv = node.compute_extent() * ray.inv_direction;
     let adj_origin = (Vec3A::from(node.p) - ray.origin) * ray.inv_direction;
-    let widen = 1.0 + 2.0 * gamma(3);
-    let (neg_x, neg_y, neg_z) = (ray.direction.x < 0.0, ray.direction.y < 0.0, ray.direction.z < 0.0);
+    let widen = Vec4::splat(1.0 + 2.0 * gamma(3));
+    let t_max = Vec4::splat(ray.tmax);
+    let (near_x, far_x) = if ray.direction.x < 0.0 {
+        (&node.child_max_x, &node.child_min_x)
+    } else {
+        (&node.child_min_x, &node.child_max_x)
+    };
+    let (near_y, far_y) = if ray.direction.y < 0.0 {
+        (&node.child_max_y, &node.child_min_y)
+    } else {
+        (&node.child_min_y, &node.child_max_y)
+    };
+    let (near_z, far_z) = if ray.direction.z < 0.0 {
+        (&node.child_max_z, &node.child_min_z)
+    } else {
+        (&node.child_min_z, &node.child_max_z)
+    };
+    let (sx, sy, sz) = (
+        Vec4::splat(adj_dir_inv.x),
+        Vec4::splat(adj_dir_inv.y),
+        Vec4::splat(adj_dir_inv.z),
+    );
+    let (ox, oy, oz) = (
+        Vec4::splat(adj_origin.x),
+        Vec4::splat(adj_origin.y),
+        Vec4::splat(adj_origin.z),
+    );
+    #[inline(always)]
+    fn q(v: &[u8; 8], i: usize) -> Vec4 {
+        Vec4::new(v[i] as f32, v[i + 1] as f32, v[i + 2] as f32, v[i + 3] as f32)
+    }
+    let mut child_mask = 0u32;
+    for i in [0, 4] {
+        let t_near_x = q(near_x, i) * sx + ox;
+        let t_far_x = q(far_x, i) * sx + ox;
+        let t_near_y = q(near_y, i) * sy + oy;
+        let t_far_y = q(far_y, i) * sy + oy;
+        let t_near_z = q(near_z, i) * sz + oz;
+        let t_far_z = q(far_z, i) * sz + oz;
+        let t_enter = t_near_x.max(t_near_y).max(t_near_z).max(Vec4::ZERO);
+        let t_exit = (t_far_x.min(t_far_y).min(t_far_z) * widen).min(t_max);
+        child_mask |= t_enter.cmple(t_exit).bitmask() << i;
+    }
     let (child_bits8, bit_index8) = node.get_child_and_index_bits(oct_inv4);
     let mut hit_mask = 0u32;
-    for child in 0..8 {
-        let (lo_x, hi_x) = (node.child_min_x[child] as f32, node.child_max_x[child] as f32);
-        let (lo_y, hi_y) = (node.child_min_y[child] as f32, node.child_max_y[child] as f32);
-        let (lo_z, hi_z) = (node.child_min_z[child] as f32, node.child_max_z[child] as f32);
-        let near = Vec3A::new(
-            if neg_x { hi_x } else { lo_x },
-            if neg_y { hi_y } else { lo_y },
-            if neg_z { hi_z } else { lo_z },
-        );
-        let far = Vec3A::new(
-            if neg_x { lo_x } else { hi_x },
-            if neg_y { lo_y } else { hi_y },
-            if neg_z { lo_z } else { hi_z },
-        );
-        let t_near = near * adj_dir_inv + adj_origin;
-        let t_far = far * adj_dir_inv + adj_origin;
-        let t_enter = t_near.max_element().max(0.0);
-        let t_exit = (t_far.min_element() * widen).min(ray.tmax);
-        if t_enter <= t_exit {
-            let child_bits = ((child_bits8 >> (child * 8)) as u32) & 0xff;
-            let bit_index = ((bit_index8 >> (child * 8)) as u32) & 0xff;
-            hit_mask |= child_bits << bit_index;
-        }
+    while child_mask != 0 {
+        let shift = child_mask.trailing_zeros() * 8;
+        child_mask &= child_mask - 1;
+        let child_bits = ((child_bits8 >> shift) as u32) & 0xff;
+        let bit_index = ((bit_index8 >> shift) as u32) & 0xff;
+        hit_mask |= child_bits << bit_index;
     }
     hit_mask
 }

@@ -1,0 +1,269 @@
+//! BSDFs at a surface point: Lambertian, perfect mirror, smooth dielectric.
+//!
+//! Directions are world-space unit vectors pointing away from the surface
+//! (`wo` towards the viewer or the previous vertex, `wi` towards the light).
+//! Lambertian and mirror surfaces are two-sided: they reflect on whichever
+//! side `wo` is. The dielectric's normal points outside (ior 1).
+
+use glam::{Vec2, Vec3};
+use sl_geometry::Frame;
+use sl_geometry::sampling::{cosine_hemisphere_pdf, sample_cosine_hemisphere};
+use std::f32::consts::FRAC_1_PI;
+
+/// Which quantity is being transported: radiance from the camera (the
+/// refraction term carries `1/η²`) or importance/flux from the lights
+/// (photons; no such factor). See Veach's thesis §5.2.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum TransportMode {
+    /// Paths traced from the camera.
+    Radiance,
+    /// Paths traced from the lights (photons).
+    Importance,
+}
+
+/// A BSDF with its parameters resolved at one point (textures applied).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum Bsdf {
+    /// Ideal diffuse reflection, `f = albedo/π`.
+    Lambertian {
+        /// Hemispherical reflectance per channel, in [0,1].
+        albedo: Vec3,
+    },
+    /// Perfect specular reflection scaled by `reflectance`.
+    Mirror {
+        /// Reflectance per channel.
+        reflectance: Vec3,
+    },
+    /// Smooth dielectric interface: Fresnel reflection and refraction.
+    Dielectric {
+        /// Index of refraction inside relative to outside.
+        ior: f32,
+    },
+}
+
+/// A sampled direction and its weight `f·|cos θi|/pdf`.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct BsdfSample {
+    /// Sampled incident direction (unit).
+    pub wi: Vec3,
+    /// `f·|cos θi| / pdf`: the path throughput multiplier.
+    pub weight: Vec3,
+    /// Solid-angle pdf; for specular lobes the discrete probability of the lobe.
+    pub pdf: f32,
+    /// True for a delta lobe (mirror, refraction).
+    pub specular: bool,
+}
+
+/// Unpolarised Fresnel reflectance of a dielectric interface (pbrt-v4
+/// `FrDielectric`); `cos_i` is signed with respect to the outward normal.
+pub fn fresnel_dielectric(cos_i: f32, eta: f32) -> f32 {
+    let mut cos_i = cos_i.clamp(-1.0, 1.0);
+    let mut eta = eta;
+    if cos_i < 0.0 {
+        eta = 1.0 / eta;
+        cos_i = -cos_i;
+    }
+    let sin2_t = (1.0 - cos_i * cos_i) / (eta * eta);
+    if sin2_t >= 1.0 {
+        return 1.0; // total internal reflection
+    }
+    let cos_t = (1.0 - sin2_t).max(0.0).sqrt();
+    let r_parl = (eta * cos_i - cos_t) / (eta * cos_i + cos_t);
+    let r_perp = (cos_i - eta * cos_t) / (cos_i + eta * cos_t);
+    (r_parl * r_parl + r_perp * r_perp) * 0.5
+}
+
+/// Mirror `wo` about `n`.
+#[inline]
+pub fn reflect(wo: Vec3, n: Vec3) -> Vec3 {
+    -wo + n * (2.0 * wo.dot(n))
+}
+
+impl Bsdf {
+    /// True when every lobe is a delta (no use in light sampling).
+    pub fn is_specular(&self) -> bool {
+        !matches!(self, Bsdf::Lambertian { .. })
+    }
+
+    /// `f(wo, wi)` for the non-delta part (zero for mirror and glass).
+    /// `n` is the shading normal, `ng` the geometric one: directions on
+    /// opposite sides of the geometric surface do not reflect (this keeps
+    /// interpolated normals from leaking light through a surface).
+    #[inline]
+    pub fn eval(&self, wo: Vec3, wi: Vec3, n: Vec3, ng: Vec3) -> Vec3 {
+        match *self {
+            Bsdf::Lambertian { albedo } => {
+                if wo.dot(ng) * wi.dot(ng) <= 0.0 || wo.dot(n) * wi.dot(n) <= 0.0 {
+                    Vec3::ZERO
+                } else {
+                    albedo * FRAC_1_PI
+                }
+            }
+            _ => Vec3::ZERO,
+        }
+    }
+
+    /// Solid-angle pdf with which [`Bsdf::sample`] picks `wi` (zero for deltas).
+    #[inline]
+    pub fn pdf(&self, wo: Vec3, wi: Vec3, n: Vec3, ng: Vec3) -> f32 {
+        match self {
+            Bsdf::Lambertian { .. } => {
+                if wo.dot(ng) * wi.dot(ng) <= 0.0 {
+                    return 0.0;
+                }
+                let n = if wo.dot(n) < 0.0 { -n } else { n };
+                cosine_hemisphere_pdf(wi.dot(n))
+            }
+            _ => 0.0,
+        }
+    }
+
+    /// Samples `wi` given `wo` from `u` (direction) and `uc` (lobe choice).
+    /// `None` when the sample carries no energy.
+    pub fn sample(&self, wo: Vec3, n: Vec3, ng: Vec3, u: Vec2, uc: f32, mode: TransportMode) -> Option<BsdfSample> {
+        match *self {
+            Bsdf::Lambertian { albedo } => {
+                let n_side = if wo.dot(n) < 0.0 { -n } else { n };
+                let local = sample_cosine_hemisphere(u);
+                let wi = Frame::from_z(n_side).to_world(local);
+                let pdf = cosine_hemisphere_pdf(local.z);
+                if pdf <= 0.0 || wo.dot(ng) * wi.dot(ng) <= 0.0 {
+                    return None;
+                }
+                Some(BsdfSample {
+                    wi,
+                    weight: albedo,
+                    pdf,
+                    specular: false,
+                })
+            }
+            Bsdf::Mirror { reflectance } => {
+                let wi = reflect(wo, n).normalize();
+                if wo.dot(ng) * wi.dot(ng) <= 0.0 {
+                    return None;
+                }
+                Some(BsdfSample {
+                    wi,
+                    weight: reflectance,
+                    pdf: 1.0,
+                    specular: true,
+                })
+            }
+            Bsdf::Dielectric { ior } => {
+                let cos_o = wo.dot(n);
+                let r = fresnel_dielectric(cos_o, ior);
+                if uc < r {
+                    let wi = reflect(wo, n).normalize();
+                    return Some(BsdfSample {
+                        wi,
+                        weight: Vec3::ONE,
+                        pdf: r,
+                        specular: true,
+                    });
+                }
+                // Refraction (Snell): η is the relative ior across the interface.
+                let (eta, n_side, cos_i) = if cos_o > 0.0 { (ior, n, cos_o) } else { (1.0 / ior, -n, -cos_o) };
+                let sin2_t = (1.0 - cos_i * cos_i).max(0.0) / (eta * eta);
+                if sin2_t >= 1.0 {
+                    return None; // unreachable: r = 1 under total internal reflection
+                }
+                let cos_t = (1.0 - sin2_t).sqrt();
+                let wi = (-wo / eta + n_side * (cos_i / eta - cos_t)).normalize();
+                let scale = match mode {
+                    TransportMode::Radiance => 1.0 / (eta * eta),
+                    TransportMode::Importance => 1.0,
+                };
+                Some(BsdfSample {
+                    wi,
+                    weight: Vec3::splat(scale),
+                    pdf: 1.0 - r,
+                    specular: true,
+                })
+            }
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use rand_pcg::Pcg32;
+    use rand_pcg::rand_core::Rng;
+
+    fn uf(r: &mut Pcg32) -> f32 {
+        (r.next_u32() >> 8) as f32 / (1u32 << 24) as f32
+    }
+
+    #[test]
+    fn fresnel_limits() {
+        // Normal incidence: ((η−1)/(η+1))².
+        assert!((fresnel_dielectric(1.0, 1.5) - 0.04).abs() < 1e-6);
+        assert_eq!(fresnel_dielectric(0.3, 1.0), 0.0);
+        // Beyond the critical angle from inside: total internal reflection.
+        let crit = (1.0f32 / 1.5).asin();
+        let cos_inside = (crit + 0.05).cos();
+        assert_eq!(fresnel_dielectric(-cos_inside, 1.5), 1.0);
+        assert!(fresnel_dielectric(-(crit - 0.05).cos(), 1.5) < 1.0);
+        // Grazing: everything reflects.
+        assert!(fresnel_dielectric(1e-4, 1.5) > 0.99);
+    }
+
+    #[test]
+    fn lambertian_sample_weight_matches_eval_over_pdf() {
+        let b = Bsdf::Lambertian { albedo: Vec3::new(0.2, 0.5, 0.8) };
+        let n = Vec3::new(0.0, 0.6, 0.8);
+        let wo = Vec3::new(0.3, 0.2, 0.9).normalize();
+        let mut rng = Pcg32::new(1, 1);
+        for _ in 0..1000 {
+            let s = b.sample(wo, n, n, Vec2::new(uf(&mut rng), uf(&mut rng)), 0.5, TransportMode::Radiance).unwrap();
+            let f = b.eval(wo, s.wi, n, n);
+            let expect = f * s.wi.dot(n).abs() / b.pdf(wo, s.wi, n, n);
+            assert!((expect - s.weight).abs().max_element() < 1e-4);
+        }
+    }
+
+    #[test]
+    fn lambertian_is_two_sided_and_does_not_transmit() {
+        let b = Bsdf::Lambertian { albedo: Vec3::ONE };
+        let n = Vec3::Z;
+        let below = Vec3::new(0.1, 0.0, -1.0).normalize();
+        assert!(b.eval(below, Vec3::new(0.0, 0.3, -1.0).normalize(), n, n).x > 0.0);
+        assert_eq!(b.eval(below, Vec3::Z, n, n), Vec3::ZERO);
+        let s = b.sample(below, n, n, Vec2::new(0.3, 0.7), 0.0, TransportMode::Radiance).unwrap();
+        assert!(s.wi.z < 0.0);
+    }
+
+    #[test]
+    fn dielectric_conserves_energy_in_importance_mode_and_refracts_by_snell() {
+        let b = Bsdf::Dielectric { ior: 1.5 };
+        let n = Vec3::Z;
+        let wo = Vec3::new(0.5, 0.0, 0.866).normalize();
+        let mut rng = Pcg32::new(2, 2);
+        let (mut refl, mut total) = (0, 20_000);
+        for _ in 0..total {
+            let s = b.sample(wo, n, n, Vec2::ZERO, uf(&mut rng), TransportMode::Importance).unwrap();
+            assert_eq!(s.weight, Vec3::ONE);
+            if s.wi.z > 0.0 {
+                refl += 1;
+            } else {
+                // sinθt = sinθi / η
+                let sin_t = (1.0 - s.wi.z * s.wi.z).sqrt();
+                assert!((sin_t - 0.5 / 1.5).abs() < 1e-4);
+            }
+        }
+        let r = fresnel_dielectric(wo.z, 1.5) as f64;
+        let got = refl as f64 / total as f64;
+        assert!((got - r).abs() < 4.0 * (r * (1.0 - r) / total as f64).sqrt());
+        total = 0;
+        let _ = total;
+    }
+
+    #[test]
+    fn ior_one_passes_straight_through() {
+        let b = Bsdf::Dielectric { ior: 1.0 };
+        let wo = Vec3::new(0.3, -0.2, 0.9).normalize();
+        let s = b.sample(wo, Vec3::Z, Vec3::Z, Vec2::ZERO, 0.5, TransportMode::Radiance).unwrap();
+        assert!((s.wi + wo).length() < 1e-5);
+        assert_eq!(s.weight, Vec3::ONE);
+    }
+}

@@ -1,0 +1,92 @@
+//! Materials as imported: a BSDF kind, its base colour (factor, texture,
+//! vertex colours) and emission. [`Scene::bsdf`](crate::Scene::bsdf)
+//! resolves one into a [`Bsdf`] at a hit.
+
+use crate::bsdf::Bsdf;
+use glam::Vec3;
+
+/// The BSDF family of a material.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum MaterialKind {
+    /// Ideal diffuse.
+    Lambertian,
+    /// Perfect mirror.
+    Mirror,
+    /// Smooth glass-like dielectric with index of refraction `ior`.
+    Dielectric {
+        /// Index of refraction (inside relative to outside).
+        ior: f32,
+    },
+}
+
+impl MaterialKind {
+    /// A short name of the kind.
+    pub fn name(&self) -> &'static str {
+        match self {
+            MaterialKind::Lambertian => "lambertian",
+            MaterialKind::Mirror => "mirror",
+            MaterialKind::Dielectric { .. } => "dielectric",
+        }
+    }
+}
+
+/// A material of the scene.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Material {
+    /// Name from the file (or generated).
+    pub name: String,
+    /// BSDF family.
+    pub kind: MaterialKind,
+    /// Linear base colour factor (albedo or reflectance before textures).
+    pub base_color: Vec3,
+    /// Index into the scene's textures of the base-colour texture, if any.
+    pub base_color_texture: Option<usize>,
+    /// Emitted radiance (W/sr/m²) from the front face.
+    pub emission: Vec3,
+    /// Why this material is an approximation of what the file asked for, if it is.
+    pub approximation: Option<String>,
+}
+
+impl Material {
+    /// A plain Lambertian material.
+    pub fn lambertian(name: &str, albedo: Vec3) -> Self {
+        Self {
+            name: name.to_owned(),
+            kind: MaterialKind::Lambertian,
+            base_color: albedo,
+            base_color_texture: None,
+            emission: Vec3::ZERO,
+            approximation: None,
+        }
+    }
+
+    /// This material with emitted radiance `radiance`.
+    pub fn with_emission(mut self, radiance: Vec3) -> Self {
+        self.emission = radiance;
+        self
+    }
+
+    /// This material with BSDF family `kind`.
+    pub fn with_kind(mut self, kind: MaterialKind) -> Self {
+        self.kind = kind;
+        self
+    }
+
+    /// True when it emits light.
+    pub fn is_emissive(&self) -> bool {
+        self.emission.max_element() > 0.0
+    }
+
+    /// The BSDF for a resolved base colour `color`.
+    pub fn bsdf(&self, color: Vec3) -> Bsdf {
+        match self.kind {
+            MaterialKind::Lambertian => Bsdf::Lambertian {
+                albedo: color.clamp(Vec3::ZERO, Vec3::ONE),
+            },
+            MaterialKind::Mirror => Bsdf::Mirror {
+                reflectance: color.clamp(Vec3::ZERO, Vec3::ONE),
+            },
+            MaterialKind::Dielectric { ior } => Bsdf::Dielectric { ior },
+        }
+    }
+}

@@ -1,0 +1,284 @@
+//! The scene: plain data that integrators read.
+
+use crate::bsdf::Bsdf;
+use crate::camera::Camera;
+use crate::light::{Light, LightSampler};
+use crate::material::{Material, MaterialKind};
+use crate::spectrum::luminance;
+use crate::texture::Texture;
+use glam::Vec3;
+use sl_geometry::{Bounds3, Bvh, SurfaceInteraction, TriangleMesh};
+use std::fmt;
+
+/// Everything the renderer needs, built once: geometry with its BVH,
+/// materials, textures, lights with their sampler, the camera.
+pub struct Scene {
+    /// All triangles in world space with their BVH. Material ids index
+    /// [`Scene::materials`].
+    pub bvh: Bvh,
+    /// Per-vertex linear colours (glTF COLOR_0), parallel to the mesh
+    /// positions, or empty.
+    pub vertex_colors: Vec<Vec3>,
+    /// Materials.
+    pub materials: Vec<Material>,
+    /// Decoded textures.
+    pub textures: Vec<Texture>,
+    /// All lights: punctual ones, one per emissive triangle, the environment.
+    pub lights: Vec<Light>,
+    /// Chooses lights in proportion to power.
+    pub light_sampler: LightSampler,
+    /// For each triangle, the index of its area light in `lights`, or `u32::MAX`.
+    pub triangle_light: Vec<u32>,
+    /// The camera.
+    pub camera: Camera,
+    /// Bounds of the geometry (or of the lights when there is none).
+    pub bounds: Bounds3,
+    /// What the import did that a user should know (approximated materials,
+    /// a default camera, ignored parts of the file).
+    pub notes: Vec<String>,
+}
+
+/// Plain inputs for [`Scene`]; [`SceneBuilder::build`] adds the derived
+/// parts (BVH, emissive-triangle lights, the light sampler, a default
+/// camera).
+#[derive(Default)]
+pub struct SceneBuilder {
+    /// Triangles (material ids index `materials`).
+    pub mesh: TriangleMesh,
+    /// Per-vertex colours or empty.
+    pub vertex_colors: Vec<Vec3>,
+    /// Materials.
+    pub materials: Vec<Material>,
+    /// Textures.
+    pub textures: Vec<Texture>,
+    /// Punctual lights (area lights are derived from emissive materials).
+    pub lights: Vec<Light>,
+    /// The camera; `None` frames the bounds.
+    pub camera: Option<Camera>,
+    /// Notes for the user.
+    pub notes: Vec<String>,
+}
+
+impl SceneBuilder {
+    /// Builds the scene. `aspect` is the image aspect used only to frame a
+    /// default camera.
+    pub fn build(mut self, aspect: f32) -> Scene {
+        let mut lights = std::mem::take(&mut self.lights);
+        let mut triangle_light = vec![u32::MAX; self.mesh.len()];
+        for (t, &m) in self.mesh.material_ids.iter().enumerate() {
+            let mat = &self.materials[m as usize];
+            if mat.is_emissive() && self.mesh.area(t as u32) > 0.0 {
+                let v = self.mesh.vertices(t as u32);
+                if v.iter().all(|p| p.is_finite()) {
+                    triangle_light[t] = lights.len() as u32;
+                    lights.push(Light::area(t as u32, v, mat.emission));
+                }
+            }
+        }
+        let mut bounds = self.mesh.bounds();
+        if bounds.is_empty() {
+            for l in &lights {
+                if let Light::Point { position, .. } | Light::Spot { position, .. } = l {
+                    bounds = bounds.include(*position);
+                }
+            }
+        }
+        if bounds.is_empty() {
+            bounds = Bounds3::from_points([Vec3::splat(-1.0), Vec3::ONE]);
+        }
+        let camera = match self.camera {
+            Some(c) => c,
+            None => {
+                self.notes
+                    .push("the file has no perspective camera: using a default one that frames the scene's bounds".into());
+                Camera::framing(&bounds, aspect)
+            }
+        };
+        let radius = bounds.bounding_radius();
+        let light_sampler = LightSampler::new(&lights, radius);
+        Scene {
+            bvh: Bvh::build(self.mesh),
+            vertex_colors: self.vertex_colors,
+            materials: self.materials,
+            textures: self.textures,
+            lights,
+            light_sampler,
+            triangle_light,
+            camera,
+            bounds,
+            notes: self.notes,
+        }
+    }
+}
+
+impl Scene {
+    /// The scene mesh.
+    pub fn mesh(&self) -> &TriangleMesh {
+        self.bvh.mesh()
+    }
+
+    /// Radius of the sphere around the bounds.
+    pub fn radius(&self) -> f32 {
+        self.bounds.bounding_radius()
+    }
+
+    /// Adds a constant environment of radiance `radiance` (the config's
+    /// `[environment]`), replacing any earlier one.
+    pub fn set_environment(&mut self, radiance: Vec3) {
+        self.lights.retain(|l| !matches!(l, Light::Environment { .. }));
+        if radiance.max_element() > 0.0 {
+            self.lights.push(Light::Environment { radiance });
+        }
+        // Indices of area lights are unchanged: the environment is last.
+        self.light_sampler = LightSampler::new(&self.lights, self.radius());
+    }
+
+    /// The environment radiance (zero without one).
+    pub fn environment(&self) -> Vec3 {
+        self.lights
+            .iter()
+            .find_map(|l| match l {
+                Light::Environment { radiance } => Some(*radiance),
+                _ => None,
+            })
+            .unwrap_or(Vec3::ZERO)
+    }
+
+    /// Index of the environment light, if any.
+    pub fn environment_light(&self) -> Option<usize> {
+        self.lights.iter().position(|l| matches!(l, Light::Environment { .. }))
+    }
+
+    /// The material at a hit.
+    #[inline]
+    pub fn material(&self, hit: &SurfaceInteraction) -> &Material {
+        &self.materials[hit.material_id as usize]
+    }
+
+    /// The base colour at a hit: factor × texture × vertex colour.
+    #[inline]
+    pub fn base_color(&self, hit: &SurfaceInteraction) -> Vec3 {
+        let m = self.material(hit);
+        let mut c = m.base_color;
+        if let Some(t) = m.base_color_texture {
+            c *= self.textures[t].eval(hit.uv);
+        }
+        if !self.vertex_colors.is_empty() {
+            let [a, b, d] = self.mesh().indices[hit.triangle as usize];
+            let bary = self.barycentrics(hit);
+            c *= self.vertex_colors[a as usize] * bary[0]
+                + self.vertex_colors[b as usize] * bary[1]
+                + self.vertex_colors[d as usize] * bary[2];
+        }
+        c
+    }
+
+    fn barycentrics(&self, hit: &SurfaceInteraction) -> [f32; 3] {
+        // Recover barycentrics from the point (vertex colours are rare; the
+        // hit record stays small without them).
+        let [p0, p1, p2] = self.mesh().vertices(hit.triangle);
+        let n = (p1 - p0).cross(p2 - p0);
+        let d = n.length_squared();
+        if d <= 0.0 {
+            return [1.0 / 3.0; 3];
+        }
+        let b1 = (hit.p - p0).cross(p2 - p0).dot(n) / d;
+        let b2 = (p1 - p0).cross(hit.p - p0).dot(n) / d;
+        [1.0 - b1 - b2, b1, b2]
+    }
+
+    /// The BSDF at a hit.
+    #[inline]
+    pub fn bsdf(&self, hit: &SurfaceInteraction) -> Bsdf {
+        let m = self.material(hit);
+        match m.kind {
+            MaterialKind::Dielectric { ior } => Bsdf::Dielectric { ior },
+            _ => m.bsdf(self.base_color(hit)),
+        }
+    }
+
+    /// Radiance emitted at a hit towards `wo` (front face only).
+    #[inline]
+    pub fn emitted(&self, hit: &SurfaceInteraction, wo: Vec3) -> Vec3 {
+        let m = self.material(hit);
+        if m.is_emissive() && wo.dot(hit.n_geom) > 0.0 { m.emission } else { Vec3::ZERO }
+    }
+
+    /// Counts for `secondlight info` and reports.
+    pub fn summary(&self) -> SceneSummary {
+        let mut materials = Vec::<(String, usize)>::new();
+        let bump = |v: &mut Vec<(String, usize)>, k: &str| match v.iter_mut().find(|(n, _)| n == k) {
+            Some((_, c)) => *c += 1,
+            None => v.push((k.to_owned(), 1)),
+        };
+        for m in &self.materials {
+            bump(&mut materials, m.kind.name());
+            if m.is_emissive() {
+                bump(&mut materials, "emissive");
+            }
+        }
+        let mut lights = Vec::<(String, usize, Vec3)>::new();
+        for l in &self.lights {
+            let p = l.power(self.radius());
+            match lights.iter_mut().find(|(n, _, _)| n == l.kind_name()) {
+                Some((_, c, w)) => {
+                    *c += 1;
+                    *w += p;
+                }
+                None => lights.push((l.kind_name().to_owned(), 1, p)),
+            }
+        }
+        SceneSummary {
+            triangles: self.mesh().len(),
+            materials,
+            lights,
+            bounds: self.bounds,
+            notes: self.notes.clone(),
+        }
+    }
+}
+
+/// What `secondlight info` prints.
+#[derive(Clone, Debug)]
+pub struct SceneSummary {
+    /// Triangle count.
+    pub triangles: usize,
+    /// Materials by kind (an emissive material also counts under "emissive").
+    pub materials: Vec<(String, usize)>,
+    /// Lights by kind: count and summed power (W, RGB).
+    pub lights: Vec<(String, usize, Vec3)>,
+    /// Scene bounds.
+    pub bounds: Bounds3,
+    /// Import notes.
+    pub notes: Vec<String>,
+}
+
+impl fmt::Display for SceneSummary {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        writeln!(f, "triangles: {}", self.triangles)?;
+        writeln!(f, "materials:")?;
+        for (k, n) in &self.materials {
+            writeln!(f, "  {k}: {n}")?;
+        }
+        writeln!(f, "lights:")?;
+        if self.lights.is_empty() {
+            writeln!(f, "  none (the image will be black unless the config adds an [environment])")?;
+        }
+        for (k, n, p) in &self.lights {
+            writeln!(
+                f,
+                "  {k}: {n}, power {:.6e} W (rgb {:.4e} {:.4e} {:.4e})",
+                luminance(*p),
+                p.x,
+                p.y,
+                p.z
+            )?;
+        }
+        let (a, b) = (self.bounds.min, self.bounds.max);
+        writeln!(f, "bounds: [{:.4}, {:.4}, {:.4}] .. [{:.4}, {:.4}, {:.4}] m", a.x, a.y, a.z, b.x, b.y, b.z)?;
+        for n in &self.notes {
+            writeln!(f, "note: {n}")?;
+        }
+        Ok(())
+    }
+}

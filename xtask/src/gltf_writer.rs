@@ -1,0 +1,720 @@
+//! A small glTF 2.0 writer for generated scenes: a [`GltfBuilder`] collects
+//! materials, meshes ([`MeshData`]), nodes with TRS transforms, perspective
+//! cameras and KHR_lights_punctual lights, and writes `NAME.gltf` (JSON) with
+//! `NAME.bin` (one buffer shared by all meshes) beside it.
+//!
+//! Output is deterministic: the same builder gives byte-identical files (no
+//! timestamps, stable ordering, shortest round-trip float printing). Values
+//! follow DESIGN.md's conventions: metres, light intensity in W/sr (W/m² for
+//! directional), emission as radiance = emissiveFactor × emissiveStrength, and
+//! cameras and lights looking down their node's local −Z.
+
+use std::fs;
+use std::io;
+use std::path::{Path, PathBuf};
+
+use glam::{DMat3, DQuat, DVec3, Vec3};
+use serde_json::{Map, Value, json};
+
+use crate::mesh::MeshData;
+
+const FLOAT: u32 = 5126;
+const UNSIGNED_INT: u32 = 5125;
+const ARRAY_BUFFER: u32 = 34962;
+const ELEMENT_ARRAY_BUFFER: u32 = 34963;
+const TRIANGLES: u32 = 4;
+
+/// A node's translation, rotation and scale (glTF TRS; applied scale first).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Transform {
+    /// Position in the parent (here: world) frame, metres.
+    pub translation: DVec3,
+    /// Unit rotation quaternion.
+    pub rotation: DQuat,
+    /// Per-axis scale.
+    pub scale: DVec3,
+}
+
+impl Transform {
+    /// No translation, rotation or scale.
+    pub const IDENTITY: Self = Self {
+        translation: DVec3::ZERO,
+        rotation: DQuat::IDENTITY,
+        scale: DVec3::ONE,
+    };
+
+    /// A pure translation.
+    pub fn from_translation(translation: DVec3) -> Self {
+        Self {
+            translation,
+            ..Self::IDENTITY
+        }
+    }
+
+    /// A camera at `eye` whose local −Z looks at `target` and whose local +Y
+    /// is as close to `up` as possible.
+    pub fn look_at(eye: DVec3, target: DVec3, up: DVec3) -> Self {
+        let forward = (target - eye).normalize();
+        let right = forward.cross(up).normalize();
+        let true_up = right.cross(forward);
+        let rotation = DQuat::from_mat3(&DMat3::from_cols(right, true_up, -forward)).normalize();
+        Self {
+            translation: eye,
+            rotation,
+            ..Self::IDENTITY
+        }
+    }
+
+    /// A light (or camera) at `position` whose local −Z points along `direction`.
+    pub fn aim(position: DVec3, direction: DVec3) -> Self {
+        Self {
+            translation: position,
+            rotation: DQuat::from_rotation_arc(DVec3::NEG_Z, direction.normalize()),
+            ..Self::IDENTITY
+        }
+    }
+
+    /// This transform with an extra rotation of `angle` radians about world +Y
+    /// (counter-clockwise seen from above) before the translation.
+    pub fn rotated_y(self, angle: f64) -> Self {
+        Self {
+            rotation: (DQuat::from_rotation_y(angle) * self.rotation).normalize(),
+            ..self
+        }
+    }
+
+    /// This transform with its scale replaced.
+    pub fn with_scale(self, scale: DVec3) -> Self {
+        Self { scale, ..self }
+    }
+
+    /// The direction the node's local −Z points to in world space.
+    #[cfg(test)]
+    pub fn forward(&self) -> DVec3 {
+        self.rotation * DVec3::NEG_Z
+    }
+
+    /// Adds `translation`/`rotation`/`scale` to a node object, each only
+    /// when it differs from the glTF default.
+    fn write_to(&self, node: &mut Map<String, Value>) {
+        if self.translation != DVec3::ZERO {
+            node.insert("translation".into(), numbers(self.translation.to_array()));
+        }
+        if self.rotation != DQuat::IDENTITY {
+            node.insert("rotation".into(), numbers(self.rotation.to_array()));
+        }
+        if self.scale != DVec3::ONE {
+            node.insert("scale".into(), numbers(self.scale.to_array()));
+        }
+    }
+}
+
+/// A glTF metallic-roughness material with the values DESIGN.md maps to our BSDFs.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Material {
+    /// Name in the file.
+    pub name: String,
+    /// Linear RGB base colour (albedo of a Lambertian surface).
+    pub base_color: [f64; 3],
+    /// `metallicFactor` (written explicitly: the glTF default is 1).
+    pub metallic: f64,
+    /// `roughnessFactor` (written explicitly: the glTF default is 1).
+    pub roughness: f64,
+    /// Emitted radiance in W/sr/m², front face only; written as
+    /// emissiveFactor (max component 1) × KHR_materials_emissive_strength.
+    pub emission: [f64; 3],
+    /// glTF `doubleSided`.
+    pub double_sided: bool,
+}
+
+impl Material {
+    /// A Lambertian surface of albedo `albedo` (metallic 0, roughness 1).
+    pub fn lambertian(name: &str, albedo: [f64; 3]) -> Self {
+        Self {
+            name: name.into(),
+            base_color: albedo,
+            metallic: 0.0,
+            roughness: 1.0,
+            emission: [0.0; 3],
+            double_sided: true,
+        }
+    }
+
+    /// A black, one-sided Lambertian emitter of radiance `radiance` (W/sr/m²).
+    pub fn emitter(name: &str, radiance: [f64; 3]) -> Self {
+        Self {
+            emission: radiance,
+            double_sided: false,
+            ..Self::lambertian(name, [0.0; 3])
+        }
+    }
+
+    /// `(emissiveFactor, emissiveStrength)` with the factor's max component ≤ 1.
+    fn emissive_parts(&self) -> ([f64; 3], f64) {
+        let peak = self.emission.iter().copied().fold(0.0, f64::max);
+        if peak <= 1.0 {
+            (self.emission, 1.0)
+        } else {
+            (self.emission.map(|c| c / peak), peak)
+        }
+    }
+
+    fn to_json(&self) -> Value {
+        let [r, g, b] = self.base_color;
+        let mut m = Map::new();
+        m.insert("name".into(), json!(self.name));
+        m.insert("doubleSided".into(), json!(self.double_sided));
+        m.insert(
+            "pbrMetallicRoughness".into(),
+            json!({
+                "baseColorFactor": numbers([r, g, b, 1.0]),
+                "metallicFactor": num(self.metallic),
+                "roughnessFactor": num(self.roughness),
+            }),
+        );
+        let (factor, strength) = self.emissive_parts();
+        if factor != [0.0; 3] {
+            m.insert("emissiveFactor".into(), numbers(factor));
+        }
+        if strength != 1.0 {
+            m.insert(
+                "extensions".into(),
+                json!({ EMISSIVE_STRENGTH: { "emissiveStrength": num(strength) } }),
+            );
+        }
+        Value::Object(m)
+    }
+}
+
+const EMISSIVE_STRENGTH: &str = "KHR_materials_emissive_strength";
+const LIGHTS_PUNCTUAL: &str = "KHR_lights_punctual";
+
+/// A perspective camera (glTF `cameras[]`, type "perspective").
+#[derive(Clone, Debug, PartialEq)]
+pub struct Camera {
+    /// Name in the file.
+    pub name: String,
+    /// Vertical field of view, radians.
+    pub yfov: f64,
+    /// Width / height.
+    pub aspect_ratio: f64,
+    /// Near clip distance, metres.
+    pub znear: f64,
+    /// Far clip distance, metres.
+    pub zfar: f64,
+}
+
+impl Camera {
+    /// A perspective camera with `znear` 0.01 m and `zfar` 100 m.
+    pub fn perspective(name: &str, yfov: f64, aspect_ratio: f64) -> Self {
+        Self {
+            name: name.into(),
+            yfov,
+            aspect_ratio,
+            znear: 0.01,
+            zfar: 100.0,
+        }
+    }
+
+    fn to_json(&self) -> Value {
+        json!({
+            "name": self.name,
+            "type": "perspective",
+            "perspective": {
+                "yfov": num(self.yfov),
+                "aspectRatio": num(self.aspect_ratio),
+                "znear": num(self.znear),
+                "zfar": num(self.zfar),
+            },
+        })
+    }
+}
+
+/// The kind of a KHR_lights_punctual light.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum LightKind {
+    /// Omnidirectional point light; intensity in W/sr.
+    #[allow(dead_code, reason = "builder API for the scenes later issues add")]
+    Point,
+    /// Spot light; intensity in W/sr, cone half-angles in radians.
+    Spot {
+        /// Full intensity inside this half-angle.
+        inner_cone_angle: f64,
+        /// Zero intensity outside this half-angle.
+        outer_cone_angle: f64,
+    },
+    /// Directional light along local −Z; intensity = irradiance in W/m².
+    #[allow(dead_code, reason = "builder API for the scenes later issues add")]
+    Directional,
+}
+
+/// A KHR_lights_punctual light (it shines down its node's local −Z).
+#[derive(Clone, Debug, PartialEq)]
+pub struct Light {
+    /// Name in the file.
+    pub name: String,
+    /// Kind and cone.
+    pub kind: LightKind,
+    /// Linear RGB colour multiplying `intensity`.
+    pub color: [f64; 3],
+    /// W/sr (point, spot) or W/m² (directional).
+    pub intensity: f64,
+}
+
+impl Light {
+    /// A white spot light of `intensity` W/sr.
+    pub fn spot(name: &str, intensity: f64, inner_cone_angle: f64, outer_cone_angle: f64) -> Self {
+        assert!(0.0 <= inner_cone_angle && inner_cone_angle < outer_cone_angle);
+        assert!(outer_cone_angle <= std::f64::consts::FRAC_PI_2);
+        Self {
+            name: name.into(),
+            kind: LightKind::Spot {
+                inner_cone_angle,
+                outer_cone_angle,
+            },
+            color: [1.0; 3],
+            intensity,
+        }
+    }
+
+    fn to_json(&self) -> Value {
+        let mut m = Map::new();
+        m.insert("name".into(), json!(self.name));
+        m.insert("color".into(), numbers(self.color));
+        m.insert("intensity".into(), num(self.intensity));
+        let kind = match self.kind {
+            LightKind::Point => "point",
+            LightKind::Directional => "directional",
+            LightKind::Spot {
+                inner_cone_angle,
+                outer_cone_angle,
+            } => {
+                m.insert(
+                    "spot".into(),
+                    json!({
+                        "innerConeAngle": num(inner_cone_angle),
+                        "outerConeAngle": num(outer_cone_angle),
+                    }),
+                );
+                "spot"
+            }
+        };
+        m.insert("type".into(), json!(kind));
+        Value::Object(m)
+    }
+}
+
+/// Index of a material added to a [`GltfBuilder`].
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct MaterialId(usize);
+
+/// What a node carries.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+enum NodeContent {
+    Mesh(usize),
+    Camera(usize),
+    Light(usize),
+}
+
+#[derive(Clone, Debug)]
+struct Node {
+    name: String,
+    transform: Transform,
+    content: NodeContent,
+}
+
+#[derive(Clone, Debug)]
+struct Mesh {
+    name: String,
+    data: MeshData,
+    material: MaterialId,
+}
+
+/// Collects one glTF scene and serialises it (see the module doc).
+#[derive(Clone, Debug)]
+pub struct GltfBuilder {
+    name: String,
+    description: String,
+    materials: Vec<Material>,
+    meshes: Vec<Mesh>,
+    cameras: Vec<Camera>,
+    lights: Vec<Light>,
+    nodes: Vec<Node>,
+}
+
+/// What [`GltfBuilder::write`] wrote.
+#[derive(Clone, Debug)]
+pub struct Written {
+    /// The `.gltf` file.
+    pub gltf: PathBuf,
+    /// The `.bin` buffer beside it.
+    pub bin: PathBuf,
+}
+
+impl GltfBuilder {
+    /// An empty scene; `description` goes into the scene's `extras`.
+    pub fn new(name: &str, description: &str) -> Self {
+        Self {
+            name: name.into(),
+            description: description.into(),
+            materials: Vec::new(),
+            meshes: Vec::new(),
+            cameras: Vec::new(),
+            lights: Vec::new(),
+            nodes: Vec::new(),
+        }
+    }
+
+    /// The scene's name.
+    pub fn name(&self) -> &str {
+        &self.name
+    }
+
+    /// Adds a material for meshes to use.
+    pub fn add_material(&mut self, material: Material) -> MaterialId {
+        self.materials.push(material);
+        MaterialId(self.materials.len() - 1)
+    }
+
+    /// Adds a mesh of one material and a node named `name` placing it.
+    pub fn add_object(
+        &mut self,
+        name: &str,
+        data: MeshData,
+        material: MaterialId,
+        transform: Transform,
+    ) {
+        assert!(material.0 < self.materials.len());
+        assert_eq!(data.positions.len(), data.normals.len());
+        assert!(!data.indices.is_empty() && data.indices.len().is_multiple_of(3));
+        assert!(
+            data.indices
+                .iter()
+                .all(|&i| (i as usize) < data.positions.len())
+        );
+        self.meshes.push(Mesh {
+            name: name.into(),
+            data,
+            material,
+        });
+        self.push_node(name, transform, NodeContent::Mesh(self.meshes.len() - 1));
+    }
+
+    /// Adds a camera and its node. The first camera is the one renderers use.
+    pub fn add_camera(&mut self, camera: Camera, transform: Transform) {
+        let name = camera.name.clone();
+        self.cameras.push(camera);
+        self.push_node(
+            &name,
+            transform,
+            NodeContent::Camera(self.cameras.len() - 1),
+        );
+    }
+
+    /// Adds a punctual light and its node.
+    pub fn add_light(&mut self, light: Light, transform: Transform) {
+        let name = light.name.clone();
+        self.lights.push(light);
+        self.push_node(&name, transform, NodeContent::Light(self.lights.len() - 1));
+    }
+
+    fn push_node(&mut self, name: &str, transform: Transform, content: NodeContent) {
+        self.nodes.push(Node {
+            name: name.into(),
+            transform,
+            content,
+        });
+    }
+
+    /// Total number of triangles over all mesh nodes.
+    pub fn triangle_count(&self) -> usize {
+        self.meshes.iter().map(|m| m.data.triangle_count()).sum()
+    }
+
+    /// The meshes with their node transforms and materials (for tests).
+    #[cfg(test)]
+    pub fn objects(&self) -> impl Iterator<Item = (&str, &MeshData, &Material, &Transform)> {
+        self.nodes.iter().filter_map(|n| match n.content {
+            NodeContent::Mesh(i) => {
+                let mesh = &self.meshes[i];
+                Some((
+                    n.name.as_str(),
+                    &mesh.data,
+                    &self.materials[mesh.material.0],
+                    &n.transform,
+                ))
+            }
+            _ => None,
+        })
+    }
+
+    /// The lights with their node transforms (for tests).
+    #[cfg(test)]
+    pub fn lights(&self) -> impl Iterator<Item = (&Light, &Transform)> {
+        self.nodes.iter().filter_map(|n| match n.content {
+            NodeContent::Light(i) => Some((&self.lights[i], &n.transform)),
+            _ => None,
+        })
+    }
+
+    /// The cameras with their node transforms (for tests).
+    #[cfg(test)]
+    pub fn cameras(&self) -> impl Iterator<Item = (&Camera, &Transform)> {
+        self.nodes.iter().filter_map(|n| match n.content {
+            NodeContent::Camera(i) => Some((&self.cameras[i], &n.transform)),
+            _ => None,
+        })
+    }
+
+    /// The glTF JSON text (referring to its buffer as `bin_uri`) and the
+    /// buffer's bytes.
+    pub fn encode(&self, bin_uri: &str) -> (String, Vec<u8>) {
+        let mut bin = Vec::new();
+        let mut views = Vec::new();
+        let mut accessors = Vec::new();
+        // Appends `bytes` as a bufferView and returns its index.
+        let mut push_view = |bin: &mut Vec<u8>, bytes: Vec<u8>, target: u32| {
+            debug_assert!(bin.len().is_multiple_of(4), "views stay 4-byte aligned");
+            views.push(json!({
+                "buffer": 0,
+                "byteOffset": bin.len(),
+                "byteLength": bytes.len(),
+                "target": target,
+            }));
+            bin.extend_from_slice(&bytes);
+            views.len() - 1
+        };
+
+        let mut meshes = Vec::new();
+        for mesh in &self.meshes {
+            let d = &mesh.data;
+            let view = push_view(&mut bin, vec3_bytes(&d.positions), ARRAY_BUFFER);
+            let min = d.positions.iter().fold(Vec3::INFINITY, |a, p| a.min(*p));
+            let max = d
+                .positions
+                .iter()
+                .fold(Vec3::NEG_INFINITY, |a, p| a.max(*p));
+            accessors.push(json!({
+                "bufferView": view,
+                "componentType": FLOAT,
+                "count": d.positions.len(),
+                "type": "VEC3",
+                "min": numbers(min.to_array().map(f64::from)),
+                "max": numbers(max.to_array().map(f64::from)),
+            }));
+            let view = push_view(&mut bin, vec3_bytes(&d.normals), ARRAY_BUFFER);
+            accessors.push(json!({
+                "bufferView": view,
+                "componentType": FLOAT,
+                "count": d.normals.len(),
+                "type": "VEC3",
+            }));
+            let index_bytes = d.indices.iter().flat_map(|i| i.to_le_bytes()).collect();
+            let view = push_view(&mut bin, index_bytes, ELEMENT_ARRAY_BUFFER);
+            accessors.push(json!({
+                "bufferView": view,
+                "componentType": UNSIGNED_INT,
+                "count": d.indices.len(),
+                "type": "SCALAR",
+            }));
+            let first = accessors.len() - 3;
+            meshes.push(json!({
+                "name": mesh.name,
+                "primitives": [{
+                    "attributes": { "POSITION": first, "NORMAL": first + 1 },
+                    "indices": first + 2,
+                    "material": mesh.material.0,
+                    "mode": TRIANGLES,
+                }],
+            }));
+        }
+
+        let nodes: Vec<Value> = self
+            .nodes
+            .iter()
+            .map(|n| {
+                let mut m = Map::new();
+                m.insert("name".into(), json!(n.name));
+                n.transform.write_to(&mut m);
+                match n.content {
+                    NodeContent::Mesh(i) => {
+                        m.insert("mesh".into(), json!(i));
+                    }
+                    NodeContent::Camera(i) => {
+                        m.insert("camera".into(), json!(i));
+                    }
+                    NodeContent::Light(i) => {
+                        m.insert(
+                            "extensions".into(),
+                            json!({ LIGHTS_PUNCTUAL: { "light": i } }),
+                        );
+                    }
+                }
+                Value::Object(m)
+            })
+            .collect();
+
+        let mut root = Map::new();
+        root.insert(
+            "asset".into(),
+            json!({ "version": "2.0", "generator": "secondlight xtask (cargo xtask scenes)" }),
+        );
+        root.insert("scene".into(), json!(0));
+        root.insert(
+            "scenes".into(),
+            json!([{
+                "name": self.name,
+                "nodes": (0..nodes.len()).collect::<Vec<_>>(),
+                "extras": {
+                    "description": self.description,
+                    "triangle_count": self.triangle_count(),
+                },
+            }]),
+        );
+        root.insert("nodes".into(), Value::Array(nodes));
+        root.insert("meshes".into(), Value::Array(meshes));
+        root.insert(
+            "materials".into(),
+            self.materials.iter().map(Material::to_json).collect(),
+        );
+        if !self.cameras.is_empty() {
+            root.insert(
+                "cameras".into(),
+                self.cameras.iter().map(Camera::to_json).collect(),
+            );
+        }
+        root.insert("accessors".into(), Value::Array(accessors));
+        root.insert("bufferViews".into(), Value::Array(views));
+        root.insert(
+            "buffers".into(),
+            json!([{ "byteLength": bin.len(), "uri": bin_uri }]),
+        );
+
+        let mut extensions_used = Vec::new();
+        if !self.lights.is_empty() {
+            extensions_used.push(LIGHTS_PUNCTUAL);
+            root.insert(
+                "extensions".into(),
+                json!({ LIGHTS_PUNCTUAL: {
+                    "lights": self.lights.iter().map(Light::to_json).collect::<Vec<_>>(),
+                } }),
+            );
+        }
+        if self.materials.iter().any(|m| m.emissive_parts().1 != 1.0) {
+            extensions_used.push(EMISSIVE_STRENGTH);
+        }
+        if !extensions_used.is_empty() {
+            root.insert("extensionsUsed".into(), json!(extensions_used));
+        }
+
+        let mut text = serde_json::to_string_pretty(&Value::Object(root))
+            .expect("a JSON value always serialises");
+        text.push('\n');
+        (text, bin)
+    }
+
+    /// Writes `dir/NAME.gltf` and `dir/NAME.bin`, creating `dir` if needed.
+    pub fn write(&self, dir: &Path) -> io::Result<Written> {
+        fs::create_dir_all(dir)?;
+        let bin_name = format!("{}.bin", self.name);
+        let (text, bin) = self.encode(&bin_name);
+        let written = Written {
+            gltf: dir.join(format!("{}.gltf", self.name)),
+            bin: dir.join(bin_name),
+        };
+        fs::write(&written.gltf, text)?;
+        fs::write(&written.bin, bin)?;
+        Ok(written)
+    }
+}
+
+/// A JSON number, with −0 written as 0.
+fn num(x: f64) -> Value {
+    assert!(x.is_finite(), "non-finite number {x} in a glTF file");
+    json!(x + 0.0)
+}
+
+/// A JSON array of numbers.
+fn numbers<const N: usize>(xs: [f64; N]) -> Value {
+    Value::Array(xs.into_iter().map(num).collect())
+}
+
+/// Little-endian f32 triples.
+fn vec3_bytes(vs: &[Vec3]) -> Vec<u8> {
+    vs.iter()
+        .flat_map(|v| v.to_array())
+        .flat_map(f32::to_le_bytes)
+        .collect()
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::mesh::Facing;
+
+    fn sample() -> GltfBuilder {
+        let mut b = GltfBuilder::new("sample", "a test scene");
+        let white = b.add_material(Material::lambertian("white", [0.5; 3]));
+        let lamp = b.add_material(Material::emitter("lamp", [15.0, 7.5, 0.0]));
+        b.add_object(
+            "room",
+            MeshData::aabb(Vec3::ZERO, Vec3::ONE, Facing::Inward),
+            white,
+            Transform::IDENTITY,
+        );
+        b.add_object(
+            "panel",
+            MeshData::rect(Vec3::new(0.5, 0.99, 0.5), 0.1 * Vec3::X, 0.1 * Vec3::Z),
+            lamp,
+            Transform::IDENTITY,
+        );
+        b.add_light(
+            Light::spot("spot", 10.0, 0.2, 0.25),
+            Transform::aim(DVec3::splat(0.5), DVec3::Y),
+        );
+        b.add_camera(
+            Camera::perspective("camera", 1.0, 1.0),
+            Transform::look_at(DVec3::splat(0.5), DVec3::ZERO, DVec3::Y),
+        );
+        b
+    }
+
+    #[test]
+    fn encoding_is_deterministic() {
+        assert_eq!(sample().encode("x.bin"), sample().encode("x.bin"));
+    }
+
+    #[test]
+    fn emission_splits_into_unit_factor_and_strength() {
+        let (text, bin) = sample().encode("x.bin");
+        let v: Value = serde_json::from_str(&text).unwrap();
+        let lamp = &v["materials"][1];
+        assert_eq!(lamp["emissiveFactor"], json!([1.0, 0.5, 0.0]));
+        assert_eq!(
+            lamp["extensions"][EMISSIVE_STRENGTH]["emissiveStrength"],
+            json!(15.0)
+        );
+        assert!(v["materials"][0].get("emissiveFactor").is_none());
+        assert_eq!(
+            v["extensionsUsed"],
+            json!([LIGHTS_PUNCTUAL, EMISSIVE_STRENGTH])
+        );
+        assert_eq!(v["buffers"][0]["byteLength"], json!(bin.len()));
+        // 6 + 1 faces × (4 positions + 4 normals) × 12 bytes + 6 indices × 4 bytes.
+        assert_eq!(bin.len(), 7 * (2 * 4 * 12 + 6 * 4));
+    }
+
+    #[test]
+    fn aim_and_look_at_point_local_minus_z() {
+        let up = Transform::aim(DVec3::ZERO, DVec3::Y);
+        assert!(up.forward().abs_diff_eq(DVec3::Y, 1e-12));
+        let eye = DVec3::new(1.0, 2.0, 3.0);
+        let cam = Transform::look_at(eye, DVec3::new(-1.0, 1.0, 0.0), DVec3::Y);
+        let want = (DVec3::new(-1.0, 1.0, 0.0) - eye).normalize();
+        assert!(cam.forward().abs_diff_eq(want, 1e-12));
+        let cam_up = cam.rotation * DVec3::Y;
+        assert!(cam_up.y > 0.0 && cam_up.dot(want).abs() < 1e-12);
+        let level = Transform::look_at(DVec3::ZERO, DVec3::NEG_Z, DVec3::Y);
+        assert!(level.rotation.abs_diff_eq(DQuat::IDENTITY, 1e-15));
+    }
+}

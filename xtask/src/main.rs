@@ -1,0 +1,124 @@
+//! `cargo xtask`: the project's automation beyond `cargo build/test`.
+//!
+//! `main` only parses the command line and dispatches to a subcommand:
+//! - `scenes [NAME...] [--out DIR]`: (re)write the generated glTF scenes
+//!   (`scenes/NAME.gltf` + `.bin`, see `scenes.rs`) reproducibly; all of
+//!   them unless some are named.
+//!
+//! Later issues add `regress`, `bench` and `reference`.
+
+mod gltf_writer;
+mod mesh;
+mod scenes;
+
+use std::path::{Path, PathBuf};
+use std::process::ExitCode;
+
+const USAGE: &str = "\
+usage: cargo xtask <command> [options]
+
+commands:
+  scenes [NAME...] [--out DIR]
+                       write the generated glTF scenes (all, or those named)
+                       into DIR (default: <workspace>/scenes)
+  help                 print this message
+";
+
+fn main() -> ExitCode {
+    let args: Vec<String> = std::env::args().skip(1).collect();
+    let (command, rest) = match args.split_first() {
+        Some((command, rest)) => (command.as_str(), rest),
+        None => return usage_error("no command given"),
+    };
+    let result = match command {
+        "scenes" => cmd_scenes(rest),
+        "help" | "--help" | "-h" => {
+            print!("{USAGE}");
+            Ok(())
+        }
+        other => return usage_error(&format!("unknown command `{other}`")),
+    };
+    match result {
+        Ok(()) => ExitCode::SUCCESS,
+        Err(CliError::Usage(message)) => usage_error(&message),
+        Err(CliError::Failed(message)) => {
+            eprintln!("xtask: error: {message}");
+            ExitCode::FAILURE
+        }
+    }
+}
+
+/// Why a subcommand failed.
+enum CliError {
+    /// Bad command line: print the usage and exit with status 2.
+    Usage(String),
+    /// The command ran and failed: exit with status 1.
+    Failed(String),
+}
+
+fn usage_error(message: &str) -> ExitCode {
+    eprintln!("xtask: {message}\n\n{USAGE}");
+    ExitCode::from(2)
+}
+
+/// The workspace root (the parent of this crate's directory).
+fn workspace_root() -> PathBuf {
+    Path::new(env!("CARGO_MANIFEST_DIR"))
+        .parent()
+        .expect("xtask lives inside the workspace")
+        .to_path_buf()
+}
+
+/// `scenes [NAME...] [--out DIR]`: writes the named scenes of
+/// [`scenes::ALL`], or all of them.
+fn cmd_scenes(args: &[String]) -> Result<(), CliError> {
+    let mut out = workspace_root().join("scenes");
+    let mut selected = Vec::new();
+    let mut args = args.iter();
+    while let Some(arg) = args.next() {
+        match arg.as_str() {
+            "--out" => {
+                let dir = args
+                    .next()
+                    .ok_or_else(|| CliError::Usage("--out needs a directory".into()))?;
+                out = PathBuf::from(dir);
+            }
+            flag if flag.starts_with('-') => {
+                return Err(CliError::Usage(format!("scenes: unknown option `{flag}`")));
+            }
+            name => match scenes::ALL.iter().find(|s| s.name == name) {
+                Some(spec) => selected.push(spec),
+                None => {
+                    let known: Vec<_> = scenes::ALL.iter().map(|s| s.name).collect();
+                    return Err(CliError::Usage(format!(
+                        "scenes: unknown scene `{name}` (known: {})",
+                        known.join(", ")
+                    )));
+                }
+            },
+        }
+    }
+    if selected.is_empty() {
+        selected.extend(scenes::ALL);
+    }
+    for spec in selected {
+        let scene = (spec.build)();
+        let written = scene.write(&out).map_err(|e| {
+            CliError::Failed(format!(
+                "writing {} into {}: {e}",
+                scene.name(),
+                out.display()
+            ))
+        })?;
+        println!(
+            "wrote {} (+ {}): {} triangles",
+            written.gltf.display(),
+            written
+                .bin
+                .file_name()
+                .map_or_else(String::new, |n| n.to_string_lossy().into_owned()),
+            scene.triangle_count()
+        );
+    }
+    Ok(())
+}
