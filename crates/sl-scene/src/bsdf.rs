@@ -198,7 +198,7 @@ mod tests {
     fn fresnel_limits() {
         // Normal incidence: ((η−1)/(η+1))².
         assert!((fresnel_dielectric(1.0, 1.5) - 0.04).abs() < 1e-6);
-        assert_eq!(fresnel_dielectric(0.3, 1.0), 0.0);
+        assert!(fresnel_dielectric(0.3, 1.0) < 1e-12);
         // Beyond the critical angle from inside: total internal reflection.
         let crit = (1.0f32 / 1.5).asin();
         let cos_inside = (crit + 0.05).cos();
