@@ -3,7 +3,53 @@
 //! Every warp states its pdf; the tests check each by a χ² test.
 
 use glam::{Vec2, Vec3};
+use rand_pcg::Pcg32;
+use rand_pcg::rand_core::Rng;
 use std::f32::consts::{FRAC_1_PI, FRAC_PI_2, FRAC_PI_4, PI};
+
+/// A random stream keyed by `(seed, purpose, index)`: the same key gives
+/// the same numbers whatever thread draws them, which is what makes renders
+/// bit-identical at any thread count. `purpose` separates uses (camera
+/// samples, photons, …) so their streams never overlap.
+#[derive(Clone, Debug)]
+pub struct RandomStream(Pcg32);
+
+/// SplitMix64 finaliser: a bijective 64-bit mix.
+#[inline]
+fn splitmix64(mut z: u64) -> u64 {
+    z = z.wrapping_add(0x9E37_79B9_7F4A_7C15);
+    z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
+    z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
+    z ^ (z >> 31)
+}
+
+impl RandomStream {
+    /// The stream for one `(seed, purpose, index)`.
+    #[inline]
+    pub fn keyed(seed: u64, purpose: u64, index: u64) -> Self {
+        let state = splitmix64(splitmix64(splitmix64(seed) ^ purpose) ^ index);
+        Self(Pcg32::new(state, splitmix64(purpose ^ 0x5EC0_DA11)))
+    }
+
+    /// A uniform float in [0, 1) with 24 random bits (never 1.0).
+    #[inline]
+    pub fn uniform(&mut self) -> f32 {
+        (self.0.next_u32() >> 8) as f32 * (1.0 / (1u32 << 24) as f32)
+    }
+
+    /// Two uniform floats in [0, 1).
+    #[inline]
+    pub fn uniform2(&mut self) -> Vec2 {
+        let x = self.uniform();
+        Vec2::new(x, self.uniform())
+    }
+
+    /// A uniform integer in `0..n` (n > 0), by Lemire's multiply-shift.
+    #[inline]
+    pub fn below(&mut self, n: u32) -> u32 {
+        ((self.0.next_u32() as u64 * n as u64) >> 32) as u32
+    }
+}
 
 /// Uniform barycentrics on a triangle (pbrt-v4 `SampleUniformTriangle`,
 /// Heitz 2019: area-preserving, no square root).
@@ -135,8 +181,6 @@ impl Distribution1d {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use rand_pcg::Pcg32;
-    use rand_pcg::rand_core::Rng;
 
     fn u2(rng: &mut Pcg32) -> Vec2 {
         let f = |r: &mut Pcg32| (r.next_u32() >> 8) as f32 * (1.0 / (1u32 << 24) as f32);
@@ -244,6 +288,21 @@ mod tests {
             })
             .collect();
         assert!(chi2_passes(&obs, &exp));
+    }
+
+    #[test]
+    fn keyed_streams_are_reproducible_and_distinct() {
+        let a: Vec<f32> = (0..4).map({ let mut r = RandomStream::keyed(1, 2, 3); move |_| r.uniform() }).collect();
+        let b: Vec<f32> = (0..4).map({ let mut r = RandomStream::keyed(1, 2, 3); move |_| r.uniform() }).collect();
+        let c: Vec<f32> = (0..4).map({ let mut r = RandomStream::keyed(1, 2, 4); move |_| r.uniform() }).collect();
+        let d: Vec<f32> = (0..4).map({ let mut r = RandomStream::keyed(1, 3, 3); move |_| r.uniform() }).collect();
+        assert_eq!(a, b);
+        assert_ne!(a, c);
+        assert_ne!(a, d);
+        let mut r = RandomStream::keyed(0, 0, 0);
+        let mean: f64 = (0..100_000).map(|_| r.uniform() as f64).sum::<f64>() / 1e5;
+        assert!((mean - 0.5).abs() < 0.005);
+        assert!((0..1000).all(|_| r.below(7) < 7));
     }
 
     #[test]

@@ -1,0 +1,40 @@
+//! sl-gather: pass-2 integrators — what radiance arrives along a camera ray.
+//!
+//! Today it holds the reference [`PathTracer`]: unbiased, with next-event
+//! estimation, multiple importance sampling (power heuristic) between light
+//! and BSDF sampling for emissive triangles and the environment, delta
+//! lights, specular chains, and Russian roulette. It is the ground truth
+//! the photon-mapping integrators are measured against. It knows nothing of
+//! images, tiles, files or configs (that is sl-render).
+//!
+//! ```
+//! use glam::{Vec2, Vec3};
+//! use sl_geometry::{TriangleMesh, sampling::RandomStream};
+//! use sl_gather::{PathTracer, RayCounts};
+//! use sl_scene::{Light, Material, SceneBuilder};
+//!
+//! // A large floor, albedo 0.5, under a 10 W/sr point light 1 m up.
+//! let s = 100.0;
+//! let mesh = TriangleMesh::from_triangles(
+//!     vec![Vec3::new(-s, 0.0, -s), Vec3::new(s, 0.0, -s), Vec3::new(s, 0.0, s), Vec3::new(-s, 0.0, s)],
+//!     vec![[0, 2, 1], [0, 3, 2]],
+//!     vec![0, 0],
+//! );
+//! let scene = SceneBuilder {
+//!     mesh,
+//!     materials: vec![Material::lambertian("floor", Vec3::splat(0.5))],
+//!     lights: vec![Light::Point { position: Vec3::Y, intensity: Vec3::splat(10.0) }],
+//!     ..Default::default()
+//! }
+//! .build(1.0);
+//! let pt = PathTracer { max_depth: 5 };
+//! let ray = sl_geometry::Ray::new(Vec3::new(0.0, 0.5, 0.0), -Vec3::Y);
+//! let mut counts = RayCounts::default();
+//! let l = pt.li(&scene, &ray, &mut RandomStream::keyed(1, 0, 0), &mut counts);
+//! // Directly below the light: ρ/π · I · cosθ / d² = 0.5/π · 10.
+//! assert!((l.x - 0.5 / std::f32::consts::PI * 10.0).abs() < 1e-4);
+//! ```
+
+mod path;
+
+pub use path::{PathTracer, RayCounts, power_heuristic, trace_shadow};

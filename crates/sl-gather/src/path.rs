@@ -1,0 +1,197 @@
+//! The reference path tracer (pbrt-v4 `PathIntegrator`).
+
+use glam::Vec3;
+use sl_geometry::sampling::RandomStream;
+use sl_geometry::{Ray, SHADOW_EPSILON, SurfaceInteraction, spawn_ray, spawn_ray_to, spawn_ray_to_point};
+use sl_scene::{Light, LightSample, Scene, ShadowTarget, TransportMode};
+
+/// Rays traced, by kind; summed over pixels in a fixed order so reports
+/// are deterministic.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub struct RayCounts {
+    /// Primary rays from the camera.
+    pub camera: u64,
+    /// Continuation rays after a bounce.
+    pub bounce: u64,
+    /// Shadow rays of next-event estimation.
+    pub shadow: u64,
+}
+
+impl RayCounts {
+    /// Adds another set of counts.
+    pub fn add(&mut self, o: &RayCounts) {
+        self.camera += o.camera;
+        self.bounce += o.bounce;
+        self.shadow += o.shadow;
+    }
+
+    /// All rays.
+    pub fn total(&self) -> u64 {
+        self.camera + self.bounce + self.shadow
+    }
+}
+
+/// Veach's power heuristic (β = 2) for two strategies of one sample each.
+#[inline]
+pub fn power_heuristic(pdf_a: f32, pdf_b: f32) -> f32 {
+    let (a, b) = (pdf_a * pdf_a, pdf_b * pdf_b);
+    if a == 0.0 {
+        0.0
+    } else if a.is_infinite() {
+        1.0
+    } else {
+        a / (a + b)
+    }
+}
+
+/// True when nothing blocks the light sample seen from `from`.
+#[inline]
+pub fn trace_shadow(scene: &Scene, from: &SurfaceInteraction, ls: &LightSample, counts: &mut RayCounts) -> bool {
+    counts.shadow += 1;
+    let sp = from.surface_point();
+    match ls.target {
+        ShadowTarget::Point(p) => !scene.bvh.occluded(&spawn_ray_to_point(&sp, p), 1.0 - SHADOW_EPSILON),
+        ShadowTarget::Surface(t) => !scene.bvh.occluded(&spawn_ray_to(&sp, &t), 1.0 - SHADOW_EPSILON),
+        ShadowTarget::Infinite => !scene.bvh.occluded(&spawn_ray(&sp, ls.wi), f32::INFINITY),
+    }
+}
+
+/// Unbiased path tracing with next-event estimation and MIS.
+#[derive(Clone, Copy, Debug)]
+pub struct PathTracer {
+    /// Maximum number of bounces: 0 sees emitters only, 1 adds direct light.
+    pub max_depth: u32,
+}
+
+/// Bounces before Russian roulette may end a path.
+const RR_MIN_DEPTH: u32 = 3;
+
+impl PathTracer {
+    /// Radiance arriving at the ray's origin along `ray` (direction unit length).
+    pub fn li(&self, scene: &Scene, ray: &Ray, rng: &mut RandomStream, counts: &mut RayCounts) -> Vec3 {
+        counts.camera += 1;
+        let mut radiance = Vec3::ZERO;
+        let mut beta = Vec3::ONE;
+        let mut ray = *ray;
+        let mut depth = 0u32;
+        // Whether the last bounce was specular (or there was none): emission
+        // found by the BSDF ray then counts fully, not MIS-weighted.
+        let mut specular_bounce = true;
+        let mut prev_p = ray.origin;
+        let mut prev_pdf = 0.0f32;
+        // Product of η² over refractions, undone for Russian roulette (pbrt).
+        let mut eta_scale = 1.0f32;
+        loop {
+            let Some(hit) = scene.bvh.intersect(&ray, f32::INFINITY) else {
+                if let Some(env) = scene.environment_light() {
+                    let le = scene.environment();
+                    if specular_bounce {
+                        radiance += beta * le;
+                    } else {
+                        let pdf_light = scene.light_sampler.pmf(env) * scene.lights[env].pdf_li(prev_p, prev_p, ray.dir);
+                        radiance += beta * le * power_heuristic(prev_pdf, pdf_light);
+                    }
+                }
+                break;
+            };
+            let wo = -ray.dir;
+            let le = scene.emitted(&hit, wo);
+            if le != Vec3::ZERO {
+                if specular_bounce {
+                    radiance += beta * le;
+                } else {
+                    let li = scene.triangle_light[hit.triangle as usize];
+                    let pdf_light = if li == u32::MAX {
+                        0.0
+                    } else {
+                        scene.light_sampler.pmf(li as usize) * scene.lights[li as usize].pdf_li(prev_p, hit.p, ray.dir)
+                    };
+                    radiance += beta * le * power_heuristic(prev_pdf, pdf_light);
+                }
+            }
+            if depth == self.max_depth {
+                break;
+            }
+            let bsdf = scene.bsdf(&hit);
+            let (n, ng) = (hit.n_shading, hit.n_geom);
+
+            if !bsdf.is_specular() {
+                radiance += beta * self.sample_direct(scene, &hit, wo, &bsdf, rng, counts);
+            }
+
+            let Some(bs) = bsdf.sample(wo, n, ng, rng.uniform2(), rng.uniform(), TransportMode::Radiance) else {
+                break;
+            };
+            beta *= bs.weight;
+            if bs.specular && bs.wi.dot(ng) * wo.dot(ng) < 0.0 {
+                // Refraction: track η² (the weight holds 1/η²).
+                eta_scale /= bs.weight.x.max(1e-12);
+            }
+            specular_bounce = bs.specular;
+            prev_pdf = bs.pdf;
+            prev_p = hit.p;
+            ray = spawn_ray(&hit.surface_point(), bs.wi);
+            counts.bounce += 1;
+            depth += 1;
+
+            let rr_beta = (beta * eta_scale).max_element();
+            if rr_beta <= 0.0 {
+                break;
+            }
+            if depth >= RR_MIN_DEPTH && rr_beta < 1.0 {
+                let q = (1.0 - rr_beta).max(0.0);
+                if rng.uniform() < q {
+                    break;
+                }
+                beta /= 1.0 - q;
+            }
+        }
+        radiance
+    }
+
+    /// One light sample with MIS against BSDF sampling (delta lights: no MIS).
+    fn sample_direct(
+        &self,
+        scene: &Scene,
+        hit: &SurfaceInteraction,
+        wo: Vec3,
+        bsdf: &sl_scene::Bsdf,
+        rng: &mut RandomStream,
+        counts: &mut RayCounts,
+    ) -> Vec3 {
+        let ul = rng.uniform();
+        let u = rng.uniform2();
+        let Some((li, pmf)) = scene.light_sampler.sample(ul) else {
+            return Vec3::ZERO;
+        };
+        let light: &Light = &scene.lights[li];
+        let Some(ls) = light.sample_li(hit.p, u) else {
+            return Vec3::ZERO;
+        };
+        let (n, ng) = (hit.n_shading, hit.n_geom);
+        let f = bsdf.eval(wo, ls.wi, n, ng) * ls.wi.dot(n).abs();
+        if f == Vec3::ZERO || ls.li == Vec3::ZERO || !trace_shadow(scene, hit, &ls, counts) {
+            return Vec3::ZERO;
+        }
+        if ls.is_delta {
+            f * ls.li / pmf
+        } else {
+            let pdf_light = pmf * ls.pdf;
+            let pdf_bsdf = bsdf.pdf(wo, ls.wi, n, ng);
+            f * ls.li * (power_heuristic(pdf_light, pdf_bsdf) / pdf_light)
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn power_heuristic_limits() {
+        assert_eq!(power_heuristic(0.0, 1.0), 0.0);
+        assert_eq!(power_heuristic(f32::INFINITY, 1.0), 1.0);
+        assert!((power_heuristic(1.0, 1.0) - 0.5).abs() < 1e-7);
+        assert!((power_heuristic(2.0, 1.0) + power_heuristic(1.0, 2.0) - 1.0).abs() < 1e-6);
+    }
+}

@@ -1,0 +1,419 @@
+//! The TOML render config (DESIGN.md "Contract of the binary"): parsing
+//! with unknown keys rejected by name and line, `--set key=value`
+//! overrides, validation of values, and paths resolved against the config
+//! file's directory.
+
+use serde::Deserialize;
+use std::path::{Path, PathBuf};
+
+/// Which pass-2 integrator renders the image.
+#[derive(Clone, Copy, Debug, Deserialize, PartialEq, Eq, serde::Serialize)]
+#[serde(rename_all = "lowercase")]
+pub enum Method {
+    /// Photon mapping (traditional or split); see issue #3.
+    Photon,
+    /// The unbiased reference path tracer.
+    Path,
+}
+
+/// A whole render config. Every section is optional except `scene`.
+#[derive(Clone, Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Config {
+    /// The glTF scene (.gltf or .glb), relative to the config file.
+    pub scene: PathBuf,
+    /// Seed of every random stream.
+    #[serde(default = "default_seed")]
+    pub seed: u64,
+    /// Worker threads; 0 = all cores.
+    #[serde(default)]
+    pub threads: usize,
+    /// Image size and samples.
+    #[serde(default)]
+    pub image: ImageConfig,
+    /// Output files.
+    #[serde(default)]
+    pub output: OutputConfig,
+    /// Integrator choice.
+    #[serde(default)]
+    pub integrator: IntegratorConfig,
+    /// Photon counts (photon method).
+    #[serde(default)]
+    pub photons: PhotonsConfig,
+    /// The low/high split (photon method).
+    #[serde(default)]
+    pub split: SplitConfig,
+    /// Final gathering (photon method).
+    #[serde(default)]
+    pub gather: GatherConfig,
+    /// A reference image for error metrics.
+    #[serde(default)]
+    pub reference: ReferenceConfig,
+    /// A constant environment around the scene.
+    #[serde(default)]
+    pub environment: Option<EnvironmentConfig>,
+}
+
+fn default_seed() -> u64 {
+    1
+}
+
+/// `[image]`
+#[derive(Clone, Debug, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct ImageConfig {
+    /// Width in pixels.
+    pub width: u32,
+    /// Height in pixels.
+    pub height: u32,
+    /// Camera rays per pixel.
+    pub spp: u32,
+}
+
+impl Default for ImageConfig {
+    fn default() -> Self {
+        Self {
+            width: 320,
+            height: 240,
+            spp: 4,
+        }
+    }
+}
+
+/// `[output]`
+#[derive(Clone, Debug, Default, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct OutputConfig {
+    /// Linear float32 RGB EXR.
+    pub exr: Option<PathBuf>,
+    /// Tone-mapped sRGB preview.
+    pub png: Option<PathBuf>,
+    /// JSON report.
+    pub report: Option<PathBuf>,
+    /// Exposure of the PNG preview in stops (the EXR is never scaled).
+    pub exposure: f32,
+}
+
+/// `[integrator]`
+#[derive(Clone, Debug, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct IntegratorConfig {
+    /// `"path"` or `"photon"`.
+    pub method: Method,
+    /// Maximum bounces.
+    pub max_depth: u32,
+}
+
+impl Default for IntegratorConfig {
+    fn default() -> Self {
+        Self {
+            method: Method::Path,
+            max_depth: 16,
+        }
+    }
+}
+
+/// `[photons]`
+#[derive(Clone, Debug, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct PhotonsConfig {
+    /// Photons emitted for the global map.
+    pub global: u64,
+    /// Photons emitted for the caustic map.
+    pub caustic: u64,
+    /// Photons per density estimate.
+    pub k: u32,
+}
+
+impl Default for PhotonsConfig {
+    fn default() -> Self {
+        Self {
+            global: 500_000,
+            caustic: 200_000,
+            k: 50,
+        }
+    }
+}
+
+/// `voxel_size = "auto"` or an edge length in metres.
+#[derive(Clone, Debug, Deserialize, PartialEq)]
+#[serde(untagged)]
+pub enum VoxelSize {
+    /// An edge length in metres.
+    Metres(f64),
+    /// `"auto"`.
+    Named(String),
+}
+
+/// `[split]`
+#[derive(Clone, Debug, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct SplitConfig {
+    /// Split the global map into low and high energy.
+    pub enabled: bool,
+    /// Fraction of photons that estimate `Eavg`.
+    pub pilot_fraction: f64,
+    /// `Emax = emax_factor · Eavg`.
+    pub emax_factor: f64,
+    /// An explicit `Emax` in W/m².
+    pub emax: Option<f64>,
+    /// Voxel edge.
+    pub voxel_size: VoxelSize,
+}
+
+impl Default for SplitConfig {
+    fn default() -> Self {
+        Self {
+            enabled: true,
+            pilot_fraction: 0.1,
+            emax_factor: 10.0,
+            emax: None,
+            voxel_size: VoxelSize::Named("auto".into()),
+        }
+    }
+}
+
+/// `[gather]`
+#[derive(Clone, Debug, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct GatherConfig {
+    /// `"final"` or `"cache"`.
+    pub mode: String,
+    /// Stratified gather rays.
+    pub stratified: u32,
+    /// Explicit rays towards high-energy voxels.
+    pub explicit: u32,
+}
+
+impl Default for GatherConfig {
+    fn default() -> Self {
+        Self {
+            mode: "final".into(),
+            stratified: 48,
+            explicit: 230,
+        }
+    }
+}
+
+/// `[reference]`
+#[derive(Clone, Debug, Default, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct ReferenceConfig {
+    /// Reference EXR of the same size.
+    pub exr: Option<PathBuf>,
+}
+
+/// `[environment]`
+#[derive(Clone, Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct EnvironmentConfig {
+    /// Constant radiance (W/sr/m²) arriving from everywhere.
+    pub radiance: [f32; 3],
+}
+
+/// A config with the file it came from.
+#[derive(Clone, Debug)]
+pub struct LoadedConfig {
+    /// The config file.
+    pub path: PathBuf,
+    /// Its values, paths resolved against the file's directory.
+    pub config: Config,
+}
+
+/// 1-based line and column of a byte offset.
+fn line_col(text: &str, offset: usize) -> (usize, usize) {
+    let before = &text[..offset.min(text.len())];
+    let line = before.matches('\n').count() + 1;
+    let col = before.rfind('\n').map_or(before.len(), |i| before.len() - i - 1) + 1;
+    (line, col)
+}
+
+fn describe_toml_error(file: &Path, text: &str, e: &toml::de::Error) -> String {
+    let msg = e.message().trim().replace('\n', " ");
+    match e.span() {
+        Some(span) => {
+            let (line, col) = line_col(text, span.start);
+            let key = text.get(span.clone()).unwrap_or("").trim();
+            let key = if key.is_empty() || key.len() > 60 { String::new() } else { format!(" at `{key}`") };
+            format!("{}:{line}:{col}: {msg}{key}. Fix this line of the config.", file.display())
+        }
+        None => format!("{}: {msg}. Fix the config.", file.display()),
+    }
+}
+
+/// Sets `key` (dotted path) in `table` to `value` (TOML syntax; a bare word
+/// is taken as a string).
+fn apply_override(table: &mut toml::Table, key: &str, value: &str) -> Result<(), String> {
+    let parsed: toml::Value = match toml::from_str::<toml::Table>(&format!("v = {value}")) {
+        Ok(mut t) => t.remove("v").unwrap_or(toml::Value::String(value.into())),
+        Err(_) => toml::Value::String(value.into()),
+    };
+    let parts: Vec<&str> = key.split('.').collect();
+    if parts.iter().any(|p| p.is_empty()) {
+        return Err(format!("--set {key}={value}: `{key}` is not a dotted key like image.width"));
+    }
+    let mut t = table;
+    for p in &parts[..parts.len() - 1] {
+        let entry = t.entry(p.to_string()).or_insert_with(|| toml::Value::Table(toml::Table::new()));
+        t = entry
+            .as_table_mut()
+            .ok_or_else(|| format!("--set {key}={value}: `{p}` is a value, not a section"))?;
+    }
+    t.insert(parts[parts.len() - 1].to_string(), parsed);
+    Ok(())
+}
+
+impl LoadedConfig {
+    /// Reads, overrides (`key=value` pairs), validates and resolves a config.
+    pub fn load(path: &Path, overrides: &[String]) -> Result<Self, String> {
+        let text = std::fs::read_to_string(path).map_err(|e| {
+            format!("{}: cannot read the config: {e}. Check the path.", path.display())
+        })?;
+        // First pass on the text itself, so errors carry line numbers.
+        let mut config: Config = toml::from_str(&text).map_err(|e| describe_toml_error(path, &text, &e))?;
+        if !overrides.is_empty() {
+            let mut table: toml::Table = toml::from_str(&text).map_err(|e| describe_toml_error(path, &text, &e))?;
+            for o in overrides {
+                let (k, v) = o
+                    .split_once('=')
+                    .ok_or_else(|| format!("--set {o}: expected key=value, e.g. --set image.width=64"))?;
+                apply_override(&mut table, k.trim(), v.trim())?;
+            }
+            config = Config::deserialize(table).map_err(|e| {
+                format!("{}: after --set {}: {}. Fix the override.", path.display(), overrides.join(" --set "), e.message().trim())
+            })?;
+        }
+        config.validate().map_err(|e| format!("{}: {e}", path.display()))?;
+        let dir = path.parent().unwrap_or(Path::new("."));
+        let resolve = |p: &mut PathBuf| {
+            if p.is_relative() {
+                *p = dir.join(&*p);
+            }
+        };
+        resolve(&mut config.scene);
+        for p in [&mut config.output.exr, &mut config.output.png, &mut config.output.report, &mut config.reference.exr]
+            .into_iter()
+            .flatten()
+        {
+            resolve(p);
+        }
+        Ok(Self {
+            path: path.to_path_buf(),
+            config,
+        })
+    }
+}
+
+impl Config {
+    /// Checks value ranges; the message names the key and the fix.
+    pub fn validate(&self) -> Result<(), String> {
+        let img = &self.image;
+        let bad = |key: &str, why: &str| Err(format!("`{key}` {why}"));
+        if img.width == 0 || img.width > 1 << 16 {
+            return bad("image.width", &format!("is {}: it must be between 1 and 65536 pixels", img.width));
+        }
+        if img.height == 0 || img.height > 1 << 16 {
+            return bad("image.height", &format!("is {}: it must be between 1 and 65536 pixels", img.height));
+        }
+        if img.spp == 0 {
+            return bad("image.spp", "is 0: it must be at least 1 sample per pixel");
+        }
+        if self.threads > 1024 {
+            return bad("threads", &format!("is {}: use 0 for all cores or a count up to 1024", self.threads));
+        }
+        if self.integrator.max_depth > 100_000 {
+            return bad("integrator.max_depth", "is above 100000 bounces: Russian roulette ends paths; use e.g. 16..1000");
+        }
+        if self.photons.k == 0 {
+            return bad("photons.k", "is 0: a density estimate needs at least 1 photon");
+        }
+        let pf = self.split.pilot_fraction;
+        if !(pf > 0.0 && pf <= 1.0) {
+            return bad("split.pilot_fraction", &format!("is {pf}: it must be in (0, 1]"));
+        }
+        if !(self.split.emax_factor.is_finite() && self.split.emax_factor >= 0.0) {
+            return bad("split.emax_factor", "must be a finite number ≥ 0");
+        }
+        if let Some(e) = self.split.emax
+            && !(e >= 0.0)
+        {
+            return bad("split.emax", &format!("is {e}: it must be ≥ 0 W/m² (inf allowed)"));
+        }
+        match &self.split.voxel_size {
+            VoxelSize::Metres(m) if !(m.is_finite() && *m > 0.0) => {
+                return bad("split.voxel_size", &format!("is {m}: give \"auto\" or an edge length > 0 in metres"));
+            }
+            VoxelSize::Named(n) if n != "auto" => {
+                return bad("split.voxel_size", &format!("is \"{n}\": give \"auto\" or an edge length in metres"));
+            }
+            _ => {}
+        }
+        if !matches!(self.gather.mode.as_str(), "final" | "cache") {
+            return bad("gather.mode", &format!("is \"{}\": use \"final\" or \"cache\"", self.gather.mode));
+        }
+        if !self.output.exposure.is_finite() {
+            return bad("output.exposure", "must be a finite number of stops");
+        }
+        if let Some(env) = &self.environment
+            && env.radiance.iter().any(|v| !(v.is_finite() && *v >= 0.0))
+        {
+            return bad("environment.radiance", "must be three finite numbers ≥ 0 (W/sr/m²)");
+        }
+        Ok(())
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn write(name: &str, text: &str) -> PathBuf {
+        let dir = std::env::temp_dir().join(format!("sl-config-test-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        let p = dir.join(name);
+        std::fs::write(&p, text).unwrap();
+        p
+    }
+
+    fn check_err(text: &str, overrides: &[&str], expect: &[&str]) {
+        let p = write(&format!("c{}.toml", text.len() + overrides.len()), text);
+        let o: Vec<String> = overrides.iter().map(|s| s.to_string()).collect();
+        let e = LoadedConfig::load(&p, &o).unwrap_err();
+        for x in expect {
+            assert!(e.contains(x), "error {e:?} lacks {x:?}");
+        }
+    }
+
+    #[test]
+    fn defaults_and_relative_paths() {
+        let p = write("ok.toml", "scene = \"s.gltf\"\n[output]\nexr = \"out/a.exr\"\n");
+        let c = LoadedConfig::load(&p, &[]).unwrap().config;
+        assert_eq!(c.image.width, 320);
+        assert_eq!(c.scene, p.parent().unwrap().join("s.gltf"));
+        assert_eq!(c.output.exr.unwrap(), p.parent().unwrap().join("out/a.exr"));
+        assert_eq!(c.integrator.method, Method::Path);
+    }
+
+    #[test]
+    fn overrides_apply_dotted_keys() {
+        let p = write("ov.toml", "scene = \"s.gltf\"\n[image]\nwidth = 10\n");
+        let o = vec!["image.width=64".to_string(), "integrator.method=path".into(), "seed=7".into()];
+        let c = LoadedConfig::load(&p, &o).unwrap().config;
+        assert_eq!(c.image.width, 64);
+        assert_eq!(c.seed, 7);
+    }
+
+    #[test]
+    fn errors_name_key_line_and_value() {
+        check_err("scene = \"s.gltf\"\n[image]\nwidht = 3\n", &[], &["3:1", "widht", "unknown field"]);
+        check_err("scene = \"s.gltf\"\n[image]\nwidth = 0\n", &[], &["image.width", "is 0"]);
+        check_err("scene = \"s.gltf\"\n[image]\nheight = -5\n", &[], &["3:"]);
+        check_err("scene = \"s.gltf\"\n[split]\npilot_fraction = 1.5\n", &[], &["split.pilot_fraction"]);
+        check_err("scene = \"s.gltf\"\n[photons]\nk = 0\n", &[], &["photons.k"]);
+        check_err("scene = \"s.gltf\"\n", &["image.spp=0"], &["image.spp"]);
+        check_err("scene = \"s.gltf\"\n", &["imagewidth"], &["key=value"]);
+        check_err("scene = \"s.gltf\"\n", &["image.bogus=1"], &["bogus"]);
+        check_err("[image]\nwidth = 3\n", &[], &["scene"]);
+        check_err("scene = \"s.gltf\"\n[integrator]\nmethod = \"pathh\"\n", &[], &["3:", "pathh"]);
+    }
+}

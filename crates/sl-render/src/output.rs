@@ -1,0 +1,131 @@
+//! Image and report files. Every file is written to a temporary beside it
+//! and renamed into place, so an existing output is never left half
+//! written (a failed or interrupted render keeps the old file).
+
+use crate::film::Film;
+use glam::Vec3;
+use sl_scene::linear_to_srgb;
+use std::path::{Path, PathBuf};
+
+fn temp_path(path: &Path) -> PathBuf {
+    let name = path.file_name().map(|n| n.to_string_lossy().into_owned()).unwrap_or_default();
+    path.with_file_name(format!(".{name}.{}.tmp", std::process::id()))
+}
+
+/// Writes a file by `write(temp)` then renames it over `path`.
+pub fn write_atomically(path: &Path, write: impl FnOnce(&Path) -> Result<(), String>) -> Result<(), String> {
+    if let Some(dir) = path.parent()
+        && !dir.as_os_str().is_empty()
+    {
+        std::fs::create_dir_all(dir)
+            .map_err(|e| format!("{}: cannot create the output directory: {e}", dir.display()))?;
+    }
+    let tmp = temp_path(path);
+    let result = write(&tmp).and_then(|()| {
+        std::fs::rename(&tmp, path).map_err(|e| format!("{}: cannot move the finished file into place: {e}", path.display()))
+    });
+    if result.is_err() {
+        let _ = std::fs::remove_file(&tmp);
+    }
+    result
+}
+
+/// Writes linear float32 RGB OpenEXR.
+pub fn write_exr(path: &Path, film: &Film) -> Result<(), String> {
+    write_atomically(path, |tmp| {
+        let w = film.width as usize;
+        exr::prelude::write_rgb_file(tmp, w, film.height as usize, |x, y| {
+            let p = film.pixels[y * w + x];
+            (p.x, p.y, p.z)
+        })
+        .map_err(|e| format!("{}: cannot write the EXR: {e}", path.display()))
+    })
+}
+
+/// Writes an 8-bit sRGB PNG preview: `value · 2^exposure`, clamped.
+pub fn write_png(path: &Path, film: &Film, exposure: f32) -> Result<(), String> {
+    let scale = 2f32.powf(exposure);
+    let mut img = image::RgbImage::new(film.width, film.height);
+    for (i, px) in img.pixels_mut().enumerate() {
+        let v = film.pixels[i] * scale;
+        let enc = |c: f32| {
+            let c = if c.is_finite() { c.clamp(0.0, 1.0) } else { 0.0 };
+            (linear_to_srgb(c) * 255.0 + 0.5) as u8
+        };
+        *px = image::Rgb([enc(v.x), enc(v.y), enc(v.z)]);
+    }
+    write_atomically(path, |tmp| {
+        img.save_with_format(tmp, image::ImageFormat::Png)
+            .map_err(|e| format!("{}: cannot write the PNG: {e}", path.display()))
+    })
+}
+
+/// Writes a JSON value, pretty-printed.
+pub fn write_json(path: &Path, value: &serde_json::Value) -> Result<(), String> {
+    let text = serde_json::to_string_pretty(value).map_err(|e| e.to_string())?;
+    write_atomically(path, |tmp| {
+        std::fs::write(tmp, text + "\n").map_err(|e| format!("{}: cannot write: {e}", path.display()))
+    })
+}
+
+/// Reads the RGB channels of the first layer of an EXR. Rejects files with
+/// non-finite pixels (a reference must be a finished image).
+pub fn read_exr(path: &Path) -> Result<Film, String> {
+    if !path.exists() {
+        return Err(format!("{}: the reference EXR does not exist. Check the path.", path.display()));
+    }
+    let image = exr::prelude::read_first_rgba_layer_from_file(
+        path,
+        |res, _| Film::new(res.width() as u32, res.height() as u32),
+        |film: &mut Film, pos, (r, g, b, _a): (f32, f32, f32, f32)| {
+            let i = pos.y() * film.width as usize + pos.x();
+            film.pixels[i] = Vec3::new(r, g, b);
+        },
+    )
+    .map_err(|e| format!("{}: cannot read the EXR: {e}. It must be an OpenEXR image with R, G, B channels.", path.display()))?;
+    let film = image.layer_data.channel_data.pixels;
+    if let Some(i) = film.pixels.iter().position(|p| !p.is_finite()) {
+        return Err(format!(
+            "{}: pixel ({}, {}) is not finite (NaN or Inf); a reference must be a finished, finite image",
+            path.display(),
+            i as u32 % film.width,
+            i as u32 / film.width
+        ));
+    }
+    Ok(film)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn exr_round_trips_bit_exactly() {
+        let dir = std::env::temp_dir().join(format!("sl-output-test-{}", std::process::id()));
+        let mut f = Film::new(5, 3);
+        for (i, p) in f.pixels.iter_mut().enumerate() {
+            *p = Vec3::new(i as f32 * 0.1, 1e-7, 3e4);
+        }
+        let p = dir.join("a.exr");
+        write_exr(&p, &f).unwrap();
+        assert_eq!(read_exr(&p).unwrap(), f);
+        write_png(&dir.join("a.png"), &f, 0.0).unwrap();
+        // No temporaries are left behind.
+        let left: Vec<_> = std::fs::read_dir(&dir).unwrap().filter_map(|e| e.ok()).filter(|e| e.file_name().to_string_lossy().ends_with(".tmp")).collect();
+        assert!(left.is_empty());
+    }
+
+    #[test]
+    fn a_failed_write_keeps_the_old_file() {
+        let dir = std::env::temp_dir().join(format!("sl-output-test2-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        let p = dir.join("keep.txt");
+        std::fs::write(&p, "old").unwrap();
+        let r = write_atomically(&p, |tmp| {
+            std::fs::write(tmp, "half").unwrap();
+            Err("interrupted".into())
+        });
+        assert!(r.is_err());
+        assert_eq!(std::fs::read_to_string(&p).unwrap(), "old");
+    }
+}
