@@ -1,0 +1,106 @@
+//! secondlight-tests: end-to-end checks of the whole renderer — scenes
+//! whose radiance is known analytically, the independent reference image,
+//! scale invariance and determinism. Helpers here build the test scenes;
+//! the tests are in the `#[cfg(test)]` modules.
+
+use glam::{Vec2, Vec3};
+use sl_gather::{PathTracer, RayCounts};
+use sl_geometry::TriangleMesh;
+use sl_render::Film;
+use sl_render::film::render_tiles;
+use sl_scene::{Camera, Light, Material, Scene, SceneBuilder};
+use std::path::PathBuf;
+
+#[cfg(test)]
+mod analytic;
+#[cfg(test)]
+mod determinism;
+#[cfg(test)]
+mod reference;
+#[cfg(test)]
+mod scale;
+
+/// The workspace root (for scenes/ and tests/references/).
+pub fn workspace_root() -> PathBuf {
+    PathBuf::from(env!("CARGO_MANIFEST_DIR")).parent().expect("tests/ sits in the workspace").to_path_buf()
+}
+
+/// The six faces of an axis-aligned box as 12 triangles, wound so their
+/// front faces point inwards.
+pub fn box_inward(min: Vec3, max: Vec3, material: u32) -> TriangleMesh {
+    let c = |i: u32| {
+        Vec3::new(
+            if i & 1 == 0 { min.x } else { max.x },
+            if i & 2 == 0 { min.y } else { max.y },
+            if i & 4 == 0 { min.z } else { max.z },
+        )
+    };
+    let positions: Vec<Vec3> = (0..8).map(c).collect();
+    // Quads listed counter-clockwise seen from inside.
+    let quads = [[0, 1, 3, 2], [4, 6, 7, 5], [0, 4, 5, 1], [2, 3, 7, 6], [0, 2, 6, 4], [1, 5, 7, 3]];
+    let mut indices = Vec::new();
+    for q in quads {
+        indices.push([q[0], q[1], q[2]]);
+        indices.push([q[0], q[2], q[3]]);
+    }
+    let n = indices.len();
+    TriangleMesh::from_triangles(positions, indices, vec![material; n])
+}
+
+/// Renders a scene with the path tracer.
+pub fn path_trace(scene: &Scene, width: u32, height: u32, spp: u32, seed: u64, max_depth: u32) -> Film {
+    let tracer = PathTracer { max_depth };
+    let (film, _, nonfinite) = render_tiles::<RayCounts, _>(
+        width,
+        height,
+        spp,
+        seed,
+        |p: Vec2, rng, counts| {
+            let ray = scene.camera.generate_ray(p, width, height);
+            tracer.li(scene, &ray, rng, counts)
+        },
+        &|| {},
+    );
+    assert_eq!(nonfinite, 0, "non-finite samples");
+    film
+}
+
+/// The furnace: a closed box whose walls all have albedo `rho` and emit
+/// `le`, seen from its centre. Radiance is `le / (1 − rho)` everywhere.
+pub fn furnace(rho: f32, le: f32) -> Scene {
+    let mesh = box_inward(Vec3::splat(-1.0), Vec3::splat(1.0), 0);
+    SceneBuilder {
+        mesh,
+        materials: vec![Material::lambertian("wall", Vec3::splat(rho)).with_emission(Vec3::splat(le))],
+        camera: Some(Camera::look_at(Vec3::new(0.1, 0.05, 0.2), Vec3::new(0.3, -0.2, -1.0), Vec3::Y, 1.5)),
+        ..Default::default()
+    }
+    .build(1.0)
+}
+
+/// A large Lambertian floor (y = 0, albedo `rho`) under a point light of
+/// intensity `intensity` at height `height`, with a camera looking down.
+pub fn point_over_plane(rho: f32, intensity: f32, height: f32, camera: Camera) -> Scene {
+    let s = 1000.0;
+    let mesh = TriangleMesh::from_triangles(
+        vec![Vec3::new(-s, 0.0, -s), Vec3::new(s, 0.0, -s), Vec3::new(s, 0.0, s), Vec3::new(-s, 0.0, s)],
+        vec![[0, 2, 1], [0, 3, 2]],
+        vec![0, 0],
+    );
+    SceneBuilder {
+        mesh,
+        materials: vec![Material::lambertian("floor", Vec3::splat(rho))],
+        lights: vec![Light::Point {
+            position: Vec3::new(0.0, height, 0.0),
+            intensity: Vec3::splat(intensity),
+        }],
+        camera: Some(camera),
+        ..Default::default()
+    }
+    .build(1.0)
+}
+
+/// Mean of all pixels and channels.
+pub fn mean(film: &Film) -> f64 {
+    film.pixels.iter().map(|p| (p.x + p.y + p.z) as f64).sum::<f64>() / (3 * film.pixels.len()) as f64
+}
