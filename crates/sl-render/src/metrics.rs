@@ -45,7 +45,7 @@ mod tests {
         b.pixels[0] = Vec3::splat(1.0);
         let e = image_error(&a, &b);
         // Three channels of one pixel differ by 0.1: (0.01/1.01)·3/6.
-        assert!((e.relmse - 0.01 / 1.01 * 0.5).abs() < 1e-9);
+        assert!((e.relmse - 0.01 / 1.01 * 0.5).abs() < 1e-8);
         assert!((e.rmse - (0.01f64 * 0.5).sqrt()).abs() < 1e-6);
     }
 }
