@@ -19,6 +19,8 @@ mod determinism;
 mod reference;
 #[cfg(test)]
 mod scale;
+#[cfg(test)]
+mod tidy;
 
 /// The workspace root (for scenes/ and tests/references/).
 pub fn workspace_root() -> PathBuf {
