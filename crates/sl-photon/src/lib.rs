@@ -1,8 +1,50 @@
-//! sl-photon: pass 1 of photon mapping — photons emitted from the lights,
-//! traced through the scene, stored at diffuse hits in the global and
-//! caustic photon maps; k-nearest-neighbour search, density estimation and
-//! precomputed irradiance (Christensen 1999).
+//! sl-photon: pass 1 of photon mapping — photons emitted from the lights in
+//! proportion to power (equal flux), traced through the scene with Russian
+//! roulette, stored at diffuse hits in the global and caustic photon maps;
+//! k-nearest-neighbour search in a balanced kd-tree, density estimation
+//! with a disc kernel and a normal test, and precomputed irradiance
+//! (Christensen 1999).
 //!
-//! Depends on sl-geometry and sl-scene only; it must not know about the
-//! split, gathering, images or configs. (Built in issue #3; this crate
-//! holds only its contract for now.)
+//! A photon map is plain data (positions, incident directions, RGB flux,
+//! normals, photon indices) that sl-split and sl-gather read. Depends on
+//! sl-geometry and sl-scene only; it knows nothing of the split, gathering,
+//! images or configs. Every photon's random stream is keyed by its index,
+//! and maps are ordered by photon index, so they do not depend on the
+//! thread count.
+//!
+//! ```
+//! use glam::Vec3;
+//! use sl_photon::{Estimate, MapKind, PhotonMap, TraceSettings, trace_photons};
+//! use sl_scene::{Light, Material, SceneBuilder};
+//! use sl_geometry::TriangleMesh;
+//!
+//! // A floor under a point light: the map's irradiance below the light is
+//! // I·cosθ/d² = 10 W/m² (direct photons), give or take estimation noise.
+//! let s = 4.0;
+//! let mesh = TriangleMesh::from_triangles(
+//!     vec![Vec3::new(-s, 0.0, -s), Vec3::new(s, 0.0, -s), Vec3::new(s, 0.0, s), Vec3::new(-s, 0.0, s)],
+//!     vec![[0, 2, 1], [0, 3, 2]],
+//!     vec![0, 0],
+//! );
+//! let scene = SceneBuilder {
+//!     mesh,
+//!     materials: vec![Material::lambertian("floor", Vec3::splat(0.5))],
+//!     lights: vec![Light::Point { position: Vec3::Y, intensity: Vec3::splat(10.0) }],
+//!     ..Default::default()
+//! }
+//! .build(1.0);
+//! let traced = trace_photons(&scene, &TraceSettings { emitted: 200_000, seed: 1, max_depth: 4, kind: MapKind::Global });
+//! let map = PhotonMap::new(traced.photons, traced.emitted);
+//! let e = map.irradiance(Vec3::ZERO, Vec3::Y, &Estimate { k: 500, max_radius: 0.3 }, &mut Vec::new());
+//! assert!((e.x - 10.0).abs() < 1.0, "{e}");
+//! ```
+
+mod irradiance;
+mod kdtree;
+mod photon;
+mod trace;
+
+pub use irradiance::{IrradianceRecord, PrecomputedIrradiance};
+pub use kdtree::{KdTree, Neighbour};
+pub use photon::{Estimate, Photon, PhotonMap};
+pub use trace::{MapKind, TraceResult, TraceSettings, has_specular_paths, radius_for_density, trace_photons};

@@ -48,7 +48,7 @@ pub use bsdf::{Bsdf, BsdfSample, TransportMode, fresnel_dielectric, reflect};
 pub use camera::Camera;
 #[cfg(feature = "gltf")]
 pub use gltf_import::{ImportOptions, load_gltf};
-pub use light::{Light, LightSample, LightSampler, ShadowTarget, spot_falloff};
+pub use light::{EmissionSample, Light, LightSample, LightSampler, ShadowTarget, spot_falloff};
 pub use material::{Material, MaterialKind};
 pub use scene::{Scene, SceneBuilder, SceneSummary};
 pub use spectrum::{linear_to_srgb, luminance, srgb_to_linear};

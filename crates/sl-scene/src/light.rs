@@ -7,8 +7,11 @@
 
 use crate::spectrum::luminance;
 use glam::{Vec2, Vec3};
-use sl_geometry::sampling::{Distribution1d, UNIFORM_SPHERE_PDF, sample_uniform_sphere, sample_uniform_triangle};
-use sl_geometry::{SurfacePoint, gamma};
+use sl_geometry::sampling::{
+    Distribution1d, UNIFORM_SPHERE_PDF, sample_cosine_hemisphere, sample_uniform_disk_concentric, sample_uniform_sphere,
+    sample_uniform_triangle,
+};
+use sl_geometry::{Bounds3, Frame, SurfacePoint, gamma};
 use std::f32::consts::PI;
 
 /// One light source.
@@ -87,6 +90,21 @@ pub struct LightSample {
     pub is_delta: bool,
     /// Where the shadow ray has to reach unoccluded.
     pub target: ShadowTarget,
+}
+
+/// A ray leaving a light (pbrt `SampleLe`), for photon emission. The
+/// direction is distributed exactly as the light's emitted power, so every
+/// photon of one light carries the same flux.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct EmissionSample {
+    /// Where the photon starts (with its error bound and, for surfaces, the
+    /// normal to offset along; zero error for points and far discs).
+    pub origin: SurfacePoint,
+    /// Unit direction of travel.
+    pub dir: Vec3,
+    /// True when `origin` lies on a scene surface (an emissive triangle) and
+    /// the first ray must be spawned off it.
+    pub on_surface: bool,
 }
 
 /// glTF KHR_lights_punctual spot attenuation: `saturate(cd·scale + offset)²`.
@@ -249,6 +267,72 @@ impl Light {
         }
     }
 
+    /// Samples a photon's origin and direction in proportion to emitted power
+    /// (`u1` position, `u2` direction). Directional and environment light
+    /// enters through a disc of the scene's bounding radius, placed outside
+    /// `bounds` and facing along the light.
+    pub fn sample_le(&self, u1: Vec2, u2: Vec2, bounds: &Bounds3) -> Option<EmissionSample> {
+        let at = |p: Vec3, dir: Vec3| EmissionSample {
+            origin: SurfacePoint::exact(p, dir),
+            dir,
+            on_surface: false,
+        };
+        match *self {
+            Light::Point { position, .. } => Some(at(position, sample_uniform_sphere(u2))),
+            Light::Spot {
+                position,
+                direction,
+                cos_outer,
+                falloff_scale,
+                ..
+            } => {
+                // Invert the CDF of the glTF falloff in cos θ: a full-intensity
+                // cap [cos_outer + w, 1] and a band [cos_outer, cos_outer + w]
+                // where intensity grows as t², t = (cos θ − cos_outer)/w.
+                let w = (1.0 / falloff_scale).min(1.0 - cos_outer);
+                let cap = 1.0 - cos_outer - w;
+                let band = w / 3.0;
+                let cos_theta = if u2.x * (cap + band) < cap {
+                    1.0 - u2.x * (cap + band)
+                } else {
+                    let v = ((u2.x * (cap + band) - cap) / band).clamp(0.0, 1.0);
+                    // pdf of t ∝ t² → t = v^(1/3), from the outer edge inwards.
+                    cos_outer + w * v.cbrt()
+                };
+                let cos_theta = cos_theta.clamp(-1.0, 1.0);
+                let sin_theta = (1.0 - cos_theta * cos_theta).max(0.0).sqrt();
+                let phi = 2.0 * PI * u2.y;
+                let local = Vec3::new(phi.cos() * sin_theta, phi.sin() * sin_theta, cos_theta);
+                Some(at(position, Frame::from_z(direction).to_world(local)))
+            }
+            Light::Directional { direction, .. } => Some(disc_origin(direction, u1, bounds)),
+            Light::Environment { .. } => {
+                // Incoming direction uniform on the sphere, through a disc.
+                let dir = -sample_uniform_sphere(u2);
+                Some(disc_origin(dir, u1, bounds))
+            }
+            Light::Area {
+                vertices, normal, area, ..
+            } => {
+                if area <= 0.0 {
+                    return None;
+                }
+                let b = sample_uniform_triangle(u1);
+                let (a, c, e) = (vertices[0] * b[0], vertices[1] * b[1], vertices[2] * b[2]);
+                let dir = Frame::from_z(normal).to_world(sample_cosine_hemisphere(u2));
+                Some(EmissionSample {
+                    origin: SurfacePoint {
+                        p: a + c + e,
+                        p_error: (a.abs() + c.abs() + e.abs()) * gamma(6),
+                        n: normal,
+                    },
+                    dir,
+                    on_surface: true,
+                })
+            }
+        }
+    }
+
     /// Solid-angle pdf with which [`Light::sample_li`] at `p` would give the
     /// point `y` on this light (area lights) or direction `wi` (environment).
     pub fn pdf_li(&self, p: Vec3, y: Vec3, wi: Vec3) -> f32 {
@@ -261,6 +345,21 @@ impl Light {
             Light::Environment { .. } => UNIFORM_SPHERE_PDF,
             _ => 0.0,
         }
+    }
+}
+
+/// A photon origin on the disc of the bounding sphere facing `dir`, one
+/// radius behind the centre, travelling along `dir`.
+fn disc_origin(dir: Vec3, u: Vec2, bounds: &Bounds3) -> EmissionSample {
+    let r = bounds.bounding_radius().max(1e-30);
+    let frame = Frame::from_z(dir);
+    let d = sample_uniform_disk_concentric(u) * r;
+    // Start a little beyond the sphere so no geometry lies behind the disc.
+    let p = bounds.center() - dir * (r * 1.01) + frame.x * d.x + frame.y * d.y;
+    EmissionSample {
+        origin: SurfacePoint::exact(p, dir),
+        dir,
+        on_surface: false,
     }
 }
 
@@ -311,6 +410,42 @@ mod tests {
         }
         let numeric = 2.0 * std::f64::consts::PI * acc;
         assert!((l.power(1.0).x as f64 - numeric).abs() < 1e-3 * numeric);
+    }
+
+    /// Spot photons follow the falloff: the histogram of cos θ matches the
+    /// normalised intensity profile (χ²-style bound on 20 bins).
+    #[test]
+    fn spot_emission_follows_the_falloff() {
+        let l = Light::spot(Vec3::ZERO, Vec3::Y, Vec3::ONE, 0.15, 0.4);
+        let Light::Spot { cos_outer, falloff_scale, .. } = l else { unreachable!() };
+        let b = Bounds3::from_points([Vec3::splat(-1.0), Vec3::ONE]);
+        let (bins, n) = (20usize, 200_000usize);
+        let mut hist = vec![0.0f64; bins];
+        let mut r = sl_geometry::sampling::RandomStream::keyed(1, 2, 3);
+        for _ in 0..n {
+            let e = l.sample_le(r.uniform2(), r.uniform2(), &b).unwrap();
+            let c = e.dir.dot(Vec3::Y);
+            assert!(c >= cos_outer - 1e-5);
+            let k = (((c - cos_outer) / (1.0 - cos_outer)) * bins as f32).clamp(0.0, bins as f32 - 1.0) as usize;
+            hist[k] += 1.0;
+        }
+        let mut expect = vec![0.0f64; bins];
+        let sub = 200;
+        for (k, e) in expect.iter_mut().enumerate() {
+            for j in 0..sub {
+                let c = cos_outer + (1.0 - cos_outer) * (k as f32 + (j as f32 + 0.5) / sub as f32) / bins as f32;
+                *e += spot_falloff(c, cos_outer, falloff_scale) as f64;
+            }
+        }
+        let total: f64 = expect.iter().sum();
+        let mut chi2 = 0.0;
+        for k in 0..bins {
+            let e = expect[k] / total * n as f64;
+            if e > 5.0 {
+                chi2 += (hist[k] - e).powi(2) / e;
+            }
+        }
+        assert!(chi2 < 50.0, "χ² = {chi2}");
     }
 
     #[test]

@@ -1,0 +1,122 @@
+//! Precomputed irradiance (Christensen 1999): irradiance estimated once at
+//! every Nth photon position, then looked up as the nearest record whose
+//! normal agrees — the cheap `E(y)` that final-gather rays read.
+
+use crate::kdtree::{KdTree, Neighbour};
+use crate::photon::{Estimate, PhotonMap};
+use glam::Vec3;
+use rayon::prelude::*;
+
+/// Irradiance at one photon position.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct IrradianceRecord {
+    /// Where (a stored photon's position).
+    pub position: Vec3,
+    /// The photon's surface normal (side it arrived from).
+    pub normal: Vec3,
+    /// Irradiance from the map's k nearest photons (W/m²).
+    pub irradiance: Vec3,
+}
+
+/// Records of precomputed irradiance with a kd-tree for lookups.
+#[derive(Clone, Debug, Default)]
+pub struct PrecomputedIrradiance {
+    /// The records, in photon-index order.
+    pub records: Vec<IrradianceRecord>,
+    tree: KdTree,
+    max_radius: f32,
+}
+
+/// Candidates examined per lookup for a record with an agreeing normal.
+const LOOKUP_CANDIDATES: usize = 8;
+/// A record serves a point when their normals are within ~37°.
+const LOOKUP_NORMAL_COS_MIN: f32 = 0.8;
+
+impl PrecomputedIrradiance {
+    /// Estimates irradiance at every `every`-th photon of `map` (in photon
+    /// order) with `est`. Parallel, and independent of the thread count.
+    pub fn build(map: &PhotonMap, every: usize, est: &Estimate) -> Self {
+        let every = every.max(1);
+        let sites: Vec<usize> = (0..map.len()).step_by(every).collect();
+        let records: Vec<IrradianceRecord> = sites
+            .par_chunks(1024)
+            .flat_map_iter(|chunk| {
+                let mut scratch = Vec::with_capacity(est.k);
+                chunk
+                    .iter()
+                    .map(|&i| {
+                        let p = &map.photons[i];
+                        IrradianceRecord {
+                            position: p.position,
+                            normal: p.normal,
+                            irradiance: map.irradiance(p.position, p.normal, est, &mut scratch),
+                        }
+                    })
+                    .collect::<Vec<_>>()
+            })
+            .collect();
+        let positions: Vec<Vec3> = records.iter().map(|r| r.position).collect();
+        Self {
+            tree: KdTree::build(&positions),
+            records,
+            max_radius: est.max_radius,
+        }
+    }
+
+    /// Number of records.
+    pub fn len(&self) -> usize {
+        self.records.len()
+    }
+
+    /// True without records.
+    pub fn is_empty(&self) -> bool {
+        self.records.is_empty()
+    }
+
+    /// Irradiance at `x` (normal `n`, on the side of interest): the nearest
+    /// record within the estimate radius whose normal agrees with `n`;
+    /// zero where none does (no photon arrived nearby).
+    pub fn lookup(&self, x: Vec3, n: Vec3, scratch: &mut Vec<Neighbour>) -> Vec3 {
+        let r = self.max_radius;
+        self.tree.knn(
+            x,
+            LOOKUP_CANDIDATES,
+            r * r,
+            |i| self.records[i as usize].normal.dot(n) > LOOKUP_NORMAL_COS_MIN,
+            scratch,
+        );
+        scratch.first().map_or(Vec3::ZERO, |nb| self.records[nb.index as usize].irradiance)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::photon::Photon;
+
+    #[test]
+    fn lookup_takes_the_nearest_record_with_an_agreeing_normal() {
+        let mut photons = Vec::new();
+        for i in 0..400u32 {
+            let (x, z) = ((i % 20) as f32 * 0.05, (i / 20) as f32 * 0.05);
+            photons.push(Photon {
+                position: Vec3::new(x, 0.0, z),
+                wi: Vec3::Y,
+                flux: Vec3::splat(0.01),
+                normal: Vec3::Y,
+                index: i,
+            });
+        }
+        let map = PhotonMap::new(photons, 400);
+        let est = Estimate { k: 20, max_radius: 0.3 };
+        let pre = PrecomputedIrradiance::build(&map, 4, &est);
+        assert_eq!(pre.len(), 100);
+        let mut s = Vec::new();
+        let e = pre.lookup(Vec3::new(0.5, 0.0, 0.5), Vec3::Y, &mut s);
+        // 0.01 W per 0.0025 m² = 4 W/m² in the interior.
+        assert!((e.x - 4.0).abs() < 1.5, "{e}");
+        // The other side of the surface has no record: zero, not a leak.
+        assert_eq!(pre.lookup(Vec3::new(0.5, 0.0, 0.5), -Vec3::Y, &mut s), Vec3::ZERO);
+        assert_eq!(pre.lookup(Vec3::new(5.0, 0.0, 5.0), Vec3::Y, &mut s), Vec3::ZERO);
+    }
+}

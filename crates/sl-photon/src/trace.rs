@@ -1,0 +1,181 @@
+//! Photon emission and tracing (Jensen's pass 1).
+
+use crate::photon::Photon;
+use glam::DVec3;
+use rayon::prelude::*;
+use sl_geometry::sampling::RandomStream;
+use sl_geometry::{Ray, spawn_ray};
+use sl_scene::{Scene, TransportMode, luminance};
+
+/// Which photon map a tracing pass fills.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum MapKind {
+    /// Every diffuse hit, including the first from the light.
+    Global,
+    /// Only the first diffuse hit after one or more specular bounces
+    /// (paths L S+ D); other paths end without storing.
+    Caustic,
+}
+
+impl MapKind {
+    /// Random-stream purpose of this pass (see `RandomStream::keyed`).
+    pub fn purpose(self) -> u64 {
+        match self {
+            MapKind::Global => 0x6c0b,
+            MapKind::Caustic => 0xca05,
+        }
+    }
+}
+
+/// Settings of one tracing pass.
+#[derive(Clone, Copy, Debug)]
+pub struct TraceSettings {
+    /// Photons emitted.
+    pub emitted: u64,
+    /// Seed of every photon's random stream.
+    pub seed: u64,
+    /// Maximum bounces of a photon path.
+    pub max_depth: u32,
+    /// Which map is filled.
+    pub kind: MapKind,
+}
+
+/// What a pass produced.
+#[derive(Clone, Debug, Default)]
+pub struct TraceResult {
+    /// Stored photons, ordered by photon index (then by bounce).
+    pub photons: Vec<Photon>,
+    /// Photons emitted.
+    pub emitted: u64,
+    /// Total flux of photons stored at their first hit (energy bookkeeping).
+    pub first_hit_flux: DVec3,
+    /// Photons that left the scene without any hit.
+    pub escaped: u64,
+}
+
+/// Photons per parallel work item: results are concatenated in block
+/// order, so the map does not depend on the thread count.
+const BLOCK: u64 = 4096;
+
+/// Emits `settings.emitted` photons from the scene's lights (chosen by
+/// power, so all photons carry equal flux) and traces them.
+pub fn trace_photons(scene: &Scene, settings: &TraceSettings) -> TraceResult {
+    let n = settings.emitted;
+    if n == 0 || scene.light_sampler.sample(0.5).is_none() {
+        return TraceResult {
+            emitted: n,
+            ..Default::default()
+        };
+    }
+    let blocks: Vec<u64> = (0..n.div_ceil(BLOCK)).collect();
+    let parts: Vec<TraceResult> = blocks
+        .par_iter()
+        .map(|&b| {
+            let mut part = TraceResult::default();
+            for i in b * BLOCK..((b + 1) * BLOCK).min(n) {
+                trace_one(scene, settings, i, &mut part);
+            }
+            part
+        })
+        .collect();
+    let mut out = TraceResult {
+        emitted: n,
+        ..Default::default()
+    };
+    out.photons.reserve(parts.iter().map(|p| p.photons.len()).sum());
+    for p in parts {
+        out.photons.extend(p.photons);
+        out.first_hit_flux += p.first_hit_flux;
+        out.escaped += p.escaped;
+    }
+    out
+}
+
+fn trace_one(scene: &Scene, s: &TraceSettings, index: u64, out: &mut TraceResult) {
+    let mut rng = RandomStream::keyed(s.seed, s.kind.purpose(), index);
+    let Some((li, pmf)) = scene.light_sampler.sample(rng.uniform()) else {
+        return;
+    };
+    let light = &scene.lights[li];
+    let (u1, u2) = (rng.uniform2(), rng.uniform2());
+    let Some(e) = light.sample_le(u1, u2, &scene.bounds) else {
+        return;
+    };
+    // Equal flux: P_light / (pmf · N), whose luminance is the same for all.
+    let mut flux = light.power(scene.radius()) / (pmf * s.emitted as f32);
+    let mut ray = if e.on_surface { spawn_ray(&e.origin, e.dir) } else { Ray::new(e.origin.p, e.dir) };
+    let mut specular_path = false;
+    for depth in 0..=s.max_depth {
+        let Some(hit) = scene.bvh.intersect(&ray, f32::INFINITY) else {
+            if depth == 0 {
+                out.escaped += 1;
+            }
+            return;
+        };
+        let wi = -ray.dir.normalize();
+        let bsdf = scene.bsdf(&hit);
+        let diffuse = !bsdf.is_specular();
+        if diffuse {
+            let store = match s.kind {
+                MapKind::Global => true,
+                MapKind::Caustic => specular_path,
+            };
+            if store {
+                let normal = if hit.n_geom.dot(wi) < 0.0 { -hit.n_geom } else { hit.n_geom };
+                out.photons.push(Photon {
+                    position: hit.p,
+                    wi,
+                    flux,
+                    normal,
+                    index: index as u32,
+                });
+                if depth == 0 {
+                    out.first_hit_flux += flux.as_dvec3();
+                }
+            }
+            if s.kind == MapKind::Caustic {
+                return; // L S+ D ends at its first diffuse hit
+            }
+        }
+        if depth == s.max_depth {
+            return;
+        }
+        let Some(bs) = bsdf.sample(wi, hit.n_shading, hit.n_geom, rng.uniform2(), rng.uniform(), TransportMode::Importance)
+        else {
+            return;
+        };
+        // Russian roulette by the bounce's reflectance: survivors keep the
+        // luminance of their flux, so it stays constant in expectation.
+        let survive = luminance(bs.weight).clamp(0.0, 1.0);
+        if survive <= 0.0 || rng.uniform() >= survive {
+            return;
+        }
+        flux *= bs.weight / survive;
+        if !flux.is_finite() {
+            return;
+        }
+        specular_path = bs.specular;
+        ray = spawn_ray(&hit.surface_point(), bs.wi);
+    }
+}
+
+/// Rough scene-scale estimate of the search radius holding `k` photons at
+/// the average density of `stored` photons over area `area` (m²).
+pub fn radius_for_density(k: usize, stored: usize, area: f64) -> f32 {
+    if stored == 0 || area <= 0.0 {
+        return 0.0;
+    }
+    (k as f64 * area / (std::f64::consts::PI * stored as f64)).sqrt() as f32
+}
+
+/// True when some light can reach a specular surface: the scene has a
+/// specular material on at least one triangle and at least one light.
+/// (Conservative: it does not test visibility.)
+pub fn has_specular_paths(scene: &Scene) -> bool {
+    !scene.lights.is_empty()
+        && scene
+            .mesh()
+            .material_ids
+            .iter()
+            .any(|&m| !matches!(scene.materials[m as usize].kind, sl_scene::MaterialKind::Lambertian))
+}
