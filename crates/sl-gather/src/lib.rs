@@ -1,11 +1,14 @@
 //! sl-gather: pass-2 integrators — what radiance arrives along a camera ray.
 //!
-//! Today it holds the reference [`PathTracer`]: unbiased, with next-event
-//! estimation, multiple importance sampling (power heuristic) between light
-//! and BSDF sampling for emissive triangles and the environment, delta
-//! lights, specular chains, and Russian roulette. It is the ground truth
-//! the photon-mapping integrators are measured against. It knows nothing of
-//! images, tiles, files or configs (that is sl-render).
+//! Two integrators: the reference [`PathTracer`] — unbiased, with
+//! next-event estimation, multiple importance sampling (power heuristic)
+//! between light and BSDF sampling for emissive triangles and the
+//! environment, delta lights, specular chains, and Russian roulette; the
+//! ground truth — and [`FinalGather`], Jensen's photon mapping: direct light
+//! sampled, caustics from the caustic map, indirect diffuse by stratified
+//! gather rays reading precomputed irradiance. It reads photon maps from
+//! sl-photon and knows nothing of images, tiles, files or configs (that is
+//! sl-render).
 //!
 //! ```
 //! use glam::{Vec2, Vec3};
@@ -35,6 +38,8 @@
 //! assert!((l.x - 0.5 / std::f32::consts::PI * 10.0).abs() < 1e-4);
 //! ```
 
+mod final_gather;
 mod path;
 
+pub use final_gather::{FinalGather, GatherScratch, PhotonMaps, direct_light, strata};
 pub use path::{PathTracer, RayCounts, power_heuristic, trace_shadow};

@@ -15,6 +15,8 @@ pub struct RayCounts {
     pub bounce: u64,
     /// Shadow rays of next-event estimation.
     pub shadow: u64,
+    /// Final-gather rays (and their specular continuations).
+    pub gather: u64,
 }
 
 impl RayCounts {
@@ -23,11 +25,12 @@ impl RayCounts {
         self.camera += o.camera;
         self.bounce += o.bounce;
         self.shadow += o.shadow;
+        self.gather += o.gather;
     }
 
     /// All rays.
     pub fn total(&self) -> u64 {
-        self.camera + self.bounce + self.shadow
+        self.camera + self.bounce + self.shadow + self.gather
     }
 }
 

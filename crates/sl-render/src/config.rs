@@ -107,7 +107,7 @@ pub struct IntegratorConfig {
 impl Default for IntegratorConfig {
     fn default() -> Self {
         Self {
-            method: Method::Path,
+            method: Method::Photon,
             max_depth: 16,
         }
     }
@@ -123,6 +123,11 @@ pub struct PhotonsConfig {
     pub caustic: u64,
     /// Photons per density estimate.
     pub k: u32,
+    /// Largest radius of a density estimate: `"auto"` (from photon density
+    /// and scene size) or metres.
+    pub radius: AutoLength,
+    /// Precomputed irradiance at every Nth stored global photon (Christensen).
+    pub precompute_every: u32,
 }
 
 impl Default for PhotonsConfig {
@@ -131,14 +136,16 @@ impl Default for PhotonsConfig {
             global: 500_000,
             caustic: 200_000,
             k: 50,
+            radius: AutoLength::Named("auto".into()),
+            precompute_every: 4,
         }
     }
 }
 
-/// `voxel_size = "auto"` or an edge length in metres.
+/// `"auto"` or a length in metres (`split.voxel_size`, `photons.radius`).
 #[derive(Clone, Debug, Deserialize, PartialEq)]
 #[serde(untagged)]
-pub enum VoxelSize {
+pub enum AutoLength {
     /// An edge length in metres.
     Metres(f64),
     /// `"auto"`.
@@ -149,7 +156,8 @@ pub enum VoxelSize {
 #[derive(Clone, Debug, Deserialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct SplitConfig {
-    /// Split the global map into low and high energy.
+    /// Split the global map into low and high energy (issue #4; until then
+    /// photon mapping runs traditional, and the plan says so).
     pub enabled: bool,
     /// Fraction of photons that estimate `Eavg`.
     pub pilot_fraction: f64,
@@ -158,7 +166,7 @@ pub struct SplitConfig {
     /// An explicit `Emax` in W/m².
     pub emax: Option<f64>,
     /// Voxel edge.
-    pub voxel_size: VoxelSize,
+    pub voxel_size: AutoLength,
 }
 
 impl Default for SplitConfig {
@@ -168,7 +176,7 @@ impl Default for SplitConfig {
             pilot_fraction: 0.1,
             emax_factor: 10.0,
             emax: None,
-            voxel_size: VoxelSize::Named("auto".into()),
+            voxel_size: AutoLength::Named("auto".into()),
         }
     }
 }
@@ -179,7 +187,8 @@ impl Default for SplitConfig {
 pub struct GatherConfig {
     /// `"final"` or `"cache"`.
     pub mode: String,
-    /// Stratified gather rays.
+    /// Stratified final-gather rays per pixel (shared among its `spp`
+    /// camera samples: each gathers `max(1, stratified / spp)`).
     pub stratified: u32,
     /// Explicit rays towards high-energy voxels.
     pub explicit: u32,
@@ -339,14 +348,19 @@ impl Config {
         {
             return bad("split.emax", &format!("is {e}: it must be ≥ 0 W/m² (inf allowed)"));
         }
-        match &self.split.voxel_size {
-            VoxelSize::Metres(m) if !(m.is_finite() && *m > 0.0) => {
-                return bad("split.voxel_size", &format!("is {m}: give \"auto\" or an edge length > 0 in metres"));
+        for (key, v) in [("split.voxel_size", &self.split.voxel_size), ("photons.radius", &self.photons.radius)] {
+            match v {
+                AutoLength::Metres(m) if !(m.is_finite() && *m > 0.0) => {
+                    return bad(key, &format!("is {m}: give \"auto\" or a length > 0 in metres"));
+                }
+                AutoLength::Named(n) if n != "auto" => {
+                    return bad(key, &format!("is \"{n}\": give \"auto\" or a length in metres"));
+                }
+                _ => {}
             }
-            VoxelSize::Named(n) if n != "auto" => {
-                return bad("split.voxel_size", &format!("is \"{n}\": give \"auto\" or an edge length in metres"));
-            }
-            _ => {}
+        }
+        if self.photons.precompute_every == 0 {
+            return bad("photons.precompute_every", "is 0: precompute irradiance at every Nth photon, N ≥ 1");
         }
         if !matches!(self.gather.mode.as_str(), "final" | "cache") {
             return bad("gather.mode", &format!("is \"{}\": use \"final\" or \"cache\"", self.gather.mode));
@@ -391,7 +405,7 @@ mod tests {
         assert_eq!(c.image.width, 320);
         assert_eq!(c.scene, p.parent().unwrap().join("s.gltf"));
         assert_eq!(c.output.exr.unwrap(), p.parent().unwrap().join("out/a.exr"));
-        assert_eq!(c.integrator.method, Method::Path);
+        assert_eq!(c.integrator.method, Method::Photon);
     }
 
     #[test]

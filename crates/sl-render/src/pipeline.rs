@@ -8,7 +8,9 @@ use crate::metrics::{ImageError, image_error};
 use crate::output::{read_exr, write_exr, write_json, write_png};
 use glam::Vec3;
 use serde_json::json;
-use sl_gather::{PathTracer, RayCounts};
+use crate::config::{AutoLength, Config};
+use sl_gather::{FinalGather, GatherScratch, PathTracer, PhotonMaps, RayCounts};
+use sl_photon::{Estimate, MapKind, PhotonMap, PrecomputedIrradiance, TraceSettings, has_specular_paths, trace_photons};
 use sl_scene::{ImportOptions, Scene, load_gltf};
 use std::io::IsTerminal;
 use std::path::Path;
@@ -33,6 +35,161 @@ pub struct RenderOutcome {
     pub report: serde_json::Value,
     /// Error against the reference, when one was given.
     pub error: Option<ImageError>,
+}
+
+thread_local! {
+    /// Per-worker scratch buffers of the final gather (reused across pixels).
+    static GATHER_SCRATCH: std::cell::RefCell<GatherScratch> = std::cell::RefCell::new(GatherScratch::default());
+}
+
+/// What pass 1 built for the final gather.
+struct PhotonPass {
+    irradiance: Option<PrecomputedIrradiance>,
+    caustic: Option<PhotonMap>,
+    estimate: Estimate,
+}
+
+/// Automatic estimate radius: a few times the radius that holds `k`
+/// photons at the average density over the scene's surface, capped at a
+/// tenth of the scene's size (sparse scenes must not blur across rooms).
+fn auto_radius(k: u32, stored: usize, scene: &Scene) -> f32 {
+    let area = scene.mesh().total_area();
+    let r = 2.0 * sl_photon::radius_for_density(k as usize, stored.max(1), area);
+    let cap = 0.1 * scene.radius();
+    if r > 0.0 { r.min(cap) } else { cap }
+}
+
+/// Pass 1 of photon mapping: the plan's photon parts, built or left out.
+fn photon_pass(
+    cfg: &Config,
+    scene: &Scene,
+    plan: &mut Vec<PlanItem>,
+    seconds: &mut serde_json::Map<String, serde_json::Value>,
+    counts: &mut serde_json::Map<String, serde_json::Value>,
+) -> PhotonPass {
+    plan.push(PlanItem {
+        part: "path tracer",
+        built: false,
+        reason: "integrator.method = \"photon\"".into(),
+    });
+    let depth = cfg.integrator.max_depth;
+    let has_lights = scene.light_sampler.sample(0.5).is_some();
+    let global_why_not = if depth < 2 {
+        Some(format!("integrator.max_depth = {depth} allows no indirect bounce"))
+    } else if !has_lights {
+        Some("the scene has no lights".into())
+    } else if cfg.photons.global == 0 {
+        Some("photons.global = 0".into())
+    } else {
+        None
+    };
+    let t = Instant::now();
+    let global = global_why_not.is_none().then(|| {
+        let traced = trace_photons(
+            scene,
+            &TraceSettings {
+                emitted: cfg.photons.global,
+                seed: cfg.seed,
+                max_depth: depth,
+                kind: MapKind::Global,
+            },
+        );
+        PhotonMap::new(traced.photons, traced.emitted)
+    });
+    let stored = global.as_ref().map_or(0, |m| m.len());
+    let max_radius = match cfg.photons.radius {
+        AutoLength::Metres(m) => m as f32,
+        _ => auto_radius(cfg.photons.k, stored, scene),
+    };
+    let estimate = Estimate {
+        k: cfg.photons.k as usize,
+        max_radius,
+    };
+    let caustic_why_not = if depth < 2 {
+        Some(format!("integrator.max_depth = {depth} allows no caustic bounce"))
+    } else if !has_specular_paths(scene) {
+        Some("no light can reach a specular surface: the scene has no mirror or glass".into())
+    } else if cfg.photons.caustic == 0 {
+        Some("photons.caustic = 0".into())
+    } else {
+        None
+    };
+    let caustic = caustic_why_not.is_none().then(|| {
+        let traced = trace_photons(
+            scene,
+            &TraceSettings {
+                emitted: cfg.photons.caustic,
+                seed: cfg.seed,
+                max_depth: depth,
+                kind: MapKind::Caustic,
+            },
+        );
+        PhotonMap::new(traced.photons, traced.emitted)
+    });
+    seconds.insert("photons".into(), json!(t.elapsed().as_secs_f64()));
+    let t = Instant::now();
+    let irradiance = global.as_ref().map(|m| PrecomputedIrradiance::build(m, cfg.photons.precompute_every as usize, &estimate));
+    seconds.insert("precompute".into(), json!(t.elapsed().as_secs_f64()));
+
+    plan.push(PlanItem {
+        part: "global photon map",
+        built: global.is_some(),
+        reason: global_why_not.clone().unwrap_or_else(|| format!("{} photons emitted, {stored} stored", cfg.photons.global)),
+    });
+    plan.push(PlanItem {
+        part: "precomputed irradiance",
+        built: irradiance.is_some(),
+        reason: match &irradiance {
+            Some(p) => format!("{} records, at every {}th global photon", p.len(), cfg.photons.precompute_every),
+            None => "no global photon map".into(),
+        },
+    });
+    plan.push(PlanItem {
+        part: "caustic photon map",
+        built: caustic.is_some(),
+        reason: caustic_why_not.unwrap_or_else(|| {
+            format!("{} photons emitted, {} stored", cfg.photons.caustic, caustic.as_ref().map_or(0, |c| c.len()))
+        }),
+    });
+    plan.push(PlanItem {
+        part: "low/high-energy split",
+        built: false,
+        reason: if cfg.split.enabled {
+            "not implemented yet (issue #4): traditional photon mapping is used".into()
+        } else {
+            "split.enabled = false: traditional photon mapping".into()
+        },
+    });
+    plan.push(PlanItem {
+        part: "final gather",
+        built: irradiance.is_some(),
+        reason: match &irradiance {
+            Some(_) => format!(
+                "{} stratified rays per pixel ({} per camera sample)",
+                cfg.image.spp * (cfg.gather.stratified / cfg.image.spp).max(1),
+                (cfg.gather.stratified / cfg.image.spp).max(1)
+            ),
+            None => "no global photon map: no indirect light".into(),
+        },
+    });
+    if cfg.split.enabled {
+        eprintln!("note: the low/high-energy split is not implemented yet; rendering traditional photon mapping");
+    }
+    counts.insert(
+        "photons".into(),
+        json!({
+            "global": { "emitted": if global.is_some() { cfg.photons.global } else { 0 }, "stored": stored },
+            "caustic": { "emitted": if caustic.is_some() { cfg.photons.caustic } else { 0 }, "stored": caustic.as_ref().map_or(0, |c| c.len()) },
+            "k": estimate.k,
+            "max_radius": estimate.max_radius,
+            "precomputed_records": irradiance.as_ref().map_or(0, |p| p.len()),
+        }),
+    );
+    PhotonPass {
+        irradiance,
+        caustic,
+        estimate,
+    }
 }
 
 /// Loads a scene file (.gltf/.glb) for an image of `width × height`.
@@ -103,27 +260,6 @@ pub fn render(loaded: &LoadedConfig, reference: Option<&Path>) -> Result<RenderO
     let load_seconds = t_load.elapsed().as_secs_f64();
 
     let mut plan = Vec::new();
-    let method = match cfg.integrator.method {
-        Method::Path => "path",
-        Method::Photon => {
-            return Err(format!(
-                "{}: integrator.method = \"photon\" is not available in this build yet; use \"path\"",
-                loaded.path.display()
-            ));
-        }
-    };
-    plan.push(PlanItem {
-        part: "path tracer",
-        built: true,
-        reason: "integrator.method = \"path\"".into(),
-    });
-    for part in ["global photon map", "caustic photon map", "low/high-energy split", "final gather"] {
-        plan.push(PlanItem {
-            part,
-            built: false,
-            reason: "the path tracer needs no photons".into(),
-        });
-    }
     plan.push(PlanItem {
         part: "texture decoding",
         built: !scene.textures.is_empty(),
@@ -132,29 +268,78 @@ pub fn render(loaded: &LoadedConfig, reference: Option<&Path>) -> Result<RenderO
     if scene.lights.is_empty() {
         eprintln!("warning: {}: the scene has no lights; the image is black", cfg.scene.display());
     }
-
     let (w, h, spp) = (cfg.image.width, cfg.image.height, cfg.image.spp);
-    let tracer = PathTracer {
-        max_depth: cfg.integrator.max_depth,
-    };
     let tiles = (w.div_ceil(crate::film::TILE) * h.div_ceil(crate::film::TILE)) as u64;
-    let bar = progress_bar(tiles, "render");
-    let t_render = Instant::now();
-    let (film, rays, nonfinite): (Film, RayCounts, u64) = pool.install(|| {
-        render_tiles(
-            w,
-            h,
-            spp,
-            cfg.seed,
-            |film, rng, counts| {
-                let ray = scene.camera.generate_ray(film, w, h);
-                tracer.li(&scene, &ray, rng, counts)
-            },
-            &|| bar.inc(1),
-        )
-    });
-    bar.finish_and_clear();
-    let render_seconds = t_render.elapsed().as_secs_f64();
+    let mut seconds = serde_json::Map::new();
+    seconds.insert("load".into(), json!(load_seconds));
+    let mut counts = serde_json::Map::new();
+
+    let (film, rays, nonfinite): (Film, RayCounts, u64) = match cfg.integrator.method {
+        Method::Path => {
+            plan.push(PlanItem {
+                part: "path tracer",
+                built: true,
+                reason: "integrator.method = \"path\"".into(),
+            });
+            for part in ["global photon map", "caustic photon map", "low/high-energy split", "final gather"] {
+                plan.push(PlanItem {
+                    part,
+                    built: false,
+                    reason: "the path tracer needs no photons".into(),
+                });
+            }
+            let tracer = PathTracer {
+                max_depth: cfg.integrator.max_depth,
+            };
+            let bar = progress_bar(tiles, "render");
+            let t_render = Instant::now();
+            let r = pool.install(|| {
+                render_tiles(
+                    w,
+                    h,
+                    spp,
+                    cfg.seed,
+                    |film, rng, counts| {
+                        let ray = scene.camera.generate_ray(film, w, h);
+                        tracer.li(&scene, &ray, rng, counts)
+                    },
+                    &|| bar.inc(1),
+                )
+            });
+            bar.finish_and_clear();
+            seconds.insert("render".into(), json!(t_render.elapsed().as_secs_f64()));
+            r
+        }
+        Method::Photon => {
+            let pass1 = pool.install(|| photon_pass(cfg, &scene, &mut plan, &mut seconds, &mut counts));
+            let maps = PhotonMaps {
+                global: pass1.irradiance.as_ref(),
+                caustic: pass1.caustic.as_ref().map(|m| (m, pass1.estimate)),
+            };
+            let integrator = FinalGather {
+                max_depth: cfg.integrator.max_depth,
+                gather_rays: (cfg.gather.stratified / spp).max(1),
+            };
+            let bar = progress_bar(tiles, "render");
+            let t_render = Instant::now();
+            let r = pool.install(|| {
+                render_tiles(
+                    w,
+                    h,
+                    spp,
+                    cfg.seed,
+                    |film, rng, counts| {
+                        let ray = scene.camera.generate_ray(film, w, h);
+                        GATHER_SCRATCH.with_borrow_mut(|s| integrator.li(&scene, &maps, &ray, rng, counts, s))
+                    },
+                    &|| bar.inc(1),
+                )
+            });
+            bar.finish_and_clear();
+            seconds.insert("render".into(), json!(t_render.elapsed().as_secs_f64()));
+            r
+        }
+    };
 
     let error = reference_film.as_ref().map(|r| image_error(&film, r));
     let t_out = Instant::now();
@@ -164,28 +349,26 @@ pub fn render(loaded: &LoadedConfig, reference: Option<&Path>) -> Result<RenderO
     if let Some(p) = &cfg.output.png {
         write_png(p, &film, cfg.output.exposure)?;
     }
-    let output_seconds = t_out.elapsed().as_secs_f64();
+    seconds.insert("output".into(), json!(t_out.elapsed().as_secs_f64()));
+    seconds.insert("total".into(), json!(t_total.elapsed().as_secs_f64()));
     let summary = scene.summary();
+    counts.insert("triangles".into(), json!(summary.triangles));
+    counts.insert("lights".into(), json!(scene.lights.len()));
+    counts.insert(
+        "rays".into(),
+        json!({ "camera": rays.camera, "bounce": rays.bounce, "shadow": rays.shadow, "gather": rays.gather, "total": rays.total() }),
+    );
+    counts.insert("nonfinite_samples".into(), json!(nonfinite));
     let mut report = json!({
         "config": loaded.path,
         "scene": cfg.scene,
-        "method": method,
+        "method": cfg.integrator.method,
         "image": { "width": w, "height": h, "spp": spp },
         "seed": cfg.seed,
         "threads": threads,
-        "seconds": {
-            "load": load_seconds,
-            "render": render_seconds,
-            "output": output_seconds,
-            "total": t_total.elapsed().as_secs_f64(),
-        },
+        "seconds": seconds,
         "plan": plan,
-        "counts": {
-            "triangles": summary.triangles,
-            "lights": scene.lights.len(),
-            "rays": { "camera": rays.camera, "bounce": rays.bounce, "shadow": rays.shadow, "total": rays.total() },
-            "nonfinite_samples": nonfinite,
-        },
+        "counts": counts,
         "notes": scene.notes,
     });
     if let Some(e) = &error {
