@@ -16,6 +16,8 @@ mod analytic;
 #[cfg(test)]
 mod determinism;
 #[cfg(test)]
+mod photon;
+#[cfg(test)]
 mod reference;
 #[cfg(test)]
 mod scale;

@@ -107,7 +107,11 @@ fn displaced_grid(lo: Vec3, hi: Vec3, n: u32, amp: f32, material: u32) -> Triang
         for j in 0..=n {
             let (a, b) = (i as f32 / n as f32, j as f32 / n as f32);
             let h = (a * 23.0).sin() * (b * 17.0).cos() + 0.5 * (a * 61.0 + b * 43.0).sin();
-            pos.push(Vec3::new(lo.x + (hi.x - lo.x) * a, lo.y + amp * h, lo.z + (hi.z - lo.z) * b));
+            pos.push(Vec3::new(
+                lo.x + (hi.x - lo.x) * a,
+                lo.y + amp * h,
+                lo.z + (hi.z - lo.z) * b,
+            ));
         }
     }
     for i in 0..n {
@@ -122,7 +126,7 @@ fn displaced_grid(lo: Vec3, hi: Vec3, n: u32, amp: f32, material: u32) -> Triang
     TriangleMesh::from_triangles(pos, idx, vec![material; k])
 }
 
-/// A closed 10 × 4 × 8 room with four boxes and a sphere: 968 triangles.
+/// A closed 10 × 4 × 8 room with four boxes and a sphere: 1024 triangles.
 fn room() -> TriangleMesh {
     let mut m = tessellated_box(Vec3::ZERO, Vec3::new(10.0, 4.0, 8.0), 5, 0);
     for (lo, hi) in [
@@ -138,11 +142,17 @@ fn room() -> TriangleMesh {
 }
 
 /// A 100 × 40 × 100 room with a 700 × 700 displaced floor (980k triangles)
-/// and 256 floating spheres of 4096 triangles: 2,029,336 triangles.
+/// and 256 floating spheres of 4096 triangles: 2,029,776 triangles.
 fn big_scene() -> TriangleMesh {
     let size = Vec3::new(100.0, 40.0, 100.0);
     let mut m = tessellated_box(Vec3::ZERO, size, 10, 0);
-    m.append(&displaced_grid(Vec3::new(0.0, 2.0, 0.0), Vec3::new(100.0, 2.0, 100.0), 700, 1.5, 1));
+    m.append(&displaced_grid(
+        Vec3::new(0.0, 3.0, 0.0),
+        Vec3::new(100.0, 3.0, 100.0),
+        700,
+        1.5,
+        1,
+    ));
     let mut rng = Pcg32::new(77, 5);
     for _ in 0..256 {
         let r = 0.5 + 2.5 * uf(&mut rng);
@@ -234,8 +244,14 @@ impl Scene {
     fn report_agreement(&self, name: &str) {
         let rays = &self.rays.rays;
         let tm = &self.rays.occlusion_t_max;
-        let ours = rays.iter().filter(|r| self.cwbvh.intersect(r, f32::INFINITY).is_some()).count();
-        let bvh2 = rays.iter().filter(|r| self.bvh2.intersect(r, f32::INFINITY).is_some()).count();
+        let ours = rays
+            .iter()
+            .filter(|r| self.cwbvh.intersect(r, f32::INFINITY).is_some())
+            .count();
+        let bvh2 = rays
+            .iter()
+            .filter(|r| self.bvh2.intersect(r, f32::INFINITY).is_some())
+            .count();
         let bare = rays.iter().filter(|r| self.bare_closest(r).is_some()).count();
         let t_differs = rays
             .iter()
@@ -356,7 +372,7 @@ fn build_benches(c: &mut Criterion) {
     g.sample_size(10);
     g.sampling_mode(SamplingMode::Flat);
     g.warm_up_time(Duration::from_millis(100));
-    g.measurement_time(Duration::from_secs(10));
+    g.measurement_time(Duration::from_secs(18));
     for (name, kind) in [("cwbvh", BvhKind::Cwbvh), ("bvh2", BvhKind::Bvh2)] {
         g.bench_function(name, |b| {
             let mesh = big_mesh();

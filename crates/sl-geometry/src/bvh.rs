@@ -1,16 +1,18 @@
 //! One BVH over all triangles of a mesh, on obvhs.
 
+use crate::float::gamma;
 use crate::mesh::TriangleMesh;
 use crate::ray::Ray;
 use crate::triangle::{ShearedRay, SurfaceInteraction, TriangleHit, interpolate_point};
-use crate::float::gamma;
 use glam::{UVec2, Vec3, Vec3A, Vec4};
 use obvhs::aabb::Aabb;
 use obvhs::bvh2::Bvh2;
+use obvhs::bvh2::node::Bvh2Node;
 use obvhs::cwbvh::CwBvh;
 use obvhs::cwbvh::node::CwBvhNode;
 use obvhs::ray::RayHit;
 use obvhs::{Boundable, BvhBuildParams};
+use std::cmp::Ordering;
 use std::time::Duration;
 
 /// Which obvhs hierarchy backs a [`Bvh`]. CWBVH is the default: on the
@@ -41,8 +43,9 @@ pub struct Bvh {
     hierarchy: Hierarchy,
     /// Vertices in hierarchy leaf order, so a leaf reads contiguous memory.
     leaf_vertices: Vec<[Vec3; 3]>,
-    /// Mesh triangle index of each leaf entry.
-    leaf_triangles: Vec<u32>,
+    /// Mesh triangle index and material id of each leaf entry (together,
+    /// so a hit reads one cache line for both).
+    leaf_triangles: Vec<[u32; 2]>,
 }
 
 /// A triangle's box, widened by a few ulps so that the quantised boxes of
@@ -78,7 +81,10 @@ impl Bvh {
                 v.iter().all(|p| p.is_finite()) && mesh.area_vector(i).length_squared() > 0.0
             })
             .collect();
-        let boxes: Vec<PaddedBox> = usable.iter().map(|&i| PaddedBox(padded_box(&mesh.vertices(i)))).collect();
+        let boxes: Vec<PaddedBox> = usable
+            .iter()
+            .map(|&i| PaddedBox(padded_box(&mesh.vertices(i))))
+            .collect();
         let params = BvhBuildParams::medium_build();
         let mut build_time = Duration::ZERO;
         let (hierarchy, order) = if boxes.is_empty() {
@@ -97,8 +103,14 @@ impl Bvh {
                 }
             }
         };
-        let leaf_triangles: Vec<u32> = order.iter().map(|&k| usable[k as usize]).collect();
-        let leaf_vertices = leaf_triangles.iter().map(|&i| mesh.vertices(i)).collect();
+        let leaf_triangles: Vec<[u32; 2]> = order
+            .iter()
+            .map(|&k| {
+                let i = usable[k as usize];
+                [i, mesh.material_ids[i as usize]]
+            })
+            .collect();
+        let leaf_vertices = leaf_triangles.iter().map(|&[i, _]| mesh.vertices(i)).collect();
         Self {
             mesh,
             hierarchy,
@@ -124,8 +136,14 @@ impl Bvh {
     /// components replaced by ±1e-30 (not obvhs's `±1/ε` clamp, which makes
     /// slabs too narrow for near-axis rays in large scenes).
     fn obvhs_ray(ray: &Ray, t_max: f32) -> obvhs::ray::Ray {
-        let safe = |x: f32| if x.abs() < 1e-30 { 1e-30f32.copysign(x) } else { x };
-        let d = ray.dir;
+        let safe = |x: f32| {
+            if x.abs() < 1e-30 { 1e-30f32.copysign(x) } else { x }
+        };
+        // `+ 0.0` turns −0.0 into +0.0: obvhs picks the traversal octant
+        // by `d < 0.0` (−0.0 counts as positive) while `copysign` would
+        // give −1e30 — the node test then reads the wrong slab planes and
+        // misses (a ray along `-Vec3::Z` fell through a quad).
+        let d = ray.dir + Vec3::ZERO;
         obvhs::ray::Ray {
             origin: Vec3A::from(ray.origin),
             direction: Vec3A::from(d),
@@ -135,80 +153,94 @@ impl Bvh {
         }
     }
 
-    /// Walks the hierarchy, calling `visit(leaf_index, t_max)` for every
-    /// leaf entry whose box the ray meets; `visit` returns the new `t_max`
+    /// Walks the hierarchy, calling `visitor.visit(leaf_index, t_max)` for
+    /// every leaf entry whose box the ray meets; it returns the new `t_max`
     /// (a hit shortens the ray) or `None` to stop the walk (any-hit).
     #[inline(always)]
-    fn traverse(&self, ray: &Ray, t_max: f32, mut visit: impl FnMut(usize, f32) -> Option<f32>) {
+    fn traverse(&self, ray: &Ray, t_max: f32, visitor: &mut impl Visitor) {
         let mut oray = Self::obvhs_ray(ray, t_max);
         match &self.hierarchy {
             Hierarchy::Cwbvh(b) => {
                 let mut state = b.new_traversal(oray.direction);
                 let mut node: &CwBvhNode;
-                obvhs::traverse!(b, node, state, intersect_node(node, &oray, state.oct_inv4), {
-                    match visit(state.primitive_id as usize, oray.tmax) {
-                        Some(t) => oray.tmax = t,
-                        None => break,
-                    }
-                });
+                // The label matters: a bare `break` in the primitive block
+                // only leaves the current leaf, and the walk would go on.
+                'walk: {
+                    obvhs::traverse!(b, node, state, intersect_node(node, &oray, state.oct_inv4), {
+                        match visitor.visit(state.primitive_id as usize, oray.tmax) {
+                            Some(t) => oray.tmax = t,
+                            None => break 'walk,
+                        }
+                    });
+                }
             }
             Hierarchy::Bvh2(b) => {
-                let mut stop = false;
                 let mut hit = RayHit::none();
-                b.ray_traverse(oray, &mut hit, |r, id| {
-                    if stop {
-                        return f32::INFINITY;
-                    }
-                    match visit(id, r.tmax) {
-                        Some(t) if t < r.tmax => t,
-                        Some(_) => f32::INFINITY,
-                        None => {
-                            stop = true;
-                            // A hit at the ray's start ends the walk: every
-                            // later box test fails against t_max ≈ 0.
-                            f32::MIN_POSITIVE
+                // obvhs's own stack choice (`Bvh2::ray_traverse`); the leaf
+                // callback returns false to end the walk.
+                let mut leaf = |node: &Bvh2Node, r: &mut obvhs::ray::Ray, _: &mut RayHit| {
+                    for id in node.first_index..node.first_index + node.prim_count {
+                        match visitor.visit(id as usize, r.tmax) {
+                            Some(t) => r.tmax = t,
+                            None => return false,
                         }
                     }
+                    true
+                };
+                obvhs::fast_stack!(u32, (96, 192), b.max_depth, stack, {
+                    b.ray_traverse_dynamic(&mut stack, oray, &mut hit, &mut leaf)
                 });
             }
         }
+    }
+
+    /// The closest hit with `0 < t < t_max` as a leaf entry and its hit.
+    #[inline(always)]
+    fn closest(&self, ray: &Ray, t_max: f32) -> Option<(usize, TriangleHit)> {
+        // NaN `t_max` too: only a positive one can be hit.
+        if self.leaf_vertices.is_empty() || t_max.partial_cmp(&0.0) != Some(Ordering::Greater) {
+            return None;
+        }
+        let mut v = ClosestHit {
+            sheared: ShearedRay::new(ray),
+            leaf_vertices: &self.leaf_vertices,
+            best: None,
+        };
+        self.traverse(ray, t_max, &mut v);
+        v.best
     }
 
     /// The closest hit with `0 < t < t_max` as the triangle index and its
     /// [`TriangleHit`]; the cheap core of [`Bvh::intersect`].
     #[inline]
     pub fn intersect_triangle_hit(&self, ray: &Ray, t_max: f32) -> Option<(u32, TriangleHit)> {
-        if self.leaf_vertices.is_empty() || !(t_max > 0.0) {
-            return None;
-        }
-        let sheared = ShearedRay::new(ray);
-        let mut best: Option<(usize, TriangleHit)> = None;
-        self.traverse(ray, t_max, |id, t_max| {
-            let [p0, p1, p2] = self.leaf_vertices[id];
-            Some(match sheared.intersect(p0, p1, p2, t_max) {
-                Some(h) => {
-                    best = Some((id, h));
-                    h.t
-                }
-                None => t_max,
-            })
-        });
-        best.map(|(id, h)| (self.leaf_triangles[id], h))
+        self.closest(ray, t_max).map(|(id, h)| (self.leaf_triangles[id][0], h))
     }
 
     /// The closest hit with `0 < t < t_max`, as a full surface interaction.
     #[inline]
     pub fn intersect(&self, ray: &Ray, t_max: f32) -> Option<SurfaceInteraction> {
-        let (tri, h) = self.intersect_triangle_hit(ray, t_max)?;
-        Some(self.interaction(tri, h))
+        let (id, h) = self.closest(ray, t_max)?;
+        // The leaf copy of the vertices is in cache already; the mesh's
+        // index and position arrays would be two more random reads.
+        let [tri, material_id] = self.leaf_triangles[id];
+        Some(self.interaction_with(tri, material_id, self.leaf_vertices[id], h))
     }
 
     /// The surface interaction of a known hit on triangle `tri`.
     pub fn interaction(&self, tri: u32, h: TriangleHit) -> SurfaceInteraction {
+        let material_id = self.mesh.material_ids[tri as usize];
+        self.interaction_with(tri, material_id, self.mesh.vertices(tri), h)
+    }
+
+    /// [`Bvh::interaction`] given the triangle's material and vertices `v`.
+    #[inline(always)]
+    fn interaction_with(&self, tri: u32, material_id: u32, v: [Vec3; 3], h: TriangleHit) -> SurfaceInteraction {
         let m = &self.mesh;
         let b = [h.b0, h.b1, h.b2];
-        let (p, p_error) = interpolate_point(m.vertices(tri), b, 7);
-        let n_geom = m.geometric_normal(tri);
+        let (p, p_error) = interpolate_point(v, b, 7);
+        // As `TriangleMesh::geometric_normal`, from the same vertices.
+        let n_geom = (v[1] - v[0]).cross(v[2] - v[0]).normalize_or_zero();
         SurfaceInteraction {
             t: h.t,
             p,
@@ -217,7 +249,7 @@ impl Bvh {
             n_shading: m.shading_normal(tri, b, n_geom),
             uv: m.texcoord(tri, b),
             triangle: tri,
-            material_id: m.material_ids[tri as usize],
+            material_id,
         }
     }
 
@@ -225,21 +257,17 @@ impl Bvh {
     /// the first one found (any-hit).
     #[inline]
     pub fn occluded(&self, ray: &Ray, t_max: f32) -> bool {
-        if self.leaf_vertices.is_empty() || !(t_max > 0.0) {
+        // NaN `t_max` too: only a positive one can be hit.
+        if self.leaf_vertices.is_empty() || t_max.partial_cmp(&0.0) != Some(Ordering::Greater) {
             return false;
         }
-        let sheared = ShearedRay::new(ray);
-        let mut blocked = false;
-        self.traverse(ray, t_max, |id, t_max| {
-            let [p0, p1, p2] = self.leaf_vertices[id];
-            if sheared.intersect(p0, p1, p2, t_max).is_some() {
-                blocked = true;
-                None
-            } else {
-                Some(t_max)
-            }
-        });
-        blocked
+        let mut v = AnyHit {
+            sheared: ShearedRay::new(ray),
+            leaf_vertices: &self.leaf_vertices,
+            blocked: false,
+        };
+        self.traverse(ray, t_max, &mut v);
+        v.blocked
     }
 
     /// The obvhs CWBVH and the leaf-ordered vertices, for benchmarking bare
@@ -252,21 +280,75 @@ impl Bvh {
     }
 }
 
+/// What a walk does at each leaf entry it reaches. A trait rather than a
+/// closure so that `#[inline(always)]` keeps the triangle test inside the
+/// traversal loop (LLVM left a closure out of line, a call per triangle).
+trait Visitor {
+    /// Tests leaf entry `id` against the ray up to `t_max`; returns the new
+    /// `t_max`, or `None` to end the walk.
+    fn visit(&mut self, id: usize, t_max: f32) -> Option<f32>;
+}
+
+/// Closest hit: every hit shortens the ray.
+struct ClosestHit<'a> {
+    sheared: ShearedRay,
+    leaf_vertices: &'a [[Vec3; 3]],
+    best: Option<(usize, TriangleHit)>,
+}
+
+impl Visitor for ClosestHit<'_> {
+    #[inline(always)]
+    fn visit(&mut self, id: usize, t_max: f32) -> Option<f32> {
+        let [p0, p1, p2] = self.leaf_vertices[id];
+        Some(match self.sheared.intersect(p0, p1, p2, t_max) {
+            Some(h) => {
+                self.best = Some((id, h));
+                h.t
+            }
+            None => t_max,
+        })
+    }
+}
+
+/// Any hit: the first one ends the walk.
+struct AnyHit<'a> {
+    sheared: ShearedRay,
+    leaf_vertices: &'a [[Vec3; 3]],
+    blocked: bool,
+}
+
+impl Visitor for AnyHit<'_> {
+    #[inline(always)]
+    fn visit(&mut self, id: usize, t_max: f32) -> Option<f32> {
+        let [p0, p1, p2] = self.leaf_vertices[id];
+        if self.sheared.intersect(p0, p1, p2, t_max).is_some() {
+            self.blocked = true;
+            None
+        } else {
+            Some(t_max)
+        }
+    }
+}
+
 /// Ray against the eight quantised child boxes of a CWBVH node; returns
 /// obvhs's hit mask. Unlike obvhs's own test it clamps entry at `t = 0`
 /// (obvhs clamps at a fixed 1e-4, which culls every box of a scene smaller
 /// than that) and widens exit by `1 + 2γ(3)` (pbrt-v4's conservative slab
 /// test), so no box a ray touches is skipped.
 ///
-/// Four children at a time in glam's `Vec4` (SSE lanes on x86), without
-/// `unsafe`: the near/far planes are picked once per node from the ray's
-/// octant, then each axis is one multiply–add over four children.
+/// It is as fast as obvhs's SSE test without `unsafe`: four children per
+/// glam `Vec4` (SSE lanes on x86; LLVM turns the byte-to-float loads into
+/// vector unpacks), near and far planes picked once per node from the
+/// ray's octant, and the hit mask assembled without branches.
 #[inline(always)]
 fn intersect_node(node: &CwBvhNode, ray: &obvhs::ray::Ray, oct_inv4: u32) -> u32 {
-    let adj_dir_inv = node.compute_extent() * ray.inv_direction;
-    let adj_origin = (Vec3A::from(node.p) - ray.origin) * ray.inv_direction;
-    let widen = Vec4::splat(1.0 + 2.0 * gamma(3));
-    let t_max = Vec4::splat(ray.tmax);
+    hit_mask(node, child_mask(node, ray), oct_inv4)
+}
+
+/// The quantised near and far planes per axis, `[near_x, far_x, near_y,
+/// far_y, near_z, far_z]`, for the ray's octant.
+#[inline(always)]
+fn planes<'a>(node: &'a CwBvhNode, ray: &obvhs::ray::Ray) -> [&'a [u8; 8]; 6] {
     let (near_x, far_x) = if ray.direction.x < 0.0 {
         (&node.child_max_x, &node.child_min_x)
     } else {
@@ -282,6 +364,17 @@ fn intersect_node(node: &CwBvhNode, ray: &obvhs::ray::Ray, oct_inv4: u32) -> u32
     } else {
         (&node.child_min_z, &node.child_max_z)
     };
+    [near_x, far_x, near_y, far_y, near_z, far_z]
+}
+
+/// Bit `k` set when the ray meets child `k`'s box within `[0, t_max]`.
+#[inline(always)]
+fn child_mask(node: &CwBvhNode, ray: &obvhs::ray::Ray) -> u32 {
+    let adj_dir_inv = node.compute_extent() * ray.inv_direction;
+    let adj_origin = (Vec3A::from(node.p) - ray.origin) * ray.inv_direction;
+    let widen = Vec4::splat(1.0 + 2.0 * gamma(3));
+    let t_max = Vec4::splat(ray.tmax);
+    let [near_x, far_x, near_y, far_y, near_z, far_z] = planes(node, ray);
     let (sx, sy, sz) = (
         Vec4::splat(adj_dir_inv.x),
         Vec4::splat(adj_dir_inv.y),
@@ -308,14 +401,21 @@ fn intersect_node(node: &CwBvhNode, ray: &obvhs::ray::Ray, oct_inv4: u32) -> u32
         let t_exit = (t_far_x.min(t_far_y).min(t_far_z) * widen).min(t_max);
         child_mask |= t_enter.cmple(t_exit).bitmask() << i;
     }
+    child_mask
+}
+
+/// obvhs's hit mask (inner children in the top byte, leaf triangles in the
+/// low 24 bits) from the set of hit children.
+#[inline(always)]
+fn hit_mask(node: &CwBvhNode, child_mask: u32, oct_inv4: u32) -> u32 {
     let (child_bits8, bit_index8) = node.get_child_and_index_bits(oct_inv4);
     let mut hit_mask = 0u32;
-    while child_mask != 0 {
-        let shift = child_mask.trailing_zeros() * 8;
-        child_mask &= child_mask - 1;
-        let child_bits = ((child_bits8 >> shift) as u32) & 0xff;
-        let bit_index = ((bit_index8 >> shift) as u32) & 0xff;
-        hit_mask |= child_bits << bit_index;
+    for k in 0..8 {
+        if child_mask & (1 << k) != 0 {
+            let child_bits = ((child_bits8 >> (k * 8)) as u32) & 0xff;
+            let bit_index = ((bit_index8 >> (k * 8)) as u32) & 0xff;
+            hit_mask |= child_bits << bit_index;
+        }
     }
     hit_mask
 }
@@ -338,7 +438,14 @@ mod tests {
         let p: Vec<Vec3> = (0..8)
             .map(|i| (Vec3::new((i & 1) as f32, ((i >> 1) & 1) as f32, ((i >> 2) & 1) as f32) - 0.5) * scale + offset)
             .collect();
-        let quads = [[0, 2, 3, 1], [4, 5, 7, 6], [0, 1, 5, 4], [2, 6, 7, 3], [0, 4, 6, 2], [1, 3, 7, 5]];
+        let quads = [
+            [0, 2, 3, 1],
+            [4, 5, 7, 6],
+            [0, 1, 5, 4],
+            [2, 6, 7, 3],
+            [0, 4, 6, 2],
+            [1, 3, 7, 5],
+        ];
         let mut idx = Vec::new();
         for q in quads {
             idx.push([q[0], q[1], q[2]]);
@@ -371,6 +478,33 @@ mod tests {
         TriangleMesh::from_triangles(pos, idx, vec![1; k])
     }
 
+    /// Regression: a direction with −0.0 components (`-Vec3::Z`) chose
+    /// obvhs's octant for +0.0 but slab planes for −0.0 and missed.
+    #[test]
+    fn negative_zero_direction_components_do_not_miss() {
+        let quad = TriangleMesh::from_triangles(
+            vec![
+                Vec3::new(0.0, 0.0, 0.0),
+                Vec3::new(1.0, 0.0, 0.0),
+                Vec3::new(1.0, 1.0, 0.0),
+                Vec3::new(0.0, 1.0, 0.0),
+            ],
+            vec![[0, 1, 2], [0, 2, 3]],
+            vec![0, 0],
+        );
+        for kind in [BvhKind::Cwbvh, BvhKind::Bvh2] {
+            let bvh = Bvh::build_with(quad.clone(), kind);
+            for dir in [-Vec3::Z, Vec3::new(-0.0, -0.0, 1.0), Vec3::new(-0.0, 0.0, -1.0)] {
+                let o = Vec3::new(0.3, 0.6, -dir.z);
+                assert!(
+                    bvh.intersect(&Ray::new(o, dir), f32::INFINITY).is_some(),
+                    "{kind:?} {dir:?}"
+                );
+                assert!(bvh.occluded(&Ray::new(o, dir), f32::INFINITY), "{kind:?} {dir:?}");
+            }
+        }
+    }
+
     #[test]
     fn every_ray_from_inside_a_closed_cube_hits_it() {
         for kind in [BvhKind::Cwbvh, BvhKind::Bvh2] {
@@ -381,12 +515,21 @@ mod tests {
                     let o = Vec3::new(uf(&mut rng), uf(&mut rng), uf(&mut rng)) - 0.5;
                     let o = o * 0.999 * scale + Vec3::splat(scale * 0.3);
                     let d = sample_uniform_sphere(Vec2::new(uf(&mut rng), uf(&mut rng)));
-                    assert!(bvh.intersect(&Ray::new(o, d), f32::INFINITY).is_some(), "{kind:?} {scale}");
+                    assert!(
+                        bvh.intersect(&Ray::new(o, d), f32::INFINITY).is_some(),
+                        "{kind:?} {scale}"
+                    );
                 }
                 // Rays aimed exactly at edges and corners.
                 let c = Vec3::splat(scale * 0.3);
                 for corner in 0..8 {
-                    let t = (Vec3::new((corner & 1) as f32, ((corner >> 1) & 1) as f32, ((corner >> 2) & 1) as f32) - 0.5) * scale + c;
+                    let t = (Vec3::new(
+                        (corner & 1) as f32,
+                        ((corner >> 1) & 1) as f32,
+                        ((corner >> 2) & 1) as f32,
+                    ) - 0.5)
+                        * scale
+                        + c;
                     assert!(bvh.intersect(&Ray::new(c, t - c), f32::INFINITY).is_some());
                     let e = Vec3::new(t.x, t.y, c.z);
                     assert!(bvh.intersect(&Ray::new(c, e - c), f32::INFINITY).is_some());
@@ -422,7 +565,8 @@ mod tests {
         for scale in [1e-4f32, 1e-2, 1.0, 1e2, 1e5] {
             for _ in 0..200 {
                 let v: [Vec3; 3] = std::array::from_fn(|_| {
-                    (Vec3::new(uf(&mut rng), uf(&mut rng), uf(&mut rng)) - 0.5) * scale * 10.0 + Vec3::splat(scale * 3.0)
+                    (Vec3::new(uf(&mut rng), uf(&mut rng), uf(&mut rng)) - 0.5) * scale * 10.0
+                        + Vec3::splat(scale * 3.0)
                 });
                 let mesh = TriangleMesh::from_triangles(v.to_vec(), vec![[0, 1, 2]], vec![0]);
                 if mesh.area(0) < (scale as f64 * scale as f64) * 1e-6 {
@@ -460,10 +604,17 @@ mod tests {
                     continue;
                 }
                 let ray = spawn_ray_to(&a, &b);
-                if bvh.intersect(&ray, 1.0 - SHADOW_EPSILON).map(|h| h.triangle >= 12).unwrap_or(false) {
+                if bvh
+                    .intersect(&ray, 1.0 - SHADOW_EPSILON)
+                    .map(|h| h.triangle >= 12)
+                    .unwrap_or(false)
+                {
                     continue; // the small sphere really is in the way
                 }
-                assert!(!bvh.occluded(&ray, 1.0 - SHADOW_EPSILON), "scale {scale}: false occlusion");
+                assert!(
+                    !bvh.occluded(&ray, 1.0 - SHADOW_EPSILON),
+                    "scale {scale}: false occlusion"
+                );
                 tested += 1;
             }
         }
@@ -474,7 +625,8 @@ mod tests {
         let mut mesh = cube(1.0, Vec3::ZERO);
         let base = mesh.positions.len() as u32;
         mesh.positions.extend([Vec3::ZERO, Vec3::X, Vec3::X * 2.0, Vec3::NAN]);
-        mesh.indices.extend([[base, base + 1, base + 2], [base, base + 1, base + 3]]);
+        mesh.indices
+            .extend([[base, base + 1, base + 2], [base, base + 1, base + 3]]);
         mesh.material_ids.extend([5, 5]);
         let bvh = Bvh::build(mesh);
         let hit = bvh.intersect(&Ray::new(Vec3::ZERO, Vec3::Y), f32::INFINITY).unwrap();
@@ -503,7 +655,11 @@ mod tests {
             let diff = (h.p.as_dvec3() - exact).abs();
             // The bound covers the barycentric interpolation; allow the
             // (tiny) error of the f32 barycentrics themselves on top.
-            assert!(diff.cmple(h.p_error.as_dvec3() * 4.0 + 1e-3).all(), "{diff:?} vs {:?}", h.p_error);
+            assert!(
+                diff.cmple(h.p_error.as_dvec3() * 4.0 + 1e-3).all(),
+                "{diff:?} vs {:?}",
+                h.p_error
+            );
         }
     }
 }

@@ -24,13 +24,15 @@ pub fn next_float_down(v: f32) -> f32 {
     if v == 0.0 { -f32::from_bits(1) } else { v.next_down() }
 }
 
-/// `a·b − c·d` with one rounding error of the result (Kahan's algorithm).
-#[inline]
+/// `a·b − c·d` with about one rounding error of the result: the products
+/// are exact in f64 (24 + 24 significant bits), their difference is rounded
+/// once there and then to f32. Unlike Kahan's f32 algorithm it needs no
+/// fused multiply–add (a library call without `-C target-feature=+fma`),
+/// and its sign is always exact: zero only when the exact value is zero or
+/// underflows f32.
+#[inline(always)]
 pub(crate) fn difference_of_products(a: f32, b: f32, c: f32, d: f32) -> f32 {
-    let cd = c * d;
-    let err = (-c).mul_add(d, cd);
-    let dop = a.mul_add(b, -cd);
-    dop + err
+    (a as f64 * b as f64 - c as f64 * d as f64) as f32
 }
 
 #[cfg(test)]

@@ -51,10 +51,7 @@ pub use bvh::{Bvh, BvhKind};
 pub use float::{gamma, next_float_down, next_float_up};
 pub use frame::Frame;
 pub use mesh::TriangleMesh;
-pub use ray::{
-    Ray, SHADOW_EPSILON, SurfacePoint, offset_ray_origin, spawn_ray, spawn_ray_to,
-    spawn_ray_to_point,
-};
+pub use ray::{Ray, SHADOW_EPSILON, SurfacePoint, offset_ray_origin, spawn_ray, spawn_ray_to, spawn_ray_to_point};
 pub use triangle::{SurfaceInteraction, TriangleHit, intersect_triangle};
 
 /// Re-exported so users of this crate name the same vector types.

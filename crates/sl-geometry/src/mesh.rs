@@ -1,9 +1,9 @@
 //! Triangle meshes as plain data.
 
 use crate::Bounds3;
+use crate::ray::SurfacePoint;
 use crate::sampling::sample_uniform_triangle;
 use crate::triangle::interpolate_point;
-use crate::ray::SurfacePoint;
 use glam::{Vec2, Vec3};
 
 /// All triangles of a scene in world space, as flat arrays: positions,
@@ -52,14 +52,16 @@ impl TriangleMesh {
         self.positions.extend_from_slice(&other.positions);
         if need_normals {
             if other.normals.is_empty() {
-                self.normals.extend(std::iter::repeat_n(Vec3::ZERO, other.positions.len()));
+                self.normals
+                    .extend(std::iter::repeat_n(Vec3::ZERO, other.positions.len()));
             } else {
                 self.normals.extend_from_slice(&other.normals);
             }
         }
         if need_uv {
             if other.texcoords.is_empty() {
-                self.texcoords.extend(std::iter::repeat_n(Vec2::ZERO, other.positions.len()));
+                self.texcoords
+                    .extend(std::iter::repeat_n(Vec2::ZERO, other.positions.len()));
             } else {
                 self.texcoords.extend_from_slice(&other.texcoords);
             }

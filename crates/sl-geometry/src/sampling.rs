@@ -252,16 +252,20 @@ mod tests {
         let cos_max = 0.6f32;
         check_direction_sampler(
             |u| sample_uniform_cone(u, cos_max),
-            |d| if d.z >= cos_max { 1.0 / (2.0 * PI * (1.0 - cos_max)) } else { 0.0 },
+            |d| {
+                if d.z >= cos_max {
+                    1.0 / (2.0 * PI * (1.0 - cos_max))
+                } else {
+                    0.0
+                }
+            },
         );
     }
 
     #[test]
     fn a_wrong_pdf_fails_the_test() {
         // The χ² helper must be able to fail: uniform samples against a cosine pdf.
-        let r = std::panic::catch_unwind(|| {
-            check_direction_sampler(sample_uniform_sphere, |d| d.z.max(0.0) / PI)
-        });
+        let r = std::panic::catch_unwind(|| check_direction_sampler(sample_uniform_sphere, |d| d.z.max(0.0) / PI));
         assert!(r.is_err());
     }
 
@@ -276,14 +280,23 @@ mod tests {
             let b = sample_uniform_triangle(u2(&mut rng));
             assert!(b.iter().all(|&x| (0.0..=1.0).contains(&x)));
             let (x, y) = (b[1], b[2]);
-            let (i, j) = (((x * g as f32) as usize).min(g - 1), ((y * g as f32) as usize).min(g - 1));
+            let (i, j) = (
+                ((x * g as f32) as usize).min(g - 1),
+                ((y * g as f32) as usize).min(g - 1),
+            );
             obs[i * g + j] += 1.0;
         }
         let exp: Vec<f64> = (0..g * g)
             .map(|k| {
                 let (i, j) = (k / g, k % g);
                 let s = i + j;
-                let area = if s + 1 < g { 1.0 } else if s + 1 == g { 0.5 } else { 0.0 };
+                let area = if s + 1 < g {
+                    1.0
+                } else if s + 1 == g {
+                    0.5
+                } else {
+                    0.0
+                };
                 area / (g * g) as f64 * 2.0 * n as f64
             })
             .collect();
@@ -292,10 +305,30 @@ mod tests {
 
     #[test]
     fn keyed_streams_are_reproducible_and_distinct() {
-        let a: Vec<f32> = (0..4).map({ let mut r = RandomStream::keyed(1, 2, 3); move |_| r.uniform() }).collect();
-        let b: Vec<f32> = (0..4).map({ let mut r = RandomStream::keyed(1, 2, 3); move |_| r.uniform() }).collect();
-        let c: Vec<f32> = (0..4).map({ let mut r = RandomStream::keyed(1, 2, 4); move |_| r.uniform() }).collect();
-        let d: Vec<f32> = (0..4).map({ let mut r = RandomStream::keyed(1, 3, 3); move |_| r.uniform() }).collect();
+        let a: Vec<f32> = (0..4)
+            .map({
+                let mut r = RandomStream::keyed(1, 2, 3);
+                move |_| r.uniform()
+            })
+            .collect();
+        let b: Vec<f32> = (0..4)
+            .map({
+                let mut r = RandomStream::keyed(1, 2, 3);
+                move |_| r.uniform()
+            })
+            .collect();
+        let c: Vec<f32> = (0..4)
+            .map({
+                let mut r = RandomStream::keyed(1, 2, 4);
+                move |_| r.uniform()
+            })
+            .collect();
+        let d: Vec<f32> = (0..4)
+            .map({
+                let mut r = RandomStream::keyed(1, 3, 3);
+                move |_| r.uniform()
+            })
+            .collect();
         assert_eq!(a, b);
         assert_ne!(a, c);
         assert_ne!(a, d);

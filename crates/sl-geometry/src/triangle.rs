@@ -24,8 +24,8 @@ pub struct TriangleHit {
 #[derive(Clone, Copy, Debug)]
 pub(crate) struct ShearedRay {
     origin: Vec3,
-    kx: usize,
-    ky: usize,
+    /// The axis the ray is mapped onto (its largest direction component);
+    /// `kx = kz + 1`, `ky = kz + 2` (mod 3), so the permutation is a rotation.
     kz: usize,
     sx: f32,
     sy: f32,
@@ -48,8 +48,6 @@ impl ShearedRay {
         let d = Vec3::new(ray.dir[kx], ray.dir[ky], ray.dir[kz]);
         Self {
             origin: ray.origin,
-            kx,
-            ky,
             kz,
             sx: -d.x / d.z,
             sy: -d.y / d.z,
@@ -57,15 +55,24 @@ impl ShearedRay {
         }
     }
 
+    /// The axis permutation `(kx, ky, kz)`: a rotation of `v`'s components.
+    #[inline(always)]
+    fn permute(&self, v: Vec3) -> Vec3 {
+        match self.kz {
+            0 => Vec3::new(v.y, v.z, v.x),
+            1 => Vec3::new(v.z, v.x, v.y),
+            _ => v,
+        }
+    }
+
     /// pbrt-v4 `IntersectTriangle`: the hit with `0 < t < t_max`, if any.
     /// Edges shared by two triangles are never missed by both (watertight),
     /// from either side.
-    #[inline]
+    #[inline(always)]
     pub(crate) fn intersect(&self, p0: Vec3, p1: Vec3, p2: Vec3, t_max: f32) -> Option<TriangleHit> {
-        let perm = |v: Vec3| Vec3::new(v[self.kx], v[self.ky], v[self.kz]);
-        let mut p0t = perm(p0 - self.origin);
-        let mut p1t = perm(p1 - self.origin);
-        let mut p2t = perm(p2 - self.origin);
+        let mut p0t = self.permute(p0 - self.origin);
+        let mut p1t = self.permute(p1 - self.origin);
+        let mut p2t = self.permute(p2 - self.origin);
         p0t.x += self.sx * p0t.z;
         p0t.y += self.sy * p0t.z;
         p1t.x += self.sx * p1t.z;
@@ -73,18 +80,13 @@ impl ShearedRay {
         p2t.x += self.sx * p2t.z;
         p2t.y += self.sy * p2t.z;
 
-        let mut e0 = difference_of_products(p1t.x, p2t.y, p1t.y, p2t.x);
-        let mut e1 = difference_of_products(p2t.x, p0t.y, p2t.y, p0t.x);
-        let mut e2 = difference_of_products(p0t.x, p1t.y, p0t.y, p1t.x);
-        if e0 == 0.0 || e1 == 0.0 || e2 == 0.0 {
-            // On an edge in f32: decide it in f64 so neighbours agree.
-            let (p0x, p0y) = (p0t.x as f64, p0t.y as f64);
-            let (p1x, p1y) = (p1t.x as f64, p1t.y as f64);
-            let (p2x, p2y) = (p2t.x as f64, p2t.y as f64);
-            e0 = (p2y * p1x - p2x * p1y) as f32;
-            e1 = (p0y * p2x - p0x * p2y) as f32;
-            e2 = (p1y * p0x - p1x * p0y) as f32;
-        }
+        // Edge functions with exact signs (`difference_of_products` works in
+        // f64), so pbrt's f64 re-evaluation of zero edge values is already
+        // done: a shared edge gets opposite signs in its two triangles, or
+        // zero in both, and zero counts as inside. No ray falls through.
+        let e0 = difference_of_products(p1t.x, p2t.y, p1t.y, p2t.x);
+        let e1 = difference_of_products(p2t.x, p0t.y, p2t.y, p0t.x);
+        let e2 = difference_of_products(p0t.x, p1t.y, p0t.y, p1t.x);
         if (e0 < 0.0 || e1 < 0.0 || e2 < 0.0) && (e0 > 0.0 || e1 > 0.0 || e2 > 0.0) {
             return None;
         }
@@ -107,7 +109,7 @@ impl ShearedRay {
         let inv_det = 1.0 / det;
         let (b0, b1, b2) = (e0 * inv_det, e1 * inv_det, e2 * inv_det);
         let t = t_scaled * inv_det;
-        if !(t < t_max) {
+        if t.partial_cmp(&t_max) != Some(std::cmp::Ordering::Less) {
             return None;
         }
 
@@ -121,8 +123,7 @@ impl ShearedRay {
         let delta_y = gamma(5) * (max_yt + max_zt);
         let delta_e = 2.0 * (gamma(2) * max_xt * max_yt + delta_y * max_xt + delta_x * max_yt);
         let max_e = e0.abs().max(e1.abs()).max(e2.abs());
-        let delta_t =
-            3.0 * (gamma(3) * max_e * max_zt + delta_e * max_zt + delta_z * max_e) * inv_det.abs();
+        let delta_t = 3.0 * (gamma(3) * max_e * max_zt + delta_e * max_zt + delta_z * max_e) * inv_det.abs();
         if t <= delta_t {
             return None;
         }

@@ -278,6 +278,13 @@ impl LoadedConfig {
         let text = std::fs::read_to_string(path).map_err(|e| {
             format!("{}: cannot read the config: {e}. Check the path.", path.display())
         })?;
+        Self::from_text(&text, path, overrides)
+    }
+
+    /// Parses config `text` as if read from `path` (relative paths resolve
+    /// against `path`'s directory).
+    pub fn from_text(text: &str, path: &Path, overrides: &[String]) -> Result<Self, String> {
+        let text = text.to_owned();
         // First pass on the text itself, so errors carry line numbers.
         let mut config: Config = toml::from_str(&text).map_err(|e| describe_toml_error(path, &text, &e))?;
         if !overrides.is_empty() {

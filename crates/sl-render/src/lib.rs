@@ -27,4 +27,4 @@ pub mod pipeline;
 pub use config::{Config, LoadedConfig, Method};
 pub use film::Film;
 pub use metrics::{ImageError, image_error};
-pub use pipeline::{RenderOutcome, load_scene, render};
+pub use pipeline::{RenderOutcome, load_scene, render, render_loaded_scene};

@@ -253,12 +253,40 @@ pub fn render(loaded: &LoadedConfig, reference: Option<&Path>) -> Result<RenderO
     };
 
     let t_load = Instant::now();
-    let mut scene = pool.install(|| load_scene(&cfg.scene, cfg.image.width, cfg.image.height))?;
+    let scene = pool.install(|| load_scene(&cfg.scene, cfg.image.width, cfg.image.height))?;
+    let load_seconds = t_load.elapsed().as_secs_f64();
+    render_scene(loaded, scene, reference_film.map(|f| (f, reference_path.unwrap_or_default())), &pool, load_seconds, t_total)
+}
+
+/// Renders an already loaded scene with a config (the config's `scene`
+/// path is not read): for tests and tools that build scenes in code.
+pub fn render_loaded_scene(loaded: &LoadedConfig, scene: Scene) -> Result<RenderOutcome, String> {
+    let cfg = &loaded.config;
+    let threads = if cfg.threads == 0 { std::thread::available_parallelism().map_or(1, |n| n.get()) } else { cfg.threads };
+    let pool = rayon::ThreadPoolBuilder::new()
+        .num_threads(threads)
+        .build()
+        .map_err(|e| format!("cannot start {threads} worker threads: {e}"))?;
+    render_scene(loaded, scene, None, &pool, 0.0, Instant::now())
+}
+
+fn render_scene(
+    loaded: &LoadedConfig,
+    mut scene: Scene,
+    reference: Option<(Film, std::path::PathBuf)>,
+    pool: &rayon::ThreadPool,
+    load_seconds: f64,
+    t_total: Instant,
+) -> Result<RenderOutcome, String> {
+    let cfg = &loaded.config;
+    let threads = pool.current_num_threads();
+    let (reference_film, reference_path) = match reference {
+        Some((f, p)) => (Some(f), Some(p)),
+        None => (None, None),
+    };
     if let Some(env) = &cfg.environment {
         scene.set_environment(Vec3::from(env.radiance));
     }
-    let load_seconds = t_load.elapsed().as_secs_f64();
-
     let mut plan = Vec::new();
     plan.push(PlanItem {
         part: "texture decoding",

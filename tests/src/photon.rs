@@ -1,0 +1,195 @@
+//! Photon mapping with final gathering, end to end: the furnace, energy
+//! bookkeeping, caustics, agreement with the reference, determinism.
+
+use crate::*;
+use sl_photon::{MapKind, TraceSettings, trace_photons};
+use sl_render::LoadedConfig;
+use std::path::Path;
+
+/// A photon-method config for a scene built in code.
+fn photon_config(extra: &str) -> LoadedConfig {
+    let text = format!("scene = \"in-memory.gltf\"\n[integrator]\nmethod = \"photon\"\n{extra}");
+    LoadedConfig::from_text(&text, Path::new("/in-memory/config.toml"), &[]).unwrap()
+}
+
+fn render(cfg: &LoadedConfig, scene: Scene) -> Film {
+    let out = sl_render::render_loaded_scene(cfg, scene).unwrap();
+    assert_eq!(out.report["counts"]["nonfinite_samples"], 0);
+    out.film
+}
+
+fn check_photon_furnace(rho: f32, le: f32) {
+    // Photon paths average 1/(1−ρ) bounces: keep stored photons near 1 M.
+    let global = (600_000.0 * (1.0 - rho)) as u32;
+    let cfg = photon_config(&format!(
+        "max_depth = 100000\n[image]\nwidth = 16\nheight = 16\nspp = 4\n[photons]\nglobal = {global}\n[split]\nenabled = false\n[gather]\nstratified = 256\n"
+    ));
+    let film = render(&cfg, furnace(rho, le));
+    let expect = (le / (1.0 - rho)) as f64;
+    let m = mean(&film);
+    assert!(((m - expect) / expect).abs() < 0.02, "photon furnace ρ={rho}: {m} vs {expect}");
+}
+
+#[test]
+fn photon_furnace_albedo_half() {
+    check_photon_furnace(0.5, 1.0);
+}
+
+#[test]
+fn photon_furnace_albedo_095() {
+    check_photon_furnace(0.95, 0.5);
+}
+
+/// In a closed room every photon lands somewhere: the first-hit photons
+/// carry exactly the lights' power.
+#[test]
+fn first_hit_photons_carry_the_emitted_power() {
+    let mut mesh = box_inward(Vec3::new(-2.0, 0.0, -1.5), Vec3::new(2.0, 2.5, 1.5), 0);
+    // An emissive quad on the ceiling, facing down, beside a spot light.
+    let q = TriangleMesh::from_triangles(
+        vec![Vec3::new(-0.2, 2.4, -0.2), Vec3::new(0.2, 2.4, -0.2), Vec3::new(0.2, 2.4, 0.2), Vec3::new(-0.2, 2.4, 0.2)],
+        vec![[0, 1, 2], [0, 2, 3]],
+        vec![1, 1],
+    );
+    mesh.append(&q);
+    let scene = SceneBuilder {
+        mesh,
+        materials: vec![
+            Material::lambertian("wall", Vec3::splat(0.6)),
+            Material::lambertian("lamp", Vec3::splat(0.1)).with_emission(Vec3::new(20.0, 15.0, 10.0)),
+        ],
+        lights: vec![
+            Light::spot(Vec3::new(1.0, 0.3, 0.0), Vec3::Y, Vec3::splat(300.0), 0.2, 0.3),
+            Light::Point { position: Vec3::new(-1.0, 1.0, 0.5), intensity: Vec3::new(5.0, 8.0, 2.0) },
+        ],
+        camera: Some(Camera::look_at(Vec3::new(0.0, 1.0, 1.0), Vec3::ZERO, Vec3::Y, 1.0)),
+        ..Default::default()
+    }
+    .build(1.0);
+    let traced = trace_photons(&scene, &TraceSettings { emitted: 200_000, seed: 9, max_depth: 10, kind: MapKind::Global });
+    let power: glam::DVec3 = scene.lights.iter().map(|l| l.power(scene.radius()).as_dvec3()).sum();
+    assert_eq!(traced.escaped, 0);
+    for c in 0..3 {
+        let rel = (traced.first_hit_flux[c] - power[c]).abs() / power[c];
+        assert!(rel < 1e-3, "channel {c}: stored {} vs emitted {}", traced.first_hit_flux[c], power[c]);
+    }
+}
+
+/// A tessellated sphere of radius `r` at `c`, outward winding.
+fn sphere(c: Vec3, r: f32, n: u32, material: u32) -> TriangleMesh {
+    let mut positions = Vec::new();
+    let mut normals = Vec::new();
+    for i in 0..=n {
+        for j in 0..=2 * n {
+            let th = std::f32::consts::PI * i as f32 / n as f32;
+            let ph = std::f32::consts::PI * j as f32 / n as f32;
+            let d = Vec3::new(th.sin() * ph.cos(), th.cos(), th.sin() * ph.sin());
+            positions.push(c + d * r);
+            normals.push(d);
+        }
+    }
+    let w = 2 * n + 1;
+    let mut indices = Vec::new();
+    for i in 0..n {
+        for j in 0..2 * n {
+            let a = i * w + j;
+            indices.push([a, a + 1, a + w]);
+            indices.push([a + 1, a + w + 1, a + w]);
+        }
+    }
+    let k = indices.len();
+    let mut m = TriangleMesh::from_triangles(positions, indices, vec![material; k]);
+    m.normals = normals;
+    m
+}
+
+/// A glass ball on a floor under a point light focuses a caustic under
+/// itself; without the caustic map that spot is in shadow.
+#[test]
+fn a_glass_ball_casts_a_caustic_only_with_the_caustic_map() {
+    let make = || {
+        let s = 3.0;
+        let mut mesh = TriangleMesh::from_triangles(
+            vec![Vec3::new(-s, 0.0, -s), Vec3::new(s, 0.0, -s), Vec3::new(s, 0.0, s), Vec3::new(-s, 0.0, s)],
+            vec![[0, 2, 1], [0, 3, 2]],
+            vec![0, 0],
+        );
+        mesh.append(&sphere(Vec3::new(0.0, 0.5, 0.0), 0.3, 24, 1));
+        SceneBuilder {
+            mesh,
+            materials: vec![
+                Material::lambertian("floor", Vec3::splat(0.7)),
+                Material::lambertian("glass", Vec3::ONE).with_kind(sl_scene::MaterialKind::Dielectric { ior: 1.5 }),
+            ],
+            lights: vec![Light::Point { position: Vec3::new(0.0, 3.0, 0.0), intensity: Vec3::splat(20.0) }],
+            camera: Some(Camera::look_at(Vec3::new(1.6, 1.1, 0.0), Vec3::ZERO, Vec3::Y, 0.9)),
+            ..Default::default()
+        }
+        .build(1.0)
+    };
+    let (w, h) = (48, 36);
+    let spot_pixels: Vec<(u32, u32)> = {
+        let scene = make();
+        let mut v = Vec::new();
+        for y in 0..h {
+            for x in 0..w {
+                let ray = scene.camera.generate_ray(Vec2::new(x as f32 + 0.5, y as f32 + 0.5), w, h);
+                if let Some(hit) = scene.bvh.intersect(&ray, f32::INFINITY)
+                    && hit.material_id == 0
+                    && hit.p.length() < 0.08
+                {
+                    v.push((x, y));
+                }
+            }
+        }
+        v
+    };
+    assert!(spot_pixels.len() >= 3, "the caustic spot must be in view");
+    let spot_mean = |caustic: u32| {
+        let cfg = photon_config(&format!(
+            "max_depth = 8\n[image]\nwidth = {w}\nheight = {h}\nspp = 4\n[photons]\nglobal = 50000\ncaustic = {caustic}\n[split]\nenabled = false\n[gather]\nstratified = 16\n"
+        ));
+        let film = render(&cfg, make());
+        spot_pixels.iter().map(|&(x, y)| film.get(x, y).x as f64).sum::<f64>() / spot_pixels.len() as f64
+    };
+    let with = spot_mean(300_000);
+    let without = spot_mean(0);
+    // Direct light on the floor beside the ball is ρ/π·I/d² ≈ 0.5.
+    assert!(with > 1.0 && with > 3.0 * without, "caustic spot: {with} with the caustic map, {without} without");
+}
+
+/// More photons and gather rays bring the image closer to the independent
+/// reference (photon mapping is consistent).
+#[test]
+fn photon_mapping_converges_towards_the_reference() {
+    let root = workspace_root();
+    let reference = sl_render::output::read_exr(&root.join("tests/references/cornell-area.ref.exr")).unwrap();
+    let error = |photons: u32, stratified: u32| {
+        let cfg = photon_config(&format!(
+            "max_depth = 64\n[image]\nwidth = 160\nheight = 120\nspp = 4\n[photons]\nglobal = {photons}\n[split]\nenabled = false\n[gather]\nstratified = {stratified}\n"
+        ));
+        let scene = sl_render::load_scene(&root.join("scenes/cornell-area.gltf"), 160, 120).unwrap();
+        sl_render::image_error(&render(&cfg, scene), &reference).relmse
+    };
+    let coarse = error(20_000, 16);
+    let fine = error(200_000, 64);
+    assert!(fine < 0.7 * coarse, "relMSE {coarse} → {fine}");
+    assert!(fine < 0.012, "relMSE {fine}");
+}
+
+#[test]
+fn photon_renders_are_identical_at_any_thread_count() {
+    let root = workspace_root();
+    let films: Vec<Film> = [1, 2]
+        .iter()
+        .map(|t| {
+            let text = format!(
+                "scene = \"x.gltf\"\nthreads = {t}\n[integrator]\nmethod = \"photon\"\n[image]\nwidth = 40\nheight = 30\nspp = 2\n[photons]\nglobal = 30000\n[gather]\nstratified = 8\n"
+            );
+            let cfg = LoadedConfig::from_text(&text, Path::new("/in-memory/c.toml"), &[]).unwrap();
+            render(&cfg, sl_render::load_scene(&root.join("scenes/spotlight-room.gltf"), 40, 30).unwrap())
+        })
+        .collect();
+    assert_eq!(films[0], films[1]);
+    assert!(mean(&films[0]) > 0.0);
+}
