@@ -8,7 +8,10 @@ fn check_furnace(rho: f32, le: f32, spp: u32, tolerance: f64) {
     let film = path_trace(&scene, 16, 16, spp, 3, 100_000);
     let expect = (le / (1.0 - rho)) as f64;
     let m = mean(&film);
-    assert!(((m - expect) / expect).abs() < tolerance, "furnace ρ={rho}: mean {m} vs {expect}");
+    assert!(
+        ((m - expect) / expect).abs() < tolerance,
+        "furnace ρ={rho}: mean {m} vs {expect}"
+    );
     // Every 4×4 block (uniform everywhere: a wrong direction or wall
     // would show), with room for the block's own noise.
     for by in 0..4 {
@@ -19,7 +22,10 @@ fn check_furnace(rho: f32, le: f32, spp: u32, tolerance: f64) {
                     sum += film.get(bx * 4 + x, by * 4 + y).x as f64 / 16.0;
                 }
             }
-            assert!(((sum - expect) / expect).abs() < 4.0 * tolerance, "block ({bx},{by}): {sum} vs {expect}");
+            assert!(
+                ((sum - expect) / expect).abs() < 4.0 * tolerance,
+                "block ({bx},{by}): {sum} vs {expect}"
+            );
         }
     }
 }
@@ -54,7 +60,9 @@ fn point_light_over_plane_matches_the_analytic_radiance() {
     let film = path_trace(&scene, w, hgt, 16, 5, 1);
     for &(px, py) in &[(32u32, 32u32), (5, 7), (60, 30), (20, 58)] {
         // The floor point seen through the pixel centre.
-        let ray = scene.camera.generate_ray(Vec2::new(px as f32 + 0.5, py as f32 + 0.5), w, hgt);
+        let ray = scene
+            .camera
+            .generate_ray(Vec2::new(px as f32 + 0.5, py as f32 + 0.5), w, hgt);
         let t = -ray.origin.y / ray.dir.y;
         let p = ray.at(t);
         let to_light = Vec3::new(0.0, h, 0.0) - p;
@@ -62,6 +70,9 @@ fn point_light_over_plane_matches_the_analytic_radiance() {
         let cos = to_light.y / d2.sqrt();
         let expect = rho / PI * intensity * cos / d2;
         let got = film.get(px, py).x;
-        assert!(((got - expect) / expect).abs() < 0.01, "pixel ({px},{py}): {got} vs {expect}");
+        assert!(
+            ((got - expect) / expect).abs() < 0.01,
+            "pixel ({px},{py}): {got} vs {expect}"
+        );
     }
 }

@@ -16,7 +16,7 @@ fn one_and_two_threads_write_identical_exrs() {
             "image.spp=4".into(),
             format!("output.exr=\"{}\"", exr.display()),
         ];
-        let cfg = sl_render::LoadedConfig::load(&root.join("configs/spotlight-room.toml"), &overrides).unwrap();
+        let cfg = sl_render::LoadedConfig::load(&root.join("configs/spotlight-room-path.toml"), &overrides).unwrap();
         let mut cfg = cfg;
         cfg.config.output.png = None;
         cfg.config.output.report = None;

@@ -26,7 +26,10 @@ mod tidy;
 
 /// The workspace root (for scenes/ and tests/references/).
 pub fn workspace_root() -> PathBuf {
-    PathBuf::from(env!("CARGO_MANIFEST_DIR")).parent().expect("tests/ sits in the workspace").to_path_buf()
+    PathBuf::from(env!("CARGO_MANIFEST_DIR"))
+        .parent()
+        .expect("tests/ sits in the workspace")
+        .to_path_buf()
 }
 
 /// The six faces of an axis-aligned box as 12 triangles, wound so their
@@ -41,7 +44,14 @@ pub fn box_inward(min: Vec3, max: Vec3, material: u32) -> TriangleMesh {
     };
     let positions: Vec<Vec3> = (0..8).map(c).collect();
     // Quads listed counter-clockwise seen from inside.
-    let quads = [[0, 1, 3, 2], [4, 6, 7, 5], [0, 4, 5, 1], [2, 3, 7, 6], [0, 2, 6, 4], [1, 5, 7, 3]];
+    let quads = [
+        [0, 1, 3, 2],
+        [4, 6, 7, 5],
+        [0, 4, 5, 1],
+        [2, 3, 7, 6],
+        [0, 2, 6, 4],
+        [1, 5, 7, 3],
+    ];
     let mut indices = Vec::new();
     for q in quads {
         indices.push([q[0], q[1], q[2]]);
@@ -76,7 +86,12 @@ pub fn furnace(rho: f32, le: f32) -> Scene {
     SceneBuilder {
         mesh,
         materials: vec![Material::lambertian("wall", Vec3::splat(rho)).with_emission(Vec3::splat(le))],
-        camera: Some(Camera::look_at(Vec3::new(0.1, 0.05, 0.2), Vec3::new(0.3, -0.2, -1.0), Vec3::Y, 1.5)),
+        camera: Some(Camera::look_at(
+            Vec3::new(0.1, 0.05, 0.2),
+            Vec3::new(0.3, -0.2, -1.0),
+            Vec3::Y,
+            1.5,
+        )),
         ..Default::default()
     }
     .build(1.0)
@@ -87,7 +102,12 @@ pub fn furnace(rho: f32, le: f32) -> Scene {
 pub fn point_over_plane(rho: f32, intensity: f32, height: f32, camera: Camera) -> Scene {
     let s = 1000.0;
     let mesh = TriangleMesh::from_triangles(
-        vec![Vec3::new(-s, 0.0, -s), Vec3::new(s, 0.0, -s), Vec3::new(s, 0.0, s), Vec3::new(-s, 0.0, s)],
+        vec![
+            Vec3::new(-s, 0.0, -s),
+            Vec3::new(s, 0.0, -s),
+            Vec3::new(s, 0.0, s),
+            Vec3::new(-s, 0.0, s),
+        ],
         vec![[0, 2, 1], [0, 3, 2]],
         vec![0, 0],
     );

@@ -27,7 +27,10 @@ fn check_photon_furnace(rho: f32, le: f32) {
     let film = render(&cfg, furnace(rho, le));
     let expect = (le / (1.0 - rho)) as f64;
     let m = mean(&film);
-    assert!(((m - expect) / expect).abs() < 0.02, "photon furnace ρ={rho}: {m} vs {expect}");
+    assert!(
+        ((m - expect) / expect).abs() < 0.02,
+        "photon furnace ρ={rho}: {m} vs {expect}"
+    );
 }
 
 #[test]
@@ -47,7 +50,12 @@ fn first_hit_photons_carry_the_emitted_power() {
     let mut mesh = box_inward(Vec3::new(-2.0, 0.0, -1.5), Vec3::new(2.0, 2.5, 1.5), 0);
     // An emissive quad on the ceiling, facing down, beside a spot light.
     let q = TriangleMesh::from_triangles(
-        vec![Vec3::new(-0.2, 2.4, -0.2), Vec3::new(0.2, 2.4, -0.2), Vec3::new(0.2, 2.4, 0.2), Vec3::new(-0.2, 2.4, 0.2)],
+        vec![
+            Vec3::new(-0.2, 2.4, -0.2),
+            Vec3::new(0.2, 2.4, -0.2),
+            Vec3::new(0.2, 2.4, 0.2),
+            Vec3::new(-0.2, 2.4, 0.2),
+        ],
         vec![[0, 1, 2], [0, 2, 3]],
         vec![1, 1],
     );
@@ -60,18 +68,34 @@ fn first_hit_photons_carry_the_emitted_power() {
         ],
         lights: vec![
             Light::spot(Vec3::new(1.0, 0.3, 0.0), Vec3::Y, Vec3::splat(300.0), 0.2, 0.3),
-            Light::Point { position: Vec3::new(-1.0, 1.0, 0.5), intensity: Vec3::new(5.0, 8.0, 2.0) },
+            Light::Point {
+                position: Vec3::new(-1.0, 1.0, 0.5),
+                intensity: Vec3::new(5.0, 8.0, 2.0),
+            },
         ],
         camera: Some(Camera::look_at(Vec3::new(0.0, 1.0, 1.0), Vec3::ZERO, Vec3::Y, 1.0)),
         ..Default::default()
     }
     .build(1.0);
-    let traced = trace_photons(&scene, &TraceSettings { emitted: 200_000, seed: 9, max_depth: 10, kind: MapKind::Global });
+    let traced = trace_photons(
+        &scene,
+        &TraceSettings {
+            emitted: 200_000,
+            seed: 9,
+            max_depth: 10,
+            kind: MapKind::Global,
+        },
+    );
     let power: glam::DVec3 = scene.lights.iter().map(|l| l.power(scene.radius()).as_dvec3()).sum();
     assert_eq!(traced.escaped, 0);
     for c in 0..3 {
         let rel = (traced.first_hit_flux[c] - power[c]).abs() / power[c];
-        assert!(rel < 1e-3, "channel {c}: stored {} vs emitted {}", traced.first_hit_flux[c], power[c]);
+        assert!(
+            rel < 1e-3,
+            "channel {c}: stored {} vs emitted {}",
+            traced.first_hit_flux[c],
+            power[c]
+        );
     }
 }
 
@@ -110,7 +134,12 @@ fn a_glass_ball_casts_a_caustic_only_with_the_caustic_map() {
     let make = || {
         let s = 3.0;
         let mut mesh = TriangleMesh::from_triangles(
-            vec![Vec3::new(-s, 0.0, -s), Vec3::new(s, 0.0, -s), Vec3::new(s, 0.0, s), Vec3::new(-s, 0.0, s)],
+            vec![
+                Vec3::new(-s, 0.0, -s),
+                Vec3::new(s, 0.0, -s),
+                Vec3::new(s, 0.0, s),
+                Vec3::new(-s, 0.0, s),
+            ],
             vec![[0, 2, 1], [0, 3, 2]],
             vec![0, 0],
         );
@@ -121,7 +150,10 @@ fn a_glass_ball_casts_a_caustic_only_with_the_caustic_map() {
                 Material::lambertian("floor", Vec3::splat(0.7)),
                 Material::lambertian("glass", Vec3::ONE).with_kind(sl_scene::MaterialKind::Dielectric { ior: 1.5 }),
             ],
-            lights: vec![Light::Point { position: Vec3::new(0.0, 3.0, 0.0), intensity: Vec3::splat(20.0) }],
+            lights: vec![Light::Point {
+                position: Vec3::new(0.0, 3.0, 0.0),
+                intensity: Vec3::splat(20.0),
+            }],
             camera: Some(Camera::look_at(Vec3::new(1.6, 1.1, 0.0), Vec3::ZERO, Vec3::Y, 0.9)),
             ..Default::default()
         }
@@ -133,7 +165,9 @@ fn a_glass_ball_casts_a_caustic_only_with_the_caustic_map() {
         let mut v = Vec::new();
         for y in 0..h {
             for x in 0..w {
-                let ray = scene.camera.generate_ray(Vec2::new(x as f32 + 0.5, y as f32 + 0.5), w, h);
+                let ray = scene
+                    .camera
+                    .generate_ray(Vec2::new(x as f32 + 0.5, y as f32 + 0.5), w, h);
                 if let Some(hit) = scene.bvh.intersect(&ray, f32::INFINITY)
                     && hit.material_id == 0
                     && hit.p.length() < 0.08
@@ -155,7 +189,10 @@ fn a_glass_ball_casts_a_caustic_only_with_the_caustic_map() {
     let with = spot_mean(300_000);
     let without = spot_mean(0);
     // Direct light on the floor beside the ball is ρ/π·I/d² ≈ 0.5.
-    assert!(with > 1.0 && with > 3.0 * without, "caustic spot: {with} with the caustic map, {without} without");
+    assert!(
+        with > 1.0 && with > 3.0 * without,
+        "caustic spot: {with} with the caustic map, {without} without"
+    );
 }
 
 /// More photons and gather rays bring the image closer to the independent

@@ -28,7 +28,11 @@ fn path_tracer_matches_the_independent_reference() {
     assert!(e.relmse < 1.3e-3, "relMSE {} at 256 spp", e.relmse);
     // Bias: 20×20-pixel block means average the noise away (~0.2 %), so a
     // systematic difference of 1.5 % in any region fails.
-    for (i, (a, b)) in block_means(&film, 20).iter().zip(block_means(&reference, 20)).enumerate() {
+    for (i, (a, b)) in block_means(&film, 20)
+        .iter()
+        .zip(block_means(&reference, 20))
+        .enumerate()
+    {
         for c in 0..3 {
             let rel = (a[c] - b[c]).abs() / b[c].max(0.02);
             assert!(rel < 0.015, "block {i} channel {c}: {} vs reference {}", a[c], b[c]);

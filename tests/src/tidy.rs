@@ -29,7 +29,10 @@ fn every_module_has_a_leading_doc_comment() {
             continue;
         }
         let text = std::fs::read_to_string(f).unwrap();
-        let first = text.lines().find(|l| !l.trim().is_empty() && !l.starts_with("#!")).unwrap_or("");
+        let first = text
+            .lines()
+            .find(|l| !l.trim().is_empty() && !l.starts_with("#!"))
+            .unwrap_or("");
         if !first.starts_with("//!") {
             missing.push(f.strip_prefix(&root).unwrap().display().to_string());
         }
@@ -40,7 +43,14 @@ fn every_module_has_a_leading_doc_comment() {
 /// Lower crates never depend on higher ones.
 #[test]
 fn dependencies_flow_one_way() {
-    let order = ["sl-geometry", "sl-scene", "sl-photon", "sl-split", "sl-gather", "sl-render"];
+    let order = [
+        "sl-geometry",
+        "sl-scene",
+        "sl-photon",
+        "sl-split",
+        "sl-gather",
+        "sl-render",
+    ];
     let root = workspace_root();
     for (i, krate) in order.iter().enumerate() {
         let manifest = std::fs::read_to_string(root.join("crates").join(krate).join("Cargo.toml")).unwrap();
@@ -49,4 +59,20 @@ fn dependencies_flow_one_way() {
             assert!(!manifest.contains(&dep), "{krate} depends on {higher}");
         }
     }
+}
+
+/// Every committed config parses and names a scene that exists.
+#[test]
+fn every_committed_config_loads() {
+    let root = workspace_root();
+    let mut n = 0;
+    for entry in std::fs::read_dir(root.join("configs")).unwrap().flatten() {
+        let p = entry.path();
+        if p.extension().is_some_and(|e| e == "toml") {
+            let cfg = sl_render::LoadedConfig::load(&p, &[]).unwrap_or_else(|e| panic!("{e}"));
+            assert!(cfg.config.scene.exists(), "{}: scene {} is missing", p.display(), cfg.config.scene.display());
+            n += 1;
+        }
+    }
+    assert!(n >= 4);
 }

@@ -40,7 +40,7 @@ pub struct FinalGather {
 pub fn strata(n: u32) -> (u32, u32) {
     let n = n.max(1);
     let mut nx = (n as f64).sqrt() as u32;
-    while nx > 1 && n % nx != 0 {
+    while nx > 1 && !n.is_multiple_of(nx) {
         nx -= 1;
     }
     (nx.max(1), n / nx.max(1))
@@ -96,9 +96,14 @@ impl FinalGather {
             if depth == self.max_depth {
                 break;
             }
-            let Some(bs) =
-                bsdf.sample(wo, hit.n_shading, hit.n_geom, rng.uniform2(), rng.uniform(), TransportMode::Radiance)
-            else {
+            let Some(bs) = bsdf.sample(
+                wo,
+                hit.n_shading,
+                hit.n_geom,
+                rng.uniform2(),
+                rng.uniform(),
+                TransportMode::Radiance,
+            ) else {
                 break;
             };
             beta *= bs.weight;
@@ -128,7 +133,10 @@ impl FinalGather {
         let mut sum = glam::DVec3::ZERO;
         for j in 0..ny {
             for i in 0..nx {
-                let u = Vec2::new((i as f32 + rng.uniform()) / nx as f32, (j as f32 + rng.uniform()) / ny as f32);
+                let u = Vec2::new(
+                    (i as f32 + rng.uniform()) / nx as f32,
+                    (j as f32 + rng.uniform()) / ny as f32,
+                );
                 let dir = frame.to_world(sample_cosine_hemisphere(u));
                 if dir.dot(x.n_geom) * n.dot(x.n_geom) <= 0.0 {
                     continue; // below the geometric surface: no light from there
@@ -163,9 +171,14 @@ impl FinalGather {
                 let e = global.lookup(hit.p, facing(hit.n_geom, wo), &mut scratch.neighbours);
                 return beta * albedo * FRAC_1_PI * e;
             }
-            let Some(bs) =
-                bsdf.sample(wo, hit.n_shading, hit.n_geom, rng.uniform2(), rng.uniform(), TransportMode::Radiance)
-            else {
+            let Some(bs) = bsdf.sample(
+                wo,
+                hit.n_shading,
+                hit.n_geom,
+                rng.uniform2(),
+                rng.uniform(),
+                TransportMode::Radiance,
+            ) else {
                 return Vec3::ZERO;
             };
             beta *= bs.weight;

@@ -91,7 +91,8 @@ impl PathTracer {
                     if specular_bounce {
                         radiance += beta * le;
                     } else {
-                        let pdf_light = scene.light_sampler.pmf(env) * scene.lights[env].pdf_li(prev_p, prev_p, ray.dir);
+                        let pdf_light =
+                            scene.light_sampler.pmf(env) * scene.lights[env].pdf_li(prev_p, prev_p, ray.dir);
                         radiance += beta * le * power_heuristic(prev_pdf, pdf_light);
                     }
                 }

@@ -243,8 +243,15 @@ fn describe_toml_error(file: &Path, text: &str, e: &toml::de::Error) -> String {
         Some(span) => {
             let (line, col) = line_col(text, span.start);
             let key = text.get(span.clone()).unwrap_or("").trim();
-            let key = if key.is_empty() || key.len() > 60 { String::new() } else { format!(" at `{key}`") };
-            format!("{}:{line}:{col}: {msg}{key}. Fix this line of the config.", file.display())
+            let key = if key.is_empty() || key.len() > 60 {
+                String::new()
+            } else {
+                format!(" at `{key}`")
+            };
+            format!(
+                "{}:{line}:{col}: {msg}{key}. Fix this line of the config.",
+                file.display()
+            )
         }
         None => format!("{}: {msg}. Fix the config.", file.display()),
     }
@@ -259,11 +266,15 @@ fn apply_override(table: &mut toml::Table, key: &str, value: &str) -> Result<(),
     };
     let parts: Vec<&str> = key.split('.').collect();
     if parts.iter().any(|p| p.is_empty()) {
-        return Err(format!("--set {key}={value}: `{key}` is not a dotted key like image.width"));
+        return Err(format!(
+            "--set {key}={value}: `{key}` is not a dotted key like image.width"
+        ));
     }
     let mut t = table;
     for p in &parts[..parts.len() - 1] {
-        let entry = t.entry(p.to_string()).or_insert_with(|| toml::Value::Table(toml::Table::new()));
+        let entry = t
+            .entry(p.to_string())
+            .or_insert_with(|| toml::Value::Table(toml::Table::new()));
         t = entry
             .as_table_mut()
             .ok_or_else(|| format!("--set {key}={value}: `{p}` is a value, not a section"))?;
@@ -275,9 +286,8 @@ fn apply_override(table: &mut toml::Table, key: &str, value: &str) -> Result<(),
 impl LoadedConfig {
     /// Reads, overrides (`key=value` pairs), validates and resolves a config.
     pub fn load(path: &Path, overrides: &[String]) -> Result<Self, String> {
-        let text = std::fs::read_to_string(path).map_err(|e| {
-            format!("{}: cannot read the config: {e}. Check the path.", path.display())
-        })?;
+        let text = std::fs::read_to_string(path)
+            .map_err(|e| format!("{}: cannot read the config: {e}. Check the path.", path.display()))?;
         Self::from_text(&text, path, overrides)
     }
 
@@ -296,7 +306,12 @@ impl LoadedConfig {
                 apply_override(&mut table, k.trim(), v.trim())?;
             }
             config = Config::deserialize(table).map_err(|e| {
-                format!("{}: after --set {}: {}. Fix the override.", path.display(), overrides.join(" --set "), e.message().trim())
+                format!(
+                    "{}: after --set {}: {}. Fix the override.",
+                    path.display(),
+                    overrides.join(" --set "),
+                    e.message().trim()
+                )
             })?;
         }
         config.validate().map_err(|e| format!("{}: {e}", path.display()))?;
@@ -307,9 +322,14 @@ impl LoadedConfig {
             }
         };
         resolve(&mut config.scene);
-        for p in [&mut config.output.exr, &mut config.output.png, &mut config.output.report, &mut config.reference.exr]
-            .into_iter()
-            .flatten()
+        for p in [
+            &mut config.output.exr,
+            &mut config.output.png,
+            &mut config.output.report,
+            &mut config.reference.exr,
+        ]
+        .into_iter()
+        .flatten()
         {
             resolve(p);
         }
@@ -326,19 +346,31 @@ impl Config {
         let img = &self.image;
         let bad = |key: &str, why: &str| Err(format!("`{key}` {why}"));
         if img.width == 0 || img.width > 1 << 16 {
-            return bad("image.width", &format!("is {}: it must be between 1 and 65536 pixels", img.width));
+            return bad(
+                "image.width",
+                &format!("is {}: it must be between 1 and 65536 pixels", img.width),
+            );
         }
         if img.height == 0 || img.height > 1 << 16 {
-            return bad("image.height", &format!("is {}: it must be between 1 and 65536 pixels", img.height));
+            return bad(
+                "image.height",
+                &format!("is {}: it must be between 1 and 65536 pixels", img.height),
+            );
         }
         if img.spp == 0 {
             return bad("image.spp", "is 0: it must be at least 1 sample per pixel");
         }
         if self.threads > 1024 {
-            return bad("threads", &format!("is {}: use 0 for all cores or a count up to 1024", self.threads));
+            return bad(
+                "threads",
+                &format!("is {}: use 0 for all cores or a count up to 1024", self.threads),
+            );
         }
         if self.integrator.max_depth > 100_000 {
-            return bad("integrator.max_depth", "is above 100000 bounces: Russian roulette ends paths; use e.g. 16..1000");
+            return bad(
+                "integrator.max_depth",
+                "is above 100000 bounces: Russian roulette ends paths; use e.g. 16..1000",
+            );
         }
         if self.photons.k == 0 {
             return bad("photons.k", "is 0: a density estimate needs at least 1 photon");
@@ -351,11 +383,14 @@ impl Config {
             return bad("split.emax_factor", "must be a finite number ≥ 0");
         }
         if let Some(e) = self.split.emax
-            && !(e >= 0.0)
+            && (e.is_nan() || e < 0.0)
         {
             return bad("split.emax", &format!("is {e}: it must be ≥ 0 W/m² (inf allowed)"));
         }
-        for (key, v) in [("split.voxel_size", &self.split.voxel_size), ("photons.radius", &self.photons.radius)] {
+        for (key, v) in [
+            ("split.voxel_size", &self.split.voxel_size),
+            ("photons.radius", &self.photons.radius),
+        ] {
             match v {
                 AutoLength::Metres(m) if !(m.is_finite() && *m > 0.0) => {
                     return bad(key, &format!("is {m}: give \"auto\" or a length > 0 in metres"));
@@ -367,10 +402,16 @@ impl Config {
             }
         }
         if self.photons.precompute_every == 0 {
-            return bad("photons.precompute_every", "is 0: precompute irradiance at every Nth photon, N ≥ 1");
+            return bad(
+                "photons.precompute_every",
+                "is 0: precompute irradiance at every Nth photon, N ≥ 1",
+            );
         }
         if !matches!(self.gather.mode.as_str(), "final" | "cache") {
-            return bad("gather.mode", &format!("is \"{}\": use \"final\" or \"cache\"", self.gather.mode));
+            return bad(
+                "gather.mode",
+                &format!("is \"{}\": use \"final\" or \"cache\"", self.gather.mode),
+            );
         }
         if !self.output.exposure.is_finite() {
             return bad("output.exposure", "must be a finite number of stops");
@@ -418,7 +459,11 @@ mod tests {
     #[test]
     fn overrides_apply_dotted_keys() {
         let p = write("ov.toml", "scene = \"s.gltf\"\n[image]\nwidth = 10\n");
-        let o = vec!["image.width=64".to_string(), "integrator.method=path".into(), "seed=7".into()];
+        let o = vec![
+            "image.width=64".to_string(),
+            "integrator.method=path".into(),
+            "seed=7".into(),
+        ];
         let c = LoadedConfig::load(&p, &o).unwrap().config;
         assert_eq!(c.image.width, 64);
         assert_eq!(c.seed, 7);
@@ -426,15 +471,31 @@ mod tests {
 
     #[test]
     fn errors_name_key_line_and_value() {
-        check_err("scene = \"s.gltf\"\n[image]\nwidht = 3\n", &[], &["3:1", "widht", "unknown field"]);
-        check_err("scene = \"s.gltf\"\n[image]\nwidth = 0\n", &[], &["image.width", "is 0"]);
+        check_err(
+            "scene = \"s.gltf\"\n[image]\nwidht = 3\n",
+            &[],
+            &["3:1", "widht", "unknown field"],
+        );
+        check_err(
+            "scene = \"s.gltf\"\n[image]\nwidth = 0\n",
+            &[],
+            &["image.width", "is 0"],
+        );
         check_err("scene = \"s.gltf\"\n[image]\nheight = -5\n", &[], &["3:"]);
-        check_err("scene = \"s.gltf\"\n[split]\npilot_fraction = 1.5\n", &[], &["split.pilot_fraction"]);
+        check_err(
+            "scene = \"s.gltf\"\n[split]\npilot_fraction = 1.5\n",
+            &[],
+            &["split.pilot_fraction"],
+        );
         check_err("scene = \"s.gltf\"\n[photons]\nk = 0\n", &[], &["photons.k"]);
         check_err("scene = \"s.gltf\"\n", &["image.spp=0"], &["image.spp"]);
         check_err("scene = \"s.gltf\"\n", &["imagewidth"], &["key=value"]);
         check_err("scene = \"s.gltf\"\n", &["image.bogus=1"], &["bogus"]);
         check_err("[image]\nwidth = 3\n", &[], &["scene"]);
-        check_err("scene = \"s.gltf\"\n[integrator]\nmethod = \"pathh\"\n", &[], &["3:", "pathh"]);
+        check_err(
+            "scene = \"s.gltf\"\n[integrator]\nmethod = \"pathh\"\n",
+            &[],
+            &["3:", "pathh"],
+        );
     }
 }

@@ -68,8 +68,10 @@ where
 {
     let tiles_x = width.div_ceil(TILE);
     let tiles_y = height.div_ceil(TILE);
-    let tiles: Vec<(u32, u32)> = (0..tiles_y).flat_map(|ty| (0..tiles_x).map(move |tx| (tx, ty))).collect();
-    let results: Vec<(Vec<(u32, Vec3)>, S, u64)> = tiles
+    let tiles: Vec<(u32, u32)> = (0..tiles_y)
+        .flat_map(|ty| (0..tiles_x).map(move |tx| (tx, ty)))
+        .collect();
+    let results: Vec<TileResult<S>> = tiles
         .par_iter()
         .map(|&(tx, ty)| {
             let mut stats = S::default();
@@ -93,20 +95,28 @@ where
                 }
             }
             on_tile();
-            (out, stats, nonfinite)
+            TileResult { pixels: out, stats, nonfinite }
         })
         .collect();
     let mut film = Film::new(width, height);
     let mut stats = S::default();
     let mut nonfinite = 0;
-    for (pixels, s, n) in results {
-        for (i, v) in pixels {
+    for r in results {
+        for (i, v) in r.pixels {
             film.pixels[i as usize] = v;
         }
-        stats.merge(s);
-        nonfinite += n;
+        stats.merge(r.stats);
+        nonfinite += r.nonfinite;
     }
     (film, stats, nonfinite)
+}
+
+/// What one tile produced: its pixels (image index, value), statistics and
+/// non-finite sample count.
+struct TileResult<S> {
+    pixels: Vec<(u32, Vec3)>,
+    stats: S,
+    nonfinite: u64,
 }
 
 /// Per-tile statistics that merge in a fixed order.
@@ -142,7 +152,11 @@ mod tests {
             1,
             |p, _rng, c| {
                 c.0 += 1;
-                if p.x < 1.0 && p.y < 1.0 { Vec3::NAN } else { Vec3::new(p.x.floor(), p.y.floor(), 1.0) }
+                if p.x < 1.0 && p.y < 1.0 {
+                    Vec3::NAN
+                } else {
+                    Vec3::new(p.x.floor(), p.y.floor(), 1.0)
+                }
             },
             &|| {},
         );

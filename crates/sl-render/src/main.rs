@@ -5,7 +5,11 @@ use std::path::PathBuf;
 use std::process::ExitCode;
 
 #[derive(Parser)]
-#[command(name = "secondlight", version, about = "A CPU renderer for scenes lit by strong secondary light sources")]
+#[command(
+    name = "secondlight",
+    version,
+    about = "A CPU renderer for scenes lit by strong secondary light sources"
+)]
 struct Cli {
     #[command(subcommand)]
     command: Command,

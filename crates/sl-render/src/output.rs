@@ -8,7 +8,10 @@ use sl_scene::linear_to_srgb;
 use std::path::{Path, PathBuf};
 
 fn temp_path(path: &Path) -> PathBuf {
-    let name = path.file_name().map(|n| n.to_string_lossy().into_owned()).unwrap_or_default();
+    let name = path
+        .file_name()
+        .map(|n| n.to_string_lossy().into_owned())
+        .unwrap_or_default();
     path.with_file_name(format!(".{name}.{}.tmp", std::process::id()))
 }
 
@@ -22,7 +25,8 @@ pub fn write_atomically(path: &Path, write: impl FnOnce(&Path) -> Result<(), Str
     }
     let tmp = temp_path(path);
     let result = write(&tmp).and_then(|()| {
-        std::fs::rename(&tmp, path).map_err(|e| format!("{}: cannot move the finished file into place: {e}", path.display()))
+        std::fs::rename(&tmp, path)
+            .map_err(|e| format!("{}: cannot move the finished file into place: {e}", path.display()))
     });
     if result.is_err() {
         let _ = std::fs::remove_file(&tmp);
@@ -72,7 +76,10 @@ pub fn write_json(path: &Path, value: &serde_json::Value) -> Result<(), String> 
 /// non-finite pixels (a reference must be a finished image).
 pub fn read_exr(path: &Path) -> Result<Film, String> {
     if !path.exists() {
-        return Err(format!("{}: the reference EXR does not exist. Check the path.", path.display()));
+        return Err(format!(
+            "{}: the reference EXR does not exist. Check the path.",
+            path.display()
+        ));
     }
     let image = exr::prelude::read_first_rgba_layer_from_file(
         path,
@@ -82,7 +89,12 @@ pub fn read_exr(path: &Path) -> Result<Film, String> {
             film.pixels[i] = Vec3::new(r, g, b);
         },
     )
-    .map_err(|e| format!("{}: cannot read the EXR: {e}. It must be an OpenEXR image with R, G, B channels.", path.display()))?;
+    .map_err(|e| {
+        format!(
+            "{}: cannot read the EXR: {e}. It must be an OpenEXR image with R, G, B channels.",
+            path.display()
+        )
+    })?;
     let film = image.layer_data.channel_data.pixels;
     if let Some(i) = film.pixels.iter().position(|p| !p.is_finite()) {
         return Err(format!(
@@ -111,7 +123,11 @@ mod tests {
         assert_eq!(read_exr(&p).unwrap(), f);
         write_png(&dir.join("a.png"), &f, 0.0).unwrap();
         // No temporaries are left behind.
-        let left: Vec<_> = std::fs::read_dir(&dir).unwrap().filter_map(|e| e.ok()).filter(|e| e.file_name().to_string_lossy().ends_with(".tmp")).collect();
+        let left: Vec<_> = std::fs::read_dir(&dir)
+            .unwrap()
+            .filter_map(|e| e.ok())
+            .filter(|e| e.file_name().to_string_lossy().ends_with(".tmp"))
+            .collect();
         assert!(left.is_empty());
     }
 

@@ -2,15 +2,17 @@
 //! integrator over the film, compare with a reference, write outputs and
 //! the report.
 
+use crate::config::{AutoLength, Config};
 use crate::config::{LoadedConfig, Method};
 use crate::film::{Film, render_tiles};
 use crate::metrics::{ImageError, image_error};
 use crate::output::{read_exr, write_exr, write_json, write_png};
 use glam::Vec3;
 use serde_json::json;
-use crate::config::{AutoLength, Config};
 use sl_gather::{FinalGather, GatherScratch, PathTracer, PhotonMaps, RayCounts};
-use sl_photon::{Estimate, MapKind, PhotonMap, PrecomputedIrradiance, TraceSettings, has_specular_paths, trace_photons};
+use sl_photon::{
+    Estimate, MapKind, PhotonMap, PrecomputedIrradiance, TraceSettings, has_specular_paths, trace_photons,
+};
 use sl_scene::{ImportOptions, Scene, load_gltf};
 use std::io::IsTerminal;
 use std::path::Path;
@@ -128,19 +130,27 @@ fn photon_pass(
     });
     seconds.insert("photons".into(), json!(t.elapsed().as_secs_f64()));
     let t = Instant::now();
-    let irradiance = global.as_ref().map(|m| PrecomputedIrradiance::build(m, cfg.photons.precompute_every as usize, &estimate));
+    let irradiance = global
+        .as_ref()
+        .map(|m| PrecomputedIrradiance::build(m, cfg.photons.precompute_every as usize, &estimate));
     seconds.insert("precompute".into(), json!(t.elapsed().as_secs_f64()));
 
     plan.push(PlanItem {
         part: "global photon map",
         built: global.is_some(),
-        reason: global_why_not.clone().unwrap_or_else(|| format!("{} photons emitted, {stored} stored", cfg.photons.global)),
+        reason: global_why_not
+            .clone()
+            .unwrap_or_else(|| format!("{} photons emitted, {stored} stored", cfg.photons.global)),
     });
     plan.push(PlanItem {
         part: "precomputed irradiance",
         built: irradiance.is_some(),
         reason: match &irradiance {
-            Some(p) => format!("{} records, at every {}th global photon", p.len(), cfg.photons.precompute_every),
+            Some(p) => format!(
+                "{} records, at every {}th global photon",
+                p.len(),
+                cfg.photons.precompute_every
+            ),
             None => "no global photon map".into(),
         },
     });
@@ -148,7 +158,11 @@ fn photon_pass(
         part: "caustic photon map",
         built: caustic.is_some(),
         reason: caustic_why_not.unwrap_or_else(|| {
-            format!("{} photons emitted, {} stored", cfg.photons.caustic, caustic.as_ref().map_or(0, |c| c.len()))
+            format!(
+                "{} photons emitted, {} stored",
+                cfg.photons.caustic,
+                caustic.as_ref().map_or(0, |c| c.len())
+            )
         }),
     });
     plan.push(PlanItem {
@@ -194,7 +208,11 @@ fn photon_pass(
 
 /// Loads a scene file (.gltf/.glb) for an image of `width × height`.
 pub fn load_scene(path: &Path, width: u32, height: u32) -> Result<Scene, String> {
-    let ext = path.extension().and_then(|e| e.to_str()).unwrap_or("").to_ascii_lowercase();
+    let ext = path
+        .extension()
+        .and_then(|e| e.to_str())
+        .unwrap_or("")
+        .to_ascii_lowercase();
     if ext != "gltf" && ext != "glb" {
         return Err(format!(
             "{}: the scene must be a glTF 2.0 file (.gltf or .glb); this one has extension \"{ext}\"",
@@ -213,7 +231,9 @@ fn progress_bar(len: u64, what: &str) -> indicatif::ProgressBar {
         return indicatif::ProgressBar::hidden();
     }
     let bar = indicatif::ProgressBar::new(len);
-    if let Ok(style) = indicatif::ProgressStyle::with_template("{msg} [{bar:40}] {pos}/{len} tiles, {elapsed} (eta {eta})") {
+    if let Ok(style) =
+        indicatif::ProgressStyle::with_template("{msg} [{bar:40}] {pos}/{len} tiles, {elapsed} (eta {eta})")
+    {
         bar.set_style(style.progress_chars("=> "));
     }
     bar.set_message(what.to_owned());
@@ -225,7 +245,11 @@ fn progress_bar(len: u64, what: &str) -> indicatif::ProgressBar {
 pub fn render(loaded: &LoadedConfig, reference: Option<&Path>) -> Result<RenderOutcome, String> {
     let t_total = Instant::now();
     let cfg = &loaded.config;
-    let threads = if cfg.threads == 0 { std::thread::available_parallelism().map_or(1, |n| n.get()) } else { cfg.threads };
+    let threads = if cfg.threads == 0 {
+        std::thread::available_parallelism().map_or(1, |n| n.get())
+    } else {
+        cfg.threads
+    };
     let pool = rayon::ThreadPoolBuilder::new()
         .num_threads(threads)
         .build()
@@ -255,14 +279,25 @@ pub fn render(loaded: &LoadedConfig, reference: Option<&Path>) -> Result<RenderO
     let t_load = Instant::now();
     let scene = pool.install(|| load_scene(&cfg.scene, cfg.image.width, cfg.image.height))?;
     let load_seconds = t_load.elapsed().as_secs_f64();
-    render_scene(loaded, scene, reference_film.map(|f| (f, reference_path.unwrap_or_default())), &pool, load_seconds, t_total)
+    render_scene(
+        loaded,
+        scene,
+        reference_film.map(|f| (f, reference_path.unwrap_or_default())),
+        &pool,
+        load_seconds,
+        t_total,
+    )
 }
 
 /// Renders an already loaded scene with a config (the config's `scene`
 /// path is not read): for tests and tools that build scenes in code.
 pub fn render_loaded_scene(loaded: &LoadedConfig, scene: Scene) -> Result<RenderOutcome, String> {
     let cfg = &loaded.config;
-    let threads = if cfg.threads == 0 { std::thread::available_parallelism().map_or(1, |n| n.get()) } else { cfg.threads };
+    let threads = if cfg.threads == 0 {
+        std::thread::available_parallelism().map_or(1, |n| n.get())
+    } else {
+        cfg.threads
+    };
     let pool = rayon::ThreadPoolBuilder::new()
         .num_threads(threads)
         .build()
@@ -291,10 +326,16 @@ fn render_scene(
     plan.push(PlanItem {
         part: "texture decoding",
         built: !scene.textures.is_empty(),
-        reason: format!("{} texture(s) decoded: only those a drawn material uses", scene.textures.len()),
+        reason: format!(
+            "{} texture(s) decoded: only those a drawn material uses",
+            scene.textures.len()
+        ),
     });
     if scene.lights.is_empty() {
-        eprintln!("warning: {}: the scene has no lights; the image is black", cfg.scene.display());
+        eprintln!(
+            "warning: {}: the scene has no lights; the image is black",
+            cfg.scene.display()
+        );
     }
     let (w, h, spp) = (cfg.image.width, cfg.image.height, cfg.image.spp);
     let tiles = (w.div_ceil(crate::film::TILE) * h.div_ceil(crate::film::TILE)) as u64;
@@ -309,7 +350,12 @@ fn render_scene(
                 built: true,
                 reason: "integrator.method = \"path\"".into(),
             });
-            for part in ["global photon map", "caustic photon map", "low/high-energy split", "final gather"] {
+            for part in [
+                "global photon map",
+                "caustic photon map",
+                "low/high-energy split",
+                "final gather",
+            ] {
                 plan.push(PlanItem {
                     part,
                     built: false,

@@ -57,11 +57,11 @@ const FLOOR: [f32; 9] = [-1.0, 0.0, -1.0, 0.0, 0.0, 1.0, 1.0, 0.0, -1.0];
 
 fn glb(json: &str, bin: &[u8]) -> Vec<u8> {
     let mut j = json.as_bytes().to_vec();
-    while j.len() % 4 != 0 {
+    while !j.len().is_multiple_of(4) {
         j.push(b' ');
     }
     let mut b = bin.to_vec();
-    while b.len() % 4 != 0 {
+    while !b.len().is_multiple_of(4) {
         b.push(0);
     }
     let total = 12 + 8 + j.len() + 8 + b.len();
@@ -103,8 +103,15 @@ fn check_fails(dir: &Path, config: &Path, args: &[&str], expect: &[&str]) {
     for e in expect {
         assert!(stderr.contains(e), "{stderr:?} lacks {e:?}");
     }
-    assert_eq!(std::fs::read(dir.join("out.exr")).unwrap(), b"old", "output overwritten");
-    assert!(!dir.join("out.png").exists() && !dir.join("out.json").exists(), "partial output written");
+    assert_eq!(
+        std::fs::read(dir.join("out.exr")).unwrap(),
+        b"old",
+        "output overwritten"
+    );
+    assert!(
+        !dir.join("out.png").exists() && !dir.join("out.json").exists(),
+        "partial output written"
+    );
 }
 
 #[test]
@@ -113,16 +120,34 @@ fn a_good_config_writes_exr_png_and_report() {
     let (json, _) = triangle_gltf(FLOOR, 3, "", None);
     std::fs::write(dir.join("t.gltf"), json).unwrap();
     let c = config(&dir, "t.gltf", "");
-    let out = bin().arg("render").arg(&c).args(["--set", "image.spp=2"]).output().unwrap();
+    let out = bin()
+        .arg("render")
+        .arg(&c)
+        .args(["--set", "image.spp=2"])
+        .output()
+        .unwrap();
     assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
     let report: String = std::fs::read_to_string(dir.join("out.json")).unwrap();
-    for key in ["\"seconds\"", "\"total\"", "\"plan\"", "\"counts\"", "\"nonfinite_samples\": 0", "\"spp\": 2"] {
+    for key in [
+        "\"seconds\"",
+        "\"total\"",
+        "\"plan\"",
+        "\"counts\"",
+        "\"nonfinite_samples\": 0",
+        "\"spp\": 2",
+    ] {
         assert!(report.contains(key), "report lacks {key}: {report}");
     }
     assert!(std::fs::metadata(dir.join("out.exr")).unwrap().len() > 100);
     assert!(std::fs::metadata(dir.join("out.png")).unwrap().len() > 50);
     // With a reference, the report gains the error block.
-    let out = bin().arg("render").arg(&c).arg("--reference").arg(dir.join("out.exr")).output().unwrap();
+    let out = bin()
+        .arg("render")
+        .arg(&c)
+        .arg("--reference")
+        .arg(dir.join("out.exr"))
+        .output()
+        .unwrap();
     assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
     let report: String = std::fs::read_to_string(dir.join("out.json")).unwrap();
     assert!(report.contains("\"relmse\"") && report.contains("\"rmse\""));
@@ -166,10 +191,20 @@ fn bad_scenes_fail_clearly() {
     let c = config(&dir, "nan.gltf", "");
     check_fails(&dir, &c, &[], &["nan.gltf", "non-finite", "vertex 1"]);
 
-    let (json, _) = triangle_gltf(FLOOR, 3, r#""extensionsRequired":["KHR_draco_mesh_compression"],"#, None);
+    let (json, _) = triangle_gltf(
+        FLOOR,
+        3,
+        r#""extensionsRequired":["KHR_draco_mesh_compression"],"#,
+        None,
+    );
     std::fs::write(dir.join("ext.gltf"), json).unwrap();
     let c = config(&dir, "ext.gltf", "");
-    check_fails(&dir, &c, &[], &["ext.gltf", "KHR_draco_mesh_compression", "not support"]);
+    check_fails(
+        &dir,
+        &c,
+        &[],
+        &["ext.gltf", "KHR_draco_mesh_compression", "not support"],
+    );
 
     let (json, _) = triangle_gltf(FLOOR, 3, "", Some("gone.bin"));
     std::fs::write(dir.join("nobin.gltf"), json).unwrap();
@@ -206,5 +241,10 @@ fn a_reference_of_another_size_is_refused() {
     std::fs::remove_file(dir.join("out.png")).unwrap();
     std::fs::remove_file(dir.join("out.json")).unwrap();
     let r = dir.join("ref.exr");
-    check_fails(&dir, &c, &["--set", "image.width=9", "--reference", r.to_str().unwrap()], &["ref.exr", "8×6", "9×6"]);
+    check_fails(
+        &dir,
+        &c,
+        &["--set", "image.width=9", "--reference", r.to_str().unwrap()],
+        &["ref.exr", "8×6", "9×6"],
+    );
 }
