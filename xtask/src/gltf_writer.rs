@@ -377,21 +377,11 @@ impl GltfBuilder {
     }
 
     /// Adds a mesh of one material and a node named `name` placing it.
-    pub fn add_object(
-        &mut self,
-        name: &str,
-        data: MeshData,
-        material: MaterialId,
-        transform: Transform,
-    ) {
+    pub fn add_object(&mut self, name: &str, data: MeshData, material: MaterialId, transform: Transform) {
         assert!(material.0 < self.materials.len());
         assert_eq!(data.positions.len(), data.normals.len());
         assert!(!data.indices.is_empty() && data.indices.len().is_multiple_of(3));
-        assert!(
-            data.indices
-                .iter()
-                .all(|&i| (i as usize) < data.positions.len())
-        );
+        assert!(data.indices.iter().all(|&i| (i as usize) < data.positions.len()));
         self.meshes.push(Mesh {
             name: name.into(),
             data,
@@ -404,11 +394,7 @@ impl GltfBuilder {
     pub fn add_camera(&mut self, camera: Camera, transform: Transform) {
         let name = camera.name.clone();
         self.cameras.push(camera);
-        self.push_node(
-            &name,
-            transform,
-            NodeContent::Camera(self.cameras.len() - 1),
-        );
+        self.push_node(&name, transform, NodeContent::Camera(self.cameras.len() - 1));
     }
 
     /// Adds a punctual light and its node.
@@ -490,10 +476,7 @@ impl GltfBuilder {
             let d = &mesh.data;
             let view = push_view(&mut bin, vec3_bytes(&d.positions), ARRAY_BUFFER);
             let min = d.positions.iter().fold(Vec3::INFINITY, |a, p| a.min(*p));
-            let max = d
-                .positions
-                .iter()
-                .fold(Vec3::NEG_INFINITY, |a, p| a.max(*p));
+            let max = d.positions.iter().fold(Vec3::NEG_INFINITY, |a, p| a.max(*p));
             accessors.push(json!({
                 "bufferView": view,
                 "componentType": FLOAT,
@@ -544,10 +527,7 @@ impl GltfBuilder {
                         m.insert("camera".into(), json!(i));
                     }
                     NodeContent::Light(i) => {
-                        m.insert(
-                            "extensions".into(),
-                            json!({ LIGHTS_PUNCTUAL: { "light": i } }),
-                        );
+                        m.insert("extensions".into(), json!({ LIGHTS_PUNCTUAL: { "light": i } }));
                     }
                 }
                 Value::Object(m)
@@ -578,17 +558,11 @@ impl GltfBuilder {
             self.materials.iter().map(Material::to_json).collect(),
         );
         if !self.cameras.is_empty() {
-            root.insert(
-                "cameras".into(),
-                self.cameras.iter().map(Camera::to_json).collect(),
-            );
+            root.insert("cameras".into(), self.cameras.iter().map(Camera::to_json).collect());
         }
         root.insert("accessors".into(), Value::Array(accessors));
         root.insert("bufferViews".into(), Value::Array(views));
-        root.insert(
-            "buffers".into(),
-            json!([{ "byteLength": bin.len(), "uri": bin_uri }]),
-        );
+        root.insert("buffers".into(), json!([{ "byteLength": bin.len(), "uri": bin_uri }]));
 
         let mut extensions_used = Vec::new();
         if !self.lights.is_empty() {
@@ -607,8 +581,7 @@ impl GltfBuilder {
             root.insert("extensionsUsed".into(), json!(extensions_used));
         }
 
-        let mut text = serde_json::to_string_pretty(&Value::Object(root))
-            .expect("a JSON value always serialises");
+        let mut text = serde_json::to_string_pretty(&Value::Object(root)).expect("a JSON value always serialises");
         text.push('\n');
         (text, bin)
     }
@@ -690,15 +663,9 @@ mod tests {
         let v: Value = serde_json::from_str(&text).unwrap();
         let lamp = &v["materials"][1];
         assert_eq!(lamp["emissiveFactor"], json!([1.0, 0.5, 0.0]));
-        assert_eq!(
-            lamp["extensions"][EMISSIVE_STRENGTH]["emissiveStrength"],
-            json!(15.0)
-        );
+        assert_eq!(lamp["extensions"][EMISSIVE_STRENGTH]["emissiveStrength"], json!(15.0));
         assert!(v["materials"][0].get("emissiveFactor").is_none());
-        assert_eq!(
-            v["extensionsUsed"],
-            json!([LIGHTS_PUNCTUAL, EMISSIVE_STRENGTH])
-        );
+        assert_eq!(v["extensionsUsed"], json!([LIGHTS_PUNCTUAL, EMISSIVE_STRENGTH]));
         assert_eq!(v["buffers"][0]["byteLength"], json!(bin.len()));
         // 6 + 1 faces × (4 positions + 4 normals) × 12 bytes + 6 indices × 4 bytes.
         assert_eq!(bin.len(), 7 * (2 * 4 * 12 + 6 * 4));

@@ -103,13 +103,9 @@ fn cmd_scenes(args: &[String]) -> Result<(), CliError> {
     }
     for spec in selected {
         let scene = (spec.build)();
-        let written = scene.write(&out).map_err(|e| {
-            CliError::Failed(format!(
-                "writing {} into {}: {e}",
-                scene.name(),
-                out.display()
-            ))
-        })?;
+        let written = scene
+            .write(&out)
+            .map_err(|e| CliError::Failed(format!("writing {} into {}: {e}", scene.name(), out.display())))?;
         println!(
             "wrote {} (+ {}): {} triangles",
             written.gltf.display(),

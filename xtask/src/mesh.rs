@@ -49,14 +49,7 @@ pub enum Face {
 
 impl Face {
     /// All six faces.
-    pub const ALL: [Face; 6] = [
-        Face::NegX,
-        Face::PosX,
-        Face::NegY,
-        Face::PosY,
-        Face::NegZ,
-        Face::PosZ,
-    ];
+    pub const ALL: [Face; 6] = [Face::NegX, Face::PosX, Face::NegY, Face::PosY, Face::NegZ, Face::PosZ];
 
     /// The face's normal pointing away from the box, and two tangent axes
     /// `(u, v)` with `u × v` = that normal.
@@ -106,10 +99,7 @@ impl MeshData {
     /// Some faces of the axis-aligned box `[min, max]`, e.g. an open-fronted
     /// room, or one wall of it for its own material.
     pub fn aabb_faces(min: Vec3, max: Vec3, facing: Facing, faces: &[Face]) -> Self {
-        assert!(
-            min.cmple(max).all(),
-            "box min {min} must not exceed max {max}"
-        );
+        assert!(min.cmple(max).all(), "box min {min} must not exceed max {max}");
         // Corner coordinates are taken from `min`/`max` as given (never
         // recomputed as centre ± half-size), so the POSITION bounds are exact.
         let corner = |signs: Vec3| Vec3::select(signs.cmplt(Vec3::ZERO), min, max);
@@ -177,10 +167,7 @@ mod tests {
         for (t, n) in mesh.indices.chunks_exact(3).zip(mesh.winding_normals()) {
             for &i in t {
                 let stored = mesh.normals[i as usize];
-                assert!(
-                    stored.abs_diff_eq(n, 1e-6),
-                    "normal {stored} vs winding {n}"
-                );
+                assert!(stored.abs_diff_eq(n, 1e-6), "normal {stored} vs winding {n}");
             }
         }
     }
@@ -198,10 +185,7 @@ mod tests {
                 assert_eq!(outward, facing == Facing::Outward);
             }
             let lo = mesh.positions.iter().fold(Vec3::INFINITY, |a, p| a.min(*p));
-            let hi = mesh
-                .positions
-                .iter()
-                .fold(Vec3::NEG_INFINITY, |a, p| a.max(*p));
+            let hi = mesh.positions.iter().fold(Vec3::NEG_INFINITY, |a, p| a.max(*p));
             assert_eq!((lo, hi), (min, max));
         }
     }
@@ -210,10 +194,7 @@ mod tests {
     fn single_face_lies_on_its_side() {
         let room = MeshData::aabb_faces(Vec3::ZERO, Vec3::ONE, Facing::Inward, &[Face::NegY]);
         assert!(room.positions.iter().all(|p| p.y == 0.0));
-        assert!(
-            room.normals.iter().all(|n| *n == Vec3::Y),
-            "a floor faces up"
-        );
+        assert!(room.normals.iter().all(|n| *n == Vec3::Y), "a floor faces up");
         check_winding_matches_normals(&room);
     }
 

@@ -139,12 +139,7 @@ fn spotlight_room() -> GltfBuilder {
     let mut standing = |name: &str, size: Vec3, x: f64, z: f64, turn: f64, material| {
         let centre = DVec3::new(x, 0.5 * f64::from(size.y), z);
         let place = Transform::from_translation(centre).rotated_y(degrees(turn));
-        b.add_object(
-            name,
-            MeshData::cuboid(size, Facing::Outward),
-            material,
-            place,
-        );
+        b.add_object(name, MeshData::cuboid(size, Facing::Outward), material, place);
     };
     standing("table", Vec3::new(1.2, 0.75, 0.8), -1.6, -1.3, 15.0, wood);
     standing("cabinet", Vec3::new(0.6, 1.8, 0.5), 2.2, -1.9, -20.0, white);
@@ -165,11 +160,7 @@ fn spotlight_room() -> GltfBuilder {
     );
     b.add_camera(
         Camera::perspective("camera", degrees(70.0), 4.0 / 3.0),
-        Transform::look_at(
-            DVec3::new(0.0, 1.3, 2.35),
-            DVec3::new(0.2, 1.55, -2.5),
-            DVec3::Y,
-        ),
+        Transform::look_at(DVec3::new(0.0, 1.3, 2.35), DVec3::new(0.2, 1.55, -2.5), DVec3::Y),
     );
     b
 }
@@ -213,13 +204,7 @@ mod tests {
     fn cornell_walls_face_the_interior_and_the_light_faces_down() {
         let b = cornell_box();
         let centre = DVec3::new(0.0, 0.5, 0.0);
-        for name in [
-            "wall_floor",
-            "wall_ceiling",
-            "wall_back",
-            "wall_left",
-            "wall_right",
-        ] {
+        for name in ["wall_floor", "wall_ceiling", "wall_back", "wall_left", "wall_right"] {
             for (p, n) in world_vertices(&b, name) {
                 assert!((centre - p).dot(n) > 0.0, "{name} faces outward");
             }
@@ -275,21 +260,14 @@ mod tests {
         assert!(cam_at.translation.cmpgt(min).all() && cam_at.translation.cmplt(max).all());
         // The ceiling spot must be in view: within the camera's half field of view.
         let spot_on_ceiling = DVec3::new(SPOT_POSITION.x, max.y, SPOT_POSITION.z);
-        let to_spot =
-            (cam_at.rotation.inverse() * (spot_on_ceiling - cam_at.translation)).normalize();
+        let to_spot = (cam_at.rotation.inverse() * (spot_on_ceiling - cam_at.translation)).normalize();
         assert!(to_spot.z < 0.0, "spot in front of the camera");
-        assert!(
-            (to_spot.y / -to_spot.z) < (0.5 * cam.yfov).tan() * 0.9,
-            "spot in view"
-        );
+        assert!((to_spot.y / -to_spot.z) < (0.5 * cam.yfov).tan() * 0.9, "spot in view");
 
         let lights: Vec<_> = b.lights().collect();
         assert_eq!(lights.len(), 1);
         let (light, at) = lights[0];
-        assert!(
-            at.forward().abs_diff_eq(DVec3::Y, 1e-12),
-            "the spot aims straight up"
-        );
+        assert!(at.forward().abs_diff_eq(DVec3::Y, 1e-12), "the spot aims straight up");
         let d = max.y - at.translation.y;
         let irradiance = light.intensity / (d * d);
         assert!((100.0..1000.0).contains(&irradiance), "{irradiance} W/m²");

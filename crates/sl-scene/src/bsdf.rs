@@ -162,7 +162,11 @@ impl Bsdf {
                     });
                 }
                 // Refraction (Snell): η is the relative ior across the interface.
-                let (eta, n_side, cos_i) = if cos_o > 0.0 { (ior, n, cos_o) } else { (1.0 / ior, -n, -cos_o) };
+                let (eta, n_side, cos_i) = if cos_o > 0.0 {
+                    (ior, n, cos_o)
+                } else {
+                    (1.0 / ior, -n, -cos_o)
+                };
                 let sin2_t = (1.0 - cos_i * cos_i).max(0.0) / (eta * eta);
                 if sin2_t >= 1.0 {
                     return None; // unreachable: r = 1 under total internal reflection
@@ -210,12 +214,23 @@ mod tests {
 
     #[test]
     fn lambertian_sample_weight_matches_eval_over_pdf() {
-        let b = Bsdf::Lambertian { albedo: Vec3::new(0.2, 0.5, 0.8) };
+        let b = Bsdf::Lambertian {
+            albedo: Vec3::new(0.2, 0.5, 0.8),
+        };
         let n = Vec3::new(0.0, 0.6, 0.8);
         let wo = Vec3::new(0.3, 0.2, 0.9).normalize();
         let mut rng = Pcg32::new(1, 1);
         for _ in 0..1000 {
-            let s = b.sample(wo, n, n, Vec2::new(uf(&mut rng), uf(&mut rng)), 0.5, TransportMode::Radiance).unwrap();
+            let s = b
+                .sample(
+                    wo,
+                    n,
+                    n,
+                    Vec2::new(uf(&mut rng), uf(&mut rng)),
+                    0.5,
+                    TransportMode::Radiance,
+                )
+                .unwrap();
             let f = b.eval(wo, s.wi, n, n);
             let expect = f * s.wi.dot(n).abs() / b.pdf(wo, s.wi, n, n);
             assert!((expect - s.weight).abs().max_element() < 1e-4);
@@ -229,7 +244,9 @@ mod tests {
         let below = Vec3::new(0.1, 0.0, -1.0).normalize();
         assert!(b.eval(below, Vec3::new(0.0, 0.3, -1.0).normalize(), n, n).x > 0.0);
         assert_eq!(b.eval(below, Vec3::Z, n, n), Vec3::ZERO);
-        let s = b.sample(below, n, n, Vec2::new(0.3, 0.7), 0.0, TransportMode::Radiance).unwrap();
+        let s = b
+            .sample(below, n, n, Vec2::new(0.3, 0.7), 0.0, TransportMode::Radiance)
+            .unwrap();
         assert!(s.wi.z < 0.0);
     }
 
@@ -241,7 +258,9 @@ mod tests {
         let mut rng = Pcg32::new(2, 2);
         let (mut refl, mut total) = (0, 20_000);
         for _ in 0..total {
-            let s = b.sample(wo, n, n, Vec2::ZERO, uf(&mut rng), TransportMode::Importance).unwrap();
+            let s = b
+                .sample(wo, n, n, Vec2::ZERO, uf(&mut rng), TransportMode::Importance)
+                .unwrap();
             assert_eq!(s.weight, Vec3::ONE);
             if s.wi.z > 0.0 {
                 refl += 1;
@@ -262,7 +281,9 @@ mod tests {
     fn ior_one_passes_straight_through() {
         let b = Bsdf::Dielectric { ior: 1.0 };
         let wo = Vec3::new(0.3, -0.2, 0.9).normalize();
-        let s = b.sample(wo, Vec3::Z, Vec3::Z, Vec2::ZERO, 0.5, TransportMode::Radiance).unwrap();
+        let s = b
+            .sample(wo, Vec3::Z, Vec3::Z, Vec2::ZERO, 0.5, TransportMode::Radiance)
+            .unwrap();
         assert!((s.wi + wo).length() < 1e-5);
         assert_eq!(s.weight, Vec3::ONE);
     }

@@ -8,8 +8,8 @@
 use crate::spectrum::luminance;
 use glam::{Vec2, Vec3};
 use sl_geometry::sampling::{
-    Distribution1d, UNIFORM_SPHERE_PDF, sample_cosine_hemisphere, sample_uniform_disk_concentric, sample_uniform_sphere,
-    sample_uniform_triangle,
+    Distribution1d, UNIFORM_SPHERE_PDF, sample_cosine_hemisphere, sample_uniform_disk_concentric,
+    sample_uniform_sphere, sample_uniform_triangle,
 };
 use sl_geometry::{Bounds3, Frame, SurfacePoint, gamma};
 use std::f32::consts::PI;
@@ -143,7 +143,10 @@ impl Light {
 
     /// True for lights that are points or directions (no area).
     pub fn is_delta(&self) -> bool {
-        matches!(self, Light::Point { .. } | Light::Spot { .. } | Light::Directional { .. })
+        matches!(
+            self,
+            Light::Point { .. } | Light::Spot { .. } | Light::Directional { .. }
+        )
     }
 
     /// A short name of the light's kind.
@@ -340,7 +343,11 @@ impl Light {
             Light::Area { normal, area, .. } => {
                 let d2 = (y - p).length_squared();
                 let cos_l = -wi.dot(normal);
-                if cos_l <= 0.0 || area <= 0.0 { 0.0 } else { d2 / (cos_l * area) }
+                if cos_l <= 0.0 || area <= 0.0 {
+                    0.0
+                } else {
+                    d2 / (cos_l * area)
+                }
             }
             Light::Environment { .. } => UNIFORM_SPHERE_PDF,
             _ => 0.0,
@@ -401,7 +408,14 @@ mod tests {
     #[test]
     fn spot_power_matches_numeric_integral() {
         let l = Light::spot(Vec3::ZERO, Vec3::Y, Vec3::ONE, 0.2, 0.5);
-        let Light::Spot { cos_outer, falloff_scale, .. } = l else { unreachable!() };
+        let Light::Spot {
+            cos_outer,
+            falloff_scale,
+            ..
+        } = l
+        else {
+            unreachable!()
+        };
         let n = 200_000;
         let mut acc = 0.0f64;
         for i in 0..n {
@@ -417,7 +431,14 @@ mod tests {
     #[test]
     fn spot_emission_follows_the_falloff() {
         let l = Light::spot(Vec3::ZERO, Vec3::Y, Vec3::ONE, 0.15, 0.4);
-        let Light::Spot { cos_outer, falloff_scale, .. } = l else { unreachable!() };
+        let Light::Spot {
+            cos_outer,
+            falloff_scale,
+            ..
+        } = l
+        else {
+            unreachable!()
+        };
         let b = Bounds3::from_points([Vec3::splat(-1.0), Vec3::ONE]);
         let (bins, n) = (20usize, 200_000usize);
         let mut hist = vec![0.0f64; bins];
@@ -479,8 +500,14 @@ mod tests {
     #[test]
     fn sampler_picks_by_power() {
         let lights = [
-            Light::Point { position: Vec3::ZERO, intensity: Vec3::ONE },
-            Light::Point { position: Vec3::ZERO, intensity: Vec3::splat(3.0) },
+            Light::Point {
+                position: Vec3::ZERO,
+                intensity: Vec3::ONE,
+            },
+            Light::Point {
+                position: Vec3::ZERO,
+                intensity: Vec3::splat(3.0),
+            },
         ];
         let s = LightSampler::new(&lights, 1.0);
         assert!((s.pmf(0) - 0.25).abs() < 1e-6);

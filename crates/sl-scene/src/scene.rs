@@ -89,8 +89,9 @@ impl SceneBuilder {
         let camera = match self.camera {
             Some(c) => c,
             None => {
-                self.notes
-                    .push("the file has no perspective camera: using a default one that frames the scene's bounds".into());
+                self.notes.push(
+                    "the file has no perspective camera: using a default one that frames the scene's bounds".into(),
+                );
                 Camera::framing(&bounds, aspect)
             }
         };
@@ -201,7 +202,11 @@ impl Scene {
     #[inline]
     pub fn emitted(&self, hit: &SurfaceInteraction, wo: Vec3) -> Vec3 {
         let m = self.material(hit);
-        if m.is_emissive() && wo.dot(hit.n_geom) > 0.0 { m.emission } else { Vec3::ZERO }
+        if m.is_emissive() && wo.dot(hit.n_geom) > 0.0 {
+            m.emission
+        } else {
+            Vec3::ZERO
+        }
     }
 
     /// Counts for `secondlight info` and reports.
@@ -262,7 +267,10 @@ impl fmt::Display for SceneSummary {
         }
         writeln!(f, "lights:")?;
         if self.lights.is_empty() {
-            writeln!(f, "  none (the image will be black unless the config adds an [environment])")?;
+            writeln!(
+                f,
+                "  none (the image will be black unless the config adds an [environment])"
+            )?;
         }
         for (k, n, p) in &self.lights {
             writeln!(
@@ -275,7 +283,11 @@ impl fmt::Display for SceneSummary {
             )?;
         }
         let (a, b) = (self.bounds.min, self.bounds.max);
-        writeln!(f, "bounds: [{:.4}, {:.4}, {:.4}] .. [{:.4}, {:.4}, {:.4}] m", a.x, a.y, a.z, b.x, b.y, b.z)?;
+        writeln!(
+            f,
+            "bounds: [{:.4}, {:.4}, {:.4}] .. [{:.4}, {:.4}, {:.4}] m",
+            a.x, a.y, a.z, b.x, b.y, b.z
+        )?;
         for n in &self.notes {
             writeln!(f, "note: {n}")?;
         }
