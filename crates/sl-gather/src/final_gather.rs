@@ -12,18 +12,110 @@ use crate::path::{RayCounts, trace_shadow};
 use glam::{Vec2, Vec3};
 use sl_geometry::sampling::{RandomStream, sample_cosine_hemisphere};
 use sl_geometry::{Frame, Ray, SurfaceInteraction, spawn_ray};
+use glam::IVec3;
 use sl_photon::{Estimate, Neighbour, PhotonMap, PrecomputedIrradiance};
-use sl_scene::{Bsdf, Scene, TransportMode};
+use sl_scene::{Bsdf, Scene, TransportMode, luminance};
+use sl_split::{HighVoxel, Split};
+use std::collections::HashMap;
 use std::f32::consts::FRAC_1_PI;
 
 /// The photon maps pass 2 reads.
 #[derive(Clone, Copy)]
 pub struct PhotonMaps<'a> {
-    /// Precomputed irradiance of the global map (`None`: no indirect light,
-    /// e.g. when `max_depth` allows no indirect bounce).
+    /// Precomputed irradiance of the global map — of the low-energy map when
+    /// the split is on (`None`: no indirect light, e.g. when `max_depth`
+    /// allows no indirect bounce).
     pub global: Option<&'a PrecomputedIrradiance>,
     /// The caustic map and its estimate (`None`: no specular paths).
     pub caustic: Option<(&'a PhotonMap, Estimate)>,
+    /// The high-energy part (`None`: traditional photon mapping).
+    pub high: Option<HighEnergy<'a>>,
+}
+
+/// How explicit rays are spread over the high-energy voxels.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum VoxelSelection {
+    /// In proportion to the voxel's high-energy photon count (paper).
+    Count,
+    /// The same for every voxel (the paper's fixed number, in expectation).
+    Fixed,
+    /// In proportion to an estimate of the voxel's contribution at the
+    /// gather point: flux × bounds of both cosines / distance² (ours).
+    Contribution,
+}
+
+/// Where in the chosen voxel an explicit ray aims.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum ExplicitTarget {
+    /// A random stored high-energy photon of the voxel: it lies on a
+    /// surface, and the density estimate cancels (a virtual point light).
+    Photon,
+    /// A uniformly random point of the voxel's cube; the surface inside is
+    /// taken as a disc of area `A = π r²` (paper eq. 5).
+    VoxelPoint,
+}
+
+/// The high-energy map and how to sample it.
+#[derive(Clone, Copy)]
+pub struct HighEnergy<'a> {
+    /// The split (high photons grouped by voxel, the voxels, the grid).
+    pub split: &'a Split,
+    /// Cell → voxel index.
+    pub voxel_index: &'a HashMap<IVec3, u32>,
+    /// Precomputed irradiance of the high-energy map.
+    pub irradiance: &'a PrecomputedIrradiance,
+    /// Voxel selection scheme.
+    pub selection: VoxelSelection,
+    /// Target scheme.
+    pub target: ExplicitTarget,
+    /// Voxels whose centre is nearer than this to the gather point are not
+    /// sampled explicitly (`1/l²` is unbounded there); gather rays landing
+    /// in them add the high-energy estimate instead.
+    pub near_distance: f32,
+}
+
+impl HighEnergy<'_> {
+    /// The high voxel holding `p`, if any.
+    #[inline]
+    fn voxel_at(&self, p: Vec3) -> Option<&HighVoxel> {
+        let grid = self.split.grid?;
+        self.voxel_index.get(&grid.cell(p)).map(|&i| &self.split.voxels[i as usize])
+    }
+
+    #[inline]
+    fn is_near(&self, x: Vec3, v: &HighVoxel) -> bool {
+        let grid = self.split.grid.expect("voxels imply a grid");
+        grid.center(v.cell).distance_squared(x) < self.near_distance * self.near_distance
+    }
+
+    /// Unnormalised selection weight of voxel `v` seen from `x` (normal `n`).
+    /// Zero only where the voxel cannot contribute (near, or wholly behind).
+    #[inline]
+    fn weight(&self, x: Vec3, n: Vec3, v: &HighVoxel) -> f64 {
+        if self.is_near(x, v) {
+            return 0.0;
+        }
+        let grid = self.split.grid.expect("voxels imply a grid");
+        let to = grid.center(v.cell) - x;
+        // The highest point of the cube above x's tangent plane.
+        let reach = n.dot(to) + 0.5 * grid.edge * n.abs().element_sum();
+        if reach <= 0.0 {
+            return 0.0;
+        }
+        match self.selection {
+            VoxelSelection::Count => v.count as f64,
+            VoxelSelection::Fixed => 1.0,
+            VoxelSelection::Contribution => {
+                let l2 = to.length_squared().max(grid.edge * grid.edge);
+                let l = l2.sqrt();
+                let cos_x = (reach / l).clamp(0.05, 1.0);
+                // The voxel's mean normal facing x; floored, since a voxel
+                // may hold photons on several faces.
+                let cos_v = (-v.normal.dot(to) / l).clamp(0.1, 1.0);
+                luminance(v.flux) as f64 * (cos_x * cos_v / l2) as f64
+            }
+        }
+    }
 }
 
 /// The final-gather integrator.
@@ -33,6 +125,8 @@ pub struct FinalGather {
     pub max_depth: u32,
     /// Gather rays per camera sample, stratified over the hemisphere.
     pub gather_rays: u32,
+    /// Explicit rays per camera sample towards high-energy voxels.
+    pub explicit_rays: u32,
 }
 
 /// Splits `n` samples into an `nx × ny` grid with `nx·ny = n`, `nx` the
@@ -50,6 +144,7 @@ pub fn strata(n: u32) -> (u32, u32) {
 #[derive(Default)]
 pub struct GatherScratch {
     neighbours: Vec<Neighbour>,
+    cdf: Vec<f64>,
 }
 
 impl FinalGather {
@@ -87,8 +182,12 @@ impl FinalGather {
                         radiance += beta * albedo * FRAC_1_PI * e;
                     }
                     if let Some(global) = maps.global {
-                        let l = self.gather(scene, global, &hit, n, rng, counts, scratch);
+                        let l = self.gather(scene, global, maps.high.as_ref(), &hit, n, rng, counts, scratch);
                         radiance += beta * albedo * l;
+                    }
+                    if let Some(high) = &maps.high {
+                        let l = self.explicit(scene, high, &hit, n, rng, counts, scratch);
+                        radiance += beta * albedo * FRAC_1_PI * l;
                     }
                 }
                 return radiance;
@@ -121,6 +220,7 @@ impl FinalGather {
         &self,
         scene: &Scene,
         global: &PrecomputedIrradiance,
+        high: Option<&HighEnergy>,
         x: &SurfaceInteraction,
         n: Vec3,
         rng: &mut RandomStream,
@@ -141,7 +241,7 @@ impl FinalGather {
                 if dir.dot(x.n_geom) * n.dot(x.n_geom) <= 0.0 {
                     continue; // below the geometric surface: no light from there
                 }
-                let l = self.gather_ray(scene, global, spawn_ray(&sp, dir), rng, counts, scratch);
+                let l = self.gather_ray(scene, global, high, x.p, spawn_ray(&sp, dir), rng, counts, scratch);
                 sum += l.as_dvec3();
             }
         }
@@ -150,17 +250,23 @@ impl FinalGather {
 
     /// Radiance a gather ray brings back: the precomputed irradiance at its
     /// first diffuse hit `y` times `ρ(y)/π`, following specular surfaces.
+    /// With the split, `y` adds the high-energy irradiance too where explicit
+    /// sampling from `x` does not cover it: in a voxel near `x`, or after a
+    /// specular bounce (explicit rays only reach voxels directly).
+    #[allow(clippy::too_many_arguments)]
     fn gather_ray(
         &self,
         scene: &Scene,
         global: &PrecomputedIrradiance,
+        high: Option<&HighEnergy>,
+        x: Vec3,
         mut ray: Ray,
         rng: &mut RandomStream,
         counts: &mut RayCounts,
         scratch: &mut GatherScratch,
     ) -> Vec3 {
         let mut beta = Vec3::ONE;
-        for _ in 0..self.max_depth.max(1) {
+        for bounce in 0..self.max_depth.max(1) {
             counts.gather += 1;
             let Some(hit) = scene.bvh.intersect(&ray, f32::INFINITY) else {
                 return Vec3::ZERO;
@@ -168,7 +274,14 @@ impl FinalGather {
             let wo = -ray.dir;
             let bsdf = scene.bsdf(&hit);
             if let Bsdf::Lambertian { albedo } = bsdf {
-                let e = global.lookup(hit.p, facing(hit.n_geom, wo), &mut scratch.neighbours);
+                let n = facing(hit.n_geom, wo);
+                let mut e = global.lookup(hit.p, n, &mut scratch.neighbours);
+                if let Some(h) = high
+                    && let Some(v) = h.voxel_at(hit.p)
+                    && (bounce > 0 || h.is_near(x, v))
+                {
+                    e += h.irradiance.lookup(hit.p, n, &mut scratch.neighbours);
+                }
                 return beta * albedo * FRAC_1_PI * e;
             }
             let Some(bs) = bsdf.sample(
@@ -185,6 +298,102 @@ impl FinalGather {
             ray = spawn_ray(&hit.surface_point(), bs.wi);
         }
         Vec3::ZERO
+    }
+}
+
+impl FinalGather {
+    /// The high part at `x` (paper eq. 3–5): the irradiance that the
+    /// high-energy voxels not near `x` send directly to it, estimated with
+    /// `explicit_rays` rays spread over the voxels by the selection scheme.
+    /// Returns `E_high(x)` so that `ρ/π ·` it is the reflected radiance.
+    #[allow(clippy::too_many_arguments)]
+    fn explicit(
+        &self,
+        scene: &Scene,
+        high: &HighEnergy,
+        x: &SurfaceInteraction,
+        n: Vec3,
+        rng: &mut RandomStream,
+        counts: &mut RayCounts,
+        scratch: &mut GatherScratch,
+    ) -> Vec3 {
+        let voxels = &high.split.voxels;
+        let Some(grid) = high.split.grid else {
+            return Vec3::ZERO;
+        };
+        if voxels.is_empty() || self.explicit_rays == 0 {
+            return Vec3::ZERO;
+        }
+        scratch.cdf.clear();
+        let mut total = 0.0f64;
+        for v in voxels {
+            total += high.weight(x.p, n, v);
+            scratch.cdf.push(total);
+        }
+        if total <= 0.0 {
+            return Vec3::ZERO;
+        }
+        let sp = x.surface_point();
+        let area = grid.surface_area() as f32;
+        let mut sum = glam::DVec3::ZERO;
+        for _ in 0..self.explicit_rays {
+            counts.explicit += 1;
+            let u = rng.uniform() as f64 * total;
+            let i = scratch.cdf.partition_point(|&c| c <= u).min(voxels.len() - 1);
+            let v = &voxels[i];
+            let lo = if i == 0 { 0.0 } else { scratch.cdf[i - 1] };
+            let p_v = ((scratch.cdf[i] - lo) / total) as f32;
+            if p_v <= 0.0 {
+                counts.explicit_missed += 1;
+                continue;
+            }
+            let (target, photon) = match high.target {
+                ExplicitTarget::Photon => {
+                    let p = high.split.sample_photon(v, rng);
+                    (p.position, Some(p))
+                }
+                ExplicitTarget::VoxelPoint => (high.split.sample_point(v, rng), None),
+            };
+            let ray = spawn_ray(&sp, target - x.p);
+            // V: the first hit lies in the chosen voxel (paper). A little
+            // past the target so a photon on the surface is reached.
+            let hit = scene.bvh.intersect(&ray, 1.0 + 1e-3);
+            let Some(y) = hit.filter(|y| grid.cell(y.p) == v.cell) else {
+                counts.explicit_missed += 1;
+                continue;
+            };
+            let d = y.p - x.p;
+            let l2 = d.length_squared();
+            let w = d / l2.sqrt();
+            let cos_x = n.dot(w);
+            let Bsdf::Lambertian { albedo: rho_y } = scene.bsdf(&y) else {
+                counts.explicit_missed += 1;
+                continue;
+            };
+            let n_y = facing(y.n_geom, -w);
+            let cos_y = n_y.dot(-w);
+            if cos_x <= 0.0 || cos_y <= 0.0 {
+                counts.explicit_missed += 1;
+                continue;
+            }
+            // eq. 4–5: dE = Li · (ω'·N) · (ω''·N') A / l², over p_v.
+            let e = match photon {
+                // A virtual point light: ρ(y)/π · Φ_v in place of Li · A.
+                Some(p) => {
+                    if p.normal.dot(-w) <= 0.0 {
+                        counts.explicit_missed += 1;
+                        continue;
+                    }
+                    rho_y * FRAC_1_PI * p.flux * v.count as f32 * (cos_x * cos_y / (l2 * p_v))
+                }
+                None => {
+                    let e_h = high.irradiance.lookup(y.p, n_y, &mut scratch.neighbours);
+                    rho_y * FRAC_1_PI * e_h * (cos_x * cos_y * area / (l2 * p_v))
+                }
+            };
+            sum += e.as_dvec3();
+        }
+        (sum / self.explicit_rays as f64).as_vec3()
     }
 }
 

@@ -41,5 +41,7 @@
 mod final_gather;
 mod path;
 
-pub use final_gather::{FinalGather, GatherScratch, PhotonMaps, direct_light, strata};
+pub use final_gather::{
+    ExplicitTarget, FinalGather, GatherScratch, HighEnergy, PhotonMaps, VoxelSelection, direct_light, strata,
+};
 pub use path::{PathTracer, RayCounts, power_heuristic, trace_shadow};

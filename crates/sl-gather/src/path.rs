@@ -17,6 +17,10 @@ pub struct RayCounts {
     pub shadow: u64,
     /// Final-gather rays (and their specular continuations).
     pub gather: u64,
+    /// Explicit rays towards high-energy voxels (paper eq. 3–5).
+    pub explicit: u64,
+    /// Explicit rays whose first hit was not in the chosen voxel (V = 0).
+    pub explicit_missed: u64,
 }
 
 impl RayCounts {
@@ -26,11 +30,13 @@ impl RayCounts {
         self.bounce += o.bounce;
         self.shadow += o.shadow;
         self.gather += o.gather;
+        self.explicit += o.explicit;
+        self.explicit_missed += o.explicit_missed;
     }
 
     /// All rays.
     pub fn total(&self) -> u64 {
-        self.camera + self.bounce + self.shadow + self.gather
+        self.camera + self.bounce + self.shadow + self.gather + self.explicit
     }
 }
 

@@ -167,6 +167,9 @@ pub struct SplitConfig {
     pub emax: Option<f64>,
     /// Voxel edge.
     pub voxel_size: AutoLength,
+    /// Where to write a debug image of the high-energy photons (the
+    /// paper's Fig. 1), if anywhere.
+    pub debug_image: Option<PathBuf>,
 }
 
 impl Default for SplitConfig {
@@ -177,6 +180,7 @@ impl Default for SplitConfig {
             emax_factor: 10.0,
             emax: None,
             voxel_size: AutoLength::Named("auto".into()),
+            debug_image: None,
         }
     }
 }
@@ -190,8 +194,15 @@ pub struct GatherConfig {
     /// Stratified final-gather rays per pixel (shared among its `spp`
     /// camera samples: each gathers `max(1, stratified / spp)`).
     pub stratified: u32,
-    /// Explicit rays towards high-energy voxels.
+    /// Explicit rays per pixel towards high-energy voxels (shared by its
+    /// camera samples like `stratified`).
     pub explicit: u32,
+    /// How explicit rays are spread over voxels: `"contribution"` (ours),
+    /// `"count"` or `"fixed"` (the paper's).
+    pub selection: String,
+    /// What explicit rays aim at: `"photon"` (a stored high-energy photon)
+    /// or `"voxel"` (a random point of the voxel, the paper's).
+    pub target: String,
 }
 
 impl Default for GatherConfig {
@@ -200,6 +211,8 @@ impl Default for GatherConfig {
             mode: "final".into(),
             stratified: 48,
             explicit: 230,
+            selection: "contribution".into(),
+            target: "photon".into(),
         }
     }
 }
@@ -412,6 +425,18 @@ impl Config {
                 "gather.mode",
                 &format!("is \"{}\": use \"final\" or \"cache\"", self.gather.mode),
             );
+        }
+        if !matches!(self.gather.selection.as_str(), "contribution" | "count" | "fixed") {
+            return bad(
+                "gather.selection",
+                &format!("is \"{}\": use \"contribution\", \"count\" or \"fixed\"", self.gather.selection),
+            );
+        }
+        if !matches!(self.gather.target.as_str(), "photon" | "voxel") {
+            return bad("gather.target", &format!("is \"{}\": use \"photon\" or \"voxel\"", self.gather.target));
+        }
+        if self.gather.mode == "cache" {
+            return bad("gather.mode", "\"cache\" (the irradiance cache) is not available yet (issue #5): use \"final\"");
         }
         if !self.output.exposure.is_finite() {
             return bad("output.exposure", "must be a finite number of stops");

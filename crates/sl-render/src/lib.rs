@@ -19,6 +19,7 @@
 //! ```
 
 pub mod config;
+pub mod debug_image;
 pub mod film;
 pub mod metrics;
 pub mod output;

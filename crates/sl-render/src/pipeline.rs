@@ -7,9 +7,11 @@ use crate::config::{LoadedConfig, Method};
 use crate::film::{Film, render_tiles};
 use crate::metrics::{ImageError, image_error};
 use crate::output::{read_exr, write_exr, write_json, write_png};
-use glam::Vec3;
+use glam::{IVec3, Vec3};
 use serde_json::json;
-use sl_gather::{FinalGather, GatherScratch, PathTracer, PhotonMaps, RayCounts};
+use sl_gather::{ExplicitTarget, FinalGather, GatherScratch, HighEnergy, PathTracer, PhotonMaps, RayCounts, VoxelSelection};
+use sl_split::{EmaxRule, Split, SplitSettings, split_photons};
+use std::collections::HashMap;
 use sl_photon::{
     Estimate, MapKind, PhotonMap, PrecomputedIrradiance, TraceSettings, has_specular_paths, trace_photons,
 };
@@ -46,9 +48,18 @@ thread_local! {
 
 /// What pass 1 built for the final gather.
 struct PhotonPass {
+    /// Precomputed irradiance of the global map, or of the low map with the split.
     irradiance: Option<PrecomputedIrradiance>,
     caustic: Option<PhotonMap>,
     estimate: Estimate,
+    high: Option<HighPass>,
+}
+
+/// The split's high-energy part.
+struct HighPass {
+    split: Split,
+    voxel_index: HashMap<IVec3, u32>,
+    irradiance: PrecomputedIrradiance,
 }
 
 /// Automatic estimate radius: a few times the radius that holds `k`
@@ -129,10 +140,70 @@ fn photon_pass(
         PhotonMap::new(traced.photons, traced.emitted)
     });
     seconds.insert("photons".into(), json!(t.elapsed().as_secs_f64()));
+
+    // The split (paper §3): low and high maps from the global photons.
     let t = Instant::now();
-    let irradiance = global
-        .as_ref()
-        .map(|m| PrecomputedIrradiance::build(m, cfg.photons.precompute_every as usize, &estimate));
+    let area = scene.mesh().total_area();
+    let mut split_note = if cfg.split.enabled { None } else { Some("split.enabled = false: traditional photon mapping".to_owned()) };
+    let mut high = None;
+    let mut global = global;
+    if let (Some(map), true) = (&global, cfg.split.enabled) {
+        let edge = match cfg.split.voxel_size {
+            AutoLength::Metres(m) => m as f32,
+            _ => sl_split::auto_voxel_edge(cfg.photons.k as usize, map.len(), area),
+        };
+        let settings = SplitSettings {
+            voxel_edge: edge.max(1e-6 * scene.radius()),
+            pilot_fraction: cfg.split.pilot_fraction,
+            emax: match cfg.split.emax {
+                Some(e) => EmaxRule::Absolute(e),
+                None => EmaxRule::Factor(cfg.split.emax_factor),
+            },
+        };
+        let split = split_photons(&map.photons, map.emitted, area, &settings);
+        counts.insert(
+            "split".into(),
+            json!({
+                "voxel_size": settings.voxel_edge,
+                "eavg": split.eavg,
+                "emax": split.emax,
+                "threshold_flux": split.threshold,
+                "cmax": if split.cmax.is_finite() { json!(split.cmax) } else { json!("inf") },
+                "high_voxels": split.voxels.len(),
+                "high_photons": split.high.len(),
+                "low_photons": split.low.len(),
+            }),
+        );
+        if split.voxels.is_empty() {
+            split_note = Some(format!(
+                "no voxel exceeds its threshold (Emax = {:.4} W/m², {:.1} photons per voxel): traditional photon mapping",
+                split.emax, split.cmax
+            ));
+        } else {
+            let low_map = PhotonMap::new(split.low.clone(), map.emitted);
+            let high_map = PhotonMap::new(split.high.clone(), map.emitted);
+            let every = cfg.photons.precompute_every as usize;
+            let irradiance = PrecomputedIrradiance::build(&high_map, every, &estimate);
+            split_note = Some(format!(
+                "{} high-energy voxels of {:.4} m hold {} of {} photons (Emax = {:.4} W/m², cmax = {:.1})",
+                split.voxels.len(),
+                settings.voxel_edge,
+                split.high.len(),
+                map.len(),
+                split.emax,
+                split.cmax
+            ));
+            high = Some(HighPass {
+                voxel_index: split.voxel_index(),
+                split,
+                irradiance,
+            });
+            global = Some(low_map);
+        }
+    }
+    seconds.insert("split".into(), json!(t.elapsed().as_secs_f64()));
+    let t = Instant::now();
+    let irradiance = global.as_ref().map(|m| PrecomputedIrradiance::build(m, cfg.photons.precompute_every as usize, &estimate));
     seconds.insert("precompute".into(), json!(t.elapsed().as_secs_f64()));
 
     plan.push(PlanItem {
@@ -167,11 +238,21 @@ fn photon_pass(
     });
     plan.push(PlanItem {
         part: "low/high-energy split",
-        built: false,
-        reason: if cfg.split.enabled {
-            "not implemented yet (issue #4): traditional photon mapping is used".into()
+        built: high.is_some(),
+        reason: split_note.unwrap_or_else(|| "no global photon map".into()),
+    });
+    plan.push(PlanItem {
+        part: "explicit sampling of high-energy voxels",
+        built: high.is_some(),
+        reason: if high.is_some() {
+            format!(
+                "{} rays per pixel, selection \"{}\", target \"{}\"",
+                cfg.image.spp * (cfg.gather.explicit / cfg.image.spp).max(1),
+                cfg.gather.selection,
+                cfg.gather.target
+            )
         } else {
-            "split.enabled = false: traditional photon mapping".into()
+            "no high-energy voxels".into()
         },
     });
     plan.push(PlanItem {
@@ -186,9 +267,6 @@ fn photon_pass(
             None => "no global photon map: no indirect light".into(),
         },
     });
-    if cfg.split.enabled {
-        eprintln!("note: the low/high-energy split is not implemented yet; rendering traditional photon mapping");
-    }
     counts.insert(
         "photons".into(),
         json!({
@@ -203,6 +281,7 @@ fn photon_pass(
         irradiance,
         caustic,
         estimate,
+        high,
     }
 }
 
@@ -389,10 +468,23 @@ fn render_scene(
             let maps = PhotonMaps {
                 global: pass1.irradiance.as_ref(),
                 caustic: pass1.caustic.as_ref().map(|m| (m, pass1.estimate)),
+                high: pass1.high.as_ref().map(|h| HighEnergy {
+                    split: &h.split,
+                    voxel_index: &h.voxel_index,
+                    irradiance: &h.irradiance,
+                    selection: match cfg.gather.selection.as_str() {
+                        "count" => VoxelSelection::Count,
+                        "fixed" => VoxelSelection::Fixed,
+                        _ => VoxelSelection::Contribution,
+                    },
+                    target: if cfg.gather.target == "voxel" { ExplicitTarget::VoxelPoint } else { ExplicitTarget::Photon },
+                    near_distance: 2.0 * h.split.grid.map_or(0.0, |g| g.edge),
+                }),
             };
             let integrator = FinalGather {
                 max_depth: cfg.integrator.max_depth,
                 gather_rays: (cfg.gather.stratified / spp).max(1),
+                explicit_rays: (cfg.gather.explicit / spp).max(1),
             };
             let bar = progress_bar(tiles, "render");
             let t_render = Instant::now();
@@ -411,6 +503,9 @@ fn render_scene(
             });
             bar.finish_and_clear();
             seconds.insert("render".into(), json!(t_render.elapsed().as_secs_f64()));
+            if let (Some(path), Some(h)) = (&cfg.split.debug_image, &pass1.high) {
+                crate::debug_image::write_high_photons(path, &r.0, &scene, &h.split.high)?;
+            }
             r
         }
     };
@@ -430,7 +525,15 @@ fn render_scene(
     counts.insert("lights".into(), json!(scene.lights.len()));
     counts.insert(
         "rays".into(),
-        json!({ "camera": rays.camera, "bounce": rays.bounce, "shadow": rays.shadow, "gather": rays.gather, "total": rays.total() }),
+        json!({
+            "camera": rays.camera,
+            "bounce": rays.bounce,
+            "shadow": rays.shadow,
+            "gather": rays.gather,
+            "explicit": rays.explicit,
+            "explicit_missed": rays.explicit_missed,
+            "total": rays.total(),
+        }),
     );
     counts.insert("nonfinite_samples".into(), json!(nonfinite));
     let mut report = json!({

@@ -1,8 +1,265 @@
 //! sl-split: the paper's contribution — a voxel grid over the scene that
 //! splits the global photon map, in photon-index order, into a low-energy
 //! map and a high-energy map standing for the strong secondary lights
-//! (paper §3, eq. 1–2), and the sampling of high-energy voxels.
+//! (paper §3, eq. 1–2), and the high-energy voxels with what is needed to
+//! sample them explicitly.
 //!
-//! Depends on sl-photon and below; it must not know about gathering,
-//! images or configs. (Built in issue #4; this crate holds only its
-//! contract for now.)
+//! Decisions (DESIGN.md): the threshold is on accumulated flux, `Emax · A`
+//! with `A = π r²` for voxels of edge `2r` (eq. 1; `cmax` is reported from
+//! the mean photon flux); `Eavg` is the luminance flux of the first
+//! `pilot_fraction` of emitted photons over `pilot_fraction · Atotal` (eq. 2,
+//! normalised to the full budget). Photons are visited in photon-index
+//! order, so the split is deterministic. Depends on sl-photon and below; it
+//! knows nothing of gathering, images or configs.
+//!
+//! ```
+//! use glam::Vec3;
+//! use sl_photon::Photon;
+//! use sl_split::{EmaxRule, SplitSettings, split_photons};
+//!
+//! // 1000 photons spread over a 1 m² floor, 1000 more on one spot.
+//! let mut photons: Vec<Photon> = (0..1000u32)
+//!     .map(|i| Photon { position: Vec3::new((i % 32) as f32 / 32.0, 0.0, (i / 32) as f32 / 32.0),
+//!                       wi: Vec3::Y, flux: Vec3::splat(1e-3), normal: Vec3::Y, index: 2 * i })
+//!     .collect();
+//! photons.extend((0..1000u32).map(|i| Photon { position: Vec3::new(0.5, 0.0, 0.5), wi: Vec3::Y,
+//!     flux: Vec3::splat(1e-3), normal: Vec3::Y, index: 2 * i + 1 }));
+//! let s = split_photons(&photons, 2000, 1.0, &SplitSettings {
+//!     voxel_edge: 0.1, pilot_fraction: 1.0, emax: EmaxRule::Factor(10.0) });
+//! assert!(s.high.len() > 800 && s.voxels.len() == 1);       // the spot is a strong secondary light
+//! assert_eq!(s.low.len() + s.high.len(), photons.len());    // a partition
+//! ```
+
+use glam::{IVec3, Vec3};
+use sl_geometry::sampling::RandomStream;
+use sl_photon::Photon;
+use sl_scene::luminance;
+use std::collections::HashMap;
+
+/// How `Emax` is chosen.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum EmaxRule {
+    /// `Emax = factor · Eavg`.
+    Factor(f64),
+    /// `Emax` in W/m² (may be infinite: nothing is high).
+    Absolute(f64),
+}
+
+/// Settings of the split.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct SplitSettings {
+    /// Voxel edge `2r` (m).
+    pub voxel_edge: f32,
+    /// Fraction of emitted photons (by index) that estimate `Eavg`, in (0, 1].
+    pub pilot_fraction: f64,
+    /// The `Emax` rule.
+    pub emax: EmaxRule,
+}
+
+/// A cubic voxel grid (unbounded: cells are addressed by integer coordinates).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct VoxelGrid {
+    /// Edge length `2r`.
+    pub edge: f32,
+}
+
+impl VoxelGrid {
+    /// The cell holding `p`.
+    #[inline]
+    pub fn cell(&self, p: Vec3) -> IVec3 {
+        (p / self.edge).floor().as_ivec3()
+    }
+
+    /// The centre of a cell.
+    #[inline]
+    pub fn center(&self, c: IVec3) -> Vec3 {
+        (c.as_vec3() + 0.5) * self.edge
+    }
+
+    /// `A = π r²`, the paper's estimate of the surface area inside a voxel.
+    pub fn surface_area(&self) -> f64 {
+        let r = self.edge as f64 * 0.5;
+        std::f64::consts::PI * r * r
+    }
+}
+
+/// One voxel that holds high-energy photons: a strong secondary light.
+#[derive(Clone, Debug, PartialEq)]
+pub struct HighVoxel {
+    /// Its cell.
+    pub cell: IVec3,
+    /// Range of its photons in [`Split::high`] (they are grouped by voxel).
+    pub first: u32,
+    /// Number of its high-energy photons.
+    pub count: u32,
+    /// Their summed flux (W, RGB).
+    pub flux: Vec3,
+    /// Mean normal of its photons (unit, or zero when they cancel).
+    pub normal: Vec3,
+}
+
+/// The result: the two maps, the high-energy voxels and the numbers of eq. 1–2.
+#[derive(Clone, Debug, Default)]
+pub struct Split {
+    /// The grid.
+    pub grid: Option<VoxelGrid>,
+    /// Low-energy photons, in photon-index order.
+    pub low: Vec<Photon>,
+    /// High-energy photons, grouped by voxel (voxels in cell order), each
+    /// group in photon-index order.
+    pub high: Vec<Photon>,
+    /// The high-energy voxels, in cell order.
+    pub voxels: Vec<HighVoxel>,
+    /// `Eavg` (W/m², luminance).
+    pub eavg: f64,
+    /// `Emax` (W/m², luminance).
+    pub emax: f64,
+    /// Threshold on accumulated voxel flux, `Emax · A` (W).
+    pub threshold: f64,
+    /// The equivalent photon count `cmax = Emax · A / ΔΦ` (eq. 1), ΔΦ the mean photon flux.
+    pub cmax: f64,
+}
+
+impl Split {
+    /// The high-energy voxel holding `p`, if any.
+    pub fn voxel_at(&self, p: Vec3, index: &HashMap<IVec3, u32>) -> Option<u32> {
+        let g = self.grid?;
+        index.get(&g.cell(p)).copied()
+    }
+
+    /// A lookup table cell → index into [`Split::voxels`].
+    pub fn voxel_index(&self) -> HashMap<IVec3, u32> {
+        self.voxels.iter().enumerate().map(|(i, v)| (v.cell, i as u32)).collect()
+    }
+
+    /// A random stored high-energy photon of voxel `v`, uniformly (photons
+    /// carry equal flux, so this is in proportion to flux).
+    pub fn sample_photon(&self, v: &HighVoxel, rng: &mut RandomStream) -> &Photon {
+        &self.high[(v.first + rng.below(v.count)) as usize]
+    }
+
+    /// A uniformly random point in voxel `v`'s cube (the paper's target).
+    pub fn sample_point(&self, v: &HighVoxel, rng: &mut RandomStream) -> Vec3 {
+        let g = self.grid.expect("a split with voxels has a grid");
+        (v.cell.as_vec3() + Vec3::new(rng.uniform(), rng.uniform(), rng.uniform())) * g.edge
+    }
+}
+
+/// Splits `photons` (the global map, in photon-index order, from `emitted`
+/// emitted photons over scene area `total_area` m²) into low and high.
+pub fn split_photons(photons: &[Photon], emitted: u64, total_area: f64, s: &SplitSettings) -> Split {
+    let grid = VoxelGrid { edge: s.voxel_edge };
+    // eq. 2: Eavg from the pilot photons, normalised to the full budget.
+    let pilot_end = (s.pilot_fraction * emitted as f64).ceil() as u64;
+    let pilot_flux: f64 = photons.iter().filter(|p| (p.index as u64) < pilot_end).map(|p| luminance(p.flux) as f64).sum();
+    let eavg = if total_area > 0.0 { pilot_flux / (s.pilot_fraction * total_area) } else { 0.0 };
+    let emax = match s.emax {
+        EmaxRule::Factor(f) => f * eavg,
+        EmaxRule::Absolute(e) => e,
+    };
+    let threshold = emax * grid.surface_area(); // eq. 1, in flux
+    let mean_flux = if photons.is_empty() {
+        0.0
+    } else {
+        photons.iter().map(|p| luminance(p.flux) as f64).sum::<f64>() / photons.len() as f64
+    };
+    let cmax = if mean_flux > 0.0 { threshold / mean_flux } else { f64::INFINITY };
+
+    // Photon-index order: each voxel keeps its first `threshold` of flux low.
+    let mut accumulated: HashMap<IVec3, f64> = HashMap::new();
+    let mut low = Vec::with_capacity(photons.len());
+    let mut high_by_voxel: HashMap<IVec3, Vec<Photon>> = HashMap::new();
+    for p in photons {
+        let cell = grid.cell(p.position);
+        let acc = accumulated.entry(cell).or_insert(0.0);
+        if *acc >= threshold && threshold.is_finite() {
+            high_by_voxel.entry(cell).or_default().push(*p);
+        } else {
+            *acc += luminance(p.flux) as f64;
+            low.push(*p);
+        }
+    }
+    let mut cells: Vec<IVec3> = high_by_voxel.keys().copied().collect();
+    cells.sort_by_key(|c| (c.x, c.y, c.z));
+    let mut high = Vec::new();
+    let mut voxels = Vec::with_capacity(cells.len());
+    for cell in cells {
+        let ps = &high_by_voxel[&cell];
+        let flux = ps.iter().fold(glam::DVec3::ZERO, |a, p| a + p.flux.as_dvec3()).as_vec3();
+        let normal = ps.iter().fold(Vec3::ZERO, |a, p| a + p.normal).normalize_or_zero();
+        voxels.push(HighVoxel {
+            cell,
+            first: high.len() as u32,
+            count: ps.len() as u32,
+            flux,
+            normal,
+        });
+        high.extend_from_slice(ps);
+    }
+    Split {
+        grid: Some(grid),
+        low,
+        high,
+        voxels,
+        eavg,
+        emax,
+        threshold,
+        cmax,
+    }
+}
+
+/// The automatic voxel edge: twice the radius that holds `k` photons at the
+/// scene's average photon density, so that a voxel at average irradiance
+/// holds about `k` photons and `cmax` is `emax_factor · k`-ish — enough
+/// photons for the threshold test to be statistically meaningful.
+pub fn auto_voxel_edge(k: usize, stored: usize, total_area: f64) -> f32 {
+    2.0 * sl_photon::radius_for_density(k, stored, total_area)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn ph(p: Vec3, index: u32) -> Photon {
+        Photon {
+            position: p,
+            wi: Vec3::Y,
+            flux: Vec3::splat(0.01),
+            normal: Vec3::Y,
+            index,
+        }
+    }
+
+    #[test]
+    fn extremes_and_partition() {
+        let photons: Vec<Photon> = (0..500).map(|i| ph(Vec3::new((i % 25) as f32 * 0.04, 0.0, (i / 25) as f32 * 0.05), i)).collect();
+        let base = SplitSettings { voxel_edge: 0.2, pilot_fraction: 0.1, emax: EmaxRule::Absolute(0.0) };
+        // Emax = 0: everything is high.
+        let all_high = split_photons(&photons, 500, 1.0, &base);
+        assert_eq!((all_high.low.len(), all_high.high.len()), (0, 500));
+        // Emax = ∞: everything low (= traditional).
+        let none = split_photons(&photons, 500, 1.0, &SplitSettings { emax: EmaxRule::Absolute(f64::INFINITY), ..base });
+        assert_eq!(none.low.len(), 500);
+        assert!(none.voxels.is_empty());
+        // Grouping: voxel ranges tile the high map.
+        let mut next = 0;
+        for v in &all_high.voxels {
+            assert_eq!(v.first, next);
+            next += v.count;
+        }
+        assert_eq!(next as usize, all_high.high.len());
+        // Eavg: 5 W over 1 m² (the pilot normalisation recovers the full budget).
+        assert!((all_high.eavg - 5.0).abs() < 1e-3, "{}", all_high.eavg);
+    }
+
+    #[test]
+    fn all_photons_in_one_voxel_and_one_photon_voxels() {
+        let photons: Vec<Photon> = (0..100).map(|i| ph(Vec3::splat(0.5), i)).collect();
+        let s = split_photons(&photons, 100, 1.0, &SplitSettings { voxel_edge: 1.0, pilot_fraction: 1.0, emax: EmaxRule::Factor(1.0) });
+        assert_eq!(s.voxels.len(), 1, "eavg {} emax {} thr {} low {}", s.eavg, s.emax, s.threshold, s.low.len());
+        assert!(s.cmax.is_finite() && s.cmax > 0.0);
+        let lone = split_photons(&photons[..1], 1, 1.0, &SplitSettings { voxel_edge: 1e-6, pilot_fraction: 1.0, emax: EmaxRule::Absolute(0.0) });
+        // Emax = 0: even a voxel's first photon is high.
+        assert_eq!((lone.low.len(), lone.high.len(), lone.voxels.len()), (0, 1, 1));
+    }
+}
