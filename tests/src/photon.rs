@@ -230,3 +230,78 @@ fn photon_renders_are_identical_at_any_thread_count() {
     assert_eq!(films[0], films[1]);
     assert!(mean(&films[0]) > 0.0);
 }
+
+/// The split partitions the global map: with the same photons, split and
+/// unsplit renders converge to the same image — also when everything is
+/// high (`Emax = 0`) — and `Emax = ∞` is traditional photon mapping exactly.
+#[test]
+fn split_and_unsplit_renders_agree_with_the_same_photons() {
+    let root = workspace_root();
+    let render_with = |seed: u64, split: &str| {
+        let text = format!(
+            "scene = \"x.gltf\"\nseed = {seed}\n[integrator]\nmethod = \"photon\"\n[image]\nwidth = 40\nheight = 30\nspp = 4\n\
+             [photons]\nglobal = 100000\nseed = 5\n[split]\n{split}\n[gather]\nstratified = 256\nexplicit = 256\n"
+        );
+        let cfg = LoadedConfig::from_text(&text, Path::new("/in-memory/c.toml"), &[]).unwrap();
+        let out = sl_render::render_loaded_scene(&cfg, sl_render::load_scene(&root.join("scenes/spotlight-room.gltf"), 40, 30).unwrap())
+            .unwrap();
+        (out.film, out.report)
+    };
+    let (traditional, _) = render_with(1, "enabled = false");
+    let (split, report) = render_with(1, "enabled = true");
+    let (split2, _) = render_with(2, "enabled = true");
+    assert!(report["counts"]["split"]["high_voxels"].as_u64().unwrap() > 0, "the spot must make high voxels");
+    let noise = sl_render::image_error(&split, &split2).relmse;
+    let e = sl_render::image_error(&traditional, &split).relmse;
+    assert!(e < 2.0 * noise, "split vs traditional relMSE {e}, noise {noise}");
+    // Energy: the image means agree far more tightly than pixels do
+    // (counting the high photons twice, or dropping near voxels, moves
+    // the mean by tens of percent).
+    // Means over three pass-2 seeds each (the spot is small: one seed's
+    // mean still varies by ±2.5 % for the traditional gather).
+    let mt = (mean(&traditional) + mean(&render_with(2, "enabled = false").0) + mean(&render_with(3, "enabled = false").0)) / 3.0;
+    let ms = (mean(&split) + mean(&split2) + mean(&render_with(3, "enabled = true").0)) / 3.0;
+    assert!((ms - mt).abs() < 0.04 * mt, "image mean: split {ms} vs traditional {mt}");
+    // Emax → 0: everything is high; the estimate is still the same image.
+    let (all_high, r0) = render_with(1, "enabled = true\nemax = 0.0");
+    assert_eq!(r0["counts"]["split"]["low_photons"], 0);
+    let e0 = sl_render::image_error(&traditional, &all_high).relmse;
+    assert!(e0 < 3.0 * noise, "Emax = 0: relMSE {e0}, noise {noise}");
+    let m0 = mean(&all_high);
+    assert!((m0 - mt).abs() < 0.05 * mt, "image mean: everything high {m0} vs traditional {mt}");
+    // Emax → ∞: nothing is high; the plan leaves the split out and the
+    // image is traditional photon mapping, bit for bit.
+    let (all_low, rinf) = render_with(1, "enabled = true\nemax = inf");
+    let plan = rinf["plan"].as_array().unwrap();
+    let split_item = plan.iter().find(|p| p["part"] == "low/high-energy split").unwrap();
+    assert_eq!(split_item["built"], false);
+    assert!(split_item["reason"].as_str().unwrap().contains("no voxel exceeds"));
+    assert_eq!(all_low, traditional);
+}
+
+/// Stiff splits: voxels far smaller than the photon spacing (one photon
+/// each), one voxel holding every photon (the gather point inside it), and
+/// everything high: finite, no NaN, and the same energy.
+#[test]
+fn extreme_voxel_sizes_stay_finite_and_keep_the_energy() {
+    let root = workspace_root();
+    let render_with = |split: &str| {
+        let text = format!(
+            "scene = \"x.gltf\"\n[integrator]\nmethod = \"photon\"\n[image]\nwidth = 24\nheight = 18\nspp = 2\n\
+             [photons]\nglobal = 40000\nseed = 5\n[split]\n{split}\n[gather]\nstratified = 64\nexplicit = 64\n"
+        );
+        let cfg = LoadedConfig::from_text(&text, Path::new("/in-memory/c.toml"), &[]).unwrap();
+        render(&cfg, sl_render::load_scene(&root.join("scenes/spotlight-room.gltf"), 24, 18).unwrap())
+    };
+    let base = mean(&render_with("enabled = false"));
+    for split in [
+        "enabled = true\nvoxel_size = 0.0001\nemax = 0.0",
+        "enabled = true\nvoxel_size = 100.0\nemax_factor = 0.5",
+        "enabled = true\nvoxel_size = 100.0\nemax = 0.0",
+    ] {
+        let film = render_with(split);
+        assert!(film.pixels.iter().all(|p| p.is_finite()), "{split}");
+        let m = mean(&film);
+        assert!((m - base).abs() < 0.15 * base, "{split}: mean {m} vs traditional {base}");
+    }
+}

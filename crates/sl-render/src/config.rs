@@ -128,6 +128,9 @@ pub struct PhotonsConfig {
     pub radius: AutoLength,
     /// Precomputed irradiance at every Nth stored global photon (Christensen).
     pub precompute_every: u32,
+    /// Seed of the photon streams; defaults to the config's `seed`. Fixing
+    /// it while varying `seed` re-renders pass 2 over the same photons.
+    pub seed: Option<u64>,
 }
 
 impl Default for PhotonsConfig {
@@ -138,6 +141,7 @@ impl Default for PhotonsConfig {
             k: 50,
             radius: AutoLength::Named("auto".into()),
             precompute_every: 4,
+            seed: None,
         }
     }
 }

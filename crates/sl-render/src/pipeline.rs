@@ -102,7 +102,7 @@ fn photon_pass(
             scene,
             &TraceSettings {
                 emitted: cfg.photons.global,
-                seed: cfg.seed,
+                seed: cfg.photons.seed.unwrap_or(cfg.seed),
                 max_depth: depth,
                 kind: MapKind::Global,
             },
@@ -132,7 +132,7 @@ fn photon_pass(
             scene,
             &TraceSettings {
                 emitted: cfg.photons.caustic,
-                seed: cfg.seed,
+                seed: cfg.photons.seed.unwrap_or(cfg.seed),
                 max_depth: depth,
                 kind: MapKind::Caustic,
             },
