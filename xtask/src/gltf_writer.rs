@@ -244,7 +244,6 @@ pub enum LightKind {
         outer_cone_angle: f64,
     },
     /// Directional light along local −Z; intensity = irradiance in W/m².
-    #[allow(dead_code, reason = "builder API for the scenes later issues add")]
     Directional,
 }
 
@@ -274,6 +273,18 @@ impl Light {
             },
             color: [1.0; 3],
             intensity,
+        }
+    }
+
+    /// A white directional light (the sun) of irradiance `irradiance` W/m²
+    /// on a surface facing it; it shines down its node's local −Z.
+    pub fn directional(name: &str, irradiance: f64) -> Self {
+        assert!(irradiance >= 0.0);
+        Self {
+            name: name.into(),
+            kind: LightKind::Directional,
+            color: [1.0; 3],
+            intensity: irradiance,
         }
     }
 

@@ -132,7 +132,6 @@ impl MeshData {
     }
 
     /// Appends another mesh's triangles.
-    #[allow(dead_code, reason = "builder API for the scenes later issues add")]
     pub fn merge(&mut self, other: &MeshData) {
         let base = u32::try_from(self.positions.len()).expect("mesh too large for u32 indices");
         self.positions.extend_from_slice(&other.positions);

@@ -12,10 +12,9 @@ use crate::path::{RayCounts, trace_shadow};
 use glam::{Vec2, Vec3};
 use sl_geometry::sampling::{RandomStream, sample_cosine_hemisphere};
 use sl_geometry::{Frame, Ray, SurfaceInteraction, spawn_ray};
-use glam::IVec3;
 use sl_photon::{Estimate, Neighbour, PhotonMap, PrecomputedIrradiance};
 use sl_scene::{Bsdf, Scene, TransportMode, luminance};
-use sl_split::{HighVoxel, Split};
+use sl_split::{HighVoxel, Split, VoxelKey};
 use std::collections::HashMap;
 use std::f32::consts::FRAC_1_PI;
 
@@ -60,8 +59,8 @@ pub enum ExplicitTarget {
 pub struct HighEnergy<'a> {
     /// The split (high photons grouped by voxel, the voxels, the grid).
     pub split: &'a Split,
-    /// Cell → voxel index.
-    pub voxel_index: &'a HashMap<IVec3, u32>,
+    /// Voxel key → voxel index.
+    pub voxel_index: &'a HashMap<VoxelKey, u32>,
     /// Precomputed irradiance of the high-energy map.
     pub irradiance: &'a PrecomputedIrradiance,
     /// Voxel selection scheme.
@@ -75,17 +74,17 @@ pub struct HighEnergy<'a> {
 }
 
 impl HighEnergy<'_> {
-    /// The high voxel holding `p`, if any.
+    /// The high voxel holding surface point `p` on its side facing `n`, if any.
     #[inline]
-    fn voxel_at(&self, p: Vec3) -> Option<&HighVoxel> {
+    fn voxel_at(&self, p: Vec3, n: Vec3) -> Option<&HighVoxel> {
         let grid = self.split.grid?;
-        self.voxel_index.get(&grid.cell(p)).map(|&i| &self.split.voxels[i as usize])
+        self.voxel_index.get(&grid.key(p, n)).map(|&i| &self.split.voxels[i as usize])
     }
 
     #[inline]
     fn is_near(&self, x: Vec3, v: &HighVoxel) -> bool {
         let grid = self.split.grid.expect("voxels imply a grid");
-        grid.center(v.cell).distance_squared(x) < self.near_distance * self.near_distance
+        grid.center(glam::IVec3::from_array(v.key.cell)).distance_squared(x) < self.near_distance * self.near_distance
     }
 
     /// Unnormalised selection weight of voxel `v` seen from `x` (normal `n`).
@@ -96,10 +95,13 @@ impl HighEnergy<'_> {
             return 0.0;
         }
         let grid = self.split.grid.expect("voxels imply a grid");
-        let to = grid.center(v.cell) - x;
-        // The highest point of the cube above x's tangent plane.
-        let reach = n.dot(to) + 0.5 * grid.edge * n.abs().element_sum();
-        if reach <= 0.0 {
+        // The highest of the voxel's photons above x's tangent plane, from
+        // the box around them: coplanar voxels (the sun patch seen from the
+        // floor it lies on) cannot light x.
+        let (center, half) = (v.bounds.center(), v.bounds.diagonal() * 0.5);
+        let to = center - x;
+        let reach = n.dot(to) + n.abs().dot(half);
+        if reach <= 1e-4 * grid.edge {
             return 0.0;
         }
         match self.selection {
@@ -109,9 +111,22 @@ impl HighEnergy<'_> {
                 let l2 = to.length_squared().max(grid.edge * grid.edge);
                 let l = l2.sqrt();
                 let cos_x = (reach / l).clamp(0.05, 1.0);
-                // The voxel's mean normal facing x; floored, since a voxel
-                // may hold photons on several faces.
-                let cos_v = (-v.normal.dot(to) / l).clamp(0.1, 1.0);
+                // A bound on the photons' cosine towards x from the voxel's
+                // normal cone, widened by the angle the cube subtends: a
+                // voxel whose photons all face away from x (the outside of
+                // a wall, the roof above a ceiling) cannot light it.
+                let cos_v = if v.normal == Vec3::ZERO || v.cone_cos <= -1.0 {
+                    1.0
+                } else {
+                    let half_diagonal = half.length();
+                    let theta = (-v.normal.dot(to) / to.length().max(1e-30)).clamp(-1.0, 1.0).acos()
+                        - v.cone_cos.acos()
+                        - (half_diagonal / to.length().max(half_diagonal)).asin();
+                    if theta >= std::f32::consts::FRAC_PI_2 {
+                        return 0.0;
+                    }
+                    theta.max(0.0).cos().max(0.05)
+                };
                 luminance(v.flux) as f64 * (cos_x * cos_v / l2) as f64
             }
         }
@@ -277,7 +292,7 @@ impl FinalGather {
                 let n = facing(hit.n_geom, wo);
                 let mut e = global.lookup(hit.p, n, &mut scratch.neighbours);
                 if let Some(h) = high
-                    && let Some(v) = h.voxel_at(hit.p)
+                    && let Some(v) = h.voxel_at(hit.p, n)
                     && (bounce > 0 || h.is_near(x, v))
                 {
                     e += h.irradiance.lookup(hit.p, n, &mut scratch.neighbours);
@@ -358,7 +373,7 @@ impl FinalGather {
             // V: the first hit lies in the chosen voxel (paper). A little
             // past the target so a photon on the surface is reached.
             let hit = scene.bvh.intersect(&ray, 1.0 + 1e-3);
-            let Some(y) = hit.filter(|y| grid.cell(y.p) == v.cell) else {
+            let Some(y) = hit.filter(|y| grid.key(y.p, facing(y.n_geom, x.p - y.p)) == v.key) else {
                 counts.explicit_missed += 1;
                 continue;
             };

@@ -7,7 +7,7 @@ use crate::config::{LoadedConfig, Method};
 use crate::film::{Film, render_tiles};
 use crate::metrics::{ImageError, image_error};
 use crate::output::{read_exr, write_exr, write_json, write_png};
-use glam::{IVec3, Vec3};
+use glam::Vec3;
 use serde_json::json;
 use sl_gather::{ExplicitTarget, FinalGather, GatherScratch, HighEnergy, PathTracer, PhotonMaps, RayCounts, VoxelSelection};
 use sl_split::{EmaxRule, Split, SplitSettings, split_photons};
@@ -58,7 +58,7 @@ struct PhotonPass {
 /// The split's high-energy part.
 struct HighPass {
     split: Split,
-    voxel_index: HashMap<IVec3, u32>,
+    voxel_index: HashMap<sl_split::VoxelKey, u32>,
     irradiance: PrecomputedIrradiance,
 }
 

@@ -31,6 +31,7 @@
 //! ```
 
 use glam::{IVec3, Vec3};
+use sl_geometry::Bounds3;
 use sl_geometry::sampling::RandomStream;
 use sl_photon::Photon;
 use sl_scene::luminance;
@@ -56,6 +57,33 @@ pub struct SplitSettings {
     pub emax: EmaxRule,
 }
 
+/// A voxel: a grid cell and the side its surfaces face. Walls in glTF
+/// scenes are often one polygon thick, so one cell can hold both the lit
+/// outside of a roof and the ceiling under it; keying voxels by the
+/// dominant axis of the photon normals (±x, ±y, ±z) keeps the two sides
+/// apart — their flux is counted, thresholded and sampled separately.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, PartialOrd, Ord)]
+pub struct VoxelKey {
+    /// Integer cell coordinates.
+    pub cell: [i32; 3],
+    /// Normal class: 2·axis + (1 if the component is negative).
+    pub side: u8,
+}
+
+/// The normal class of a unit normal (see [`VoxelKey`]).
+#[inline]
+pub fn side_of(n: Vec3) -> u8 {
+    let a = n.abs();
+    let axis = if a.x >= a.y && a.x >= a.z {
+        0
+    } else if a.y >= a.z {
+        1
+    } else {
+        2
+    };
+    2 * axis + u8::from(n[axis as usize] < 0.0)
+}
+
 /// A cubic voxel grid (unbounded: cells are addressed by integer coordinates).
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct VoxelGrid {
@@ -76,6 +104,15 @@ impl VoxelGrid {
         (c.as_vec3() + 0.5) * self.edge
     }
 
+    /// The voxel of a surface point `p` whose side of interest faces `n`.
+    #[inline]
+    pub fn key(&self, p: Vec3, n: Vec3) -> VoxelKey {
+        VoxelKey {
+            cell: self.cell(p).to_array(),
+            side: side_of(n),
+        }
+    }
+
     /// `A = π r²`, the paper's estimate of the surface area inside a voxel.
     pub fn surface_area(&self) -> f64 {
         let r = self.edge as f64 * 0.5;
@@ -86,8 +123,8 @@ impl VoxelGrid {
 /// One voxel that holds high-energy photons: a strong secondary light.
 #[derive(Clone, Debug, PartialEq)]
 pub struct HighVoxel {
-    /// Its cell.
-    pub cell: IVec3,
+    /// Its cell and side.
+    pub key: VoxelKey,
     /// Range of its photons in [`Split::high`] (they are grouped by voxel).
     pub first: u32,
     /// Number of its high-energy photons.
@@ -96,6 +133,13 @@ pub struct HighVoxel {
     pub flux: Vec3,
     /// Mean normal of its photons (unit, or zero when they cancel).
     pub normal: Vec3,
+    /// Bounds of its photons' positions (tighter than the cube: a voxel of
+    /// floor photons is flat).
+    pub bounds: Bounds3,
+    /// The smallest `photon.normal · normal` over its photons: the cone
+    /// `(normal, acos(cone_cos))` holds every photon's normal (−1 when the
+    /// mean vanishes).
+    pub cone_cos: f32,
 }
 
 /// The result: the two maps, the high-energy voxels and the numbers of eq. 1–2.
@@ -108,7 +152,7 @@ pub struct Split {
     /// High-energy photons, grouped by voxel (voxels in cell order), each
     /// group in photon-index order.
     pub high: Vec<Photon>,
-    /// The high-energy voxels, in cell order.
+    /// The high-energy voxels, in key order.
     pub voxels: Vec<HighVoxel>,
     /// `Eavg` (W/m², luminance).
     pub eavg: f64,
@@ -121,15 +165,9 @@ pub struct Split {
 }
 
 impl Split {
-    /// The high-energy voxel holding `p`, if any.
-    pub fn voxel_at(&self, p: Vec3, index: &HashMap<IVec3, u32>) -> Option<u32> {
-        let g = self.grid?;
-        index.get(&g.cell(p)).copied()
-    }
-
-    /// A lookup table cell → index into [`Split::voxels`].
-    pub fn voxel_index(&self) -> HashMap<IVec3, u32> {
-        self.voxels.iter().enumerate().map(|(i, v)| (v.cell, i as u32)).collect()
+    /// A lookup table voxel → index into [`Split::voxels`].
+    pub fn voxel_index(&self) -> HashMap<VoxelKey, u32> {
+        self.voxels.iter().enumerate().map(|(i, v)| (v.key, i as u32)).collect()
     }
 
     /// A random stored high-energy photon of voxel `v`, uniformly (photons
@@ -141,7 +179,7 @@ impl Split {
     /// A uniformly random point in voxel `v`'s cube (the paper's target).
     pub fn sample_point(&self, v: &HighVoxel, rng: &mut RandomStream) -> Vec3 {
         let g = self.grid.expect("a split with voxels has a grid");
-        (v.cell.as_vec3() + Vec3::new(rng.uniform(), rng.uniform(), rng.uniform())) * g.edge
+        (IVec3::from_array(v.key.cell).as_vec3() + Vec3::new(rng.uniform(), rng.uniform(), rng.uniform())) * g.edge
     }
 }
 
@@ -166,11 +204,11 @@ pub fn split_photons(photons: &[Photon], emitted: u64, total_area: f64, s: &Spli
     let cmax = if mean_flux > 0.0 { threshold / mean_flux } else { f64::INFINITY };
 
     // Photon-index order: each voxel keeps its first `threshold` of flux low.
-    let mut accumulated: HashMap<IVec3, f64> = HashMap::new();
+    let mut accumulated: HashMap<VoxelKey, f64> = HashMap::new();
     let mut low = Vec::with_capacity(photons.len());
-    let mut high_by_voxel: HashMap<IVec3, Vec<Photon>> = HashMap::new();
+    let mut high_by_voxel: HashMap<VoxelKey, Vec<Photon>> = HashMap::new();
     for p in photons {
-        let cell = grid.cell(p.position);
+        let cell = grid.key(p.position, p.normal);
         let acc = accumulated.entry(cell).or_insert(0.0);
         if *acc >= threshold && threshold.is_finite() {
             high_by_voxel.entry(cell).or_default().push(*p);
@@ -179,20 +217,27 @@ pub fn split_photons(photons: &[Photon], emitted: u64, total_area: f64, s: &Spli
             low.push(*p);
         }
     }
-    let mut cells: Vec<IVec3> = high_by_voxel.keys().copied().collect();
-    cells.sort_by_key(|c| (c.x, c.y, c.z));
+    let mut cells: Vec<VoxelKey> = high_by_voxel.keys().copied().collect();
+    cells.sort();
     let mut high = Vec::new();
     let mut voxels = Vec::with_capacity(cells.len());
     for cell in cells {
         let ps = &high_by_voxel[&cell];
         let flux = ps.iter().fold(glam::DVec3::ZERO, |a, p| a + p.flux.as_dvec3()).as_vec3();
         let normal = ps.iter().fold(Vec3::ZERO, |a, p| a + p.normal).normalize_or_zero();
+        let cone_cos = if normal == Vec3::ZERO {
+            -1.0
+        } else {
+            ps.iter().map(|p| p.normal.dot(normal)).fold(1.0f32, f32::min).clamp(-1.0, 1.0)
+        };
         voxels.push(HighVoxel {
-            cell,
+            key: cell,
             first: high.len() as u32,
             count: ps.len() as u32,
             flux,
             normal,
+            bounds: Bounds3::from_points(ps.iter().map(|p| p.position)),
+            cone_cos,
         });
         high.extend_from_slice(ps);
     }
