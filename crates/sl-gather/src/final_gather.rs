@@ -118,14 +118,24 @@ impl HighEnergy<'_> {
                 let cos_v = if v.normal == Vec3::ZERO || v.cone_cos <= -1.0 {
                     1.0
                 } else {
-                    let half_diagonal = half.length();
-                    let theta = (-v.normal.dot(to) / to.length().max(1e-30)).clamp(-1.0, 1.0).acos()
-                        - v.cone_cos.acos()
-                        - (half_diagonal / to.length().max(half_diagonal)).asin();
-                    if theta >= std::f32::consts::FRAC_PI_2 {
-                        return 0.0;
+                    // θ = angle(normal, voxel → x) − cone angle − the angle
+                    // the photons' box subtends, in cos/sin form (no trig):
+                    // cull when θ ≥ 90°, else weight by cos(max(θ, 0)).
+                    let d = to.length().max(1e-30);
+                    let (cos_n, se) = (-v.normal.dot(to) / d, (half.length() / d).min(1.0));
+                    let sin_n = (1.0 - cos_n * cos_n).max(0.0).sqrt();
+                    let ce = (1.0 - se * se).sqrt();
+                    // α = cone angle + box angle.
+                    let (cos_a, sin_a) = (v.cone_cos * ce - v.cone_sin * se, v.cone_sin * ce + v.cone_cos * se);
+                    if sin_a >= 0.0 && cos_a <= 0.0 {
+                        1.0 // α ≥ 90°: no useful bound
+                    } else if cos_n <= -sin_a {
+                        return 0.0; // θ_n ≥ 90° + α: every photon faces away
+                    } else {
+                        // cos(θ_n − α) when θ_n > α, else 1.
+                        let c = cos_n * cos_a + sin_n * sin_a;
+                        if cos_n >= cos_a { 1.0 } else { c.max(0.05) }
                     }
-                    theta.max(0.0).cos().max(0.05)
                 };
                 luminance(v.flux) as f64 * (cos_x * cos_v / l2) as f64
             }

@@ -140,6 +140,8 @@ pub struct HighVoxel {
     /// `(normal, acos(cone_cos))` holds every photon's normal (−1 when the
     /// mean vanishes).
     pub cone_cos: f32,
+    /// `sin(acos(cone_cos))`, kept so samplers bound angles without trigonometry.
+    pub cone_sin: f32,
 }
 
 /// The result: the two maps, the high-energy voxels and the numbers of eq. 1–2.
@@ -238,6 +240,7 @@ pub fn split_photons(photons: &[Photon], emitted: u64, total_area: f64, s: &Spli
             normal,
             bounds: Bounds3::from_points(ps.iter().map(|p| p.position)),
             cone_cos,
+            cone_sin: (1.0 - cone_cos * cone_cos).max(0.0).sqrt(),
         });
         high.extend_from_slice(ps);
     }

@@ -1,0 +1,289 @@
+//! Explicit-ray throughput of [`FinalGather::li`]: what explicit sampling of
+//! the high-energy voxels (paper eq. 3–5) costs per ray.
+//!
+//! Pass 1 is built once the way `sl_render`'s `photon_pass` builds it for
+//! `scenes/spotlight-room.gltf` (200k emitted global photons, seed 1, max
+//! depth 16, k = 50, the automatic estimate radius and voxel edge,
+//! `Emax = 10 · Eavg`, pilot 0.1, precomputed irradiance at every 4th photon
+//! of the low and of the high map, `near_distance` = 2 × voxel edge). The
+//! camera rays of a 64×48 image (pixel centres) are generated once; each
+//! iteration runs `li` over all of them on one thread, each ray with its own
+//! keyed random stream, so every iteration does the same work:
+//!
+//! - `gather_only`: 1 gather ray, 0 explicit rays (the baseline);
+//! - `explicit64_<selection>_<target>`: 1 gather ray and 64 explicit rays,
+//!   for `VoxelSelection::{Contribution, Count, Fixed}` with
+//!   `ExplicitTarget::Photon`, and Contribution with `VoxelPoint`.
+//!
+//! Throughput of the explicit variants is in explicit rays (as `RayCounts`
+//! counts them, missed ones included), but their time includes the
+//! baseline. The summary after criterion's output derives, from the medians
+//! of the samples criterion measured, explicit rays/s = (explicit rays) /
+//! (time(b) − time(a)), which also charges the per-point selection CDF.
+//!
+//! Run: `cargo bench -p sl-gather --bench explicit`
+
+use criterion::{Criterion, SamplingMode, Throughput};
+use glam::Vec2;
+use sl_gather::{ExplicitTarget, FinalGather, GatherScratch, HighEnergy, PhotonMaps, RayCounts, VoxelSelection};
+use sl_geometry::Ray;
+use sl_geometry::sampling::RandomStream;
+use sl_photon::{
+    Estimate, MapKind, PhotonMap, PrecomputedIrradiance, TraceSettings, has_specular_paths, trace_photons,
+};
+use sl_scene::{ImportOptions, Scene};
+use sl_split::{EmaxRule, SplitSettings, split_photons};
+use std::collections::BTreeMap;
+use std::hint::black_box;
+use std::path::Path;
+use std::sync::Mutex;
+use std::time::{Duration, Instant};
+
+/// Samples per benchmark (criterion's minimum).
+const SAMPLES: usize = 10;
+/// Global (and, if the scene had specular paths, caustic) photons emitted.
+const EMITTED: u64 = 200_000;
+/// Photons per estimate.
+const K: u32 = 50;
+/// Seed of the photons and of the pass-2 random streams.
+const SEED: u64 = 1;
+/// The pipeline's default `integrator.max_depth`.
+const MAX_DEPTH: u32 = 16;
+/// The pipeline's default `photons.precompute_every`.
+const PRECOMPUTE_EVERY: usize = 4;
+/// Image size.
+const WIDTH: u32 = 64;
+const HEIGHT: u32 = 48;
+/// Explicit rays per camera ray in the explicit variants.
+const EXPLICIT: u32 = 64;
+
+/// Seconds per iteration of every timed call, per benchmark (the last
+/// `SAMPLES` are criterion's measurement samples, the earlier ones warm-up).
+static CALLS: Mutex<BTreeMap<String, Vec<f64>>> = Mutex::new(BTreeMap::new());
+
+/// Median seconds per iteration over criterion's samples of `name`.
+fn median_seconds(name: &str) -> Option<f64> {
+    let calls = CALLS.lock().unwrap();
+    let c = calls.get(name)?;
+    let mut t = c[c.len().saturating_sub(SAMPLES)..].to_vec();
+    t.sort_by(f64::total_cmp);
+    let n = t.len();
+    match n {
+        0 => None,
+        _ if n % 2 == 1 => Some(t[n / 2]),
+        _ => Some(0.5 * (t[n / 2 - 1] + t[n / 2])),
+    }
+}
+
+/// `sl_render::pipeline::auto_radius`: a few times the radius holding `k`
+/// photons at the average density, capped at a tenth of the scene's size.
+fn auto_radius(k: u32, stored: usize, scene: &Scene) -> f32 {
+    let r = 2.0 * sl_photon::radius_for_density(k as usize, stored.max(1), scene.mesh().total_area());
+    let cap = 0.1 * scene.radius();
+    if r > 0.0 { r.min(cap) } else { cap }
+}
+
+fn trace(scene: &Scene, kind: MapKind) -> PhotonMap {
+    let settings = TraceSettings {
+        emitted: EMITTED,
+        seed: SEED,
+        max_depth: MAX_DEPTH,
+        kind,
+    };
+    let traced = trace_photons(scene, &settings);
+    PhotonMap::new(traced.photons, traced.emitted)
+}
+
+/// Runs `li` over every camera ray once.
+fn render(scene: &Scene, maps: &PhotonMaps, fg: &FinalGather, rays: &[Ray], scratch: &mut GatherScratch) -> RayCounts {
+    let mut counts = RayCounts::default();
+    for (i, ray) in rays.iter().enumerate() {
+        let mut rng = RandomStream::keyed(SEED, 0, i as u64);
+        black_box(fg.li(scene, maps, black_box(ray), &mut rng, &mut counts, scratch));
+    }
+    counts
+}
+
+fn main() {
+    let path = Path::new(concat!(env!("CARGO_MANIFEST_DIR"), "/../../scenes/spotlight-room.gltf"));
+    let options = ImportOptions {
+        aspect: WIDTH as f32 / HEIGHT as f32,
+    };
+    let scene = sl_scene::load_gltf(path, &options).unwrap_or_else(|e| panic!("{}: {e}", path.display()));
+
+    // Pass 1, as `photon_pass` builds it.
+    let t = Instant::now();
+    let global = trace(&scene, MapKind::Global);
+    let estimate = Estimate {
+        k: K as usize,
+        max_radius: auto_radius(K, global.len(), &scene),
+    };
+    let caustic = has_specular_paths(&scene).then(|| trace(&scene, MapKind::Caustic));
+    let area = scene.mesh().total_area();
+    let settings = SplitSettings {
+        voxel_edge: sl_split::auto_voxel_edge(K as usize, global.len(), area).max(1e-6 * scene.radius()),
+        pilot_fraction: 0.1,
+        emax: EmaxRule::Factor(10.0),
+    };
+    let split = split_photons(&global.photons, global.emitted, area, &settings);
+    assert!(
+        !split.voxels.is_empty(),
+        "the spotlight room must have high-energy voxels"
+    );
+    let low_map = PhotonMap::new(split.low.clone(), global.emitted);
+    let high_map = PhotonMap::new(split.high.clone(), global.emitted);
+    let high_irradiance = PrecomputedIrradiance::build(&high_map, PRECOMPUTE_EVERY, &estimate);
+    let low_irradiance = PrecomputedIrradiance::build(&low_map, PRECOMPUTE_EVERY, &estimate);
+    let voxel_index = split.voxel_index();
+    eprintln!(
+        "pass 1 ({:.1} s): spotlight room, {EMITTED} emitted → {} stored, radius {:.4} m, voxel edge {:.4} m: \
+         {} high-energy voxels hold {} photons; {} low + {} high irradiance records; caustic map: {}",
+        t.elapsed().as_secs_f64(),
+        global.len(),
+        estimate.max_radius,
+        settings.voxel_edge,
+        split.voxels.len(),
+        split.high.len(),
+        low_irradiance.len(),
+        high_irradiance.len(),
+        caustic
+            .as_ref()
+            .map_or("none (no specular paths)".to_owned(), |c| format!(
+                "{} photons",
+                c.len()
+            )),
+    );
+
+    let rays: Vec<Ray> = (0..HEIGHT)
+        .flat_map(|y| (0..WIDTH).map(move |x| (x, y)))
+        .map(|(x, y)| {
+            scene
+                .camera
+                .generate_ray(Vec2::new(x as f32 + 0.5, y as f32 + 0.5), WIDTH, HEIGHT)
+        })
+        .collect();
+    let maps_with = |selection, target| PhotonMaps {
+        global: Some(&low_irradiance),
+        caustic: caustic.as_ref().map(|m| (m, estimate)),
+        high: Some(HighEnergy {
+            split: &split,
+            voxel_index: &voxel_index,
+            irradiance: &high_irradiance,
+            selection,
+            target,
+            near_distance: 2.0 * settings.voxel_edge,
+        }),
+    };
+    let fg = |explicit_rays| FinalGather {
+        max_depth: MAX_DEPTH,
+        gather_rays: 1,
+        explicit_rays,
+    };
+    // (name, integrator, maps); the baseline keeps the high part so that
+    // gather rays landing in near voxels do the same lookups.
+    let variants = [
+        (
+            "gather_only",
+            fg(0),
+            maps_with(VoxelSelection::Contribution, ExplicitTarget::Photon),
+        ),
+        (
+            "explicit64_contribution_photon",
+            fg(EXPLICIT),
+            maps_with(VoxelSelection::Contribution, ExplicitTarget::Photon),
+        ),
+        (
+            "explicit64_count_photon",
+            fg(EXPLICIT),
+            maps_with(VoxelSelection::Count, ExplicitTarget::Photon),
+        ),
+        (
+            "explicit64_fixed_photon",
+            fg(EXPLICIT),
+            maps_with(VoxelSelection::Fixed, ExplicitTarget::Photon),
+        ),
+        (
+            "explicit64_contribution_voxelpoint",
+            fg(EXPLICIT),
+            maps_with(VoxelSelection::Contribution, ExplicitTarget::VoxelPoint),
+        ),
+    ];
+
+    let mut scratch = GatherScratch::default();
+    let counts: Vec<RayCounts> = variants
+        .iter()
+        .map(|(_, f, m)| render(&scene, m, f, &rays, &mut scratch))
+        .collect();
+
+    let mut c = Criterion::default().configure_from_args();
+    let mut g = c.benchmark_group("explicit");
+    g.sample_size(SAMPLES)
+        .sampling_mode(SamplingMode::Flat)
+        .warm_up_time(Duration::from_millis(500))
+        .measurement_time(Duration::from_secs(2));
+    for ((name, f, maps), n) in variants.iter().zip(&counts) {
+        let elements = if f.explicit_rays == 0 { n.camera } else { n.explicit };
+        g.throughput(Throughput::Elements(elements));
+        g.bench_function(*name, |b| {
+            b.iter_custom(|iters| {
+                let t = Instant::now();
+                for _ in 0..iters {
+                    black_box(render(&scene, maps, f, &rays, &mut scratch));
+                }
+                let d = t.elapsed();
+                let full = format!("explicit/{name}");
+                CALLS
+                    .lock()
+                    .unwrap()
+                    .entry(full)
+                    .or_default()
+                    .push(d.as_secs_f64() / iters as f64);
+                d
+            })
+        });
+    }
+    g.finish();
+    c.final_summary();
+
+    // Summary from the medians of criterion's samples, this run.
+    let Some(base) = median_seconds("explicit/gather_only") else {
+        return; // filtered out: nothing to derive
+    };
+    eprintln!(
+        "\n=== summary: {WIDTH}×{HEIGHT} camera rays, 1 thread, median of criterion's {SAMPLES} samples ===\n\
+         {:<36} {:>10} {:>9} {:>10} {:>8} {:>8} {:>14}",
+        "variant", "time", "/base", "explicit", "missed", "shadow", "explicit/s"
+    );
+    let reference = median_seconds("explicit/explicit64_contribution_photon");
+    for ((name, _, _), n) in variants.iter().zip(&counts) {
+        let Some(t) = median_seconds(&format!("explicit/{name}")) else {
+            continue;
+        };
+        let rate = if n.explicit > 0 && t > base {
+            format!("{:.3} M/s", n.explicit as f64 / (t - base) / 1e6)
+        } else {
+            "-".to_owned()
+        };
+        eprintln!(
+            "{name:<36} {:>7.2} ms {:>8.2}× {:>10} {:>7.1}% {:>8} {:>14}",
+            t * 1e3,
+            t / base,
+            n.explicit,
+            if n.explicit > 0 {
+                100.0 * n.explicit_missed as f64 / n.explicit as f64
+            } else {
+                0.0
+            },
+            n.shadow,
+            rate
+        );
+    }
+    if let Some(r) = reference {
+        eprintln!("explicit time over the baseline, relative to contribution/photon:");
+        for (name, _, _) in &variants[1..] {
+            if let Some(t) = median_seconds(&format!("explicit/{name}")) {
+                eprintln!("  {name:<36} {:.3}", (t - base) / (r - base));
+            }
+        }
+    }
+}
