@@ -78,7 +78,9 @@ impl HighEnergy<'_> {
     #[inline]
     fn voxel_at(&self, p: Vec3, n: Vec3) -> Option<&HighVoxel> {
         let grid = self.split.grid?;
-        self.voxel_index.get(&grid.key(p, n)).map(|&i| &self.split.voxels[i as usize])
+        self.voxel_index
+            .get(&grid.key(p, n))
+            .map(|&i| &self.split.voxels[i as usize])
     }
 
     #[inline]

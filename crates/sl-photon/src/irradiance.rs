@@ -85,7 +85,9 @@ impl PrecomputedIrradiance {
             |i| self.records[i as usize].normal.dot(n) > LOOKUP_NORMAL_COS_MIN,
             scratch,
         );
-        scratch.first().map_or(Vec3::ZERO, |nb| self.records[nb.index as usize].irradiance)
+        scratch
+            .first()
+            .map_or(Vec3::ZERO, |nb| self.records[nb.index as usize].irradiance)
     }
 }
 

@@ -2,25 +2,60 @@
 //! maximum radius, with a per-point filter (the normal test of density
 //! estimation) applied during the search.
 //!
-//! Layout: the points are permuted so that for every index range the
-//! median element is the node and its halves are the subtrees (Bentley's
-//! implicit median tree); one split axis per node. Built with
-//! `select_nth_unstable` (deterministic) and `rayon::join` on big ranges.
+//! Layout: an implicit median tree. The points are permuted so that every
+//! inner node splits its index range in the middle (`select_nth_unstable`
+//! on the axis of largest extent, deterministic), down to leaves of at
+//! most `LEAF` points stored contiguously and scanned linearly. The split
+//! planes live in a separate compact array in breadth-first order, so the
+//! descent touches a few cache lines, not one per level. Built with
+//! `rayon::join` on big ranges.
+//!
+//! Queries descend to the leaf on the query's side first and visit a far
+//! subtree only while the distance from the query to its cell (a box,
+//! tracked per axis as in Arya & Mount's incremental search) is within
+//! the current bound: the k-th neighbour's distance once k are found, the
+//! maximum radius until then. The k best are kept as a sorted list for
+//! small k (branch-friendly, no final sort) and a binary heap for large k.
 
 use glam::Vec3;
+use std::sync::atomic::{AtomicU64, Ordering::Relaxed};
 
 /// Ranges below this size are built on the calling thread.
 const PARALLEL_BUILD_MIN: usize = 1 << 14;
+/// Ranges of at most this many points are leaves: scanned in one pass,
+/// cheaper than descending the last levels.
+const LEAF: usize = 16;
+/// Traversal stack depth: at most one entry per tree level, and a tree
+/// over fewer than 2³² points has fewer than 32 levels.
+const STACK: usize = 32;
+/// Up to this k, the neighbours are kept in a sorted list (insertion is
+/// O(k) but predictable); above, in a heap (O(log k)).
+const SORTED_MAX_K: usize = 64;
+
+/// A point with its index in the caller's array.
+#[derive(Clone, Copy, Debug, Default)]
+struct Entry {
+    p: Vec3,
+    index: u32,
+}
+
+/// A split plane.
+#[derive(Clone, Copy, Debug, Default)]
+struct Node {
+    split: f32,
+    axis: u32,
+}
 
 /// An implicit balanced kd-tree over a permutation of input points.
 #[derive(Clone, Debug, Default)]
 pub struct KdTree {
-    /// Point positions in tree order.
-    points: Vec<Vec3>,
-    /// Split axis of the node at each index (0, 1, 2).
-    axes: Vec<u8>,
-    /// Index of each tree entry in the caller's original array.
-    order: Vec<u32>,
+    /// Points (with original indices) in tree order.
+    entries: Vec<Entry>,
+    /// Split planes of the inner nodes in breadth-first order: the root at
+    /// 1, the children of node `i` at `2i` (below the plane) and `2i + 1`.
+    /// Node `i` of range `lo..hi` splits it at `mid = lo + (hi − lo)/2`
+    /// into `lo..mid` and `mid..hi`; ranges of at most `LEAF` are leaves.
+    nodes: Vec<Node>,
 }
 
 /// One neighbour found by a query.
@@ -32,12 +67,18 @@ pub struct Neighbour {
     pub index: u32,
 }
 
-fn build_range(entries: &mut [(Vec3, u32)], axes: &mut [u8]) {
+/// Splits `entries` (node `id`) and its subranges. Nodes are written once
+/// each, by whichever thread builds them (atomics keep it safe code).
+fn build_range(entries: &mut [Entry], nodes: &[AtomicU64], id: usize) {
     let n = entries.len();
-    if n <= 1 {
+    if n <= LEAF {
         return;
     }
-    let (lo, hi) = entries.iter().fold((Vec3::INFINITY, Vec3::NEG_INFINITY), |(lo, hi), (p, _)| (lo.min(*p), hi.max(*p)));
+    let (lo, hi) = entries
+        .iter()
+        .fold((Vec3::INFINITY, Vec3::NEG_INFINITY), |(lo, hi), e| {
+            (lo.min(e.p), hi.max(e.p))
+        });
     let ext = hi - lo;
     let axis = if ext.x >= ext.y && ext.x >= ext.z {
         0
@@ -47,132 +88,256 @@ fn build_range(entries: &mut [(Vec3, u32)], axes: &mut [u8]) {
         2
     };
     let mid = n / 2;
-    entries.select_nth_unstable_by(mid, |a, b| a.0[axis].total_cmp(&b.0[axis]).then(a.1.cmp(&b.1)));
-    axes[mid] = axis as u8;
+    entries.select_nth_unstable_by(mid, |a, b| a.p[axis].total_cmp(&b.p[axis]).then(a.index.cmp(&b.index)));
+    // Everything before `mid` is ≤ the split, everything from it on ≥.
+    let split = entries[mid].p[axis];
+    nodes[id].store(((split.to_bits() as u64) << 32) | axis as u64, Relaxed);
     let (el, er) = entries.split_at_mut(mid);
-    let (al, ar) = axes.split_at_mut(mid);
-    let (er, ar) = (&mut er[1..], &mut ar[1..]);
     if n >= PARALLEL_BUILD_MIN {
-        rayon::join(|| build_range(el, al), || build_range(er, ar));
+        rayon::join(|| build_range(el, nodes, 2 * id), || build_range(er, nodes, 2 * id + 1));
     } else {
-        build_range(el, al);
-        build_range(er, ar);
+        build_range(el, nodes, 2 * id);
+        build_range(er, nodes, 2 * id + 1);
     }
+}
+
+/// True when `a` ranks before `b`: nearer, or as near with a smaller index
+/// (so results do not depend on visiting order).
+#[inline(always)]
+fn ranks_before(a: &Neighbour, b: &Neighbour) -> bool {
+    a.d2 < b.d2 || (a.d2 == b.d2 && a.index < b.index)
+}
+
+/// The search bound once `worst` is the k-th neighbour: only points at
+/// most as far can still enter (equal distances compete by index), i.e.
+/// `d2 <= worst`, i.e. `d2 < next_up(worst)`. `worst` is finite, not
+/// negative and below the maximum radius, so the bound never grows.
+#[inline(always)]
+fn bound_after(worst: f32) -> f32 {
+    f32::from_bits(worst.to_bits() + 1)
+}
+
+/// The k best neighbours found so far and the search bound: a point is a
+/// candidate when `d2 < bound`. Up to `SORTED_MAX_K`, `list` is sorted
+/// (nearest first); above, it is a max-heap (worst at index 0), sorted at
+/// the end.
+struct Best<'a, const HEAP: bool> {
+    list: &'a mut Vec<Neighbour>,
+    k: usize,
+    bound: f32,
+}
+
+impl<const HEAP: bool> Best<'_, HEAP> {
+    /// Offers a candidate with `d2 < self.bound`.
+    #[inline(always)]
+    fn offer(&mut self, n: Neighbour) {
+        if HEAP { self.offer_heap(n) } else { self.offer_sorted(n) }
+    }
+
+    #[inline(always)]
+    fn offer_sorted(&mut self, n: Neighbour) {
+        let list = &mut *self.list;
+        if list.len() == self.k {
+            // The last one goes, if `n` ranks before it.
+            if !ranks_before(&n, &list[self.k - 1]) {
+                return;
+            }
+            list.pop();
+        }
+        list.push(n);
+        // Shift the farther ones up by one (on a slice: no reloads of the
+        // length, no bounds checks).
+        let s = &mut list[..];
+        let mut i = s.len() - 1;
+        while i > 0 && ranks_before(&n, &s[i - 1]) {
+            s[i] = s[i - 1];
+            i -= 1;
+        }
+        s[i] = n;
+        if s.len() == self.k {
+            self.bound = bound_after(s[s.len() - 1].d2);
+        }
+    }
+
+    #[inline(always)]
+    fn offer_heap(&mut self, n: Neighbour) {
+        if let Some(worst) = heap_offer(self.list, self.k, n) {
+            self.bound = bound_after(worst);
+        }
+    }
+}
+
+/// Offers `n` to the max-heap `heap` of at most `k` (worst at index 0);
+/// returns the worst one's distance when the heap is full afterwards.
+/// Out of line: keeps the common small-k search loop compact.
+#[inline(never)]
+fn heap_offer(heap: &mut Vec<Neighbour>, k: usize, n: Neighbour) -> Option<f32> {
+    if heap.len() < k {
+        // Sift up.
+        heap.push(n);
+        let mut i = heap.len() - 1;
+        while i > 0 {
+            let parent = (i - 1) / 2;
+            if !ranks_before(&heap[parent], &n) {
+                break;
+            }
+            heap[i] = heap[parent];
+            i = parent;
+        }
+        heap[i] = n;
+        if heap.len() < k {
+            return None;
+        }
+    } else if ranks_before(&n, &heap[0]) {
+        // Replace the worst and sift down.
+        let len = heap.len();
+        let mut i = 0;
+        loop {
+            let l = 2 * i + 1;
+            if l >= len {
+                break;
+            }
+            let c = if l + 1 < len && ranks_before(&heap[l], &heap[l + 1]) {
+                l + 1
+            } else {
+                l
+            };
+            if !ranks_before(&n, &heap[c]) {
+                break;
+            }
+            heap[i] = heap[c];
+            i = c;
+        }
+        heap[i] = n;
+    } else {
+        return None;
+    }
+    Some(heap[0].d2)
 }
 
 impl KdTree {
     /// Builds the tree over `points` (non-finite points are left out).
     pub fn build(points: &[Vec3]) -> Self {
-        let mut entries: Vec<(Vec3, u32)> =
-            points.iter().enumerate().filter(|(_, p)| p.is_finite()).map(|(i, p)| (*p, i as u32)).collect();
-        let mut axes = vec![0u8; entries.len()];
-        build_range(&mut entries, &mut axes);
-        let (points, order) = entries.into_iter().unzip();
-        Self { points, axes, order }
+        let mut entries: Vec<Entry> = points
+            .iter()
+            .enumerate()
+            .filter(|(_, p)| p.is_finite())
+            .map(|(i, p)| Entry { p: *p, index: i as u32 })
+            .collect();
+        // Ranges at depth d hold at most ⌈n / 2^d⌉ points: inner nodes are
+        // at depths below the first where that is at most `LEAF`.
+        let mut levels = 0;
+        while entries.len().div_ceil(1 << levels) > LEAF {
+            levels += 1;
+        }
+        let nodes: Vec<AtomicU64> = (0..1usize << levels).map(|_| AtomicU64::new(0)).collect();
+        build_range(&mut entries, &nodes, 1);
+        let nodes = nodes
+            .into_iter()
+            .map(|a| {
+                let v = a.into_inner();
+                Node {
+                    split: f32::from_bits((v >> 32) as u32),
+                    axis: (v & 3) as u32,
+                }
+            })
+            .collect();
+        Self { entries, nodes }
     }
 
     /// Number of points.
     pub fn len(&self) -> usize {
-        self.points.len()
+        self.entries.len()
     }
 
     /// True when empty.
     pub fn is_empty(&self) -> bool {
-        self.points.is_empty()
+        self.entries.is_empty()
     }
 
     /// The `k` nearest points to `x` with squared distance `< r2_max` that
     /// pass `accept(original_index)`, in `out` sorted by distance (nearest
-    /// first). `out` is cleared first; its capacity is reused.
+    /// first, equal distances by index: the same as sorting all accepted
+    /// points in range and keeping the first `k`). `out` is cleared first;
+    /// its capacity is reused.
     pub fn knn(&self, x: Vec3, k: usize, r2_max: f32, accept: impl Fn(u32) -> bool, out: &mut Vec<Neighbour>) {
         out.clear();
-        if k == 0 || self.points.is_empty() {
+        if k == 0 || self.entries.is_empty() || r2_max.is_nan() || r2_max <= 0.0 {
             return;
         }
-        // `out` is a max-heap on d2 while searching (worst at index 0).
-        let mut r2 = r2_max;
-        let mut stack: [(u32, u32, f32); 64] = [(0, 0, 0.0); 64];
-        let mut sp = 0usize;
-        let (mut lo, mut hi) = (0usize, self.points.len());
-        loop {
-            if lo < hi {
-                let mid = (lo + hi) / 2;
-                let p = self.points[mid];
-                let axis = self.axes[mid] as usize;
-                let delta = x[axis] - p[axis];
-                let d2 = (x - p).length_squared();
-                if d2 < r2 {
-                    let index = self.order[mid];
-                    if accept(index) {
-                        heap_push(out, Neighbour { d2, index }, k);
-                        if out.len() == k {
-                            r2 = out[0].d2;
-                        }
-                    }
-                }
-                // Visit the near side now; the far side later if the
-                // splitting plane is closer than the current radius.
-                let (near, far) = if delta < 0.0 { ((lo, mid), (mid + 1, hi)) } else { ((mid + 1, hi), (lo, mid)) };
-                if far.0 < far.1 && delta * delta < r2 && sp < stack.len() {
-                    stack[sp] = (far.0 as u32, far.1 as u32, delta * delta);
-                    sp += 1;
-                }
-                lo = near.0;
-                hi = near.1;
-            } else {
-                // Pop the next far subtree still within the radius.
-                loop {
-                    if sp == 0 {
-                        out.sort_by(|a, b| a.d2.total_cmp(&b.d2).then(a.index.cmp(&b.index)));
-                        return;
-                    }
-                    sp -= 1;
-                    let (l, h, plane2) = stack[sp];
-                    if plane2 < r2 {
-                        lo = l as usize;
-                        hi = h as usize;
-                        break;
-                    }
-                }
-            }
+        if k <= SORTED_MAX_K {
+            self.search::<false>(x, k, r2_max, accept, out);
+        } else {
+            self.search::<true>(x, k, r2_max, accept, out);
+            out.sort_unstable_by(|a, b| a.d2.total_cmp(&b.d2).then(a.index.cmp(&b.index)));
         }
     }
-}
 
-/// Pushes into a bounded max-heap of size `k` keyed on `d2` (ties broken by
-/// index so results do not depend on visiting order).
-#[inline]
-fn heap_push(heap: &mut Vec<Neighbour>, n: Neighbour, k: usize) {
-    let worse = |a: &Neighbour, b: &Neighbour| a.d2 > b.d2 || (a.d2 == b.d2 && a.index > b.index);
-    if heap.len() < k {
-        heap.push(n);
-        let mut i = heap.len() - 1;
-        while i > 0 {
-            let parent = (i - 1) / 2;
-            if worse(&heap[i], &heap[parent]) {
-                heap.swap(i, parent);
-                i = parent;
-            } else {
-                break;
-            }
-        }
-    } else if worse(&heap[0], &n) {
-        heap[0] = n;
-        let mut i = 0;
+    /// The search of `knn`, the neighbours kept in a sorted list or, with
+    /// `HEAP`, in a heap. Out of line, one per strategy (and filter).
+    #[inline(never)]
+    fn search<const HEAP: bool>(
+        &self,
+        x: Vec3,
+        k: usize,
+        r2_max: f32,
+        accept: impl Fn(u32) -> bool,
+        out: &mut Vec<Neighbour>,
+    ) {
+        let mut best = Best::<HEAP> {
+            list: out,
+            k,
+            bound: r2_max,
+        };
+        let entries = &self.entries[..];
+        let nodes = &self.nodes[..];
+        // Far subtrees still to visit: node, range, and per-axis gaps from
+        // the query to the subtree's cell (zero on axes where it holds x).
+        let mut stack = [(0u32, 0u32, 0u32, Vec3::ZERO); STACK];
+        let mut sp = 0usize;
+        let (mut id, mut lo, mut hi) = (1usize, 0usize, entries.len());
+        let mut gap = Vec3::ZERO;
         loop {
-            let (l, r) = (2 * i + 1, 2 * i + 2);
-            let mut m = i;
-            if l < heap.len() && worse(&heap[l], &heap[m]) {
-                m = l;
+            // Descend to the leaf on the query's side.
+            while hi - lo > LEAF {
+                let mid = lo + (hi - lo) / 2;
+                let node = nodes[id];
+                let axis = node.axis as usize;
+                let delta = x[axis] - node.split;
+                let (near, far) = if delta < 0.0 {
+                    ((2 * id, lo, mid), (2 * id + 1, mid, hi))
+                } else {
+                    ((2 * id + 1, mid, hi), (2 * id, lo, mid))
+                };
+                // No point of the far cell is nearer: each of its per-axis
+                // gaps is at least the cell's, and the rounded sums of
+                // squares (in the same order) are monotonic.
+                let mut far_gap = gap;
+                far_gap[axis] = delta;
+                if far_gap.length_squared() < best.bound && sp < STACK {
+                    stack[sp] = (far.0 as u32, far.1 as u32, far.2 as u32, far_gap);
+                    sp += 1;
+                }
+                (id, lo, hi) = near;
             }
-            if r < heap.len() && worse(&heap[r], &heap[m]) {
-                m = r;
+            for e in &entries[lo..hi] {
+                let d2 = (x - e.p).length_squared();
+                if d2 < best.bound && accept(e.index) {
+                    best.offer(Neighbour { d2, index: e.index });
+                }
             }
-            if m == i {
-                break;
+            // Pop the next far subtree still within the bound.
+            loop {
+                if sp == 0 {
+                    return;
+                }
+                sp -= 1;
+                let (i, l, h, g) = stack[sp];
+                if g.length_squared() < best.bound {
+                    (id, lo, hi, gap) = (i as usize, l as usize, h as usize, g);
+                    break;
+                }
             }
-            heap.swap(i, m);
-            i = m;
         }
     }
 }
@@ -200,16 +365,51 @@ mod tests {
     #[test]
     fn knn_agrees_with_brute_force() {
         let mut r = RandomStream::keyed(1, 1, 1);
-        let points: Vec<Vec3> = (0..5000).map(|_| Vec3::new(r.uniform(), r.uniform(), r.uniform() * 0.1)).collect();
+        let points: Vec<Vec3> = (0..5000)
+            .map(|_| Vec3::new(r.uniform(), r.uniform(), r.uniform() * 0.1))
+            .collect();
         let tree = KdTree::build(&points);
         let mut out = Vec::new();
         for q in 0..300 {
             let x = Vec3::new(r.uniform(), r.uniform(), r.uniform() * 0.1);
             let k = 1 + q % 60;
             let r2 = if q % 3 == 0 { f32::INFINITY } else { 0.002 };
-            let accept = |i: u32| i % 7 != 0;
+            let accept = |i: u32| !i.is_multiple_of(7);
             tree.knn(x, k, r2, accept, &mut out);
             assert_eq!(out, brute(&points, x, k, r2, accept));
+        }
+    }
+
+    /// Points on planes and on a coarse grid (many equal distances, many
+    /// points on splitting planes), queried on and off the points, with k
+    /// on both sides of the sorted-list/heap switch.
+    #[test]
+    fn knn_agrees_with_brute_force_on_planes_and_grids() {
+        let mut r = RandomStream::keyed(2, 2, 2);
+        let mut points: Vec<Vec3> = Vec::new();
+        for i in 0..6000 {
+            let (u, v) = (r.uniform(), r.uniform());
+            points.push(match i % 3 {
+                0 => Vec3::new(u, 0.0, v),
+                1 => Vec3::new(0.0, u, v),
+                _ => Vec3::new((u * 8.0).floor() / 8.0, 0.5, (v * 8.0).floor() / 8.0),
+            });
+        }
+        let tree = KdTree::build(&points);
+        let mut out = Vec::new();
+        for q in 0..400 {
+            let x = if q % 2 == 0 {
+                points[q * 13]
+            } else {
+                Vec3::new(r.uniform(), r.uniform() * 0.6, r.uniform())
+            };
+            let k = [1, 8, 50, 64, 65, 200][q % 6];
+            let r2 = [f32::INFINITY, 0.01, 0.0004][q % 3];
+            let accept = |i: u32| !i.is_multiple_of(5);
+            tree.knn(x, k, r2, accept, &mut out);
+            assert_eq!(out, brute(&points, x, k, r2, accept), "query {q}");
+            tree.knn(x, k, r2, |_| true, &mut out);
+            assert_eq!(out, brute(&points, x, k, r2, |_| true), "query {q}");
         }
     }
 
@@ -218,15 +418,25 @@ mod tests {
         let points = vec![Vec3::ONE; 3000];
         let tree = KdTree::build(&points);
         let mut out = Vec::new();
-        tree.knn(Vec3::ONE, 50, 1.0, |_| true, &mut out);
-        assert_eq!(out.len(), 50);
-        assert!(out.iter().all(|n| n.d2 == 0.0));
+        for k in [50, 500] {
+            tree.knn(Vec3::ONE, k, 1.0, |_| true, &mut out);
+            assert_eq!(out.len(), k);
+            assert!(out.iter().all(|n| n.d2 == 0.0));
+            // Equal distances: the lowest indices, in order.
+            assert_eq!(out, brute(&points, Vec3::ONE, k, 1.0, |_| true));
+            tree.knn(Vec3::ONE, k, 1.0, |i| i % 3 == 1, &mut out);
+            assert_eq!(out, brute(&points, Vec3::ONE, k, 1.0, |i| i % 3 == 1));
+        }
         tree.knn(Vec3::ZERO, 50, 0.5, |_| true, &mut out);
+        assert!(out.is_empty());
+        tree.knn(Vec3::ONE, 50, 0.0, |_| true, &mut out);
         assert!(out.is_empty());
         let empty = KdTree::build(&[]);
         empty.knn(Vec3::ZERO, 5, 1.0, |_| true, &mut out);
         assert!(out.is_empty());
         let with_nan = KdTree::build(&[Vec3::NAN, Vec3::ZERO]);
         assert_eq!(with_nan.len(), 1);
+        with_nan.knn(Vec3::ONE, 5, f32::INFINITY, |_| true, &mut out);
+        assert_eq!(out, vec![Neighbour { d2: 3.0, index: 1 }]);
     }
 }

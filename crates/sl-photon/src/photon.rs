@@ -136,10 +136,20 @@ mod tests {
         let n = 200_000;
         // 1 W total on a 2 m × 2 m square: E = 0.25 W/m².
         let photons: Vec<Photon> = (0..n)
-            .map(|i| photon(Vec3::new(r.uniform() * 2.0, 0.0, r.uniform() * 2.0), Vec3::Y, 1.0 / n as f32, i))
+            .map(|i| {
+                photon(
+                    Vec3::new(r.uniform() * 2.0, 0.0, r.uniform() * 2.0),
+                    Vec3::Y,
+                    1.0 / n as f32,
+                    i,
+                )
+            })
             .collect();
         let map = PhotonMap::new(photons, n as u64);
-        let est = Estimate { k: 400, max_radius: 0.3 };
+        let est = Estimate {
+            k: 400,
+            max_radius: 0.3,
+        };
         let mut s = Vec::new();
         let e = map.irradiance(Vec3::new(1.0, 0.0, 1.0), Vec3::Y, &est, &mut s);
         assert!((e.x - 0.25).abs() < 0.25 * 0.1, "{e}");
@@ -158,7 +168,10 @@ mod tests {
         let map = PhotonMap::new(photons, 2000);
         let est = Estimate { k: 50, max_radius: 0.2 };
         let mut s = Vec::new();
-        assert_eq!(map.irradiance(Vec3::new(0.05, 0.0, 0.05), Vec3::Y, &est, &mut s), Vec3::ZERO);
+        assert_eq!(
+            map.irradiance(Vec3::new(0.05, 0.0, 0.05), Vec3::Y, &est, &mut s),
+            Vec3::ZERO
+        );
         // From below, the wall's own photons count.
         assert!(map.irradiance(Vec3::new(0.5, -0.001, 0.35), -Vec3::Y, &est, &mut s).x > 0.0);
     }

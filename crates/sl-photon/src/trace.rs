@@ -103,7 +103,11 @@ fn trace_one(scene: &Scene, s: &TraceSettings, index: u64, out: &mut TraceResult
     };
     // Equal flux: P_light / (pmf · N), whose luminance is the same for all.
     let mut flux = light.power(scene.radius()) / (pmf * s.emitted as f32);
-    let mut ray = if e.on_surface { spawn_ray(&e.origin, e.dir) } else { Ray::new(e.origin.p, e.dir) };
+    let mut ray = if e.on_surface {
+        spawn_ray(&e.origin, e.dir)
+    } else {
+        Ray::new(e.origin.p, e.dir)
+    };
     let mut specular_path = false;
     for depth in 0..=s.max_depth {
         let Some(hit) = scene.bvh.intersect(&ray, f32::INFINITY) else {
@@ -121,7 +125,11 @@ fn trace_one(scene: &Scene, s: &TraceSettings, index: u64, out: &mut TraceResult
                 MapKind::Caustic => specular_path,
             };
             if store {
-                let normal = if hit.n_geom.dot(wi) < 0.0 { -hit.n_geom } else { hit.n_geom };
+                let normal = if hit.n_geom.dot(wi) < 0.0 {
+                    -hit.n_geom
+                } else {
+                    hit.n_geom
+                };
                 out.photons.push(Photon {
                     position: hit.p,
                     wi,
@@ -140,8 +148,14 @@ fn trace_one(scene: &Scene, s: &TraceSettings, index: u64, out: &mut TraceResult
         if depth == s.max_depth {
             return;
         }
-        let Some(bs) = bsdf.sample(wi, hit.n_shading, hit.n_geom, rng.uniform2(), rng.uniform(), TransportMode::Importance)
-        else {
+        let Some(bs) = bsdf.sample(
+            wi,
+            hit.n_shading,
+            hit.n_geom,
+            rng.uniform2(),
+            rng.uniform(),
+            TransportMode::Importance,
+        ) else {
             return;
         };
         // Russian roulette by the bounce's reflectance: survivors keep the

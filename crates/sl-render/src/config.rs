@@ -433,14 +433,23 @@ impl Config {
         if !matches!(self.gather.selection.as_str(), "contribution" | "count" | "fixed") {
             return bad(
                 "gather.selection",
-                &format!("is \"{}\": use \"contribution\", \"count\" or \"fixed\"", self.gather.selection),
+                &format!(
+                    "is \"{}\": use \"contribution\", \"count\" or \"fixed\"",
+                    self.gather.selection
+                ),
             );
         }
         if !matches!(self.gather.target.as_str(), "photon" | "voxel") {
-            return bad("gather.target", &format!("is \"{}\": use \"photon\" or \"voxel\"", self.gather.target));
+            return bad(
+                "gather.target",
+                &format!("is \"{}\": use \"photon\" or \"voxel\"", self.gather.target),
+            );
         }
         if self.gather.mode == "cache" {
-            return bad("gather.mode", "\"cache\" (the irradiance cache) is not available yet (issue #5): use \"final\"");
+            return bad(
+                "gather.mode",
+                "\"cache\" (the irradiance cache) is not available yet (issue #5): use \"final\"",
+            );
         }
         if !self.output.exposure.is_finite() {
             return bad("output.exposure", "must be a finite number of stops");

@@ -41,7 +41,10 @@ pub fn write_high_photons(path: &Path, film: &Film, scene: &Scene, high: &[Photo
             p_error: p.position.abs() * 1e-6,
             n: p.normal,
         };
-        if scene.bvh.occluded(&spawn_ray_to_point(&from, cam.position), 1.0 - SHADOW_EPSILON) {
+        if scene
+            .bvh
+            .occluded(&spawn_ray_to_point(&from, cam.position), 1.0 - SHADOW_EPSILON)
+        {
             continue;
         }
         let x = ((ndc_x + 1.0) * 0.5 * w as f32) as u32;

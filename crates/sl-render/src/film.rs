@@ -95,7 +95,11 @@ where
                 }
             }
             on_tile();
-            TileResult { pixels: out, stats, nonfinite }
+            TileResult {
+                pixels: out,
+                stats,
+                nonfinite,
+            }
         })
         .collect();
     let mut film = Film::new(width, height);

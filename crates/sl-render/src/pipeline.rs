@@ -9,13 +9,15 @@ use crate::metrics::{ImageError, image_error};
 use crate::output::{read_exr, write_exr, write_json, write_png};
 use glam::Vec3;
 use serde_json::json;
-use sl_gather::{ExplicitTarget, FinalGather, GatherScratch, HighEnergy, PathTracer, PhotonMaps, RayCounts, VoxelSelection};
-use sl_split::{EmaxRule, Split, SplitSettings, split_photons};
-use std::collections::HashMap;
+use sl_gather::{
+    ExplicitTarget, FinalGather, GatherScratch, HighEnergy, PathTracer, PhotonMaps, RayCounts, VoxelSelection,
+};
 use sl_photon::{
     Estimate, MapKind, PhotonMap, PrecomputedIrradiance, TraceSettings, has_specular_paths, trace_photons,
 };
 use sl_scene::{ImportOptions, Scene, load_gltf};
+use sl_split::{EmaxRule, Split, SplitSettings, split_photons};
+use std::collections::HashMap;
 use std::io::IsTerminal;
 use std::path::Path;
 use std::time::Instant;
@@ -144,7 +146,11 @@ fn photon_pass(
     // The split (paper §3): low and high maps from the global photons.
     let t = Instant::now();
     let area = scene.mesh().total_area();
-    let mut split_note = if cfg.split.enabled { None } else { Some("split.enabled = false: traditional photon mapping".to_owned()) };
+    let mut split_note = if cfg.split.enabled {
+        None
+    } else {
+        Some("split.enabled = false: traditional photon mapping".to_owned())
+    };
     let mut high = None;
     let mut global = global;
     if let (Some(map), true) = (&global, cfg.split.enabled) {
@@ -203,7 +209,9 @@ fn photon_pass(
     }
     seconds.insert("split".into(), json!(t.elapsed().as_secs_f64()));
     let t = Instant::now();
-    let irradiance = global.as_ref().map(|m| PrecomputedIrradiance::build(m, cfg.photons.precompute_every as usize, &estimate));
+    let irradiance = global
+        .as_ref()
+        .map(|m| PrecomputedIrradiance::build(m, cfg.photons.precompute_every as usize, &estimate));
     seconds.insert("precompute".into(), json!(t.elapsed().as_secs_f64()));
 
     plan.push(PlanItem {
@@ -477,7 +485,11 @@ fn render_scene(
                         "fixed" => VoxelSelection::Fixed,
                         _ => VoxelSelection::Contribution,
                     },
-                    target: if cfg.gather.target == "voxel" { ExplicitTarget::VoxelPoint } else { ExplicitTarget::Photon },
+                    target: if cfg.gather.target == "voxel" {
+                        ExplicitTarget::VoxelPoint
+                    } else {
+                        ExplicitTarget::Photon
+                    },
                     near_distance: 2.0 * h.split.grid.map_or(0.0, |g| g.edge),
                 }),
             };

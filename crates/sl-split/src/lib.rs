@@ -191,8 +191,16 @@ pub fn split_photons(photons: &[Photon], emitted: u64, total_area: f64, s: &Spli
     let grid = VoxelGrid { edge: s.voxel_edge };
     // eq. 2: Eavg from the pilot photons, normalised to the full budget.
     let pilot_end = (s.pilot_fraction * emitted as f64).ceil() as u64;
-    let pilot_flux: f64 = photons.iter().filter(|p| (p.index as u64) < pilot_end).map(|p| luminance(p.flux) as f64).sum();
-    let eavg = if total_area > 0.0 { pilot_flux / (s.pilot_fraction * total_area) } else { 0.0 };
+    let pilot_flux: f64 = photons
+        .iter()
+        .filter(|p| (p.index as u64) < pilot_end)
+        .map(|p| luminance(p.flux) as f64)
+        .sum();
+    let eavg = if total_area > 0.0 {
+        pilot_flux / (s.pilot_fraction * total_area)
+    } else {
+        0.0
+    };
     let emax = match s.emax {
         EmaxRule::Factor(f) => f * eavg,
         EmaxRule::Absolute(e) => e,
@@ -203,7 +211,11 @@ pub fn split_photons(photons: &[Photon], emitted: u64, total_area: f64, s: &Spli
     } else {
         photons.iter().map(|p| luminance(p.flux) as f64).sum::<f64>() / photons.len() as f64
     };
-    let cmax = if mean_flux > 0.0 { threshold / mean_flux } else { f64::INFINITY };
+    let cmax = if mean_flux > 0.0 {
+        threshold / mean_flux
+    } else {
+        f64::INFINITY
+    };
 
     // Photon-index order: each voxel keeps its first `threshold` of flux low.
     let mut accumulated: HashMap<VoxelKey, f64> = HashMap::new();
@@ -225,12 +237,18 @@ pub fn split_photons(photons: &[Photon], emitted: u64, total_area: f64, s: &Spli
     let mut voxels = Vec::with_capacity(cells.len());
     for cell in cells {
         let ps = &high_by_voxel[&cell];
-        let flux = ps.iter().fold(glam::DVec3::ZERO, |a, p| a + p.flux.as_dvec3()).as_vec3();
+        let flux = ps
+            .iter()
+            .fold(glam::DVec3::ZERO, |a, p| a + p.flux.as_dvec3())
+            .as_vec3();
         let normal = ps.iter().fold(Vec3::ZERO, |a, p| a + p.normal).normalize_or_zero();
         let cone_cos = if normal == Vec3::ZERO {
             -1.0
         } else {
-            ps.iter().map(|p| p.normal.dot(normal)).fold(1.0f32, f32::min).clamp(-1.0, 1.0)
+            ps.iter()
+                .map(|p| p.normal.dot(normal))
+                .fold(1.0f32, f32::min)
+                .clamp(-1.0, 1.0)
         };
         voxels.push(HighVoxel {
             key: cell,
@@ -280,13 +298,27 @@ mod tests {
 
     #[test]
     fn extremes_and_partition() {
-        let photons: Vec<Photon> = (0..500).map(|i| ph(Vec3::new((i % 25) as f32 * 0.04, 0.0, (i / 25) as f32 * 0.05), i)).collect();
-        let base = SplitSettings { voxel_edge: 0.2, pilot_fraction: 0.1, emax: EmaxRule::Absolute(0.0) };
+        let photons: Vec<Photon> = (0..500)
+            .map(|i| ph(Vec3::new((i % 25) as f32 * 0.04, 0.0, (i / 25) as f32 * 0.05), i))
+            .collect();
+        let base = SplitSettings {
+            voxel_edge: 0.2,
+            pilot_fraction: 0.1,
+            emax: EmaxRule::Absolute(0.0),
+        };
         // Emax = 0: everything is high.
         let all_high = split_photons(&photons, 500, 1.0, &base);
         assert_eq!((all_high.low.len(), all_high.high.len()), (0, 500));
         // Emax = ∞: everything low (= traditional).
-        let none = split_photons(&photons, 500, 1.0, &SplitSettings { emax: EmaxRule::Absolute(f64::INFINITY), ..base });
+        let none = split_photons(
+            &photons,
+            500,
+            1.0,
+            &SplitSettings {
+                emax: EmaxRule::Absolute(f64::INFINITY),
+                ..base
+            },
+        );
         assert_eq!(none.low.len(), 500);
         assert!(none.voxels.is_empty());
         // Grouping: voxel ranges tile the high map.
@@ -303,10 +335,36 @@ mod tests {
     #[test]
     fn all_photons_in_one_voxel_and_one_photon_voxels() {
         let photons: Vec<Photon> = (0..100).map(|i| ph(Vec3::splat(0.5), i)).collect();
-        let s = split_photons(&photons, 100, 1.0, &SplitSettings { voxel_edge: 1.0, pilot_fraction: 1.0, emax: EmaxRule::Factor(1.0) });
-        assert_eq!(s.voxels.len(), 1, "eavg {} emax {} thr {} low {}", s.eavg, s.emax, s.threshold, s.low.len());
+        let s = split_photons(
+            &photons,
+            100,
+            1.0,
+            &SplitSettings {
+                voxel_edge: 1.0,
+                pilot_fraction: 1.0,
+                emax: EmaxRule::Factor(1.0),
+            },
+        );
+        assert_eq!(
+            s.voxels.len(),
+            1,
+            "eavg {} emax {} thr {} low {}",
+            s.eavg,
+            s.emax,
+            s.threshold,
+            s.low.len()
+        );
         assert!(s.cmax.is_finite() && s.cmax > 0.0);
-        let lone = split_photons(&photons[..1], 1, 1.0, &SplitSettings { voxel_edge: 1e-6, pilot_fraction: 1.0, emax: EmaxRule::Absolute(0.0) });
+        let lone = split_photons(
+            &photons[..1],
+            1,
+            1.0,
+            &SplitSettings {
+                voxel_edge: 1e-6,
+                pilot_fraction: 1.0,
+                emax: EmaxRule::Absolute(0.0),
+            },
+        );
         // Emax = 0: even a voxel's first photon is high.
         assert_eq!((lone.low.len(), lone.high.len(), lone.voxels.len()), (0, 1, 1));
     }
