@@ -243,14 +243,20 @@ fn split_and_unsplit_renders_agree_with_the_same_photons() {
              [photons]\nglobal = 100000\nseed = 5\n[split]\n{split}\n[gather]\nstratified = 256\nexplicit = 256\n"
         );
         let cfg = LoadedConfig::from_text(&text, Path::new("/in-memory/c.toml"), &[]).unwrap();
-        let out = sl_render::render_loaded_scene(&cfg, sl_render::load_scene(&root.join("scenes/spotlight-room.gltf"), 40, 30).unwrap())
-            .unwrap();
+        let out = sl_render::render_loaded_scene(
+            &cfg,
+            sl_render::load_scene(&root.join("scenes/spotlight-room.gltf"), 40, 30).unwrap(),
+        )
+        .unwrap();
         (out.film, out.report)
     };
     let (traditional, _) = render_with(1, "enabled = false");
     let (split, report) = render_with(1, "enabled = true");
     let (split2, _) = render_with(2, "enabled = true");
-    assert!(report["counts"]["split"]["high_voxels"].as_u64().unwrap() > 0, "the spot must make high voxels");
+    assert!(
+        report["counts"]["split"]["high_voxels"].as_u64().unwrap() > 0,
+        "the spot must make high voxels"
+    );
     let noise = sl_render::image_error(&split, &split2).relmse;
     let e = sl_render::image_error(&traditional, &split).relmse;
     assert!(e < 2.0 * noise, "split vs traditional relMSE {e}, noise {noise}");
@@ -259,16 +265,24 @@ fn split_and_unsplit_renders_agree_with_the_same_photons() {
     // the mean by tens of percent).
     // Means over three pass-2 seeds each (the spot is small: one seed's
     // mean still varies by ±2.5 % for the traditional gather).
-    let mt = (mean(&traditional) + mean(&render_with(2, "enabled = false").0) + mean(&render_with(3, "enabled = false").0)) / 3.0;
+    let mt =
+        (mean(&traditional) + mean(&render_with(2, "enabled = false").0) + mean(&render_with(3, "enabled = false").0))
+            / 3.0;
     let ms = (mean(&split) + mean(&split2) + mean(&render_with(3, "enabled = true").0)) / 3.0;
-    assert!((ms - mt).abs() < 0.04 * mt, "image mean: split {ms} vs traditional {mt}");
+    assert!(
+        (ms - mt).abs() < 0.04 * mt,
+        "image mean: split {ms} vs traditional {mt}"
+    );
     // Emax → 0: everything is high; the estimate is still the same image.
     let (all_high, r0) = render_with(1, "enabled = true\nemax = 0.0");
     assert_eq!(r0["counts"]["split"]["low_photons"], 0);
     let e0 = sl_render::image_error(&traditional, &all_high).relmse;
     assert!(e0 < 3.0 * noise, "Emax = 0: relMSE {e0}, noise {noise}");
     let m0 = mean(&all_high);
-    assert!((m0 - mt).abs() < 0.05 * mt, "image mean: everything high {m0} vs traditional {mt}");
+    assert!(
+        (m0 - mt).abs() < 0.05 * mt,
+        "image mean: everything high {m0} vs traditional {mt}"
+    );
     // Emax → ∞: nothing is high; the plan leaves the split out and the
     // image is traditional photon mapping, bit for bit.
     let (all_low, rinf) = render_with(1, "enabled = true\nemax = inf");
@@ -291,7 +305,10 @@ fn extreme_voxel_sizes_stay_finite_and_keep_the_energy() {
              [photons]\nglobal = 40000\nseed = 5\n[split]\n{split}\n[gather]\nstratified = 64\nexplicit = 64\n"
         );
         let cfg = LoadedConfig::from_text(&text, Path::new("/in-memory/c.toml"), &[]).unwrap();
-        render(&cfg, sl_render::load_scene(&root.join("scenes/spotlight-room.gltf"), 24, 18).unwrap())
+        render(
+            &cfg,
+            sl_render::load_scene(&root.join("scenes/spotlight-room.gltf"), 24, 18).unwrap(),
+        )
     };
     let base = mean(&render_with("enabled = false"));
     for split in [
@@ -302,6 +319,9 @@ fn extreme_voxel_sizes_stay_finite_and_keep_the_energy() {
         let film = render_with(split);
         assert!(film.pixels.iter().all(|p| p.is_finite()), "{split}");
         let m = mean(&film);
-        assert!((m - base).abs() < 0.15 * base, "{split}: mean {m} vs traditional {base}");
+        assert!(
+            (m - base).abs() < 0.15 * base,
+            "{split}: mean {m} vs traditional {base}"
+        );
     }
 }

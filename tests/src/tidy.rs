@@ -70,7 +70,12 @@ fn every_committed_config_loads() {
         let p = entry.path();
         if p.extension().is_some_and(|e| e == "toml") {
             let cfg = sl_render::LoadedConfig::load(&p, &[]).unwrap_or_else(|e| panic!("{e}"));
-            assert!(cfg.config.scene.exists(), "{}: scene {} is missing", p.display(), cfg.config.scene.display());
+            assert!(
+                cfg.config.scene.exists(),
+                "{}: scene {} is missing",
+                p.display(),
+                cfg.config.scene.display()
+            );
             n += 1;
         }
     }
