@@ -8,7 +8,7 @@
 //! the caustic map, `L … D S* x` by gathering (a gather ray that reaches an
 //! emitter or escapes adds nothing — direct sampling counted it).
 
-use crate::path::{RayCounts, trace_shadow};
+use crate::path::{DirectMis, RayCounts, direct_light};
 use glam::{Vec2, Vec3};
 use sl_geometry::sampling::{RandomStream, sample_cosine_hemisphere};
 use sl_geometry::{Frame, Ray, SurfaceInteraction, spawn_ray};
@@ -200,7 +200,9 @@ impl FinalGather {
             if let Bsdf::Lambertian { albedo } = bsdf {
                 let remaining = self.max_depth - depth;
                 if remaining >= 1 {
-                    radiance += beta * direct_light(scene, &hit, wo, &bsdf, rng, counts);
+                    // No MIS: gather rays never count emission, so light sampling
+                    // alone carries all direct light.
+                    radiance += beta * direct_light(scene, &hit, wo, &bsdf, rng, counts, DirectMis::None);
                 }
                 if remaining >= 2 {
                     let n = facing(hit.n_shading, wo);
@@ -428,32 +430,6 @@ impl FinalGather {
 #[inline]
 fn facing(n: Vec3, w: Vec3) -> Vec3 {
     if n.dot(w) < 0.0 { -n } else { n }
-}
-
-/// Direct light at a diffuse point by one light sample (no MIS: in photon
-/// mapping the gather rays never count emission, so light sampling alone
-/// carries all direct light).
-pub fn direct_light(
-    scene: &Scene,
-    hit: &SurfaceInteraction,
-    wo: Vec3,
-    bsdf: &Bsdf,
-    rng: &mut RandomStream,
-    counts: &mut RayCounts,
-) -> Vec3 {
-    let ul = rng.uniform();
-    let u = rng.uniform2();
-    let Some((li, pmf)) = scene.light_sampler.sample(ul) else {
-        return Vec3::ZERO;
-    };
-    let Some(ls) = scene.lights[li].sample_li(hit.p, u) else {
-        return Vec3::ZERO;
-    };
-    let f = bsdf.eval(wo, ls.wi, hit.n_shading, hit.n_geom) * ls.wi.dot(hit.n_shading).abs();
-    if f == Vec3::ZERO || ls.li == Vec3::ZERO || !trace_shadow(scene, hit, &ls, counts) {
-        return Vec3::ZERO;
-    }
-    f * ls.li / (pmf * ls.pdf)
 }
 
 #[cfg(test)]

@@ -41,7 +41,5 @@
 mod final_gather;
 mod path;
 
-pub use final_gather::{
-    ExplicitTarget, FinalGather, GatherScratch, HighEnergy, PhotonMaps, VoxelSelection, direct_light, strata,
-};
-pub use path::{PathTracer, RayCounts, power_heuristic, trace_shadow};
+pub use final_gather::{ExplicitTarget, FinalGather, GatherScratch, HighEnergy, PhotonMaps, VoxelSelection, strata};
+pub use path::{DirectMis, PathTracer, RayCounts, direct_light, power_heuristic, trace_shadow};

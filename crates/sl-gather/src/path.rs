@@ -126,7 +126,7 @@ impl PathTracer {
             let (n, ng) = (hit.n_shading, hit.n_geom);
 
             if !bsdf.is_specular() {
-                radiance += beta * self.sample_direct(scene, &hit, wo, &bsdf, rng, counts);
+                radiance += beta * direct_light(scene, &hit, wo, &bsdf, rng, counts, DirectMis::PowerHeuristic);
             }
 
             let Some(bs) = bsdf.sample(wo, n, ng, rng.uniform2(), rng.uniform(), TransportMode::Radiance) else {
@@ -158,38 +158,50 @@ impl PathTracer {
         }
         radiance
     }
+}
 
-    /// One light sample with MIS against BSDF sampling (delta lights: no MIS).
-    fn sample_direct(
-        &self,
-        scene: &Scene,
-        hit: &SurfaceInteraction,
-        wo: Vec3,
-        bsdf: &sl_scene::Bsdf,
-        rng: &mut RandomStream,
-        counts: &mut RayCounts,
-    ) -> Vec3 {
-        let ul = rng.uniform();
-        let u = rng.uniform2();
-        let Some((li, pmf)) = scene.light_sampler.sample(ul) else {
-            return Vec3::ZERO;
-        };
-        let light: &Light = &scene.lights[li];
-        let Some(ls) = light.sample_li(hit.p, u) else {
-            return Vec3::ZERO;
-        };
-        let (n, ng) = (hit.n_shading, hit.n_geom);
-        let f = bsdf.eval(wo, ls.wi, n, ng) * ls.wi.dot(n).abs();
-        if f == Vec3::ZERO || ls.li == Vec3::ZERO || !trace_shadow(scene, hit, &ls, counts) {
-            return Vec3::ZERO;
-        }
-        if ls.is_delta {
-            f * ls.li / pmf
-        } else {
-            let pdf_light = pmf * ls.pdf;
-            let pdf_bsdf = bsdf.pdf(wo, ls.wi, n, ng);
-            f * ls.li * (power_heuristic(pdf_light, pdf_bsdf) / pdf_light)
-        }
+/// Whether direct light is weighted against BSDF sampling.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum DirectMis {
+    /// Power heuristic against the BSDF's pdf (the path tracer, whose BSDF
+    /// rays also find emitters).
+    PowerHeuristic,
+    /// Light sampling alone carries direct light (final gathering).
+    None,
+}
+
+/// Direct light at `hit` from one light sample: a light chosen by power, a
+/// point or direction on it, a shadow ray. Delta lights are never
+/// MIS-weighted.
+pub fn direct_light(
+    scene: &Scene,
+    hit: &SurfaceInteraction,
+    wo: Vec3,
+    bsdf: &sl_scene::Bsdf,
+    rng: &mut RandomStream,
+    counts: &mut RayCounts,
+    mis: DirectMis,
+) -> Vec3 {
+    let ul = rng.uniform();
+    let u = rng.uniform2();
+    let Some((li, pmf)) = scene.light_sampler.sample(ul) else {
+        return Vec3::ZERO;
+    };
+    let light: &Light = &scene.lights[li];
+    let Some(ls) = light.sample_li(hit.p, u) else {
+        return Vec3::ZERO;
+    };
+    let (n, ng) = (hit.n_shading, hit.n_geom);
+    let f = bsdf.eval(wo, ls.wi, n, ng) * ls.wi.dot(n).abs();
+    if f == Vec3::ZERO || ls.li == Vec3::ZERO || !trace_shadow(scene, hit, &ls, counts) {
+        return Vec3::ZERO;
+    }
+    let pdf_light = pmf * ls.pdf;
+    if ls.is_delta || mis == DirectMis::None {
+        f * ls.li / pdf_light
+    } else {
+        let pdf_bsdf = bsdf.pdf(wo, ls.wi, n, ng);
+        f * ls.li * (power_heuristic(pdf_light, pdf_bsdf) / pdf_light)
     }
 }
 

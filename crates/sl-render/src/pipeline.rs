@@ -327,20 +327,53 @@ fn progress_bar(len: u64, what: &str) -> indicatif::ProgressBar {
     bar
 }
 
+/// Pass 2: `li` along every camera ray of the film, tile by tile on `pool`,
+/// with a progress bar; records the stage's seconds.
+fn render_camera_rays(
+    pool: &rayon::ThreadPool,
+    cfg: &Config,
+    scene: &Scene,
+    seconds: &mut serde_json::Map<String, serde_json::Value>,
+    li: impl Fn(&sl_geometry::Ray, &mut sl_geometry::sampling::RandomStream, &mut RayCounts) -> Vec3 + Sync,
+) -> (Film, RayCounts, u64) {
+    let (w, h) = (cfg.image.width, cfg.image.height);
+    let tiles = (w.div_ceil(crate::film::TILE) * h.div_ceil(crate::film::TILE)) as u64;
+    let bar = progress_bar(tiles, "render");
+    let t_render = Instant::now();
+    let r = pool.install(|| {
+        render_tiles(
+            w,
+            h,
+            cfg.image.spp,
+            cfg.seed,
+            |film, rng, counts| li(&scene.camera.generate_ray(film, w, h), rng, counts),
+            &|| bar.inc(1),
+        )
+    });
+    bar.finish_and_clear();
+    seconds.insert("render".into(), json!(t_render.elapsed().as_secs_f64()));
+    r
+}
+
+/// The worker pool: `threads` workers, or one per core for 0.
+fn thread_pool(threads: usize) -> Result<rayon::ThreadPool, String> {
+    let threads = if threads == 0 {
+        std::thread::available_parallelism().map_or(1, |n| n.get())
+    } else {
+        threads
+    };
+    rayon::ThreadPoolBuilder::new()
+        .num_threads(threads)
+        .build()
+        .map_err(|e| format!("cannot start {threads} worker threads: {e}"))
+}
+
 /// Renders one loaded config: returns the image and the report, and writes
 /// the outputs the config names. `reference` overrides `[reference] exr`.
 pub fn render(loaded: &LoadedConfig, reference: Option<&Path>) -> Result<RenderOutcome, String> {
     let t_total = Instant::now();
     let cfg = &loaded.config;
-    let threads = if cfg.threads == 0 {
-        std::thread::available_parallelism().map_or(1, |n| n.get())
-    } else {
-        cfg.threads
-    };
-    let pool = rayon::ThreadPoolBuilder::new()
-        .num_threads(threads)
-        .build()
-        .map_err(|e| format!("cannot start {threads} worker threads: {e}"))?;
+    let pool = thread_pool(cfg.threads)?;
 
     // Read the reference first: a bad reference fails before any work.
     let reference_path = reference.map(Path::to_path_buf).or_else(|| cfg.reference.exr.clone());
@@ -380,15 +413,7 @@ pub fn render(loaded: &LoadedConfig, reference: Option<&Path>) -> Result<RenderO
 /// path is not read): for tests and tools that build scenes in code.
 pub fn render_loaded_scene(loaded: &LoadedConfig, scene: Scene) -> Result<RenderOutcome, String> {
     let cfg = &loaded.config;
-    let threads = if cfg.threads == 0 {
-        std::thread::available_parallelism().map_or(1, |n| n.get())
-    } else {
-        cfg.threads
-    };
-    let pool = rayon::ThreadPoolBuilder::new()
-        .num_threads(threads)
-        .build()
-        .map_err(|e| format!("cannot start {threads} worker threads: {e}"))?;
+    let pool = thread_pool(cfg.threads)?;
     render_scene(loaded, scene, None, &pool, 0.0, Instant::now())
 }
 
@@ -425,7 +450,6 @@ fn render_scene(
         );
     }
     let (w, h, spp) = (cfg.image.width, cfg.image.height, cfg.image.spp);
-    let tiles = (w.div_ceil(crate::film::TILE) * h.div_ceil(crate::film::TILE)) as u64;
     let mut seconds = serde_json::Map::new();
     seconds.insert("load".into(), json!(load_seconds));
     let mut counts = serde_json::Map::new();
@@ -452,24 +476,9 @@ fn render_scene(
             let tracer = PathTracer {
                 max_depth: cfg.integrator.max_depth,
             };
-            let bar = progress_bar(tiles, "render");
-            let t_render = Instant::now();
-            let r = pool.install(|| {
-                render_tiles(
-                    w,
-                    h,
-                    spp,
-                    cfg.seed,
-                    |film, rng, counts| {
-                        let ray = scene.camera.generate_ray(film, w, h);
-                        tracer.li(&scene, &ray, rng, counts)
-                    },
-                    &|| bar.inc(1),
-                )
-            });
-            bar.finish_and_clear();
-            seconds.insert("render".into(), json!(t_render.elapsed().as_secs_f64()));
-            r
+            render_camera_rays(pool, cfg, &scene, &mut seconds, |ray, rng, counts| {
+                tracer.li(&scene, ray, rng, counts)
+            })
         }
         Method::Photon => {
             let pass1 = pool.install(|| photon_pass(cfg, &scene, &mut plan, &mut seconds, &mut counts));
@@ -498,23 +507,9 @@ fn render_scene(
                 gather_rays: (cfg.gather.stratified / spp).max(1),
                 explicit_rays: (cfg.gather.explicit / spp).max(1),
             };
-            let bar = progress_bar(tiles, "render");
-            let t_render = Instant::now();
-            let r = pool.install(|| {
-                render_tiles(
-                    w,
-                    h,
-                    spp,
-                    cfg.seed,
-                    |film, rng, counts| {
-                        let ray = scene.camera.generate_ray(film, w, h);
-                        GATHER_SCRATCH.with_borrow_mut(|s| integrator.li(&scene, &maps, &ray, rng, counts, s))
-                    },
-                    &|| bar.inc(1),
-                )
+            let r = render_camera_rays(pool, cfg, &scene, &mut seconds, |ray, rng, counts| {
+                GATHER_SCRATCH.with_borrow_mut(|s| integrator.li(&scene, &maps, ray, rng, counts, s))
             });
-            bar.finish_and_clear();
-            seconds.insert("render".into(), json!(t_render.elapsed().as_secs_f64()));
             if let (Some(path), Some(h)) = (&cfg.split.debug_image, &pass1.high) {
                 crate::debug_image::write_high_photons(path, &r.0, &scene, &h.split.high)?;
             }
