@@ -27,8 +27,7 @@ pub struct PrecomputedIrradiance {
     max_radius: f32,
 }
 
-/// Candidates examined per lookup for a record with an agreeing normal.
-const LOOKUP_CANDIDATES: usize = 8;
+
 /// A record serves a point when their normals are within ~37°.
 const LOOKUP_NORMAL_COS_MIN: f32 = 0.8;
 
@@ -80,7 +79,9 @@ impl PrecomputedIrradiance {
         let r = self.max_radius;
         self.tree.knn(
             x,
-            LOOKUP_CANDIDATES,
+            // The normal test runs inside the search, so the single nearest
+            // accepted record is found directly (k = 1 prunes hardest).
+            1,
             r * r,
             |i| self.records[i as usize].normal.dot(n) > LOOKUP_NORMAL_COS_MIN,
             scratch,
