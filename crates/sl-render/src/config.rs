@@ -10,7 +10,7 @@ use std::path::{Path, PathBuf};
 #[derive(Clone, Copy, Debug, Deserialize, PartialEq, Eq, serde::Serialize)]
 #[serde(rename_all = "lowercase")]
 pub enum Method {
-    /// Photon mapping (traditional or split); see issue #3.
+    /// Photon mapping with final gathering (traditional, or with the split).
     Photon,
     /// The unbiased reference path tracer.
     Path,
@@ -160,8 +160,8 @@ pub enum AutoLength {
 #[derive(Clone, Debug, Deserialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct SplitConfig {
-    /// Split the global map into low and high energy (issue #4; until then
-    /// photon mapping runs traditional, and the plan says so).
+    /// Split the global map into low- and high-energy maps (paper §3);
+    /// `false` is traditional photon mapping.
     pub enabled: bool,
     /// Fraction of photons that estimate `Eavg`.
     pub pilot_fraction: f64,
