@@ -27,7 +27,6 @@ pub struct PrecomputedIrradiance {
     max_radius: f32,
 }
 
-
 /// A record serves a point when their normals are within ~37°.
 const LOOKUP_NORMAL_COS_MIN: f32 = 0.8;
 
