@@ -97,11 +97,9 @@ pub fn furnace(rho: f32, le: f32) -> Scene {
     .build(1.0)
 }
 
-/// A large Lambertian floor (y = 0, albedo `rho`) under a point light of
-/// intensity `intensity` at height `height`, with a camera looking down.
-pub fn point_over_plane(rho: f32, intensity: f32, height: f32, camera: Camera) -> Scene {
-    let s = 1000.0;
-    let mesh = TriangleMesh::from_triangles(
+/// The square `[-s, s]²` of the plane y = 0 as two triangles facing +y.
+pub fn floor(s: f32, material: u32) -> TriangleMesh {
+    TriangleMesh::from_triangles(
         vec![
             Vec3::new(-s, 0.0, -s),
             Vec3::new(s, 0.0, -s),
@@ -109,8 +107,14 @@ pub fn point_over_plane(rho: f32, intensity: f32, height: f32, camera: Camera) -
             Vec3::new(-s, 0.0, s),
         ],
         vec![[0, 2, 1], [0, 3, 2]],
-        vec![0, 0],
-    );
+        vec![material; 2],
+    )
+}
+
+/// A large Lambertian floor (y = 0, albedo `rho`) under a point light of
+/// intensity `intensity` at height `height`, with a camera looking down.
+pub fn point_over_plane(rho: f32, intensity: f32, height: f32, camera: Camera) -> Scene {
+    let mesh = floor(1000.0, 0);
     SceneBuilder {
         mesh,
         materials: vec![Material::lambertian("floor", Vec3::splat(rho))],

@@ -132,17 +132,7 @@ fn sphere(c: Vec3, r: f32, n: u32, material: u32) -> TriangleMesh {
 #[test]
 fn a_glass_ball_casts_a_caustic_only_with_the_caustic_map() {
     let make = || {
-        let s = 3.0;
-        let mut mesh = TriangleMesh::from_triangles(
-            vec![
-                Vec3::new(-s, 0.0, -s),
-                Vec3::new(s, 0.0, -s),
-                Vec3::new(s, 0.0, s),
-                Vec3::new(-s, 0.0, s),
-            ],
-            vec![[0, 2, 1], [0, 3, 2]],
-            vec![0, 0],
-        );
+        let mut mesh = floor(3.0, 0);
         mesh.append(&sphere(Vec3::new(0.0, 0.5, 0.0), 0.3, 24, 1));
         SceneBuilder {
             mesh,
