@@ -8,6 +8,7 @@
 //! the caustic map, `L … D S* x` by gathering (a gather ray that reaches an
 //! emitter or escapes adds nothing — direct sampling counted it).
 
+use crate::IrradianceCache;
 use crate::path::{DirectMis, RayCounts, direct_light};
 use glam::{Vec2, Vec3};
 use sl_geometry::sampling::{RandomStream, sample_cosine_hemisphere};
@@ -185,6 +186,23 @@ impl FinalGather {
         counts: &mut RayCounts,
         scratch: &mut GatherScratch,
     ) -> Vec3 {
+        self.li_cached(scene, maps, None, ray, rng, counts, scratch)
+    }
+
+    /// Radiance along a camera ray, the indirect diffuse part interpolated
+    /// from `cache` where one of its records may be reused (and gathered as
+    /// by [`FinalGather::li`] where none may, or without a cache).
+    #[allow(clippy::too_many_arguments)]
+    pub fn li_cached(
+        &self,
+        scene: &Scene,
+        maps: &PhotonMaps,
+        cache: Option<&IrradianceCache>,
+        ray: &Ray,
+        rng: &mut RandomStream,
+        counts: &mut RayCounts,
+        scratch: &mut GatherScratch,
+    ) -> Vec3 {
         counts.camera += 1;
         let mut ray = *ray;
         let mut beta = Vec3::ONE;
@@ -209,6 +227,17 @@ impl FinalGather {
                     if let Some((map, est)) = &maps.caustic {
                         let e = map.irradiance(hit.p, facing(hit.n_geom, wo), est, &mut scratch.neighbours);
                         radiance += beta * albedo * FRAC_1_PI * e;
+                    }
+                    let cached = maps.global.and(cache).and_then(|c| {
+                        counts.cache_lookups += 1;
+                        c.lookup(hit.p, n)
+                    });
+                    if let Some(e) = cached {
+                        radiance += beta * albedo * FRAC_1_PI * e;
+                        return radiance;
+                    }
+                    if cache.is_some() && maps.global.is_some() {
+                        counts.cache_fallbacks += 1;
                     }
                     if let Some(global) = maps.global {
                         let l = self.gather(scene, global, maps.high.as_ref(), &hit, n, rng, counts, scratch);
@@ -270,7 +299,7 @@ impl FinalGather {
                 if dir.dot(x.n_geom) * n.dot(x.n_geom) <= 0.0 {
                     continue; // below the geometric surface: no light from there
                 }
-                let l = self.gather_ray(scene, global, high, x.p, spawn_ray(&sp, dir), rng, counts, scratch);
+                let (l, _) = self.gather_ray(scene, global, high, x.p, spawn_ray(&sp, dir), rng, counts, scratch);
                 sum += l.as_dvec3();
             }
         }
@@ -278,12 +307,13 @@ impl FinalGather {
     }
 
     /// Radiance a gather ray brings back: the precomputed irradiance at its
-    /// first diffuse hit `y` times `ρ(y)/π`, following specular surfaces.
+    /// first diffuse hit `y` times `ρ(y)/π`, following specular surfaces;
+    /// and the distance to its first hit (infinite when it escapes).
     /// With the split, `y` adds the high-energy irradiance too where explicit
     /// sampling from `x` does not cover it: in a voxel near `x`, or after a
     /// specular bounce (explicit rays only reach voxels directly).
     #[allow(clippy::too_many_arguments)]
-    fn gather_ray(
+    pub(crate) fn gather_ray(
         &self,
         scene: &Scene,
         global: &PrecomputedIrradiance,
@@ -293,13 +323,17 @@ impl FinalGather {
         rng: &mut RandomStream,
         counts: &mut RayCounts,
         scratch: &mut GatherScratch,
-    ) -> Vec3 {
+    ) -> (Vec3, f32) {
         let mut beta = Vec3::ONE;
+        let mut first_distance = f32::INFINITY;
         for bounce in 0..self.max_depth.max(1) {
             counts.gather += 1;
             let Some(hit) = scene.bvh.intersect(&ray, f32::INFINITY) else {
-                return Vec3::ZERO;
+                return (Vec3::ZERO, first_distance);
             };
+            if bounce == 0 {
+                first_distance = hit.p.distance(ray.origin);
+            }
             let wo = -ray.dir;
             let bsdf = scene.bsdf(&hit);
             if let Bsdf::Lambertian { albedo } = bsdf {
@@ -311,7 +345,7 @@ impl FinalGather {
                 {
                     e += h.irradiance.lookup(hit.p, n, &mut scratch.neighbours);
                 }
-                return beta * albedo * FRAC_1_PI * e;
+                return (beta * albedo * FRAC_1_PI * e, first_distance);
             }
             let Some(bs) = bsdf.sample(
                 wo,
@@ -321,12 +355,12 @@ impl FinalGather {
                 rng.uniform(),
                 TransportMode::Radiance,
             ) else {
-                return Vec3::ZERO;
+                return (Vec3::ZERO, first_distance);
             };
             beta *= bs.weight;
             ray = spawn_ray(&hit.surface_point(), bs.wi);
         }
-        Vec3::ZERO
+        (Vec3::ZERO, first_distance)
     }
 }
 
@@ -346,12 +380,34 @@ impl FinalGather {
         counts: &mut RayCounts,
         scratch: &mut GatherScratch,
     ) -> Vec3 {
+        let mut sum = glam::DVec3::ZERO;
+        self.explicit_samples(scene, high, x, n, rng, counts, scratch, |s| {
+            sum += s.irradiance.as_dvec3()
+        });
+        (sum / self.explicit_rays.max(1) as f64).as_vec3()
+    }
+
+    /// The explicit rays' samples at `x`, each passed to `on_sample`: the
+    /// high part is their sum over `explicit_rays` (rays with V = 0 pass
+    /// nothing). The irradiance cache also takes their gradients.
+    #[allow(clippy::too_many_arguments)]
+    pub(crate) fn explicit_samples(
+        &self,
+        scene: &Scene,
+        high: &HighEnergy,
+        x: &SurfaceInteraction,
+        n: Vec3,
+        rng: &mut RandomStream,
+        counts: &mut RayCounts,
+        scratch: &mut GatherScratch,
+        mut on_sample: impl FnMut(ExplicitSample),
+    ) {
         let voxels = &high.split.voxels;
         let Some(grid) = high.split.grid else {
-            return Vec3::ZERO;
+            return;
         };
         if voxels.is_empty() || self.explicit_rays == 0 {
-            return Vec3::ZERO;
+            return;
         }
         scratch.cdf.clear();
         let mut total = 0.0f64;
@@ -360,11 +416,10 @@ impl FinalGather {
             scratch.cdf.push(total);
         }
         if total <= 0.0 {
-            return Vec3::ZERO;
+            return;
         }
         let sp = x.surface_point();
         let area = grid.surface_area() as f32;
-        let mut sum = glam::DVec3::ZERO;
         for _ in 0..self.explicit_rays {
             counts.explicit += 1;
             let u = rng.uniform() as f64 * total;
@@ -420,10 +475,31 @@ impl FinalGather {
                     rho_y * FRAC_1_PI * e_h * (cos_x * cos_y * area / (l2 * p_v))
                 }
             };
-            sum += e.as_dvec3();
+            on_sample(ExplicitSample {
+                irradiance: e,
+                dir: w,
+                distance: l2.sqrt(),
+                cos_y,
+                n_y,
+            });
         }
-        (sum / self.explicit_rays as f64).as_vec3()
     }
+}
+
+/// One explicit ray that reached its voxel (V = 1): its unnormalised
+/// irradiance term `dE/p_v` (eq. 4–5) and the geometry it came from.
+#[derive(Clone, Copy, Debug)]
+pub(crate) struct ExplicitSample {
+    /// `dE / p_v`: the high part is the mean of these over all explicit rays.
+    pub irradiance: Vec3,
+    /// Unit direction from `x` to the hit `y`.
+    pub dir: Vec3,
+    /// `‖y − x‖`.
+    pub distance: f32,
+    /// Cosine at `y` towards `x`.
+    pub cos_y: f32,
+    /// Normal at `y`, facing `x`.
+    pub n_y: Vec3,
 }
 
 /// `n` flipped to the side of `w`.

@@ -6,7 +6,8 @@
 //! environment, delta lights, specular chains, and Russian roulette; the
 //! ground truth — and [`FinalGather`], Jensen's photon mapping: direct light
 //! sampled, caustics from the caustic map, indirect diffuse by stratified
-//! gather rays reading precomputed irradiance. It reads photon maps from
+//! gather rays reading precomputed irradiance — at every pixel, or at the
+//! sparse records of an [`IrradianceCache`]. It reads photon maps from
 //! sl-photon and knows nothing of images, tiles, files or configs (that is
 //! sl-render).
 //!
@@ -39,7 +40,9 @@
 //! ```
 
 mod final_gather;
+mod irradiance_cache;
 mod path;
 
 pub use final_gather::{ExplicitTarget, FinalGather, GatherScratch, HighEnergy, PhotonMaps, VoxelSelection, strata};
+pub use irradiance_cache::{CacheRecord, CacheSettings, IrradianceCache};
 pub use path::{DirectMis, PathTracer, RayCounts, direct_light, power_heuristic, trace_shadow};

@@ -21,6 +21,10 @@ pub struct RayCounts {
     pub explicit: u64,
     /// Explicit rays whose first hit was not in the chosen voxel (V = 0).
     pub explicit_missed: u64,
+    /// Irradiance-cache lookups at camera-ray hits.
+    pub cache_lookups: u64,
+    /// Lookups no record covered, gathered at the pixel instead.
+    pub cache_fallbacks: u64,
 }
 
 impl RayCounts {
@@ -32,6 +36,8 @@ impl RayCounts {
         self.gather += o.gather;
         self.explicit += o.explicit;
         self.explicit_missed += o.explicit_missed;
+        self.cache_lookups += o.cache_lookups;
+        self.cache_fallbacks += o.cache_fallbacks;
     }
 
     /// All rays.

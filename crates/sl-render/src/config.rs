@@ -46,6 +46,9 @@ pub struct Config {
     /// Final gathering (photon method).
     #[serde(default)]
     pub gather: GatherConfig,
+    /// The irradiance cache (`gather.mode = "cache"`).
+    #[serde(default)]
+    pub irradiance_cache: IrradianceCacheConfig,
     /// A reference image for error metrics.
     #[serde(default)]
     pub reference: ReferenceConfig,
@@ -217,6 +220,32 @@ impl Default for GatherConfig {
             explicit: 230,
             selection: "contribution".into(),
             target: "photon".into(),
+        }
+    }
+}
+
+/// `[irradiance_cache]`: Ward's cache; `[gather]` sample counts apply per record.
+#[derive(Clone, Debug, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct IrradianceCacheConfig {
+    /// Ward's accuracy `a` (records reused where their error is below it).
+    pub accuracy: f32,
+    /// Least reach of a record, in pixels.
+    pub min_spacing: f32,
+    /// Greatest reach of a record, in pixels.
+    pub max_spacing: f32,
+    /// Rotational and translational gradients on or off.
+    pub gradients: bool,
+}
+
+impl Default for IrradianceCacheConfig {
+    fn default() -> Self {
+        let d = sl_gather::CacheSettings::default();
+        Self {
+            accuracy: d.accuracy,
+            min_spacing: d.min_spacing,
+            max_spacing: d.max_spacing,
+            gradients: d.gradients,
         }
     }
 }
@@ -445,10 +474,26 @@ impl Config {
                 &format!("is \"{}\": use \"photon\" or \"voxel\"", self.gather.target),
             );
         }
-        if self.gather.mode == "cache" {
+        let ic = &self.irradiance_cache;
+        if !(ic.accuracy > 0.0 && ic.accuracy <= 2.0) {
             return bad(
-                "gather.mode",
-                "\"cache\" (the irradiance cache) is not available yet (issue #5): use \"final\"",
+                "irradiance_cache.accuracy",
+                &format!("is {}: it must be in (0, 2]; 0.1–0.3 is usual", ic.accuracy),
+            );
+        }
+        if !(ic.min_spacing.is_finite() && ic.min_spacing >= 0.0) {
+            return bad(
+                "irradiance_cache.min_spacing",
+                &format!("is {}: it must be ≥ 0 pixels", ic.min_spacing),
+            );
+        }
+        if !(ic.max_spacing.is_finite() && ic.max_spacing >= ic.min_spacing && ic.max_spacing > 0.0) {
+            return bad(
+                "irradiance_cache.max_spacing",
+                &format!(
+                    "is {}: it must be > 0 pixels and at least irradiance_cache.min_spacing ({})",
+                    ic.max_spacing, ic.min_spacing
+                ),
             );
         }
         if !self.output.exposure.is_finite() {

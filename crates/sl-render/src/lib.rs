@@ -18,6 +18,7 @@
 //! assert_eq!(nonfinite, 0);
 //! ```
 
+pub mod cache_pass;
 pub mod config;
 pub mod debug_image;
 pub mod film;

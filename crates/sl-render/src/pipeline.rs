@@ -293,6 +293,85 @@ fn photon_pass(
     }
 }
 
+/// The irradiance cache, when `gather.mode = "cache"` and there is
+/// indirect light to cache: its records, placed over the whole image.
+fn irradiance_cache_pass(
+    pool: &rayon::ThreadPool,
+    cfg: &Config,
+    scene: &Scene,
+    maps: &PhotonMaps,
+    plan: &mut Vec<PlanItem>,
+    seconds: &mut serde_json::Map<String, serde_json::Value>,
+    counts: &mut serde_json::Map<String, serde_json::Value>,
+) -> Option<(sl_gather::IrradianceCache, crate::cache_pass::CachePassStats)> {
+    let why_not = if cfg.gather.mode != "cache" {
+        Some("gather.mode = \"final\": gathered at every pixel".to_owned())
+    } else if maps.global.is_none() {
+        Some("no global photon map: no indirect light to cache".to_owned())
+    } else {
+        None
+    };
+    if let Some(reason) = why_not {
+        plan.push(PlanItem {
+            part: "irradiance cache",
+            built: false,
+            reason,
+        });
+        return None;
+    }
+    let ic = &cfg.irradiance_cache;
+    let settings = sl_gather::CacheSettings {
+        accuracy: ic.accuracy,
+        min_spacing: ic.min_spacing,
+        max_spacing: ic.max_spacing,
+        gradients: ic.gradients,
+    };
+    let record_gather = FinalGather {
+        max_depth: cfg.integrator.max_depth,
+        gather_rays: cfg.gather.stratified.max(1),
+        explicit_rays: cfg.gather.explicit.max(1),
+    };
+    let (w, h) = (cfg.image.width, cfg.image.height);
+    let bar = progress_bar(
+        crate::cache_pass::pass_strides(ic.max_spacing).len() as u64,
+        "irradiance cache",
+        "passes",
+    );
+    let t = Instant::now();
+    let (cache, stats) = pool.install(|| {
+        crate::cache_pass::build_cache(scene, maps, &record_gather, settings, w, h, cfg.seed, &|| bar.inc(1))
+    });
+    bar.finish_and_clear();
+    seconds.insert("cache".into(), json!(t.elapsed().as_secs_f64()));
+    plan.push(PlanItem {
+        part: "irradiance cache",
+        built: true,
+        reason: format!(
+            "{} records ({} stratified + {} explicit rays each), accuracy {}, reach {}–{} px, gradients {}",
+            cache.len(),
+            record_gather.gather_rays,
+            if maps.high.is_some() {
+                record_gather.explicit_rays
+            } else {
+                0
+            },
+            ic.accuracy,
+            ic.min_spacing,
+            ic.max_spacing,
+            if ic.gradients { "on" } else { "off" }
+        ),
+    });
+    counts.insert(
+        "irradiance_cache".into(),
+        json!({
+            "records": cache.len(),
+            "records_per_pass": stats.records_per_pass,
+            "record_rays": stats.rays.gather + stats.rays.explicit,
+        }),
+    );
+    Some((cache, stats))
+}
+
 /// Loads a scene file (.gltf/.glb) for an image of `width × height`.
 pub fn load_scene(path: &Path, width: u32, height: u32) -> Result<Scene, String> {
     let ext = path
@@ -313,14 +392,14 @@ pub fn load_scene(path: &Path, width: u32, height: u32) -> Result<Scene, String>
 }
 
 /// Progress on stderr, only when stderr is a terminal.
-fn progress_bar(len: u64, what: &str) -> indicatif::ProgressBar {
+fn progress_bar(len: u64, what: &str, unit: &str) -> indicatif::ProgressBar {
     if !std::io::stderr().is_terminal() {
         return indicatif::ProgressBar::hidden();
     }
     let bar = indicatif::ProgressBar::new(len);
-    if let Ok(style) =
-        indicatif::ProgressStyle::with_template("{msg} [{bar:40}] {pos}/{len} tiles, {elapsed} (eta {eta})")
-    {
+    if let Ok(style) = indicatif::ProgressStyle::with_template(&format!(
+        "{{msg}} [{{bar:40}}] {{pos}}/{{len}} {unit}, {{elapsed}} (eta {{eta}})"
+    )) {
         bar.set_style(style.progress_chars("=> "));
     }
     bar.set_message(what.to_owned());
@@ -338,7 +417,7 @@ fn render_camera_rays(
 ) -> (Film, RayCounts, u64) {
     let (w, h) = (cfg.image.width, cfg.image.height);
     let tiles = (w.div_ceil(crate::film::TILE) * h.div_ceil(crate::film::TILE)) as u64;
-    let bar = progress_bar(tiles, "render");
+    let bar = progress_bar(tiles, "render", "tiles");
     let t_render = Instant::now();
     let r = pool.install(|| {
         render_tiles(
@@ -507,9 +586,24 @@ fn render_scene(
                 gather_rays: (cfg.gather.stratified / spp).max(1),
                 explicit_rays: (cfg.gather.explicit / spp).max(1),
             };
-            let r = render_camera_rays(pool, cfg, &scene, &mut seconds, |ray, rng, counts| {
-                GATHER_SCRATCH.with_borrow_mut(|s| integrator.li(&scene, &maps, ray, rng, counts, s))
-            });
+            let cache = irradiance_cache_pass(pool, cfg, &scene, &maps, &mut plan, &mut seconds, &mut counts);
+            let (mut r, cache_rays) = (
+                render_camera_rays(pool, cfg, &scene, &mut seconds, |ray, rng, counts| {
+                    GATHER_SCRATCH.with_borrow_mut(|s| {
+                        integrator.li_cached(&scene, &maps, cache.as_ref().map(|c| &c.0), ray, rng, counts, s)
+                    })
+                }),
+                cache.as_ref().map(|c| c.1.rays),
+            );
+            if let Some(c) = &cache_rays {
+                let gathered = c.gather + c.explicit + r.1.gather + r.1.explicit;
+                if let Some(ic) = counts.get_mut("irradiance_cache") {
+                    ic["lookups"] = json!(r.1.cache_lookups);
+                    ic["fallbacks"] = json!(r.1.cache_fallbacks);
+                    ic["gather_rays_per_pixel"] = json!(gathered as f64 / (w as f64 * h as f64));
+                }
+                r.1.add(c);
+            }
             if let (Some(path), Some(h)) = (&cfg.split.debug_image, &pass1.high) {
                 crate::debug_image::write_high_photons(path, &r.0, &scene, &h.split.high)?;
             }
