@@ -14,6 +14,8 @@ use std::path::PathBuf;
 #[cfg(test)]
 mod analytic;
 #[cfg(test)]
+mod cache;
+#[cfg(test)]
 mod determinism;
 #[cfg(test)]
 mod photon;

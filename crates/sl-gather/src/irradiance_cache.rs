@@ -207,6 +207,7 @@ impl IrradianceCache {
                 (other.harmonic_radius, other.radius) = (harmonic, radius);
             }
             rec.radius = self.clamped_radius(rec.harmonic_radius, rec.footprint);
+            limit_gradients(&mut rec);
             self.index(rec);
         }
     }
@@ -465,6 +466,25 @@ impl FinalGather {
             footprint,
             radius: harmonic,
             free,
+        }
+    }
+}
+
+/// Gradient limiting: over its reach (`a·R` in position, `√2·a` radians in
+/// normal) the extrapolation may change a record's value by at most `a`
+/// times itself, per channel. The radius is already gradient-limited where
+/// the split sphere allowed, but the minimum spacing can stretch it, and
+/// next to a crease the translational gradient (walls of strata a few
+/// millimetres from the surface seen) is large: unscaled, it would overshoot.
+fn limit_gradients(rec: &mut CacheRecord) {
+    for c in 0..3 {
+        let e = rec.irradiance[c].max(0.0);
+        let (t, r) = (rec.translational[c].length(), rec.rotational[c].length());
+        if t * rec.radius > e {
+            rec.translational[c] *= e / (t * rec.radius);
+        }
+        if r * std::f32::consts::SQRT_2 > e {
+            rec.rotational[c] *= e / (r * std::f32::consts::SQRT_2);
         }
     }
 }
