@@ -553,6 +553,25 @@ mod tests {
     }
 
     #[test]
+    fn irradiance_cache_ranges_are_checked() {
+        for (set, key) in [
+            ("irradiance_cache.accuracy=0", "irradiance_cache.accuracy"),
+            ("irradiance_cache.min_spacing=-1", "irradiance_cache.min_spacing"),
+            ("irradiance_cache.max_spacing=0.5", "irradiance_cache.max_spacing"),
+        ] {
+            check_err(
+                "scene = \"s.gltf\"\n[irradiance_cache]\nmin_spacing = 1.0\n",
+                &[set],
+                &[key],
+            );
+        }
+        let p = write("cache.toml", "scene = \"s.gltf\"\n[gather]\nmode = \"cache\"\n");
+        let c = LoadedConfig::load(&p, &[]).unwrap().config;
+        assert_eq!(c.gather.mode, "cache");
+        assert!(c.irradiance_cache.gradients);
+    }
+
+    #[test]
     fn errors_name_key_line_and_value() {
         check_err(
             "scene = \"s.gltf\"\n[image]\nwidht = 3\n",
