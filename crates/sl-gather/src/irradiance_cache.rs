@@ -427,12 +427,7 @@ impl FinalGather {
             self.explicit_samples(scene, high, x, n, rng, counts, scratch, |s| {
                 let c = s.irradiance * inv;
                 irradiance += c.as_dvec3();
-                let cos_x = n.dot(s.dir).max(1e-4);
-                // c ∝ (n·d)(−n_y·d)/l⁴ with d = y − x: its gradients in x.
-                let rot = n.cross(s.dir) / cos_x;
-                let n_y_t = s.n_y - n * s.n_y.dot(n);
-                let w_t = s.dir - n * s.dir.dot(n);
-                let trans = n_y_t / (s.distance * s.cos_y.max(1e-4)) + w_t * (4.0 / s.distance);
+                let (rot, trans) = point_source_gradients(n, s.dir, s.distance, s.n_y);
                 for ch in 0..3 {
                     rotational[ch] += (rot * c[ch]).as_dvec3();
                     translational[ch] += (trans * c[ch]).as_dvec3();
@@ -468,6 +463,20 @@ impl FinalGather {
             free,
         }
     }
+}
+
+/// Relative gradients of a point source's irradiance at `x` (normal `n`):
+/// an explicit sample `c = K (n·d)(−n_y·d)/l⁴` with `d = y − x = l·w`
+/// changes with `n` by `c/cos_x · (n × w)` (rotational) and with `x`, in the
+/// tangent plane, by `c · (n_y,t/(l cos_y) + 4 w_t/l)` (translational).
+/// Returns both per unit `c`.
+fn point_source_gradients(n: Vec3, w: Vec3, l: f32, n_y: Vec3) -> (Vec3, Vec3) {
+    let cos_x = n.dot(w).max(1e-4);
+    let cos_y = (-n_y.dot(w)).max(1e-4);
+    let rotational = n.cross(w) / cos_x;
+    let n_y_t = n_y - n * n_y.dot(n);
+    let w_t = w - n * w.dot(n);
+    (rotational, n_y_t / (l * cos_y) + w_t * (4.0 / l))
 }
 
 /// Gradient limiting: over its reach (`a·R` in position, `√2·a` radians in
@@ -616,6 +625,36 @@ mod tests {
             e1.x,
             e0.x
         );
+    }
+
+    #[test]
+    fn point_source_gradients_match_finite_differences() {
+        // A virtual point light at y with normal n_y, seen from x on a plane.
+        let (y, n_y) = (Vec3::new(0.7, 1.3, -0.4), Vec3::new(-0.3, -0.9, 0.2).normalize());
+        let c = |x: Vec3, n: Vec3| {
+            let d = y - x;
+            n.dot(d) * (-n_y.dot(d)) / d.length_squared().powi(2)
+        };
+        let (x, n) = (Vec3::new(0.1, 0.0, 0.2), Vec3::Y);
+        let d = y - x;
+        let (rot, trans) = point_source_gradients(n, d.normalize(), d.length(), n_y);
+        let (c0, h) = (c(x, n), 1e-3);
+        for t in [Vec3::X, Vec3::Z] {
+            let numeric = (c(x + t * h, n) - c(x - t * h, n)) / (2.0 * h);
+            assert!(
+                (numeric - c0 * trans.dot(t)).abs() < 1e-3 * c0,
+                "{t}: {numeric} vs {}",
+                c0 * trans.dot(t)
+            );
+            // Rotating n about axis t by a small angle.
+            let tilted = |a: f32| (n * a.cos() + t.cross(n) * a.sin()).normalize();
+            let numeric = (c(x, tilted(h)) - c(x, tilted(-h))) / (2.0 * h);
+            assert!(
+                (numeric - c0 * rot.dot(t)).abs() < 1e-3 * c0,
+                "{t}: {numeric} vs {}",
+                c0 * rot.dot(t)
+            );
+        }
     }
 
     fn record(p: Vec3, n: Vec3, e: f32, harmonic: f32) -> CacheRecord {
