@@ -53,12 +53,24 @@ impl PrecomputedIrradiance {
                     .collect::<Vec<_>>()
             })
             .collect();
+        Self::from_records(records, est.max_radius)
+    }
+
+    /// Records as [`PrecomputedIrradiance::build`] made them (e.g. read
+    /// back from a file), looked up within `max_radius`: the same records
+    /// give the same lookups, bit for bit.
+    pub fn from_records(records: Vec<IrradianceRecord>, max_radius: f32) -> Self {
         let positions: Vec<Vec3> = records.iter().map(|r| r.position).collect();
         Self {
             tree: KdTree::build(&positions),
             records,
-            max_radius: est.max_radius,
+            max_radius,
         }
+    }
+
+    /// The lookup radius (the estimate's largest radius).
+    pub fn max_radius(&self) -> f32 {
+        self.max_radius
     }
 
     /// Number of records.

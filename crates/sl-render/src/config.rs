@@ -131,6 +131,10 @@ pub struct PhotonsConfig {
     /// Seed of the photon streams; defaults to the config's `seed`. Fixing
     /// it while varying `seed` re-renders pass 2 over the same photons.
     pub seed: Option<u64>,
+    /// A photon file (`secondlight photons CONFIG --out FILE`) to read pass 1
+    /// from instead of tracing it; its header must match this config's
+    /// pass-1 settings and scene.
+    pub load: Option<PathBuf>,
 }
 
 impl Default for PhotonsConfig {
@@ -142,6 +146,7 @@ impl Default for PhotonsConfig {
             radius: AutoLength::Named("auto".into()),
             precompute_every: 4,
             seed: None,
+            load: None,
         }
     }
 }
@@ -344,6 +349,7 @@ impl LoadedConfig {
             &mut config.output.png,
             &mut config.output.report,
             &mut config.reference.exr,
+            &mut config.photons.load,
         ]
         .into_iter()
         .flatten()

@@ -66,9 +66,31 @@ where
     S: Default + Send + MergeStats,
     F: Fn(Vec2, &mut RandomStream, &mut S) -> Vec3 + Sync,
 {
+    render_rows(width, height, 0..height, spp, seed, sample, on_tile)
+}
+
+/// [`render_tiles`] for the pixel rows `rows` of a `width × height` image
+/// only: returns the band (`width × rows.len()`, its first row is image row
+/// `rows.start`). Its pixels equal those of the whole image bit for bit —
+/// streams are keyed by the pixel's index in the whole image and the tile
+/// grid is the whole image's (clipped to the band) — which is what makes
+/// `render --tile` + `assemble` equal a full render.
+pub fn render_rows<S, F>(
+    width: u32,
+    height: u32,
+    rows: std::ops::Range<u32>,
+    spp: u32,
+    seed: u64,
+    sample: F,
+    on_tile: &(dyn Fn() + Sync),
+) -> (Film, S, u64)
+where
+    S: Default + Send + MergeStats,
+    F: Fn(Vec2, &mut RandomStream, &mut S) -> Vec3 + Sync,
+{
+    let rows = rows.start.min(height)..rows.end.min(height);
     let tiles_x = width.div_ceil(TILE);
-    let tiles_y = height.div_ceil(TILE);
-    let tiles: Vec<(u32, u32)> = (0..tiles_y)
+    let tiles: Vec<(u32, u32)> = (rows.start / TILE..rows.end.div_ceil(TILE))
         .flat_map(|ty| (0..tiles_x).map(move |tx| (tx, ty)))
         .collect();
     let results: Vec<TileResult<S>> = tiles
@@ -77,7 +99,7 @@ where
             let mut stats = S::default();
             let mut nonfinite = 0u64;
             let mut out = Vec::with_capacity((TILE * TILE) as usize);
-            for y in ty * TILE..((ty + 1) * TILE).min(height) {
+            for y in (ty * TILE).max(rows.start)..((ty + 1) * TILE).min(rows.end) {
                 for x in tx * TILE..((tx + 1) * TILE).min(width) {
                     let index = y * width + x;
                     let mut rng = RandomStream::keyed(seed, PURPOSE_CAMERA, index as u64);
@@ -91,7 +113,7 @@ where
                             nonfinite += 1;
                         }
                     }
-                    out.push((index, (sum / spp as f64).as_vec3()));
+                    out.push(((y - rows.start) * width + x, (sum / spp as f64).as_vec3()));
                 }
             }
             on_tile();
@@ -102,7 +124,7 @@ where
             }
         })
         .collect();
-    let mut film = Film::new(width, height);
+    let mut film = Film::new(width, rows.end - rows.start);
     let mut stats = S::default();
     let mut nonfinite = 0;
     for r in results {
@@ -115,7 +137,7 @@ where
     (film, stats, nonfinite)
 }
 
-/// What one tile produced: its pixels (image index, value), statistics and
+/// What one tile produced: its pixels (index in the band, value), statistics and
 /// non-finite sample count.
 struct TileResult<S> {
     pixels: Vec<(u32, Vec3)>,
@@ -168,5 +190,17 @@ mod tests {
         assert_eq!(nonfinite, 3);
         assert_eq!(film.get(0, 0), Vec3::ZERO);
         assert_eq!(film.get(36, 18), Vec3::new(36.0, 18.0, 1.0));
+    }
+
+    #[test]
+    fn a_band_of_rows_equals_those_rows_of_the_whole_image() {
+        let sample = |p: Vec2, rng: &mut RandomStream, _: &mut Count| Vec3::new(p.x, p.y, rng.uniform());
+        let (whole, _, _) = render_tiles::<Count, _>(37, 40, 2, 9, sample, &|| {});
+        for rows in [0..16, 16..40, 5..23, 39..40] {
+            let (band, _, _) = render_rows::<Count, _>(37, 40, rows.clone(), 2, 9, sample, &|| {});
+            assert_eq!(band.height, rows.end - rows.start);
+            let start = (rows.start * 37) as usize;
+            assert_eq!(band.pixels[..], whole.pixels[start..start + band.pixels.len()]);
+        }
     }
 }

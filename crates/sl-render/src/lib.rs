@@ -1,6 +1,8 @@
 //! sl-render: the driver behind the `secondlight` binary — TOML configs,
 //! the plan of what to build, the parallel deterministic tile loop, EXR and
-//! PNG output written atomically, error metrics, and the JSON report.
+//! PNG output written atomically, error metrics, and the JSON report; and
+//! scale-out: batches that share stages (scene, pass 1) between configs,
+//! photon files, and tiles for a render farm.
 //!
 //! It is glue: algorithms live in the crates below it (sl-geometry,
 //! sl-scene, sl-gather); config parsing, files, threads and progress live
@@ -18,14 +20,20 @@
 //! assert_eq!(nonfinite, 0);
 //! ```
 
+pub mod batch;
 pub mod config;
 pub mod debug_image;
 pub mod film;
 pub mod metrics;
 pub mod output;
+pub mod photon_file;
 pub mod pipeline;
+pub mod stages;
+pub mod tiles;
 
 pub use config::{Config, LoadedConfig, Method};
 pub use film::Film;
 pub use metrics::{ImageError, image_error};
-pub use pipeline::{RenderOutcome, load_scene, render, render_loaded_scene};
+pub use pipeline::{Job, RenderOutcome, load_scene, render, render_job, render_loaded_scene, write_photon_file};
+pub use stages::{Pass1Key, Stages};
+pub use tiles::{Tile, assemble};

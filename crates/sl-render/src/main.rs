@@ -1,4 +1,5 @@
-//! `secondlight`: render TOML-configured glTF scenes.
+//! `secondlight`: render TOML-configured glTF scenes — one config, a batch
+//! of them, or one tile of a render spread over a farm.
 
 use clap::{Parser, Subcommand};
 use std::path::PathBuf;
@@ -27,6 +28,43 @@ enum Command {
         /// A reference EXR: adds relMSE and RMSE to the report.
         #[arg(long, value_name = "REF.exr")]
         reference: Option<PathBuf>,
+        /// Render only tile I of N (0-based bands of 16-pixel tile rows),
+        /// written as NAME.tile-I-of-N.exr beside output.exr; merge the
+        /// tiles with `secondlight assemble`.
+        #[arg(long, value_name = "I/N")]
+        tile: Option<String>,
+    },
+    /// Trace pass 1 of a config (photon maps, split, precomputed
+    /// irradiance) and write it to a photon file for `photons.load`.
+    Photons {
+        /// The TOML config.
+        config: PathBuf,
+        /// Override a config key (repeatable).
+        #[arg(long = "set", value_name = "KEY=VALUE")]
+        set: Vec<String>,
+        /// The photon file to write.
+        #[arg(long, value_name = "FILE")]
+        out: PathBuf,
+    },
+    /// Render many configs in one process, loading each scene once and
+    /// reusing pass 1 between configs whose pass-1 settings agree.
+    Batch {
+        /// Config files, or directories of *.toml configs.
+        #[arg(required = true, value_name = "CONFIG_OR_DIR")]
+        inputs: Vec<PathBuf>,
+        /// Override a key in every config (repeatable).
+        #[arg(long = "set", value_name = "KEY=VALUE")]
+        set: Vec<String>,
+    },
+    /// Merge the tile EXRs of `render --tile I/N` into the full image,
+    /// checking that every tile of one render is there exactly once.
+    Assemble {
+        /// The tile EXRs (any order).
+        #[arg(required = true, value_name = "TILE.exr")]
+        tiles: Vec<PathBuf>,
+        /// The full image to write.
+        #[arg(long, value_name = "FULL.exr")]
+        out: PathBuf,
     },
     /// Print a scene's triangles, materials, lights (with power) and bounds.
     Info {
@@ -37,11 +75,31 @@ enum Command {
 
 fn run(cli: Cli) -> Result<(), String> {
     match cli.command {
-        Command::Render { config, set, reference } => {
+        Command::Render {
+            config,
+            set,
+            reference,
+            tile,
+        } => {
+            let tile = tile.as_deref().map(sl_render::Tile::parse).transpose()?;
             let loaded = sl_render::LoadedConfig::load(&config, &set)?;
-            let outcome = sl_render::render(&loaded, reference.as_deref())?;
+            let job = sl_render::Job {
+                loaded: &loaded,
+                reference: reference.as_deref(),
+                tile,
+                label: "render",
+            };
+            let outcome = sl_render::render_job(&mut sl_render::Stages::default(), &job)?;
             let secs = outcome.report["seconds"]["total"].as_f64().unwrap_or(0.0);
             let mut line = format!("rendered {} in {secs:.2} s", config.display());
+            if let Some(t) = tile {
+                line = format!(
+                    "rendered tile {}/{} of {} in {secs:.2} s",
+                    t.index,
+                    t.count,
+                    config.display()
+                );
+            }
             if let Some(e) = outcome.error {
                 line += &format!(", relMSE {:.4e}, RMSE {:.4e}", e.relmse, e.rmse);
             }
@@ -50,6 +108,35 @@ fn run(cli: Cli) -> Result<(), String> {
                 line += &format!(" ({n} non-finite samples discarded)");
             }
             eprintln!("{line}");
+            Ok(())
+        }
+        Command::Photons { config, set, out } => {
+            let loaded = sl_render::LoadedConfig::load(&config, &set)?;
+            eprintln!("{}", sl_render::write_photon_file(&loaded, &out)?);
+            Ok(())
+        }
+        Command::Batch { inputs, set } => {
+            let t = std::time::Instant::now();
+            let summaries = sl_render::batch::run_batch(&inputs, &set)?;
+            print!(
+                "{}",
+                sl_render::batch::summary_table(&summaries, t.elapsed().as_secs_f64())
+            );
+            let failed = summaries.iter().filter(|s| s.error.is_some()).count();
+            if failed > 0 {
+                return Err(format!("{failed} of {} jobs failed (see the table)", summaries.len()));
+            }
+            Ok(())
+        }
+        Command::Assemble { tiles, out } => {
+            let film = sl_render::assemble(&tiles, &out)?;
+            eprintln!(
+                "assembled {} tiles into {} ({}×{})",
+                tiles.len(),
+                out.display(),
+                film.width,
+                film.height
+            );
             Ok(())
         }
         Command::Info { scene } => {

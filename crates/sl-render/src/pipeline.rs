@@ -4,9 +4,11 @@
 
 use crate::config::{AutoLength, Config};
 use crate::config::{LoadedConfig, Method};
-use crate::film::{Film, render_tiles};
+use crate::film::{Film, render_rows};
 use crate::metrics::{ImageError, image_error};
 use crate::output::{read_exr, write_exr, write_json, write_png};
+use crate::stages::{Pass1, Pass1Source, Stages, job_camera, prepare_scene};
+use crate::tiles::Tile;
 use glam::Vec3;
 use serde_json::json;
 use sl_gather::{
@@ -15,11 +17,12 @@ use sl_gather::{
 use sl_photon::{
     Estimate, MapKind, PhotonMap, PrecomputedIrradiance, TraceSettings, has_specular_paths, trace_photons,
 };
-use sl_scene::{ImportOptions, Scene, load_gltf};
+use sl_scene::{Camera, ImportOptions, Scene, load_gltf};
 use sl_split::{EmaxRule, Split, SplitSettings, split_photons};
 use std::collections::HashMap;
 use std::io::IsTerminal;
 use std::path::Path;
+use std::sync::Arc;
 use std::time::Instant;
 
 /// One part of the pipeline, built or left out, and why (the report's `plan`).
@@ -48,20 +51,21 @@ thread_local! {
     static GATHER_SCRATCH: std::cell::RefCell<GatherScratch> = std::cell::RefCell::new(GatherScratch::default());
 }
 
-/// What pass 1 built for the final gather.
-struct PhotonPass {
+/// What pass 1 built for the final gather (plain data: a photon file holds
+/// it, see `photon_file`).
+pub(crate) struct PhotonPass {
     /// Precomputed irradiance of the global map, or of the low map with the split.
-    irradiance: Option<PrecomputedIrradiance>,
-    caustic: Option<PhotonMap>,
-    estimate: Estimate,
-    high: Option<HighPass>,
+    pub(crate) irradiance: Option<PrecomputedIrradiance>,
+    pub(crate) caustic: Option<PhotonMap>,
+    pub(crate) estimate: Estimate,
+    pub(crate) high: Option<HighPass>,
 }
 
 /// The split's high-energy part.
-struct HighPass {
-    split: Split,
-    voxel_index: HashMap<sl_split::VoxelKey, u32>,
-    irradiance: PrecomputedIrradiance,
+pub(crate) struct HighPass {
+    pub(crate) split: Split,
+    pub(crate) voxel_index: HashMap<sl_split::VoxelKey, u32>,
+    pub(crate) irradiance: PrecomputedIrradiance,
 }
 
 /// Automatic estimate radius: a few times the radius that holds `k`
@@ -74,14 +78,12 @@ fn auto_radius(k: u32, stored: usize, scene: &Scene) -> f32 {
     if r > 0.0 { r.min(cap) } else { cap }
 }
 
-/// Pass 1 of photon mapping: the plan's photon parts, built or left out.
-fn photon_pass(
-    cfg: &Config,
-    scene: &Scene,
-    plan: &mut Vec<PlanItem>,
-    seconds: &mut serde_json::Map<String, serde_json::Value>,
-    counts: &mut serde_json::Map<String, serde_json::Value>,
-) -> PhotonPass {
+/// Pass 1 of photon mapping: the plan's photon parts, built or left out,
+/// with their plan items, counts and seconds.
+fn photon_pass(cfg: &Config, scene: &Scene) -> Pass1 {
+    let mut plan = Vec::new();
+    let mut seconds = serde_json::Map::new();
+    let mut counts = serde_json::Map::new();
     plan.push(PlanItem {
         part: "path tracer",
         built: false,
@@ -249,6 +251,32 @@ fn photon_pass(
         built: high.is_some(),
         reason: split_note.unwrap_or_else(|| "no global photon map".into()),
     });
+    counts.insert(
+        "photons".into(),
+        json!({
+            "global": { "emitted": if global.is_some() { cfg.photons.global } else { 0 }, "stored": stored },
+            "caustic": { "emitted": if caustic.is_some() { cfg.photons.caustic } else { 0 }, "stored": caustic.as_ref().map_or(0, |c| c.len()) },
+            "k": estimate.k,
+            "max_radius": estimate.max_radius,
+            "precomputed_records": irradiance.as_ref().map_or(0, |p| p.len()),
+        }),
+    );
+    Pass1 {
+        pass: PhotonPass {
+            irradiance,
+            caustic,
+            estimate,
+            high,
+        },
+        plan,
+        counts,
+        seconds,
+    }
+}
+
+/// The plan items of pass 2's gathering over `pass`.
+fn gather_plan(cfg: &Config, pass: &PhotonPass, plan: &mut Vec<PlanItem>) {
+    let (high, irradiance) = (&pass.high, &pass.irradiance);
     plan.push(PlanItem {
         part: "explicit sampling of high-energy voxels",
         built: high.is_some(),
@@ -275,22 +303,6 @@ fn photon_pass(
             None => "no global photon map: no indirect light".into(),
         },
     });
-    counts.insert(
-        "photons".into(),
-        json!({
-            "global": { "emitted": if global.is_some() { cfg.photons.global } else { 0 }, "stored": stored },
-            "caustic": { "emitted": if caustic.is_some() { cfg.photons.caustic } else { 0 }, "stored": caustic.as_ref().map_or(0, |c| c.len()) },
-            "k": estimate.k,
-            "max_radius": estimate.max_radius,
-            "precomputed_records": irradiance.as_ref().map_or(0, |p| p.len()),
-        }),
-    );
-    PhotonPass {
-        irradiance,
-        caustic,
-        estimate,
-        high,
-    }
 }
 
 /// Loads a scene file (.gltf/.glb) for an image of `width × height`.
@@ -327,26 +339,28 @@ fn progress_bar(len: u64, what: &str) -> indicatif::ProgressBar {
     bar
 }
 
-/// Pass 2: `li` along every camera ray of the film, tile by tile on `pool`,
-/// with a progress bar; records the stage's seconds.
+/// Pass 2: `li` along every camera ray of the film's pixel rows `rows`
+/// (the whole image, or a tile's band), tile by tile on `pool`, with a
+/// progress bar labelled `label`; records the stage's seconds.
 fn render_camera_rays(
     pool: &rayon::ThreadPool,
     cfg: &Config,
-    scene: &Scene,
+    (camera, rows, label): (&Camera, std::ops::Range<u32>, &str),
     seconds: &mut serde_json::Map<String, serde_json::Value>,
     li: impl Fn(&sl_geometry::Ray, &mut sl_geometry::sampling::RandomStream, &mut RayCounts) -> Vec3 + Sync,
 ) -> (Film, RayCounts, u64) {
     let (w, h) = (cfg.image.width, cfg.image.height);
-    let tiles = (w.div_ceil(crate::film::TILE) * h.div_ceil(crate::film::TILE)) as u64;
-    let bar = progress_bar(tiles, "render");
+    let tile_rows = rows.end.div_ceil(crate::film::TILE) - rows.start / crate::film::TILE;
+    let bar = progress_bar((w.div_ceil(crate::film::TILE) * tile_rows) as u64, label);
     let t_render = Instant::now();
     let r = pool.install(|| {
-        render_tiles(
+        render_rows(
             w,
             h,
+            rows,
             cfg.image.spp,
             cfg.seed,
-            |film, rng, counts| li(&scene.camera.generate_ray(film, w, h), rng, counts),
+            |film, rng, counts| li(&camera.generate_ray(film, w, h), rng, counts),
             &|| bar.inc(1),
         )
     });
@@ -356,7 +370,7 @@ fn render_camera_rays(
 }
 
 /// The worker pool: `threads` workers, or one per core for 0.
-fn thread_pool(threads: usize) -> Result<rayon::ThreadPool, String> {
+pub(crate) fn thread_pool(threads: usize) -> Result<rayon::ThreadPool, String> {
     let threads = if threads == 0 {
         std::thread::available_parallelism().map_or(1, |n| n.get())
     } else {
@@ -368,72 +382,169 @@ fn thread_pool(threads: usize) -> Result<rayon::ThreadPool, String> {
         .map_err(|e| format!("cannot start {threads} worker threads: {e}"))
 }
 
+/// One render: a config, a reference that overrides `[reference] exr`, and
+/// the tile of the image to render (the whole image when `None`).
+pub struct Job<'a> {
+    /// The config.
+    pub loaded: &'a LoadedConfig,
+    /// Overrides `[reference] exr`.
+    pub reference: Option<&'a Path>,
+    /// Render only this tile (`render --tile I/N`).
+    pub tile: Option<Tile>,
+    /// The progress bar's label.
+    pub label: &'a str,
+}
+
 /// Renders one loaded config: returns the image and the report, and writes
 /// the outputs the config names. `reference` overrides `[reference] exr`.
 pub fn render(loaded: &LoadedConfig, reference: Option<&Path>) -> Result<RenderOutcome, String> {
-    let t_total = Instant::now();
-    let cfg = &loaded.config;
-    let pool = thread_pool(cfg.threads)?;
-
-    // Read the reference first: a bad reference fails before any work.
-    let reference_path = reference.map(Path::to_path_buf).or_else(|| cfg.reference.exr.clone());
-    let reference_film = match &reference_path {
-        Some(p) => {
-            let r = read_exr(p)?;
-            if (r.width, r.height) != (cfg.image.width, cfg.image.height) {
-                return Err(format!(
-                    "{}: the reference is {}×{} but the render is {}×{}. Render at the reference's size \
-                     (--set image.width=… --set image.height=…) or give a reference of this size.",
-                    p.display(),
-                    r.width,
-                    r.height,
-                    cfg.image.width,
-                    cfg.image.height
-                ));
-            }
-            Some(r)
-        }
-        None => None,
-    };
-
-    let t_load = Instant::now();
-    let scene = pool.install(|| load_scene(&cfg.scene, cfg.image.width, cfg.image.height))?;
-    let load_seconds = t_load.elapsed().as_secs_f64();
-    render_scene(
+    let job = Job {
         loaded,
-        scene,
-        reference_film.map(|f| (f, reference_path.unwrap_or_default())),
-        &pool,
-        load_seconds,
-        t_total,
-    )
+        reference,
+        tile: None,
+        label: "render",
+    };
+    render_job(&mut Stages::default(), &job)
+}
+
+/// Renders `job`, taking the scene and pass 1 from `stages` when an earlier
+/// job left them there (and leaving its own there for later jobs).
+pub fn render_job(stages: &mut Stages, job: &Job) -> Result<RenderOutcome, String> {
+    let t_total = Instant::now();
+    let cfg = &job.loaded.config;
+    let pool = thread_pool(cfg.threads)?;
+    // A bad reference or tile fails before any work. A tile has no error
+    // metrics: compare the assembled image.
+    let reference = match job.tile {
+        Some(tile) => {
+            tile.check(cfg)?;
+            None
+        }
+        None => read_reference(cfg, job.reference)?,
+    };
+    let (scene, loaded_now) = stages.scene(cfg, &pool)?;
+    let load_seconds = if loaded_now { scene.load_seconds } else { 0.0 };
+    let timing = (load_seconds, t_total);
+    render_scene(job, &scene.scene, Some(scene.digest), reference, &pool, stages, timing)
+}
+
+/// The reference image (`reference`, else `[reference] exr`), checked
+/// against the render's size.
+fn read_reference(cfg: &Config, reference: Option<&Path>) -> Result<Option<(Film, std::path::PathBuf)>, String> {
+    let Some(p) = reference.map(Path::to_path_buf).or_else(|| cfg.reference.exr.clone()) else {
+        return Ok(None);
+    };
+    let r = read_exr(&p)?;
+    if (r.width, r.height) != (cfg.image.width, cfg.image.height) {
+        return Err(format!(
+            "{}: the reference is {}×{} but the render is {}×{}. Render at the reference's size \
+             (--set image.width=… --set image.height=…) or give a reference of this size.",
+            p.display(),
+            r.width,
+            r.height,
+            cfg.image.width,
+            cfg.image.height
+        ));
+    }
+    Ok(Some((r, p)))
+}
+
+/// `secondlight photons CONFIG --out FILE`: traces pass 1 of a config and
+/// writes it to a photon file for `photons.load`; returns a summary line.
+pub fn write_photon_file(loaded: &LoadedConfig, out: &Path) -> Result<String, String> {
+    let cfg = &loaded.config;
+    if cfg.integrator.method == Method::Path {
+        return Err(format!(
+            "{}: integrator.method = \"path\" traces no photons; use a photon-mapping config",
+            loaded.path.display()
+        ));
+    }
+    let pool = thread_pool(cfg.threads)?;
+    let t = Instant::now();
+    let (scene, _) = Stages::default().scene(cfg, &pool)?;
+    let pass1 = pool.install(|| photon_pass(cfg, &scene.scene));
+    let key = crate::stages::Pass1Key::of(cfg, scene.digest);
+    let bytes = crate::photon_file::write(out, &key, &pass1)?;
+    Ok(format!(
+        "wrote {} ({:.1} MB) in {:.2} s",
+        out.display(),
+        bytes as f64 / 1e6,
+        t.elapsed().as_secs_f64()
+    ))
 }
 
 /// Renders an already loaded scene with a config (the config's `scene`
 /// path is not read): for tests and tools that build scenes in code.
-pub fn render_loaded_scene(loaded: &LoadedConfig, scene: Scene) -> Result<RenderOutcome, String> {
+pub fn render_loaded_scene(loaded: &LoadedConfig, mut scene: Scene) -> Result<RenderOutcome, String> {
     let cfg = &loaded.config;
     let pool = thread_pool(cfg.threads)?;
-    render_scene(loaded, scene, None, &pool, 0.0, Instant::now())
+    prepare_scene(&mut scene, cfg);
+    let job = Job {
+        loaded,
+        reference: None,
+        tile: None,
+        label: "render",
+    };
+    let timing = (0.0, Instant::now());
+    render_scene(&job, &scene, None, None, &pool, &mut Stages::default(), timing)
+}
+
+type JsonMap = serde_json::Map<String, serde_json::Value>;
+
+/// Pass 1 of `cfg` from `stages` (traced, reused or read from a file),
+/// with its plan items, counts and seconds added to the report's.
+fn shared_pass1(
+    stages: &mut Stages,
+    cfg: &Config,
+    (scene, digest): (&Scene, Option<u64>),
+    pool: &rayon::ThreadPool,
+    (plan, counts, seconds): (&mut Vec<PlanItem>, &mut JsonMap, &mut JsonMap),
+) -> Result<Arc<Pass1>, String> {
+    let t = Instant::now();
+    let (pass1, source) = stages.pass1(cfg, digest, || pool.install(|| photon_pass(cfg, scene)))?;
+    plan.extend(pass1.plan.iter().cloned());
+    counts.extend(pass1.counts.clone());
+    if source == Pass1Source::Traced {
+        seconds.extend(pass1.seconds.clone());
+    } else {
+        for stage in ["photons", "split", "precompute"] {
+            seconds.insert(stage.into(), json!(0.0));
+        }
+        seconds.insert("pass1_load".into(), json!(t.elapsed().as_secs_f64()));
+    }
+    plan.push(PlanItem {
+        part: "pass 1",
+        built: source == Pass1Source::Traced,
+        reason: match &source {
+            Pass1Source::Traced => "traced by this render".into(),
+            Pass1Source::Reused => "reused: an earlier job of the batch has the same scene and pass-1 settings".into(),
+            Pass1Source::Loaded(f) => format!("read from {} (photons.load)", f.display()),
+        },
+    });
+    Ok(pass1)
 }
 
 fn render_scene(
-    loaded: &LoadedConfig,
-    mut scene: Scene,
+    job: &Job,
+    scene: &Scene,
+    digest: Option<u64>,
     reference: Option<(Film, std::path::PathBuf)>,
     pool: &rayon::ThreadPool,
-    load_seconds: f64,
-    t_total: Instant,
+    stages: &mut Stages,
+    (load_seconds, t_total): (f64, Instant),
 ) -> Result<RenderOutcome, String> {
-    let cfg = &loaded.config;
+    let (loaded, cfg) = (job.loaded, &job.loaded.config);
     let threads = pool.current_num_threads();
     let (reference_film, reference_path) = match reference {
         Some((f, p)) => (Some(f), Some(p)),
         None => (None, None),
     };
-    if let Some(env) = &cfg.environment {
-        scene.set_environment(Vec3::from(env.radiance));
-    }
+    let rows = match job.tile {
+        Some(tile) => tile.rows(cfg.image.height)?,
+        None => 0..cfg.image.height,
+    };
+    let camera = job_camera(scene, cfg);
+    let view = (&camera, rows.clone(), job.label);
     let mut plan = Vec::new();
     plan.push(PlanItem {
         part: "texture decoding",
@@ -476,12 +587,20 @@ fn render_scene(
             let tracer = PathTracer {
                 max_depth: cfg.integrator.max_depth,
             };
-            render_camera_rays(pool, cfg, &scene, &mut seconds, |ray, rng, counts| {
-                tracer.li(&scene, ray, rng, counts)
+            render_camera_rays(pool, cfg, view, &mut seconds, |ray, rng, counts| {
+                tracer.li(scene, ray, rng, counts)
             })
         }
         Method::Photon => {
-            let pass1 = pool.install(|| photon_pass(cfg, &scene, &mut plan, &mut seconds, &mut counts));
+            let shared = shared_pass1(
+                stages,
+                cfg,
+                (scene, digest),
+                pool,
+                (&mut plan, &mut counts, &mut seconds),
+            )?;
+            let pass1 = &shared.pass;
+            gather_plan(cfg, pass1, &mut plan);
             let maps = PhotonMaps {
                 global: pass1.irradiance.as_ref(),
                 caustic: pass1.caustic.as_ref().map(|m| (m, pass1.estimate)),
@@ -507,11 +626,11 @@ fn render_scene(
                 gather_rays: (cfg.gather.stratified / spp).max(1),
                 explicit_rays: (cfg.gather.explicit / spp).max(1),
             };
-            let r = render_camera_rays(pool, cfg, &scene, &mut seconds, |ray, rng, counts| {
-                GATHER_SCRATCH.with_borrow_mut(|s| integrator.li(&scene, &maps, ray, rng, counts, s))
+            let r = render_camera_rays(pool, cfg, view, &mut seconds, |ray, rng, counts| {
+                GATHER_SCRATCH.with_borrow_mut(|s| integrator.li(scene, &maps, ray, rng, counts, s))
             });
-            if let (Some(path), Some(h)) = (&cfg.split.debug_image, &pass1.high) {
-                crate::debug_image::write_high_photons(path, &r.0, &scene, &h.split.high)?;
+            if let (Some(path), Some(h), None) = (&cfg.split.debug_image, &pass1.high, job.tile) {
+                crate::debug_image::write_high_photons(path, &r.0, scene, &h.split.high)?;
             }
             r
         }
@@ -519,11 +638,22 @@ fn render_scene(
 
     let error = reference_film.as_ref().map(|r| image_error(&film, r));
     let t_out = Instant::now();
-    if let Some(p) = &cfg.output.exr {
-        write_exr(p, &film)?;
-    }
-    if let Some(p) = &cfg.output.png {
-        write_png(p, &film, cfg.output.exposure)?;
+    let mut report_path = cfg.output.report.clone();
+    match (job.tile, &cfg.output.exr) {
+        (Some(tile), Some(p)) => {
+            let identity = crate::tiles::render_identity(cfg, digest.unwrap_or(0));
+            crate::tiles::write_tile_exr(&tile.path(p), &film, tile, (cfg.image.height, rows.start), &identity)?;
+            report_path = report_path.map(|r| tile.path(&r));
+        }
+        (Some(_), None) => {}
+        (None, exr) => {
+            if let Some(p) = exr {
+                write_exr(p, &film)?;
+            }
+            if let Some(p) = &cfg.output.png {
+                write_png(p, &film, cfg.output.exposure)?;
+            }
+        }
     }
     seconds.insert("output".into(), json!(t_out.elapsed().as_secs_f64()));
     seconds.insert("total".into(), json!(t_total.elapsed().as_secs_f64()));
@@ -558,7 +688,10 @@ fn render_scene(
     if let Some(e) = &error {
         report["error"] = json!({ "relmse": e.relmse, "rmse": e.rmse, "reference": reference_path });
     }
-    if let Some(p) = &cfg.output.report {
+    if let Some(tile) = job.tile {
+        report["tile"] = json!({ "index": tile.index, "count": tile.count, "rows": [rows.start, rows.end] });
+    }
+    if let Some(p) = &report_path {
         write_json(p, &report)?;
     }
     Ok(RenderOutcome { film, report, error })

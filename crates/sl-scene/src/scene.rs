@@ -31,6 +31,10 @@ pub struct Scene {
     pub triangle_light: Vec<u32>,
     /// The camera.
     pub camera: Camera,
+    /// True when the file had no camera and `camera` frames the bounds for
+    /// the aspect the scene was built with (`Camera::framing(&bounds,
+    /// aspect)` re-frames it for another image aspect).
+    pub camera_framed: bool,
     /// Bounds of the geometry (or of the lights when there is none).
     pub bounds: Bounds3,
     /// What the import did that a user should know (approximated materials,
@@ -86,6 +90,7 @@ impl SceneBuilder {
         if bounds.is_empty() {
             bounds = Bounds3::from_points([Vec3::splat(-1.0), Vec3::ONE]);
         }
+        let camera_framed = self.camera.is_none();
         let camera = match self.camera {
             Some(c) => c,
             None => {
@@ -106,6 +111,7 @@ impl SceneBuilder {
             light_sampler,
             triangle_light,
             camera,
+            camera_framed,
             bounds,
             notes: self.notes,
         }

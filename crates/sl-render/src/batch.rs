@@ -1,0 +1,169 @@
+//! `secondlight batch CONFIG_OR_DIR...`: many configs in one process,
+//! sharing what they have in common through [`Stages`] — the scene and its
+//! BVH once per scene file, pass 1 once per pass-1 key — with progress per
+//! job and overall on stderr, a summary table on stdout, and failures kept
+//! to their own job.
+//!
+//! Jobs run in the order given (a directory contributes its `*.toml` files
+//! in name order); a stage is dropped as soon as no later job needs it, so
+//! memory holds one pass 1 at a time when jobs sharing one are adjacent.
+
+use crate::config::LoadedConfig;
+use crate::pipeline::{Job, RenderOutcome, render_job};
+use crate::stages::Stages;
+use std::path::{Path, PathBuf};
+use std::time::Instant;
+
+/// What one job of a batch did.
+pub struct JobSummary {
+    /// The config file.
+    pub config: PathBuf,
+    /// Wall seconds of the job.
+    pub seconds: f64,
+    /// relMSE against the reference, where one is set.
+    pub relmse: Option<f64>,
+    /// Where pass 1 came from: "traced", "reused", "loaded" or "-".
+    pub pass1: &'static str,
+    /// The files written.
+    pub outputs: Vec<PathBuf>,
+    /// The error, for a failed job.
+    pub error: Option<String>,
+}
+
+/// The configs named by `inputs`: files as given, directories as their
+/// `*.toml` files in name order.
+pub fn collect_configs(inputs: &[PathBuf]) -> Result<Vec<PathBuf>, String> {
+    let mut configs = Vec::new();
+    for input in inputs {
+        if input.is_dir() {
+            let entries =
+                std::fs::read_dir(input).map_err(|e| format!("{}: cannot list the directory: {e}", input.display()))?;
+            let mut found: Vec<PathBuf> = entries
+                .filter_map(|e| e.ok().map(|e| e.path()))
+                .filter(|p| p.extension().is_some_and(|x| x == "toml") && p.is_file())
+                .collect();
+            found.sort();
+            if found.is_empty() {
+                return Err(format!("{}: the directory holds no .toml config", input.display()));
+            }
+            configs.extend(found);
+        } else {
+            configs.push(input.clone());
+        }
+    }
+    Ok(configs)
+}
+
+fn pass1_source(report: &serde_json::Value) -> &'static str {
+    let item = report["plan"]
+        .as_array()
+        .and_then(|plan| plan.iter().find(|i| i["part"] == "pass 1"));
+    match item.and_then(|i| i["reason"].as_str()) {
+        Some(r) if r.starts_with("traced") => "traced",
+        Some(r) if r.starts_with("reused") => "reused",
+        Some(_) => "loaded",
+        None => "-",
+    }
+}
+
+fn outputs(loaded: &LoadedConfig) -> Vec<PathBuf> {
+    let o = &loaded.config.output;
+    [&o.exr, &o.png, &o.report].into_iter().flatten().cloned().collect()
+}
+
+/// Runs every config of `inputs` with the overrides `sets`, sharing stages.
+/// Progress goes to stderr (a bar per job when stderr is a terminal);
+/// returns one summary per config, failed ones included.
+pub fn run_batch(inputs: &[PathBuf], sets: &[String]) -> Result<Vec<JobSummary>, String> {
+    let configs = collect_configs(inputs)?;
+    let loaded: Vec<Result<LoadedConfig, String>> = configs.iter().map(|c| LoadedConfig::load(c, sets)).collect();
+    let n = configs.len();
+    let t_batch = Instant::now();
+    let mut stages = Stages::default();
+    let mut summaries = Vec::with_capacity(n);
+    for (i, (path, cfg)) in configs.iter().zip(&loaded).enumerate() {
+        let label = format!("[{}/{n}] {}", i + 1, path.display());
+        let t = Instant::now();
+        let result: Result<(RenderOutcome, Vec<PathBuf>), String> = cfg.clone().and_then(|cfg| {
+            let job = Job {
+                loaded: &cfg,
+                reference: None,
+                tile: None,
+                label: &label,
+            };
+            let run = std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| render_job(&mut stages, &job)));
+            let outcome = run.unwrap_or_else(|_| Err("the render panicked (a bug: please report it)".into()))?;
+            Ok((outcome, outputs(&cfg)))
+        });
+        stages.retain_for(loaded[i + 1..].iter().flatten().map(|l| &l.config));
+        let seconds = t.elapsed().as_secs_f64();
+        let summary = match result {
+            Ok((outcome, outputs)) => JobSummary {
+                config: path.clone(),
+                seconds,
+                relmse: outcome.error.map(|e| e.relmse),
+                pass1: pass1_source(&outcome.report),
+                outputs,
+                error: None,
+            },
+            Err(e) => JobSummary {
+                config: path.clone(),
+                seconds,
+                relmse: None,
+                pass1: "-",
+                outputs: Vec::new(),
+                error: Some(e),
+            },
+        };
+        let status = match &summary.error {
+            None => format!("done in {seconds:.2} s (pass 1 {})", summary.pass1),
+            Some(e) => format!("FAILED: {e}"),
+        };
+        let elapsed = t_batch.elapsed().as_secs_f64();
+        let eta = elapsed / (i + 1) as f64 * (n - i - 1) as f64;
+        eprintln!("{label}: {status} — batch {elapsed:.1} s elapsed, ~{eta:.0} s to go");
+        summaries.push(summary);
+    }
+    Ok(summaries)
+}
+
+/// The summary table: job, seconds, relMSE, pass 1, outputs (or the error).
+pub fn summary_table(summaries: &[JobSummary], total_seconds: f64) -> String {
+    let name = |p: &Path| p.display().to_string();
+    let width = summaries
+        .iter()
+        .map(|s| name(&s.config).len())
+        .max()
+        .unwrap_or(3)
+        .max(3);
+    let mut t = format!(
+        "{:<width$}  {:>8}  {:>10}  {:<7}  outputs\n",
+        "job", "seconds", "relMSE", "pass 1"
+    );
+    for s in summaries {
+        let relmse = s.relmse.map_or("-".to_owned(), |e| format!("{e:.4e}"));
+        let last = match &s.error {
+            Some(e) => format!("FAILED: {e}"),
+            None => s
+                .outputs
+                .iter()
+                .map(|p| p.display().to_string())
+                .collect::<Vec<_>>()
+                .join(", "),
+        };
+        t += &format!(
+            "{:<width$}  {:>8.2}  {:>10}  {:<7}  {last}\n",
+            name(&s.config),
+            s.seconds,
+            relmse,
+            s.pass1
+        );
+    }
+    let failed = summaries.iter().filter(|s| s.error.is_some()).count();
+    t += &format!(
+        "{} jobs: {} done, {failed} failed, {total_seconds:.2} s\n",
+        summaries.len(),
+        summaries.len() - failed
+    );
+    t
+}

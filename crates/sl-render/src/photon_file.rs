@@ -1,0 +1,407 @@
+//! Photon files: pass 1 saved by `secondlight photons CONFIG --out FILE`
+//! and read back by `photons.load = FILE` — so a farm traces photons once
+//! and every tile or batch job reuses them.
+//!
+//! What is stored: pass 1 as pass 2 reads it — the caustic map's photons,
+//! the split (low and high photons, high-energy voxels, `Eavg`, `Emax`,
+//! threshold, `cmax`), the precomputed-irradiance records of the global
+//! (or low) and high maps, the estimate's `k` and radius, and pass 1's part
+//! of the report. kd-trees are not stored: they are rebuilt from the stored
+//! positions by the same deterministic build, so a loaded pass 1 renders
+//! the same image bit for bit, and the file stays plain data.
+//!
+//! Layout (little-endian): `SLPHOTON` · format version (u32) · key length
+//! (u32) · the key ([`Pass1Key::text`]: the scene's digest and every
+//! setting pass 1 depends on) · payload length (u64) · payload · xxh3-64
+//! checksum of everything before it. Reading checks, in order, the magic,
+//! the version, the length (truncation), the checksum (corruption) and the
+//! key against the config's (a different scene or setting): any failure is
+//! an error naming the file and the fix, never a wrong image.
+
+use crate::output::write_atomically;
+use crate::pipeline::{HighPass, PhotonPass, PlanItem};
+use crate::stages::{Pass1, Pass1Key};
+use glam::Vec3;
+use serde_json::json;
+use sl_photon::{Estimate, IrradianceRecord, Photon, PhotonMap, PrecomputedIrradiance};
+use sl_split::{HighVoxel, Split, VoxelGrid, VoxelKey};
+use std::path::Path;
+
+const MAGIC: &[u8; 8] = b"SLPHOTON";
+/// The format version this build writes and reads.
+pub const VERSION: u32 = 1;
+
+/// Plan parts pass 1 reports (a file's plan names only these).
+const PASS1_PARTS: [&str; 5] = [
+    "path tracer",
+    "global photon map",
+    "precomputed irradiance",
+    "caustic photon map",
+    "low/high-energy split",
+];
+
+/// Writes `pass1`, built under `key`, to `path` (atomically). Returns the
+/// file's size in bytes.
+pub fn write(path: &Path, key: &Pass1Key, pass1: &Pass1) -> Result<u64, String> {
+    let mut payload = Vec::new();
+    let report = json!({ "plan": pass1.plan, "counts": pass1.counts, "seconds": pass1.seconds });
+    put_bytes(&mut payload, report.to_string().as_bytes());
+    encode(&mut payload, &pass1.pass);
+
+    let key = key.text();
+    let mut file = Vec::with_capacity(payload.len() + key.len() + 32);
+    file.extend_from_slice(MAGIC);
+    file.extend_from_slice(&VERSION.to_le_bytes());
+    file.extend_from_slice(&(key.len() as u32).to_le_bytes());
+    file.extend_from_slice(key.as_bytes());
+    file.extend_from_slice(&(payload.len() as u64).to_le_bytes());
+    file.extend_from_slice(&payload);
+    let checksum = xxhash_rust::xxh3::xxh3_64(&file);
+    file.extend_from_slice(&checksum.to_le_bytes());
+    write_atomically(path, |tmp| {
+        std::fs::write(tmp, &file).map_err(|e| format!("{}: cannot write the photon file: {e}", path.display()))
+    })?;
+    Ok(file.len() as u64)
+}
+
+/// Reads the photon file at `path`, accepting it only when its key equals
+/// `wanted` (the config's pass-1 key).
+pub fn read(path: &Path, wanted: &Pass1Key) -> Result<Pass1, String> {
+    let fix = "Re-create it with `secondlight photons CONFIG --out FILE` (same config), or remove photons.load";
+    let fail = |why: String| format!("{}: {why}. {fix}.", path.display());
+    let bytes = std::fs::read(path).map_err(|e| fail(format!("cannot read the photon file: {e}")))?;
+    if bytes.len() < 12 || &bytes[..8] != MAGIC {
+        return Err(fail("not a secondlight photon file (no SLPHOTON header)".into()));
+    }
+    let version = u32::from_le_bytes(bytes[8..12].try_into().unwrap_or_default());
+    if version != VERSION {
+        return Err(fail(format!(
+            "photon file format version {version}, but this secondlight reads version {VERSION}"
+        )));
+    }
+    let truncated = || {
+        fail(format!(
+            "truncated ({} bytes): the write or the copy did not finish",
+            bytes.len()
+        ))
+    };
+    let mut r = Reader { buf: &bytes, pos: 12 };
+    let key_len = r.u32().map_err(|_| truncated())? as usize;
+    let key = r.take(key_len).map_err(|_| truncated())?;
+    let payload_len = r.u64().map_err(|_| truncated())?;
+    let end = (r.pos as u64).checked_add(payload_len).ok_or_else(truncated)?;
+    if bytes.len() as u64 != end + 8 {
+        return Err(if (bytes.len() as u64) < end + 8 {
+            truncated()
+        } else {
+            fail("corrupt: the file is longer than its header says".into())
+        });
+    }
+    let end = end as usize;
+    let stored = u64::from_le_bytes(bytes[end..].try_into().unwrap_or_default());
+    if xxhash_rust::xxh3::xxh3_64(&bytes[..end]) != stored {
+        return Err(fail("corrupt: its checksum does not match its contents".into()));
+    }
+    let key = std::str::from_utf8(key)
+        .ok()
+        .and_then(Pass1Key::parse)
+        .ok_or_else(|| fail("corrupt: its header is not a pass-1 key".into()))?;
+    if let Some((name, file, config)) = key.first_difference(wanted) {
+        let what = if name == "scene" {
+            format!("it was made from a different scene (scene digest {file}; the config's scene has {config})")
+        } else {
+            format!("it was made with {name} = {file}, but the config has {name} = {config}")
+        };
+        return Err(fail(what));
+    }
+    let corrupt = || fail("corrupt: its payload does not decode (a bug, or a file edited by hand)".into());
+    let mut p = Reader {
+        buf: &bytes[..end],
+        pos: r.pos,
+    };
+    let report = p.bytes().map_err(|_| corrupt())?;
+    let (plan, counts, seconds) = decode_report(report).ok_or_else(corrupt)?;
+    let pass = decode(&mut p).map_err(|_| corrupt())?;
+    if p.pos != end {
+        return Err(corrupt());
+    }
+    Ok(Pass1 {
+        pass,
+        plan,
+        counts,
+        seconds,
+    })
+}
+
+type JsonMap = serde_json::Map<String, serde_json::Value>;
+
+fn decode_report(bytes: &[u8]) -> Option<(Vec<PlanItem>, JsonMap, JsonMap)> {
+    let v: serde_json::Value = serde_json::from_slice(bytes).ok()?;
+    let plan = v["plan"]
+        .as_array()?
+        .iter()
+        .map(|item| {
+            Some(PlanItem {
+                part: PASS1_PARTS.into_iter().find(|p| Some(*p) == item["part"].as_str())?,
+                built: item["built"].as_bool()?,
+                reason: item["reason"].as_str()?.to_owned(),
+            })
+        })
+        .collect::<Option<Vec<_>>>()?;
+    Some((
+        plan,
+        v["counts"].as_object()?.clone(),
+        v["seconds"].as_object()?.clone(),
+    ))
+}
+
+// ---- encoding ----
+
+fn put_u32(out: &mut Vec<u8>, v: u32) {
+    out.extend_from_slice(&v.to_le_bytes());
+}
+
+fn put_u64(out: &mut Vec<u8>, v: u64) {
+    out.extend_from_slice(&v.to_le_bytes());
+}
+
+fn put_f32(out: &mut Vec<u8>, v: f32) {
+    put_u32(out, v.to_bits());
+}
+
+fn put_vec3(out: &mut Vec<u8>, v: Vec3) {
+    for c in v.to_array() {
+        put_f32(out, c);
+    }
+}
+
+fn put_bytes(out: &mut Vec<u8>, b: &[u8]) {
+    put_u64(out, b.len() as u64);
+    out.extend_from_slice(b);
+}
+
+fn put_photons(out: &mut Vec<u8>, photons: &[Photon]) {
+    put_u64(out, photons.len() as u64);
+    for p in photons {
+        for v in [p.position, p.wi, p.flux, p.normal] {
+            put_vec3(out, v);
+        }
+        put_u32(out, p.index);
+    }
+}
+
+fn put_records(out: &mut Vec<u8>, pre: &PrecomputedIrradiance) {
+    put_f32(out, pre.max_radius());
+    put_u64(out, pre.records.len() as u64);
+    for r in &pre.records {
+        for v in [r.position, r.normal, r.irradiance] {
+            put_vec3(out, v);
+        }
+    }
+}
+
+fn put_option<T>(out: &mut Vec<u8>, v: Option<&T>, put: impl FnOnce(&mut Vec<u8>, &T)) {
+    out.push(u8::from(v.is_some()));
+    if let Some(v) = v {
+        put(out, v);
+    }
+}
+
+fn encode(out: &mut Vec<u8>, pass: &PhotonPass) {
+    put_u64(out, pass.estimate.k as u64);
+    put_f32(out, pass.estimate.max_radius);
+    put_option(out, pass.irradiance.as_ref(), put_records);
+    put_option(out, pass.caustic.as_ref(), |out, map| {
+        put_u64(out, map.emitted);
+        put_photons(out, &map.photons);
+    });
+    put_option(out, pass.high.as_ref(), |out, high| {
+        let s = &high.split;
+        put_option(out, s.grid.as_ref(), |out, g| put_f32(out, g.edge));
+        put_photons(out, &s.low);
+        put_photons(out, &s.high);
+        put_u64(out, s.voxels.len() as u64);
+        for v in &s.voxels {
+            for c in v.key.cell {
+                put_u32(out, c as u32);
+            }
+            out.push(v.key.side);
+            put_u32(out, v.first);
+            put_u32(out, v.count);
+            for x in [v.flux, v.normal, v.bounds.min, v.bounds.max] {
+                put_vec3(out, x);
+            }
+            put_f32(out, v.cone_cos);
+            put_f32(out, v.cone_sin);
+        }
+        for x in [s.eavg, s.emax, s.threshold, s.cmax] {
+            put_u64(out, x.to_bits());
+        }
+        put_records(out, &high.irradiance);
+    });
+}
+
+// ---- decoding ----
+
+/// Bytes ran out, or a value is impossible.
+struct Malformed;
+
+struct Reader<'a> {
+    buf: &'a [u8],
+    pos: usize,
+}
+
+impl<'a> Reader<'a> {
+    fn take(&mut self, n: usize) -> Result<&'a [u8], Malformed> {
+        let end = self
+            .pos
+            .checked_add(n)
+            .filter(|&e| e <= self.buf.len())
+            .ok_or(Malformed)?;
+        let b = &self.buf[self.pos..end];
+        self.pos = end;
+        Ok(b)
+    }
+
+    fn u8(&mut self) -> Result<u8, Malformed> {
+        Ok(self.take(1)?[0])
+    }
+
+    fn u32(&mut self) -> Result<u32, Malformed> {
+        Ok(u32::from_le_bytes(self.take(4)?.try_into().map_err(|_| Malformed)?))
+    }
+
+    fn u64(&mut self) -> Result<u64, Malformed> {
+        Ok(u64::from_le_bytes(self.take(8)?.try_into().map_err(|_| Malformed)?))
+    }
+
+    fn f32(&mut self) -> Result<f32, Malformed> {
+        Ok(f32::from_bits(self.u32()?))
+    }
+
+    fn f64(&mut self) -> Result<f64, Malformed> {
+        Ok(f64::from_bits(self.u64()?))
+    }
+
+    fn vec3(&mut self) -> Result<Vec3, Malformed> {
+        Ok(Vec3::new(self.f32()?, self.f32()?, self.f32()?))
+    }
+
+    fn bytes(&mut self) -> Result<&'a [u8], Malformed> {
+        let n = self.u64()?;
+        self.take(usize::try_from(n).map_err(|_| Malformed)?)
+    }
+
+    /// A count of items of `item_size` bytes each that fit in what is left.
+    fn count(&mut self, item_size: usize) -> Result<usize, Malformed> {
+        let n = usize::try_from(self.u64()?).map_err(|_| Malformed)?;
+        if n.checked_mul(item_size).is_none_or(|b| b > self.buf.len() - self.pos) {
+            return Err(Malformed);
+        }
+        Ok(n)
+    }
+
+    fn option<T>(&mut self, get: impl FnOnce(&mut Self) -> Result<T, Malformed>) -> Result<Option<T>, Malformed> {
+        match self.u8()? {
+            0 => Ok(None),
+            1 => get(self).map(Some),
+            _ => Err(Malformed),
+        }
+    }
+
+    fn photons(&mut self) -> Result<Vec<Photon>, Malformed> {
+        let n = self.count(52)?;
+        (0..n)
+            .map(|_| {
+                Ok(Photon {
+                    position: self.vec3()?,
+                    wi: self.vec3()?,
+                    flux: self.vec3()?,
+                    normal: self.vec3()?,
+                    index: self.u32()?,
+                })
+            })
+            .collect()
+    }
+
+    fn records(&mut self) -> Result<PrecomputedIrradiance, Malformed> {
+        let max_radius = self.f32()?;
+        let n = self.count(36)?;
+        let records = (0..n)
+            .map(|_| {
+                Ok(IrradianceRecord {
+                    position: self.vec3()?,
+                    normal: self.vec3()?,
+                    irradiance: self.vec3()?,
+                })
+            })
+            .collect::<Result<Vec<_>, _>>()?;
+        Ok(PrecomputedIrradiance::from_records(records, max_radius))
+    }
+
+    fn voxel(&mut self) -> Result<HighVoxel, Malformed> {
+        let cell = [self.u32()? as i32, self.u32()? as i32, self.u32()? as i32];
+        let side = self.u8()?;
+        let (first, count) = (self.u32()?, self.u32()?);
+        let (flux, normal) = (self.vec3()?, self.vec3()?);
+        let bounds = sl_geometry::Bounds3 {
+            min: self.vec3()?,
+            max: self.vec3()?,
+        };
+        Ok(HighVoxel {
+            key: VoxelKey { cell, side },
+            first,
+            count,
+            flux,
+            normal,
+            bounds,
+            cone_cos: self.f32()?,
+            cone_sin: self.f32()?,
+        })
+    }
+}
+
+fn decode(r: &mut Reader) -> Result<PhotonPass, Malformed> {
+    let estimate = Estimate {
+        k: usize::try_from(r.u64()?).map_err(|_| Malformed)?,
+        max_radius: r.f32()?,
+    };
+    let irradiance = r.option(Reader::records)?;
+    let caustic = r.option(|r| {
+        let emitted = r.u64()?;
+        Ok(PhotonMap::new(r.photons()?, emitted))
+    })?;
+    let high = r.option(|r| {
+        let grid = r.option(|r| Ok(VoxelGrid { edge: r.f32()? }))?;
+        let (low, high) = (r.photons()?, r.photons()?);
+        let n = r.count(77)?;
+        let voxels = (0..n).map(|_| r.voxel()).collect::<Result<Vec<_>, _>>()?;
+        if voxels
+            .iter()
+            .any(|v| v.first as u64 + v.count as u64 > high.len() as u64)
+        {
+            return Err(Malformed);
+        }
+        let split = Split {
+            grid,
+            low,
+            high,
+            voxels,
+            eavg: r.f64()?,
+            emax: r.f64()?,
+            threshold: r.f64()?,
+            cmax: r.f64()?,
+        };
+        Ok(HighPass {
+            voxel_index: split.voxel_index(),
+            split,
+            irradiance: r.records()?,
+        })
+    })?;
+    Ok(PhotonPass {
+        irradiance,
+        caustic,
+        estimate,
+        high,
+    })
+}

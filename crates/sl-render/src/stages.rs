@@ -1,0 +1,320 @@
+//! Shared stages: the parts of a render that several jobs can build once
+//! and reuse — the scene with its BVH, and pass 1 (photon maps, split,
+//! precomputed irradiance) — each stored under a key made of exactly the
+//! settings it depends on.
+//!
+//! Keys:
+//! - scene: the scene file and `[environment]` (the environment is a light
+//!   of the scene). A framed default camera depends on the image aspect; it
+//!   is re-framed per job ([`job_camera`]), so the scene is shared anyway.
+//! - pass 1: [`Pass1Key`] — a digest of the scene's bytes and every setting
+//!   pass 1 reads. The same key heads a photon file (`photons.load`), so a
+//!   loaded file is accepted exactly when tracing would have built the same
+//!   maps.
+//! - (next: the irradiance cache of `gather.mode = "cache"` is one more
+//!   stage, keyed by the pass-1 key + camera and resolution + the gather
+//!   and `[irradiance_cache]` settings; a tile needs the whole image's
+//!   cache, so tiles share it like pass 1.)
+//!
+//! A batch drops a stage as soon as no later job needs it.
+
+use crate::config::{AutoLength, Config};
+use crate::pipeline::{PhotonPass, PlanItem, load_scene};
+use sl_scene::{Camera, Scene};
+use std::collections::HashMap;
+use std::path::{Path, PathBuf};
+use std::sync::Arc;
+use std::time::Instant;
+
+/// The scene stage's key: the scene file and the environment radiance.
+#[derive(Clone, Debug, PartialEq, Eq, Hash)]
+pub struct SceneKey {
+    path: PathBuf,
+    environment: Option<[u32; 3]>,
+}
+
+impl SceneKey {
+    /// The key of `cfg`'s scene.
+    pub fn of(cfg: &Config) -> Self {
+        Self {
+            path: std::fs::canonicalize(&cfg.scene).unwrap_or_else(|_| cfg.scene.clone()),
+            environment: cfg.environment.as_ref().map(|e| e.radiance.map(f32::to_bits)),
+        }
+    }
+}
+
+/// A loaded scene with the digest of its files.
+pub struct LoadedScene {
+    /// The scene, with the config's environment applied.
+    pub scene: Scene,
+    /// [`scene_digest`] of its files.
+    pub digest: u64,
+    /// Seconds the load took.
+    pub load_seconds: f64,
+}
+
+/// Applies the parts of a config that change the scene itself.
+pub fn prepare_scene(scene: &mut Scene, cfg: &Config) {
+    if let Some(env) = &cfg.environment {
+        scene.set_environment(glam::Vec3::from(env.radiance));
+    }
+}
+
+/// The camera of a job: the file's, or the default one framed for the
+/// job's aspect (equal to what loading the scene for this job would give).
+pub fn job_camera(scene: &Scene, cfg: &Config) -> Camera {
+    if scene.camera_framed {
+        Camera::framing(&scene.bounds, cfg.image.width as f32 / cfg.image.height as f32)
+    } else {
+        scene.camera
+    }
+}
+
+/// A 64-bit digest (xxh3) of a scene file and the external files its glTF
+/// JSON names (`buffers[].uri`, `images[].uri`), so an edited `.bin` is a
+/// different scene too. A name that cannot be read is hashed by name (the
+/// import reports it).
+pub fn scene_digest(path: &Path) -> Result<u64, String> {
+    let bytes = std::fs::read(path).map_err(|e| {
+        format!(
+            "{}: cannot read the scene: {e}. Check the config's `scene` path.",
+            path.display()
+        )
+    })?;
+    let mut h = xxhash_rust::xxh3::Xxh3::new();
+    h.update(&(bytes.len() as u64).to_le_bytes());
+    h.update(&bytes);
+    if let Ok(json) = serde_json::from_slice::<serde_json::Value>(&bytes) {
+        let dir = path.parent().unwrap_or(Path::new("."));
+        for section in ["buffers", "images"] {
+            for item in json[section].as_array().into_iter().flatten() {
+                let Some(uri) = item["uri"].as_str() else { continue };
+                if uri.starts_with("data:") {
+                    continue;
+                }
+                h.update(uri.as_bytes());
+                if let Ok(b) = std::fs::read(dir.join(uri)) {
+                    h.update(&(b.len() as u64).to_le_bytes());
+                    h.update(&b);
+                }
+            }
+        }
+    }
+    Ok(h.digest())
+}
+
+/// Everything pass 1 depends on, as `key = value` lines: the scene digest
+/// and the settings pass 1 reads (those it ignores are left out, e.g.
+/// `split.*` when the split is off). Equal keys ⇒ bit-identical pass 1.
+#[derive(Clone, Debug, PartialEq, Eq, Hash)]
+pub struct Pass1Key(Vec<(String, String)>);
+
+fn length(l: &AutoLength) -> String {
+    match l {
+        AutoLength::Metres(m) => format!("{m:?}"),
+        AutoLength::Named(n) => format!("{n:?}"),
+    }
+}
+
+impl Pass1Key {
+    /// The key of `cfg`'s pass 1 over a scene of digest `scene_digest`.
+    pub fn of(cfg: &Config, scene_digest: u64) -> Self {
+        let (p, s) = (&cfg.photons, &cfg.split);
+        let mut lines = vec![
+            ("scene", format!("{scene_digest:016x}")),
+            ("photons.global", p.global.to_string()),
+            ("photons.caustic", p.caustic.to_string()),
+            ("photons.k", p.k.to_string()),
+            ("photons.radius", length(&p.radius)),
+            ("photons.precompute_every", p.precompute_every.to_string()),
+            ("photons.seed", p.seed.unwrap_or(cfg.seed).to_string()),
+            ("integrator.max_depth", cfg.integrator.max_depth.to_string()),
+            ("split.enabled", s.enabled.to_string()),
+        ];
+        if s.enabled {
+            lines.extend([
+                ("split.pilot_fraction", format!("{:?}", s.pilot_fraction)),
+                ("split.voxel_size", length(&s.voxel_size)),
+                match s.emax {
+                    Some(e) => ("split.emax", format!("{e:?}")),
+                    None => ("split.emax_factor", format!("{:?}", s.emax_factor)),
+                },
+            ]);
+        }
+        let env = cfg.environment.as_ref().map_or([0.0; 3], |e| e.radiance);
+        lines.push(("environment.radiance", format!("{env:?}")));
+        Self(lines.into_iter().map(|(k, v)| (k.to_owned(), v)).collect())
+    }
+
+    /// The key as text, one `key = value` line each (a photon file's header).
+    pub fn text(&self) -> String {
+        self.0.iter().map(|(k, v)| format!("{k} = {v}\n")).collect()
+    }
+
+    /// Parses [`Pass1Key::text`]; `None` when a line is not `key = value`.
+    pub fn parse(text: &str) -> Option<Self> {
+        let lines = text.lines().map(|l| {
+            let (k, v) = l.split_once(" = ")?;
+            Some((k.to_owned(), v.to_owned()))
+        });
+        lines.collect::<Option<Vec<_>>>().map(Self)
+    }
+
+    /// The first setting where `self` (a file's) and `wanted` (a config's)
+    /// differ: `(key, self's value, wanted's value)`.
+    pub fn first_difference(&self, wanted: &Pass1Key) -> Option<(String, String, String)> {
+        let value = |key: &Pass1Key, k: &str| {
+            key.0
+                .iter()
+                .find(|(kk, _)| kk == k)
+                .map_or_else(|| "(not set)".to_owned(), |(_, v)| v.clone())
+        };
+        let keys = wanted.0.iter().chain(&self.0).map(|(k, _)| k.as_str());
+        for k in keys {
+            let (a, b) = (value(self, k), value(wanted, k));
+            if a != b {
+                return Some((k.to_owned(), a, b));
+            }
+        }
+        None
+    }
+}
+
+/// Pass 1 as built (or read from a file), with its part of the report.
+pub struct Pass1 {
+    /// The maps and the split.
+    pub(crate) pass: PhotonPass,
+    /// Its plan items (each part of pass 1, built or left out, and why).
+    pub plan: Vec<PlanItem>,
+    /// Its counts (`photons`, `split`).
+    pub counts: serde_json::Map<String, serde_json::Value>,
+    /// Seconds of its stages when it was built (`photons`, `split`, `precompute`).
+    pub seconds: serde_json::Map<String, serde_json::Value>,
+}
+
+/// Where a job's pass 1 came from.
+#[derive(Clone, Debug, PartialEq)]
+pub enum Pass1Source {
+    /// Traced by this job.
+    Traced,
+    /// Built by an earlier job of the batch with the same pass-1 key.
+    Reused,
+    /// Read from a photon file.
+    Loaded(PathBuf),
+}
+
+/// The shared stages of a process: scenes and pass-1 results by key.
+#[derive(Default)]
+pub struct Stages {
+    scenes: HashMap<SceneKey, Arc<LoadedScene>>,
+    pass1: HashMap<Pass1Key, Arc<Pass1>>,
+}
+
+impl Stages {
+    /// The scene of `cfg` (loaded on `pool`, or the one already loaded) and
+    /// whether this call loaded it.
+    pub fn scene(&mut self, cfg: &Config, pool: &rayon::ThreadPool) -> Result<(Arc<LoadedScene>, bool), String> {
+        let key = SceneKey::of(cfg);
+        if let Some(s) = self.scenes.get(&key) {
+            return Ok((s.clone(), false));
+        }
+        let t = Instant::now();
+        let digest = scene_digest(&cfg.scene)?;
+        let mut scene = pool.install(|| load_scene(&cfg.scene, cfg.image.width, cfg.image.height))?;
+        prepare_scene(&mut scene, cfg);
+        let loaded = Arc::new(LoadedScene {
+            scene,
+            digest,
+            load_seconds: t.elapsed().as_secs_f64(),
+        });
+        self.scenes.insert(key, loaded.clone());
+        Ok((loaded, true))
+    }
+
+    /// Pass 1 of `cfg` over `scene` (digest `digest`; `None` for a scene
+    /// built in code, which is never shared): reused when a stage with the
+    /// same key exists, else read from `photons.load`, else built by `build`.
+    pub fn pass1(
+        &mut self,
+        cfg: &Config,
+        digest: Option<u64>,
+        build: impl FnOnce() -> Pass1,
+    ) -> Result<(Arc<Pass1>, Pass1Source), String> {
+        let Some(digest) = digest else {
+            if let Some(file) = &cfg.photons.load {
+                return Err(format!(
+                    "{}: photons.load needs a scene read from a file (its header names the scene's digest)",
+                    file.display()
+                ));
+            }
+            return Ok((Arc::new(build()), Pass1Source::Traced));
+        };
+        let key = Pass1Key::of(cfg, digest);
+        if let Some(p) = self.pass1.get(&key) {
+            return Ok((p.clone(), Pass1Source::Reused));
+        }
+        let (pass1, source) = match &cfg.photons.load {
+            Some(file) => (crate::photon_file::read(file, &key)?, Pass1Source::Loaded(file.clone())),
+            None => (build(), Pass1Source::Traced),
+        };
+        let pass1 = Arc::new(pass1);
+        self.pass1.insert(key, pass1.clone());
+        Ok((pass1, source))
+    }
+
+    /// Drops every stage that none of `later` (configs of the jobs still to
+    /// run) needs.
+    pub fn retain_for<'a>(&mut self, later: impl IntoIterator<Item = &'a Config>) {
+        let mut scenes = Vec::new();
+        let mut keys = Vec::new();
+        for cfg in later {
+            let key = SceneKey::of(cfg);
+            if let Some(s) = self.scenes.get(&key) {
+                keys.push(Pass1Key::of(cfg, s.digest));
+            }
+            scenes.push(key);
+        }
+        self.scenes.retain(|k, _| scenes.contains(k));
+        self.pass1.retain(|k, _| keys.contains(k));
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::LoadedConfig;
+
+    fn key(sets: &[&str]) -> Pass1Key {
+        let sets: Vec<String> = sets.iter().map(|s| s.to_string()).collect();
+        let c = LoadedConfig::from_text("scene = \"s.gltf\"\n", Path::new("c.toml"), &sets).unwrap();
+        Pass1Key::of(&c.config, 7)
+    }
+
+    #[test]
+    fn pass1_key_holds_exactly_what_pass1_reads() {
+        let base = key(&[]);
+        // Image, gather, output, pass-2 seed with a fixed photon seed: same pass 1.
+        for same in [
+            &["image.width=64", "gather.explicit=8", "output.exr=x.exr"][..],
+            &["photons.seed=1", "seed=5"][..],
+            &["split.emax_factor=10.0"][..],
+        ] {
+            assert_eq!(key(same), base, "{same:?}");
+        }
+        assert_eq!(
+            key(&["split.enabled=false", "split.pilot_fraction=0.5"]),
+            key(&["split.enabled=false"])
+        );
+        for (differs, name) in [
+            ("photons.global=7", "photons.global"),
+            ("seed=5", "photons.seed"),
+            ("integrator.max_depth=3", "integrator.max_depth"),
+            ("split.emax=2.0", "split.emax"),
+            ("environment.radiance=[1.0, 0.0, 0.0]", "environment.radiance"),
+        ] {
+            let other = key(&[differs]);
+            assert_eq!(other.first_difference(&base).unwrap().0, name, "{differs}");
+        }
+        assert_eq!(Pass1Key::parse(&base.text()), Some(base));
+    }
+}
