@@ -405,3 +405,96 @@ fn decode(r: &mut Reader) -> Result<PhotonPass, Malformed> {
         high,
     })
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::LoadedConfig;
+    use sl_split::{EmaxRule, SplitSettings, split_photons};
+
+    /// A pass 1 by hand: a caustic map, a split with one hot spot, and
+    /// precomputed irradiance of both maps.
+    fn pass1() -> Pass1 {
+        let photon = |i: u32, p: Vec3| Photon {
+            position: p,
+            wi: Vec3::Y,
+            flux: Vec3::new(1e-3, 2e-3, 0.5e-3),
+            normal: Vec3::Y,
+            index: i,
+        };
+        let mut photons: Vec<Photon> = (0..2000u32)
+            .map(|i| photon(i, Vec3::new((i % 40) as f32 / 40.0, 0.0, (i / 40) as f32 / 50.0)))
+            .collect();
+        photons.extend((0..1000u32).map(|i| photon(2000 + i, Vec3::new(0.5, 0.0, 0.5 + i as f32 * 1e-5))));
+        let estimate = Estimate { k: 20, max_radius: 0.1 };
+        let settings = SplitSettings {
+            voxel_edge: 0.1,
+            pilot_fraction: 1.0,
+            emax: EmaxRule::Factor(5.0),
+        };
+        let split = split_photons(&photons, 3000, 1.0, &settings);
+        assert!(!split.voxels.is_empty());
+        let low = PrecomputedIrradiance::build(&PhotonMap::new(split.low.clone(), 3000), 2, &estimate);
+        let high = PrecomputedIrradiance::build(&PhotonMap::new(split.high.clone(), 3000), 2, &estimate);
+        let pass = PhotonPass {
+            irradiance: Some(low),
+            caustic: Some(PhotonMap::new(photons[..500].to_vec(), 900)),
+            estimate,
+            high: Some(HighPass {
+                voxel_index: split.voxel_index(),
+                split,
+                irradiance: high,
+            }),
+        };
+        Pass1 {
+            pass,
+            plan: vec![PlanItem {
+                part: "global photon map",
+                built: true,
+                reason: "3000 photons".into(),
+            }],
+            counts: json!({ "photons": { "k": 20 } }).as_object().cloned().unwrap_or_default(),
+            seconds: JsonMap::new(),
+        }
+    }
+
+    fn key(sets: &[&str]) -> Pass1Key {
+        let sets: Vec<String> = sets.iter().map(|s| s.to_string()).collect();
+        let c = LoadedConfig::from_text("scene = \"s.gltf\"\n", Path::new("c.toml"), &sets).unwrap();
+        Pass1Key::of(&c.config, 42)
+    }
+
+    #[test]
+    fn a_written_pass1_reads_back_exactly() {
+        let dir = std::env::temp_dir().join(format!("sl-photon-file-{}", std::process::id()));
+        let path = dir.join("p.slp");
+        let original = pass1();
+        write(&path, &key(&[]), &original).unwrap();
+        let back = read(&path, &key(&[])).unwrap();
+        let (a, b) = (&original.pass, &back.pass);
+        assert_eq!(a.estimate, b.estimate);
+        let (ai, bi) = (a.irradiance.as_ref().unwrap(), b.irradiance.as_ref().unwrap());
+        assert_eq!(ai.records, bi.records);
+        let (ac, bc) = (a.caustic.as_ref().unwrap(), b.caustic.as_ref().unwrap());
+        assert_eq!((&ac.photons, ac.emitted), (&bc.photons, bc.emitted));
+        let (ah, bh) = (a.high.as_ref().unwrap(), b.high.as_ref().unwrap());
+        assert_eq!(ah.split.voxels, bh.split.voxels);
+        assert_eq!((&ah.split.low, &ah.split.high), (&bh.split.low, &bh.split.high));
+        assert_eq!(ah.split.grid, bh.split.grid);
+        assert_eq!(ah.split.cmax.to_bits(), bh.split.cmax.to_bits());
+        assert_eq!(ah.voxel_index, bh.voxel_index);
+        assert_eq!(ah.irradiance.records, bh.irradiance.records);
+        // Rebuilt trees answer exactly as the originals.
+        let mut s = Vec::new();
+        for i in 0..200 {
+            let x = Vec3::new(i as f32 / 200.0, 0.0, 0.5);
+            assert_eq!(ai.lookup(x, Vec3::Y, &mut s), bi.lookup(x, Vec3::Y, &mut s));
+            let est = &a.estimate;
+            assert_eq!(ac.irradiance(x, Vec3::Y, est, &mut s), bc.irradiance(x, Vec3::Y, est, &mut s));
+        }
+        assert_eq!(back.plan[0].part, "global photon map");
+        assert_eq!(back.counts, original.counts);
+        let e = read(&path, &key(&["photons.k=7"])).err().unwrap();
+        assert!(e.contains("photons.k = 50, but the config has photons.k = 7"), "{e}");
+    }
+}

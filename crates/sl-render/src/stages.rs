@@ -313,7 +313,8 @@ mod tests {
             ("environment.radiance=[1.0, 0.0, 0.0]", "environment.radiance"),
         ] {
             let other = key(&[differs]);
-            assert_eq!(other.first_difference(&base).unwrap().0, name, "{differs}");
+            let (key, _, _) = other.first_difference(&base).unwrap();
+            assert!(key.starts_with(name), "{differs}: {key}");
         }
         assert_eq!(Pass1Key::parse(&base.text()), Some(base));
     }
