@@ -453,7 +453,10 @@ mod tests {
                 built: true,
                 reason: "3000 photons".into(),
             }],
-            counts: json!({ "photons": { "k": 20 } }).as_object().cloned().unwrap_or_default(),
+            counts: json!({ "photons": { "k": 20 } })
+                .as_object()
+                .cloned()
+                .unwrap_or_default(),
             seconds: JsonMap::new(),
         }
     }
@@ -490,7 +493,10 @@ mod tests {
             let x = Vec3::new(i as f32 / 200.0, 0.0, 0.5);
             assert_eq!(ai.lookup(x, Vec3::Y, &mut s), bi.lookup(x, Vec3::Y, &mut s));
             let est = &a.estimate;
-            assert_eq!(ac.irradiance(x, Vec3::Y, est, &mut s), bc.irradiance(x, Vec3::Y, est, &mut s));
+            assert_eq!(
+                ac.irradiance(x, Vec3::Y, est, &mut s),
+                bc.irradiance(x, Vec3::Y, est, &mut s)
+            );
         }
         assert_eq!(back.plan[0].part, "global photon map");
         assert_eq!(back.counts, original.counts);

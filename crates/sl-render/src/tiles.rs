@@ -282,7 +282,7 @@ mod tests {
             for index in 0..count {
                 let rows = Tile { index, count }.rows(height).unwrap();
                 assert_eq!(rows.start, next, "{height} {count}");
-                assert!(rows.start % TILE == 0 && rows.end > rows.start);
+                assert!(rows.start.is_multiple_of(TILE) && rows.end > rows.start);
                 next = rows.end;
             }
             assert_eq!(next, height);

@@ -41,7 +41,10 @@ fn check_error(out: &Output, expect: &[&str]) {
     let stderr = String::from_utf8_lossy(&out.stderr);
     assert!(!out.status.success(), "expected failure: {stderr}");
     assert!(!stderr.contains("panicked"), "{stderr}");
-    assert!(stderr.starts_with("error: ") && stderr.trim_end().lines().count() == 1, "{stderr}");
+    assert!(
+        stderr.starts_with("error: ") && stderr.trim_end().lines().count() == 1,
+        "{stderr}"
+    );
     for e in expect {
         assert!(stderr.contains(e), "{stderr:?} lacks {e:?}");
     }
@@ -76,24 +79,57 @@ fn four_tile_processes_assemble_to_the_full_render() {
     }
     let tiles: Vec<PathBuf> = (0..4).map(|i| dir.join(format!("out.tile-{i}-of-4.exr"))).collect();
     let report = String::from_utf8(read(&dir.join("out.tile-2-of-4.json"))).unwrap();
-    assert!(report.contains("photons.load") && report.contains("\"rows\""), "{report}");
+    assert!(
+        report.contains("photons.load") && report.contains("\"rows\""),
+        "{report}"
+    );
     assert!(!dir.join("out.exr").exists(), "a tile must not write the full image");
     let assembled = dir.join("assembled.exr");
-    ok(bin().arg("assemble").args(&tiles).arg("--out").arg(&assembled).output().unwrap());
+    ok(bin()
+        .arg("assemble")
+        .args(&tiles)
+        .arg("--out")
+        .arg(&assembled)
+        .output()
+        .unwrap());
 
     ok(run(&[&"render", &c]));
     let full = read(&dir.join("out.exr"));
     assert!(read(&assembled) == full, "assembled tiles differ from the full render");
     let report = String::from_utf8(read(&dir.join("out.json"))).unwrap();
-    assert!(report.contains("high-energy voxels of"), "the test must exercise the split: {report}");
+    assert!(
+        report.contains("high-energy voxels of"),
+        "the test must exercise the split: {report}"
+    );
 
     // Incomplete or mixed sets of tiles are refused.
-    let out = bin().arg("assemble").args(&tiles[..3]).arg("--out").arg(&assembled).output().unwrap();
+    let out = bin()
+        .arg("assemble")
+        .args(&tiles[..3])
+        .arg("--out")
+        .arg(&assembled)
+        .output()
+        .unwrap();
     check_error(&out, &["tile(s) 3/4 missing"]);
-    ok(run(&[&"render", &c, &"--tile", &"3/4", &"--set", &"seed=4", &"--set", &"output.exr=other.exr"]));
+    ok(run(&[
+        &"render",
+        &c,
+        &"--tile",
+        &"3/4",
+        &"--set",
+        &"seed=4",
+        &"--set",
+        &"output.exr=other.exr",
+    ]));
     let mut mixed = tiles[..3].to_vec();
     mixed.push(dir.join("other.tile-3-of-4.exr"));
-    let out = bin().arg("assemble").args(&mixed).arg("--out").arg(&assembled).output().unwrap();
+    let out = bin()
+        .arg("assemble")
+        .args(&mixed)
+        .arg("--out")
+        .arg(&assembled)
+        .output()
+        .unwrap();
     check_error(&out, &["not tiles of the same render", "other.tile-3-of-4.exr"]);
     assert!(read(&assembled) == full, "a refused assembly must keep the old output");
     check_error(&run(&[&"render", &c, &"--tile", &"0/5"]), &["at most 4 tiles"]);
@@ -115,7 +151,9 @@ fn unfit_photon_files_are_rejected_clearly() {
             std::fs::write(&file, d).unwrap();
         }
         let mut cmd = bin();
-        cmd.arg("render").arg(&c).args(["--set", &format!("photons.load={}", file.display())]);
+        cmd.arg("render")
+            .arg(&c)
+            .args(["--set", &format!("photons.load={}", file.display())]);
         for s in sets {
             cmd.args(["--set", s]);
         }
@@ -133,7 +171,12 @@ fn unfit_photon_files_are_rejected_clearly() {
     );
     check("good.slp", None, &["seed=9"], &["photons.seed = 3", "photons.seed = 9"]);
     let cornell = concat!(env!("CARGO_MANIFEST_DIR"), "/../../scenes/cornell-box.gltf");
-    check("good.slp", None, &[&format!("scene=\"{cornell}\"")], &["different scene"]);
+    check(
+        "good.slp",
+        None,
+        &[&format!("scene=\"{cornell}\"")],
+        &["different scene"],
+    );
     let mut flipped = bytes.clone();
     let mid = flipped.len() / 2;
     flipped[mid] ^= 0x10;
@@ -147,11 +190,23 @@ fn unfit_photon_files_are_rejected_clearly() {
     let mut future = bytes.clone();
     future[8] = 99;
     check("future.slp", Some(future), &[], &["version 99"]);
-    check("text.slp", Some(b"hello".to_vec()), &[], &["not a secondlight photon file"]);
+    check(
+        "text.slp",
+        Some(b"hello".to_vec()),
+        &[],
+        &["not a secondlight photon file"],
+    );
     check("missing.slp", None, &[], &["cannot read"]);
     // The good file with the right config renders what tracing renders.
     let load = format!("photons.load={}", good.display());
-    ok(run(&[&"render", &c, &"--set", &load, &"--set", &"output.exr=loaded.exr"]));
+    ok(run(&[
+        &"render",
+        &c,
+        &"--set",
+        &load,
+        &"--set",
+        &"output.exr=loaded.exr",
+    ]));
     ok(run(&[&"render", &c]));
     assert!(read(&dir.join("loaded.exr")) == read(&dir.join("out.exr")));
 }
@@ -178,12 +233,24 @@ fn a_batch_shares_pass1_and_survives_a_failing_job() {
     let table = String::from_utf8_lossy(&out.stdout);
     assert!(!out.status.success(), "a failed job must fail the batch: {table}");
     check_error_tail(&out, "1 of 3 jobs failed");
-    for want in ["a.toml", "b.toml", "c.toml", "traced", "reused", "FAILED", "missing.gltf", "b.exr"] {
+    for want in [
+        "a.toml",
+        "b.toml",
+        "c.toml",
+        "traced",
+        "reused",
+        "FAILED",
+        "missing.gltf",
+        "b.exr",
+    ] {
         assert!(table.contains(want), "table lacks {want}: {table}");
     }
     let batch_b = read(&jobs.join("b.exr"));
     ok(run(&[&"render", &b, &"--set", &"output.exr=alone.exr"]));
-    assert!(batch_b == read(&jobs.join("alone.exr")), "a batch job differs from its separate render");
+    assert!(
+        batch_b == read(&jobs.join("alone.exr")),
+        "a batch job differs from its separate render"
+    );
 }
 
 /// The last stderr line of a failed batch.
