@@ -11,7 +11,7 @@
 use crate::config::LoadedConfig;
 use crate::pipeline::{Job, RenderOutcome, render_job};
 use crate::stages::Stages;
-use std::path::{Path, PathBuf};
+use std::path::{Component, Path, PathBuf};
 use std::time::Instant;
 
 /// What one job of a batch did.
@@ -71,12 +71,34 @@ fn outputs(loaded: &LoadedConfig) -> Vec<PathBuf> {
     [&o.exr, &o.png, &o.report].into_iter().flatten().cloned().collect()
 }
 
+/// Warns (stderr) once per file that several jobs write: the last one wins.
+fn warn_shared_outputs(configs: &[PathBuf], loaded: &[Result<LoadedConfig, String>]) {
+    let mut writers: Vec<(PathBuf, Vec<String>)> = Vec::new();
+    for (path, cfg) in configs.iter().zip(loaded) {
+        for out in cfg.iter().flat_map(outputs) {
+            match writers.iter_mut().find(|(o, _)| *o == out) {
+                Some((_, jobs)) => jobs.push(shown(path)),
+                None => writers.push((out, vec![shown(path)])),
+            }
+        }
+    }
+    for (out, jobs) in writers.iter().filter(|(_, jobs)| jobs.len() > 1) {
+        eprintln!(
+            "warning: {} jobs write {} ({}): the last one's file is kept",
+            jobs.len(),
+            shown(out),
+            jobs.join(", ")
+        );
+    }
+}
+
 /// Runs every config of `inputs` with the overrides `sets`, sharing stages.
 /// Progress goes to stderr (a bar per job when stderr is a terminal);
 /// returns one summary per config, failed ones included.
 pub fn run_batch(inputs: &[PathBuf], sets: &[String]) -> Result<Vec<JobSummary>, String> {
     let configs = collect_configs(inputs)?;
     let loaded: Vec<Result<LoadedConfig, String>> = configs.iter().map(|c| LoadedConfig::load(c, sets)).collect();
+    warn_shared_outputs(&configs, &loaded);
     let n = configs.len();
     let t_batch = Instant::now();
     let mut stages = Stages::default();
@@ -127,12 +149,27 @@ pub fn run_batch(inputs: &[PathBuf], sets: &[String]) -> Result<Vec<JobSummary>,
     Ok(summaries)
 }
 
+/// `p` for the table, with `dir/..` folded lexically (`configs/x/../../out`
+/// → `out`).
+fn shown(p: &Path) -> String {
+    let mut parts: Vec<Component> = Vec::new();
+    for c in p.components() {
+        match c {
+            Component::ParentDir if matches!(parts.last(), Some(Component::Normal(_))) => {
+                parts.pop();
+            }
+            Component::CurDir => {}
+            c => parts.push(c),
+        }
+    }
+    parts.iter().collect::<PathBuf>().display().to_string()
+}
+
 /// The summary table: job, seconds, relMSE, pass 1, outputs (or the error).
 pub fn summary_table(summaries: &[JobSummary], total_seconds: f64) -> String {
-    let name = |p: &Path| p.display().to_string();
     let width = summaries
         .iter()
-        .map(|s| name(&s.config).len())
+        .map(|s| shown(&s.config).len())
         .max()
         .unwrap_or(3)
         .max(3);
@@ -144,16 +181,11 @@ pub fn summary_table(summaries: &[JobSummary], total_seconds: f64) -> String {
         let relmse = s.relmse.map_or("-".to_owned(), |e| format!("{e:.4e}"));
         let last = match &s.error {
             Some(e) => format!("FAILED: {e}"),
-            None => s
-                .outputs
-                .iter()
-                .map(|p| p.display().to_string())
-                .collect::<Vec<_>>()
-                .join(", "),
+            None => s.outputs.iter().map(|p| shown(p)).collect::<Vec<_>>().join(", "),
         };
         t += &format!(
             "{:<width$}  {:>8.2}  {:>10}  {:<7}  {last}\n",
-            name(&s.config),
+            shown(&s.config),
             s.seconds,
             relmse,
             s.pass1

@@ -72,6 +72,21 @@ pub fn write_json(path: &Path, value: &serde_json::Value) -> Result<(), String> 
     })
 }
 
+/// The R, G, B channels of an EXR's first layer (its data window) as a
+/// film, with the file's header attributes.
+pub(crate) fn read_exr_layer(
+    path: &Path,
+) -> exr::error::Result<exr::prelude::PixelImage<Film, exr::prelude::RgbaChannels>> {
+    exr::prelude::read_first_rgba_layer_from_file(
+        path,
+        |res, _| Film::new(res.width() as u32, res.height() as u32),
+        |film: &mut Film, pos, (r, g, b, _a): (f32, f32, f32, f32)| {
+            let i = pos.y() * film.width as usize + pos.x();
+            film.pixels[i] = Vec3::new(r, g, b);
+        },
+    )
+}
+
 /// Reads the RGB channels of the first layer of an EXR. Rejects files with
 /// non-finite pixels (a reference must be a finished image).
 pub fn read_exr(path: &Path) -> Result<Film, String> {
@@ -81,15 +96,7 @@ pub fn read_exr(path: &Path) -> Result<Film, String> {
             path.display()
         ));
     }
-    let image = exr::prelude::read_first_rgba_layer_from_file(
-        path,
-        |res, _| Film::new(res.width() as u32, res.height() as u32),
-        |film: &mut Film, pos, (r, g, b, _a): (f32, f32, f32, f32)| {
-            let i = pos.y() * film.width as usize + pos.x();
-            film.pixels[i] = Vec3::new(r, g, b);
-        },
-    )
-    .map_err(|e| {
+    let image = read_exr_layer(path).map_err(|e| {
         format!(
             "{}: cannot read the EXR: {e}. It must be an OpenEXR image with R, G, B channels.",
             path.display()

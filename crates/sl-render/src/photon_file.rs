@@ -409,7 +409,7 @@ fn decode(r: &mut Reader) -> Result<PhotonPass, Malformed> {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::LoadedConfig;
+    use crate::stages::tests::key;
     use sl_split::{EmaxRule, SplitSettings, split_photons};
 
     /// A pass 1 by hand: a caustic map, a split with one hot spot, and
@@ -459,12 +459,6 @@ mod tests {
                 .unwrap_or_default(),
             seconds: JsonMap::new(),
         }
-    }
-
-    fn key(sets: &[&str]) -> Pass1Key {
-        let sets: Vec<String> = sets.iter().map(|s| s.to_string()).collect();
-        let c = LoadedConfig::from_text("scene = \"s.gltf\"\n", Path::new("c.toml"), &sets).unwrap();
-        Pass1Key::of(&c.config, 42)
     }
 
     #[test]

@@ -418,6 +418,9 @@ pub fn render_job(stages: &mut Stages, job: &Job) -> Result<RenderOutcome, Strin
     let reference = match job.tile {
         Some(tile) => {
             tile.check(cfg)?;
+            if job.reference.is_some() || cfg.reference.exr.is_some() {
+                eprintln!("warning: --tile: a tile has no error metrics; they need the assembled image");
+            }
             None
         }
         None => read_reference(cfg, job.reference)?,

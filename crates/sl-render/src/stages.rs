@@ -280,11 +280,12 @@ impl Stages {
 }
 
 #[cfg(test)]
-mod tests {
+pub(crate) mod tests {
     use super::*;
     use crate::LoadedConfig;
 
-    fn key(sets: &[&str]) -> Pass1Key {
+    /// The pass-1 key of a config of defaults with `--set` overrides `sets`.
+    pub(crate) fn key(sets: &[&str]) -> Pass1Key {
         let sets: Vec<String> = sets.iter().map(|s| s.to_string()).collect();
         let c = LoadedConfig::from_text("scene = \"s.gltf\"\n", Path::new("c.toml"), &sets).unwrap();
         Pass1Key::of(&c.config, 7)

@@ -158,15 +158,8 @@ fn read_tile_exr(path: &Path) -> Result<TileImage, String> {
             path.display()
         )
     };
-    let image = exr::prelude::read_first_rgba_layer_from_file(
-        path,
-        |res, _| Film::new(res.width() as u32, res.height() as u32),
-        |film: &mut Film, pos, (r, g, b, _a): (f32, f32, f32, f32)| {
-            let i = pos.y() * film.width as usize + pos.x();
-            film.pixels[i] = glam::Vec3::new(r, g, b);
-        },
-    )
-    .map_err(|e| not_a_tile(&format!("cannot read it as an EXR: {e}")))?;
+    let image =
+        crate::output::read_exr_layer(path).map_err(|e| not_a_tile(&format!("cannot read it as an EXR: {e}")))?;
     // Custom attributes are written with the header; a reader may file them
     // under the image or the layer.
     let text = |name: &str| match image
