@@ -3,6 +3,7 @@
 //! written (a failed or interrupted render keeps the old file).
 
 use crate::film::Film;
+use exr::meta::header::{ImageAttributes, LayerAttributes};
 use glam::Vec3;
 use sl_scene::linear_to_srgb;
 use std::path::{Path, PathBuf};
@@ -34,15 +35,38 @@ pub fn write_atomically(path: &Path, write: impl FnOnce(&Path) -> Result<(), Str
     result
 }
 
-/// Writes linear float32 RGB OpenEXR.
+/// Writes linear float32 RGB OpenEXR (the same pixels give the same bytes).
 pub fn write_exr(path: &Path, film: &Film) -> Result<(), String> {
+    write_exr_with(path, film, |_, _| {})
+}
+
+/// [`write_exr`] with the header's attributes edited by `edit` first (a
+/// tile's place and identity). Lossless RLE in 64×64 blocks written in
+/// increasing order: blocks are compressed in parallel, and the exr crate's
+/// default order ("unspecified") writes them as they finish, so the same
+/// pixels could give different bytes.
+pub(crate) fn write_exr_with(
+    path: &Path,
+    film: &Film,
+    edit: impl FnOnce(&mut ImageAttributes, &mut LayerAttributes),
+) -> Result<(), String> {
+    use exr::prelude::{Encoding, Image, LineOrder, SpecificChannels, Vec2, WritableImage};
+    let w = film.width as usize;
+    let channels = SpecificChannels::rgb(|Vec2(x, y): Vec2<usize>| {
+        let p = film.pixels[y * w + x];
+        (p.x, p.y, p.z)
+    });
+    let encoding = Encoding {
+        line_order: LineOrder::Increasing,
+        ..Encoding::FAST_LOSSLESS
+    };
+    let mut image = Image::from_encoded_channels((w, film.height as usize), encoding, channels);
+    edit(&mut image.attributes, &mut image.layer_data.attributes);
     write_atomically(path, |tmp| {
-        let w = film.width as usize;
-        exr::prelude::write_rgb_file(tmp, w, film.height as usize, |x, y| {
-            let p = film.pixels[y * w + x];
-            (p.x, p.y, p.z)
-        })
-        .map_err(|e| format!("{}: cannot write the EXR: {e}", path.display()))
+        image
+            .write()
+            .to_file(tmp)
+            .map_err(|e| format!("{}: cannot write the EXR: {e}", path.display()))
     })
 }
 
@@ -136,6 +160,31 @@ mod tests {
             .filter(|e| e.file_name().to_string_lossy().ends_with(".tmp"))
             .collect();
         assert!(left.is_empty());
+    }
+
+    /// Regression: EXR blocks were written in the order parallel
+    /// compression finished them, so renders with equal pixels could give
+    /// different bytes under load.
+    #[test]
+    fn equal_pixels_give_equal_exr_bytes() {
+        let dir = std::env::temp_dir().join(format!("sl-output-test3-{}", std::process::id()));
+        let mut f = Film::new(300, 200);
+        let mut r = sl_geometry::sampling::RandomStream::keyed(1, 2, 3);
+        for (i, p) in f.pixels.iter_mut().enumerate() {
+            // Flat areas and noise: blocks take very different times to compress.
+            *p = if (i / 4096) % 2 == 0 {
+                Vec3::ONE
+            } else {
+                Vec3::splat(r.uniform())
+            };
+        }
+        let first = dir.join("first.exr");
+        write_exr(&first, &f).unwrap();
+        for i in 0..12 {
+            let again = dir.join(format!("again{i}.exr"));
+            write_exr(&again, &f).unwrap();
+            assert!(std::fs::read(&again).unwrap() == std::fs::read(&first).unwrap());
+        }
     }
 
     #[test]

@@ -18,9 +18,9 @@
 
 use crate::config::Config;
 use crate::film::{Film, TILE};
-use crate::output::{write_atomically, write_exr};
+use crate::output::{write_exr, write_exr_with};
 use exr::meta::attribute::{AttributeValue, IntegerBounds, Text};
-use exr::prelude::{Image, SpecificChannels, Vec2, WritableImage};
+use exr::prelude::Vec2;
 use std::ops::Range;
 use std::path::{Path, PathBuf};
 
@@ -118,25 +118,17 @@ pub fn write_tile_exr(
     (height, y0): (u32, u32),
     identity: &str,
 ) -> Result<(), String> {
-    let w = band.width as usize;
-    let channels = SpecificChannels::rgb(|Vec2(x, y): Vec2<usize>| {
-        let p = band.pixels[y * w + x];
-        (p.x, p.y, p.z)
-    });
-    let mut image = Image::from_channels((w, band.height as usize), channels);
-    image.layer_data.attributes.layer_position = Vec2(0, y0 as i32);
-    image.attributes.display_window = IntegerBounds::new((0, 0), (w, height as usize));
-    let other = &mut image.attributes.other;
-    other.insert(
-        Text::from(TILE_ATTRIBUTE),
-        AttributeValue::Text(Text::from(format!("{}/{}", tile.index, tile.count).as_str())),
-    );
-    other.insert(Text::from(RENDER_ATTRIBUTE), AttributeValue::Text(Text::from(identity)));
-    write_atomically(path, |tmp| {
+    write_exr_with(path, band, |image, layer| {
+        layer.layer_position = Vec2(0, y0 as i32);
+        image.display_window = IntegerBounds::new((0, 0), (band.width as usize, height as usize));
+        let tile = format!("{}/{}", tile.index, tile.count);
+        image.other.insert(
+            Text::from(TILE_ATTRIBUTE),
+            AttributeValue::Text(Text::from(tile.as_str())),
+        );
         image
-            .write()
-            .to_file(tmp)
-            .map_err(|e| format!("{}: cannot write the tile EXR: {e}", path.display()))
+            .other
+            .insert(Text::from(RENDER_ATTRIBUTE), AttributeValue::Text(Text::from(identity)));
     })
 }
 
