@@ -479,7 +479,6 @@ impl FinalGather {
                 irradiance: e,
                 dir: w,
                 distance: l2.sqrt(),
-                cos_y,
                 n_y,
             });
         }
@@ -496,8 +495,6 @@ pub(crate) struct ExplicitSample {
     pub dir: Vec3,
     /// `‖y − x‖`.
     pub distance: f32,
-    /// Cosine at `y` towards `x`.
-    pub cos_y: f32,
     /// Normal at `y`, facing `x`.
     pub n_y: Vec3,
 }

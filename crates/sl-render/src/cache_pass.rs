@@ -8,7 +8,7 @@ use glam::Vec2;
 use rayon::prelude::*;
 use sl_gather::{CacheRecord, CacheSettings, FinalGather, GatherScratch, IrradianceCache, PhotonMaps, RayCounts};
 use sl_geometry::sampling::RandomStream;
-use sl_scene::Scene;
+use sl_scene::{Camera, Scene};
 
 /// Random-stream purpose of the camera path that finds a record's position.
 const PURPOSE_CACHE_PATH: u64 = 2;
@@ -38,12 +38,12 @@ pub fn pass_strides(max_spacing: f32) -> Vec<u32> {
     std::iter::successors(Some(s), |&s| (s > 1).then_some(s / 2)).collect()
 }
 
-/// Builds the cache for a `width × height` image seen by the scene's
-/// camera. `record_gather` sets the rays per record (`[gather]` counts);
+/// Builds the cache for a `width × height` image seen by `camera`. `record_gather` sets the rays per record (`[gather]` counts);
 /// `on_pass` is called after each of the [`pass_strides`].
 #[allow(clippy::too_many_arguments)]
 pub fn build_cache(
     scene: &Scene,
+    camera: &Camera,
     maps: &PhotonMaps,
     record_gather: &FinalGather,
     settings: CacheSettings,
@@ -56,7 +56,7 @@ pub fn build_cache(
     let mut stats = CachePassStats::default();
     let strides = pass_strides(settings.max_spacing);
     // Metres per pixel per metre of distance.
-    let pixel_angle = 2.0 * (scene.camera.yfov * 0.5).tan() / height as f32;
+    let pixel_angle = 2.0 * (camera.yfov * 0.5).tan() / height as f32;
     for (pass, &s) in strides.iter().enumerate() {
         let pixels: Vec<u32> = (0..height)
             .step_by(s as usize)
@@ -69,7 +69,7 @@ pub fn build_cache(
             .par_iter()
             .filter_map(|&i| {
                 let centre = Vec2::new((i % width) as f32 + 0.5, (i / width) as f32 + 0.5);
-                let ray = scene.camera.generate_ray(centre, width, height);
+                let ray = camera.generate_ray(centre, width, height);
                 let mut rng = RandomStream::keyed(seed, PURPOSE_CACHE_PATH, i as u64);
                 let (hit, n, length) = record_gather.gather_point(scene, &ray, &mut rng)?;
                 // Covered over the whole pixel, not only at its centre: the
