@@ -307,17 +307,20 @@ fn gather_plan(cfg: &Config, pass: &PhotonPass, plan: &mut Vec<PlanItem>) {
 
 /// The irradiance cache, when `gather.mode = "cache"` and there is
 /// indirect light to cache: its records, placed over the whole image.
+/// Shared through `stages` (a batch) when the scene came from a file
+/// (`digest`): keyed by pass 1 and everything the records depend on.
 #[allow(clippy::too_many_arguments)]
 fn irradiance_cache_pass(
     pool: &rayon::ThreadPool,
-    cfg: &Config,
+    stages: &mut Stages,
+    (cfg, digest): (&Config, Option<u64>),
     scene: &Scene,
     camera: &Camera,
     maps: &PhotonMaps,
     plan: &mut Vec<PlanItem>,
     seconds: &mut serde_json::Map<String, serde_json::Value>,
     counts: &mut serde_json::Map<String, serde_json::Value>,
-) -> Option<(sl_gather::IrradianceCache, crate::cache_pass::CachePassStats)> {
+) -> Option<Arc<crate::stages::SharedCache>> {
     let why_not = if cfg.gather.mode != "cache" {
         Some("gather.mode = \"final\": gathered at every pixel".to_owned())
     } else if maps.global.is_none() {
@@ -352,18 +355,27 @@ fn irradiance_cache_pass(
         "passes",
     );
     let t = Instant::now();
-    let (cache, stats) = pool.install(|| {
-        crate::cache_pass::build_cache(scene, camera, maps, &record_gather, settings, w, h, cfg.seed, &|| {
-            bar.inc(1)
-        })
+    let key = digest.map(|d| crate::stages::CacheKey::of(cfg, d, camera));
+    let (shared, reused) = stages.cache(key, || {
+        let (cache, stats) = pool.install(|| {
+            crate::cache_pass::build_cache(scene, camera, maps, &record_gather, settings, w, h, cfg.seed, &|| {
+                bar.inc(1)
+            })
+        });
+        crate::stages::SharedCache { cache, stats }
     });
     bar.finish_and_clear();
-    seconds.insert("cache".into(), json!(t.elapsed().as_secs_f64()));
+    seconds.insert(
+        "cache".into(),
+        json!(if reused { 0.0 } else { t.elapsed().as_secs_f64() }),
+    );
+    let (cache, stats) = (&shared.cache, &shared.stats);
     plan.push(PlanItem {
         part: "irradiance cache",
         built: true,
         reason: format!(
-            "{} records ({} stratified + {} explicit rays each), accuracy {}, reach {}–{} px, gradients {}",
+            "{}{} records ({} stratified + {} explicit rays each), accuracy {}, reach {}–{} px, gradients {}",
+            if reused { "reused: " } else { "" },
             cache.len(),
             record_gather.gather_rays,
             if maps.high.is_some() {
@@ -385,7 +397,7 @@ fn irradiance_cache_pass(
             "record_rays": stats.rays.gather + stats.rays.explicit,
         }),
     );
-    Some((cache, stats))
+    Some(shared.clone())
 }
 
 /// Loads a scene file (.gltf/.glb) for an image of `width × height`.
@@ -712,14 +724,24 @@ fn render_scene(
                 gather_rays: (cfg.gather.stratified / spp).max(1),
                 explicit_rays: (cfg.gather.explicit / spp).max(1),
             };
-            let cache = irradiance_cache_pass(pool, cfg, scene, &camera, &maps, &mut plan, &mut seconds, &mut counts);
+            let cache = irradiance_cache_pass(
+                pool,
+                stages,
+                (cfg, digest),
+                scene,
+                &camera,
+                &maps,
+                &mut plan,
+                &mut seconds,
+                &mut counts,
+            );
             let (mut r, cache_rays) = (
                 render_camera_rays(pool, cfg, view, &mut seconds, |ray, rng, counts| {
                     GATHER_SCRATCH.with_borrow_mut(|s| {
-                        integrator.li_cached(scene, &maps, cache.as_ref().map(|c| &c.0), ray, rng, counts, s)
+                        integrator.li_cached(scene, &maps, cache.as_ref().map(|c| &c.cache), ray, rng, counts, s)
                     })
                 }),
-                cache.as_ref().map(|c| c.1.rays),
+                cache.as_ref().map(|c| c.stats.rays),
             );
             if let Some(c) = &cache_rays {
                 let gathered = c.gather + c.explicit + r.1.gather + r.1.explicit;

@@ -203,11 +203,43 @@ pub enum Pass1Source {
     Loaded(PathBuf),
 }
 
-/// The shared stages of a process: scenes and pass-1 results by key.
+/// What the irradiance cache depends on: pass 1 (its key), the camera and
+/// image size (records sit at pixel footprints), the seed of its rays, the
+/// gather counts and `[irradiance_cache]` settings, and the bounce limit.
+#[derive(Clone, Debug, PartialEq, Eq, Hash)]
+pub struct CacheKey(String);
+
+impl CacheKey {
+    /// The key of `cfg`'s cache over a scene of digest `digest` seen by `camera`.
+    pub fn of(cfg: &Config, digest: u64, camera: &Camera) -> Self {
+        Self(format!(
+            "{}\ncamera = {camera:?}\nimage = {}x{}\nseed = {}\ngather = {:?}\nirradiance_cache = {:?}\nmax_depth = {}",
+            Pass1Key::of(cfg, digest).text(),
+            cfg.image.width,
+            cfg.image.height,
+            cfg.seed,
+            cfg.gather,
+            cfg.irradiance_cache,
+            cfg.integrator.max_depth
+        ))
+    }
+}
+
+/// A built irradiance cache and what building it cost.
+pub struct SharedCache {
+    /// The records.
+    pub cache: sl_gather::IrradianceCache,
+    /// Rays and records per pass.
+    pub stats: crate::cache_pass::CachePassStats,
+}
+
+/// The shared stages of a process: scenes, pass-1 results and irradiance
+/// caches by key.
 #[derive(Default)]
 pub struct Stages {
     scenes: HashMap<SceneKey, Arc<LoadedScene>>,
     pass1: HashMap<Pass1Key, Arc<Pass1>>,
+    caches: HashMap<CacheKey, Arc<SharedCache>>,
 }
 
 impl Stages {
@@ -262,20 +294,36 @@ impl Stages {
         Ok((pass1, source))
     }
 
+    /// The irradiance cache of `key` (`None`: never shared), built by
+    /// `build` unless an earlier job made it; and whether it was reused.
+    pub fn cache(&mut self, key: Option<CacheKey>, build: impl FnOnce() -> SharedCache) -> (Arc<SharedCache>, bool) {
+        if let Some(c) = key.as_ref().and_then(|k| self.caches.get(k)) {
+            return (c.clone(), true);
+        }
+        let built = Arc::new(build());
+        if let Some(k) = key {
+            self.caches.insert(k, built.clone());
+        }
+        (built, false)
+    }
+
     /// Drops every stage that none of `later` (configs of the jobs still to
     /// run) needs.
     pub fn retain_for<'a>(&mut self, later: impl IntoIterator<Item = &'a Config>) {
         let mut scenes = Vec::new();
         let mut keys = Vec::new();
+        let mut caches = Vec::new();
         for cfg in later {
             let key = SceneKey::of(cfg);
             if let Some(s) = self.scenes.get(&key) {
                 keys.push(Pass1Key::of(cfg, s.digest));
+                caches.push(CacheKey::of(cfg, s.digest, &job_camera(&s.scene, cfg)));
             }
             scenes.push(key);
         }
         self.scenes.retain(|k, _| scenes.contains(k));
         self.pass1.retain(|k, _| keys.contains(k));
+        self.caches.retain(|k, _| caches.contains(k));
     }
 }
 

@@ -253,6 +253,46 @@ fn a_batch_shares_pass1_and_survives_a_failing_job() {
     );
 }
 
+/// Cache-mode jobs that differ only in their outputs share the irradiance
+/// cache (its plan item says so) and give the image a separate render
+/// gives; tiles of a cached render assemble to the full render.
+#[test]
+fn a_batch_shares_the_irradiance_cache_and_cached_tiles_assemble() {
+    let dir = temp_dir("batch-cache");
+    let cache = "[irradiance_cache]\nmin_spacing = 2.0\n";
+    let a = config(&dir, "a.toml", cache);
+    let text = std::fs::read_to_string(&a).unwrap();
+    let text = text.replace("explicit = 16", "explicit = 16\nmode = \"cache\"");
+    std::fs::write(&a, &text).unwrap();
+    let b = dir.join("b.toml");
+    std::fs::write(&b, text.replace("out.", "b.")).unwrap();
+    ok(run(&[&"batch", &a, &b]));
+    let report: serde_json::Value = serde_json::from_slice(&read(&dir.join("b.json"))).unwrap();
+    let plan = report["plan"].as_array().unwrap();
+    let item = plan.iter().find(|p| p["part"] == "irradiance cache").unwrap();
+    assert_eq!(item["built"], true);
+    assert!(item["reason"].as_str().unwrap().starts_with("reused"), "{item}");
+    assert!(
+        read(&dir.join("out.exr")) == read(&dir.join("b.exr")),
+        "the shared cache changed the image"
+    );
+    for i in 0..2 {
+        ok(run(&[&"render", &a, &"--tile", &format!("{i}/2")]));
+    }
+    let tiles: Vec<PathBuf> = (0..2).map(|i| dir.join(format!("out.tile-{i}-of-2.exr"))).collect();
+    ok(run(&[
+        &"assemble",
+        &tiles[0],
+        &tiles[1],
+        &"--out",
+        &dir.join("assembled.exr"),
+    ]));
+    assert!(
+        read(&dir.join("assembled.exr")) == read(&dir.join("out.exr")),
+        "cached tiles differ from the full render"
+    );
+}
+
 /// The last stderr line of a failed batch.
 fn check_error_tail(out: &Output, expect: &str) {
     let stderr = String::from_utf8_lossy(&out.stderr);
