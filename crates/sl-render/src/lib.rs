@@ -18,14 +18,19 @@
 //! assert_eq!(nonfinite, 0);
 //! ```
 
+pub mod compare;
 pub mod config;
+pub mod converge;
 pub mod debug_image;
 pub mod film;
 pub mod metrics;
 pub mod output;
 pub mod pipeline;
+pub mod plot;
+pub mod reference;
+pub mod regress;
 
 pub use config::{Config, LoadedConfig, Method};
 pub use film::Film;
 pub use metrics::{ImageError, image_error};
-pub use pipeline::{RenderOutcome, load_scene, render, render_loaded_scene};
+pub use pipeline::{RenderOutcome, load_scene, read_reference, render, render_loaded_scene, render_prepared};

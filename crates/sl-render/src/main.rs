@@ -1,4 +1,5 @@
-//! `secondlight`: render TOML-configured glTF scenes.
+//! `secondlight`: render TOML-configured glTF scenes, compare images, and
+//! measure error against run time (`converge`).
 
 use clap::{Parser, Subcommand};
 use std::path::PathBuf;
@@ -28,6 +29,42 @@ enum Command {
         #[arg(long, value_name = "REF.exr")]
         reference: Option<PathBuf>,
     },
+    /// Print relMSE, RMSE and SSIM of image A against reference B; optionally
+    /// write a false-colour difference image.
+    Compare {
+        /// The image.
+        a: PathBuf,
+        /// The reference.
+        b: PathBuf,
+        /// Where to write the difference PNG (red: A brighter, blue: darker).
+        #[arg(long, value_name = "OUT.png")]
+        diff: Option<PathBuf>,
+    },
+    /// Render configs at a series of budgets against one reference: a CSV,
+    /// a log–log plot (SVG, PNG) of relMSE against seconds and a summary
+    /// with each curve's fitted slope.
+    Converge {
+        /// The TOML configs (one curve each).
+        #[arg(required = true)]
+        configs: Vec<PathBuf>,
+        /// The reference EXR (same size as the renders).
+        #[arg(long, value_name = "REF.exr")]
+        reference: PathBuf,
+        /// Sweep a key instead of doubling the sample counts, e.g.
+        /// --sweep image.spp=4,8,16 (repeatable; sweeps are zipped).
+        #[arg(long = "sweep", value_name = "KEY=V1,V2,...")]
+        sweeps: Vec<sl_render::converge::Sweep>,
+        /// Points of the default series (image.spp, gather.stratified and
+        /// gather.explicit doubled at each).
+        #[arg(long, default_value_t = 5)]
+        steps: u32,
+        /// Override a key of every config (repeatable).
+        #[arg(long = "set", value_name = "KEY=VALUE")]
+        set: Vec<String>,
+        /// Output directory (converge.csv, .svg, .png, .md).
+        #[arg(long, value_name = "DIR", default_value = "out/converge")]
+        out: PathBuf,
+    },
     /// Print a scene's triangles, materials, lights (with power) and bounds.
     Info {
         /// A .gltf or .glb file.
@@ -50,6 +87,46 @@ fn run(cli: Cli) -> Result<(), String> {
                 line += &format!(" ({n} non-finite samples discarded)");
             }
             eprintln!("{line}");
+            Ok(())
+        }
+        Command::Compare { a, b, diff } => {
+            let e = sl_render::compare::compare_files(&a, &b, diff.as_deref())?;
+            println!("relMSE {:.6e}\nRMSE {:.6e}\nSSIM {:.6}", e.relmse, e.rmse, e.ssim);
+            Ok(())
+        }
+        Command::Converge {
+            configs,
+            reference,
+            sweeps,
+            steps,
+            set,
+            out,
+        } => {
+            use sl_render::converge::{ConvergeRun, ConvergeSettings, converge, write_outputs};
+            let settings = ConvergeSettings {
+                runs: configs.iter().map(|c| ConvergeRun::new(c, &set)).collect(),
+                reference: reference.clone(),
+                sweeps,
+                steps,
+            };
+            let curves = converge(&settings, |run, p| {
+                eprintln!(
+                    "{} [{}] {:.3} s: relMSE {:.4e}, RMSE {:.4e}, SSIM {:.4}",
+                    run.label,
+                    p.overrides.join(" "),
+                    p.seconds["total"],
+                    p.error.relmse,
+                    p.error.rmse,
+                    p.error.ssim
+                )
+            })?;
+            let title = format!(
+                "relMSE against time, reference {}",
+                reference.file_name().unwrap_or_default().to_string_lossy()
+            );
+            write_outputs(&curves, &reference, &out, &title)?;
+            print!("{}", sl_render::converge::summary_markdown(&curves, &reference));
+            eprintln!("wrote {}/converge.{{csv,svg,png,md}}", out.display());
             Ok(())
         }
         Command::Info { scene } => {

@@ -378,59 +378,62 @@ pub fn render(loaded: &LoadedConfig, reference: Option<&Path>) -> Result<RenderO
     // Read the reference first: a bad reference fails before any work.
     let reference_path = reference.map(Path::to_path_buf).or_else(|| cfg.reference.exr.clone());
     let reference_film = match &reference_path {
-        Some(p) => {
-            let r = read_exr(p)?;
-            if (r.width, r.height) != (cfg.image.width, cfg.image.height) {
-                return Err(format!(
-                    "{}: the reference is {}×{} but the render is {}×{}. Render at the reference's size \
-                     (--set image.width=… --set image.height=…) or give a reference of this size.",
-                    p.display(),
-                    r.width,
-                    r.height,
-                    cfg.image.width,
-                    cfg.image.height
-                ));
-            }
-            Some(r)
-        }
+        Some(p) => Some(read_reference(p, cfg.image.width, cfg.image.height)?),
         None => None,
     };
 
     let t_load = Instant::now();
-    let scene = pool.install(|| load_scene(&cfg.scene, cfg.image.width, cfg.image.height))?;
+    let mut scene = pool.install(|| load_scene(&cfg.scene, cfg.image.width, cfg.image.height))?;
     let load_seconds = t_load.elapsed().as_secs_f64();
-    render_scene(
-        loaded,
-        scene,
-        reference_film.map(|f| (f, reference_path.unwrap_or_default())),
-        &pool,
-        load_seconds,
-        t_total,
-    )
+    let reference = reference_film.as_ref().zip(reference_path.as_deref());
+    render_scene(loaded, &mut scene, reference, &pool, load_seconds, t_total)
+}
+
+/// Reads a reference EXR for a render of `width × height`: the error names
+/// the file and the fix (missing file, non-finite pixels, another size).
+pub fn read_reference(path: &Path, width: u32, height: u32) -> Result<Film, String> {
+    let r = read_exr(path)?;
+    if (r.width, r.height) != (width, height) {
+        return Err(format!(
+            "{}: the reference is {}×{} but the render is {width}×{height}. Render at the reference's size \
+             (--set image.width=… --set image.height=…) or give a reference of this size.",
+            path.display(),
+            r.width,
+            r.height,
+        ));
+    }
+    Ok(r)
+}
+
+/// Renders a config with a scene loaded once and reused (convergence
+/// sweeps render one scene many times; its load time is not in the
+/// report's `seconds`). `reference` is an already read image and its path.
+pub fn render_prepared(
+    loaded: &LoadedConfig,
+    scene: &mut Scene,
+    reference: Option<(&Film, &Path)>,
+) -> Result<RenderOutcome, String> {
+    let pool = thread_pool(loaded.config.threads)?;
+    render_scene(loaded, scene, reference, &pool, 0.0, Instant::now())
 }
 
 /// Renders an already loaded scene with a config (the config's `scene`
 /// path is not read): for tests and tools that build scenes in code.
-pub fn render_loaded_scene(loaded: &LoadedConfig, scene: Scene) -> Result<RenderOutcome, String> {
-    let cfg = &loaded.config;
-    let pool = thread_pool(cfg.threads)?;
-    render_scene(loaded, scene, None, &pool, 0.0, Instant::now())
+pub fn render_loaded_scene(loaded: &LoadedConfig, mut scene: Scene) -> Result<RenderOutcome, String> {
+    render_prepared(loaded, &mut scene, None)
 }
 
 fn render_scene(
     loaded: &LoadedConfig,
-    mut scene: Scene,
-    reference: Option<(Film, std::path::PathBuf)>,
+    scene: &mut Scene,
+    reference: Option<(&Film, &Path)>,
     pool: &rayon::ThreadPool,
     load_seconds: f64,
     t_total: Instant,
 ) -> Result<RenderOutcome, String> {
     let cfg = &loaded.config;
     let threads = pool.current_num_threads();
-    let (reference_film, reference_path) = match reference {
-        Some((f, p)) => (Some(f), Some(p)),
-        None => (None, None),
-    };
+    let (reference_film, reference_path) = (reference.map(|r| r.0), reference.map(|r| r.1));
     if let Some(env) = &cfg.environment {
         scene.set_environment(Vec3::from(env.radiance));
     }
@@ -476,12 +479,14 @@ fn render_scene(
             let tracer = PathTracer {
                 max_depth: cfg.integrator.max_depth,
             };
-            render_camera_rays(pool, cfg, &scene, &mut seconds, |ray, rng, counts| {
-                tracer.li(&scene, ray, rng, counts)
+            let scene = &*scene;
+            render_camera_rays(pool, cfg, scene, &mut seconds, |ray, rng, counts| {
+                tracer.li(scene, ray, rng, counts)
             })
         }
         Method::Photon => {
-            let pass1 = pool.install(|| photon_pass(cfg, &scene, &mut plan, &mut seconds, &mut counts));
+            let scene = &*scene;
+            let pass1 = pool.install(|| photon_pass(cfg, scene, &mut plan, &mut seconds, &mut counts));
             let maps = PhotonMaps {
                 global: pass1.irradiance.as_ref(),
                 caustic: pass1.caustic.as_ref().map(|m| (m, pass1.estimate)),
@@ -507,17 +512,17 @@ fn render_scene(
                 gather_rays: (cfg.gather.stratified / spp).max(1),
                 explicit_rays: (cfg.gather.explicit / spp).max(1),
             };
-            let r = render_camera_rays(pool, cfg, &scene, &mut seconds, |ray, rng, counts| {
-                GATHER_SCRATCH.with_borrow_mut(|s| integrator.li(&scene, &maps, ray, rng, counts, s))
+            let r = render_camera_rays(pool, cfg, scene, &mut seconds, |ray, rng, counts| {
+                GATHER_SCRATCH.with_borrow_mut(|s| integrator.li(scene, &maps, ray, rng, counts, s))
             });
             if let (Some(path), Some(h)) = (&cfg.split.debug_image, &pass1.high) {
-                crate::debug_image::write_high_photons(path, &r.0, &scene, &h.split.high)?;
+                crate::debug_image::write_high_photons(path, &r.0, scene, &h.split.high)?;
             }
             r
         }
     };
 
-    let error = reference_film.as_ref().map(|r| image_error(&film, r));
+    let error = reference_film.map(|r| image_error(&film, r));
     let t_out = Instant::now();
     if let Some(p) = &cfg.output.exr {
         write_exr(p, &film)?;
@@ -556,7 +561,7 @@ fn render_scene(
         "notes": scene.notes,
     });
     if let Some(e) = &error {
-        report["error"] = json!({ "relmse": e.relmse, "rmse": e.rmse, "reference": reference_path });
+        report["error"] = json!({ "relmse": e.relmse, "rmse": e.rmse, "ssim": e.ssim, "reference": reference_path });
     }
     if let Some(p) = &cfg.output.report {
         write_json(p, &report)?;

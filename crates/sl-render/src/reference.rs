@@ -1,0 +1,101 @@
+//! High-sample path-traced references with their own noise level.
+//!
+//! A reference is the mean of two independent halves: the config rendered
+//! by the path tracer (`integrator.method = "path"`) at `spp / 2` samples
+//! per pixel, once with seed `1000 + 2·seed` and once with `1001 + 2·seed`
+//! (both differ from the config's own seed, so a render at that seed is
+//! independent of its reference). The relMSE between the halves is the
+//! reference's noise, recorded beside it: for independent halves of equal
+//! variance, the mean's own relMSE against the truth is about a quarter of
+//! it (`estimated_relmse`).
+
+use crate::config::LoadedConfig;
+use crate::film::Film;
+use crate::metrics::image_error;
+use crate::output::{write_exr, write_json};
+use crate::pipeline::{load_scene, render_prepared};
+use serde_json::json;
+use std::path::Path;
+use std::time::Instant;
+
+/// A rendered reference.
+pub struct Reference {
+    /// The mean of the two halves.
+    pub film: Film,
+    /// relMSE of one half against the other.
+    pub halves_relmse: f64,
+    /// What is written beside the EXR.
+    pub provenance: serde_json::Value,
+}
+
+impl Reference {
+    /// The noise of the mean, estimated from the halves (a quarter of
+    /// their relMSE).
+    pub fn estimated_relmse(&self) -> f64 {
+        self.halves_relmse / 4.0
+    }
+}
+
+/// Path-traces `config` (with `sets`) at `spp` samples per pixel in two
+/// halves. The config's output files are not written.
+pub fn render_reference(config: &Path, sets: &[String], spp: u32) -> Result<Reference, String> {
+    let t = Instant::now();
+    let half = (spp / 2).max(1);
+    let load = |seed: Option<u64>| -> Result<LoadedConfig, String> {
+        let mut s = sets.to_vec();
+        s.push("integrator.method=path".into());
+        s.push(format!("image.spp={half}"));
+        let mut loaded = LoadedConfig::load(config, &s)?;
+        if let Some(seed) = seed {
+            loaded.config.seed = seed;
+        }
+        let out = &mut loaded.config.output;
+        (out.exr, out.png, out.report) = (None, None, None);
+        loaded.config.split.debug_image = None;
+        loaded.config.reference.exr = None;
+        Ok(loaded)
+    };
+    let base = load(None)?;
+    let c = &base.config;
+    let mut scene = load_scene(&c.scene, c.image.width, c.image.height)?;
+    let seeds = [1000 + 2 * c.seed, 1001 + 2 * c.seed];
+    let mut halves = Vec::new();
+    for seed in seeds {
+        halves.push(render_prepared(&load(Some(seed))?, &mut scene, None)?.film);
+    }
+    let halves_relmse = image_error(&halves[0], &halves[1]).relmse;
+    let mut film = halves[0].clone();
+    for (p, q) in film.pixels.iter_mut().zip(&halves[1].pixels) {
+        *p = (*p + *q) * 0.5;
+    }
+    let provenance = json!({
+        "config": config,
+        "sets": sets,
+        "method": "path",
+        "max_depth": c.integrator.max_depth,
+        "width": c.image.width,
+        "height": c.image.height,
+        "spp": 2 * half,
+        "halves": { "spp": half, "seeds": seeds },
+        "halves_relmse": halves_relmse,
+        "estimated_relmse": halves_relmse / 4.0,
+        "seconds": t.elapsed().as_secs_f64(),
+        "command": format!(
+            "cargo xtask reference {} --spp {}{}",
+            config.display(),
+            2 * half,
+            sets.iter().map(|s| format!(" --set {s}")).collect::<String>()
+        ),
+    });
+    Ok(Reference {
+        film,
+        halves_relmse,
+        provenance,
+    })
+}
+
+/// Writes the reference EXR and its provenance (`<stem>.json`) beside it.
+pub fn write_reference(reference: &Reference, exr: &Path) -> Result<(), String> {
+    write_exr(exr, &reference.film)?;
+    write_json(&exr.with_extension("json"), &reference.provenance)
+}

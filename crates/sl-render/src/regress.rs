@@ -1,0 +1,221 @@
+//! Regression renders (`cargo xtask regress`, and a quick subset in the
+//! tests): every config under `configs/regress/` is rendered (they are
+//! small) and compared with its committed reference
+//! `tests/references/regress/<name>.exr`, a path-traced image written by
+//! [`crate::reference`]. Beside each reference, `<name>.json` holds its
+//! provenance and the case's `threshold`: a case fails when its relMSE
+//! exceeds it. `--bless` re-renders the references and sets each
+//! threshold to [`THRESHOLD_FACTOR`] × the relMSE the case has against its
+//! new reference, so the noise of a re-seeded render passes while a bias
+//! of that size (a 10 % brighter image, a lost light path) fails.
+//!
+//! The Markdown report shows every case's table row and its images side by
+//! side: ours, the reference, and the false-colour difference
+//! ([`crate::compare::difference_image`]).
+
+use crate::compare::write_difference_png;
+use crate::config::LoadedConfig;
+use crate::film::Film;
+use crate::metrics::{ImageError, image_error};
+use crate::output::{read_exr, write_atomically, write_png};
+use crate::pipeline::render;
+use crate::reference::{render_reference, write_reference};
+use std::fmt::Write as _;
+use std::path::{Path, PathBuf};
+
+/// A blessed threshold is this many times the relMSE at blessing.
+pub const THRESHOLD_FACTOR: f64 = 1.5;
+
+/// One config of `configs/regress/`.
+#[derive(Clone, Debug)]
+pub struct RegressCase {
+    /// The config's file stem.
+    pub name: String,
+    /// The config.
+    pub config: PathBuf,
+    /// Its reference EXR; the threshold is in the `.json` beside it.
+    pub reference: PathBuf,
+}
+
+impl RegressCase {
+    /// The reference's sidecar (provenance and threshold).
+    pub fn sidecar(&self) -> PathBuf {
+        self.reference.with_extension("json")
+    }
+}
+
+/// The cases of the workspace at `root`, sorted by name.
+pub fn cases(root: &Path) -> Result<Vec<RegressCase>, String> {
+    let dir = root.join("configs/regress");
+    let entries = std::fs::read_dir(&dir).map_err(|e| format!("{}: cannot list the regression configs: {e}", dir.display()))?;
+    let mut cases: Vec<RegressCase> = entries
+        .flatten()
+        .map(|e| e.path())
+        .filter(|p| p.extension().is_some_and(|e| e == "toml"))
+        .map(|config| {
+            let name = config.file_stem().unwrap_or_default().to_string_lossy().into_owned();
+            let reference = root.join("tests/references/regress").join(format!("{name}.exr"));
+            RegressCase { name, config, reference }
+        })
+        .collect();
+    cases.sort_by(|a, b| a.name.cmp(&b.name));
+    Ok(cases)
+}
+
+/// A case's render compared with its reference.
+pub struct CaseResult {
+    /// The case.
+    pub case: RegressCase,
+    /// Our image.
+    pub film: Film,
+    /// The reference image.
+    pub reference: Film,
+    /// Our error against the reference.
+    pub error: ImageError,
+    /// The threshold on relMSE.
+    pub threshold: f64,
+    /// Render wall seconds.
+    pub seconds: f64,
+    /// Preview exposure of the config (stops).
+    pub exposure: f32,
+}
+
+impl CaseResult {
+    /// Whether relMSE is within the threshold.
+    pub fn passed(&self) -> bool {
+        self.error.relmse <= self.threshold
+    }
+}
+
+/// A case rendered (outputs off): image, seconds, preview exposure.
+pub struct CaseRender {
+    /// The image.
+    pub film: Film,
+    /// Wall seconds.
+    pub seconds: f64,
+    /// Preview exposure.
+    pub exposure: f32,
+}
+
+fn load_case(case: &RegressCase) -> Result<LoadedConfig, String> {
+    let mut loaded = LoadedConfig::load(&case.config, &[])?;
+    let out = &mut loaded.config.output;
+    (out.exr, out.png, out.report) = (None, None, None);
+    loaded.config.split.debug_image = None;
+    loaded.config.reference.exr = None;
+    Ok(loaded)
+}
+
+/// Renders a case.
+pub fn render_case(case: &RegressCase) -> Result<CaseRender, String> {
+    let loaded = load_case(case)?;
+    let out = render(&loaded, None)?;
+    Ok(CaseRender {
+        film: out.film,
+        seconds: out.report["seconds"]["total"].as_f64().unwrap_or(0.0),
+        exposure: loaded.config.output.exposure,
+    })
+}
+
+/// The committed threshold of a case.
+pub fn threshold(case: &RegressCase) -> Result<f64, String> {
+    let p = case.sidecar();
+    let text = std::fs::read_to_string(&p).map_err(|e| {
+        format!(
+            "{}: cannot read the reference's threshold: {e}. Run `cargo xtask regress --bless` to write it.",
+            p.display()
+        )
+    })?;
+    let v: serde_json::Value =
+        serde_json::from_str(&text).map_err(|e| format!("{}: not valid JSON: {e}", p.display()))?;
+    v["threshold"]
+        .as_f64()
+        .filter(|t| t.is_finite() && *t >= 0.0)
+        .ok_or_else(|| format!("{}: needs a number `threshold` ≥ 0 (relMSE)", p.display()))
+}
+
+/// Compares a render of `case` with its committed reference and threshold.
+pub fn check(case: &RegressCase, rendered: CaseRender) -> Result<CaseResult, String> {
+    let reference = read_exr(&case.reference).map_err(|e| format!("{e} (run `cargo xtask regress --bless`)"))?;
+    if (reference.width, reference.height) != (rendered.film.width, rendered.film.height) {
+        return Err(format!(
+            "{}: the reference is {}×{} but {} renders {}×{}. Run `cargo xtask regress --bless`.",
+            case.reference.display(),
+            reference.width,
+            reference.height,
+            case.config.display(),
+            rendered.film.width,
+            rendered.film.height
+        ));
+    }
+    Ok(CaseResult {
+        error: image_error(&rendered.film, &reference),
+        threshold: threshold(case)?,
+        case: case.clone(),
+        film: rendered.film,
+        reference,
+        seconds: rendered.seconds,
+        exposure: rendered.exposure,
+    })
+}
+
+/// Renders and checks a case.
+pub fn run_case(case: &RegressCase) -> Result<CaseResult, String> {
+    check(case, render_case(case)?)
+}
+
+/// Re-renders a case's reference (path-traced at `spp`, at the case's
+/// size) and sets its threshold from the case's render.
+pub fn bless_case(case: &RegressCase, spp: u32) -> Result<CaseResult, String> {
+    let mut reference = render_reference(&case.config, &[], spp)?;
+    let rendered = render_case(case)?;
+    let error = image_error(&rendered.film, &reference.film);
+    let threshold = (THRESHOLD_FACTOR * error.relmse).max(1e-6);
+    reference.provenance["threshold"] = serde_json::json!(threshold);
+    reference.provenance["relmse_at_bless"] = serde_json::json!(error.relmse);
+    reference.provenance["threshold_rule"] =
+        serde_json::json!(format!("{THRESHOLD_FACTOR} × relmse_at_bless (crates/sl-render/src/regress.rs)"));
+    write_reference(&reference, &case.reference)?;
+    check(case, rendered)
+}
+
+/// Writes `report.md` with the table and, per case, `<name>-ours.png`,
+/// `<name>-reference.png` and `<name>-difference.png` into `dir`; returns
+/// the report's path.
+pub fn write_report(results: &[CaseResult], dir: &Path) -> Result<PathBuf, String> {
+    let mut md = String::from(
+        "# Regression renders\n\nEach config of `configs/regress/` against its path-traced reference \
+         `tests/references/regress/<name>.exr`; a case fails when relMSE exceeds the threshold stored beside \
+         the reference. Difference: red where ours is brighter, blue where darker (full colour at 100 %).\n\n\
+         | case | relMSE | threshold | relMSE / threshold | SSIM | seconds | result |\n|---|---|---|---|---|---|---|\n",
+    );
+    for r in results {
+        let _ = writeln!(
+            md,
+            "| {} | {:.3e} | {:.3e} | {:.2} | {:.4} | {:.2} | {} |",
+            r.case.name,
+            r.error.relmse,
+            r.threshold,
+            r.error.relmse / r.threshold.max(1e-300),
+            r.error.ssim,
+            r.seconds,
+            if r.passed() { "pass" } else { "**FAIL**" }
+        );
+    }
+    md += "\n| case | ours | reference | difference |\n|---|---|---|---|\n";
+    for r in results {
+        let n = &r.case.name;
+        write_png(&dir.join(format!("{n}-ours.png")), &r.film, r.exposure)?;
+        write_png(&dir.join(format!("{n}-reference.png")), &r.reference, r.exposure)?;
+        write_difference_png(&dir.join(format!("{n}-difference.png")), &r.film, &r.reference)?;
+        let _ = writeln!(
+            md,
+            "| {n} | ![]({n}-ours.png) | ![]({n}-reference.png) | ![]({n}-difference.png) |"
+        );
+    }
+    let path = dir.join("report.md");
+    write_atomically(&path, |tmp| {
+        std::fs::write(tmp, &md).map_err(|e| format!("{}: cannot write: {e}", path.display()))
+    })?;
+    Ok(path)
+}
