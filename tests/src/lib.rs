@@ -14,11 +14,15 @@ use std::path::PathBuf;
 #[cfg(test)]
 mod analytic;
 #[cfg(test)]
+mod converge;
+#[cfg(test)]
 mod determinism;
 #[cfg(test)]
 mod photon;
 #[cfg(test)]
 mod reference;
+#[cfg(test)]
+mod regress;
 #[cfg(test)]
 mod scale;
 #[cfg(test)]

@@ -61,23 +61,28 @@ fn dependencies_flow_one_way() {
     }
 }
 
-/// Every committed config parses and names a scene that exists.
+/// Every committed config (configs/ and its subfolders, such as
+/// configs/regress/) parses and names a scene that exists.
 #[test]
 fn every_committed_config_loads() {
-    let root = workspace_root();
-    let mut n = 0;
-    for entry in std::fs::read_dir(root.join("configs")).unwrap().flatten() {
-        let p = entry.path();
-        if p.extension().is_some_and(|e| e == "toml") {
-            let cfg = sl_render::LoadedConfig::load(&p, &[]).unwrap_or_else(|e| panic!("{e}"));
-            assert!(
-                cfg.config.scene.exists(),
-                "{}: scene {} is missing",
-                p.display(),
-                cfg.config.scene.display()
-            );
-            n += 1;
+    fn visit(dir: &std::path::Path, n: &mut usize) {
+        for entry in std::fs::read_dir(dir).unwrap().flatten() {
+            let p = entry.path();
+            if p.is_dir() {
+                visit(&p, n);
+            } else if p.extension().is_some_and(|e| e == "toml") {
+                let cfg = sl_render::LoadedConfig::load(&p, &[]).unwrap_or_else(|e| panic!("{e}"));
+                assert!(
+                    cfg.config.scene.exists(),
+                    "{}: scene {} is missing",
+                    p.display(),
+                    cfg.config.scene.display()
+                );
+                *n += 1;
+            }
         }
     }
-    assert!(n >= 4);
+    let mut n = 0;
+    visit(&workspace_root().join("configs"), &mut n);
+    assert!(n >= 8);
 }

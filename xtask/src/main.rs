@@ -4,11 +4,17 @@
 //! - `scenes [NAME...] [--out DIR]`: (re)write the generated glTF scenes
 //!   (`scenes/NAME.gltf` + `.bin`, see `scenes.rs`) reproducibly; all of
 //!   them unless some are named.
-//!
-//! Later issues add `regress`, `bench` and `reference`.
+//! - `reference CONFIG [--spp N]`: a path-traced reference with its noise
+//!   level (`regress.rs`, over `sl_render::reference`).
+//! - `regress [--bless]`: the regression renders of `configs/regress/`
+//!   (`regress.rs`, over `sl_render::regress`).
+//! - `bench`: error at equal time for every scene and method, and the
+//!   micro-benchmarks as ratios to their baselines (`bench.rs`).
 
+mod bench;
 mod gltf_writer;
 mod mesh;
+mod regress;
 mod scenes;
 
 use std::path::{Path, PathBuf};
@@ -21,6 +27,16 @@ commands:
   scenes [NAME...] [--out DIR]
                        write the generated glTF scenes (all, or those named)
                        into DIR (default: <workspace>/scenes)
+  reference CONFIG [--spp N] [--set KEY=VALUE]... [--out REF.exr]
+                       path-trace a reference (default 1024 spp, two halves
+                       with their relMSE in REF.json; default out/references/)
+  regress [--bless] [--spp N] [--out DIR] [NAME...]
+                       render configs/regress/*.toml, compare with
+                       tests/references/regress/, report in out/regress/;
+                       --bless rewrites references (N spp, default 4096)
+  bench [--width W] [--height H] [--steps N] [--ref-spp N] [--no-micro] [--out FILE]
+                       error at equal time per scene and method, plus the
+                       criterion micro-benchmarks as ratios (out/bench.md)
   help                 print this message
 ";
 
@@ -32,6 +48,9 @@ fn main() -> ExitCode {
     };
     let result = match command {
         "scenes" => cmd_scenes(rest),
+        "reference" => regress::cmd_reference(rest),
+        "regress" => regress::cmd_regress(rest),
+        "bench" => bench::cmd_bench(rest),
         "help" | "--help" | "-h" => {
             print!("{USAGE}");
             Ok(())
@@ -69,6 +88,13 @@ fn workspace_root() -> PathBuf {
         .to_path_buf()
 }
 
+/// The value after `flag`.
+fn flag_value<'a>(args: &mut impl Iterator<Item = &'a String>, flag: &str) -> Result<String, CliError> {
+    args.next()
+        .cloned()
+        .ok_or_else(|| CliError::Usage(format!("{flag} needs a value")))
+}
+
 /// `scenes [NAME...] [--out DIR]`: writes the named scenes of
 /// [`scenes::ALL`], or all of them.
 fn cmd_scenes(args: &[String]) -> Result<(), CliError> {
@@ -78,10 +104,7 @@ fn cmd_scenes(args: &[String]) -> Result<(), CliError> {
     while let Some(arg) = args.next() {
         match arg.as_str() {
             "--out" => {
-                let dir = args
-                    .next()
-                    .ok_or_else(|| CliError::Usage("--out needs a directory".into()))?;
-                out = PathBuf::from(dir);
+                out = PathBuf::from(flag_value(&mut args, "--out")?);
             }
             flag if flag.starts_with('-') => {
                 return Err(CliError::Usage(format!("scenes: unknown option `{flag}`")));

@@ -68,8 +68,14 @@ pub fn render_reference(config: &Path, sets: &[String], spp: u32) -> Result<Refe
     for (p, q) in film.pixels.iter_mut().zip(&halves[1].pixels) {
         *p = (*p + *q) * 0.5;
     }
+    // Paths relative to the working directory, so a committed sidecar
+    // names no machine's folders.
+    let shown = std::env::current_dir()
+        .ok()
+        .and_then(|d| config.strip_prefix(d).ok().map(Path::to_path_buf))
+        .unwrap_or_else(|| config.to_path_buf());
     let provenance = json!({
-        "config": config,
+        "config": shown,
         "sets": sets,
         "method": "path",
         "max_depth": c.integrator.max_depth,
@@ -82,7 +88,7 @@ pub fn render_reference(config: &Path, sets: &[String], spp: u32) -> Result<Refe
         "seconds": t.elapsed().as_secs_f64(),
         "command": format!(
             "cargo xtask reference {} --spp {}{}",
-            config.display(),
+            shown.display(),
             2 * half,
             sets.iter().map(|s| format!(" --set {s}")).collect::<String>()
         ),

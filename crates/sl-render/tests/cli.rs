@@ -248,3 +248,130 @@ fn a_reference_of_another_size_is_refused() {
         &["ref.exr", "8×6", "9×6"],
     );
 }
+
+/// Runs the binary expecting failure with a one-paragraph error holding
+/// each of `expect`, and no panic.
+fn check_cli_fails(args: &[&std::ffi::OsStr], expect: &[&str]) {
+    let out = bin().args(args).output().unwrap();
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    assert!(!out.status.success(), "expected failure, got success: {stderr}");
+    assert!(!stderr.contains("panicked"), "panic: {stderr}");
+    assert!(stderr.starts_with("error: "), "{stderr}");
+    assert_eq!(stderr.trim_end().lines().count(), 1, "one paragraph: {stderr}");
+    for e in expect {
+        assert!(stderr.contains(e), "{stderr:?} lacks {e:?}");
+    }
+}
+
+#[test]
+fn converge_writes_csv_plots_and_summary() {
+    let dir = temp_dir("converge");
+    let (json, _) = triangle_gltf(FLOOR, 3, "", None);
+    std::fs::write(dir.join("t.gltf"), json).unwrap();
+    let c = config(&dir, "t.gltf", "[integrator]\nmethod = \"path\"\n");
+    assert!(bin().arg("render").arg(&c).output().unwrap().status.success());
+    std::fs::rename(dir.join("out.exr"), dir.join("ref.exr")).unwrap();
+    let out_dir = dir.join("conv");
+    let out = bin()
+        .arg("converge")
+        .arg(&c)
+        .arg("--reference")
+        .arg(dir.join("ref.exr"))
+        .args(["--steps", "3", "--out"])
+        .arg(&out_dir)
+        .output()
+        .unwrap();
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    let csv = std::fs::read_to_string(out_dir.join("converge.csv")).unwrap();
+    let lines: Vec<&str> = csv.lines().collect();
+    assert_eq!(lines.len(), 4, "{csv}");
+    assert!(lines[0].starts_with("config,label,point,overrides,spp,stratified,explicit,seconds_total"));
+    assert!(lines[0].ends_with("relmse,rmse,ssim") && lines[0].contains("seconds_render"));
+    // The default series doubles the sample counts: 1, 2, 4 spp.
+    assert!(lines[3].contains("image.spp=4") && lines[3].contains(",4,192,920,"), "{csv}");
+    assert!(String::from_utf8_lossy(&out.stdout).contains("| c | 3 |"));
+    assert!(std::fs::read_to_string(out_dir.join("converge.svg")).unwrap().contains("<svg"));
+    assert!(std::fs::metadata(out_dir.join("converge.png")).unwrap().len() > 1000);
+    // The config's own outputs are not written by a sweep.
+    assert!(!dir.join("out.exr").exists());
+}
+
+#[test]
+fn converge_refuses_bad_references() {
+    let dir = temp_dir("convref");
+    let (json, _) = triangle_gltf(FLOOR, 3, "", None);
+    std::fs::write(dir.join("t.gltf"), json).unwrap();
+    let c = config(&dir, "t.gltf", "[integrator]\nmethod = \"path\"\n");
+    let converge = |reference: &Path, expect: &[&str]| {
+        let out = dir.join("conv");
+        check_cli_fails(
+            &[
+                "converge".as_ref(),
+                c.as_os_str(),
+                "--reference".as_ref(),
+                reference.as_os_str(),
+                "--out".as_ref(),
+                out.as_os_str(),
+            ],
+            expect,
+        );
+        assert!(!out.exists(), "no output for a bad reference");
+    };
+    converge(&dir.join("missing.exr"), &["missing.exr", "does not exist"]);
+    let mut film = sl_render::Film::new(9, 6);
+    sl_render::output::write_exr(&dir.join("wide.exr"), &film).unwrap();
+    converge(&dir.join("wide.exr"), &["wide.exr", "9×6", "8×6", "--set image.width"]);
+    film = sl_render::Film::new(8, 6);
+    film.pixels[7].y = f32::NAN;
+    sl_render::output::write_exr(&dir.join("nan.exr"), &film).unwrap();
+    converge(&dir.join("nan.exr"), &["nan.exr", "pixel (7, 0)", "not finite"]);
+    std::fs::write(dir.join("junk.exr"), b"not an exr").unwrap();
+    converge(&dir.join("junk.exr"), &["junk.exr", "cannot read the EXR"]);
+    // Sweeps of different lengths cannot be zipped.
+    std::fs::write(dir.join("ok.exr"), b"").unwrap();
+    sl_render::output::write_exr(&dir.join("ok.exr"), &sl_render::Film::new(8, 6)).unwrap();
+    check_cli_fails(
+        &[
+            "converge".as_ref(),
+            c.as_os_str(),
+            "--reference".as_ref(),
+            dir.join("ok.exr").as_os_str(),
+            "--sweep".as_ref(),
+            "image.spp=1,2".as_ref(),
+            "--sweep".as_ref(),
+            "seed=1,2,3".as_ref(),
+        ],
+        &["--sweep", "one length"],
+    );
+}
+
+#[test]
+fn compare_prints_metrics_and_writes_a_difference_image() {
+    let dir = temp_dir("compare");
+    let mut a = sl_render::Film::new(4, 3);
+    a.pixels.iter_mut().for_each(|p| *p = glam::Vec3::splat(1.1));
+    let mut b = a.clone();
+    b.pixels.iter_mut().for_each(|p| *p = glam::Vec3::splat(1.0));
+    sl_render::output::write_exr(&dir.join("a.exr"), &a).unwrap();
+    sl_render::output::write_exr(&dir.join("b.exr"), &b).unwrap();
+    let out = bin()
+        .arg("compare")
+        .arg(dir.join("a.exr"))
+        .arg(dir.join("b.exr"))
+        .arg("--diff")
+        .arg(dir.join("d.png"))
+        .output()
+        .unwrap();
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    let text = String::from_utf8_lossy(&out.stdout);
+    // relMSE = 0.01 / 1.01 for every channel.
+    assert!(text.contains("relMSE 9.900990e-3"), "{text}");
+    assert!(text.contains("RMSE 1.0000") && text.contains("SSIM"), "{text}");
+    assert!(std::fs::metadata(dir.join("d.png")).unwrap().len() > 50);
+    let c = sl_render::Film::new(5, 3);
+    sl_render::output::write_exr(&dir.join("c.exr"), &c).unwrap();
+    check_cli_fails(
+        &["compare".as_ref(), dir.join("a.exr").as_os_str(), dir.join("c.exr").as_os_str()],
+        &["a.exr", "4×3", "5×3"],
+    );
+}
