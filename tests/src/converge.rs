@@ -21,12 +21,12 @@ fn run(config: &str, sets: &[&str], sweeps: Vec<Sweep>, steps: u32) -> sl_render
 
 #[test]
 fn path_tracer_error_falls_as_one_over_time_and_photon_mapping_flattens_at_its_bias() {
-    // Budgets from 8 to 128 spp: large enough that render time, not fixed
+    // Budgets from 16 to 256 spp: large enough that render time, not fixed
     // costs, dominates each point.
     let path = run(
         "cornell-path.toml",
         &[],
-        vec!["image.spp=8,16,32,64,128".parse().unwrap()],
+        vec!["image.spp=16,32,64,128,256".parse().unwrap()],
         0,
     );
     let slope = path.slope().unwrap();
@@ -35,13 +35,19 @@ fn path_tracer_error_falls_as_one_over_time_and_photon_mapping_flattens_at_its_b
         "path tracer: log–log slope {slope:.3}, expected −1 ± 0.25: {:?}",
         path.relmse_against_time()
     );
-    // 3000 photons: a blurry, biased estimate; doubling the gather rays
-    // no longer helps once the noise is below the bias.
-    let photon = run("cornell-photon.toml", &["photons.global=3000"], Vec::new(), 4);
-    let tail = photon.tail_slope().unwrap();
+    // 1000 photons, 500 per estimate within up to 1 m: a strongly blurred,
+    // biased estimate; doubling the rays of pass 2 no longer helps once its
+    // noise is below the bias.
+    let photon = run(
+        "cornell-photon.toml",
+        &["photons.global=1000", "photons.k=500", "photons.radius=1.0"],
+        Vec::new(),
+        3,
+    );
+    let (slope, tail) = (photon.slope().unwrap(), photon.tail_slope().unwrap());
     assert!(
-        tail > -0.5,
-        "photon mapping with 3000 photons: tail slope {tail:.3}, expected flat (> −0.5): {:?}",
+        slope > -0.5 && tail > -0.5,
+        "biased photon mapping: slope {slope:.3}, tail slope {tail:.3}, expected flat (> −0.5): {:?}",
         photon.relmse_against_time()
     );
 }

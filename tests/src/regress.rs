@@ -74,6 +74,10 @@ fn every_regress_config_has_a_reference_and_threshold() {
         let t = sl_render::regress::threshold(c).unwrap();
         assert!(t > 0.0 && t < 1.0, "{}: threshold {t}", c.name);
         let bytes = std::fs::metadata(&c.reference).unwrap().len();
-        assert!(bytes < 100_000, "{}: reference of {bytes} bytes is too big to commit", c.name);
+        assert!(
+            bytes < 100_000,
+            "{}: reference of {bytes} bytes is too big to commit",
+            c.name
+        );
     }
 }

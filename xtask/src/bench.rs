@@ -30,17 +30,56 @@ const SCENES: [(&str, &str, &str); 3] = [
 
 /// Micro-benchmarks: what, crate, bench, criterion filter, ours, baseline.
 const MICRO: [(&str, &str, &str, &str, &str, &str); 5] = [
-    ("rays/s closest hit, room (ours / bare obvhs)", "sl-geometry", "rays", "^room/", "room/closest/ours_full", "room/closest/bare_obvhs"),
-    ("rays/s occlusion, room (ours / bare obvhs)", "sl-geometry", "rays", "^room/", "room/occluded/ours", "room/occluded/bare_obvhs"),
-    ("photons/s traced, spotlight room (2 threads / 1)", "sl-photon", "photons", "^(knn|trace)/", "trace/spotlight_2t", "trace/spotlight_1t"),
-    ("kNN/s k=50, 1M photons, normal test (ours / kiddo)", "sl-photon", "photons", "^(knn|trace)/", "knn/ours_normal_test", "knn/kiddo_nearest_n_within"),
-    ("kNN/s k=50, 1M photons, accept all (ours / kiddo)", "sl-photon", "photons", "^(knn|trace)/", "knn/ours_accept_all", "knn/kiddo_nearest_n_within"),
+    (
+        "rays/s closest hit, room (ours / bare obvhs)",
+        "sl-geometry",
+        "rays",
+        "^room/",
+        "room/closest/ours_full",
+        "room/closest/bare_obvhs",
+    ),
+    (
+        "rays/s occlusion, room (ours / bare obvhs)",
+        "sl-geometry",
+        "rays",
+        "^room/",
+        "room/occluded/ours",
+        "room/occluded/bare_obvhs",
+    ),
+    (
+        "photons/s traced, spotlight room (2 threads / 1)",
+        "sl-photon",
+        "photons",
+        "^(knn|trace)/",
+        "trace/spotlight_2t",
+        "trace/spotlight_1t",
+    ),
+    (
+        "kNN/s k=50, 1M photons, normal test (ours / kiddo)",
+        "sl-photon",
+        "photons",
+        "^(knn|trace)/",
+        "knn/ours_normal_test",
+        "knn/kiddo_nearest_n_within",
+    ),
+    (
+        "kNN/s k=50, 1M photons, accept all (ours / kiddo)",
+        "sl-photon",
+        "photons",
+        "^(knn|trace)/",
+        "knn/ours_accept_all",
+        "knn/kiddo_nearest_n_within",
+    ),
 ];
 
 /// ln relMSE at `t` along a curve's (seconds, relMSE) points, and whether
 /// it was extrapolated.
 fn relmse_at(points: &[(f64, f64)], t: f64) -> Option<(f64, bool)> {
-    let mut p: Vec<(f64, f64)> = points.iter().filter(|(x, y)| *x > 0.0 && *y > 0.0).map(|(x, y)| (x.ln(), y.ln())).collect();
+    let mut p: Vec<(f64, f64)> = points
+        .iter()
+        .filter(|(x, y)| *x > 0.0 && *y > 0.0)
+        .map(|(x, y)| (x.ln(), y.ln()))
+        .collect();
     p.sort_by(|a, b| a.0.total_cmp(&b.0));
     if p.len() < 2 {
         return None;
@@ -73,7 +112,10 @@ pub fn cmd_bench(args: &[String]) -> Result<(), CliError> {
         out: root.join("out/bench.md"),
     };
     let mut it = args.iter();
-    let num = |v: String, f: &str| v.parse::<u32>().map_err(|_| CliError::Usage(format!("{f} needs a whole number")));
+    let num = |v: String, f: &str| {
+        v.parse::<u32>()
+            .map_err(|_| CliError::Usage(format!("{f} needs a whole number")))
+    };
     while let Some(a) = it.next() {
         match a.as_str() {
             "--width" => o.width = num(flag_value(&mut it, a)?, a)?,
@@ -114,13 +156,26 @@ fn equal_time_table(root: &Path, o: &Options) -> Result<String, CliError> {
          |---|---|---|---|---|---|---|---|\n",
         o.width, o.height, o.ref_spp, o.steps
     );
-    let photon = ["image.spp=1", "gather.stratified=12", "gather.explicit=57", "photons.global=200000"];
+    let photon = [
+        "image.spp=1",
+        "gather.stratified=12",
+        "gather.explicit=57",
+        "photons.global=200000",
+    ];
     for (scene, path_cfg, photon_cfg) in SCENES {
-        let (path_cfg, photon_cfg) = (root.join("configs").join(path_cfg), root.join("configs").join(photon_cfg));
+        let (path_cfg, photon_cfg) = (
+            root.join("configs").join(path_cfg),
+            root.join("configs").join(photon_cfg),
+        );
         let reference = render_reference(&path_cfg, &size, o.ref_spp).map_err(CliError::Failed)?;
         let ref_path = root.join("out/bench").join(format!("{scene}-reference.exr"));
         write_reference(&reference, &ref_path).map_err(CliError::Failed)?;
-        let with = |extra: &[&str]| -> Vec<String> { size.iter().cloned().chain(extra.iter().map(|s| s.to_string())).collect() };
+        let with = |extra: &[&str]| -> Vec<String> {
+            size.iter()
+                .cloned()
+                .chain(extra.iter().map(|s| s.to_string()))
+                .collect()
+        };
         let mut runs = vec![
             ConvergeRun::new(&path_cfg, &with(&["image.spp=4"])),
             ConvergeRun::new(&photon_cfg, &with(&[&photon[..], &["split.enabled=false"]].concat())),
@@ -136,7 +191,10 @@ fn equal_time_table(root: &Path, o: &Options) -> Result<String, CliError> {
             steps: o.steps,
         };
         let curves: Vec<ConvergeCurve> = converge(&settings, |run, p| {
-            eprintln!("{scene} {} {:.3} s relMSE {:.4e}", run.label, p.seconds["total"], p.error.relmse)
+            eprintln!(
+                "{scene} {} {:.3} s relMSE {:.4e}",
+                run.label, p.seconds["total"], p.error.relmse
+            )
         })
         .map_err(CliError::Failed)?;
         let pts: Vec<Vec<(f64, f64)>> = curves.iter().map(|c| c.relmse_against_time()).collect();
@@ -171,8 +229,11 @@ fn criterion_results(dir: &Path, out: &mut std::collections::BTreeMap<String, (f
         let p = e.path();
         if p.is_dir() {
             criterion_results(&p, out);
-        } else if p.file_name().is_some_and(|n| n == "benchmark.json") && p.parent().is_some_and(|d| d.ends_with("new")) {
-            let read = |p: &Path| -> Option<serde_json::Value> { serde_json::from_str(&std::fs::read_to_string(p).ok()?).ok() };
+        } else if p.file_name().is_some_and(|n| n == "benchmark.json") && p.parent().is_some_and(|d| d.ends_with("new"))
+        {
+            let read = |p: &Path| -> Option<serde_json::Value> {
+                serde_json::from_str(&std::fs::read_to_string(p).ok()?).ok()
+            };
             let (Some(b), Some(est)) = (read(&p), read(&p.with_file_name("estimates.json"))) else {
                 continue;
             };
@@ -203,7 +264,9 @@ fn micro_table(root: &Path) -> Result<String, CliError> {
             .status()
             .map_err(|e| CliError::Failed(format!("cannot run cargo bench: {e}")))?;
         if !status.success() {
-            return Err(CliError::Failed(format!("cargo bench -p {krate} --bench {bench} failed")));
+            return Err(CliError::Failed(format!(
+                "cargo bench -p {krate} --bench {bench} failed"
+            )));
         }
     }
     let mut results = Default::default();
@@ -220,7 +283,10 @@ fn micro_table(root: &Path) -> Result<String, CliError> {
                 let _ = writeln!(md, "| {what} | {a:.3} | {b:.3} | {:.2} |", a / b);
             }
             _ => {
-                let _ = writeln!(md, "| {what} | – | – | missing: `{ours}` or `{base}` not in criterion's output |");
+                let _ = writeln!(
+                    md,
+                    "| {what} | – | – | missing: `{ours}` or `{base}` not in criterion's output |"
+                );
             }
         }
     }

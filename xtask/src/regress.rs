@@ -84,7 +84,11 @@ pub fn cmd_regress(args: &[String]) -> Result<(), CliError> {
     }
     let report = regress::write_report(&results, &out).map_err(CliError::Failed)?;
     println!("wrote {}", report.display());
-    let failed: Vec<_> = results.iter().filter(|r| !r.passed()).map(|r| r.case.name.clone()).collect();
+    let failed: Vec<_> = results
+        .iter()
+        .filter(|r| !r.passed())
+        .map(|r| r.case.name.clone())
+        .collect();
     if failed.is_empty() {
         Ok(())
     } else {

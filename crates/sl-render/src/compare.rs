@@ -75,8 +75,14 @@ mod tests {
         a.pixels = vec![Vec3::splat(2.0), Vec3::splat(0.5), Vec3::splat(1.0)];
         b.pixels = vec![Vec3::splat(1.0), Vec3::splat(1.0), Vec3::splat(1.0)];
         let d = difference_image(&a, &b);
-        assert!(d.get_pixel(0, 0)[0] > 200 && d.get_pixel(0, 0)[2] < 50, "brighter is red");
-        assert!(d.get_pixel(1, 0)[2] > 150 && d.get_pixel(1, 0)[0] < 50, "darker is blue");
+        assert!(
+            d.get_pixel(0, 0)[0] > 200 && d.get_pixel(0, 0)[2] < 50,
+            "brighter is red"
+        );
+        assert!(
+            d.get_pixel(1, 0)[2] > 150 && d.get_pixel(1, 0)[0] < 50,
+            "darker is blue"
+        );
         assert_eq!(d.get_pixel(2, 0).0, [0, 0, 0], "equal is black");
     }
 }

@@ -301,6 +301,17 @@ fn apply_override(table: &mut toml::Table, key: &str, value: &str) -> Result<(),
 }
 
 impl LoadedConfig {
+    /// The same config writing no files (output images, report, debug
+    /// image) and reading no `[reference]`: for tools that render a config
+    /// many times and keep the images themselves.
+    pub fn without_outputs(mut self) -> Self {
+        let out = &mut self.config.output;
+        (out.exr, out.png, out.report) = (None, None, None);
+        self.config.split.debug_image = None;
+        self.config.reference.exr = None;
+        self
+    }
+
     /// Reads, overrides (`key=value` pairs), validates and resolves a config.
     pub fn load(path: &Path, overrides: &[String]) -> Result<Self, String> {
         let text = std::fs::read_to_string(path)

@@ -41,7 +41,9 @@ pub struct ConvergeRun {
 impl ConvergeRun {
     /// A run labelled by the config's file stem.
     pub fn new(config: &Path, sets: &[String]) -> Self {
-        let label = config.file_stem().map_or("config".into(), |s| s.to_string_lossy().into_owned());
+        let label = config
+            .file_stem()
+            .map_or("config".into(), |s| s.to_string_lossy().into_owned());
         Self {
             config: config.to_path_buf(),
             label,
@@ -65,9 +67,15 @@ impl std::str::FromStr for Sweep {
         let (k, v) = s
             .split_once('=')
             .ok_or_else(|| format!("--sweep {s}: expected key=v1,v2,…, e.g. --sweep image.spp=4,8,16"))?;
-        let values: Vec<String> = v.split(',').map(|x| x.trim().to_owned()).filter(|x| !x.is_empty()).collect();
+        let values: Vec<String> = v
+            .split(',')
+            .map(|x| x.trim().to_owned())
+            .filter(|x| !x.is_empty())
+            .collect();
         if k.trim().is_empty() || values.is_empty() {
-            return Err(format!("--sweep {s}: expected key=v1,v2,…, e.g. --sweep image.spp=4,8,16"));
+            return Err(format!(
+                "--sweep {s}: expected key=v1,v2,…, e.g. --sweep image.spp=4,8,16"
+            ));
         }
         Ok(Self {
             key: k.trim().to_owned(),
@@ -116,7 +124,10 @@ pub struct ConvergeCurve {
 impl ConvergeCurve {
     /// (total seconds, relMSE) per point.
     pub fn relmse_against_time(&self) -> Vec<(f64, f64)> {
-        self.points.iter().map(|p| (p.seconds["total"], p.error.relmse)).collect()
+        self.points
+            .iter()
+            .map(|p| (p.seconds["total"], p.error.relmse))
+            .collect()
     }
 
     /// Least-squares slope of log relMSE against log seconds over all
@@ -142,7 +153,10 @@ pub fn loglog_slope(points: &[(f64, f64)]) -> Option<f64> {
         .map(|(x, y)| (x.ln(), y.ln()))
         .collect();
     let n = l.len() as f64;
-    let (mx, my) = (l.iter().map(|p| p.0).sum::<f64>() / n, l.iter().map(|p| p.1).sum::<f64>() / n);
+    let (mx, my) = (
+        l.iter().map(|p| p.0).sum::<f64>() / n,
+        l.iter().map(|p| p.1).sum::<f64>() / n,
+    );
     let sxx: f64 = l.iter().map(|p| (p.0 - mx).powi(2)).sum();
     let sxy: f64 = l.iter().map(|p| (p.0 - mx) * (p.1 - my)).sum();
     (l.len() >= 2 && sxx > 0.0).then(|| sxy / sxx)
@@ -161,7 +175,13 @@ fn budgets(settings: &ConvergeSettings, base: &LoadedConfig) -> Result<Vec<Vec<S
             ));
         }
         return Ok((0..n)
-            .map(|i| settings.sweeps.iter().map(|s| format!("{}={}", s.key, s.values[i])).collect())
+            .map(|i| {
+                settings
+                    .sweeps
+                    .iter()
+                    .map(|s| format!("{}={}", s.key, s.values[i]))
+                    .collect()
+            })
             .collect());
     }
     let c = &base.config;
@@ -178,14 +198,11 @@ fn budgets(settings: &ConvergeSettings, base: &LoadedConfig) -> Result<Vec<Vec<S
 }
 
 /// A config with the budget applied and its output files switched off
-/// (a sweep must not overwrite the config's images).
+/// (a sweep must not overwrite the config's images; the reference is the
+/// sweep's).
 fn load_point(run: &ConvergeRun, overrides: &[String]) -> Result<LoadedConfig, String> {
     let sets: Vec<String> = run.sets.iter().chain(overrides).cloned().collect();
-    let mut loaded = LoadedConfig::load(&run.config, &sets)?;
-    let out = &mut loaded.config.output;
-    (out.exr, out.png, out.report) = (None, None, None);
-    loaded.config.split.debug_image = None;
-    Ok(loaded)
+    Ok(LoadedConfig::load(&run.config, &sets)?.without_outputs())
 }
 
 /// Runs every config at every budget; `progress` sees each point as it

@@ -53,7 +53,11 @@ fn luminance(p: Vec3) -> f64 {
 /// reference's exposure (see the module doc).
 fn tone_map_pair(image: &Film, reference: &Film) -> (Vec<f64>, Vec<f64>) {
     let mean = reference.pixels.iter().map(|&p| luminance(p)).sum::<f64>() / reference.pixels.len().max(1) as f64;
-    let key = if mean > 0.0 && mean.is_finite() { 0.18 / mean } else { 1.0 };
+    let key = if mean > 0.0 && mean.is_finite() {
+        0.18 / mean
+    } else {
+        1.0
+    };
     let map = |f: &Film| -> Vec<f64> {
         f.pixels
             .iter()
@@ -112,8 +116,7 @@ pub fn ssim_planes(x: &[f64], y: &[f64], w: usize, h: usize) -> f64 {
     let mut sum = 0.0;
     for i in 0..x.len() {
         let (sx, sy, sxy) = (mxx[i] - mx[i] * mx[i], myy[i] - my[i] * my[i], mxy[i] - mx[i] * my[i]);
-        sum += (2.0 * mx[i] * my[i] + c1) * (2.0 * sxy + c2)
-            / ((mx[i] * mx[i] + my[i] * my[i] + c1) * (sx + sy + c2));
+        sum += (2.0 * mx[i] * my[i] + c1) * (2.0 * sxy + c2) / ((mx[i] * mx[i] + my[i] * my[i] + c1) * (sx + sy + c2));
     }
     sum / x.len() as f64
 }
@@ -147,7 +150,11 @@ mod tests {
         let expect = (2.0 * 0.2 * 0.6 + 1e-4) / (0.04 + 0.36 + 1e-4);
         assert!((ssim_planes(&a, &b, w, h) - expect).abs() < 1e-9);
         // Symmetric, and noise lowers it.
-        let y: Vec<f64> = x.iter().enumerate().map(|(i, v)| v * 0.5 + ((i * 7) % 5) as f64 * 0.05).collect();
+        let y: Vec<f64> = x
+            .iter()
+            .enumerate()
+            .map(|(i, v)| v * 0.5 + ((i * 7) % 5) as f64 * 0.05)
+            .collect();
         let (s1, s2) = (ssim_planes(&x, &y, w, h), ssim_planes(&y, &x, w, h));
         assert!((s1 - s2).abs() < 1e-12 && s1 < 0.95, "{s1} {s2}");
         // On films: a 10 % brighter image keeps SSIM close to 1.

@@ -122,7 +122,8 @@ impl DrawingBackend for GlyphBackend<'_> {
         let cw = get_raster_width(FontWeight::Regular, GLYPH) as i32;
         let (w, h) = self.get_size();
         for (i, ch) in text.chars().enumerate() {
-            let Some(glyph) = get_raster(ch, FontWeight::Regular, GLYPH).or_else(|| get_raster('?', FontWeight::Regular, GLYPH))
+            let Some(glyph) =
+                get_raster(ch, FontWeight::Regular, GLYPH).or_else(|| get_raster('?', FontWeight::Regular, GLYPH))
             else {
                 continue;
             };
@@ -147,6 +148,24 @@ impl DrawingBackend for GlyphBackend<'_> {
     }
 }
 
+/// A log-axis tick label at mantissas 1, 2 and 5 only (others stay
+/// unlabelled, so labels never overlap); `exp` writes `2e-3`, else `0.002`.
+fn tick_label(v: f64, exp: bool) -> String {
+    if !(v > 0.0 && v.is_finite()) {
+        return String::new();
+    }
+    let m = v / 10f64.powf(v.log10().floor());
+    if ![1.0, 2.0, 5.0].iter().any(|t| (m - t).abs() < 0.01 * t) {
+        return String::new();
+    }
+    if exp {
+        format!("{v:.0e}")
+    } else {
+        let r = (v * 1e6).round() / 1e6;
+        format!("{r}")
+    }
+}
+
 /// The range of `values` widened to whole powers of ten where close.
 fn log_range(values: impl Iterator<Item = f64>) -> std::ops::Range<f64> {
     let (mut lo, mut hi) = (f64::INFINITY, 0.0f64);
@@ -154,7 +173,7 @@ fn log_range(values: impl Iterator<Item = f64>) -> std::ops::Range<f64> {
         lo = lo.min(v);
         hi = hi.max(v);
     }
-    if !(lo <= hi) {
+    if lo > hi {
         return 0.1..1.0;
     }
     if hi <= lo * 1.0001 {
@@ -183,14 +202,17 @@ where
         .configure_mesh()
         .x_desc(&plot.x_label)
         .y_desc(&plot.y_label)
-        .x_label_formatter(&|v| format!("{v:.3}"))
-        .y_label_formatter(&|v| format!("{v:.1e}"))
+        .x_label_formatter(&|v| tick_label(*v, false))
+        .y_label_formatter(&|v| tick_label(*v, true))
         .draw()
         .map_err(e)?;
     for (i, c) in plot.curves.iter().enumerate() {
         let colour = Palette99::pick(i).to_rgba();
         chart
-            .draw_series(LineSeries::new(c.points.iter().copied(), Color::stroke_width(&colour, 2)))
+            .draw_series(LineSeries::new(
+                c.points.iter().copied(),
+                Color::stroke_width(&colour, 2),
+            ))
             .map_err(e)?
             .label(&c.label)
             .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], Color::stroke_width(&colour, 2)));
@@ -201,6 +223,9 @@ where
     chart
         .configure_series_labels()
         .position(SeriesLabelPosition::UpperRight)
+        // plotters sizes the box by its own font estimate; at 20 px it is
+        // wide enough for both the SVG text and the PNG's glyphs.
+        .label_font(("sans-serif", 20))
         .background_style(WHITE.mix(0.9))
         .border_style(BLACK)
         .draw()
@@ -235,6 +260,14 @@ pub fn write_plot(plot: &LogLogPlot, svg: Option<&Path>, png: Option<&Path>) -> 
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn ticks_label_one_two_five() {
+        assert_eq!(tick_label(0.5, false), "0.5");
+        assert_eq!(tick_label(20.0, false), "20");
+        assert_eq!(tick_label(3.0, false), "");
+        assert_eq!(tick_label(0.002, true), "2e-3");
+    }
 
     #[test]
     fn writes_svg_and_png() {

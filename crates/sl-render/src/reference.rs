@@ -45,14 +45,10 @@ pub fn render_reference(config: &Path, sets: &[String], spp: u32) -> Result<Refe
         let mut s = sets.to_vec();
         s.push("integrator.method=path".into());
         s.push(format!("image.spp={half}"));
-        let mut loaded = LoadedConfig::load(config, &s)?;
+        let mut loaded = LoadedConfig::load(config, &s)?.without_outputs();
         if let Some(seed) = seed {
             loaded.config.seed = seed;
         }
-        let out = &mut loaded.config.output;
-        (out.exr, out.png, out.report) = (None, None, None);
-        loaded.config.split.debug_image = None;
-        loaded.config.reference.exr = None;
         Ok(loaded)
     };
     let base = load(None)?;

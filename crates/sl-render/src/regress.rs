@@ -47,7 +47,8 @@ impl RegressCase {
 /// The cases of the workspace at `root`, sorted by name.
 pub fn cases(root: &Path) -> Result<Vec<RegressCase>, String> {
     let dir = root.join("configs/regress");
-    let entries = std::fs::read_dir(&dir).map_err(|e| format!("{}: cannot list the regression configs: {e}", dir.display()))?;
+    let entries =
+        std::fs::read_dir(&dir).map_err(|e| format!("{}: cannot list the regression configs: {e}", dir.display()))?;
     let mut cases: Vec<RegressCase> = entries
         .flatten()
         .map(|e| e.path())
@@ -55,7 +56,11 @@ pub fn cases(root: &Path) -> Result<Vec<RegressCase>, String> {
         .map(|config| {
             let name = config.file_stem().unwrap_or_default().to_string_lossy().into_owned();
             let reference = root.join("tests/references/regress").join(format!("{name}.exr"));
-            RegressCase { name, config, reference }
+            RegressCase {
+                name,
+                config,
+                reference,
+            }
         })
         .collect();
     cases.sort_by(|a, b| a.name.cmp(&b.name));
@@ -97,18 +102,9 @@ pub struct CaseRender {
     pub exposure: f32,
 }
 
-fn load_case(case: &RegressCase) -> Result<LoadedConfig, String> {
-    let mut loaded = LoadedConfig::load(&case.config, &[])?;
-    let out = &mut loaded.config.output;
-    (out.exr, out.png, out.report) = (None, None, None);
-    loaded.config.split.debug_image = None;
-    loaded.config.reference.exr = None;
-    Ok(loaded)
-}
-
 /// Renders a case.
 pub fn render_case(case: &RegressCase) -> Result<CaseRender, String> {
-    let loaded = load_case(case)?;
+    let loaded = LoadedConfig::load(&case.config, &[])?.without_outputs();
     let out = render(&loaded, None)?;
     Ok(CaseRender {
         film: out.film,
@@ -173,8 +169,9 @@ pub fn bless_case(case: &RegressCase, spp: u32) -> Result<CaseResult, String> {
     let threshold = (THRESHOLD_FACTOR * error.relmse).max(1e-6);
     reference.provenance["threshold"] = serde_json::json!(threshold);
     reference.provenance["relmse_at_bless"] = serde_json::json!(error.relmse);
-    reference.provenance["threshold_rule"] =
-        serde_json::json!(format!("{THRESHOLD_FACTOR} × relmse_at_bless (crates/sl-render/src/regress.rs)"));
+    reference.provenance["threshold_rule"] = serde_json::json!(format!(
+        "{THRESHOLD_FACTOR} × relmse_at_bless (crates/sl-render/src/regress.rs)"
+    ));
     write_reference(&reference, &case.reference)?;
     check(case, rendered)
 }

@@ -94,15 +94,9 @@ fn config(dir: &Path, scene: &str, extra: &str) -> PathBuf {
 /// `expect`, and the pre-existing outputs must be untouched.
 fn check_fails(dir: &Path, config: &Path, args: &[&str], expect: &[&str]) {
     std::fs::write(dir.join("out.exr"), b"old").unwrap();
-    let out = bin().arg("render").arg(config).args(args).output().unwrap();
-    let stderr = String::from_utf8_lossy(&out.stderr);
-    assert!(!out.status.success(), "expected failure, got success: {stderr}");
-    assert!(!stderr.contains("panicked"), "panic: {stderr}");
-    assert!(stderr.starts_with("error: "), "{stderr}");
-    assert_eq!(stderr.trim_end().lines().count(), 1, "one paragraph: {stderr}");
-    for e in expect {
-        assert!(stderr.contains(e), "{stderr:?} lacks {e:?}");
-    }
+    let mut all: Vec<&std::ffi::OsStr> = vec!["render".as_ref(), config.as_os_str()];
+    all.extend(args.iter().map(std::ffi::OsStr::new));
+    check_cli_fails(&all, expect);
     assert_eq!(
         std::fs::read(dir.join("out.exr")).unwrap(),
         b"old",
@@ -288,9 +282,16 @@ fn converge_writes_csv_plots_and_summary() {
     assert!(lines[0].starts_with("config,label,point,overrides,spp,stratified,explicit,seconds_total"));
     assert!(lines[0].ends_with("relmse,rmse,ssim") && lines[0].contains("seconds_render"));
     // The default series doubles the sample counts: 1, 2, 4 spp.
-    assert!(lines[3].contains("image.spp=4") && lines[3].contains(",4,192,920,"), "{csv}");
+    assert!(
+        lines[3].contains("image.spp=4") && lines[3].contains(",4,192,920,"),
+        "{csv}"
+    );
     assert!(String::from_utf8_lossy(&out.stdout).contains("| c | 3 |"));
-    assert!(std::fs::read_to_string(out_dir.join("converge.svg")).unwrap().contains("<svg"));
+    assert!(
+        std::fs::read_to_string(out_dir.join("converge.svg"))
+            .unwrap()
+            .contains("<svg")
+    );
     assert!(std::fs::metadata(out_dir.join("converge.png")).unwrap().len() > 1000);
     // The config's own outputs are not written by a sweep.
     assert!(!dir.join("out.exr").exists());
@@ -371,7 +372,11 @@ fn compare_prints_metrics_and_writes_a_difference_image() {
     let c = sl_render::Film::new(5, 3);
     sl_render::output::write_exr(&dir.join("c.exr"), &c).unwrap();
     check_cli_fails(
-        &["compare".as_ref(), dir.join("a.exr").as_os_str(), dir.join("c.exr").as_os_str()],
+        &[
+            "compare".as_ref(),
+            dir.join("a.exr").as_os_str(),
+            dir.join("c.exr").as_os_str(),
+        ],
         &["a.exr", "4×3", "5×3"],
     );
 }
