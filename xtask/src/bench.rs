@@ -150,11 +150,15 @@ fn equal_time_table(root: &Path, o: &Options) -> Result<String, CliError> {
     let mut md = format!(
         "## Error at equal time ({}×{})\n\nrelMSE against a {}-spp path-traced reference at the same wall-time \
          budgets T1 (the latest first point of the three curves) and T2 (the earliest last point); `*` = \
-         extrapolated. Each curve doubles its samples {} times (path: from 4 spp; photon: from 1 spp with 12 \
+         extrapolated. Each curve doubles its samples (path: {} points from 4 spp; photon: {} points from 1 spp with 12 \
          stratified + 57 explicit gather rays, the Fig. 3 ratio, 200k photons). Slope: fitted ln relMSE / ln s.\n\n\
          | scene | method | T1 (s) | relMSE @ T1 | T2 (s) | relMSE @ T2 | slope | reference noise |\n\
          |---|---|---|---|---|---|---|---|\n",
-        o.width, o.height, o.ref_spp, o.steps
+        o.width,
+        o.height,
+        o.ref_spp,
+        o.steps + 4,
+        o.steps
     );
     let photon = [
         "image.spp=1",
@@ -176,27 +180,42 @@ fn equal_time_table(root: &Path, o: &Options) -> Result<String, CliError> {
                 .chain(extra.iter().map(|s| s.to_string()))
                 .collect()
         };
-        let mut runs = vec![
-            ConvergeRun::new(&path_cfg, &with(&["image.spp=4"])),
-            ConvergeRun::new(&photon_cfg, &with(&[&photon[..], &["split.enabled=false"]].concat())),
-            ConvergeRun::new(&photon_cfg, &with(&[&photon[..], &["split.enabled=true"]].concat())),
+        // The path tracer is cheap per point: four more doublings let its
+        // curve reach the photon methods' budgets.
+        let runs = [
+            ("path", &path_cfg, with(&["image.spp=4"]), o.steps + 4),
+            (
+                "traditional",
+                &photon_cfg,
+                with(&[&photon[..], &["split.enabled=false"]].concat()),
+                o.steps,
+            ),
+            (
+                "split",
+                &photon_cfg,
+                with(&[&photon[..], &["split.enabled=true"]].concat()),
+                o.steps,
+            ),
         ];
-        for (r, label) in runs.iter_mut().zip(["path", "traditional", "split"]) {
-            r.label = label.into();
+        let mut curves: Vec<ConvergeCurve> = Vec::new();
+        for (label, config, sets, steps) in runs {
+            let mut run = ConvergeRun::new(config, &sets);
+            run.label = label.into();
+            let settings = ConvergeSettings {
+                runs: vec![run],
+                reference: ref_path.clone(),
+                sweeps: Vec::new(),
+                steps,
+            };
+            let mut c = converge(&settings, |run, p| {
+                eprintln!(
+                    "{scene} {} {:.3} s relMSE {:.4e}",
+                    run.label, p.seconds["total"], p.error.relmse
+                )
+            })
+            .map_err(CliError::Failed)?;
+            curves.append(&mut c);
         }
-        let settings = ConvergeSettings {
-            runs,
-            reference: ref_path.clone(),
-            sweeps: Vec::new(),
-            steps: o.steps,
-        };
-        let curves: Vec<ConvergeCurve> = converge(&settings, |run, p| {
-            eprintln!(
-                "{scene} {} {:.3} s relMSE {:.4e}",
-                run.label, p.seconds["total"], p.error.relmse
-            )
-        })
-        .map_err(CliError::Failed)?;
         let pts: Vec<Vec<(f64, f64)>> = curves.iter().map(|c| c.relmse_against_time()).collect();
         let first = |p: &Vec<(f64, f64)>| p.first().map_or(0.0, |x| x.0);
         let last = |p: &Vec<(f64, f64)>| p.last().map_or(0.0, |x| x.0);

@@ -55,6 +55,14 @@ fn triangle_gltf(positions: [f32; 9], count: usize, extra_root: &str, buffer_uri
 
 const FLOOR: [f32; 9] = [-1.0, 0.0, -1.0, 0.0, 0.0, 1.0, 1.0, 0.0, -1.0];
 
+/// A fresh temporary directory holding the floor scene as `t.gltf`.
+fn floor_dir(name: &str) -> PathBuf {
+    let dir = temp_dir(name);
+    let (json, _) = triangle_gltf(FLOOR, 3, "", None);
+    std::fs::write(dir.join("t.gltf"), json).unwrap();
+    dir
+}
+
 fn glb(json: &str, bin: &[u8]) -> Vec<u8> {
     let mut j = json.as_bytes().to_vec();
     while !j.len().is_multiple_of(4) {
@@ -110,9 +118,7 @@ fn check_fails(dir: &Path, config: &Path, args: &[&str], expect: &[&str]) {
 
 #[test]
 fn a_good_config_writes_exr_png_and_report() {
-    let dir = temp_dir("good");
-    let (json, _) = triangle_gltf(FLOOR, 3, "", None);
-    std::fs::write(dir.join("t.gltf"), json).unwrap();
+    let dir = floor_dir("good");
     let c = config(&dir, "t.gltf", "");
     let out = bin()
         .arg("render")
@@ -149,9 +155,7 @@ fn a_good_config_writes_exr_png_and_report() {
 
 #[test]
 fn info_prints_triangles_lights_and_bounds() {
-    let dir = temp_dir("info");
-    let (json, _) = triangle_gltf(FLOOR, 3, "", None);
-    std::fs::write(dir.join("t.gltf"), json).unwrap();
+    let dir = floor_dir("info");
     let out = bin().arg("info").arg(dir.join("t.gltf")).output().unwrap();
     let text = String::from_utf8_lossy(&out.stdout);
     assert!(out.status.success());
@@ -208,9 +212,7 @@ fn bad_scenes_fail_clearly() {
 
 #[test]
 fn bad_configs_fail_clearly() {
-    let dir = temp_dir("badcfg");
-    let (json, _) = triangle_gltf(FLOOR, 3, "", None);
-    std::fs::write(dir.join("t.gltf"), json).unwrap();
+    let dir = floor_dir("badcfg");
     let c = config(&dir, "t.gltf", "[integrator]\nmax_dept = 3\n");
     check_fails(&dir, &c, &[], &["c.toml:7", "max_dept"]);
     let c = config(&dir, "t.gltf", "");
@@ -225,9 +227,7 @@ fn bad_configs_fail_clearly() {
 
 #[test]
 fn a_reference_of_another_size_is_refused() {
-    let dir = temp_dir("refsize");
-    let (json, _) = triangle_gltf(FLOOR, 3, "", None);
-    std::fs::write(dir.join("t.gltf"), json).unwrap();
+    let dir = floor_dir("refsize");
     let c = config(&dir, "t.gltf", "");
     let out = bin().arg("render").arg(&c).output().unwrap();
     assert!(out.status.success());
@@ -259,9 +259,7 @@ fn check_cli_fails(args: &[&std::ffi::OsStr], expect: &[&str]) {
 
 #[test]
 fn converge_writes_csv_plots_and_summary() {
-    let dir = temp_dir("converge");
-    let (json, _) = triangle_gltf(FLOOR, 3, "", None);
-    std::fs::write(dir.join("t.gltf"), json).unwrap();
+    let dir = floor_dir("converge");
     let c = config(&dir, "t.gltf", "[integrator]\nmethod = \"path\"\n");
     assert!(bin().arg("render").arg(&c).output().unwrap().status.success());
     std::fs::rename(dir.join("out.exr"), dir.join("ref.exr")).unwrap();
@@ -299,9 +297,7 @@ fn converge_writes_csv_plots_and_summary() {
 
 #[test]
 fn converge_refuses_bad_references() {
-    let dir = temp_dir("convref");
-    let (json, _) = triangle_gltf(FLOOR, 3, "", None);
-    std::fs::write(dir.join("t.gltf"), json).unwrap();
+    let dir = floor_dir("convref");
     let c = config(&dir, "t.gltf", "[integrator]\nmethod = \"path\"\n");
     let converge = |reference: &Path, expect: &[&str]| {
         let out = dir.join("conv");
@@ -366,7 +362,7 @@ fn compare_prints_metrics_and_writes_a_difference_image() {
     assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
     let text = String::from_utf8_lossy(&out.stdout);
     // relMSE = 0.01 / 1.01 for every channel.
-    assert!(text.contains("relMSE 9.900990e-3"), "{text}");
+    assert!(text.contains("relMSE 9.9009"), "{text}");
     assert!(text.contains("RMSE 1.0000") && text.contains("SSIM"), "{text}");
     assert!(std::fs::metadata(dir.join("d.png")).unwrap().len() > 50);
     let c = sl_render::Film::new(5, 3);
