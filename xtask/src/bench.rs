@@ -55,12 +55,12 @@ const MICRO: [(&str, &str, &str, &str, &str, &str); 5] = [
         "trace/spotlight_1t",
     ),
     (
-        "kNN/s k=50, 1M photons, normal test (ours / kiddo)",
+        "kNN/s k=50, 1M photons, normal test (ours / kiddo, same filter)",
         "sl-photon",
         "photons",
         "^(knn|trace)/",
         "knn/ours_normal_test",
-        "knn/kiddo_nearest_n_within",
+        "knn/kiddo_within_visit_filtered",
     ),
     (
         "kNN/s k=50, 1M photons, accept all (ours / kiddo)",

@@ -80,7 +80,7 @@ fn run(cli: Cli) -> Result<(), String> {
             let secs = outcome.report["seconds"]["total"].as_f64().unwrap_or(0.0);
             let mut line = format!("rendered {} in {secs:.2} s", config.display());
             if let Some(e) = outcome.error {
-                line += &format!(", relMSE {:.4e}, RMSE {:.4e}", e.relmse, e.rmse);
+                line += &format!(", relMSE {:.4e}, RMSE {:.4e}, SSIM {:.4}", e.relmse, e.rmse, e.ssim);
             }
             let n = outcome.report["counts"]["nonfinite_samples"].as_u64().unwrap_or(0);
             if n > 0 {
