@@ -16,11 +16,15 @@ mod analytic;
 #[cfg(test)]
 mod cache;
 #[cfg(test)]
+mod converge;
+#[cfg(test)]
 mod determinism;
 #[cfg(test)]
 mod photon;
 #[cfg(test)]
 mod reference;
+#[cfg(test)]
+mod regress;
 #[cfg(test)]
 mod scale;
 #[cfg(test)]

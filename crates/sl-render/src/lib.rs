@@ -22,19 +22,27 @@
 
 pub mod batch;
 pub mod cache_pass;
+pub mod compare;
 pub mod config;
+pub mod converge;
 pub mod debug_image;
 pub mod film;
 pub mod metrics;
 pub mod output;
 pub mod photon_file;
 pub mod pipeline;
+pub mod plot;
+pub mod reference;
+pub mod regress;
 pub mod stages;
 pub mod tiles;
 
 pub use config::{Config, LoadedConfig, Method};
 pub use film::Film;
 pub use metrics::{ImageError, image_error};
-pub use pipeline::{Job, RenderOutcome, load_scene, render, render_job, render_loaded_scene, write_photon_file};
+pub use pipeline::{
+    Job, RenderOutcome, load_scene, read_reference, render, render_job, render_loaded_scene, render_prepared,
+    write_photon_file,
+};
 pub use stages::{Pass1Key, Stages};
 pub use tiles::{Tile, assemble};

@@ -518,7 +518,7 @@ pub fn render_job(stages: &mut Stages, job: &Job) -> Result<RenderOutcome, Strin
             }
             None
         }
-        None => read_reference(cfg, job.reference)?,
+        None => job_reference(cfg, job.reference)?,
     };
     let (scene, loaded_now) = stages.scene(cfg, &pool)?;
     let load_seconds = if loaded_now { scene.load_seconds } else { 0.0 };
@@ -526,25 +526,50 @@ pub fn render_job(stages: &mut Stages, job: &Job) -> Result<RenderOutcome, Strin
     render_scene(job, &scene.scene, Some(scene.digest), reference, &pool, stages, timing)
 }
 
-/// The reference image (`reference`, else `[reference] exr`), checked
-/// against the render's size.
-fn read_reference(cfg: &Config, reference: Option<&Path>) -> Result<Option<(Film, std::path::PathBuf)>, String> {
+/// The reference image of a job (`reference`, else `[reference] exr`),
+/// checked against the render's size.
+fn job_reference(cfg: &Config, reference: Option<&Path>) -> Result<Option<(Film, std::path::PathBuf)>, String> {
     let Some(p) = reference.map(Path::to_path_buf).or_else(|| cfg.reference.exr.clone()) else {
         return Ok(None);
     };
-    let r = read_exr(&p)?;
-    if (r.width, r.height) != (cfg.image.width, cfg.image.height) {
+    Ok(Some((read_reference(&p, cfg.image.width, cfg.image.height)?, p)))
+}
+
+/// Reads a reference EXR for a render of `width × height`: the error names
+/// the file and the fix (missing file, non-finite pixels, another size).
+pub fn read_reference(path: &Path, width: u32, height: u32) -> Result<Film, String> {
+    let r = read_exr(path)?;
+    if (r.width, r.height) != (width, height) {
         return Err(format!(
-            "{}: the reference is {}×{} but the render is {}×{}. Render at the reference's size \
+            "{}: the reference is {}×{} but the render is {width}×{height}. Render at the reference's size \
              (--set image.width=… --set image.height=…) or give a reference of this size.",
-            p.display(),
+            path.display(),
             r.width,
             r.height,
-            cfg.image.width,
-            cfg.image.height
         ));
     }
-    Ok(Some((r, p)))
+    Ok(r)
+}
+
+/// Renders a config with a scene loaded once and reused (convergence
+/// sweeps render one scene many times; its load time is not in the
+/// report's `seconds`). `reference` is an already read image and its path.
+pub fn render_prepared(
+    loaded: &LoadedConfig,
+    scene: &mut Scene,
+    reference: Option<(&Film, &Path)>,
+) -> Result<RenderOutcome, String> {
+    let pool = thread_pool(loaded.config.threads)?;
+    prepare_scene(scene, &loaded.config);
+    let job = Job {
+        loaded,
+        reference: None,
+        tile: None,
+        label: "render",
+    };
+    let reference = reference.map(|(f, p)| (f.clone(), p.to_path_buf()));
+    let timing = (0.0, Instant::now());
+    render_scene(&job, scene, None, reference, &pool, &mut Stages::default(), timing)
 }
 
 /// `secondlight photons CONFIG --out FILE`: traces pass 1 of a config and
@@ -810,7 +835,7 @@ fn render_scene(
         "notes": scene.notes,
     });
     if let Some(e) = &error {
-        report["error"] = json!({ "relmse": e.relmse, "rmse": e.rmse, "reference": reference_path });
+        report["error"] = json!({ "relmse": e.relmse, "rmse": e.rmse, "ssim": e.ssim, "reference": reference_path });
     }
     if let Some(tile) = job.tile {
         report["tile"] = json!({ "index": tile.index, "count": tile.count, "rows": [rows.start, rows.end] });
