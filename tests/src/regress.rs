@@ -8,7 +8,7 @@ use sl_render::regress::{CaseRender, RegressCase, cases, check, render_case};
 use std::sync::OnceLock;
 
 /// The quick subset (each renders in well under a second).
-const QUICK: [&str; 2] = ["cornell-path", "cornell-photon"];
+const QUICK: [&str; 3] = ["cornell-path", "cornell-photon", "spotlight-cache"];
 
 fn case(name: &str) -> RegressCase {
     let all = cases(&workspace_root()).unwrap();
