@@ -1,6 +1,8 @@
 //! secondlight-tests: end-to-end checks of the whole renderer — scenes
 //! whose radiance is known analytically, the independent reference image,
-//! scale invariance and determinism. Helpers here build the test scenes;
+//! scale invariance, determinism, the numerical-stability suite
+//! ([`stress`], public so `cargo xtask stress` runs the same cases) and
+//! regression tests named after the bugs it found. Helpers here build the test scenes;
 //! the tests are in the `#[cfg(test)]` modules.
 
 use glam::{Vec2, Vec3};
@@ -20,9 +22,13 @@ mod photon;
 #[cfg(test)]
 mod reference;
 #[cfg(test)]
+mod regression;
+#[cfg(test)]
 mod scale;
 #[cfg(test)]
 mod tidy;
+
+pub mod stress;
 
 /// The workspace root (for scenes/ and tests/references/).
 pub fn workspace_root() -> PathBuf {

@@ -612,6 +612,32 @@ impl GltfBuilder {
     }
 }
 
+/// A binary glTF (.glb): the JSON chunk (space-padded) and the BIN chunk
+/// (zero-padded) in the GLB 2 container. `json` must not name a buffer URI
+/// for buffer 0 (the BIN chunk is that buffer).
+pub fn glb(json: &str, bin: &[u8]) -> Vec<u8> {
+    let mut j = json.as_bytes().to_vec();
+    while !j.len().is_multiple_of(4) {
+        j.push(b' ');
+    }
+    let mut b = bin.to_vec();
+    while !b.len().is_multiple_of(4) {
+        b.push(0);
+    }
+    let total = 12 + 8 + j.len() + 8 + b.len();
+    let mut out = Vec::with_capacity(total);
+    out.extend(b"glTF");
+    out.extend(2u32.to_le_bytes());
+    out.extend((total as u32).to_le_bytes());
+    out.extend((j.len() as u32).to_le_bytes());
+    out.extend(b"JSON");
+    out.extend(j);
+    out.extend((b.len() as u32).to_le_bytes());
+    out.extend(b"BIN\0");
+    out.extend(b);
+    out
+}
+
 /// A JSON number, with −0 written as 0.
 fn num(x: f64) -> Value {
     assert!(x.is_finite(), "non-finite number {x} in a glTF file");

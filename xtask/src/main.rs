@@ -4,15 +4,14 @@
 //! - `scenes [NAME...] [--out DIR]`: (re)write the generated glTF scenes
 //!   (`scenes/NAME.gltf` + `.bin`, see `scenes.rs`) reproducibly; all of
 //!   them unless some are named.
+//! - `stress [--out FILE]`: the numerical-stability suite with its long
+//!   cases; writes `tests/STABILITY.md` (see `xtask::stability`).
 //!
 //! Later issues add `regress`, `bench` and `reference`.
 
-mod gltf_writer;
-mod mesh;
-mod scenes;
-
-use std::path::{Path, PathBuf};
+use std::path::PathBuf;
 use std::process::ExitCode;
+use xtask::{scenes, stability, workspace_root};
 
 const USAGE: &str = "\
 usage: cargo xtask <command> [options]
@@ -21,6 +20,8 @@ commands:
   scenes [NAME...] [--out DIR]
                        write the generated glTF scenes (all, or those named)
                        into DIR (default: <workspace>/scenes)
+  stress [--out FILE]  run the numerical-stability suite, fast and long cases,
+                       and write its report (default: <workspace>/tests/STABILITY.md)
   help                 print this message
 ";
 
@@ -32,6 +33,7 @@ fn main() -> ExitCode {
     };
     let result = match command {
         "scenes" => cmd_scenes(rest),
+        "stress" => cmd_stress(rest),
         "help" | "--help" | "-h" => {
             print!("{USAGE}");
             Ok(())
@@ -59,14 +61,6 @@ enum CliError {
 fn usage_error(message: &str) -> ExitCode {
     eprintln!("xtask: {message}\n\n{USAGE}");
     ExitCode::from(2)
-}
-
-/// The workspace root (the parent of this crate's directory).
-fn workspace_root() -> PathBuf {
-    Path::new(env!("CARGO_MANIFEST_DIR"))
-        .parent()
-        .expect("xtask lives inside the workspace")
-        .to_path_buf()
 }
 
 /// `scenes [NAME...] [--out DIR]`: writes the named scenes of
@@ -117,4 +111,74 @@ fn cmd_scenes(args: &[String]) -> Result<(), CliError> {
         );
     }
     Ok(())
+}
+
+/// `stress [--out FILE]`: runs both halves of the stability suite (the
+/// render cases of `tests/src/stress`, the command-line cases of
+/// `crates/sl-render/tests/stability_cli.rs`) with the long cases, one test
+/// thread at a time so peak memory is per case, and writes the report.
+fn cmd_stress(args: &[String]) -> Result<(), CliError> {
+    let root = workspace_root();
+    let mut out = root.join("tests/STABILITY.md");
+    let mut args = args.iter();
+    while let Some(arg) = args.next() {
+        match arg.as_str() {
+            "--out" => {
+                out = PathBuf::from(
+                    args.next()
+                        .ok_or_else(|| CliError::Usage("--out needs a file".into()))?,
+                );
+            }
+            other => return Err(CliError::Usage(format!("stress: unknown argument `{other}`"))),
+        }
+    }
+    let rows_dir = std::env::temp_dir().join(format!("sl-stress-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&rows_dir);
+    let cargo = std::env::var_os("CARGO").unwrap_or_else(|| "cargo".into());
+    let mut ok = true;
+    for (package, target) in [("secondlight-tests", "--lib"), ("sl-render", "--test=stability_cli")] {
+        println!("stress: cargo test -p {package} {target} (long cases included)");
+        let status = std::process::Command::new(&cargo)
+            .current_dir(&root)
+            .args(["test", "-p", package, target, "--", "--test-threads=1", "--nocapture"])
+            .arg(if package == "sl-render" {
+                "fail_cleanly"
+            } else {
+                "stress"
+            })
+            .env(stability::OUT_ENV, &rows_dir)
+            .env(stability::LONG_ENV, "1")
+            .status()
+            .map_err(|e| CliError::Failed(format!("cannot run cargo: {e}")))?;
+        ok &= status.success();
+    }
+    let mut rows = stability::read_rows(&rows_dir).map_err(CliError::Failed)?;
+    // Group by case (in the order cases first ran), methods in table order.
+    let case_order: Vec<String> = rows.iter().fold(Vec::new(), |mut v, r| {
+        if !v.contains(&r.case) {
+            v.push(r.case.clone());
+        }
+        v
+    });
+    let key = |r: &stability::Row| {
+        (
+            case_order.iter().position(|c| *c == r.case),
+            stability::METHODS.iter().position(|m| m.name == r.method),
+        )
+    };
+    rows.sort_by_key(key);
+    let cores = std::thread::available_parallelism().map_or(1, |n| n.get());
+    let machine = format!(
+        "Times are wall seconds on a {cores}-core machine shared with other builds (under load: \
+         compare rows of one run, not runs)."
+    );
+    std::fs::write(&out, stability::markdown(&rows, &machine))
+        .map_err(|e| CliError::Failed(format!("{}: {e}", out.display())))?;
+    let _ = std::fs::remove_dir_all(&rows_dir);
+    println!("wrote {} ({} rows)", out.display(), rows.len());
+    if ok {
+        Ok(())
+    } else {
+        Err(CliError::Failed("some stress cases failed: see the FAIL rows".into()))
+    }
 }

@@ -8,7 +8,7 @@
 //! the caustic map, `L … D S* x` by gathering (a gather ray that reaches an
 //! emitter or escapes adds nothing — direct sampling counted it).
 
-use crate::path::{DirectMis, RayCounts, direct_light};
+use crate::path::{DirectMis, RayCounts, Roulette, direct_light};
 use glam::{Vec2, Vec3};
 use sl_geometry::sampling::{RandomStream, sample_cosine_hemisphere};
 use sl_geometry::{Frame, Ray, SurfaceInteraction, spawn_ray};
@@ -189,6 +189,7 @@ impl FinalGather {
         let mut ray = *ray;
         let mut beta = Vec3::ONE;
         let mut radiance = Vec3::ZERO;
+        let mut roulette = Roulette::default();
         for depth in 0..=self.max_depth {
             let Some(hit) = scene.bvh.intersect(&ray, f32::INFINITY) else {
                 // Seen directly or through specular surfaces only.
@@ -237,6 +238,11 @@ impl FinalGather {
             beta *= bs.weight;
             ray = spawn_ray(&hit.surface_point(), bs.wi);
             counts.bounce += 1;
+            // Mirror and glass chains end by Russian roulette too, not
+            // only at max_depth (a box of mirrors never reaches a diffuse hit).
+            if !roulette.survive(&mut beta, &bs, wo, hit.n_geom, depth + 1, rng) {
+                break;
+            }
         }
         radiance
     }
@@ -295,6 +301,7 @@ impl FinalGather {
         scratch: &mut GatherScratch,
     ) -> Vec3 {
         let mut beta = Vec3::ONE;
+        let mut roulette = Roulette::default();
         for bounce in 0..self.max_depth.max(1) {
             counts.gather += 1;
             let Some(hit) = scene.bvh.intersect(&ray, f32::INFINITY) else {
@@ -304,12 +311,14 @@ impl FinalGather {
             let bsdf = scene.bsdf(&hit);
             if let Bsdf::Lambertian { albedo } = bsdf {
                 let n = facing(hit.n_geom, wo);
-                let mut e = global.lookup(hit.p, n, &mut scratch.neighbours);
+                let mut e = global.lookup_visible(hit.p, n, &scene.bvh, &mut scratch.neighbours);
                 if let Some(h) = high
                     && let Some(v) = h.voxel_at(hit.p, n)
                     && (bounce > 0 || h.is_near(x, v))
                 {
-                    e += h.irradiance.lookup(hit.p, n, &mut scratch.neighbours);
+                    e += h
+                        .irradiance
+                        .lookup_visible(hit.p, n, &scene.bvh, &mut scratch.neighbours);
                 }
                 return beta * albedo * FRAC_1_PI * e;
             }
@@ -325,6 +334,9 @@ impl FinalGather {
             };
             beta *= bs.weight;
             ray = spawn_ray(&hit.surface_point(), bs.wi);
+            if !roulette.survive(&mut beta, &bs, wo, hit.n_geom, bounce + 1, rng) {
+                return Vec3::ZERO;
+            }
         }
         Vec3::ZERO
     }
@@ -416,7 +428,9 @@ impl FinalGather {
                     rho_y * FRAC_1_PI * p.flux * v.count as f32 * (cos_x * cos_y / (l2 * p_v))
                 }
                 None => {
-                    let e_h = high.irradiance.lookup(y.p, n_y, &mut scratch.neighbours);
+                    let e_h = high
+                        .irradiance
+                        .lookup_visible(y.p, n_y, &scene.bvh, &mut scratch.neighbours);
                     rho_y * FRAC_1_PI * e_h * (cos_x * cos_y * area / (l2 * p_v))
                 }
             };

@@ -3,7 +3,7 @@
 use glam::Vec3;
 use sl_geometry::sampling::RandomStream;
 use sl_geometry::{Ray, SHADOW_EPSILON, SurfaceInteraction, spawn_ray, spawn_ray_to, spawn_ray_to_point};
-use sl_scene::{Light, LightSample, Scene, ShadowTarget, TransportMode};
+use sl_scene::{BsdfSample, Light, LightSample, Scene, ShadowTarget, TransportMode};
 
 /// Rays traced, by kind; summed over pixels in a fixed order so reports
 /// are deterministic.
@@ -75,6 +75,55 @@ pub struct PathTracer {
 /// Bounces before Russian roulette may end a path.
 const RR_MIN_DEPTH: u32 = 3;
 
+/// Russian roulette along one path (pbrt-v4): after a few bounces a path
+/// whose throughput fell below 1 survives with that probability and is
+/// reweighted, so its expectation is kept and every path ends — also one
+/// that only meets mirrors and glass, which no diffuse hit would end.
+/// Refraction's 1/η² is undone for the decision (it is not energy loss).
+#[derive(Clone, Copy, Debug)]
+pub struct Roulette {
+    eta_scale: f32,
+}
+
+impl Default for Roulette {
+    fn default() -> Self {
+        Self { eta_scale: 1.0 }
+    }
+}
+
+impl Roulette {
+    /// After the bounce `bs` (from direction `wo` at geometric normal `ng`)
+    /// that brought the path to `depth` bounces and throughput `beta`:
+    /// false ends the path; a survivor's `beta` is divided by its chance.
+    #[inline]
+    pub fn survive(
+        &mut self,
+        beta: &mut Vec3,
+        bs: &BsdfSample,
+        wo: Vec3,
+        ng: Vec3,
+        depth: u32,
+        rng: &mut RandomStream,
+    ) -> bool {
+        if bs.specular && bs.wi.dot(ng) * wo.dot(ng) < 0.0 {
+            // Refraction: track η² (the weight holds 1/η²).
+            self.eta_scale /= bs.weight.x.max(1e-12);
+        }
+        let rr_beta = (*beta * self.eta_scale).max_element();
+        if rr_beta <= 0.0 {
+            return false;
+        }
+        if depth >= RR_MIN_DEPTH && rr_beta < 1.0 {
+            let q = (1.0 - rr_beta).max(0.0);
+            if rng.uniform() < q {
+                return false;
+            }
+            *beta /= 1.0 - q;
+        }
+        true
+    }
+}
+
 impl PathTracer {
     /// Radiance arriving at the ray's origin along `ray` (direction unit length).
     pub fn li(&self, scene: &Scene, ray: &Ray, rng: &mut RandomStream, counts: &mut RayCounts) -> Vec3 {
@@ -88,8 +137,7 @@ impl PathTracer {
         let mut specular_bounce = true;
         let mut prev_p = ray.origin;
         let mut prev_pdf = 0.0f32;
-        // Product of η² over refractions, undone for Russian roulette (pbrt).
-        let mut eta_scale = 1.0f32;
+        let mut roulette = Roulette::default();
         loop {
             let Some(hit) = scene.bvh.intersect(&ray, f32::INFINITY) else {
                 if let Some(env) = scene.environment_light() {
@@ -133,27 +181,14 @@ impl PathTracer {
                 break;
             };
             beta *= bs.weight;
-            if bs.specular && bs.wi.dot(ng) * wo.dot(ng) < 0.0 {
-                // Refraction: track η² (the weight holds 1/η²).
-                eta_scale /= bs.weight.x.max(1e-12);
-            }
             specular_bounce = bs.specular;
             prev_pdf = bs.pdf;
             prev_p = hit.p;
             ray = spawn_ray(&hit.surface_point(), bs.wi);
             counts.bounce += 1;
             depth += 1;
-
-            let rr_beta = (beta * eta_scale).max_element();
-            if rr_beta <= 0.0 {
+            if !roulette.survive(&mut beta, &bs, wo, ng, depth, rng) {
                 break;
-            }
-            if depth >= RR_MIN_DEPTH && rr_beta < 1.0 {
-                let q = (1.0 - rr_beta).max(0.0);
-                if rng.uniform() < q {
-                    break;
-                }
-                beta /= 1.0 - q;
             }
         }
         radiance

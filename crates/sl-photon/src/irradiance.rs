@@ -6,6 +6,7 @@ use crate::kdtree::{KdTree, Neighbour};
 use crate::photon::{Estimate, PhotonMap};
 use glam::Vec3;
 use rayon::prelude::*;
+use sl_geometry::{Bvh, Ray};
 
 /// Irradiance at one photon position.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -29,6 +30,12 @@ pub struct PrecomputedIrradiance {
 
 /// A record serves a point when their normals are within ~37°.
 const LOOKUP_NORMAL_COS_MIN: f32 = 0.8;
+/// Records [`PrecomputedIrradiance::lookup_visible`] tries when the
+/// nearest one is hidden behind a wall.
+const VISIBLE_CANDIDATES: usize = 8;
+/// The visibility segment runs this far (relative to its length) above
+/// both surfaces, so it cannot graze either.
+const VISIBILITY_LIFT: f32 = 0.25;
 
 impl PrecomputedIrradiance {
     /// Estimates irradiance at every `every`-th photon of `map` (in photon
@@ -89,6 +96,49 @@ impl PrecomputedIrradiance {
             .first()
             .map_or(Vec3::ZERO, |nb| self.records[nb.index as usize].irradiance)
     }
+
+    /// [`lookup`](Self::lookup) that only takes a record `x` can see: the
+    /// segment between the two, lifted off both surfaces, must be free in
+    /// `bvh`. Without it a thin wall standing on a floor leaks: records on
+    /// the lit side of the floor serve the dark side, in the same plane
+    /// with the same normal. When the nearest record is hidden, the
+    /// nearest visible one of the next few serves; none gives zero.
+    pub fn lookup_visible(&self, x: Vec3, n: Vec3, bvh: &Bvh, scratch: &mut Vec<Neighbour>) -> Vec3 {
+        let e = self.lookup(x, n, scratch);
+        match scratch.first() {
+            None => return Vec3::ZERO,
+            Some(nb) if self.visible(x, n, nb.index, bvh) => return e,
+            Some(_) => {}
+        }
+        let r = self.max_radius;
+        self.tree.knn(
+            x,
+            VISIBLE_CANDIDATES,
+            r * r,
+            |i| self.records[i as usize].normal.dot(n) > LOOKUP_NORMAL_COS_MIN,
+            scratch,
+        );
+        scratch
+            .iter()
+            .skip(1)
+            .find(|nb| self.visible(x, n, nb.index, bvh))
+            .map_or(Vec3::ZERO, |nb| self.records[nb.index as usize].irradiance)
+    }
+
+    /// Whether record `i` is in view of surface point `x` (normal `n`).
+    fn visible(&self, x: Vec3, n: Vec3, i: u32, bvh: &Bvh) -> bool {
+        let rec = &self.records[i as usize];
+        let l = rec.position.distance(x);
+        // Above the positions' own rounding (relative to their magnitude).
+        let eps = 64.0 * f32::EPSILON * x.abs().max_element().max(rec.position.abs().max_element());
+        if l <= eps {
+            return true;
+        }
+        let lift = (VISIBILITY_LIFT * l).max(eps);
+        let a = x + n * lift;
+        let b = rec.position + rec.normal * lift;
+        !bvh.occluded(&Ray::new(a, b - a), 1.0)
+    }
 }
 
 #[cfg(test)]
@@ -120,5 +170,42 @@ mod tests {
         // The other side of the surface has no record: zero, not a leak.
         assert_eq!(pre.lookup(Vec3::new(0.5, 0.0, 0.5), -Vec3::Y, &mut s), Vec3::ZERO);
         assert_eq!(pre.lookup(Vec3::new(5.0, 0.0, 5.0), Vec3::Y, &mut s), Vec3::ZERO);
+    }
+
+    /// A one-polygon wall standing on a floor: records on its lit side
+    /// must not serve the floor behind it (same plane, same normal).
+    #[test]
+    fn lookup_visible_does_not_see_through_a_wall() {
+        let photons: Vec<Photon> = (0..400u32)
+            .map(|i| Photon {
+                position: Vec3::new(-0.01 - (i % 20) as f32 * 0.01, 0.0, (i / 20) as f32 * 0.01),
+                wi: Vec3::Y,
+                flux: Vec3::splat(0.01),
+                normal: Vec3::Y,
+                index: i,
+            })
+            .collect();
+        let map = PhotonMap::new(photons, 400);
+        let pre = PrecomputedIrradiance::build(&map, 1, &Estimate { k: 10, max_radius: 0.3 });
+        let wall = sl_geometry::TriangleMesh::from_triangles(
+            vec![
+                Vec3::new(0.0, 0.0, -1.0),
+                Vec3::new(0.0, 1.0, -1.0),
+                Vec3::new(0.0, 1.0, 1.0),
+                Vec3::new(0.0, 0.0, 1.0),
+            ],
+            vec![[0, 1, 2], [0, 2, 3]],
+            vec![0, 0],
+        );
+        let bvh = Bvh::build(wall);
+        let mut s = Vec::new();
+        let behind = Vec3::new(0.02, 0.0, 0.1);
+        assert!(pre.lookup(behind, Vec3::Y, &mut s).x > 0.0, "the plain lookup leaks");
+        assert_eq!(pre.lookup_visible(behind, Vec3::Y, &bvh, &mut s), Vec3::ZERO);
+        let front = Vec3::new(-0.05, 0.0, 0.1);
+        assert_eq!(
+            pre.lookup_visible(front, Vec3::Y, &bvh, &mut s),
+            pre.lookup(front, Vec3::Y, &mut s)
+        );
     }
 }

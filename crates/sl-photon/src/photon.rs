@@ -92,6 +92,35 @@ impl PhotonMap {
         );
     }
 
+    /// The radius that holds `k` photons around a typical stored photon:
+    /// the median, over up to 255 photons spread evenly through the map,
+    /// of the distance to their `k`-th nearest neighbour (zero for an empty
+    /// map). It measures the density where photons land, so geometry no
+    /// photon reaches (a huge ground plane outside a closed room) does not
+    /// dilute it the way `stored / total area` does.
+    pub fn typical_radius(&self, k: usize) -> f32 {
+        if self.photons.is_empty() {
+            return 0.0;
+        }
+        let step = self.photons.len().div_ceil(255);
+        let mut scratch = Vec::with_capacity(k);
+        let mut r2: Vec<f32> = (0..self.photons.len())
+            .step_by(step)
+            .map(|i| {
+                self.tree.knn(
+                    self.photons[i].position,
+                    k.max(1),
+                    f32::INFINITY,
+                    |_| true,
+                    &mut scratch,
+                );
+                scratch.last().map_or(0.0, |nb| nb.d2)
+            })
+            .collect();
+        r2.sort_by(f32::total_cmp);
+        r2[r2.len() / 2].sqrt()
+    }
+
     /// Irradiance (W/m²) at `x` with normal `n` facing the side of interest:
     /// `E = Σ Φ_p / (π r²)`, `r` the distance of the k-th photon found, or
     /// the maximum radius when fewer are in range (a disc kernel).
@@ -187,5 +216,25 @@ mod tests {
         assert_eq!(map.irradiance(Vec3::ZERO, Vec3::Y, &est, &mut s), Vec3::ZERO);
         let empty = PhotonMap::new(Vec::new(), 0);
         assert_eq!(empty.irradiance(Vec3::ZERO, Vec3::Y, &est, &mut s), Vec3::ZERO);
+    }
+
+    /// The typical radius measures where photons are: a 100 × 100 grid on
+    /// a unit square holds k = 50 within √(50 / (π · 10⁴)) ≈ 0.04 m,
+    /// whatever else the scene contains.
+    #[test]
+    fn typical_radius_is_the_k_nearest_distance_where_photons_land() {
+        let photons: Vec<Photon> = (0..10_000u32)
+            .map(|i| {
+                photon(
+                    Vec3::new((i % 100) as f32 / 100.0, 0.0, (i / 100) as f32 / 100.0),
+                    Vec3::Y,
+                    1.0,
+                    i,
+                )
+            })
+            .collect();
+        let r = PhotonMap::new(photons, 10_000).typical_radius(50);
+        assert!((r - 0.04).abs() < 0.005, "{r}");
+        assert_eq!(PhotonMap::new(Vec::new(), 0).typical_radius(50), 0.0);
     }
 }

@@ -54,6 +54,8 @@ pub struct PixelSum {
 /// tile order, so the image and the statistics are bit-identical at any
 /// thread count. `on_tile` is called after each tile (for progress).
 /// A non-finite sample counts as zero and is reported in the returned count.
+/// Once [`crate::interrupt::requested`], remaining tiles are skipped (the
+/// caller checks the flag and discards the film).
 pub fn render_tiles<S, F>(
     width: u32,
     height: u32,
@@ -77,7 +79,12 @@ where
             let mut stats = S::default();
             let mut nonfinite = 0u64;
             let mut out = Vec::with_capacity((TILE * TILE) as usize);
-            for y in ty * TILE..((ty + 1) * TILE).min(height) {
+            let rows = if crate::interrupt::requested() {
+                0..0
+            } else {
+                ty * TILE..((ty + 1) * TILE).min(height)
+            };
+            for y in rows {
                 for x in tx * TILE..((tx + 1) * TILE).min(width) {
                     let index = y * width + x;
                     let mut rng = RandomStream::keyed(seed, PURPOSE_CAMERA, index as u64);

@@ -21,6 +21,7 @@
 pub mod config;
 pub mod debug_image;
 pub mod film;
+pub mod interrupt;
 pub mod metrics;
 pub mod output;
 pub mod pipeline;

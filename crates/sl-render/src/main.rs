@@ -62,11 +62,18 @@ fn run(cli: Cli) -> Result<(), String> {
 
 fn main() -> ExitCode {
     let cli = Cli::parse();
+    if let Err(e) = sl_render::interrupt::install() {
+        eprintln!("warning: {e}");
+    }
     match run(cli) {
         Ok(()) => ExitCode::SUCCESS,
         Err(e) => {
             eprintln!("error: {e}");
-            ExitCode::FAILURE
+            if sl_render::interrupt::requested() {
+                ExitCode::from(130) // the shell's code for "ended by SIGINT"
+            } else {
+                ExitCode::FAILURE
+            }
         }
     }
 }

@@ -64,12 +64,12 @@ struct HighPass {
     irradiance: PrecomputedIrradiance,
 }
 
-/// Automatic estimate radius: a few times the radius that holds `k`
-/// photons at the average density over the scene's surface, capped at a
-/// tenth of the scene's size (sparse scenes must not blur across rooms).
-fn auto_radius(k: u32, stored: usize, scene: &Scene) -> f32 {
-    let area = scene.mesh().total_area();
-    let r = 2.0 * sl_photon::radius_for_density(k as usize, stored.max(1), area);
+/// Automatic estimate radius: twice the radius that holds `k` photons
+/// around a typical stored photon (measured in the map, so unlit geometry
+/// does not inflate it), capped at a tenth of the scene's size (sparse
+/// scenes must not blur across rooms).
+fn auto_radius(typical: f32, scene: &Scene) -> f32 {
+    let r = 2.0 * typical;
     let cap = 0.1 * scene.radius();
     if r > 0.0 { r.min(cap) } else { cap }
 }
@@ -112,9 +112,12 @@ fn photon_pass(
         PhotonMap::new(traced.photons, traced.emitted)
     });
     let stored = global.as_ref().map_or(0, |m| m.len());
+    let typical = global
+        .as_ref()
+        .map_or(0.0, |m| m.typical_radius(cfg.photons.k as usize));
     let max_radius = match cfg.photons.radius {
         AutoLength::Metres(m) => m as f32,
-        _ => auto_radius(cfg.photons.k, stored, scene),
+        _ => auto_radius(typical, scene),
     };
     let estimate = Estimate {
         k: cfg.photons.k as usize,
@@ -156,7 +159,8 @@ fn photon_pass(
     if let (Some(map), true) = (&global, cfg.split.enabled) {
         let edge = match cfg.split.voxel_size {
             AutoLength::Metres(m) => m as f32,
-            _ => sl_split::auto_voxel_edge(cfg.photons.k as usize, map.len(), area),
+            // The voxel edge 2r, r the radius holding k photons (eq. 1's A = π r²).
+            _ => 2.0 * typical,
         };
         let settings = SplitSettings {
             voxel_edge: edge.max(1e-6 * scene.radius()),
@@ -482,6 +486,7 @@ fn render_scene(
         }
         Method::Photon => {
             let pass1 = pool.install(|| photon_pass(cfg, &scene, &mut plan, &mut seconds, &mut counts));
+            crate::interrupt::check()?;
             let maps = PhotonMaps {
                 global: pass1.irradiance.as_ref(),
                 caustic: pass1.caustic.as_ref().map(|m| (m, pass1.estimate)),
@@ -510,6 +515,7 @@ fn render_scene(
             let r = render_camera_rays(pool, cfg, &scene, &mut seconds, |ray, rng, counts| {
                 GATHER_SCRATCH.with_borrow_mut(|s| integrator.li(&scene, &maps, ray, rng, counts, s))
             });
+            crate::interrupt::check()?;
             if let (Some(path), Some(h)) = (&cfg.split.debug_image, &pass1.high) {
                 crate::debug_image::write_high_photons(path, &r.0, &scene, &h.split.high)?;
             }
@@ -517,6 +523,8 @@ fn render_scene(
         }
     };
 
+    // An interrupted render's film is incomplete: write nothing.
+    crate::interrupt::check()?;
     let error = reference_film.as_ref().map(|r| image_error(&film, r));
     let t_out = Instant::now();
     if let Some(p) = &cfg.output.exr {

@@ -2,19 +2,10 @@
 //! bad input fails with a clear one-paragraph error naming the file, a
 //! non-zero exit, no panic, and no output written or overwritten.
 
-use std::path::{Path, PathBuf};
-use std::process::Command;
+mod common;
 
-fn bin() -> Command {
-    Command::new(env!("CARGO_BIN_EXE_secondlight"))
-}
-
-fn temp_dir(name: &str) -> PathBuf {
-    let d = std::env::temp_dir().join(format!("sl-cli-{name}-{}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&d);
-    std::fs::create_dir_all(&d).unwrap();
-    d
-}
+use common::{bin, config, temp_dir};
+use xtask::gltf_writer::glb;
 
 fn b64(data: &[u8]) -> String {
     const T: &[u8; 64] = b"ABCDEFGHIJKLMNOPQRSTUVWXYZabcdefghijklmnopqrstuvwxyz0123456789+/";
@@ -55,63 +46,9 @@ fn triangle_gltf(positions: [f32; 9], count: usize, extra_root: &str, buffer_uri
 
 const FLOOR: [f32; 9] = [-1.0, 0.0, -1.0, 0.0, 0.0, 1.0, 1.0, 0.0, -1.0];
 
-fn glb(json: &str, bin: &[u8]) -> Vec<u8> {
-    let mut j = json.as_bytes().to_vec();
-    while !j.len().is_multiple_of(4) {
-        j.push(b' ');
-    }
-    let mut b = bin.to_vec();
-    while !b.len().is_multiple_of(4) {
-        b.push(0);
-    }
-    let total = 12 + 8 + j.len() + 8 + b.len();
-    let mut out = Vec::new();
-    out.extend(b"glTF");
-    out.extend(2u32.to_le_bytes());
-    out.extend((total as u32).to_le_bytes());
-    out.extend((j.len() as u32).to_le_bytes());
-    out.extend(b"JSON");
-    out.extend(j);
-    out.extend((b.len() as u32).to_le_bytes());
-    out.extend(b"BIN\0");
-    out.extend(b);
-    out
-}
-
-fn config(dir: &Path, scene: &str, extra: &str) -> PathBuf {
-    let p = dir.join("c.toml");
-    std::fs::write(
-        &p,
-        format!(
-            "scene = \"{scene}\"\n[image]\nwidth = 8\nheight = 6\nspp = 1\n{extra}\n[output]\nexr = \"out.exr\"\npng = \"out.png\"\nreport = \"out.json\"\n"
-        ),
-    )
-    .unwrap();
-    p
-}
-
-/// Runs `render` expecting failure: the message must contain each of
-/// `expect`, and the pre-existing outputs must be untouched.
-fn check_fails(dir: &Path, config: &Path, args: &[&str], expect: &[&str]) {
-    std::fs::write(dir.join("out.exr"), b"old").unwrap();
-    let out = bin().arg("render").arg(config).args(args).output().unwrap();
-    let stderr = String::from_utf8_lossy(&out.stderr);
-    assert!(!out.status.success(), "expected failure, got success: {stderr}");
-    assert!(!stderr.contains("panicked"), "panic: {stderr}");
-    assert!(stderr.starts_with("error: "), "{stderr}");
-    assert_eq!(stderr.trim_end().lines().count(), 1, "one paragraph: {stderr}");
-    for e in expect {
-        assert!(stderr.contains(e), "{stderr:?} lacks {e:?}");
-    }
-    assert_eq!(
-        std::fs::read(dir.join("out.exr")).unwrap(),
-        b"old",
-        "output overwritten"
-    );
-    assert!(
-        !dir.join("out.png").exists() && !dir.join("out.json").exists(),
-        "partial output written"
-    );
+/// Runs `render` expecting failure (see [`common::check_fails`]).
+fn check_fails(dir: &std::path::Path, config: &std::path::Path, args: &[&str], expect: &[&str]) {
+    common::check_fails(dir, config, args, expect).unwrap();
 }
 
 #[test]

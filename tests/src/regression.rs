@@ -1,0 +1,65 @@
+//! Regression tests, one per bug the stability suite (`stress`) found,
+//! each named after the bug with a line on what broke.
+
+use crate::stress::{
+    default_settings_toml, huge_and_tiny, light_in_closed_box_scene, mirror_box_scene, mirror_box_settings_toml,
+    spot_room, spot_room_plus,
+};
+use crate::*;
+use xtask::stability::METHODS;
+
+fn photon_methods() -> impl Iterator<Item = &'static xtask::stability::MethodSpec> {
+    METHODS.iter().filter(|m| m.name != "path")
+}
+
+/// Final gathering followed mirror and glass chains without Russian
+/// roulette: in a box of mirrors every camera ray made `max_depth`
+/// (100 000) bounces — 190 s for a 16×16 image instead of 0.06 s.
+#[test]
+fn mirror_chains_in_final_gathering_end_by_russian_roulette() {
+    for m in photon_methods() {
+        let out = crate::stress::render(mirror_box_scene(), m, &mirror_box_settings_toml()).unwrap();
+        let rays = &out.report["counts"]["rays"];
+        let (camera, bounce) = (rays["camera"].as_f64().unwrap(), rays["bounce"].as_f64().unwrap());
+        // Σ 0.9ⁿ: about 10 bounces per camera ray, not 100 000.
+        assert!(
+            bounce < 30.0 * camera,
+            "{}: {bounce} bounces for {camera} camera rays",
+            m.name
+        );
+    }
+}
+
+/// Precomputed-irradiance lookups took the nearest record even behind a
+/// wall: a light inside a closed box lit the floor outside it (up to 32
+/// W/sr/m²), a one-polygon wall let light through to a dark room.
+#[test]
+fn precomputed_irradiance_does_not_leak_through_walls() {
+    for m in photon_methods() {
+        let film = crate::stress::render(light_in_closed_box_scene(), m, &default_settings_toml())
+            .unwrap()
+            .film;
+        let max = film.pixels.iter().map(|p| p.max_element()).fold(0.0f32, f32::max);
+        assert_eq!(max, 0.0, "{}: light leaked out of the closed box", m.name);
+    }
+}
+
+/// The automatic estimate radius and voxel size came from the scene's
+/// total area: a 100 km ground outside a closed room (never lit) made them
+/// huge and biased the room's image by 55 %.
+#[test]
+fn unlit_huge_geometry_does_not_inflate_the_automatic_radius() {
+    for m in photon_methods() {
+        let radius = |scene: Scene| {
+            let out = crate::stress::render(scene, m, &default_settings_toml()).unwrap();
+            out.report["counts"]["photons"]["max_radius"].as_f64().unwrap()
+        };
+        let clean = radius(spot_room(1.0, 100.0));
+        let huge = radius(spot_room_plus(huge_and_tiny()));
+        assert!(
+            (huge / clean - 1.0).abs() < 0.2,
+            "{}: radius {huge} with the huge ground vs {clean}",
+            m.name
+        );
+    }
+}
