@@ -6,6 +6,8 @@ use crate::stress::{
     spot_room, spot_room_plus,
 };
 use crate::*;
+use glam::Vec3;
+use sl_photon::{Estimate, Photon, PhotonMap, PrecomputedIrradiance};
 use xtask::stability::METHODS;
 
 fn photon_methods() -> impl Iterator<Item = &'static xtask::stability::MethodSpec> {
@@ -62,4 +64,36 @@ fn unlit_huge_geometry_does_not_inflate_the_automatic_radius() {
             m.name
         );
     }
+}
+
+/// A precomputed-irradiance record served every point nearer to it than
+/// to any other record, far outside the disc its estimate covered: the
+/// record of a 4 mm spot (coincident photons, a huge irradiance) lit the
+/// floor around it, and the split rendered a 10 mrad spot 41 % too bright.
+#[test]
+fn a_bright_spot_record_does_not_serve_points_outside_its_disc() {
+    // A dim floor photon every 10 cm, and 1000 photons on one point.
+    let mut photons: Vec<Photon> = (0..100u32)
+        .map(|i| Photon {
+            position: Vec3::new((i % 10) as f32 * 0.1, 0.0, (i / 10) as f32 * 0.1),
+            wi: Vec3::Y,
+            flux: Vec3::splat(1e-3),
+            normal: Vec3::Y,
+            index: i,
+        })
+        .collect();
+    photons.extend((0..1000u32).map(|i| Photon {
+        position: Vec3::new(0.55, 0.0, 0.55),
+        wi: Vec3::Y,
+        flux: Vec3::splat(1e-3),
+        normal: Vec3::Y,
+        index: 100 + i,
+    }));
+    let map = PhotonMap::new(photons, 1100);
+    let pre = PrecomputedIrradiance::build(&map, 1, &Estimate { k: 10, max_radius: 0.5 });
+    let mut s = Vec::new();
+    let spot = pre.lookup(Vec3::new(0.55, 0.0, 0.55), Vec3::Y, &mut s).x;
+    // 2 cm from the spot: the floor's irradiance, not the spot's.
+    let beside = pre.lookup(Vec3::new(0.57, 0.0, 0.55), Vec3::Y, &mut s).x;
+    assert!(spot > 1e3 * beside, "spot {spot}, beside {beside}");
 }

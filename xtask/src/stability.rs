@@ -202,7 +202,8 @@ pub fn markdown(rows: &[Row], machine: &str) -> String {
          bound (error against an analytic value, or against a reference rendered in the same run),\n\
          and its time: at most 60 × the method's baseline case of the same run + 30 s (times scaled\n\
          by the case's stated work). `peak RSS` is the process's VmHWM over the row (reset before\n\
-         it through /proc/self/clear_refs). {machine}\n\n\
+         it through /proc/self/clear_refs; it includes heap the allocator kept from earlier rows,\n\
+         so it is an upper bound). {machine}\n\n\
          | part | group | case | method | result | figure | seconds | peak RSS |\n\
          |---|---|---|---|---|---|---|---|\n"
     );

@@ -17,6 +17,9 @@ pub struct IrradianceRecord {
     pub normal: Vec3,
     /// Irradiance from the map's k nearest photons (W/m²).
     pub irradiance: Vec3,
+    /// Squared radius of the disc that estimate covered: the record
+    /// stands for the irradiance there and nowhere else.
+    pub radius2: f32,
 }
 
 /// Records of precomputed irradiance with a kd-tree for lookups.
@@ -51,10 +54,12 @@ impl PrecomputedIrradiance {
                     .iter()
                     .map(|&i| {
                         let p = &map.photons[i];
+                        let (irradiance, radius2) = map.irradiance_and_radius(p.position, p.normal, est, &mut scratch);
                         IrradianceRecord {
                             position: p.position,
                             normal: p.normal,
-                            irradiance: map.irradiance(p.position, p.normal, est, &mut scratch),
+                            irradiance,
+                            radius2,
                         }
                     })
                     .collect::<Vec<_>>()
@@ -79,19 +84,12 @@ impl PrecomputedIrradiance {
     }
 
     /// Irradiance at `x` (normal `n`, on the side of interest): the nearest
-    /// record within the estimate radius whose normal agrees with `n`;
-    /// zero where none does (no photon arrived nearby).
+    /// record whose normal agrees with `n` and whose estimate's disc holds
+    /// `x`; zero where none does (no photon arrived nearby). The disc test
+    /// keeps a record inside a small bright spot (coincident photons, a
+    /// tiny disc and a huge irradiance) from serving points outside it.
     pub fn lookup(&self, x: Vec3, n: Vec3, scratch: &mut Vec<Neighbour>) -> Vec3 {
-        let r = self.max_radius;
-        self.tree.knn(
-            x,
-            // The normal test runs inside the search, so the single nearest
-            // accepted record is found directly (k = 1 prunes hardest).
-            1,
-            r * r,
-            |i| self.records[i as usize].normal.dot(n) > LOOKUP_NORMAL_COS_MIN,
-            scratch,
-        );
+        self.nearest(x, n, 1, scratch);
         scratch
             .first()
             .map_or(Vec3::ZERO, |nb| self.records[nb.index as usize].irradiance)
@@ -110,19 +108,29 @@ impl PrecomputedIrradiance {
             Some(nb) if self.visible(x, n, nb.index, bvh) => return e,
             Some(_) => {}
         }
-        let r = self.max_radius;
-        self.tree.knn(
-            x,
-            VISIBLE_CANDIDATES,
-            r * r,
-            |i| self.records[i as usize].normal.dot(n) > LOOKUP_NORMAL_COS_MIN,
-            scratch,
-        );
+        self.nearest(x, n, VISIBLE_CANDIDATES, scratch);
         scratch
             .iter()
             .skip(1)
             .find(|nb| self.visible(x, n, nb.index, bvh))
             .map_or(Vec3::ZERO, |nb| self.records[nb.index as usize].irradiance)
+    }
+
+    /// The `k` nearest records that may serve `x` (normal `n`) into `scratch`.
+    fn nearest(&self, x: Vec3, n: Vec3, k: usize, scratch: &mut Vec<Neighbour>) {
+        let r = self.max_radius;
+        self.tree.knn(
+            x,
+            // The tests run inside the search, so the nearest accepted
+            // records are found directly (k = 1 prunes hardest).
+            k,
+            r * r,
+            |i| {
+                let rec = &self.records[i as usize];
+                rec.normal.dot(n) > LOOKUP_NORMAL_COS_MIN && rec.position.distance_squared(x) <= rec.radius2
+            },
+            scratch,
+        );
     }
 
     /// Whether record `i` is in view of surface point `x` (normal `n`).
@@ -186,7 +194,7 @@ mod tests {
             })
             .collect();
         let map = PhotonMap::new(photons, 400);
-        let pre = PrecomputedIrradiance::build(&map, 1, &Estimate { k: 10, max_radius: 0.3 });
+        let pre = PrecomputedIrradiance::build(&map, 1, &Estimate { k: 40, max_radius: 0.3 });
         let wall = sl_geometry::TriangleMesh::from_triangles(
             vec![
                 Vec3::new(0.0, 0.0, -1.0),
@@ -199,7 +207,7 @@ mod tests {
         );
         let bvh = Bvh::build(wall);
         let mut s = Vec::new();
-        let behind = Vec3::new(0.02, 0.0, 0.1);
+        let behind = Vec3::new(0.005, 0.0, 0.1);
         assert!(pre.lookup(behind, Vec3::Y, &mut s).x > 0.0, "the plain lookup leaks");
         assert_eq!(pre.lookup_visible(behind, Vec3::Y, &bvh, &mut s), Vec3::ZERO);
         let front = Vec3::new(-0.05, 0.0, 0.1);

@@ -92,19 +92,23 @@ impl PhotonMap {
         );
     }
 
-    /// The radius that holds `k` photons around a typical stored photon:
-    /// the median, over up to 255 photons spread evenly through the map,
-    /// of the distance to their `k`-th nearest neighbour (zero for an empty
-    /// map). It measures the density where photons land, so geometry no
-    /// photon reaches (a huge ground plane outside a closed room) does not
-    /// dilute it the way `stored / total area` does.
+    /// The radius that holds `k` photons at the map's density over the
+    /// area photons actually cover: each photon covers about `π r_k² / k`
+    /// (`r_k` the distance to its `k`-th nearest neighbour), so the covered
+    /// area is `N · mean(π r_k² / k)` and the radius holding `k` photons at
+    /// that density is the root mean square of `r_k` — over up to 255
+    /// photons spread evenly through the map, the largest 5 % dropped (a
+    /// stray photon far from the rest). Zero for an empty map. Unlike
+    /// `stored / total area` it is not diluted by geometry no photon
+    /// reaches (a huge ground plane outside a closed room), and unlike a
+    /// median it is not pulled down by a small, very bright spot.
     pub fn typical_radius(&self, k: usize) -> f32 {
         if self.photons.is_empty() {
             return 0.0;
         }
         let step = self.photons.len().div_ceil(255);
         let mut scratch = Vec::with_capacity(k);
-        let mut r2: Vec<f32> = (0..self.photons.len())
+        let mut r2: Vec<f64> = (0..self.photons.len())
             .step_by(step)
             .map(|i| {
                 self.tree.knn(
@@ -114,20 +118,27 @@ impl PhotonMap {
                     |_| true,
                     &mut scratch,
                 );
-                scratch.last().map_or(0.0, |nb| nb.d2)
+                scratch.last().map_or(0.0, |nb| nb.d2 as f64)
             })
             .collect();
-        r2.sort_by(f32::total_cmp);
-        r2[r2.len() / 2].sqrt()
+        r2.sort_by(f64::total_cmp);
+        let kept = &r2[..r2.len() - r2.len() / 20];
+        (kept.iter().sum::<f64>() / kept.len() as f64).sqrt() as f32
     }
 
     /// Irradiance (W/m²) at `x` with normal `n` facing the side of interest:
     /// `E = Σ Φ_p / (π r²)`, `r` the distance of the k-th photon found, or
     /// the maximum radius when fewer are in range (a disc kernel).
     pub fn irradiance(&self, x: Vec3, n: Vec3, est: &Estimate, scratch: &mut Vec<Neighbour>) -> Vec3 {
+        self.irradiance_and_radius(x, n, est, scratch).0
+    }
+
+    /// [`irradiance`](Self::irradiance) with the squared radius of the disc
+    /// it was estimated over (zero when no photon is in range).
+    pub fn irradiance_and_radius(&self, x: Vec3, n: Vec3, est: &Estimate, scratch: &mut Vec<Neighbour>) -> (Vec3, f32) {
         self.gather(x, n, est, scratch);
         if scratch.is_empty() {
-            return Vec3::ZERO;
+            return (Vec3::ZERO, 0.0);
         }
         let r2 = if scratch.len() == est.k {
             scratch[scratch.len() - 1].d2
@@ -139,7 +150,7 @@ impl PhotonMap {
         for nb in scratch.iter() {
             flux += self.photons[nb.index as usize].flux.as_dvec3();
         }
-        (flux / (std::f64::consts::PI * r2 as f64)).as_vec3()
+        ((flux / (std::f64::consts::PI * r2 as f64)).as_vec3(), r2)
     }
 }
 
@@ -220,7 +231,8 @@ mod tests {
 
     /// The typical radius measures where photons are: a 100 × 100 grid on
     /// a unit square holds k = 50 within √(50 / (π · 10⁴)) ≈ 0.04 m,
-    /// whatever else the scene contains.
+    /// whatever else the scene contains — and 10 000 more photons on one
+    /// point (a laser spot) change that by less than 40 %.
     #[test]
     fn typical_radius_is_the_k_nearest_distance_where_photons_land() {
         let photons: Vec<Photon> = (0..10_000u32)
@@ -233,8 +245,12 @@ mod tests {
                 )
             })
             .collect();
-        let r = PhotonMap::new(photons, 10_000).typical_radius(50);
+        let r = PhotonMap::new(photons.clone(), 10_000).typical_radius(50);
         assert!((r - 0.04).abs() < 0.005, "{r}");
+        let mut spot = photons;
+        spot.extend((0..10_000u32).map(|i| photon(Vec3::splat(0.5), Vec3::Y, 1.0, 10_000 + i)));
+        let r_spot = PhotonMap::new(spot, 20_000).typical_radius(50);
+        assert!(r_spot > 0.6 * r && r_spot <= r, "{r_spot} vs {r}");
         assert_eq!(PhotonMap::new(Vec::new(), 0).typical_radius(50), 0.0);
     }
 }

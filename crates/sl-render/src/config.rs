@@ -265,13 +265,36 @@ fn describe_toml_error(file: &Path, text: &str, e: &toml::de::Error) -> String {
             } else {
                 format!(" at `{key}`")
             };
+            let name = key_of_line(text, span.start).map_or_else(String::new, |k| format!("`{k}`: "));
             format!(
-                "{}:{line}:{col}: {msg}{key}. Fix this line of the config.",
+                "{}:{line}:{col}: {name}{msg}{key}. Fix this line of the config.",
                 file.display()
             )
         }
         None => format!("{}: {msg}. Fix the config.", file.display()),
     }
+}
+
+/// The dotted key (`section.key`) assigned on the line holding byte
+/// `offset`, when that line is a `key = value` line.
+fn key_of_line(text: &str, offset: usize) -> Option<String> {
+    let start = text[..offset.min(text.len())].rfind('\n').map_or(0, |i| i + 1);
+    let line = text[start..].lines().next()?;
+    let (key, _) = line.split_once('=')?;
+    let key = key.trim();
+    if key.is_empty() || key.starts_with('[') || key.starts_with('#') {
+        return None;
+    }
+    let section = text[..start]
+        .lines()
+        .rev()
+        .map(str::trim)
+        .find(|l| l.starts_with('[') && l.ends_with(']'))
+        .map(|l| l.trim_matches(|c| c == '[' || c == ']').trim());
+    Some(match section {
+        Some(s) => format!("{s}.{key}"),
+        None => key.to_owned(),
+    })
 }
 
 /// Sets `key` (dotted path) in `table` to `value` (TOML syntax; a bare word
@@ -535,5 +558,17 @@ mod tests {
             &[],
             &["3:", "pathh"],
         );
+    }
+
+    /// A value of the wrong type was reported by line and value only
+    /// ("invalid type: string \"many\", expected u32"), not by the key.
+    #[test]
+    fn toml_type_errors_name_the_key() {
+        check_err(
+            "scene = \"s.gltf\"\n[photons]\nk = \"many\"\n",
+            &[],
+            &["3:5", "`photons.k`", "invalid type", "Fix this line"],
+        );
+        check_err("seed = \"one\"\nscene = \"s.gltf\"\n", &[], &["1:8", "`seed`"]);
     }
 }

@@ -177,8 +177,11 @@ fn reference_of_another_size(dir: &Path) -> Setup {
     )
 }
 
+/// Writes a bad-input case's files into a directory.
+type MakeCase = fn(&Path) -> Setup;
+
 /// Every bad-input case: name and setup.
-const BAD_INPUT: &[(&str, fn(&Path) -> Setup)] = &[
+const BAD_INPUT: &[(&str, MakeCase)] = &[
     ("truncated .glb", truncated_glb),
     ("missing buffer (.bin)", missing_buffer),
     ("missing texture image", missing_texture),
@@ -191,7 +194,12 @@ const BAD_INPUT: &[(&str, fn(&Path) -> Setup)] = &[
         setup("gone.gltf".into(), "", &[], &["gone.gltf", "cannot read"])
     }),
     ("TOML type error (k = \"many\")", |d| {
-        good(d, "[photons]\nk = \"many\"\n", &[], &["c.toml:7", "k", "Fix this line"])
+        good(
+            d,
+            "[photons]\nk = \"many\"\n",
+            &[],
+            &["c.toml:7", "`photons.k`", "invalid type", "Fix this line"],
+        )
     }),
     ("unknown key", |d| {
         good(d, "[photons]\nglobl = 5\n", &[], &["c.toml:7", "globl"])
@@ -243,7 +251,7 @@ fn method_args(m: &MethodSpec) -> Vec<String> {
         .collect()
 }
 
-fn bad_input_row(name: &str, make: fn(&Path) -> Setup, m: &MethodSpec, index: usize) -> Row {
+fn bad_input_row(name: &str, make: MakeCase, m: &MethodSpec, index: usize) -> Row {
     let dir = temp_dir(&format!("stab{index}"));
     let t = Instant::now();
     let s = make(&dir);
