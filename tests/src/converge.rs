@@ -29,11 +29,26 @@ fn path_tracer_error_falls_as_one_over_time_and_photon_mapping_flattens_at_its_b
         vec!["image.spp=16,32,64,128,256".parse().unwrap()],
         0,
     );
-    let slope = path.slope().unwrap();
+    // relMSE ∝ 1/time, split in its two deterministic-enough halves:
+    // relMSE ∝ 1/spp (no timing in it), and time grows with spp. Wall time
+    // alone jitters with whatever else the machine runs (other tests of
+    // this binary run beside it), so the time check is loose.
+    let points = path.relmse_against_time();
+    let per_spp: Vec<(f64, f64)> = points
+        .iter()
+        .enumerate()
+        .map(|(i, &(_, e))| (16.0 * 2f64.powi(i as i32), e))
+        .collect();
+    let slope = sl_render::converge::loglog_slope(&per_spp).unwrap();
     assert!(
         (slope + 1.0).abs() < 0.25,
-        "path tracer: log–log slope {slope:.3}, expected −1 ± 0.25: {:?}",
-        path.relmse_against_time()
+        "path tracer: log–log slope against spp {slope:.3}, expected −1 ± 0.25: {points:?}"
+    );
+    let (t0, t1) = (points[0].0, points[points.len() - 1].0);
+    assert!(
+        t1 > 4.0 * t0,
+        "16× the samples took {:.1}× the time: {points:?}",
+        t1 / t0
     );
     // 1000 photons, 500 per estimate within up to 1 m: a strongly blurred,
     // biased estimate; doubling the rays of pass 2 no longer helps once its

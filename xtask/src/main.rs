@@ -10,15 +10,15 @@
 //!   (`regress.rs`, over `sl_render::regress`).
 //! - `bench`: error at equal time for every scene and method, and the
 //!   micro-benchmarks as ratios to their baselines (`bench.rs`).
+//! - `stress [--out FILE]`: the numerical-stability suite with its long
+//!   cases; writes `tests/STABILITY.md` (see `xtask::stability`).
 
 mod bench;
-mod gltf_writer;
-mod mesh;
 mod regress;
-mod scenes;
 
-use std::path::{Path, PathBuf};
+use std::path::PathBuf;
 use std::process::ExitCode;
+use xtask::{scenes, stability, workspace_root};
 
 const USAGE: &str = "\
 usage: cargo xtask <command> [options]
@@ -37,6 +37,8 @@ commands:
   bench [--width W] [--height H] [--steps N] [--ref-spp N] [--no-micro] [--out FILE]
                        error at equal time per scene and method, plus the
                        criterion micro-benchmarks as ratios (out/bench.md)
+  stress [--out FILE]  run the numerical-stability suite, fast and long cases,
+                       and write its report (default: <workspace>/tests/STABILITY.md)
   help                 print this message
 ";
 
@@ -51,6 +53,7 @@ fn main() -> ExitCode {
         "reference" => regress::cmd_reference(rest),
         "regress" => regress::cmd_regress(rest),
         "bench" => bench::cmd_bench(rest),
+        "stress" => cmd_stress(rest),
         "help" | "--help" | "-h" => {
             print!("{USAGE}");
             Ok(())
@@ -78,14 +81,6 @@ enum CliError {
 fn usage_error(message: &str) -> ExitCode {
     eprintln!("xtask: {message}\n\n{USAGE}");
     ExitCode::from(2)
-}
-
-/// The workspace root (the parent of this crate's directory).
-fn workspace_root() -> PathBuf {
-    Path::new(env!("CARGO_MANIFEST_DIR"))
-        .parent()
-        .expect("xtask lives inside the workspace")
-        .to_path_buf()
 }
 
 /// The value after `flag`.
@@ -140,4 +135,74 @@ fn cmd_scenes(args: &[String]) -> Result<(), CliError> {
         );
     }
     Ok(())
+}
+
+/// `stress [--out FILE]`: runs both halves of the stability suite (the
+/// render cases of `tests/src/stress`, the command-line cases of
+/// `crates/sl-render/tests/stability_cli.rs`) with the long cases, one test
+/// thread at a time so peak memory is per case, and writes the report.
+fn cmd_stress(args: &[String]) -> Result<(), CliError> {
+    let root = workspace_root();
+    let mut out = root.join("tests/STABILITY.md");
+    let mut args = args.iter();
+    while let Some(arg) = args.next() {
+        match arg.as_str() {
+            "--out" => {
+                out = PathBuf::from(
+                    args.next()
+                        .ok_or_else(|| CliError::Usage("--out needs a file".into()))?,
+                );
+            }
+            other => return Err(CliError::Usage(format!("stress: unknown argument `{other}`"))),
+        }
+    }
+    let rows_dir = std::env::temp_dir().join(format!("sl-stress-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&rows_dir);
+    let cargo = std::env::var_os("CARGO").unwrap_or_else(|| "cargo".into());
+    let mut ok = true;
+    for (package, target) in [("secondlight-tests", "--lib"), ("sl-render", "--test=stability_cli")] {
+        println!("stress: cargo test -p {package} {target} (long cases included)");
+        let status = std::process::Command::new(&cargo)
+            .current_dir(&root)
+            .args(["test", "-p", package, target, "--", "--test-threads=1", "--nocapture"])
+            .arg(if package == "sl-render" {
+                "fail_cleanly"
+            } else {
+                "stress"
+            })
+            .env(stability::OUT_ENV, &rows_dir)
+            .env(stability::LONG_ENV, "1")
+            .status()
+            .map_err(|e| CliError::Failed(format!("cannot run cargo: {e}")))?;
+        ok &= status.success();
+    }
+    let mut rows = stability::read_rows(&rows_dir).map_err(CliError::Failed)?;
+    // Group by case (in the order cases first ran), methods in table order.
+    let case_order: Vec<String> = rows.iter().fold(Vec::new(), |mut v, r| {
+        if !v.contains(&r.case) {
+            v.push(r.case.clone());
+        }
+        v
+    });
+    let key = |r: &stability::Row| {
+        (
+            case_order.iter().position(|c| *c == r.case),
+            stability::METHODS.iter().position(|m| m.name == r.method),
+        )
+    };
+    rows.sort_by_key(key);
+    let cores = std::thread::available_parallelism().map_or(1, |n| n.get());
+    let machine = format!(
+        "Times are wall seconds on a {cores}-core machine shared with other builds (under load: \
+         compare rows of one run, not runs)."
+    );
+    std::fs::write(&out, stability::markdown(&rows, &machine))
+        .map_err(|e| CliError::Failed(format!("{}: {e}", out.display())))?;
+    let _ = std::fs::remove_dir_all(&rows_dir);
+    println!("wrote {} ({} rows)", out.display(), rows.len());
+    if ok {
+        Ok(())
+    } else {
+        Err(CliError::Failed("some stress cases failed: see the FAIL rows".into()))
+    }
 }

@@ -321,6 +321,7 @@ impl FinalGather {
     ) -> Option<(SurfaceInteraction, Vec3, f32)> {
         let mut ray = *ray;
         let mut length = 0.0;
+        let (mut beta, mut roulette) = (Vec3::ONE, crate::path::Roulette::default());
         for depth in 0..=self.max_depth {
             let hit = scene.bvh.intersect(&ray, f32::INFINITY)?;
             length += hit.p.distance(ray.origin);
@@ -346,6 +347,11 @@ impl FinalGather {
                 TransportMode::Radiance,
             )?;
             ray = spawn_ray(&hit.surface_point(), bs.wi);
+            // As `li_cached` does: a mirror box must not cost max_depth bounces.
+            beta *= bs.weight;
+            if !roulette.survive(&mut beta, &bs, wo, hit.n_geom, depth + 1, rng) {
+                return None;
+            }
         }
         None
     }

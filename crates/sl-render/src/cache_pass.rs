@@ -58,6 +58,9 @@ pub fn build_cache(
     // Metres per pixel per metre of distance.
     let pixel_angle = 2.0 * (camera.yfov * 0.5).tan() / height as f32;
     for (pass, &s) in strides.iter().enumerate() {
+        if crate::interrupt::requested() {
+            break; // the caller discards the render
+        }
         let pixels: Vec<u32> = (0..height)
             .step_by(s as usize)
             .flat_map(|y| (0..width).step_by(s as usize).map(move |x| (x, y)))

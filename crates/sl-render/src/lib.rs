@@ -27,6 +27,7 @@ pub mod config;
 pub mod converge;
 pub mod debug_image;
 pub mod film;
+pub mod interrupt;
 pub mod metrics;
 pub mod output;
 pub mod photon_file;

@@ -29,7 +29,7 @@ use std::path::Path;
 
 const MAGIC: &[u8; 8] = b"SLPHOTON";
 /// The format version this build writes and reads.
-pub const VERSION: u32 = 1;
+pub const VERSION: u32 = 2;
 
 /// Plan parts pass 1 reports (a file's plan names only these).
 const PASS1_PARTS: [&str; 5] = [
@@ -197,6 +197,7 @@ fn put_records(out: &mut Vec<u8>, pre: &PrecomputedIrradiance) {
         for v in [r.position, r.normal, r.irradiance] {
             put_vec3(out, v);
         }
+        put_f32(out, r.radius2);
     }
 }
 
@@ -326,13 +327,14 @@ impl<'a> Reader<'a> {
 
     fn records(&mut self) -> Result<PrecomputedIrradiance, Malformed> {
         let max_radius = self.f32()?;
-        let n = self.count(36)?;
+        let n = self.count(40)?;
         let records = (0..n)
             .map(|_| {
                 Ok(IrradianceRecord {
                     position: self.vec3()?,
                     normal: self.vec3()?,
                     irradiance: self.vec3()?,
+                    radius2: self.f32()?,
                 })
             })
             .collect::<Result<Vec<_>, _>>()?;

@@ -4,8 +4,9 @@
 
 mod common;
 
-use common::{bin, temp_dir};
+use common::{bin, config, temp_dir};
 use std::path::{Path, PathBuf};
+use xtask::gltf_writer::glb;
 
 fn b64(data: &[u8]) -> String {
     const T: &[u8; 64] = b"ABCDEFGHIJKLMNOPQRSTUVWXYZabcdefghijklmnopqrstuvwxyz0123456789+/";
@@ -54,57 +55,9 @@ fn floor_dir(name: &str) -> PathBuf {
     dir
 }
 
-fn glb(json: &str, bin: &[u8]) -> Vec<u8> {
-    let mut j = json.as_bytes().to_vec();
-    while !j.len().is_multiple_of(4) {
-        j.push(b' ');
-    }
-    let mut b = bin.to_vec();
-    while !b.len().is_multiple_of(4) {
-        b.push(0);
-    }
-    let total = 12 + 8 + j.len() + 8 + b.len();
-    let mut out = Vec::new();
-    out.extend(b"glTF");
-    out.extend(2u32.to_le_bytes());
-    out.extend((total as u32).to_le_bytes());
-    out.extend((j.len() as u32).to_le_bytes());
-    out.extend(b"JSON");
-    out.extend(j);
-    out.extend((b.len() as u32).to_le_bytes());
-    out.extend(b"BIN\0");
-    out.extend(b);
-    out
-}
-
-fn config(dir: &Path, scene: &str, extra: &str) -> PathBuf {
-    let p = dir.join("c.toml");
-    std::fs::write(
-        &p,
-        format!(
-            "scene = \"{scene}\"\n[image]\nwidth = 8\nheight = 6\nspp = 1\n{extra}\n[output]\nexr = \"out.exr\"\npng = \"out.png\"\nreport = \"out.json\"\n"
-        ),
-    )
-    .unwrap();
-    p
-}
-
-/// Runs `render` expecting failure: the message must contain each of
-/// `expect`, and the pre-existing outputs must be untouched.
+/// Runs `render` expecting failure (see [`common::check_fails`]).
 fn check_fails(dir: &Path, config: &Path, args: &[&str], expect: &[&str]) {
-    std::fs::write(dir.join("out.exr"), b"old").unwrap();
-    let mut all: Vec<&std::ffi::OsStr> = vec!["render".as_ref(), config.as_os_str()];
-    all.extend(args.iter().map(std::ffi::OsStr::new));
-    check_cli_fails(&all, expect);
-    assert_eq!(
-        std::fs::read(dir.join("out.exr")).unwrap(),
-        b"old",
-        "output overwritten"
-    );
-    assert!(
-        !dir.join("out.png").exists() && !dir.join("out.json").exists(),
-        "partial output written"
-    );
+    common::check_fails(dir, config, args, expect).unwrap();
 }
 
 #[test]
