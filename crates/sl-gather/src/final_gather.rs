@@ -254,24 +254,11 @@ impl FinalGather {
             if depth == self.max_depth {
                 break;
             }
-            let Some(bs) = bsdf.sample(
-                wo,
-                hit.n_shading,
-                hit.n_geom,
-                rng.uniform2(),
-                rng.uniform(),
-                TransportMode::Radiance,
-            ) else {
+            let Some(next) = specular_step(&hit, &bsdf, wo, (&mut beta, &mut roulette), depth + 1, rng) else {
                 break;
             };
-            beta *= bs.weight;
-            ray = spawn_ray(&hit.surface_point(), bs.wi);
+            ray = next;
             counts.bounce += 1;
-            // Mirror and glass chains end by Russian roulette too, not
-            // only at max_depth (a box of mirrors never reaches a diffuse hit).
-            if !roulette.survive(&mut beta, &bs, wo, hit.n_geom, depth + 1, rng) {
-                break;
-            }
         }
         radiance
     }
@@ -356,21 +343,10 @@ impl FinalGather {
                 }
                 return (beta * albedo * FRAC_1_PI * e, first_distance);
             }
-            let Some(bs) = bsdf.sample(
-                wo,
-                hit.n_shading,
-                hit.n_geom,
-                rng.uniform2(),
-                rng.uniform(),
-                TransportMode::Radiance,
-            ) else {
+            let Some(next) = specular_step(&hit, &bsdf, wo, (&mut beta, &mut roulette), bounce + 1, rng) else {
                 return (Vec3::ZERO, first_distance);
             };
-            beta *= bs.weight;
-            ray = spawn_ray(&hit.surface_point(), bs.wi);
-            if !roulette.survive(&mut beta, &bs, wo, hit.n_geom, bounce + 1, rng) {
-                return (Vec3::ZERO, first_distance);
-            }
+            ray = next;
         }
         (Vec3::ZERO, first_distance)
     }
@@ -511,6 +487,32 @@ pub(crate) struct ExplicitSample {
     pub distance: f32,
     /// Normal at `y`, facing `x`.
     pub n_y: Vec3,
+}
+
+/// Follows a mirror or glass surface at `hit`, seen from `wo`: samples the
+/// BSDF, scales the throughput and plays Russian roulette (the path then has
+/// `depth` bounces) — mirror and glass chains end by roulette too, not only
+/// at max_depth (a box of mirrors never reaches a diffuse hit). The next
+/// ray, or `None` where the path ends.
+pub(crate) fn specular_step(
+    hit: &SurfaceInteraction,
+    bsdf: &Bsdf,
+    wo: Vec3,
+    (beta, roulette): (&mut Vec3, &mut Roulette),
+    depth: u32,
+    rng: &mut RandomStream,
+) -> Option<Ray> {
+    let bs = bsdf.sample(
+        wo,
+        hit.n_shading,
+        hit.n_geom,
+        rng.uniform2(),
+        rng.uniform(),
+        TransportMode::Radiance,
+    )?;
+    *beta *= bs.weight;
+    let next = spawn_ray(&hit.surface_point(), bs.wi);
+    roulette.survive(beta, &bs, wo, hit.n_geom, depth, rng).then_some(next)
 }
 
 /// `n` flipped to the side of `w`.

@@ -28,7 +28,7 @@ use glam::{DVec3, I64Vec3, Vec3};
 use rustc_hash::FxHashMap;
 use sl_geometry::sampling::RandomStream;
 use sl_geometry::{Frame, SurfaceInteraction, spawn_ray};
-use sl_scene::{Bsdf, Scene, TransportMode, luminance};
+use sl_scene::{Bsdf, Scene, luminance};
 use std::f32::consts::PI;
 
 /// How the cache places and reuses records.
@@ -338,20 +338,8 @@ impl FinalGather {
             if depth == self.max_depth {
                 return None;
             }
-            let bs = bsdf.sample(
-                wo,
-                hit.n_shading,
-                hit.n_geom,
-                rng.uniform2(),
-                rng.uniform(),
-                TransportMode::Radiance,
-            )?;
-            ray = spawn_ray(&hit.surface_point(), bs.wi);
-            // As `li_cached` does: a mirror box must not cost max_depth bounces.
-            beta *= bs.weight;
-            if !roulette.survive(&mut beta, &bs, wo, hit.n_geom, depth + 1, rng) {
-                return None;
-            }
+            // Followed as `li_cached` follows it, Russian roulette included.
+            ray = crate::final_gather::specular_step(&hit, &bsdf, wo, (&mut beta, &mut roulette), depth + 1, rng)?;
         }
         None
     }
