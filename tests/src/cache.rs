@@ -96,7 +96,7 @@ fn gradients_lower_the_error_at_an_equal_record_count() {
     );
     let map = sl_photon::PhotonMap::new(traced.photons, traced.emitted);
     let est = sl_photon::Estimate { k: 50, max_radius: 0.2 };
-    let irradiance = sl_photon::PrecomputedIrradiance::build(&map, 2, &est);
+    let irradiance = sl_photon::PrecomputedIrradiance::build(map.clone(), 2, &est);
     let maps = sl_gather::PhotonMaps {
         global: Some(&irradiance),
         caustic: None,
@@ -131,18 +131,17 @@ fn gradients_lower_the_error_at_an_equal_record_count() {
                 .camera
                 .generate_ray(Vec2::new(x as f32 + 0.5, y as f32 + 0.5), w, h);
             let mut rng = sl_geometry::sampling::RandomStream::keyed(9, 0, (y * w + x) as u64);
-            let Some((hit, nrm, _)) = record_gather.gather_point(&scene, &ray, &mut rng) else {
+            let Some((gp, _)) = record_gather.gather_point(&scene, &ray, &mut rng) else {
                 continue;
             };
-            let (Some(a), Some(b)) = (with.lookup(hit.p, nrm), without.lookup(hit.p, nrm)) else {
+            let (Some(a), Some(b)) = (with.lookup(gp.hit.p, gp.n), without.lookup(gp.hit.p, gp.n)) else {
                 continue;
             };
             let truth = dense
                 .irradiance_record(
                     &scene,
                     &maps,
-                    &hit,
-                    nrm,
+                    &gp,
                     1.0,
                     false,
                     &mut rng,
@@ -206,13 +205,7 @@ fn bulb() -> Light {
 /// the wall and the floor next to it get indirect light only.
 fn spot_away_from_the_wall() -> Light {
     let (inner, outer) = (20f32.to_radians(), 25f32.to_radians());
-    Light::Spot {
-        position: Vec3::new(-1.4, 1.2, 0.0),
-        direction: -Vec3::Y,
-        intensity: Vec3::splat(40.0),
-        cos_outer: outer.cos(),
-        falloff_scale: 1.0 / (inner.cos() - outer.cos()).max(0.001),
-    }
+    Light::spot(Vec3::new(-1.4, 1.2, 0.0), -Vec3::Y, Vec3::splat(40.0), inner, outer)
 }
 
 /// Mean of the pixels whose centre's primary hit satisfies `inside`.

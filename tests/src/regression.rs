@@ -80,6 +80,7 @@ fn a_bright_spot_record_does_not_serve_points_outside_its_disc() {
             flux: Vec3::splat(1e-3),
             normal: Vec3::Y,
             index: i,
+            depth: 0,
         })
         .collect();
     photons.extend((0..1000u32).map(|i| Photon {
@@ -88,9 +89,10 @@ fn a_bright_spot_record_does_not_serve_points_outside_its_disc() {
         flux: Vec3::splat(1e-3),
         normal: Vec3::Y,
         index: 100 + i,
+        depth: 0,
     }));
     let map = PhotonMap::new(photons, 1100);
-    let pre = PrecomputedIrradiance::build(&map, 1, &Estimate { k: 10, max_radius: 0.5 });
+    let pre = PrecomputedIrradiance::build(map, 1, &Estimate { k: 10, max_radius: 0.5 });
     let mut s = Vec::new();
     let spot = pre.lookup(Vec3::new(0.55, 0.0, 0.55), Vec3::Y, &mut s).x;
     // 2 cm from the spot: the floor's irradiance, not the spot's.

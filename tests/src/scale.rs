@@ -22,13 +22,13 @@ fn scaled(scene: &Scene, s: f32) -> Scene {
                 position,
                 direction,
                 intensity,
-                cos_outer,
+                vers_outer,
                 falloff_scale,
             } => Some(Light::Spot {
                 position: position * s,
                 direction,
                 intensity: intensity * s * s,
-                cos_outer,
+                vers_outer,
                 falloff_scale,
             }),
             Light::Area { .. } => None, // rebuilt from the emissive materials

@@ -132,8 +132,8 @@ fn main() {
     );
     let low_map = PhotonMap::new(split.low.clone(), global.emitted);
     let high_map = PhotonMap::new(split.high.clone(), global.emitted);
-    let high_irradiance = PrecomputedIrradiance::build(&high_map, PRECOMPUTE_EVERY, &estimate);
-    let low_irradiance = PrecomputedIrradiance::build(&low_map, PRECOMPUTE_EVERY, &estimate);
+    let high_irradiance = PrecomputedIrradiance::build(high_map, PRECOMPUTE_EVERY, &estimate);
+    let low_irradiance = PrecomputedIrradiance::build(low_map, PRECOMPUTE_EVERY, &estimate);
     let voxel_index = split.voxel_index();
     eprintln!(
         "pass 1 ({:.1} s): spotlight room, {EMITTED} emitted → {} stored, radius {:.4} m, voxel edge {:.4} m: \

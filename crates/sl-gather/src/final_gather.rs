@@ -226,7 +226,17 @@ impl FinalGather {
                 if remaining >= 2 {
                     let n = facing(hit.n_shading, wo);
                     if let Some((map, est)) = &maps.caustic {
-                        let e = map.irradiance(hit.p, facing(hit.n_geom, wo), est, &mut scratch.neighbours);
+                        // L S+ x: the photon's bounces, x and the camera path's
+                        // `depth` fit the budget (traced with max_depth − 1,
+                        // so only paths behind a specular chain drop some).
+                        let budget = remaining - 1;
+                        let e = map.irradiance_filtered(
+                            hit.p,
+                            facing(hit.n_geom, wo),
+                            est,
+                            |p| (p.depth as u32) <= budget,
+                            &mut scratch.neighbours,
+                        );
                         radiance += beta * albedo * FRAC_1_PI * e;
                     }
                     let cached = maps.global.and(cache).and_then(|c| {
@@ -240,12 +250,13 @@ impl FinalGather {
                     if cache.is_some() && maps.global.is_some() {
                         counts.cache_fallbacks += 1;
                     }
+                    let x = GatherPoint { hit, n, depth };
                     if let Some(global) = maps.global {
-                        let l = self.gather(scene, global, maps.high.as_ref(), &hit, n, rng, counts, scratch);
+                        let l = self.gather(scene, global, maps.high.as_ref(), &x, rng, counts, scratch);
                         radiance += beta * albedo * l;
                     }
                     if let Some(high) = &maps.high {
-                        let l = self.explicit(scene, high, &hit, n, rng, counts, scratch);
+                        let l = self.explicit(scene, high, &x, rng, counts, scratch);
                         radiance += beta * albedo * FRAC_1_PI * l;
                     }
                 }
@@ -272,12 +283,12 @@ impl FinalGather {
         scene: &Scene,
         global: &PrecomputedIrradiance,
         high: Option<&HighEnergy>,
-        x: &SurfaceInteraction,
-        n: Vec3,
+        gp: &GatherPoint,
         rng: &mut RandomStream,
         counts: &mut RayCounts,
         scratch: &mut GatherScratch,
     ) -> Vec3 {
+        let (x, n) = (&gp.hit, gp.n);
         let (nx, ny) = strata(self.gather_rays);
         let frame = Frame::from_z(n);
         let sp = x.surface_point();
@@ -292,7 +303,7 @@ impl FinalGather {
                 if dir.dot(x.n_geom) * n.dot(x.n_geom) <= 0.0 {
                     continue; // below the geometric surface: no light from there
                 }
-                let (l, _) = self.gather_ray(scene, global, high, x.p, spawn_ray(&sp, dir), rng, counts, scratch);
+                let (l, _) = self.gather_ray(scene, global, high, gp, spawn_ray(&sp, dir), rng, counts, scratch);
                 sum += l.as_dvec3();
             }
         }
@@ -305,13 +316,15 @@ impl FinalGather {
     /// With the split, `y` adds the high-energy irradiance too where explicit
     /// sampling from `x` does not cover it: in a voxel near `x`, or after a
     /// specular bounce (explicit rays only reach voxels directly).
+    /// Photons count where the whole path fits `max_depth`: the camera
+    /// path to `x`, `x`, the specular bounces, `y`, and the photon's own.
     #[allow(clippy::too_many_arguments)]
     pub(crate) fn gather_ray(
         &self,
         scene: &Scene,
         global: &PrecomputedIrradiance,
         high: Option<&HighEnergy>,
-        x: Vec3,
+        gp: &GatherPoint,
         mut ray: Ray,
         rng: &mut RandomStream,
         counts: &mut RayCounts,
@@ -320,7 +333,12 @@ impl FinalGather {
         let mut beta = Vec3::ONE;
         let mut first_distance = f32::INFINITY;
         let mut roulette = Roulette::default();
+        let x = gp.hit.p;
         for bounce in 0..self.max_depth.max(1) {
+            // Bounces left for the photon at y: none left ends the ray.
+            let Some(budget) = self.max_depth.checked_sub(gp.depth + bounce + 2) else {
+                return (Vec3::ZERO, first_distance);
+            };
             counts.gather += 1;
             let Some(hit) = scene.bvh.intersect(&ray, f32::INFINITY) else {
                 return (Vec3::ZERO, first_distance);
@@ -332,14 +350,14 @@ impl FinalGather {
             let bsdf = scene.bsdf(&hit);
             if let Bsdf::Lambertian { albedo } = bsdf {
                 let n = facing(hit.n_geom, wo);
-                let mut e = global.lookup_visible(hit.p, n, &scene.bvh, &mut scratch.neighbours);
+                let mut e = global.lookup_visible_within(hit.p, n, budget, &scene.bvh, &mut scratch.neighbours);
                 if let Some(h) = high
                     && let Some(v) = h.voxel_at(hit.p, n)
                     && (bounce > 0 || h.is_near(x, v))
                 {
                     e += h
                         .irradiance
-                        .lookup_visible(hit.p, n, &scene.bvh, &mut scratch.neighbours);
+                        .lookup_visible_within(hit.p, n, budget, &scene.bvh, &mut scratch.neighbours);
                 }
                 return (beta * albedo * FRAC_1_PI * e, first_distance);
             }
@@ -357,19 +375,17 @@ impl FinalGather {
     /// high-energy voxels not near `x` send directly to it, estimated with
     /// `explicit_rays` rays spread over the voxels by the selection scheme.
     /// Returns `E_high(x)` so that `ρ/π ·` it is the reflected radiance.
-    #[allow(clippy::too_many_arguments)]
     fn explicit(
         &self,
         scene: &Scene,
         high: &HighEnergy,
-        x: &SurfaceInteraction,
-        n: Vec3,
+        gp: &GatherPoint,
         rng: &mut RandomStream,
         counts: &mut RayCounts,
         scratch: &mut GatherScratch,
     ) -> Vec3 {
         let mut sum = glam::DVec3::ZERO;
-        self.explicit_samples(scene, high, x, n, rng, counts, scratch, |s| {
+        self.explicit_samples(scene, high, gp, rng, counts, scratch, |s| {
             sum += s.irradiance.as_dvec3()
         });
         (sum / self.explicit_rays.max(1) as f64).as_vec3()
@@ -378,20 +394,41 @@ impl FinalGather {
     /// The explicit rays' samples at `x`, each passed to `on_sample`: the
     /// high part is their sum over `explicit_rays` (rays with V = 0 pass
     /// nothing). The irradiance cache also takes their gradients.
+    ///
+    /// One sample: voxel `v` with probability `p_v` (the selection), then
+    /// - `Photon`: a uniformly chosen high photon `p` of `v`; V = 1 only
+    ///   when the ray's first hit is `p`'s own surface point (an occluder
+    ///   inside the cell does not receive its flux). The photon density
+    ///   cancels: `ρ(y)/π · Φ_v · cosθ_x cosθ_y / l² / p_v` (DESIGN.md).
+    /// - `VoxelPoint`: a uniform point of `v`'s cube aims the ray, which
+    ///   is traced to its first hit `y`; V = 1 when `y` lies in `v`. The
+    ///   direction's solid-angle pdf is that of a uniform point of the cube
+    ///   seen from `x`, `p_ω = (t₁³ − t₀³) / (3 V_cube)` over the ray's
+    ///   interval `[t₀, t₁]` in the cube — exact, where the paper's disc of
+    ///   area `π r²` (eq. 5) is not — so the sample is
+    ///   `ρ(y)/π · E_h(y) · cosθ_x / (p_ω p_v)`.
+    ///
+    /// Directions below the geometric surface at `x` (possible with shading
+    /// normals) bring nothing, as for gather rays; photons beyond the
+    /// path's bounce budget neither.
     #[allow(clippy::too_many_arguments)]
     pub(crate) fn explicit_samples(
         &self,
         scene: &Scene,
         high: &HighEnergy,
-        x: &SurfaceInteraction,
-        n: Vec3,
+        gp: &GatherPoint,
         rng: &mut RandomStream,
         counts: &mut RayCounts,
         scratch: &mut GatherScratch,
         mut on_sample: impl FnMut(ExplicitSample),
     ) {
+        let (x, n) = (&gp.hit, gp.n);
         let voxels = &high.split.voxels;
         let Some(grid) = high.split.grid else {
+            return;
+        };
+        // The photon at y takes what is left after the camera path, x and y.
+        let Some(budget) = self.max_depth.checked_sub(gp.depth + 2) else {
             return;
         };
         if voxels.is_empty() || self.explicit_rays == 0 {
@@ -407,7 +444,7 @@ impl FinalGather {
             return;
         }
         let sp = x.surface_point();
-        let area = grid.surface_area() as f32;
+        let below = |w: Vec3| w.dot(x.n_geom) * n.dot(x.n_geom) <= 0.0;
         for _ in 0..self.explicit_rays {
             counts.explicit += 1;
             let u = rng.uniform() as f64 * total;
@@ -419,60 +456,138 @@ impl FinalGather {
                 counts.explicit_missed += 1;
                 continue;
             }
-            let (target, photon) = match high.target {
+            let sample = match high.target {
                 ExplicitTarget::Photon => {
                     let p = high.split.sample_photon(v, rng);
-                    (p.position, Some(p))
+                    if p.depth as u32 > budget || below(p.position - x.p) {
+                        continue; // no contribution, but not a miss
+                    }
+                    photon_sample(scene, &sp, x.p, n, p, v.count, p_v)
                 }
-                ExplicitTarget::VoxelPoint => (high.split.sample_point(v, rng), None),
-            };
-            let ray = spawn_ray(&sp, target - x.p);
-            // V: the first hit lies in the chosen voxel (paper). A little
-            // past the target so a photon on the surface is reached.
-            let hit = scene.bvh.intersect(&ray, 1.0 + 1e-3);
-            let Some(y) = hit.filter(|y| grid.key(y.p, facing(y.n_geom, x.p - y.p)) == v.key) else {
-                counts.explicit_missed += 1;
-                continue;
-            };
-            let d = y.p - x.p;
-            let l2 = d.length_squared();
-            let w = d / l2.sqrt();
-            let cos_x = n.dot(w);
-            let Bsdf::Lambertian { albedo: rho_y } = scene.bsdf(&y) else {
-                counts.explicit_missed += 1;
-                continue;
-            };
-            let n_y = facing(y.n_geom, -w);
-            let cos_y = n_y.dot(-w);
-            if cos_x <= 0.0 || cos_y <= 0.0 {
-                counts.explicit_missed += 1;
-                continue;
-            }
-            // eq. 4–5: dE = Li · (ω'·N) · (ω''·N') A / l², over p_v.
-            let e = match photon {
-                // A virtual point light: ρ(y)/π · Φ_v in place of Li · A.
-                Some(p) => {
-                    if p.normal.dot(-w) <= 0.0 {
-                        counts.explicit_missed += 1;
+                ExplicitTarget::VoxelPoint => {
+                    let target = high.split.sample_point(v, rng);
+                    if below(target - x.p) {
                         continue;
                     }
-                    rho_y * FRAC_1_PI * p.flux * v.count as f32 * (cos_x * cos_y / (l2 * p_v))
-                }
-                None => {
-                    let e_h = high
-                        .irradiance
-                        .lookup_visible(y.p, n_y, &scene.bvh, &mut scratch.neighbours);
-                    rho_y * FRAC_1_PI * e_h * (cos_x * cos_y * area / (l2 * p_v))
+                    let cube = grid.cell_bounds(glam::IVec3::from_array(v.key.cell));
+                    voxel_point_sample(scene, high, &sp, x.p, n, target, (v, &cube), budget, p_v, scratch)
                 }
             };
-            on_sample(ExplicitSample {
-                irradiance: e,
-                dir: w,
-                distance: l2.sqrt(),
-                n_y,
-            });
+            match sample {
+                Some(s) => on_sample(s),
+                None => counts.explicit_missed += 1,
+            }
         }
     }
+}
+
+/// A gather point: the first diffuse hit of a camera path, its shading
+/// normal facing the viewer, and the bounces the path took to reach it
+/// (the specular chain before it), which the `max_depth` budget counts.
+#[derive(Clone, Copy, Debug)]
+pub struct GatherPoint {
+    /// The hit.
+    pub hit: SurfaceInteraction,
+    /// Shading normal on the viewer's side.
+    pub n: Vec3,
+    /// Bounces of the camera path before the hit.
+    pub depth: u32,
+}
+
+/// The explicit sample aimed at high photon `p` of a voxel of `count`
+/// photons (eq. 4–5 as a virtual point light), `None` when V = 0: the ray's
+/// first hit is not `p`'s surface point, or either side faces away.
+fn photon_sample(
+    scene: &Scene,
+    sp: &sl_geometry::SurfacePoint,
+    x: Vec3,
+    n: Vec3,
+    p: &sl_photon::Photon,
+    count: u32,
+    p_v: f32,
+) -> Option<ExplicitSample> {
+    let ray = spawn_ray(sp, p.position - x);
+    // A little past the photon so its own surface is reached; the hit must
+    // be that surface point (relative to the segment's length).
+    let y = scene.bvh.intersect(&ray, 1.0 + 1e-3)?;
+    let d = y.p - x;
+    let l2 = d.length_squared();
+    if y.p.distance_squared(p.position) > 1e-6 * l2 {
+        return None;
+    }
+    let w = d / l2.sqrt();
+    let Bsdf::Lambertian { albedo: rho_y } = scene.bsdf(&y) else {
+        return None;
+    };
+    let n_y = facing(y.n_geom, -w);
+    let (cos_x, cos_y) = (n.dot(w), n_y.dot(-w));
+    if cos_x <= 0.0 || cos_y <= 0.0 || p.normal.dot(-w) <= 0.0 {
+        return None;
+    }
+    // ρ(y)/π · Φ_v in place of Li · A (Φ_v ≈ count · the photon's flux).
+    Some(ExplicitSample {
+        irradiance: rho_y * FRAC_1_PI * p.flux * count as f32 * (cos_x * cos_y / (l2 * p_v)),
+        dir: w,
+        distance: l2.sqrt(),
+        n_y,
+    })
+}
+
+/// The explicit sample through a uniform point `target` of voxel `v`'s
+/// `cube`: the first hit `y`, accepted when it lies in `v`, weighted by the
+/// exact solid-angle pdf of the direction (see `explicit_samples`).
+#[allow(clippy::too_many_arguments)]
+fn voxel_point_sample(
+    scene: &Scene,
+    high: &HighEnergy,
+    sp: &sl_geometry::SurfacePoint,
+    x: Vec3,
+    n: Vec3,
+    target: Vec3,
+    (v, cube): (&HighVoxel, &sl_geometry::Bounds3),
+    budget: u32,
+    p_v: f32,
+    scratch: &mut GatherScratch,
+) -> Option<ExplicitSample> {
+    let grid = high.split.grid?;
+    let to = target - x;
+    let w = to.normalize();
+    let (t0, t1) = slab_interval(x, w, cube)?;
+    let volume = (grid.edge as f64).powi(3);
+    let p_omega = ((t1 as f64).powi(3) - (t0 as f64).powi(3)) / (3.0 * volume);
+    let y = scene.bvh.intersect(&spawn_ray(sp, w), f32::INFINITY)?;
+    let d = y.p - x;
+    let n_y = facing(y.n_geom, -w);
+    if grid.key(y.p, n_y) != v.key {
+        return None;
+    }
+    let Bsdf::Lambertian { albedo: rho_y } = scene.bsdf(&y) else {
+        return None;
+    };
+    let cos_x = n.dot(w);
+    if cos_x <= 0.0 || n_y.dot(-w) <= 0.0 || p_omega <= 0.0 {
+        return None;
+    }
+    let e_h = high
+        .irradiance
+        .lookup_visible_within(y.p, n_y, budget, &scene.bvh, &mut scratch.neighbours);
+    Some(ExplicitSample {
+        irradiance: rho_y * FRAC_1_PI * e_h * (cos_x as f64 / (p_omega * p_v as f64)) as f32,
+        dir: w,
+        distance: d.length(),
+        n_y,
+    })
+}
+
+/// The interval `[t₀, t₁]` (`t₀ ≥ 0`) of the ray `o + t·w` (unit `w`)
+/// inside box `b`, `None` when it misses.
+fn slab_interval(o: Vec3, w: Vec3, b: &sl_geometry::Bounds3) -> Option<(f32, f32)> {
+    let inv = w.recip();
+    let (a, c) = ((b.min - o) * inv, (b.max - o) * inv);
+    let (lo, hi) = (a.min(c), a.max(c));
+    let t0 = lo.max_element().max(0.0);
+    let t1 = hi.min_element();
+    (t1 > t0).then_some((t0, t1))
 }
 
 /// One explicit ray that reached its voxel (V = 1): its unnormalised

@@ -22,12 +22,12 @@
 //! footprints) and decides the order; insertion is sequential, so the cache
 //! is deterministic whatever the thread count of the caller's record passes.
 
-use crate::final_gather::{FinalGather, GatherScratch, PhotonMaps, strata};
+use crate::final_gather::{FinalGather, GatherPoint, GatherScratch, PhotonMaps, strata};
 use crate::path::RayCounts;
 use glam::{DVec3, I64Vec3, Vec3};
 use rustc_hash::FxHashMap;
 use sl_geometry::sampling::RandomStream;
-use sl_geometry::{Frame, SurfaceInteraction, spawn_ray};
+use sl_geometry::{Frame, spawn_ray};
 use sl_scene::{Bsdf, Scene, luminance};
 use std::f32::consts::PI;
 
@@ -318,7 +318,7 @@ impl FinalGather {
         scene: &Scene,
         ray: &sl_geometry::Ray,
         rng: &mut RandomStream,
-    ) -> Option<(SurfaceInteraction, Vec3, f32)> {
+    ) -> Option<(GatherPoint, f32)> {
         let mut ray = *ray;
         let mut length = 0.0;
         let (mut beta, mut roulette) = (Vec3::ONE, crate::path::Roulette::default());
@@ -333,7 +333,7 @@ impl FinalGather {
                 } else {
                     hit.n_shading
                 };
-                return (self.max_depth - depth >= 2).then_some((hit, n, length));
+                return (self.max_depth - depth >= 2).then_some((GatherPoint { hit, n, depth }, length));
             }
             if depth == self.max_depth {
                 return None;
@@ -344,7 +344,8 @@ impl FinalGather {
         None
     }
 
-    /// Computes a record at `x` (normal `n`, facing the viewer): the
+    /// Computes a record at gather point `gp` (normal `n` facing the viewer;
+    /// its depth sets the photons' bounce budget): the
     /// indirect irradiance of the low map by `gather_rays` stratified rays
     /// and of the high map by `explicit_rays` explicit rays, with gradients
     /// and radius. `footprint` is the size of a pixel at `x`, in metres.
@@ -354,14 +355,14 @@ impl FinalGather {
         &self,
         scene: &Scene,
         maps: &PhotonMaps,
-        x: &SurfaceInteraction,
-        n: Vec3,
+        gp: &GatherPoint,
         footprint: f32,
         gradients: bool,
         rng: &mut RandomStream,
         counts: &mut RayCounts,
         scratch: &mut GatherScratch,
     ) -> CacheRecord {
+        let (x, n) = (&gp.hit, gp.n);
         // M θ-strata (sin²θ uniform: cosine-weighted) × N φ-strata.
         let (m, nphi) = strata(self.gather_rays);
         let (m, nphi) = (m as usize, nphi as usize);
@@ -389,7 +390,7 @@ impl FinalGather {
                         scene,
                         global,
                         maps.high.as_ref(),
-                        x.p,
+                        gp,
                         spawn_ray(&sp, dir),
                         rng,
                         counts,
@@ -418,7 +419,7 @@ impl FinalGather {
         }
         if let Some(high) = &maps.high {
             let inv = 1.0 / self.explicit_rays.max(1) as f32;
-            self.explicit_samples(scene, high, x, n, rng, counts, scratch, |s| {
+            self.explicit_samples(scene, high, gp, rng, counts, scratch, |s| {
                 let c = s.irradiance * inv;
                 irradiance += c.as_dvec3();
                 let (rot, trans) = point_source_gradients(n, s.dir, s.distance, s.n_y);

@@ -43,6 +43,8 @@ mod final_gather;
 mod irradiance_cache;
 mod path;
 
-pub use final_gather::{ExplicitTarget, FinalGather, GatherScratch, HighEnergy, PhotonMaps, VoxelSelection, strata};
+pub use final_gather::{
+    ExplicitTarget, FinalGather, GatherPoint, GatherScratch, HighEnergy, PhotonMaps, VoxelSelection, strata,
+};
 pub use irradiance_cache::{CacheRecord, CacheSettings, IrradianceCache};
 pub use path::{DirectMis, PathTracer, RayCounts, direct_light, power_heuristic, trace_shadow};

@@ -257,6 +257,24 @@ impl Bvh {
     /// the first one found (any-hit).
     #[inline]
     pub fn occluded(&self, ray: &Ray, t_max: f32) -> bool {
+        self.any_hit(ray, t_max, true)
+    }
+
+    /// True when any triangle lies strictly between `a` and `b`, however
+    /// near either end — for points already held off every surface (the
+    /// ends of a visibility test lifted off theirs), where [`occluded`]
+    /// (Self::occluded), which must not re-hit a spawned ray's own surface,
+    /// would miss a wall within its error bound of `a`.
+    pub fn segment_occluded(&self, a: Vec3, b: Vec3) -> bool {
+        let d = b - a;
+        let len = d.length();
+        if !(len > 0.0) {
+            return false;
+        }
+        self.any_hit(&Ray::new(a, d / len), len, false)
+    }
+
+    fn any_hit(&self, ray: &Ray, t_max: f32, guard_origin: bool) -> bool {
         // NaN `t_max` too: only a positive one can be hit.
         if self.leaf_vertices.is_empty() || t_max.partial_cmp(&0.0) != Some(Ordering::Greater) {
             return false;
@@ -265,6 +283,7 @@ impl Bvh {
             sheared: ShearedRay::new(ray),
             leaf_vertices: &self.leaf_vertices,
             blocked: false,
+            guard_origin,
         };
         self.traverse(ray, t_max, &mut v);
         v.blocked
@@ -315,13 +334,19 @@ struct AnyHit<'a> {
     sheared: ShearedRay,
     leaf_vertices: &'a [[Vec3; 3]],
     blocked: bool,
+    /// Reject hits the error bound cannot place in front of the origin.
+    guard_origin: bool,
 }
 
 impl Visitor for AnyHit<'_> {
     #[inline(always)]
     fn visit(&mut self, id: usize, t_max: f32) -> Option<f32> {
         let [p0, p1, p2] = self.leaf_vertices[id];
-        if self.sheared.intersect(p0, p1, p2, t_max).is_some() {
+        if self
+            .sheared
+            .intersect_guarded(p0, p1, p2, t_max, self.guard_origin)
+            .is_some()
+        {
             self.blocked = true;
             None
         } else {
@@ -661,5 +686,30 @@ mod tests {
                 h.p_error
             );
         }
+    }
+
+    /// issue 12 (light leaked through a wall next to the query point): a
+    /// segment whose start lies 2 µm in front of a 1 m wall crosses it; the
+    /// guarded any-hit test cannot place that hit in front of the origin,
+    /// `segment_occluded` counts it, in both directions.
+    #[test]
+    fn segment_occluded_finds_a_wall_microns_from_its_start() {
+        let wall = TriangleMesh::from_triangles(
+            vec![
+                Vec3::new(0.5, 0.0, -0.5),
+                Vec3::new(0.5, 1.0, 0.5),
+                Vec3::new(0.5, 0.0, 0.5),
+                Vec3::new(0.5, 1.0, -0.5),
+            ],
+            vec![[0, 1, 2], [0, 3, 1]],
+            vec![0, 0],
+        );
+        let bvh = Bvh::build(wall);
+        let a = Vec3::new(0.500_002_2, 0.0012, -0.482);
+        let b = Vec3::new(0.495, 0.0012, -0.4818);
+        assert!(bvh.segment_occluded(a, b));
+        assert!(bvh.segment_occluded(b, a));
+        assert!(!bvh.segment_occluded(a, a + Vec3::X * 0.1), "away from the wall");
+        assert!(!bvh.segment_occluded(a, a));
     }
 }

@@ -24,6 +24,8 @@ pub struct TriangleHit {
 #[derive(Clone, Copy, Debug)]
 pub(crate) struct ShearedRay {
     origin: Vec3,
+    /// The ray's direction, for the exact plane test of hits near the origin.
+    dir: Vec3,
     /// The axis the ray is mapped onto (its largest direction component);
     /// `kx = kz + 1`, `ky = kz + 2` (mod 3), so the permutation is a rotation.
     kz: usize,
@@ -48,6 +50,7 @@ impl ShearedRay {
         let d = Vec3::new(ray.dir[kx], ray.dir[ky], ray.dir[kz]);
         Self {
             origin: ray.origin,
+            dir: ray.dir,
             kz,
             sx: -d.x / d.z,
             sy: -d.y / d.z,
@@ -70,6 +73,25 @@ impl ShearedRay {
     /// from either side.
     #[inline(always)]
     pub(crate) fn intersect(&self, p0: Vec3, p1: Vec3, p2: Vec3, t_max: f32) -> Option<TriangleHit> {
+        self.intersect_guarded(p0, p1, p2, t_max, true)
+    }
+
+    /// [`intersect`](Self::intersect) with `guard_origin = false`: hits
+    /// that the conservative error bound cannot place in front of the
+    /// origin count too. For segments whose ends are already held off every
+    /// surface, where a missed blocker is worse than a spurious one: the
+    /// bound grows as (triangle size / |dir|)², so a wall a few µm from the
+    /// origin of a unit ray (a few tenths of a millimetre along a short
+    /// unnormalised one) is otherwise never found.
+    #[inline(always)]
+    pub(crate) fn intersect_guarded(
+        &self,
+        p0: Vec3,
+        p1: Vec3,
+        p2: Vec3,
+        t_max: f32,
+        guard_origin: bool,
+    ) -> Option<TriangleHit> {
         let mut p0t = self.permute(p0 - self.origin);
         let mut p1t = self.permute(p1 - self.origin);
         let mut p2t = self.permute(p2 - self.origin);
@@ -112,6 +134,9 @@ impl ShearedRay {
         if t.partial_cmp(&t_max) != Some(std::cmp::Ordering::Less) {
             return None;
         }
+        if !guard_origin {
+            return Some(TriangleHit { t, b0, b1, b2 });
+        }
 
         // Conservative bound on t's error: reject hits that may be behind
         // the origin (pbrt-v4 §6.8.7). This is what makes spawned rays safe.
@@ -124,11 +149,30 @@ impl ShearedRay {
         let delta_e = 2.0 * (gamma(2) * max_xt * max_yt + delta_y * max_xt + delta_x * max_yt);
         let max_e = e0.abs().max(e1.abs()).max(e2.abs());
         let delta_t = 3.0 * (gamma(3) * max_e * max_zt + delta_e * max_zt + delta_z * max_e) * inv_det.abs();
-        if t <= delta_t {
+        if t <= delta_t && !plane_ahead(self.origin, self.dir, p0, p1, p2) {
             return None;
         }
         Some(TriangleHit { t, b0, b1, b2 })
     }
+}
+
+/// Whether the plane of triangle `p0 p1 p2` is certainly crossed ahead of
+/// `o` along `d` (`t > 0`), decided in f64 from the exact f32 inputs: the
+/// watertight test's error bound on `t` grows as (triangle size / |d|)², so
+/// by itself it cannot place a wall a few µm from the origin in front, and
+/// rays spawned in a concave corner passed through the perpendicular wall
+/// (photons escaped a closed box). The plane's side is exact to ~1e-15
+/// relative, far below the offset of a spawned origin above its own
+/// surface, so that surface (which the ray leaves) is still never re-hit.
+#[inline(never)]
+fn plane_ahead(o: Vec3, d: Vec3, p0: Vec3, p1: Vec3, p2: Vec3) -> bool {
+    let (o, d, p0) = (o.as_dvec3(), d.as_dvec3(), p0.as_dvec3());
+    let n = (p1.as_dvec3() - p0).cross(p2.as_dvec3() - p0);
+    let rel = o - p0;
+    let dist = n.dot(rel);
+    let cos = n.dot(d);
+    // Origin strictly off the plane (beyond f64 rounding) and moving towards it.
+    dist.abs() > 1e-12 * n.length() * rel.length() && dist * cos < 0.0
 }
 
 /// Intersects one ray with one triangle (watertight, `0 < t < t_max`).

@@ -238,6 +238,7 @@ fn room_photons(rects: &[Rect], n: usize) -> Vec<Photon> {
             flux: Vec3::splat(1.0 / n as f32),
             normal,
             index: i as u32,
+            depth: 0,
         })
         .collect()
 }
@@ -520,7 +521,7 @@ fn precompute_benches(c: &mut Criterion) {
         k: K,
         max_radius: auto_radius(K, map.len(), &scene),
     };
-    let pre = pool2.install(|| PrecomputedIrradiance::build(&map, 4, &est));
+    let pre = pool2.install(|| PrecomputedIrradiance::build(map.clone(), 4, &est));
     let mut scratch = Vec::new();
     let sites: Vec<&Photon> = map.photons.iter().step_by(4).collect();
     let full = sites
@@ -542,7 +543,7 @@ fn precompute_benches(c: &mut Criterion) {
     );
     let mut g = group(c, "precompute", Duration::from_secs(4));
     g.bench("cornell_500k_every4_2t", pre.len() as u64, || {
-        black_box(pool2.install(|| PrecomputedIrradiance::build(&map, 4, &est)));
+        black_box(pool2.install(|| PrecomputedIrradiance::build(map.clone(), 4, &est)));
     });
     g.finish();
 

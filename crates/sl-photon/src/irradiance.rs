@@ -3,10 +3,10 @@
 //! normal agrees — the cheap `E(y)` that final-gather rays read.
 
 use crate::kdtree::{KdTree, Neighbour};
-use crate::photon::{Estimate, PhotonMap};
+use crate::photon::{Estimate, Photon, PhotonMap};
 use glam::Vec3;
 use rayon::prelude::*;
-use sl_geometry::{Bvh, Ray};
+use sl_geometry::Bvh;
 
 /// Irradiance at one photon position.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -22,13 +22,20 @@ pub struct IrradianceRecord {
     pub radius2: f32,
 }
 
-/// Records of precomputed irradiance with a kd-tree for lookups.
+/// Records of precomputed irradiance with a kd-tree for lookups, and the
+/// photon map they were estimated from: where no record may serve a query,
+/// the map's own density estimate does (DESIGN.md: a missing record is a
+/// fallback to the direct estimate, not a hole).
 #[derive(Clone, Debug, Default)]
 pub struct PrecomputedIrradiance {
     /// The records, in photon-index order.
     pub records: Vec<IrradianceRecord>,
     tree: KdTree,
-    max_radius: f32,
+    map: PhotonMap,
+    estimate: Estimate,
+    /// The most bounces a photon of `map` took: a bounce budget at least
+    /// this large is met by every record.
+    map_max_depth: u16,
 }
 
 /// A record serves a point when their normals are within ~37°.
@@ -42,8 +49,10 @@ const VISIBILITY_LIFT: f32 = 0.25;
 
 impl PrecomputedIrradiance {
     /// Estimates irradiance at every `every`-th photon of `map` (in photon
-    /// order) with `est`. Parallel, and independent of the thread count.
-    pub fn build(map: &PhotonMap, every: usize, est: &Estimate) -> Self {
+    /// order) with `est`, each from the photons that are not records when
+    /// `every ≥ 2` ([`PhotonMap::irradiance_at_photon`] says why). Parallel,
+    /// and independent of the thread count.
+    pub fn build(map: PhotonMap, every: usize, est: &Estimate) -> Self {
         let every = every.max(1);
         let sites: Vec<usize> = (0..map.len()).step_by(every).collect();
         let records: Vec<IrradianceRecord> = sites
@@ -54,7 +63,7 @@ impl PrecomputedIrradiance {
                     .iter()
                     .map(|&i| {
                         let p = &map.photons[i];
-                        let (irradiance, radius2) = map.irradiance_and_radius(p.position, p.normal, est, &mut scratch);
+                        let (irradiance, radius2) = map.irradiance_at_photon(i, every, est, &mut scratch);
                         IrradianceRecord {
                             position: p.position,
                             normal: p.normal,
@@ -65,24 +74,36 @@ impl PrecomputedIrradiance {
                     .collect::<Vec<_>>()
             })
             .collect();
-        Self::from_records(records, est.max_radius)
+        Self::from_records(map, records, est)
     }
 
-    /// Records as [`PrecomputedIrradiance::build`] made them (e.g. read
-    /// back from a file), looked up within `max_radius`: the same records
-    /// give the same lookups, bit for bit.
-    pub fn from_records(records: Vec<IrradianceRecord>, max_radius: f32) -> Self {
+    /// Records as [`PrecomputedIrradiance::build`] made them from `map`
+    /// (e.g. read back from a file) with estimate `est`: the same records
+    /// and map give the same lookups, bit for bit.
+    pub fn from_records(map: PhotonMap, records: Vec<IrradianceRecord>, est: &Estimate) -> Self {
         let positions: Vec<Vec3> = records.iter().map(|r| r.position).collect();
         Self {
             tree: KdTree::build(&positions),
             records,
-            max_radius,
+            map_max_depth: map.max_depth(),
+            map,
+            estimate: *est,
         }
+    }
+
+    /// The photon map the records were estimated from.
+    pub fn map(&self) -> &PhotonMap {
+        &self.map
+    }
+
+    /// The density estimate of the records and of the fallback.
+    pub fn estimate(&self) -> &Estimate {
+        &self.estimate
     }
 
     /// The lookup radius (the estimate's largest radius).
     pub fn max_radius(&self) -> f32 {
-        self.max_radius
+        self.estimate.max_radius
     }
 
     /// Number of records.
@@ -97,14 +118,17 @@ impl PrecomputedIrradiance {
 
     /// Irradiance at `x` (normal `n`, on the side of interest): the nearest
     /// record whose normal agrees with `n` and whose estimate's disc holds
-    /// `x`; zero where none does (no photon arrived nearby). The disc test
-    /// keeps a record inside a small bright spot (coincident photons, a
-    /// tiny disc and a huge irradiance) from serving points outside it.
+    /// `x`; where none does (records sparser than their discs, where few
+    /// photons land), the map's density estimate at `x` itself. Zero only
+    /// where no photon is near. The disc test keeps a record inside a small
+    /// bright spot (coincident photons, a tiny disc and a huge irradiance)
+    /// from serving points outside it.
     pub fn lookup(&self, x: Vec3, n: Vec3, scratch: &mut Vec<Neighbour>) -> Vec3 {
         self.nearest(x, n, 1, scratch);
-        scratch
-            .first()
-            .map_or(Vec3::ZERO, |nb| self.records[nb.index as usize].irradiance)
+        match scratch.first() {
+            Some(nb) => self.records[nb.index as usize].irradiance,
+            None => self.map.irradiance(x, n, &self.estimate, scratch),
+        }
     }
 
     /// [`lookup`](Self::lookup) that only takes a record `x` can see: the
@@ -112,25 +136,71 @@ impl PrecomputedIrradiance {
     /// `bvh`. Without it a thin wall standing on a floor leaks: records on
     /// the lit side of the floor serve the dark side, in the same plane
     /// with the same normal. When the nearest record is hidden, the
-    /// nearest visible one of the next few serves; none gives zero.
+    /// nearest visible one of the next few serves; when none does, the
+    /// density estimate at `x` over the photons in view of it.
     pub fn lookup_visible(&self, x: Vec3, n: Vec3, bvh: &Bvh, scratch: &mut Vec<Neighbour>) -> Vec3 {
-        let e = self.lookup(x, n, scratch);
+        let in_view = |nb: &Neighbour| {
+            let r = &self.records[nb.index as usize];
+            visible(x, n, r.position, r.normal, bvh)
+        };
+        // The nearest record alone first: k = 1 prunes the search hardest,
+        // and it is nearly always in view.
+        self.nearest(x, n, 1, scratch);
         match scratch.first() {
-            None => return Vec3::ZERO,
-            Some(nb) if self.visible(x, n, nb.index, bvh) => return e,
-            Some(_) => {}
+            Some(nb) if in_view(nb) => return self.records[nb.index as usize].irradiance,
+            Some(_) => {
+                self.nearest(x, n, VISIBLE_CANDIDATES, scratch);
+                if let Some(nb) = scratch.iter().skip(1).find(|nb| in_view(nb)) {
+                    return self.records[nb.index as usize].irradiance;
+                }
+            }
+            None => {}
         }
-        self.nearest(x, n, VISIBLE_CANDIDATES, scratch);
-        scratch
-            .iter()
-            .skip(1)
-            .find(|nb| self.visible(x, n, nb.index, bvh))
-            .map_or(Vec3::ZERO, |nb| self.records[nb.index as usize].irradiance)
+        self.visible_estimate(x, n, bvh, |_| true, scratch)
+    }
+
+    /// [`lookup_visible`](Self::lookup_visible) of the photons that took at
+    /// most `max_depth` bounces: `max_depth` is what is left of the path's
+    /// budget (a gather point behind a specular chain has less). The
+    /// records hold every photon of the map, so they serve only when every
+    /// photon meets the budget; otherwise the estimate at `x` over the
+    /// photons that do.
+    pub fn lookup_visible_within(
+        &self,
+        x: Vec3,
+        n: Vec3,
+        max_depth: u32,
+        bvh: &Bvh,
+        scratch: &mut Vec<Neighbour>,
+    ) -> Vec3 {
+        if max_depth >= self.map_max_depth as u32 {
+            return self.lookup_visible(x, n, bvh, scratch);
+        }
+        self.visible_estimate(x, n, bvh, |p| (p.depth as u32) <= max_depth, scratch)
+    }
+
+    /// The map's density estimate at `x` over the photons `accept` takes
+    /// that `x` can see (at most k visibility rays: the k nearest photons).
+    fn visible_estimate(
+        &self,
+        x: Vec3,
+        n: Vec3,
+        bvh: &Bvh,
+        mut accept: impl FnMut(&Photon) -> bool,
+        scratch: &mut Vec<Neighbour>,
+    ) -> Vec3 {
+        self.map.irradiance_filtered(
+            x,
+            n,
+            &self.estimate,
+            |p| accept(p) && visible(x, n, p.position, p.normal, bvh),
+            scratch,
+        )
     }
 
     /// The `k` nearest records that may serve `x` (normal `n`) into `scratch`.
     fn nearest(&self, x: Vec3, n: Vec3, k: usize, scratch: &mut Vec<Neighbour>) {
-        let r = self.max_radius;
+        let r = self.estimate.max_radius;
         self.tree.knn(
             x,
             // The tests run inside the search, so the nearest accepted
@@ -144,27 +214,27 @@ impl PrecomputedIrradiance {
             scratch,
         );
     }
+}
 
-    /// Whether record `i` is in view of surface point `x` (normal `n`).
-    fn visible(&self, x: Vec3, n: Vec3, i: u32, bvh: &Bvh) -> bool {
-        let rec = &self.records[i as usize];
-        let l = rec.position.distance(x);
-        // Above the positions' own rounding (relative to their magnitude).
-        let eps = 64.0 * f32::EPSILON * x.abs().max_element().max(rec.position.abs().max_element());
-        if l <= eps {
-            return true;
-        }
-        let lift = (VISIBILITY_LIFT * l).max(eps);
-        let a = x + n * lift;
-        let b = rec.position + rec.normal * lift;
-        !bvh.occluded(&Ray::new(a, b - a), 1.0)
+/// Whether surface point `y` (normal `ny`) is in view of surface point `x`
+/// (normal `n`): the segment between them, lifted off both surfaces, is free.
+fn visible(x: Vec3, n: Vec3, y: Vec3, ny: Vec3, bvh: &Bvh) -> bool {
+    let l = y.distance(x);
+    // Above the positions' own rounding (relative to their magnitude).
+    let eps = 64.0 * f32::EPSILON * x.abs().max_element().max(y.abs().max_element());
+    if l <= eps {
+        return true;
     }
+    let lift = (VISIBILITY_LIFT * l).max(eps);
+    // Both ends are off their surfaces, so a blocker however near either
+    // end counts: `occluded` rejects hits within its error bound of the
+    // origin, which let light through walls next to the query point.
+    !bvh.segment_occluded(x + n * lift, y + ny * lift)
 }
 
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::photon::Photon;
 
     #[test]
     fn lookup_takes_the_nearest_record_with_an_agreeing_normal() {
@@ -177,11 +247,12 @@ mod tests {
                 flux: Vec3::splat(0.01),
                 normal: Vec3::Y,
                 index: i,
+                depth: 0,
             });
         }
         let map = PhotonMap::new(photons, 400);
         let est = Estimate { k: 20, max_radius: 0.3 };
-        let pre = PrecomputedIrradiance::build(&map, 4, &est);
+        let pre = PrecomputedIrradiance::build(map, 4, &est);
         assert_eq!(pre.len(), 100);
         let mut s = Vec::new();
         let e = pre.lookup(Vec3::new(0.5, 0.0, 0.5), Vec3::Y, &mut s);
@@ -203,10 +274,11 @@ mod tests {
                 flux: Vec3::splat(0.01),
                 normal: Vec3::Y,
                 index: i,
+                depth: 0,
             })
             .collect();
         let map = PhotonMap::new(photons, 400);
-        let pre = PrecomputedIrradiance::build(&map, 1, &Estimate { k: 40, max_radius: 0.3 });
+        let pre = PrecomputedIrradiance::build(map, 1, &Estimate { k: 40, max_radius: 0.3 });
         let wall = sl_geometry::TriangleMesh::from_triangles(
             vec![
                 Vec3::new(0.0, 0.0, -1.0),
@@ -227,5 +299,81 @@ mod tests {
             pre.lookup_visible(front, Vec3::Y, &bvh, &mut s),
             pre.lookup(front, Vec3::Y, &mut s)
         );
+    }
+
+    /// issue 12 (holes in precomputed irradiance): where photons are so
+    /// sparse that fewer than `every` land within the lookup radius, most
+    /// points have no record in range; the lookup read black there and the
+    /// room behind a door rendered 20 % dark. It now falls back to the
+    /// map's own estimate: every point among photons gets their irradiance.
+    #[test]
+    fn sparse_photons_leave_no_hole_in_precomputed_irradiance() {
+        // 40 × 40 photons 0.1 m apart, 1 mW each: E = 0.1 W/m², about 3
+        // photons within the 0.1 m lookup radius, records at every 8th.
+        let photons: Vec<Photon> = (0..1600u32)
+            .map(|i| Photon {
+                position: Vec3::new((i % 40) as f32 * 0.1, 0.0, (i / 40) as f32 * 0.1),
+                wi: Vec3::Y,
+                flux: Vec3::splat(1e-3),
+                normal: Vec3::Y,
+                index: i,
+                depth: 0,
+            })
+            .collect();
+        let est = Estimate { k: 50, max_radius: 0.1 };
+        let pre = PrecomputedIrradiance::build(PhotonMap::new(photons, 1600), 8, &est);
+        let floor = sl_geometry::TriangleMesh::from_triangles(
+            vec![
+                Vec3::new(-1.0, -1.0, -1.0),
+                Vec3::new(-1.0, -1.0, -0.9),
+                Vec3::new(-0.9, -1.0, -1.0),
+            ],
+            vec![[0, 1, 2]],
+            vec![0],
+        );
+        let bvh = Bvh::build(floor);
+        let mut s = Vec::new();
+        let mut sum = 0.0f64;
+        let m = 400;
+        for i in 0..m {
+            let x = Vec3::new(0.5 + (i % 20) as f32 * 0.137, 0.0, 0.5 + (i / 20) as f32 * 0.129);
+            let e = pre.lookup_visible(x, Vec3::Y, &bvh, &mut s).x;
+            assert!(e > 0.0, "a hole at {x}");
+            sum += e as f64;
+        }
+        let mean = sum / m as f64;
+        assert!((mean - 0.1).abs() < 0.02, "mean {mean} W/m² vs 0.1");
+    }
+
+    /// A bounce budget below the map's deepest photon leaves the deeper
+    /// photons out; one at or above it reads the records.
+    #[test]
+    fn lookup_within_a_bounce_budget_counts_only_photons_within_it() {
+        let photons: Vec<Photon> = (0..400u32)
+            .map(|i| Photon {
+                position: Vec3::new((i % 20) as f32 * 0.05, 0.0, (i / 20) as f32 * 0.05),
+                wi: Vec3::Y,
+                flux: Vec3::splat(0.01),
+                normal: Vec3::Y,
+                index: i,
+                depth: (i % 2) as u16,
+            })
+            .collect();
+        let pre = PrecomputedIrradiance::build(PhotonMap::new(photons, 400), 1, &Estimate { k: 40, max_radius: 0.3 });
+        let bvh = Bvh::build(sl_geometry::TriangleMesh::from_triangles(
+            vec![
+                Vec3::splat(-5.0),
+                Vec3::new(-5.0, -5.0, -4.9),
+                Vec3::new(-4.9, -5.0, -5.0),
+            ],
+            vec![[0, 1, 2]],
+            vec![0],
+        ));
+        let mut s = Vec::new();
+        let x = Vec3::new(0.5, 0.0, 0.5);
+        let all = pre.lookup_visible_within(x, Vec3::Y, 1, &bvh, &mut s).x;
+        assert_eq!(all, pre.lookup_visible(x, Vec3::Y, &bvh, &mut s).x);
+        let direct_only = pre.lookup_visible_within(x, Vec3::Y, 0, &bvh, &mut s).x;
+        assert!((direct_only / all - 0.5).abs() < 0.15, "{direct_only} vs {all}");
     }
 }

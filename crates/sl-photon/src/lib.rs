@@ -47,4 +47,6 @@ mod trace;
 pub use irradiance::{IrradianceRecord, PrecomputedIrradiance};
 pub use kdtree::{KdTree, Neighbour};
 pub use photon::{Estimate, Photon, PhotonMap};
-pub use trace::{MapKind, TraceResult, TraceSettings, has_specular_paths, radius_for_density, trace_photons};
+pub use trace::{
+    MapKind, TraceResult, TraceSettings, has_specular_paths, photon_depth_budget, radius_for_density, trace_photons,
+};

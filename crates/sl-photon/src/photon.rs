@@ -16,10 +16,15 @@ pub struct Photon {
     pub normal: Vec3,
     /// Index of the emitted photon (path) that stored it.
     pub index: u32,
+    /// Bounces before it was stored: 0 straight from the light. A path
+    /// that reads this photon at a gather hit has `depth + 1` more vertices
+    /// on the light's side, which `max_depth` budgets (DESIGN.md: the same
+    /// path length in every method).
+    pub depth: u16,
 }
 
 /// Parameters of a density estimate.
-#[derive(Clone, Copy, Debug, PartialEq)]
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
 pub struct Estimate {
     /// Photons per estimate (k nearest).
     pub k: usize,
@@ -78,6 +83,12 @@ impl PhotonMap {
     /// side) that lie on the same surface: within the disc of the search
     /// radius, with a normal that agrees and arriving from `n`'s side.
     pub fn gather(&self, x: Vec3, n: Vec3, est: &Estimate, out: &mut Vec<Neighbour>) {
+        self.gather_where(x, n, est, |_| true, out);
+    }
+
+    /// [`gather`](Self::gather) over the photons whose index `take` accepts
+    /// (tested during the search, so the k nearest of those are found).
+    fn gather_where(&self, x: Vec3, n: Vec3, est: &Estimate, take: impl Fn(u32) -> bool, out: &mut Vec<Neighbour>) {
         let r = est.max_radius;
         let thickness = DISC_THICKNESS * r;
         self.tree.knn(
@@ -86,7 +97,10 @@ impl PhotonMap {
             r * r,
             |i| {
                 let p = &self.photons[i as usize];
-                p.normal.dot(n) > NORMAL_COS_MIN && p.wi.dot(n) > 0.0 && (p.position - x).dot(n).abs() <= thickness
+                take(i)
+                    && p.normal.dot(n) > NORMAL_COS_MIN
+                    && p.wi.dot(n) > 0.0
+                    && (p.position - x).dot(n).abs() <= thickness
             },
             out,
         );
@@ -126,31 +140,109 @@ impl PhotonMap {
         (kept.iter().sum::<f64>() / kept.len() as f64).sqrt() as f32
     }
 
-    /// Irradiance (W/m²) at `x` with normal `n` facing the side of interest:
-    /// `E = Σ Φ_p / (π r²)`, `r` the distance of the k-th photon found, or
-    /// the maximum radius when fewer are in range (a disc kernel).
+    /// Irradiance (W/m²) at `x` with normal `n` facing the side of interest,
+    /// over a disc kernel: see [`irradiance_and_radius`](Self::irradiance_and_radius).
     pub fn irradiance(&self, x: Vec3, n: Vec3, est: &Estimate, scratch: &mut Vec<Neighbour>) -> Vec3 {
         self.irradiance_and_radius(x, n, est, scratch).0
     }
 
-    /// [`irradiance`](Self::irradiance) with the squared radius of the disc
-    /// it was estimated over (zero when no photon is in range).
+    /// Irradiance at a point `x` that is not a photon, with the squared
+    /// radius of the disc it was estimated over (zero when no photon is in
+    /// range). `E = Σ Φ_p / (π r²)` over the photons strictly inside the
+    /// disc of the k-th photon found: for photons scattered as a Poisson
+    /// process the k-th lies on the boundary and `E[(k−1)/(π r_k²)] = λ`,
+    /// while counting it too gives `λ·k/(k−1)` (the bias issue's density
+    /// bias). With fewer than k in range the disc is the largest one, and
+    /// every photon in it counts.
     pub fn irradiance_and_radius(&self, x: Vec3, n: Vec3, est: &Estimate, scratch: &mut Vec<Neighbour>) -> (Vec3, f32) {
         self.gather(x, n, est, scratch);
+        self.disc_estimate(est, None, |_| true, scratch)
+    }
+
+    /// Irradiance at stored photon `site`, a precomputed-irradiance record
+    /// among the sites `0, every, 2·every, …`, with its disc's squared radius.
+    ///
+    /// A record serves the points nearer to it than to any other record, so
+    /// lookups weight it by its Voronoi cell, which is large where photons
+    /// happen to be sparse — exactly where an estimate from the same photons
+    /// is low (−1.5 % to −2 % measured in a furnace). So with `every ≥ 2` a
+    /// record is estimated from the photons that are *not* sites only, an
+    /// independent thinning of the map: its cell and its estimate do not
+    /// correlate, and the count ratio `n / (n − sites)` restores the full
+    /// density. With `every = 1` the site's own photon is left out (the
+    /// others form a Poisson process, Slivnyak: `E[(k−2)/(π r²)] = λ`;
+    /// counting it and the boundary photon too gave `λ·k/(k−2)`, +4 % at
+    /// k = 50), and the Voronoi bias remains.
+    pub fn irradiance_at_photon(
+        &self,
+        site: usize,
+        every: usize,
+        est: &Estimate,
+        scratch: &mut Vec<Neighbour>,
+    ) -> (Vec3, f32) {
+        let p = &self.photons[site];
+        if every >= 2 && self.photons.len() > 1 {
+            let every = every as u32;
+            self.gather_where(p.position, p.normal, est, |i| !i.is_multiple_of(every), scratch);
+            let n = self.photons.len();
+            let others = n - n.div_ceil(every as usize);
+            let (e, r2) = self.disc_estimate(est, None, |_| true, scratch);
+            let scale = if others > 0 { n as f64 / others as f64 } else { 0.0 };
+            return ((e.as_dvec3() * scale).as_vec3(), r2);
+        }
+        self.gather(p.position, p.normal, est, scratch);
+        self.disc_estimate(est, Some(site as u32), |_| true, scratch)
+    }
+
+    /// [`irradiance`](Self::irradiance) over the photons that `accept`
+    /// takes (e.g. a bounce budget, or those in view of `x`); the k nearest
+    /// are found first, `accept` then drops some of them, and the disc stays
+    /// that of the k-th, so the estimate is of the accepted photons' density.
+    pub fn irradiance_filtered(
+        &self,
+        x: Vec3,
+        n: Vec3,
+        est: &Estimate,
+        accept: impl FnMut(&Photon) -> bool,
+        scratch: &mut Vec<Neighbour>,
+    ) -> Vec3 {
+        self.gather(x, n, est, scratch);
+        self.disc_estimate(est, None, accept, scratch).0
+    }
+
+    /// The disc estimate over the neighbours in `scratch` (as [`gather`]
+    /// found them, nearest first): the boundary photon and `site` excluded,
+    /// the rest counted where `accept` takes them.
+    fn disc_estimate(
+        &self,
+        est: &Estimate,
+        site: Option<u32>,
+        mut accept: impl FnMut(&Photon) -> bool,
+        scratch: &[Neighbour],
+    ) -> (Vec3, f32) {
         if scratch.is_empty() {
             return (Vec3::ZERO, 0.0);
         }
-        let r2 = if scratch.len() == est.k {
-            scratch[scratch.len() - 1].d2
+        let full = scratch.len() == est.k;
+        let (r2, inside) = if full {
+            (scratch[scratch.len() - 1].d2, &scratch[..scratch.len() - 1])
         } else {
-            est.max_radius * est.max_radius
+            (est.max_radius * est.max_radius, scratch)
         };
         let r2 = r2.max(est.min_radius() * est.min_radius());
         let mut flux = glam::DVec3::ZERO;
-        for nb in scratch.iter() {
-            flux += self.photons[nb.index as usize].flux.as_dvec3();
+        for nb in inside {
+            let p = &self.photons[nb.index as usize];
+            if Some(nb.index) != site && accept(p) {
+                flux += p.flux.as_dvec3();
+            }
         }
         ((flux / (std::f64::consts::PI * r2 as f64)).as_vec3(), r2)
+    }
+
+    /// The most bounces any stored photon took (0 for an empty map).
+    pub fn max_depth(&self) -> u16 {
+        self.photons.iter().map(|p| p.depth).max().unwrap_or(0)
     }
 }
 
@@ -166,6 +258,7 @@ mod tests {
             flux: Vec3::splat(flux),
             normal,
             index,
+            depth: 0,
         }
     }
 
@@ -193,6 +286,47 @@ mod tests {
         let mut s = Vec::new();
         let e = map.irradiance(Vec3::new(1.0, 0.0, 1.0), Vec3::Y, &est, &mut s);
         assert!((e.x - 0.25).abs() < 0.25 * 0.1, "{e}");
+    }
+
+    /// issue 12 (density bias): the disc estimate is unbiased for a Poisson
+    /// density, at arbitrary points and at photon sites. Counting the k-th
+    /// photon (and the site's own) made it λ·k/(k−1) ≈ +2 % at points and
+    /// λ·k/(k−2) ≈ +4 % at sites for k = 50; the mean over 4000 estimates
+    /// has a noise of about 0.25 %, so a 1 % bound catches either.
+    #[test]
+    fn density_estimate_is_unbiased_at_points_and_at_photon_sites() {
+        let mut r = RandomStream::keyed(7, 7, 7);
+        let n = 200_000;
+        let photons: Vec<Photon> = (0..n)
+            .map(|i| {
+                photon(
+                    Vec3::new(r.uniform() * 2.0, 0.0, r.uniform() * 2.0),
+                    Vec3::Y,
+                    1.0 / n as f32,
+                    i,
+                )
+            })
+            .collect();
+        let map = PhotonMap::new(photons, n as u64);
+        let est = Estimate { k: 50, max_radius: 0.3 };
+        let mut s = Vec::new();
+        let (mut at_points, mut at_sites, mut at_sites4, mut m) = (0.0f64, 0.0f64, 0.0f64, 0);
+        for i in 0..n as usize {
+            let p = map.photons[i].position;
+            if m == 4000 || (p.x - 1.0).abs() > 0.5 || (p.z - 1.0).abs() > 0.5 {
+                continue;
+            }
+            m += 1;
+            at_sites += map.irradiance_at_photon(i, 1, &est, &mut s).0.x as f64;
+            at_sites4 += map.irradiance_at_photon(i - i % 4, 4, &est, &mut s).0.x as f64;
+            let q = Vec3::new(0.5 + r.uniform(), 0.0, 0.5 + r.uniform());
+            at_points += map.irradiance(q, Vec3::Y, &est, &mut s).x as f64;
+        }
+        let norm = |v: f64| v / m as f64 / 0.25;
+        let (at_points, at_sites, at_sites4) = (norm(at_points), norm(at_sites), norm(at_sites4));
+        assert!((at_points - 1.0).abs() < 0.01, "points: {at_points}");
+        assert!((at_sites - 1.0).abs() < 0.01, "sites: {at_sites}");
+        assert!((at_sites4 - 1.0).abs() < 0.01, "sites of every 4th: {at_sites4}");
     }
 
     #[test]

@@ -34,7 +34,10 @@ pub struct TraceSettings {
     pub emitted: u64,
     /// Seed of every photon's random stream.
     pub seed: u64,
-    /// Maximum bounces of a photon path.
+    /// Most bounces before a photon is stored (0: only where light lands
+    /// first). A renderer with a path budget of `D` bounces traces the
+    /// global map with `D − 2` (the gather point and the gather hit take
+    /// two) and the caustic map with `D − 1` (see [`photon_depth_budget`]).
     pub max_depth: u32,
     /// Which map is filled.
     pub kind: MapKind,
@@ -136,6 +139,7 @@ fn trace_one(scene: &Scene, s: &TraceSettings, index: u64, out: &mut TraceResult
                     flux,
                     normal,
                     index: index as u32,
+                    depth: depth as u16,
                 });
                 if depth == 0 {
                     out.first_hit_flux += flux.as_dvec3();
@@ -170,6 +174,19 @@ fn trace_one(scene: &Scene, s: &TraceSettings, index: u64, out: &mut TraceResult
         }
         specular_path = bs.specular;
         ray = spawn_ray(&hit.surface_point(), bs.wi);
+    }
+}
+
+/// The `max_depth` to trace a map with for paths of at most `path_depth`
+/// bounces (the path tracer's `max_depth`), `None` when no path of that
+/// length can use the map. A global photon at `y` reached from a diffuse
+/// gather point `x` has its own bounces plus two (`y` and `x`); a caustic
+/// photon at `x` its own plus one.
+pub fn photon_depth_budget(kind: MapKind, path_depth: u32) -> Option<u32> {
+    match kind {
+        MapKind::Global => path_depth.checked_sub(2),
+        // L S+ D: at least one specular bounce before it is stored.
+        MapKind::Caustic => path_depth.checked_sub(1).filter(|&d| d >= 1),
     }
 }
 

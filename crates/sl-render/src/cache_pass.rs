@@ -74,24 +74,23 @@ pub fn build_cache(
                 let centre = Vec2::new((i % width) as f32 + 0.5, (i / width) as f32 + 0.5);
                 let ray = camera.generate_ray(centre, width, height);
                 let mut rng = RandomStream::keyed(seed, PURPOSE_CACHE_PATH, i as u64);
-                let (hit, n, length) = record_gather.gather_point(scene, &ray, &mut rng)?;
+                let (gp, length) = record_gather.gather_point(scene, &ray, &mut rng)?;
                 // Covered over the whole pixel, not only at its centre: the
                 // render's samples are jittered (0.75 px: to the corners).
                 let footprint = length * pixel_angle;
-                (!cache.covers(hit.p, n, 0.75 * footprint)).then_some((i, hit, n, footprint))
+                (!cache.covers(gp.hit.p, gp.n, 0.75 * footprint)).then_some((i, gp, footprint))
             })
             .collect();
         let records: Vec<(CacheRecord, RayCounts)> = needed
             .par_iter()
-            .map(|(i, hit, n, footprint)| {
+            .map(|(i, gp, footprint)| {
                 let mut rng = RandomStream::keyed(seed, PURPOSE_CACHE_RECORD, *i as u64);
                 let mut counts = RayCounts::default();
                 let record = SCRATCH.with_borrow_mut(|scratch| {
                     record_gather.irradiance_record(
                         scene,
                         maps,
-                        hit,
-                        *n,
+                        gp,
                         *footprint,
                         settings.gradients,
                         &mut rng,

@@ -29,7 +29,7 @@ use std::path::Path;
 
 const MAGIC: &[u8; 8] = b"SLPHOTON";
 /// The format version this build writes and reads.
-pub const VERSION: u32 = 2;
+pub const VERSION: u32 = 3;
 
 /// Plan parts pass 1 reports (a file's plan names only these).
 const PASS1_PARTS: [&str; 5] = [
@@ -187,6 +187,7 @@ fn put_photons(out: &mut Vec<u8>, photons: &[Photon]) {
             put_vec3(out, v);
         }
         put_u32(out, p.index);
+        out.extend_from_slice(&p.depth.to_le_bytes());
     }
 }
 
@@ -211,7 +212,13 @@ fn put_option<T>(out: &mut Vec<u8>, v: Option<&T>, put: impl FnOnce(&mut Vec<u8>
 fn encode(out: &mut Vec<u8>, pass: &PhotonPass) {
     put_u64(out, pass.estimate.k as u64);
     put_f32(out, pass.estimate.max_radius);
-    put_option(out, pass.irradiance.as_ref(), put_records);
+    // The global (or low) map's photons travel with its records: lookups
+    // fall back to the map where no record serves.
+    put_option(out, pass.irradiance.as_ref(), |out, pre| {
+        put_u64(out, pre.map().emitted);
+        put_photons(out, &pre.map().photons);
+        put_records(out, pre);
+    });
     put_option(out, pass.caustic.as_ref(), |out, map| {
         put_u64(out, map.emitted);
         put_photons(out, &map.photons);
@@ -219,7 +226,8 @@ fn encode(out: &mut Vec<u8>, pass: &PhotonPass) {
     put_option(out, pass.high.as_ref(), |out, high| {
         let s = &high.split;
         put_option(out, s.grid.as_ref(), |out, g| put_f32(out, g.edge));
-        put_photons(out, &s.low);
+        // The low photons are the global map's, written above.
+        put_u64(out, high.irradiance.map().emitted);
         put_photons(out, &s.high);
         put_u64(out, s.voxels.len() as u64);
         for v in &s.voxels {
@@ -311,7 +319,7 @@ impl<'a> Reader<'a> {
     }
 
     fn photons(&mut self) -> Result<Vec<Photon>, Malformed> {
-        let n = self.count(52)?;
+        let n = self.count(54)?;
         (0..n)
             .map(|_| {
                 Ok(Photon {
@@ -320,13 +328,18 @@ impl<'a> Reader<'a> {
                     flux: self.vec3()?,
                     normal: self.vec3()?,
                     index: self.u32()?,
+                    depth: u16::from_le_bytes(self.take(2)?.try_into().map_err(|_| Malformed)?),
                 })
             })
             .collect()
     }
 
-    fn records(&mut self) -> Result<PrecomputedIrradiance, Malformed> {
+    /// Records of precomputed irradiance estimated from `map`.
+    fn records(&mut self, map: PhotonMap, estimate: &Estimate) -> Result<PrecomputedIrradiance, Malformed> {
         let max_radius = self.f32()?;
+        if max_radius.to_bits() != estimate.max_radius.to_bits() {
+            return Err(Malformed);
+        }
         let n = self.count(40)?;
         let records = (0..n)
             .map(|_| {
@@ -338,7 +351,7 @@ impl<'a> Reader<'a> {
                 })
             })
             .collect::<Result<Vec<_>, _>>()?;
-        Ok(PrecomputedIrradiance::from_records(records, max_radius))
+        Ok(PrecomputedIrradiance::from_records(map, records, estimate))
     }
 
     fn voxel(&mut self) -> Result<HighVoxel, Malformed> {
@@ -368,14 +381,20 @@ fn decode(r: &mut Reader) -> Result<PhotonPass, Malformed> {
         k: usize::try_from(r.u64()?).map_err(|_| Malformed)?,
         max_radius: r.f32()?,
     };
-    let irradiance = r.option(Reader::records)?;
+    let irradiance = r.option(|r| {
+        let emitted = r.u64()?;
+        let map = PhotonMap::new(r.photons()?, emitted);
+        r.records(map, &estimate)
+    })?;
     let caustic = r.option(|r| {
         let emitted = r.u64()?;
         Ok(PhotonMap::new(r.photons()?, emitted))
     })?;
     let high = r.option(|r| {
         let grid = r.option(|r| Ok(VoxelGrid { edge: r.f32()? }))?;
-        let (low, high) = (r.photons()?, r.photons()?);
+        let low = irradiance.as_ref().ok_or(Malformed)?.map().photons.clone();
+        let emitted = r.u64()?;
+        let high = r.photons()?;
         let n = r.count(77)?;
         let voxels = (0..n).map(|_| r.voxel()).collect::<Result<Vec<_>, _>>()?;
         if voxels
@@ -394,10 +413,11 @@ fn decode(r: &mut Reader) -> Result<PhotonPass, Malformed> {
             threshold: r.f64()?,
             cmax: r.f64()?,
         };
+        let high_map = PhotonMap::new(split.high.clone(), emitted);
         Ok(HighPass {
             voxel_index: split.voxel_index(),
+            irradiance: r.records(high_map, &estimate)?,
             split,
-            irradiance: r.records()?,
         })
     })?;
     Ok(PhotonPass {
@@ -423,6 +443,7 @@ mod tests {
             flux: Vec3::new(1e-3, 2e-3, 0.5e-3),
             normal: Vec3::Y,
             index: i,
+            depth: (i % 3) as u16,
         };
         let mut photons: Vec<Photon> = (0..2000u32)
             .map(|i| photon(i, Vec3::new((i % 40) as f32 / 40.0, 0.0, (i / 40) as f32 / 50.0)))
@@ -436,8 +457,8 @@ mod tests {
         };
         let split = split_photons(&photons, 3000, 1.0, &settings);
         assert!(!split.voxels.is_empty());
-        let low = PrecomputedIrradiance::build(&PhotonMap::new(split.low.clone(), 3000), 2, &estimate);
-        let high = PrecomputedIrradiance::build(&PhotonMap::new(split.high.clone(), 3000), 2, &estimate);
+        let low = PrecomputedIrradiance::build(PhotonMap::new(split.low.clone(), 3000), 2, &estimate);
+        let high = PrecomputedIrradiance::build(PhotonMap::new(split.high.clone(), 3000), 2, &estimate);
         let pass = PhotonPass {
             irradiance: Some(low),
             caustic: Some(PhotonMap::new(photons[..500].to_vec(), 900)),
@@ -474,6 +495,7 @@ mod tests {
         assert_eq!(a.estimate, b.estimate);
         let (ai, bi) = (a.irradiance.as_ref().unwrap(), b.irradiance.as_ref().unwrap());
         assert_eq!(ai.records, bi.records);
+        assert_eq!(ai.map().photons, bi.map().photons);
         let (ac, bc) = (a.caustic.as_ref().unwrap(), b.caustic.as_ref().unwrap());
         assert_eq!((&ac.photons, ac.emitted), (&bc.photons, bc.emitted));
         let (ah, bh) = (a.high.as_ref().unwrap(), b.high.as_ref().unwrap());

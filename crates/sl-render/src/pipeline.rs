@@ -15,7 +15,8 @@ use sl_gather::{
     ExplicitTarget, FinalGather, GatherScratch, HighEnergy, PathTracer, PhotonMaps, RayCounts, VoxelSelection,
 };
 use sl_photon::{
-    Estimate, MapKind, PhotonMap, PrecomputedIrradiance, TraceSettings, has_specular_paths, trace_photons,
+    Estimate, MapKind, PhotonMap, PrecomputedIrradiance, TraceSettings, has_specular_paths, photon_depth_budget,
+    trace_photons,
 };
 use sl_scene::{Camera, ImportOptions, Scene, load_gltf};
 use sl_split::{EmaxRule, Split, SplitSettings, split_photons};
@@ -107,7 +108,8 @@ fn photon_pass(cfg: &Config, scene: &Scene) -> Pass1 {
             &TraceSettings {
                 emitted: cfg.photons.global,
                 seed: cfg.photons.seed.unwrap_or(cfg.seed),
-                max_depth: depth,
+                // Paths of at most max_depth bounces, as the path tracer's.
+                max_depth: photon_depth_budget(MapKind::Global, depth).unwrap_or(0),
                 kind: MapKind::Global,
             },
         );
@@ -140,7 +142,7 @@ fn photon_pass(cfg: &Config, scene: &Scene) -> Pass1 {
             &TraceSettings {
                 emitted: cfg.photons.caustic,
                 seed: cfg.photons.seed.unwrap_or(cfg.seed),
-                max_depth: depth,
+                max_depth: photon_depth_budget(MapKind::Caustic, depth).unwrap_or(0),
                 kind: MapKind::Caustic,
             },
         );
@@ -195,7 +197,7 @@ fn photon_pass(cfg: &Config, scene: &Scene) -> Pass1 {
             let low_map = PhotonMap::new(split.low.clone(), map.emitted);
             let high_map = PhotonMap::new(split.high.clone(), map.emitted);
             let every = cfg.photons.precompute_every as usize;
-            let irradiance = PrecomputedIrradiance::build(&high_map, every, &estimate);
+            let irradiance = PrecomputedIrradiance::build(high_map, every, &estimate);
             split_note = Some(format!(
                 "{} high-energy voxels of {:.4} m hold {} of {} photons (Emax = {:.4} W/m², cmax = {:.1})",
                 split.voxels.len(),
@@ -215,14 +217,13 @@ fn photon_pass(cfg: &Config, scene: &Scene) -> Pass1 {
     }
     seconds.insert("split".into(), json!(t.elapsed().as_secs_f64()));
     let t = Instant::now();
-    let irradiance = global
-        .as_ref()
-        .map(|m| PrecomputedIrradiance::build(m, cfg.photons.precompute_every as usize, &estimate));
+    let global_built = global.is_some();
+    let irradiance = global.map(|m| PrecomputedIrradiance::build(m, cfg.photons.precompute_every as usize, &estimate));
     seconds.insert("precompute".into(), json!(t.elapsed().as_secs_f64()));
 
     plan.push(PlanItem {
         part: "global photon map",
-        built: global.is_some(),
+        built: global_built,
         reason: global_why_not
             .clone()
             .unwrap_or_else(|| format!("{} photons emitted, {stored} stored", cfg.photons.global)),
@@ -258,7 +259,7 @@ fn photon_pass(cfg: &Config, scene: &Scene) -> Pass1 {
     counts.insert(
         "photons".into(),
         json!({
-            "global": { "emitted": if global.is_some() { cfg.photons.global } else { 0 }, "stored": stored },
+            "global": { "emitted": if global_built { cfg.photons.global } else { 0 }, "stored": stored },
             "caustic": { "emitted": if caustic.is_some() { cfg.photons.caustic } else { 0 }, "stored": caustic.as_ref().map_or(0, |c| c.len()) },
             "k": estimate.k,
             "max_radius": estimate.max_radius,

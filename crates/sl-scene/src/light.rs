@@ -32,9 +32,12 @@ pub enum Light {
         direction: Vec3,
         /// Radiant intensity on the axis (W/sr).
         intensity: Vec3,
-        /// Falloff: `cos(outerConeAngle)`.
-        cos_outer: f32,
-        /// Falloff: `1 / max(0.001, cos(inner) − cos(outer))` (glTF spec).
+        /// `1 − cos(outerConeAngle)`, computed as `2 sin²(outer/2)`: the
+        /// falloff works in `1 − cos θ` so cones of a few milliradians keep
+        /// their precision in f32 (`cos θ` itself rounds to 1 there).
+        vers_outer: f32,
+        /// Falloff: `1 / max(0.001, cos(inner) − cos(outer))` (glTF spec),
+        /// the difference taken as `vers_outer − vers_inner`.
         falloff_scale: f32,
     },
     /// Parallel light from infinitely far away.
@@ -107,24 +110,62 @@ pub struct EmissionSample {
     pub on_surface: bool,
 }
 
-/// glTF KHR_lights_punctual spot attenuation: `saturate(cd·scale + offset)²`.
+/// glTF KHR_lights_punctual spot attenuation `saturate(cd·scale + offset)²`,
+/// written in versines: `cd·scale + offset = (cos θ − cos O)·scale =
+/// (vers_outer − vers θ)·scale`, with `vers θ = 1 − cos θ` (see [`versine`]).
+/// With the spec's `max(0.001, …)` a cone narrower than ~2.6° never
+/// reaches full intensity; [`Light::power`] and the emission sampler
+/// integrate exactly this function, clipped band included.
 #[inline]
-pub fn spot_falloff(cos_theta: f32, cos_outer: f32, falloff_scale: f32) -> f32 {
-    let t = ((cos_theta - cos_outer) * falloff_scale).clamp(0.0, 1.0);
+pub fn spot_falloff(vers_theta: f32, vers_outer: f32, falloff_scale: f32) -> f32 {
+    let t = ((vers_outer - vers_theta) * falloff_scale).clamp(0.0, 1.0);
     t * t
+}
+
+/// `1 − cos θ` between unit vectors `a` and `b` without cancellation:
+/// `sin²θ / (1 + cos θ)` near the axis, `1 − cos θ` beyond 90°.
+#[inline]
+pub fn versine(a: Vec3, b: Vec3) -> f32 {
+    let c = a.dot(b);
+    if c > 0.0 {
+        a.cross(b).length_squared() / (1.0 + c)
+    } else {
+        1.0 - c
+    }
+}
+
+/// `1 − cos θ` of an angle, as `2 sin²(θ/2)` (exact at small angles).
+#[inline]
+fn versine_of_angle(theta: f32) -> f32 {
+    let s = (0.5 * theta).sin();
+    2.0 * s * s
+}
+
+/// The spot's emission profile in `u = vers_outer − vers θ` (the distance
+/// inside the outer cone, in `1 − cos θ`): full intensity for `u ≥ w`, `t²`
+/// with `t = u / w` below, `w = 1 / falloff_scale`. Returns the solid-angle
+/// integral over 2π of the cap and of the band, `(cap, band)`; the band is
+/// clipped at the axis (`u ≤ vers_outer`) for narrow cones.
+fn spot_profile(vers_outer: f32, falloff_scale: f32) -> (f64, f64) {
+    let (vo, w) = (vers_outer as f64, 1.0 / falloff_scale as f64);
+    let cap = (vo - w).max(0.0);
+    let u_max = vo.min(w);
+    // ∫₀^u_max (u/w)² du = u_max³ / (3 w²).
+    let band = u_max * u_max * u_max / (3.0 * w * w);
+    (cap, band)
 }
 
 impl Light {
     /// A spot light from glTF's half-angles.
     pub fn spot(position: Vec3, direction: Vec3, intensity: Vec3, inner_cone: f32, outer_cone: f32) -> Self {
-        let cos_outer = outer_cone.cos();
-        let cos_inner = inner_cone.cos();
+        let vers_outer = versine_of_angle(outer_cone);
+        let vers_inner = versine_of_angle(inner_cone);
         Light::Spot {
             position,
             direction: direction.normalize(),
             intensity,
-            cos_outer,
-            falloff_scale: 1.0 / (cos_inner - cos_outer).max(0.001),
+            vers_outer,
+            falloff_scale: 1.0 / (vers_outer - vers_inner).max(0.001),
         }
     }
 
@@ -169,13 +210,13 @@ impl Light {
             Light::Point { intensity, .. } => intensity * 4.0 * PI,
             Light::Spot {
                 intensity,
-                cos_outer,
+                vers_outer,
                 falloff_scale,
                 ..
             } => {
-                // ∫ falloff dω = 2π[(1 − cosO − w) + w/3], w the falloff band in cos θ.
-                let w = (1.0 / falloff_scale).min(1.0 - cos_outer);
-                intensity * 2.0 * PI * ((1.0 - cos_outer - w) + w / 3.0)
+                // ∫ falloff dω = 2π (cap + band) (see `spot_profile`).
+                let (cap, band) = spot_profile(vers_outer, falloff_scale);
+                intensity * (2.0 * std::f64::consts::PI * (cap + band)) as f32
             }
             Light::Directional { irradiance, .. } => irradiance * PI * scene_radius * scene_radius,
             Light::Area { area, radiance, .. } => radiance * PI * area,
@@ -202,7 +243,7 @@ impl Light {
                 position,
                 direction,
                 intensity,
-                cos_outer,
+                vers_outer,
                 falloff_scale,
             } => {
                 let d = position - p;
@@ -211,7 +252,7 @@ impl Light {
                     return None;
                 }
                 let wi = d / d2.sqrt();
-                let f = spot_falloff((-wi).dot(direction), cos_outer, falloff_scale);
+                let f = spot_falloff(versine(-wi, direction), vers_outer, falloff_scale);
                 (f > 0.0).then(|| LightSample {
                     wi,
                     li: intensity * (f / d2),
@@ -285,25 +326,27 @@ impl Light {
             Light::Spot {
                 position,
                 direction,
-                cos_outer,
+                vers_outer,
                 falloff_scale,
                 ..
             } => {
-                // Invert the CDF of the glTF falloff in cos θ: a full-intensity
-                // cap [cos_outer + w, 1] and a band [cos_outer, cos_outer + w]
-                // where intensity grows as t², t = (cos θ − cos_outer)/w.
-                let w = (1.0 / falloff_scale).min(1.0 - cos_outer);
-                let cap = 1.0 - cos_outer - w;
-                let band = w / 3.0;
-                let cos_theta = if u2.x * (cap + band) < cap {
-                    1.0 - u2.x * (cap + band)
+                // Invert the CDF of the glTF falloff in u = vers_outer − vers θ:
+                // a full-intensity cap (u ≥ w) and a band where intensity is
+                // (u/w)², clipped at the axis for narrow cones (`spot_profile`).
+                let (cap, band) = spot_profile(vers_outer, falloff_scale);
+                let (vo, w) = (vers_outer as f64, 1.0 / falloff_scale as f64);
+                let x = u2.x as f64 * (cap + band);
+                let vers = if x < cap {
+                    x // uniform in vers θ over the cap [0, vo − w]
                 } else {
-                    let v = ((u2.x * (cap + band) - cap) / band).clamp(0.0, 1.0);
-                    // pdf of t ∝ t² → t = v^(1/3), from the outer edge inwards.
-                    cos_outer + w * v.cbrt()
+                    // pdf of u ∝ u² on [0, u_max] → u = u_max · v^(1/3).
+                    let v = ((x - cap) / band).clamp(0.0, 1.0);
+                    vo - vo.min(w) * v.cbrt()
                 };
-                let cos_theta = cos_theta.clamp(-1.0, 1.0);
-                let sin_theta = (1.0 - cos_theta * cos_theta).max(0.0).sqrt();
+                let vers = vers.clamp(0.0, 2.0);
+                let cos_theta = (1.0 - vers) as f32;
+                // sin θ = √(vers · (2 − vers)): no cancellation near the axis.
+                let sin_theta = (vers * (2.0 - vers)).max(0.0).sqrt() as f32;
                 let phi = 2.0 * PI * u2.y;
                 let local = Vec3::new(phi.cos() * sin_theta, phi.sin() * sin_theta, cos_theta);
                 Some(at(position, Frame::from_z(direction).to_world(local)))
@@ -405,68 +448,92 @@ impl LightSampler {
 mod tests {
     use super::*;
 
-    #[test]
-    fn spot_power_matches_numeric_integral() {
-        let l = Light::spot(Vec3::ZERO, Vec3::Y, Vec3::ONE, 0.2, 0.5);
-        let Light::Spot {
-            cos_outer,
-            falloff_scale,
-            ..
-        } = l
-        else {
-            unreachable!()
-        };
-        let n = 200_000;
+    /// `(inner, outer)` half-angles the spot tests cover: an ordinary cone,
+    /// and the narrow ones of the bias issue — (8, 10) mrad, where the
+    /// spec's `max(0.001, …)` clips the band so the falloff never reaches 1,
+    /// a hair-thin band at 0.12 rad, and a hard-edged cap-free band (0, π/4).
+    const SPOT_CONES: [(f32, f32); 4] = [
+        (0.2, 0.5),
+        (0.008, 0.010),
+        (0.11988, 0.12),
+        (0.0, std::f32::consts::FRAC_PI_4),
+    ];
+
+    /// The intensity direct light sees (`sample_li` at unit distance)
+    /// integrated over the sphere, in f64, by the midpoint rule in θ.
+    fn integrated_intensity(l: &Light, outer: f32) -> f64 {
+        let n = 400_000;
+        let theta_max = (outer as f64 * 1.02).min(std::f64::consts::PI);
+        let dt = theta_max / n as f64;
         let mut acc = 0.0f64;
         for i in 0..n {
-            let c = -1.0 + 2.0 * (i as f64 + 0.5) / n as f64;
-            acc += spot_falloff(c as f32, cos_outer, falloff_scale) as f64 * 2.0 / n as f64;
+            let t = (i as f64 + 0.5) * dt;
+            let p = Vec3::new(t.sin() as f32, t.cos() as f32, 0.0);
+            let li = l.sample_li(p, Vec2::ZERO).map_or(0.0, |s| s.li.x as f64);
+            acc += li * t.sin() * dt;
         }
-        let numeric = 2.0 * std::f64::consts::PI * acc;
-        assert!((l.power(1.0).x as f64 - numeric).abs() < 1e-3 * numeric);
+        2.0 * std::f64::consts::PI * acc
     }
 
-    /// Spot photons follow the falloff: the histogram of cos θ matches the
-    /// normalised intensity profile (χ²-style bound on 20 bins).
+    /// issue 12 (narrow spot power): the power photons carry and the light
+    /// sampler weighs by equals the intensity that direct light integrates,
+    /// within 0.1 %, for narrow cones too.
+    #[test]
+    fn narrow_spot_power_matches_integrated_falloff() {
+        for (inner, outer) in SPOT_CONES {
+            let l = Light::spot(Vec3::ZERO, Vec3::Y, Vec3::ONE, inner, outer);
+            let numeric = integrated_intensity(&l, outer);
+            let power = l.power(1.0).x as f64;
+            assert!(
+                (power - numeric).abs() < 1e-3 * numeric,
+                "({inner}, {outer}): power {power} vs integrated {numeric}"
+            );
+        }
+    }
+
+    /// Spot photons follow the falloff: the histogram of `1 − cos θ` matches
+    /// the intensity profile (χ² bound on 20 bins), narrow cones included.
     #[test]
     fn spot_emission_follows_the_falloff() {
-        let l = Light::spot(Vec3::ZERO, Vec3::Y, Vec3::ONE, 0.15, 0.4);
-        let Light::Spot {
-            cos_outer,
-            falloff_scale,
-            ..
-        } = l
-        else {
-            unreachable!()
-        };
-        let b = Bounds3::from_points([Vec3::splat(-1.0), Vec3::ONE]);
-        let (bins, n) = (20usize, 200_000usize);
-        let mut hist = vec![0.0f64; bins];
-        let mut r = sl_geometry::sampling::RandomStream::keyed(1, 2, 3);
-        for _ in 0..n {
-            let e = l.sample_le(r.uniform2(), r.uniform2(), &b).unwrap();
-            let c = e.dir.dot(Vec3::Y);
-            assert!(c >= cos_outer - 1e-5);
-            let k = (((c - cos_outer) / (1.0 - cos_outer)) * bins as f32).clamp(0.0, bins as f32 - 1.0) as usize;
-            hist[k] += 1.0;
-        }
-        let mut expect = vec![0.0f64; bins];
-        let sub = 200;
-        for (k, e) in expect.iter_mut().enumerate() {
-            for j in 0..sub {
-                let c = cos_outer + (1.0 - cos_outer) * (k as f32 + (j as f32 + 0.5) / sub as f32) / bins as f32;
-                *e += spot_falloff(c, cos_outer, falloff_scale) as f64;
+        for (inner, outer) in [(0.15, 0.4)].into_iter().chain(SPOT_CONES) {
+            let l = Light::spot(Vec3::ZERO, Vec3::Y, Vec3::ONE, inner, outer);
+            let Light::Spot {
+                vers_outer,
+                falloff_scale,
+                ..
+            } = l
+            else {
+                unreachable!()
+            };
+            let b = Bounds3::from_points([Vec3::splat(-1.0), Vec3::ONE]);
+            let (bins, n) = (20usize, 100_000usize);
+            let mut hist = vec![0.0f64; bins];
+            let mut r = sl_geometry::sampling::RandomStream::keyed(1, 2, 3);
+            for _ in 0..n {
+                let e = l.sample_le(r.uniform2(), r.uniform2(), &b).unwrap();
+                let v = versine(e.dir, Vec3::Y);
+                assert!(v <= vers_outer * (1.0 + 1e-4), "({inner}, {outer}): {v} > {vers_outer}");
+                let k = ((v / vers_outer) * bins as f32).clamp(0.0, bins as f32 - 1.0) as usize;
+                hist[k] += 1.0;
             }
-        }
-        let total: f64 = expect.iter().sum();
-        let mut chi2 = 0.0;
-        for k in 0..bins {
-            let e = expect[k] / total * n as f64;
-            if e > 5.0 {
-                chi2 += (hist[k] - e).powi(2) / e;
+            let mut expect = vec![0.0f64; bins];
+            let sub = 200;
+            for (k, e) in expect.iter_mut().enumerate() {
+                for j in 0..sub {
+                    let v = vers_outer * (k as f32 + (j as f32 + 0.5) / sub as f32) / bins as f32;
+                    *e += spot_falloff(v, vers_outer, falloff_scale) as f64;
+                }
             }
+            let total: f64 = expect.iter().sum();
+            let mut chi2 = 0.0;
+            for k in 0..bins {
+                let e = expect[k] / total * n as f64;
+                if e > 5.0 {
+                    chi2 += (hist[k] - e).powi(2) / e;
+                }
+            }
+            assert!(chi2 < 50.0, "({inner}, {outer}): χ² = {chi2}");
         }
-        assert!(chi2 < 50.0, "χ² = {chi2}");
     }
 
     #[test]

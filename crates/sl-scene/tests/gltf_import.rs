@@ -486,21 +486,21 @@ fn assert_light(actual: &Light, expected: &Light) {
                 position,
                 direction,
                 intensity,
-                cos_outer,
+                vers_outer,
                 falloff_scale,
             },
             Light::Spot {
                 position: p,
                 direction: d,
                 intensity: i,
-                cos_outer: c,
+                vers_outer: c,
                 falloff_scale: f,
             },
         ) => {
             close(*position, *p)
                 && close(*direction, *d)
                 && close(*intensity, *i)
-                && (cos_outer - c).abs() < 1e-6
+                && (vers_outer - c).abs() <= 1e-5 * c
                 && (falloff_scale - f).abs() <= 1e-4 * f
         }
         (
@@ -530,14 +530,16 @@ fn check_light(light: Value, node: Value, expected: Light) {
     assert!(!scene.notes.iter().any(|n| n.contains("no lights")));
 }
 
-/// The glTF spot falloff parameters from half-angles, written out here.
+/// The glTF spot falloff parameters from half-angles, written out here
+/// (in `1 − cos`, as `2 sin²(θ/2)`, in f64).
 fn spot(position: Vec3, direction: Vec3, intensity: Vec3, inner: f32, outer: f32) -> Light {
+    let vers = |a: f32| 2.0 * (0.5 * a as f64).sin().powi(2);
     Light::Spot {
         position,
         direction,
         intensity,
-        cos_outer: outer.cos(),
-        falloff_scale: 1.0 / (inner.cos() - outer.cos()).max(0.001),
+        vers_outer: vers(outer) as f32,
+        falloff_scale: (1.0 / (vers(outer) - vers(inner)).max(0.001)) as f32,
     }
 }
 

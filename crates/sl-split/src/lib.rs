@@ -20,10 +20,10 @@
 //! // 1000 photons spread over a 1 m² floor, 1000 more on one spot.
 //! let mut photons: Vec<Photon> = (0..1000u32)
 //!     .map(|i| Photon { position: Vec3::new((i % 32) as f32 / 32.0, 0.0, (i / 32) as f32 / 32.0),
-//!                       wi: Vec3::Y, flux: Vec3::splat(1e-3), normal: Vec3::Y, index: 2 * i })
+//!                       wi: Vec3::Y, flux: Vec3::splat(1e-3), normal: Vec3::Y, index: 2 * i, depth: 0 })
 //!     .collect();
 //! photons.extend((0..1000u32).map(|i| Photon { position: Vec3::new(0.5, 0.0, 0.5), wi: Vec3::Y,
-//!     flux: Vec3::splat(1e-3), normal: Vec3::Y, index: 2 * i + 1 }));
+//!     flux: Vec3::splat(1e-3), normal: Vec3::Y, index: 2 * i + 1, depth: 0 }));
 //! let s = split_photons(&photons, 2000, 1.0, &SplitSettings {
 //!     voxel_edge: 0.1, pilot_fraction: 1.0, emax: EmaxRule::Factor(10.0) });
 //! assert!(s.high.len() > 800 && s.voxels.len() == 1);       // the spot is a strong secondary light
@@ -85,23 +85,49 @@ pub fn side_of(n: Vec3) -> u8 {
 }
 
 /// A cubic voxel grid (unbounded: cells are addressed by integer coordinates).
+/// Its origin is offset from the world origin by irrational fractions of
+/// the edge ([`GRID_OFFSET`]): walls of modelled rooms sit at round
+/// coordinates, which with an origin at zero and a round edge lie exactly
+/// on cell planes, so a wall's photons straddled two cells by rounding.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct VoxelGrid {
     /// Edge length `2r`.
     pub edge: f32,
 }
 
+/// The grid origin in units of the edge: fractional parts of multiples of
+/// the golden ratio, far from every simple fraction.
+pub const GRID_OFFSET: Vec3 = Vec3::new(0.381_966_02, 0.763_932_04, 0.145_898_03);
+
 impl VoxelGrid {
+    /// Where cell `(0, 0, 0)` starts.
+    #[inline]
+    pub fn origin(&self) -> Vec3 {
+        GRID_OFFSET * self.edge
+    }
+
     /// The cell holding `p`.
     #[inline]
     pub fn cell(&self, p: Vec3) -> IVec3 {
-        (p / self.edge).floor().as_ivec3()
+        ((p - self.origin()) / self.edge).floor().as_ivec3()
+    }
+
+    /// The lowest corner of a cell.
+    #[inline]
+    pub fn cell_min(&self, c: IVec3) -> Vec3 {
+        self.origin() + c.as_vec3() * self.edge
     }
 
     /// The centre of a cell.
     #[inline]
     pub fn center(&self, c: IVec3) -> Vec3 {
-        (c.as_vec3() + 0.5) * self.edge
+        self.origin() + (c.as_vec3() + 0.5) * self.edge
+    }
+
+    /// The cube of a cell.
+    pub fn cell_bounds(&self, c: IVec3) -> Bounds3 {
+        let lo = self.cell_min(c);
+        Bounds3::from_points([lo, lo + Vec3::splat(self.edge)])
     }
 
     /// The voxel of a surface point `p` whose side of interest faces `n`.
@@ -181,7 +207,8 @@ impl Split {
     /// A uniformly random point in voxel `v`'s cube (the paper's target).
     pub fn sample_point(&self, v: &HighVoxel, rng: &mut RandomStream) -> Vec3 {
         let g = self.grid.expect("a split with voxels has a grid");
-        (IVec3::from_array(v.key.cell).as_vec3() + Vec3::new(rng.uniform(), rng.uniform(), rng.uniform())) * g.edge
+        let u = Vec3::new(rng.uniform(), rng.uniform(), rng.uniform());
+        g.cell_min(IVec3::from_array(v.key.cell)) + u * g.edge
     }
 }
 
@@ -293,6 +320,7 @@ mod tests {
             flux: Vec3::splat(0.01),
             normal: Vec3::Y,
             index,
+            depth: 0,
         }
     }
 
@@ -367,5 +395,29 @@ mod tests {
         );
         // Emax = 0: even a voxel's first photon is high.
         assert_eq!((lone.low.len(), lone.high.len(), lone.voxels.len()), (0, 1, 1));
+    }
+
+    /// issue 12 (4d): a floor at y = 0 and a wall at x = 1 with a round
+    /// voxel edge of 0.25 m: every photon of each lies in one layer of
+    /// cells, however its coordinate rounds (±1 ulp around the plane).
+    #[test]
+    fn walls_at_round_coordinates_do_not_straddle_cell_planes() {
+        let grid = VoxelGrid { edge: 0.25 };
+        for i in 0..1000 {
+            let t = i as f32 / 1000.0;
+            for dy in [-f32::EPSILON, 0.0, f32::EPSILON] {
+                assert_eq!(grid.cell(Vec3::new(t, dy, 0.3)).y, grid.cell(Vec3::new(t, 0.0, 0.3)).y);
+                let x = 1.0 + dy;
+                assert_eq!(grid.cell(Vec3::new(x, t, 0.3)).x, grid.cell(Vec3::ONE).x);
+            }
+        }
+        let c = grid.cell(Vec3::new(0.3, 0.7, -0.2));
+        assert!(grid.cell_bounds(c).contains(Vec3::new(0.3, 0.7, -0.2)));
+        assert!(
+            (grid.center(c) - grid.cell_min(c) - Vec3::splat(0.125))
+                .abs()
+                .max_element()
+                < 1e-6
+        );
     }
 }
