@@ -86,3 +86,58 @@ fn every_committed_config_loads() {
     visit(&workspace_root().join("configs"), &mut n);
     assert!(n >= 8);
 }
+
+/// docs/farm.md quotes every script and manifest of docs/farm/ verbatim:
+/// a fenced block right after a line naming the file (`` `docs/farm/…`: ``)
+/// equals the file, and every file there is quoted, so the recipe a reader
+/// copies is the one `tests/farm/` runs.
+#[test]
+fn farm_docs_quote_their_scripts_verbatim() {
+    let root = workspace_root();
+    let doc = std::fs::read_to_string(root.join("docs/farm.md")).unwrap();
+    let mut quoted = std::collections::BTreeMap::new();
+    let mut lines = doc.lines().peekable();
+    let mut named: Option<String> = None;
+    while let Some(line) = lines.next() {
+        if line.starts_with("```") {
+            let mut block = String::new();
+            for l in lines.by_ref() {
+                if l.starts_with("```") {
+                    break;
+                }
+                block.push_str(l);
+                block.push('\n');
+            }
+            if let Some(name) = named.take() {
+                quoted.insert(name, block);
+            }
+        } else if !line.trim().is_empty() {
+            named = line
+                .strip_prefix('`')
+                .and_then(|l| l.strip_suffix("`:"))
+                .filter(|n| n.starts_with("docs/farm/"))
+                .map(str::to_owned);
+        }
+    }
+    let mut files = Vec::new();
+    for sub in ["docs/farm/slurm", "docs/farm/k8s"] {
+        for entry in std::fs::read_dir(root.join(sub)).unwrap().flatten() {
+            files.push(format!("{sub}/{}", entry.file_name().to_string_lossy()));
+        }
+    }
+    files.sort();
+    assert!(files.len() >= 8, "{files:?}");
+    for f in &files {
+        let text = std::fs::read_to_string(root.join(f)).unwrap();
+        let q = quoted
+            .get(f)
+            .unwrap_or_else(|| panic!("docs/farm.md does not quote {f} (a line `{f}`: before a fenced block)"));
+        assert!(
+            *q == text,
+            "docs/farm.md quotes {f} differently from the file; copy the file into the doc"
+        );
+    }
+    for name in quoted.keys() {
+        assert!(files.contains(name), "docs/farm.md quotes {name}, which does not exist");
+    }
+}

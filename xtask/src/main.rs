@@ -12,8 +12,11 @@
 //!   micro-benchmarks as ratios to their baselines (`bench.rs`).
 //! - `stress [--out FILE]`: the numerical-stability suite with its long
 //!   cases; writes `tests/STABILITY.md` (see `xtask::stability`).
+//! - `farm [--bin PATH]`: the farm recipes of `docs/farm.md` on a real
+//!   one-node Slurm and the Kubernetes manifests run locally (`farm.rs`).
 
 mod bench;
+mod farm;
 mod regress;
 
 use std::path::PathBuf;
@@ -39,6 +42,10 @@ commands:
                        criterion micro-benchmarks as ratios (out/bench.md)
   stress [--out FILE]  run the numerical-stability suite, fast and long cases,
                        and write its report (default: <workspace>/tests/STABILITY.md)
+  farm [--bin PATH]    the farm recipes of docs/farm.md end to end: Kubernetes
+                       manifests run locally, Slurm scripts on a real one-node
+                       Slurm (installed with apt-get when missing); builds the
+                       release binary unless --bin gives one
   help                 print this message
 ";
 
@@ -54,6 +61,7 @@ fn main() -> ExitCode {
         "regress" => regress::cmd_regress(rest),
         "bench" => bench::cmd_bench(rest),
         "stress" => cmd_stress(rest),
+        "farm" => farm::cmd_farm(rest),
         "help" | "--help" | "-h" => {
             print!("{USAGE}");
             Ok(())

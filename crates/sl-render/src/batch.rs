@@ -112,6 +112,7 @@ pub fn run_batch(inputs: &[PathBuf], sets: &[String]) -> Result<Vec<JobSummary>,
                 reference: None,
                 tile: None,
                 label: &label,
+                progressive: None,
             };
             let run = std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| render_job(&mut stages, &job)));
             let outcome = run.unwrap_or_else(|_| Err("the render panicked (a bug: please report it)".into()))?;

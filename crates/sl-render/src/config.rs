@@ -69,8 +69,11 @@ pub struct ImageConfig {
     pub width: u32,
     /// Height in pixels.
     pub height: u32,
-    /// Camera rays per pixel.
+    /// Camera rays per pixel (per pass, in a progressive render).
     pub spp: u32,
+    /// A time budget in seconds: render progressive passes of `spp`
+    /// samples until it is spent (`render --time`; see `progressive`).
+    pub time: Option<f64>,
 }
 
 impl Default for ImageConfig {
@@ -79,6 +82,7 @@ impl Default for ImageConfig {
             width: 320,
             height: 240,
             spp: 4,
+            time: None,
         }
     }
 }
@@ -445,6 +449,11 @@ impl Config {
         }
         if img.spp == 0 {
             return bad("image.spp", "is 0: it must be at least 1 sample per pixel");
+        }
+        if let Some(t) = img.time
+            && !(t.is_finite() && t > 0.0)
+        {
+            return bad("image.time", &format!("is {t}: give a time budget in seconds > 0"));
         }
         if self.threads > 1024 {
             return bad(

@@ -90,6 +90,51 @@ where
     S: Default + Send + MergeStats,
     F: Fn(Vec2, &mut RandomStream, &mut S) -> Vec3 + Sync,
 {
+    let (sums, stats, nonfinite) = sample_rows(
+        width,
+        height,
+        rows,
+        spp,
+        |index| RandomStream::keyed(seed, PURPOSE_CAMERA, index),
+        sample,
+        on_tile,
+    );
+    let mut film = Film::new(sums.width, sums.height);
+    for (p, s) in film.pixels.iter_mut().zip(&sums.pixels) {
+        *p = (*s / spp as f64).as_vec3();
+    }
+    (film, stats, nonfinite)
+}
+
+/// Per-pixel sums of samples (f64) over a band of pixel rows, as
+/// [`sample_rows`] returns them.
+#[derive(Clone, Debug, PartialEq)]
+pub struct SampleSums {
+    /// Width in pixels.
+    pub width: u32,
+    /// Rows in the band.
+    pub height: u32,
+    /// Sums of finite samples, `width × height`, row-major.
+    pub pixels: Vec<glam::DVec3>,
+}
+
+/// The tile loop of [`render_rows`], returning each pixel's *sum* of `spp`
+/// samples, with pixel `index` (in the whole image) drawing from the stream
+/// `stream(index)`: progressive passes (`progressive`) key their streams
+/// by pass as well.
+pub fn sample_rows<S, F>(
+    width: u32,
+    height: u32,
+    rows: std::ops::Range<u32>,
+    spp: u32,
+    stream: impl Fn(u64) -> RandomStream + Sync,
+    sample: F,
+    on_tile: &(dyn Fn() + Sync),
+) -> (SampleSums, S, u64)
+where
+    S: Default + Send + MergeStats,
+    F: Fn(Vec2, &mut RandomStream, &mut S) -> Vec3 + Sync,
+{
     let rows = rows.start.min(height)..rows.end.min(height);
     let tiles_x = width.div_ceil(TILE);
     let tiles: Vec<(u32, u32)> = (rows.start / TILE..rows.end.div_ceil(TILE))
@@ -109,7 +154,7 @@ where
             for y in band {
                 for x in tx * TILE..((tx + 1) * TILE).min(width) {
                     let index = y * width + x;
-                    let mut rng = RandomStream::keyed(seed, PURPOSE_CAMERA, index as u64);
+                    let mut rng = stream(index as u64);
                     let mut sum = glam::DVec3::ZERO;
                     for _ in 0..spp {
                         let film = Vec2::new(x as f32, y as f32) + rng.uniform2();
@@ -120,7 +165,7 @@ where
                             nonfinite += 1;
                         }
                     }
-                    out.push(((y - rows.start) * width + x, (sum / spp as f64).as_vec3()));
+                    out.push(((y - rows.start) * width + x, sum));
                 }
             }
             on_tile();
@@ -131,23 +176,27 @@ where
             }
         })
         .collect();
-    let mut film = Film::new(width, rows.end - rows.start);
+    let mut sums = SampleSums {
+        width,
+        height: rows.end - rows.start,
+        pixels: vec![glam::DVec3::ZERO; width as usize * (rows.end - rows.start) as usize],
+    };
     let mut stats = S::default();
     let mut nonfinite = 0;
     for r in results {
         for (i, v) in r.pixels {
-            film.pixels[i as usize] = v;
+            sums.pixels[i as usize] = v;
         }
         stats.merge(r.stats);
         nonfinite += r.nonfinite;
     }
-    (film, stats, nonfinite)
+    (sums, stats, nonfinite)
 }
 
 /// What one tile produced: its pixels (index in the band, value), statistics and
 /// non-finite sample count.
 struct TileResult<S> {
-    pixels: Vec<(u32, Vec3)>,
+    pixels: Vec<(u32, glam::DVec3)>,
     stats: S,
     nonfinite: u64,
 }

@@ -20,6 +20,7 @@
 //! assert_eq!(nonfinite, 0);
 //! ```
 
+pub mod assembly;
 pub mod batch;
 pub mod cache_pass;
 pub mod compare;
@@ -33,8 +34,10 @@ pub mod output;
 pub mod photon_file;
 pub mod pipeline;
 pub mod plot;
+pub mod progressive;
 pub mod reference;
 pub mod regress;
+pub mod scene_files;
 pub mod stages;
 pub mod tiles;
 

@@ -34,6 +34,19 @@ enum Command {
         /// tiles with `secondlight assemble`.
         #[arg(long, value_name = "I/N")]
         tile: Option<String>,
+        /// Render progressive passes of image.spp samples per pixel until
+        /// this many seconds have passed since the start (as `[image] time`).
+        #[arg(long, value_name = "SECONDS")]
+        time: Option<f64>,
+        /// Render progressive passes until this many in all.
+        #[arg(long, value_name = "N")]
+        passes: Option<u32>,
+        /// Save the accumulated passes here (atomically; also on SIGTERM).
+        #[arg(long, value_name = "FILE")]
+        checkpoint: Option<PathBuf>,
+        /// Continue the progressive render saved in this checkpoint.
+        #[arg(long, value_name = "FILE")]
+        resume: Option<PathBuf>,
     },
     /// Trace pass 1 of a config (photon maps, split, precomputed
     /// irradiance) and write it to a photon file for `photons.load`.
@@ -66,6 +79,16 @@ enum Command {
         /// The full image to write.
         #[arg(long, value_name = "FULL.exr")]
         out: PathBuf,
+        /// Also write the sRGB PNG preview.
+        #[arg(long, value_name = "FULL.png")]
+        png: Option<PathBuf>,
+        /// The PNG's exposure in stops (the config's output.exposure).
+        #[arg(long, default_value_t = 0.0, allow_negative_numbers = true)]
+        exposure: f32,
+        /// Also write one report merged from the tiles' reports (each
+        /// NAME.tile-I-of-N.json beside its EXR): seconds and work summed.
+        #[arg(long, value_name = "FULL.json")]
+        report: Option<PathBuf>,
     },
     /// Print relMSE, RMSE and SSIM of image A against reference B; optionally
     /// write a false-colour difference image.
@@ -117,14 +140,28 @@ fn run(cli: Cli) -> Result<(), String> {
             set,
             reference,
             tile,
+            time,
+            passes,
+            checkpoint,
+            resume,
         } => {
             let tile = tile.as_deref().map(sl_render::Tile::parse).transpose()?;
             let loaded = sl_render::LoadedConfig::load(&config, &set)?;
+            let progressive = sl_render::progressive::Progressive {
+                time: time.or(loaded.config.image.time),
+                passes,
+                checkpoint,
+                resume,
+            };
+            if progressive.requested() {
+                progressive.check()?;
+            }
             let job = sl_render::Job {
                 loaded: &loaded,
                 reference: reference.as_deref(),
                 tile,
                 label: "render",
+                progressive: progressive.requested().then_some(&progressive),
             };
             let outcome = sl_render::render_job(&mut sl_render::Stages::default(), &job)?;
             let secs = outcome.report["seconds"]["total"].as_f64().unwrap_or(0.0);
@@ -165,8 +202,19 @@ fn run(cli: Cli) -> Result<(), String> {
             }
             Ok(())
         }
-        Command::Assemble { tiles, out } => {
-            let film = sl_render::assemble(&tiles, &out)?;
+        Command::Assemble {
+            tiles,
+            out,
+            png,
+            exposure,
+            report,
+        } => {
+            let outputs = sl_render::assembly::FrameOutputs {
+                exr: out.clone(),
+                png: png.map(|p| (p, exposure)),
+                report,
+            };
+            let film = sl_render::assembly::assemble_frame(&tiles, &outputs)?;
             eprintln!(
                 "assembled {} tiles into {} ({}×{})",
                 tiles.len(),

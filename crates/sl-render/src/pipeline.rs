@@ -441,32 +441,38 @@ fn progress_bar(len: u64, what: &str, unit: &str) -> indicatif::ProgressBar {
 /// Pass 2: `li` along every camera ray of the film's pixel rows `rows`
 /// (the whole image, or a tile's band), tile by tile on `pool`, with a
 /// progress bar labelled `label`; records the stage's seconds.
+/// With `progressive`, renders passes until its budget instead (and
+/// returns the passes: in all, and resumed from a checkpoint).
 fn render_camera_rays(
     pool: &rayon::ThreadPool,
     cfg: &Config,
-    (camera, rows, label): (&Camera, std::ops::Range<u32>, &str),
+    (camera, rows, label, progressive): (&Camera, std::ops::Range<u32>, &str, Option<&Passes>),
     seconds: &mut serde_json::Map<String, serde_json::Value>,
     li: impl Fn(&sl_geometry::Ray, &mut sl_geometry::sampling::RandomStream, &mut RayCounts) -> Vec3 + Sync,
-) -> (Film, RayCounts, u64) {
+) -> Result<CameraRays, String> {
     let (w, h) = (cfg.image.width, cfg.image.height);
     let tile_rows = rows.end.div_ceil(crate::film::TILE) - rows.start / crate::film::TILE;
     let bar = progress_bar((w.div_ceil(crate::film::TILE) * tile_rows) as u64, label, "tiles");
     let t_render = Instant::now();
-    let r = pool.install(|| {
-        render_rows(
-            w,
-            h,
-            rows,
-            cfg.image.spp,
-            cfg.seed,
-            |film, rng, counts| li(&camera.generate_ray(film, w, h), rng, counts),
-            &|| bar.inc(1),
-        )
+    let sample = |film, rng: &mut _, counts: &mut _| li(&camera.generate_ray(film, w, h), rng, counts);
+    let r = pool.install(|| match progressive {
+        Some((p, setup)) => {
+            crate::progressive::render(p, setup, sample).map(|o| (o.film, o.stats, o.nonfinite, Some(o.passes)))
+        }
+        None => {
+            let (film, counts, nonfinite) = render_rows(w, h, rows, cfg.image.spp, cfg.seed, sample, &|| bar.inc(1));
+            Ok((film, counts, nonfinite, None))
+        }
     });
     bar.finish_and_clear();
     seconds.insert("render".into(), json!(t_render.elapsed().as_secs_f64()));
     r
 }
+
+/// A progressive render's settings and setup.
+type Passes<'a> = (&'a crate::progressive::Progressive, &'a crate::progressive::PassSetup);
+/// Pass 2's film, ray counts, non-finite samples and progressive passes.
+type CameraRays = (Film, RayCounts, u64, Option<(u32, u32)>);
 
 /// The worker pool: `threads` workers, or one per core for 0.
 pub(crate) fn thread_pool(threads: usize) -> Result<rayon::ThreadPool, String> {
@@ -492,6 +498,9 @@ pub struct Job<'a> {
     pub tile: Option<Tile>,
     /// The progress bar's label.
     pub label: &'a str,
+    /// Render progressive passes (`render --time/--passes/--resume`); a
+    /// config's `[image] time` asks for them too.
+    pub progressive: Option<&'a crate::progressive::Progressive>,
 }
 
 /// Renders one loaded config: returns the image and the report, and writes
@@ -502,6 +511,7 @@ pub fn render(loaded: &LoadedConfig, reference: Option<&Path>) -> Result<RenderO
         reference,
         tile: None,
         label: "render",
+        progressive: None,
     };
     render_job(&mut Stages::default(), &job)
 }
@@ -570,6 +580,7 @@ pub fn render_prepared(
         reference: None,
         tile: None,
         label: "render",
+        progressive: None,
     };
     let reference = reference.map(|(f, p)| (f.clone(), p.to_path_buf()));
     let timing = (0.0, Instant::now());
@@ -611,6 +622,7 @@ pub fn render_loaded_scene(loaded: &LoadedConfig, mut scene: Scene) -> Result<Re
         reference: None,
         tile: None,
         label: "render",
+        progressive: None,
     };
     let timing = (0.0, Instant::now());
     render_scene(&job, &scene, None, None, &pool, &mut Stages::default(), timing)
@@ -671,7 +683,21 @@ fn render_scene(
         None => 0..cfg.image.height,
     };
     let camera = job_camera(scene, cfg);
-    let view = (&camera, rows.clone(), job.label);
+    let progressive = crate::progressive::Progressive::of_job(job.progressive, cfg.image.time);
+    let setup = progressive.as_ref().map(|_| crate::progressive::PassSetup {
+        size: (cfg.image.width, cfg.image.height),
+        rows: rows.clone(),
+        spp: cfg.image.spp,
+        seed: cfg.seed,
+        identity: crate::tiles::render_identity(cfg, digest.unwrap_or(0)),
+        started: t_total,
+    });
+    let view = (
+        &camera,
+        rows.clone(),
+        job.label,
+        progressive.as_ref().zip(setup.as_ref()),
+    );
     let mut plan = Vec::new();
     plan.push(PlanItem {
         part: "texture decoding",
@@ -692,7 +718,7 @@ fn render_scene(
     seconds.insert("load".into(), json!(load_seconds));
     let mut counts = serde_json::Map::new();
 
-    let (film, rays, nonfinite): (Film, RayCounts, u64) = match cfg.integrator.method {
+    let (film, rays, nonfinite, passes): CameraRays = match cfg.integrator.method {
         Method::Path => {
             plan.push(PlanItem {
                 part: "path tracer",
@@ -716,7 +742,7 @@ fn render_scene(
             };
             render_camera_rays(pool, cfg, view, &mut seconds, |ray, rng, counts| {
                 tracer.li(scene, ray, rng, counts)
-            })
+            })?
         }
         Method::Photon => {
             let shared = shared_pass1(
@@ -770,7 +796,7 @@ fn render_scene(
                     GATHER_SCRATCH.with_borrow_mut(|s| {
                         integrator.li_cached(scene, &maps, cache.as_ref().map(|c| &c.cache), ray, rng, counts, s)
                     })
-                }),
+                })?,
                 cache.as_ref().map(|c| c.stats.rays),
             );
             crate::interrupt::check()?;
@@ -798,7 +824,11 @@ fn render_scene(
     let mut report_path = cfg.output.report.clone();
     match (job.tile, &cfg.output.exr) {
         (Some(tile), Some(p)) => {
-            let identity = crate::tiles::render_identity(cfg, digest.unwrap_or(0));
+            let mut identity = crate::tiles::render_identity(cfg, digest.unwrap_or(0));
+            if let Some((n, _)) = passes {
+                // Tiles of one frame must have the same samples.
+                identity += &format!(" {n} passes");
+            }
             crate::tiles::write_tile_exr(&tile.path(p), &film, tile, (cfg.image.height, rows.start), &identity)?;
             report_path = report_path.map(|r| tile.path(&r));
         }
@@ -830,6 +860,12 @@ fn render_scene(
         }),
     );
     counts.insert("nonfinite_samples".into(), json!(nonfinite));
+    if let Some((n, resumed)) = passes {
+        counts.insert(
+            "passes".into(),
+            json!({ "total": n, "resumed": resumed, "spp_total": n as u64 * spp as u64 }),
+        );
+    }
     let mut report = json!({
         "config": loaded.path,
         "scene": cfg.scene,

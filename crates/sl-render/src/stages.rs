@@ -70,10 +70,11 @@ pub fn job_camera(scene: &Scene, cfg: &Config) -> Camera {
     }
 }
 
-/// A 64-bit digest (xxh3) of a scene file and the external files its glTF
-/// JSON names (`buffers[].uri`, `images[].uri`), so an edited `.bin` is a
-/// different scene too. A name that cannot be read is hashed by name (the
-/// import reports it).
+/// A 64-bit digest (xxh3) of a scene file and every external file its glTF
+/// JSON names (`buffers[].uri`, `images[].uri`, percent-decoded and
+/// resolved as the importer reads them: `scene_files`), so an edited `.bin`
+/// or texture is a different scene too. A named file that cannot be read
+/// is an error that names the scene, the URI and the fix.
 pub fn scene_digest(path: &Path) -> Result<u64, String> {
     let bytes = std::fs::read(path).map_err(|e| {
         format!(
@@ -84,21 +85,11 @@ pub fn scene_digest(path: &Path) -> Result<u64, String> {
     let mut h = xxhash_rust::xxh3::Xxh3::new();
     h.update(&(bytes.len() as u64).to_le_bytes());
     h.update(&bytes);
-    if let Ok(json) = serde_json::from_slice::<serde_json::Value>(&bytes) {
-        let dir = path.parent().unwrap_or(Path::new("."));
-        for section in ["buffers", "images"] {
-            for item in json[section].as_array().into_iter().flatten() {
-                let Some(uri) = item["uri"].as_str() else { continue };
-                if uri.starts_with("data:") {
-                    continue;
-                }
-                h.update(uri.as_bytes());
-                if let Ok(b) = std::fs::read(dir.join(uri)) {
-                    h.update(&(b.len() as u64).to_le_bytes());
-                    h.update(&b);
-                }
-            }
-        }
+    for file in crate::scene_files::external_files(path, &bytes)? {
+        let b = crate::scene_files::read_external(path, &file)?;
+        h.update(file.uri.as_bytes());
+        h.update(&(b.len() as u64).to_le_bytes());
+        h.update(&b);
     }
     Ok(h.digest())
 }
