@@ -446,7 +446,7 @@ fn progress_bar(len: u64, what: &str, unit: &str) -> indicatif::ProgressBar {
 fn render_camera_rays(
     pool: &rayon::ThreadPool,
     cfg: &Config,
-    (camera, rows, label, progressive): (&Camera, std::ops::Range<u32>, &str, Option<&Passes>),
+    (camera, rows, label, progressive): (&Camera, std::ops::Range<u32>, &str, Option<Passes>),
     seconds: &mut serde_json::Map<String, serde_json::Value>,
     li: impl Fn(&sl_geometry::Ray, &mut sl_geometry::sampling::RandomStream, &mut RayCounts) -> Vec3 + Sync,
 ) -> Result<CameraRays, String> {
