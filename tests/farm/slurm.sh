@@ -46,11 +46,14 @@ chmod 711 "$dir"
 cleanup() {
   local rc=$?
   [ -n "${SLURM_CONF:-}" ] && scancel --quiet --user=root 2>/dev/null || true
-  for pid in "$dir/slurmd.pid" "$dir/slurmctld.pid" "$dir/munge/munged.pid"; do
-    [ -f "$pid" ] && kill "$(cat "$pid")" 2>/dev/null || true
+  local pids=() file
+  for file in "$dir/slurmd.pid" "$dir/slurmctld.pid" "$dir/munge/munged.pid"; do
+    [ -f "$file" ] && pids+=("$(cat "$file")")
   done
-  for pid in "$dir/slurmd.pid" "$dir/slurmctld.pid" "$dir/munge/munged.pid"; do
-    for _ in $(seq 50); do [ -f "$pid" ] && kill -0 "$(cat "$pid")" 2>/dev/null || break; sleep 0.1; done
+  for pid in "${pids[@]}"; do kill "$pid" 2>/dev/null || true; done
+  for pid in "${pids[@]}"; do
+    for _ in $(seq 50); do kill -0 "$pid" 2>/dev/null || break; sleep 0.1; done
+    kill -9 "$pid" 2>/dev/null || true
   done
   if [ "$rc" != 0 ]; then
     echo "--- farm/slurm failed; daemon logs:" >&2
@@ -129,7 +132,7 @@ wait_jobs() {
 states() {
   scontrol -o show job "$1" | while read -r line; do
     local id task state exit
-    id=$(grep -oE '^JobId=[0-9]+' <<<"$line" | cut -d= -f2)
+    id=$(grep -oE 'ArrayJobId=[0-9]+' <<<"$line" | cut -d= -f2 || grep -oE '^JobId=[0-9]+' <<<"$line" | cut -d= -f2)
     task=$(grep -oE 'ArrayTaskId=[0-9]+' <<<"$line" | cut -d= -f2 || true)
     state=$(grep -oE 'JobState=[A-Z_]+' <<<"$line" | cut -d= -f2)
     exit=$(grep -oE ' ExitCode=[0-9:]+' <<<"$line" | cut -d= -f2)

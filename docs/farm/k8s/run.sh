@@ -7,7 +7,7 @@
 # frame runs beside the first. After a failure, run it again with the same
 # RUN: tiles already written are skipped.
 set -euo pipefail
-: "${RUN:?set RUN to the frame's directory on the volume, e.g. /data/runs/frame-0001}"
+: "${RUN:?set RUN to the directory of the frame on the volume, e.g. /data/runs/frame-0001}"
 here=$(cd "$(dirname "$0")" && pwd)
 
 # Creates the Job of manifest $1 for this frame; prints its name (job/…).

@@ -7,7 +7,7 @@
 # "--partition=render"). RUN is this frame's own directory: a second frame
 # gets another RUN and runs beside the first.
 set -euo pipefail
-: "${CONFIG:?set CONFIG to the render config}" "${RUN:?set RUN to this frame's directory}"
+: "${CONFIG:?set CONFIG to the render config}" "${RUN:?set RUN to the directory of this frame}"
 export CONFIG RUN TILES="${TILES:-8}" CPUS="${CPUS:-8}" MEM="${MEM:-8G}" TIME="${TIME:-02:00:00}"
 export SECONDLIGHT="${SECONDLIGHT:-/shared/bin/secondlight}"
 here=$(cd "$(dirname "$0")" && pwd)
