@@ -7,6 +7,8 @@ set -uo pipefail
 here=$(cd "$(dirname "$0")" && pwd)
 sl="${1:?usage: tests/farm/run.sh PATH/TO/secondlight}"
 passed=0 failed=0 skipped=0
+log=$(mktemp)
+trap 'rm -f "$log"' EXIT
 
 tally() { # name, exit status, output
   if [ "$2" != 0 ]; then
@@ -22,13 +24,13 @@ if ! python3 -c 'import yaml' 2>/dev/null && [ "$(id -u)" = 0 ] && command -v ap
   (apt-get update -qq && DEBIAN_FRONTEND=noninteractive apt-get install -y -qq python3-yaml) >/dev/null 2>&1
 fi
 if python3 -c 'import yaml' 2>/dev/null; then
-  out=$(python3 "$here/k8s.py" "$sl" 2>&1 | tee /dev/stderr)
-  tally k8s "${PIPESTATUS[0]}" "$out"
+  python3 "$here/k8s.py" "$sl" 2>&1 | tee "$log"
+  tally k8s "${PIPESTATUS[0]}" "$(cat "$log")"
 else
   echo "SKIP farm/k8s: python3 with PyYAML is not available (apt-get install python3-yaml)"
   skipped=$((skipped + 1))
 fi
-out=$(bash "$here/slurm.sh" "$sl" 2>&1 | tee /dev/stderr)
-tally slurm "${PIPESTATUS[0]}" "$out"
+bash "$here/slurm.sh" "$sl" 2>&1 | tee "$log"
+tally slurm "${PIPESTATUS[0]}" "$(cat "$log")"
 echo "farm: $passed passed, $failed failed, $skipped skipped"
 [ "$failed" = 0 ]
