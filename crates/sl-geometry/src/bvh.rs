@@ -268,7 +268,7 @@ impl Bvh {
     pub fn segment_occluded(&self, a: Vec3, b: Vec3) -> bool {
         let d = b - a;
         let len = d.length();
-        if !(len > 0.0) {
+        if len.partial_cmp(&0.0) != Some(Ordering::Greater) {
             return false;
         }
         self.any_hit(&Ray::new(a, d / len), len, false)
