@@ -1,13 +1,13 @@
-//! Convergence in time (`sl_render::converge`, the library behind
+//! Convergence in time (`sl_measure::converge`, the library behind
 //! `secondlight converge`): the path tracer's relMSE falls as 1/time
 //! (fitted log–log slope −1 ± 0.25), while photon mapping with few photons
 //! flattens at its bias. Both against the committed path-traced reference
 //! of the Cornell regression case.
 
 use crate::workspace_root;
-use sl_render::converge::{ConvergeRun, ConvergeSettings, Sweep, converge};
+use sl_measure::converge::{ConvergeRun, ConvergeSettings, Sweep, converge};
 
-fn run(config: &str, sets: &[&str], sweeps: Vec<Sweep>, steps: u32) -> sl_render::converge::ConvergeCurve {
+fn run(config: &str, sets: &[&str], sweeps: Vec<Sweep>, steps: u32) -> sl_measure::converge::ConvergeCurve {
     let root = workspace_root();
     let sets: Vec<String> = sets.iter().map(|s| s.to_string()).collect();
     let settings = ConvergeSettings {
@@ -39,7 +39,7 @@ fn path_tracer_error_falls_as_one_over_time_and_photon_mapping_flattens_at_its_b
         .enumerate()
         .map(|(i, &(_, e))| (16.0 * 2f64.powi(i as i32), e))
         .collect();
-    let slope = sl_render::converge::loglog_slope(&per_spp).unwrap();
+    let slope = sl_measure::converge::loglog_slope(&per_spp).unwrap();
     assert!(
         (slope + 1.0).abs() < 0.25,
         "path tracer: log–log slope against spp {slope:.3}, expected −1 ± 0.25: {points:?}"

@@ -1,10 +1,10 @@
 //! The quick subset of `cargo xtask regress` (the same library code,
-//! `sl_render::regress`): the Cornell-box cases must stay within their
+//! `sl_measure::regress`): the Cornell-box cases must stay within their
 //! committed thresholds, and the thresholds must catch a real bug — a
 //! 10 % brighter (or darker) image fails.
 
 use crate::workspace_root;
-use sl_render::regress::{CaseRender, RegressCase, cases, check, render_case};
+use sl_measure::regress::{CaseRender, RegressCase, cases, check, render_case};
 use std::sync::OnceLock;
 
 /// The quick subset (each renders in well under a second).
@@ -71,7 +71,7 @@ fn every_regress_config_has_a_reference_and_threshold() {
     assert!(all.len() >= 3);
     for c in &all {
         assert!(c.reference.exists(), "{} has no reference", c.name);
-        let t = sl_render::regress::threshold(c).unwrap();
+        let t = sl_measure::regress::threshold(c).unwrap();
         assert!(t > 0.0 && t < 1.0, "{}: threshold {t}", c.name);
         let bytes = std::fs::metadata(&c.reference).unwrap().len();
         assert!(

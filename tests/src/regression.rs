@@ -8,9 +8,9 @@ use crate::stress::{
 use crate::*;
 use glam::Vec3;
 use sl_photon::{Estimate, Photon, PhotonMap, PrecomputedIrradiance};
-use xtask::stability::METHODS;
+use sl_testkit::stability::METHODS;
 
-fn photon_methods() -> impl Iterator<Item = &'static xtask::stability::MethodSpec> {
+fn photon_methods() -> impl Iterator<Item = &'static sl_testkit::stability::MethodSpec> {
     METHODS.iter().filter(|m| m.name != "path")
 }
 

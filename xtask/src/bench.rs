@@ -1,7 +1,7 @@
 //! `cargo xtask bench`: one Markdown table (default `out/bench.md`).
 //!
 //! 1. Error at equal time: for every scene, a path-traced reference
-//!    (`sl_render::reference`) and `converge` curves of the three methods —
+//!    (`sl_measure::reference`) and `converge` curves of the three methods —
 //!    the path tracer (`<scene>-path.toml`), traditional photon mapping and
 //!    the split (`<scene>.toml` with `split.enabled` false / true) — at a
 //!    small size; each curve's relMSE is read off at the same wall-time
@@ -15,8 +15,8 @@
 //!    same run. Nothing is re-implemented here.
 
 use crate::{CliError, flag_value, workspace_root};
-use sl_render::converge::{ConvergeCurve, ConvergeRun, ConvergeSettings, converge};
-use sl_render::reference::{render_reference, write_reference};
+use sl_measure::converge::{ConvergeCurve, ConvergeRun, ConvergeSettings, converge};
+use sl_measure::reference::{render_reference, write_reference};
 use std::fmt::Write as _;
 use std::path::{Path, PathBuf};
 use std::process::Command;

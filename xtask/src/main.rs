@@ -5,20 +5,20 @@
 //!   (`scenes/NAME.gltf` + `.bin`, see `scenes.rs`) reproducibly; all of
 //!   them unless some are named.
 //! - `reference CONFIG [--spp N]`: a path-traced reference with its noise
-//!   level (`regress.rs`, over `sl_render::reference`).
+//!   level (`regress.rs`, over `sl_measure::reference`).
 //! - `regress [--bless]`: the regression renders of `configs/regress/`
-//!   (`regress.rs`, over `sl_render::regress`).
+//!   (`regress.rs`, over `sl_measure::regress`).
 //! - `bench`: error at equal time for every scene and method, and the
 //!   micro-benchmarks as ratios to their baselines (`bench.rs`).
 //! - `stress [--out FILE]`: the numerical-stability suite with its long
-//!   cases; writes `tests/STABILITY.md` (see `xtask::stability`).
+//!   cases; writes `tests/STABILITY.md` (see `sl_testkit::stability`).
 
 mod bench;
 mod regress;
 
+use sl_testkit::{scenes, stability, workspace_root};
 use std::path::PathBuf;
 use std::process::ExitCode;
-use xtask::{scenes, stability, workspace_root};
 
 const USAGE: &str = "\
 usage: cargo xtask <command> [options]
@@ -139,7 +139,7 @@ fn cmd_scenes(args: &[String]) -> Result<(), CliError> {
 
 /// `stress [--out FILE]`: runs both halves of the stability suite (the
 /// render cases of `tests/src/stress`, the command-line cases of
-/// `crates/sl-render/tests/stability_cli.rs`) with the long cases, one test
+/// `crates/secondlight/tests/stability_cli.rs`) with the long cases, one test
 /// thread at a time so peak memory is per case, and writes the report.
 fn cmd_stress(args: &[String]) -> Result<(), CliError> {
     let root = workspace_root();
@@ -160,12 +160,12 @@ fn cmd_stress(args: &[String]) -> Result<(), CliError> {
     let _ = std::fs::remove_dir_all(&rows_dir);
     let cargo = std::env::var_os("CARGO").unwrap_or_else(|| "cargo".into());
     let mut ok = true;
-    for (package, target) in [("secondlight-tests", "--lib"), ("sl-render", "--test=stability_cli")] {
+    for (package, target) in [("secondlight-tests", "--lib"), ("secondlight", "--test=stability_cli")] {
         println!("stress: cargo test -p {package} {target} (long cases included)");
         let status = std::process::Command::new(&cargo)
             .current_dir(&root)
             .args(["test", "-p", package, target, "--", "--test-threads=1", "--nocapture"])
-            .arg(if package == "sl-render" {
+            .arg(if package == "secondlight" {
                 "fail_cleanly"
             } else {
                 "stress"

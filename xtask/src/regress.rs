@@ -1,10 +1,10 @@
 //! `cargo xtask reference` and `cargo xtask regress`: command-line glue
-//! over `sl_render::reference` and `sl_render::regress` (the tests call the
+//! over `sl_measure::reference` and `sl_measure::regress` (the tests call the
 //! same library code).
 
 use crate::{CliError, flag_value, workspace_root};
-use sl_render::reference::{render_reference, write_reference};
-use sl_render::regress;
+use sl_measure::reference::{render_reference, write_reference};
+use sl_measure::regress;
 use std::path::PathBuf;
 
 /// `reference CONFIG [--spp N] [--set KEY=VALUE]... [--out REF.exr]`.

@@ -1,9 +1,16 @@
 //! `secondlight`: render TOML-configured glTF scenes — one config, a batch
 //! of them, or one tile of a render spread over a farm — compare images,
 //! and measure error against run time (`converge`).
+//!
+//! The binary is glue: it parses the command line (clap), installs the
+//! Ctrl-C / SIGTERM handler (ctrlc) and the progress bars (indicatif), and
+//! words and prints what the libraries return; it is the only crate that
+//! prints. Everything else is in sl-render (rendering) and sl-measure
+//! (measuring); no other crate may depend on this one.
 
 use clap::{Parser, Subcommand};
-use std::path::PathBuf;
+use std::io::IsTerminal;
+use std::path::{Path, PathBuf};
 use std::process::ExitCode;
 
 #[derive(Parser)]
@@ -91,7 +98,7 @@ enum Command {
         /// Sweep a key instead of doubling the sample counts, e.g.
         /// --sweep image.spp=4,8,16 (repeatable; sweeps are zipped).
         #[arg(long = "sweep", value_name = "KEY=V1,V2,...")]
-        sweeps: Vec<sl_render::converge::Sweep>,
+        sweeps: Vec<sl_measure::converge::Sweep>,
         /// Points of the default series (image.spp, gather.stratified and
         /// gather.explicit doubled at each).
         #[arg(long, default_value_t = 5)]
@@ -117,54 +124,13 @@ fn run(cli: Cli) -> Result<(), String> {
             set,
             reference,
             tile,
-        } => {
-            let tile = tile.as_deref().map(sl_render::Tile::parse).transpose()?;
-            let loaded = sl_render::LoadedConfig::load(&config, &set)?;
-            let job = sl_render::Job {
-                loaded: &loaded,
-                reference: reference.as_deref(),
-                tile,
-                label: "render",
-            };
-            let outcome = sl_render::render_job(&mut sl_render::Stages::default(), &job)?;
-            let secs = outcome.report["seconds"]["total"].as_f64().unwrap_or(0.0);
-            let mut line = format!("rendered {} in {secs:.2} s", config.display());
-            if let Some(t) = tile {
-                line = format!(
-                    "rendered tile {}/{} of {} in {secs:.2} s",
-                    t.index,
-                    t.count,
-                    config.display()
-                );
-            }
-            if let Some(e) = outcome.error {
-                line += &format!(", relMSE {:.4e}, RMSE {:.4e}, SSIM {:.4}", e.relmse, e.rmse, e.ssim);
-            }
-            let n = outcome.report["counts"]["nonfinite_samples"].as_u64().unwrap_or(0);
-            if n > 0 {
-                line += &format!(" ({n} non-finite samples discarded)");
-            }
-            eprintln!("{line}");
-            Ok(())
-        }
+        } => render(&config, &set, reference.as_deref(), tile.as_deref()),
         Command::Photons { config, set, out } => {
             let loaded = sl_render::LoadedConfig::load(&config, &set)?;
             eprintln!("{}", sl_render::write_photon_file(&loaded, &out)?);
             Ok(())
         }
-        Command::Batch { inputs, set } => {
-            let t = std::time::Instant::now();
-            let summaries = sl_render::batch::run_batch(&inputs, &set)?;
-            print!(
-                "{}",
-                sl_render::batch::summary_table(&summaries, t.elapsed().as_secs_f64())
-            );
-            let failed = summaries.iter().filter(|s| s.error.is_some()).count();
-            if failed > 0 {
-                return Err(format!("{failed} of {} jobs failed (see the table)", summaries.len()));
-            }
-            Ok(())
-        }
+        Command::Batch { inputs, set } => batch(&inputs, &set),
         Command::Assemble { tiles, out } => {
             let film = sl_render::assemble(&tiles, &out)?;
             eprintln!(
@@ -177,7 +143,7 @@ fn run(cli: Cli) -> Result<(), String> {
             Ok(())
         }
         Command::Compare { a, b, diff } => {
-            let e = sl_render::compare::compare_files(&a, &b, diff.as_deref())?;
+            let e = sl_measure::compare::compare_files(&a, &b, diff.as_deref())?;
             println!("relMSE {:.6e}\nRMSE {:.6e}\nSSIM {:.6}", e.relmse, e.rmse, e.ssim);
             Ok(())
         }
@@ -189,32 +155,16 @@ fn run(cli: Cli) -> Result<(), String> {
             set,
             out,
         } => {
-            use sl_render::converge::{ConvergeRun, ConvergeSettings, converge, write_outputs};
-            let settings = ConvergeSettings {
-                runs: configs.iter().map(|c| ConvergeRun::new(c, &set)).collect(),
-                reference: reference.clone(),
+            let settings = sl_measure::converge::ConvergeSettings {
+                runs: configs
+                    .iter()
+                    .map(|c| sl_measure::converge::ConvergeRun::new(c, &set))
+                    .collect(),
+                reference,
                 sweeps,
                 steps,
             };
-            let curves = converge(&settings, |run, p| {
-                eprintln!(
-                    "{} [{}] {:.3} s: relMSE {:.4e}, RMSE {:.4e}, SSIM {:.4}",
-                    run.label,
-                    p.overrides.join(" "),
-                    p.seconds["total"],
-                    p.error.relmse,
-                    p.error.rmse,
-                    p.error.ssim
-                )
-            })?;
-            let title = format!(
-                "relMSE against time, reference {}",
-                reference.file_name().unwrap_or_default().to_string_lossy()
-            );
-            write_outputs(&curves, &reference, &out, &title)?;
-            print!("{}", sl_render::converge::summary_markdown(&curves, &reference));
-            eprintln!("wrote {}/converge.{{csv,svg,png,md}}", out.display());
-            Ok(())
+            converge(&settings, &out)
         }
         Command::Info { scene } => {
             let s = sl_render::load_scene(&scene, 4, 3)?;
@@ -224,9 +174,149 @@ fn run(cli: Cli) -> Result<(), String> {
     }
 }
 
+/// `secondlight render`: one config (or one tile of it); a line on stderr.
+fn render(config: &Path, set: &[String], reference: Option<&Path>, tile: Option<&str>) -> Result<(), String> {
+    let tile = tile.map(sl_render::Tile::parse).transpose()?;
+    let loaded = sl_render::LoadedConfig::load(config, set)?;
+    let job = sl_render::Job {
+        loaded: &loaded,
+        reference,
+        tile,
+        label: "render",
+    };
+    let outcome = sl_render::render_job(&mut sl_render::Stages::default(), &job)?;
+    let secs = outcome.report["seconds"]["total"].as_f64().unwrap_or(0.0);
+    let mut line = format!("rendered {} in {secs:.2} s", config.display());
+    if let Some(t) = tile {
+        line = format!(
+            "rendered tile {}/{} of {} in {secs:.2} s",
+            t.index,
+            t.count,
+            config.display()
+        );
+    }
+    if let Some(e) = outcome.error {
+        line += &format!(", relMSE {:.4e}, RMSE {:.4e}, SSIM {:.4}", e.relmse, e.rmse, e.ssim);
+    }
+    let n = outcome.report["counts"]["nonfinite_samples"].as_u64().unwrap_or(0);
+    if n > 0 {
+        line += &format!(" ({n} non-finite samples discarded)");
+    }
+    eprintln!("{line}");
+    Ok(())
+}
+
+/// `secondlight batch`: progress on stderr, the summary table on stdout.
+fn batch(inputs: &[PathBuf], set: &[String]) -> Result<(), String> {
+    use sl_render::batch::BatchEvent;
+    let t = std::time::Instant::now();
+    let summaries = sl_render::batch::run_batch(inputs, set, |event| match event {
+        BatchEvent::SharedOutput { file, jobs } => eprintln!(
+            "warning: {} jobs write {file} ({}): the last one's file is kept",
+            jobs.len(),
+            jobs.join(", ")
+        ),
+        BatchEvent::JobDone {
+            label,
+            summary,
+            elapsed,
+            eta,
+        } => {
+            let status = match &summary.error {
+                None => format!("done in {:.2} s (pass 1 {})", summary.seconds, summary.pass1),
+                Some(e) => format!("FAILED: {e}"),
+            };
+            eprintln!("{label}: {status} — batch {elapsed:.1} s elapsed, ~{eta:.0} s to go");
+        }
+    })?;
+    print!(
+        "{}",
+        sl_render::batch::summary_table(&summaries, t.elapsed().as_secs_f64())
+    );
+    let failed = summaries.iter().filter(|s| s.error.is_some()).count();
+    if failed > 0 {
+        return Err(format!("{failed} of {} jobs failed (see the table)", summaries.len()));
+    }
+    Ok(())
+}
+
+/// `secondlight converge`: a line per point on stderr, the outputs in
+/// `out`, the Markdown summary on stdout.
+fn converge(settings: &sl_measure::converge::ConvergeSettings, out: &Path) -> Result<(), String> {
+    use sl_measure::converge::{converge, summary_markdown, write_outputs};
+    let curves = converge(settings, |run, p| {
+        eprintln!(
+            "{} [{}] {:.3} s: relMSE {:.4e}, RMSE {:.4e}, SSIM {:.4}",
+            run.label,
+            p.overrides.join(" "),
+            p.seconds["total"],
+            p.error.relmse,
+            p.error.rmse,
+            p.error.ssim
+        )
+    })?;
+    let reference = &settings.reference;
+    let title = format!(
+        "relMSE against time, reference {}",
+        reference.file_name().unwrap_or_default().to_string_lossy()
+    );
+    write_outputs(&curves, reference, out, &title)?;
+    print!("{}", summary_markdown(&curves, reference));
+    eprintln!("wrote {}/converge.{{csv,svg,png,md}}", out.display());
+    Ok(())
+}
+
+/// Progress bars on stderr (only when it is a terminal) and warnings
+/// worded there: the observer of every render in this process.
+struct Terminal;
+
+impl sl_render::progress::Observer for Terminal {
+    fn stage(&self, what: &str, unit: &str, len: u64) -> Box<dyn sl_render::progress::StageProgress> {
+        if !std::io::stderr().is_terminal() {
+            return Box::new(Bar(indicatif::ProgressBar::hidden()));
+        }
+        let bar = indicatif::ProgressBar::new(len);
+        if let Ok(style) = indicatif::ProgressStyle::with_template(&format!(
+            "{{msg}} [{{bar:40}}] {{pos}}/{{len}} {unit}, {{elapsed}} (eta {{eta}})"
+        )) {
+            bar.set_style(style.progress_chars("=> "));
+        }
+        bar.set_message(what.to_owned());
+        Box::new(Bar(bar))
+    }
+
+    fn warning(&self, warning: &sl_render::progress::Warning) {
+        use sl_render::progress::Warning;
+        match warning {
+            Warning::TileHasNoMetrics => {
+                eprintln!("warning: --tile: a tile has no error metrics; they need the assembled image")
+            }
+            Warning::NoLights { scene } => eprintln!(
+                "warning: {}: the scene has no lights; the image is black",
+                scene.display()
+            ),
+        }
+    }
+}
+
+struct Bar(indicatif::ProgressBar);
+
+impl sl_render::progress::StageProgress for Bar {
+    fn advance(&self) {
+        self.0.inc(1);
+    }
+
+    fn finish(&self) {
+        self.0.finish_and_clear();
+    }
+}
+
 fn main() -> ExitCode {
     let cli = Cli::parse();
-    if let Err(e) = sl_render::interrupt::install() {
+    if let Err(e) = ctrlc::set_handler(sl_render::interrupt::request) {
+        eprintln!("warning: cannot install the Ctrl-C handler: {e}");
+    }
+    if let Err(e) = sl_render::progress::install(Box::new(Terminal)) {
         eprintln!("warning: {e}");
     }
     match run(cli) {

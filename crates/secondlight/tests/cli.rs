@@ -5,8 +5,8 @@
 mod common;
 
 use common::{bin, config, temp_dir};
+use sl_testkit::gltf_writer::glb;
 use std::path::{Path, PathBuf};
-use xtask::gltf_writer::glb;
 
 fn b64(data: &[u8]) -> String {
     const T: &[u8; 64] = b"ABCDEFGHIJKLMNOPQRSTUVWXYZabcdefghijklmnopqrstuvwxyz0123456789+/";

@@ -4,17 +4,17 @@
 //! a non-zero exit, no panic and nothing written over an existing output;
 //! Ctrl-C during a long render exits 130 leaving the old output intact and
 //! no temporary file. Rows go to `tests/STABILITY.md` (see
-//! `xtask::stability`).
+//! `sl_testkit::stability`).
 
 mod common;
 
 use common::{bin, check_fails, config, temp_dir, temporaries};
 use serde_json::{Value, json};
+use sl_testkit::gltf_writer::{Camera, GltfBuilder, Light, Material, Transform, glb};
+use sl_testkit::mesh::{Facing, MeshData};
+use sl_testkit::stability::{self, METHODS, MethodSpec, Outcome, Part, Row};
 use std::path::{Path, PathBuf};
 use std::time::{Duration, Instant};
-use xtask::gltf_writer::{Camera, GltfBuilder, Light, Material, Transform, glb};
-use xtask::mesh::{Facing, MeshData};
-use xtask::stability::{self, METHODS, MethodSpec, Outcome, Part, Row};
 
 /// A small valid room (walls, a spot, a camera) as glTF JSON and buffer.
 fn room() -> (Value, Vec<u8>) {

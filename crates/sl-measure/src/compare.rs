@@ -7,9 +7,9 @@
 //! black where they agree, full colour at |d| ≥ 1 on a square-root scale so
 //! that small differences show.
 
-use crate::film::Film;
-use crate::metrics::{ImageError, image_error};
-use crate::output::{read_exr, write_atomically};
+use sl_render::film::Film;
+use sl_render::metrics::{ImageError, image_error};
+use sl_render::output::{read_exr, write_atomically};
 use std::path::Path;
 
 /// The false-colour difference of `image` against `reference` (same size).

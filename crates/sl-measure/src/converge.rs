@@ -18,10 +18,10 @@
 //! time is measured once and added to every point's total (a user pays it
 //! once per render), and reported as the `load` stage.
 
-use crate::config::LoadedConfig;
-use crate::metrics::ImageError;
-use crate::pipeline::{load_scene, read_reference, render_prepared};
 use crate::plot::{Curve, LogLogPlot, write_plot};
+use sl_render::config::LoadedConfig;
+use sl_render::metrics::ImageError;
+use sl_render::pipeline::{load_scene, read_reference, render_prepared};
 use std::collections::BTreeMap;
 use std::fmt::Write as _;
 use std::path::{Path, PathBuf};
@@ -351,7 +351,7 @@ pub fn summary_markdown(curves: &[ConvergeCurve], reference: &Path) -> String {
 pub fn write_outputs(curves: &[ConvergeCurve], reference: &Path, dir: &Path, title: &str) -> Result<(), String> {
     let text = |name: &str, body: String| {
         let p = dir.join(name);
-        crate::output::write_atomically(&p, |tmp| {
+        sl_render::output::write_atomically(&p, |tmp| {
             std::fs::write(tmp, &body).map_err(|e| format!("{}: cannot write: {e}", p.display()))
         })
     };

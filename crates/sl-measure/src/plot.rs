@@ -6,7 +6,6 @@
 //! pre-rasterised Noto Sans Mono glyphs of the `noto-sans-mono-bitmap`
 //! crate, so a fresh machine with only Rust builds and draws it.
 
-use crate::output::write_atomically;
 use noto_sans_mono_bitmap::{FontWeight, RasterHeight, get_raster, get_raster_width};
 use plotters::coord::Shift;
 use plotters::prelude::*;
@@ -14,6 +13,7 @@ use plotters_backend::{
     BackendColor, BackendCoord, BackendStyle, BackendTextStyle, DrawingErrorKind,
     text_anchor::{HPos, VPos},
 };
+use sl_render::output::write_atomically;
 use std::path::Path;
 
 /// One curve: a label and its (x, y) points, both > 0.

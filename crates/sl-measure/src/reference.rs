@@ -9,12 +9,12 @@
 //! variance, the mean's own relMSE against the truth is about a quarter of
 //! it (`estimated_relmse`).
 
-use crate::config::LoadedConfig;
-use crate::film::Film;
-use crate::metrics::image_error;
-use crate::output::{write_exr, write_json};
-use crate::pipeline::{load_scene, render_prepared};
 use serde_json::json;
+use sl_render::config::LoadedConfig;
+use sl_render::film::Film;
+use sl_render::metrics::image_error;
+use sl_render::output::{write_exr, write_json};
+use sl_render::pipeline::{load_scene, render_prepared};
 use std::path::Path;
 use std::time::Instant;
 

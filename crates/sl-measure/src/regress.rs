@@ -14,12 +14,12 @@
 //! ([`crate::compare::difference_image`]).
 
 use crate::compare::write_difference_png;
-use crate::config::LoadedConfig;
-use crate::film::Film;
-use crate::metrics::{ImageError, image_error};
-use crate::output::{read_exr, write_atomically, write_png};
-use crate::pipeline::render;
 use crate::reference::{render_reference, write_reference};
+use sl_render::config::LoadedConfig;
+use sl_render::film::Film;
+use sl_render::metrics::{ImageError, image_error};
+use sl_render::output::{read_exr, write_atomically, write_png};
+use sl_render::pipeline::render;
 use std::fmt::Write as _;
 use std::path::{Path, PathBuf};
 
@@ -170,7 +170,7 @@ pub fn bless_case(case: &RegressCase, spp: u32) -> Result<CaseResult, String> {
     reference.provenance["threshold"] = serde_json::json!(threshold);
     reference.provenance["relmse_at_bless"] = serde_json::json!(error.relmse);
     reference.provenance["threshold_rule"] = serde_json::json!(format!(
-        "{THRESHOLD_FACTOR} × relmse_at_bless (crates/sl-render/src/regress.rs)"
+        "{THRESHOLD_FACTOR} × relmse_at_bless (crates/sl-measure/src/regress.rs)"
     ));
     write_reference(&reference, &case.reference)?;
     check(case, rendered)

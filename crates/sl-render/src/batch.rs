@@ -1,8 +1,8 @@
 //! `secondlight batch CONFIG_OR_DIR...`: many configs in one process,
 //! sharing what they have in common through [`Stages`] — the scene and its
 //! BVH once per scene file, pass 1 once per pass-1 key — with progress per
-//! job and overall on stderr, a summary table on stdout, and failures kept
-//! to their own job.
+//! job and overall as [`BatchEvent`]s for the caller to show, a summary
+//! table, and failures kept to their own job.
 //!
 //! Jobs run in the order given (a directory contributes its `*.toml` files
 //! in name order); a stage is dropped as soon as no later job needs it, so
@@ -28,6 +28,30 @@ pub struct JobSummary {
     pub outputs: Vec<PathBuf>,
     /// The error, for a failed job.
     pub error: Option<String>,
+}
+
+/// What a batch reports while it runs (the binary words and prints them).
+pub enum BatchEvent<'a> {
+    /// Several jobs write the same `file` (shown as in the table): the
+    /// last one's file is kept.
+    SharedOutput {
+        /// The file.
+        file: String,
+        /// The configs of the jobs that write it.
+        jobs: &'a [String],
+    },
+    /// Job `label` ended: `summary` says how; `elapsed` seconds of the
+    /// batch so far and about `eta` to go.
+    JobDone {
+        /// `[i/n] config`.
+        label: &'a str,
+        /// What the job did.
+        summary: &'a JobSummary,
+        /// Seconds since the batch started.
+        elapsed: f64,
+        /// Estimated seconds to go.
+        eta: f64,
+    },
 }
 
 /// The configs named by `inputs`: files as given, directories as their
@@ -71,8 +95,12 @@ fn outputs(loaded: &LoadedConfig) -> Vec<PathBuf> {
     [&o.exr, &o.png, &o.report].into_iter().flatten().cloned().collect()
 }
 
-/// Warns (stderr) once per file that several jobs write: the last one wins.
-fn warn_shared_outputs(configs: &[PathBuf], loaded: &[Result<LoadedConfig, String>]) {
+/// Warns once per file that several jobs write: the last one wins.
+fn warn_shared_outputs(
+    configs: &[PathBuf],
+    loaded: &[Result<LoadedConfig, String>],
+    on_event: &mut impl FnMut(BatchEvent),
+) {
     let mut writers: Vec<(PathBuf, Vec<String>)> = Vec::new();
     for (path, cfg) in configs.iter().zip(loaded) {
         for out in cfg.iter().flat_map(outputs) {
@@ -83,22 +111,22 @@ fn warn_shared_outputs(configs: &[PathBuf], loaded: &[Result<LoadedConfig, Strin
         }
     }
     for (out, jobs) in writers.iter().filter(|(_, jobs)| jobs.len() > 1) {
-        eprintln!(
-            "warning: {} jobs write {} ({}): the last one's file is kept",
-            jobs.len(),
-            shown(out),
-            jobs.join(", ")
-        );
+        on_event(BatchEvent::SharedOutput { file: shown(out), jobs });
     }
 }
 
 /// Runs every config of `inputs` with the overrides `sets`, sharing stages.
-/// Progress goes to stderr (a bar per job when stderr is a terminal);
-/// returns one summary per config, failed ones included.
-pub fn run_batch(inputs: &[PathBuf], sets: &[String]) -> Result<Vec<JobSummary>, String> {
+/// `on_event` sees the warnings and each job as it ends (and each job's
+/// tiles go to the installed [`crate::progress::Observer`]); returns one
+/// summary per config, failed ones included.
+pub fn run_batch(
+    inputs: &[PathBuf],
+    sets: &[String],
+    mut on_event: impl FnMut(BatchEvent),
+) -> Result<Vec<JobSummary>, String> {
     let configs = collect_configs(inputs)?;
     let loaded: Vec<Result<LoadedConfig, String>> = configs.iter().map(|c| LoadedConfig::load(c, sets)).collect();
-    warn_shared_outputs(&configs, &loaded);
+    warn_shared_outputs(&configs, &loaded, &mut on_event);
     let n = configs.len();
     let t_batch = Instant::now();
     let mut stages = Stages::default();
@@ -137,13 +165,14 @@ pub fn run_batch(inputs: &[PathBuf], sets: &[String]) -> Result<Vec<JobSummary>,
                 error: Some(e),
             },
         };
-        let status = match &summary.error {
-            None => format!("done in {seconds:.2} s (pass 1 {})", summary.pass1),
-            Some(e) => format!("FAILED: {e}"),
-        };
         let elapsed = t_batch.elapsed().as_secs_f64();
         let eta = elapsed / (i + 1) as f64 * (n - i - 1) as f64;
-        eprintln!("{label}: {status} — batch {elapsed:.1} s elapsed, ~{eta:.0} s to go");
+        on_event(BatchEvent::JobDone {
+            label: &label,
+            summary: &summary,
+            elapsed,
+            eta,
+        });
         summaries.push(summary);
     }
     Ok(summaries)

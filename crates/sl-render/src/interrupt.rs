@@ -3,19 +3,13 @@
 //! an error *before* any output is written — an existing output is never
 //! replaced by a partial image, and no temporary file is left behind.
 //!
-//! Only the `secondlight` binary installs the handler ([`install`]); a
-//! library user keeps the default signal behaviour and may set the flag
-//! with [`request`] to cancel a render from another thread.
+//! Only the `secondlight` binary installs a signal handler (one that calls
+//! [`request`]); a library user keeps the default signal behaviour and may
+//! call [`request`] to cancel a render from another thread.
 
 use std::sync::atomic::{AtomicBool, Ordering};
 
 static REQUESTED: AtomicBool = AtomicBool::new(false);
-
-/// Installs the handler: SIGINT and SIGTERM set the flag instead of
-/// killing the process.
-pub fn install() -> Result<(), String> {
-    ctrlc::set_handler(request).map_err(|e| format!("cannot install the Ctrl-C handler: {e}"))
-}
 
 /// Asks the running render to stop (what the handler does).
 pub fn request() {

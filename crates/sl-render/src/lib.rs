@@ -1,12 +1,15 @@
-//! sl-render: the driver behind the `secondlight` binary — TOML configs,
-//! the plan of what to build, the parallel deterministic tile loop, EXR and
-//! PNG output written atomically, error metrics, and the JSON report; and
-//! scale-out: batches that share stages (scene, pass 1) between configs,
-//! photon files, and tiles for a render farm.
+//! sl-render: the driver library behind the `secondlight` binary — TOML
+//! configs, the plan of what to build, the parallel deterministic tile
+//! loop, EXR and PNG output written atomically, error metrics, and the JSON
+//! report; and scale-out: batches that share stages (scene, pass 1) between
+//! configs, photon files, and tiles for a render farm.
 //!
 //! It is glue: algorithms live in the crates below it (sl-geometry,
-//! sl-scene, sl-gather); config parsing, files, threads and progress live
-//! only here.
+//! sl-scene, sl-photon, sl-split, sl-gather), which it alone ties to
+//! config files, threads and output files. It must not depend on the
+//! crates above it (sl-measure, secondlight) nor on a CLI, terminal or
+//! plotting crate, and it never prints: progress and warnings go to an
+//! [`progress::Observer`] that the caller installs.
 //!
 //! ```
 //! use sl_render::film::render_tiles;
@@ -22,9 +25,7 @@
 
 pub mod batch;
 pub mod cache_pass;
-pub mod compare;
 pub mod config;
-pub mod converge;
 pub mod debug_image;
 pub mod film;
 pub mod interrupt;
@@ -32,9 +33,7 @@ pub mod metrics;
 pub mod output;
 pub mod photon_file;
 pub mod pipeline;
-pub mod plot;
-pub mod reference;
-pub mod regress;
+pub mod progress;
 pub mod stages;
 pub mod tiles;
 

@@ -20,7 +20,6 @@ use sl_photon::{
 use sl_scene::{Camera, ImportOptions, Scene, load_gltf};
 use sl_split::{EmaxRule, Split, SplitSettings, split_photons};
 use std::collections::HashMap;
-use std::io::IsTerminal;
 use std::path::Path;
 use std::sync::Arc;
 use std::time::Instant;
@@ -353,22 +352,22 @@ fn irradiance_cache_pass(
         explicit_rays: cfg.gather.explicit.max(1),
     };
     let (w, h) = (cfg.image.width, cfg.image.height);
-    let bar = progress_bar(
-        crate::cache_pass::pass_strides(ic.max_spacing).len() as u64,
+    let bar = crate::progress::stage(
         "irradiance cache",
         "passes",
+        crate::cache_pass::pass_strides(ic.max_spacing).len() as u64,
     );
     let t = Instant::now();
     let key = digest.map(|d| crate::stages::CacheKey::of(cfg, d, camera));
     let (shared, reused) = stages.cache(key, || {
         let (cache, stats) = pool.install(|| {
             crate::cache_pass::build_cache(scene, camera, maps, &record_gather, settings, w, h, cfg.seed, &|| {
-                bar.inc(1)
+                bar.advance()
             })
         });
         crate::stages::SharedCache { cache, stats }
     });
-    bar.finish_and_clear();
+    bar.finish();
     seconds.insert(
         "cache".into(),
         json!(if reused { 0.0 } else { t.elapsed().as_secs_f64() }),
@@ -423,21 +422,6 @@ pub fn load_scene(path: &Path, width: u32, height: u32) -> Result<Scene, String>
     load_gltf(path, &options).map_err(|e| e.to_string())
 }
 
-/// Progress on stderr, only when stderr is a terminal.
-fn progress_bar(len: u64, what: &str, unit: &str) -> indicatif::ProgressBar {
-    if !std::io::stderr().is_terminal() {
-        return indicatif::ProgressBar::hidden();
-    }
-    let bar = indicatif::ProgressBar::new(len);
-    if let Ok(style) = indicatif::ProgressStyle::with_template(&format!(
-        "{{msg}} [{{bar:40}}] {{pos}}/{{len}} {unit}, {{elapsed}} (eta {{eta}})"
-    )) {
-        bar.set_style(style.progress_chars("=> "));
-    }
-    bar.set_message(what.to_owned());
-    bar
-}
-
 /// Pass 2: `li` along every camera ray of the film's pixel rows `rows`
 /// (the whole image, or a tile's band), tile by tile on `pool`, with a
 /// progress bar labelled `label`; records the stage's seconds.
@@ -450,7 +434,7 @@ fn render_camera_rays(
 ) -> (Film, RayCounts, u64) {
     let (w, h) = (cfg.image.width, cfg.image.height);
     let tile_rows = rows.end.div_ceil(crate::film::TILE) - rows.start / crate::film::TILE;
-    let bar = progress_bar((w.div_ceil(crate::film::TILE) * tile_rows) as u64, label, "tiles");
+    let bar = crate::progress::stage(label, "tiles", (w.div_ceil(crate::film::TILE) * tile_rows) as u64);
     let t_render = Instant::now();
     let r = pool.install(|| {
         render_rows(
@@ -460,10 +444,10 @@ fn render_camera_rays(
             cfg.image.spp,
             cfg.seed,
             |film, rng, counts| li(&camera.generate_ray(film, w, h), rng, counts),
-            &|| bar.inc(1),
+            &|| bar.advance(),
         )
     });
-    bar.finish_and_clear();
+    bar.finish();
     seconds.insert("render".into(), json!(t_render.elapsed().as_secs_f64()));
     r
 }
@@ -518,7 +502,7 @@ pub fn render_job(stages: &mut Stages, job: &Job) -> Result<RenderOutcome, Strin
         Some(tile) => {
             tile.check(cfg)?;
             if job.reference.is_some() || cfg.reference.exr.is_some() {
-                eprintln!("warning: --tile: a tile has no error metrics; they need the assembled image");
+                crate::progress::warn(crate::progress::Warning::TileHasNoMetrics);
             }
             None
         }
@@ -682,10 +666,9 @@ fn render_scene(
         ),
     });
     if scene.lights.is_empty() {
-        eprintln!(
-            "warning: {}: the scene has no lights; the image is black",
-            cfg.scene.display()
-        );
+        crate::progress::warn(crate::progress::Warning::NoLights {
+            scene: cfg.scene.clone(),
+        });
     }
     let (w, h, spp) = (cfg.image.width, cfg.image.height, cfg.image.spp);
     let mut seconds = serde_json::Map::new();

@@ -1,10 +1,10 @@
-//! The xtask library: project tooling shared by `cargo xtask` and the test
-//! suites — the deterministic glTF writer ([`gltf_writer`], [`mesh`]), the
-//! generated scenes ([`scenes`]) and the numerical-stability report format
-//! ([`stability`]).
+//! sl-testkit (`publish = false`): what secondlight's tests and `cargo
+//! xtask` share — the deterministic glTF writer ([`gltf_writer`], [`mesh`]),
+//! the generated scenes ([`scenes`]) and the numerical-stability report
+//! format ([`stability`]).
 //!
-//! It depends on no secondlight crate (only glam and serde_json), so the
-//! renderer's tests can use it without a dependency cycle: tests build
+//! It must depend on no secondlight crate (only glam and serde_json), so
+//! every crate's tests can dev-depend on it without a cycle: tests build
 //! scenes with the same writer that `cargo xtask scenes` uses, and record
 //! stability rows that `cargo xtask stress` gathers into `tests/STABILITY.md`.
 
@@ -15,10 +15,11 @@ pub mod stability;
 
 use std::path::{Path, PathBuf};
 
-/// The workspace root (the parent of this crate's directory).
+/// The workspace root (two levels above this crate's directory).
 pub fn workspace_root() -> PathBuf {
     Path::new(env!("CARGO_MANIFEST_DIR"))
-        .parent()
-        .expect("xtask lives inside the workspace")
+        .ancestors()
+        .nth(2)
+        .expect("sl-testkit lives in crates/ of the workspace")
         .to_path_buf()
 }

@@ -527,7 +527,7 @@ fn unsplit(m: &MethodSpec) -> &'static MethodSpec {
     if m.overrides.iter().any(|o| o.starts_with("gather.mode=\"cache")) {
         &TRADITIONAL_CACHE
     } else {
-        &xtask::stability::METHODS[1]
+        &sl_testkit::stability::METHODS[1]
     }
 }
 

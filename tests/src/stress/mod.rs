@@ -1,6 +1,6 @@
 //! The numerical-stability suite's render cases (issue 7): a library of
 //! stiff and extreme scenes, each run on every method of
-//! [`xtask::stability::METHODS`], each asserting finite output with no
+//! [`sl_testkit::stability::METHODS`], each asserting finite output with no
 //! non-finite sample, an error bounded against an analytic value or a
 //! reference rendered in the same run, and a bounded time.
 //!
@@ -21,9 +21,9 @@ pub(crate) use cases::{
 
 use crate::*;
 use sl_render::{LoadedConfig, RenderOutcome};
+use sl_testkit::stability::{self, MethodSpec, Outcome, Part, Row};
 use std::path::Path;
 use std::time::Instant;
-use xtask::stability::{self, MethodSpec, Outcome, Part, Row};
 
 /// Which methods a case is about.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
