@@ -1,0 +1,184 @@
+//! Materials: a glTF metallic-roughness material mapped to our BSDFs
+//! (with a note where it is approximated), and the material of each
+//! drawn primitive resolved on first use.
+
+use super::Importer;
+use crate::material::{Material, MaterialKind};
+use glam::Vec3;
+
+fn material_name(m: &gltf::Material) -> String {
+    match (m.index(), m.name()) {
+        (None, _) => "default".to_owned(),
+        (Some(i), None) => format!("material {i}"),
+        (Some(_), Some(n)) => n.to_owned(),
+    }
+}
+
+impl Importer<'_> {
+    /// Our index of a primitive's material; the first use decodes its
+    /// texture and reports its approximation.
+    pub(super) fn material_index(&mut self, m: gltf::Material) -> Result<u32, String> {
+        let i = match m.index() {
+            Some(i) => i,
+            None => match self.default_material {
+                Some(i) => i as usize,
+                None => {
+                    let i = self.builder.materials.len();
+                    self.builder.materials.push(convert_material(&m)?);
+                    self.used.push(false);
+                    self.default_material = Some(i as u32);
+                    i
+                }
+            },
+        };
+        if !self.used[i] {
+            self.used[i] = true;
+            self.resolve_texture(i, &m)?;
+            let material = &self.builder.materials[i];
+            if let Some(note) = &material.approximation {
+                self.builder
+                    .notes
+                    .push(format!("material \"{}\": {note}", material.name));
+            }
+        }
+        Ok(i as u32)
+    }
+}
+
+/// A glTF material in DESIGN.md's conventions. The base-colour texture is
+/// resolved later, on first use ([`Importer::resolve_texture`]).
+pub(super) fn convert_material(m: &gltf::Material) -> Result<Material, String> {
+    let name = material_name(m);
+    let pbr = m.pbr_metallic_roughness();
+    let bc = pbr.base_color_factor();
+    let metallic = pbr.metallic_factor();
+    let roughness = pbr.roughness_factor();
+    let emissive_factor = m.emissive_factor();
+    let strength = m.emissive_strength().unwrap_or(1.0);
+    let transmission = m.transmission().map_or(0.0, |t| t.transmission_factor());
+    let ior_ext = m.ior();
+    let ior = ior_ext.unwrap_or(1.5);
+    let fail = |what: &str| {
+        Err(format!(
+            "material \"{name}\"{} has {what}. Fix the material.",
+            m.index().map(|i| format!(" (material {i})")).unwrap_or_default()
+        ))
+    };
+    let factors = [
+        ("baseColorFactor", &bc[..]),
+        ("metallicFactor", &[metallic][..]),
+        ("roughnessFactor", &[roughness][..]),
+        ("emissiveFactor", &emissive_factor[..]),
+        ("KHR_materials_emissive_strength", &[strength][..]),
+        ("KHR_materials_transmission", &[transmission][..]),
+        ("KHR_materials_ior", &[ior][..]),
+    ];
+    for (field, values) in factors {
+        if values.iter().any(|v| !v.is_finite()) {
+            return fail(&format!(
+                "a non-finite {field} (NaN or Inf, e.g. a number too large for f32)"
+            ));
+        }
+    }
+    for (field, values) in &factors[..4] {
+        if values.iter().any(|v| !(0.0..=1.0).contains(v)) {
+            return fail(&format!("a {field} outside [0, 1] ({values:?})"));
+        }
+    }
+    if !(0.0..=1.0).contains(&transmission) {
+        return fail(&format!(
+            "a KHR_materials_transmission factor {transmission} outside [0, 1]"
+        ));
+    }
+    if strength < 0.0 {
+        return fail(&format!("a negative KHR_materials_emissive_strength {strength}"));
+    }
+    if !(ior >= 1.0 || ior == 0.0) {
+        return fail(&format!("KHR_materials_ior {ior}; it must be ≥ 1 (or exactly 0)"));
+    }
+    let emission = Vec3::from(emissive_factor) * strength;
+    let mut base_color = Vec3::new(bc[0], bc[1], bc[2]);
+    let mut notes: Vec<String> = Vec::new();
+    // glTF: transmission replaces the diffuse part of the dielectric BRDF
+    // only; a metal is opaque (spec of KHR_materials_transmission).
+    let dielectric_transmission = transmission * (1.0 - metallic);
+    let params = || {
+        let mut s = format!("metallic {metallic}, roughness {roughness}");
+        if transmission > 0.0 {
+            s += &format!(", transmission {transmission}");
+        }
+        s
+    };
+    let kind = if roughness >= 0.5 {
+        if !(metallic == 0.0 && roughness == 1.0 && transmission == 0.0) {
+            notes.push(format!("{} rendered as Lambertian with the base colour", params()));
+        }
+        MaterialKind::Lambertian
+    } else if dielectric_transmission >= 0.5 {
+        if ior == 0.0 {
+            // ior 0: the Fresnel term is 1 everywhere, so all light is
+            // reflected by the (white) specular layer and none transmitted.
+            notes.push(format!(
+                "{} with KHR_materials_ior 0 (Fresnel 1: all light reflected) rendered as a white perfect mirror",
+                params()
+            ));
+            base_color = Vec3::ONE;
+            MaterialKind::Mirror
+        } else {
+            if !(transmission == 1.0 && metallic == 0.0 && roughness == 0.0) {
+                notes.push(format!("{} rendered as a smooth dielectric (ior {ior})", params()));
+            }
+            if base_color != Vec3::ONE {
+                notes.push("the base colour tint of the transmission is ignored (the dielectric is clear)".into());
+            }
+            MaterialKind::Dielectric { ior }
+        }
+    } else if metallic >= 0.5 {
+        if !(metallic == 1.0 && roughness == 0.0 && transmission == 0.0) {
+            notes.push(format!("{} rendered as a perfect mirror", params()));
+        }
+        MaterialKind::Mirror
+    } else {
+        notes.push(format!("{} rendered as Lambertian with the base colour", params()));
+        MaterialKind::Lambertian
+    };
+    if transmission > 0.0 && metallic > 0.0 && !matches!(kind, MaterialKind::Dielectric { .. }) {
+        notes.push(format!(
+            "transmission {transmission} is masked by metallic {metallic} (metals are opaque)"
+        ));
+    }
+    if let Some(x) = ior_ext
+        && !matches!(kind, MaterialKind::Dielectric { .. })
+        && !(ior == 0.0 && kind == MaterialKind::Mirror)
+    {
+        notes.push(format!(
+            "KHR_materials_ior {x} has no effect on this BSDF (it is not a dielectric)"
+        ));
+    }
+    if let Some(t) = m.transmission().and_then(|t| t.transmission_texture()) {
+        notes.push(format!(
+            "transmissionTexture (texture {}) ignored (factor only)",
+            t.texture().index()
+        ));
+    }
+    if m.emissive_texture().is_some() {
+        notes.push("emissiveTexture ignored (emission = emissiveFactor × strength)".into());
+    }
+    if pbr.metallic_roughness_texture().is_some() {
+        notes.push("metallicRoughnessTexture ignored (factors only)".into());
+    }
+    if m.normal_texture().is_some() {
+        notes.push("normalTexture ignored".into());
+    }
+    if !matches!(m.alpha_mode(), gltf::material::AlphaMode::Opaque) {
+        notes.push("alpha ignored: rendered opaque".into());
+    }
+    Ok(Material {
+        name,
+        kind,
+        base_color,
+        base_color_texture: None,
+        emission,
+        approximation: (!notes.is_empty()).then(|| notes.join("; ")),
+    })
+}
