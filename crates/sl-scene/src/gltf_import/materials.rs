@@ -58,6 +58,50 @@ pub(super) fn convert_material(m: &gltf::Material) -> Result<Material, String> {
     let transmission = m.transmission().map_or(0.0, |t| t.transmission_factor());
     let ior_ext = m.ior();
     let ior = ior_ext.unwrap_or(1.5);
+    check_factors(
+        m,
+        &name,
+        bc,
+        emissive_factor,
+        [metallic, roughness, strength, transmission, ior],
+    )?;
+    let emission = Vec3::from(emissive_factor) * strength;
+    let mut base_color = Vec3::new(bc[0], bc[1], bc[2]);
+    let mut notes: Vec<String> = Vec::new();
+    let kind = bsdf_kind([metallic, roughness, transmission, ior], &mut base_color, &mut notes);
+    if transmission > 0.0 && metallic > 0.0 && !matches!(kind, MaterialKind::Dielectric { .. }) {
+        notes.push(format!(
+            "transmission {transmission} is masked by metallic {metallic} (metals are opaque)"
+        ));
+    }
+    if let Some(x) = ior_ext
+        && !matches!(kind, MaterialKind::Dielectric { .. })
+        && !(ior == 0.0 && kind == MaterialKind::Mirror)
+    {
+        notes.push(format!(
+            "KHR_materials_ior {x} has no effect on this BSDF (it is not a dielectric)"
+        ));
+    }
+    ignored_features(m, &mut notes);
+    Ok(Material {
+        name,
+        kind,
+        base_color,
+        base_color_texture: None,
+        emission,
+        approximation: (!notes.is_empty()).then(|| notes.join("; ")),
+    })
+}
+
+/// Every factor finite and in its range: baseColorFactor, emissiveFactor
+/// and `[metallic, roughness, emissive strength, transmission, ior]`.
+fn check_factors(
+    m: &gltf::Material,
+    name: &str,
+    bc: [f32; 4],
+    emissive_factor: [f32; 3],
+    [metallic, roughness, strength, transmission, ior]: [f32; 5],
+) -> Result<(), String> {
     let fail = |what: &str| {
         Err(format!(
             "material \"{name}\"{} has {what}. Fix the material.",
@@ -96,9 +140,17 @@ pub(super) fn convert_material(m: &gltf::Material) -> Result<Material, String> {
     if !(ior >= 1.0 || ior == 0.0) {
         return fail(&format!("KHR_materials_ior {ior}; it must be ≥ 1 (or exactly 0)"));
     }
-    let emission = Vec3::from(emissive_factor) * strength;
-    let mut base_color = Vec3::new(bc[0], bc[1], bc[2]);
-    let mut notes: Vec<String> = Vec::new();
+    Ok(())
+}
+
+/// The BSDF a material's factors map to (`metallic, roughness,
+/// transmission, ior`), with a note where it is approximated; a mirror
+/// made by `ior` 0 turns `base_color` white.
+fn bsdf_kind(
+    [metallic, roughness, transmission, ior]: [f32; 4],
+    base_color: &mut Vec3,
+    notes: &mut Vec<String>,
+) -> MaterialKind {
     // glTF: transmission replaces the diffuse part of the dielectric BRDF
     // only; a metal is opaque (spec of KHR_materials_transmission).
     let dielectric_transmission = transmission * (1.0 - metallic);
@@ -109,7 +161,7 @@ pub(super) fn convert_material(m: &gltf::Material) -> Result<Material, String> {
         }
         s
     };
-    let kind = if roughness >= 0.5 {
+    if roughness >= 0.5 {
         if !(metallic == 0.0 && roughness == 1.0 && transmission == 0.0) {
             notes.push(format!("{} rendered as Lambertian with the base colour", params()));
         }
@@ -122,13 +174,13 @@ pub(super) fn convert_material(m: &gltf::Material) -> Result<Material, String> {
                 "{} with KHR_materials_ior 0 (Fresnel 1: all light reflected) rendered as a white perfect mirror",
                 params()
             ));
-            base_color = Vec3::ONE;
+            *base_color = Vec3::ONE;
             MaterialKind::Mirror
         } else {
             if !(transmission == 1.0 && metallic == 0.0 && roughness == 0.0) {
                 notes.push(format!("{} rendered as a smooth dielectric (ior {ior})", params()));
             }
-            if base_color != Vec3::ONE {
+            if *base_color != Vec3::ONE {
                 notes.push("the base colour tint of the transmission is ignored (the dielectric is clear)".into());
             }
             MaterialKind::Dielectric { ior }
@@ -141,20 +193,12 @@ pub(super) fn convert_material(m: &gltf::Material) -> Result<Material, String> {
     } else {
         notes.push(format!("{} rendered as Lambertian with the base colour", params()));
         MaterialKind::Lambertian
-    };
-    if transmission > 0.0 && metallic > 0.0 && !matches!(kind, MaterialKind::Dielectric { .. }) {
-        notes.push(format!(
-            "transmission {transmission} is masked by metallic {metallic} (metals are opaque)"
-        ));
     }
-    if let Some(x) = ior_ext
-        && !matches!(kind, MaterialKind::Dielectric { .. })
-        && !(ior == 0.0 && kind == MaterialKind::Mirror)
-    {
-        notes.push(format!(
-            "KHR_materials_ior {x} has no effect on this BSDF (it is not a dielectric)"
-        ));
-    }
+}
+
+/// Notes for the parts of a material that are not rendered.
+fn ignored_features(m: &gltf::Material, notes: &mut Vec<String>) {
+    let pbr = m.pbr_metallic_roughness();
     if let Some(t) = m.transmission().and_then(|t| t.transmission_texture()) {
         notes.push(format!(
             "transmissionTexture (texture {}) ignored (factor only)",
@@ -173,12 +217,4 @@ pub(super) fn convert_material(m: &gltf::Material) -> Result<Material, String> {
     if !matches!(m.alpha_mode(), gltf::material::AlphaMode::Opaque) {
         notes.push("alpha ignored: rendered opaque".into());
     }
-    Ok(Material {
-        name,
-        kind,
-        base_color,
-        base_color_texture: None,
-        emission,
-        approximation: (!notes.is_empty()).then(|| notes.join("; ")),
-    })
 }

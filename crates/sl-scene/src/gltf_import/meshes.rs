@@ -12,176 +12,216 @@ use sl_geometry::TriangleMesh;
 
 impl Importer<'_> {
     pub(super) fn add_mesh(&mut self, mesh: &gltf::Mesh, world: Mat4, node: &gltf::Node) -> Result<(), String> {
-        let normal_matrix = Mat3::from_mat4(world).inverse().transpose();
-        let flip = Mat3::from_mat4(world).determinant() < 0.0;
         let mesh_label = match mesh.name() {
             Some(n) => format!("mesh {} (\"{n}\")", mesh.index()),
             None => format!("mesh {}", mesh.index()),
         };
         for prim in mesh.primitives() {
             let label = format!("{mesh_label} primitive {} on {}", prim.index(), node_label(node));
-            use gltf::mesh::Mode;
-            let mode = prim.mode();
-            if !matches!(mode, Mode::Triangles | Mode::TriangleStrip | Mode::TriangleFan) {
-                self.builder
-                    .notes
-                    .push(format!("{label}: {mode:?} primitives are not rendered"));
-                continue;
-            }
-            if prim.morph_targets().next().is_some() {
-                self.builder
-                    .notes
-                    .push(format!("{label}: morph targets are ignored (the base shape is drawn)"));
-            }
-            let Some(pos_acc) = prim.get(&gltf::Semantic::Positions) else {
-                self.builder
-                    .notes
-                    .push(format!("{label}: no POSITION attribute, skipped"));
-                continue;
-            };
-            let buffers = self.buffers;
-            check_accessor(
-                buffers,
-                &pos_acc,
-                &format!("POSITION of {label}"),
-                POSITION_LAYOUTS,
-                false,
-            )?;
-            let reader = prim.reader(|b| buffers.get(b.index()).map(|d| &d[..]));
-            let positions: Vec<[f32; 3]> = reader
-                .read_positions()
-                .ok_or_else(|| format!("{label}: cannot read POSITION"))?
-                .collect();
-            if let Some(bad) = positions.iter().position(|p| !finite3(*p)) {
-                return Err(format!(
-                    "{label}: POSITION accessor {} holds a non-finite value (NaN or Inf) at vertex {bad}. \
-                     Fix or re-export the mesh.",
-                    pos_acc.index()
-                ));
-            }
-            let n_vert = positions.len();
-            let mut normals: Vec<Vec3> = Vec::new();
-            if let Some(acc) = prim.get(&gltf::Semantic::Normals) {
-                check_accessor(buffers, &acc, &format!("NORMAL of {label}"), NORMAL_LAYOUTS, false)?;
-                let ns: Vec<[f32; 3]> = reader.read_normals().map(|r| r.collect()).unwrap_or_default();
-                if ns.len() == n_vert && ns.iter().all(|n| finite3(*n)) {
-                    normals = ns
-                        .iter()
-                        .map(|n| (normal_matrix * Vec3::from(*n)).normalize_or_zero())
-                        .collect();
-                } else {
-                    self.builder.notes.push(format!(
-                        "{label}: NORMAL is unusable (wrong count or non-finite), flat normals used"
-                    ));
-                }
-            }
-            let mut texcoords: Vec<Vec2> = Vec::new();
-            if let Some(acc) = prim.get(&gltf::Semantic::TexCoords(0)) {
-                check_accessor(buffers, &acc, &format!("TEXCOORD_0 of {label}"), TEXCOORD_LAYOUTS, true)?;
-                let uv: Vec<[f32; 2]> = reader
-                    .read_tex_coords(0)
-                    .map(|r| r.into_f32().collect())
-                    .unwrap_or_default();
-                if uv.len() == n_vert {
-                    texcoords = uv.into_iter().map(Vec2::from).collect();
-                } else {
-                    self.builder
-                        .notes
-                        .push(format!("{label}: TEXCOORD_0 has the wrong count, ignored"));
-                }
-            }
-            let mut colors: Vec<Vec3> = Vec::new();
-            if let Some(acc) = prim.get(&gltf::Semantic::Colors(0)) {
-                check_accessor(buffers, &acc, &format!("COLOR_0 of {label}"), COLOR_LAYOUTS, true)?;
-                let c: Vec<[f32; 3]> = reader
-                    .read_colors(0)
-                    .map(|r| r.into_rgb_f32().collect())
-                    .unwrap_or_default();
-                if c.len() == n_vert && c.iter().all(|v| finite3(*v)) {
-                    colors = c.into_iter().map(Vec3::from).collect();
-                    self.vertex_colors_seen = true;
-                } else {
-                    self.builder.notes.push(format!(
-                        "{label}: COLOR_0 is unusable (wrong count or non-finite), ignored"
-                    ));
-                }
-            }
-            let flat: Vec<u32> = match prim.indices() {
-                Some(acc) => {
-                    check_accessor(buffers, &acc, &format!("indices of {label}"), INDEX_LAYOUTS, false)?;
-                    let idx: Vec<u32> = reader
-                        .read_indices()
-                        .ok_or_else(|| format!("{label}: cannot read indices"))?
-                        .into_u32()
-                        .collect();
-                    if let Some(bad) = idx.iter().find(|&&i| i as usize >= n_vert) {
-                        return Err(format!(
-                            "{label}: index {bad} in accessor {} is out of range (the primitive has {n_vert} \
-                             vertices). Re-export the mesh.",
-                            acc.index()
-                        ));
-                    }
-                    idx
-                }
-                None => (0..n_vert as u32).collect(),
-            };
-            if mode == Mode::Triangles && !flat.len().is_multiple_of(3) {
-                self.builder.notes.push(format!(
-                    "{label}: {} vertices (indices) are not a multiple of 3; the last {} are ignored",
-                    flat.len(),
-                    flat.len() % 3
-                ));
-            }
-            let mut triangles: Vec<[u32; 3]> = match mode {
-                Mode::Triangles => flat.chunks_exact(3).map(|c| [c[0], c[1], c[2]]).collect(),
-                Mode::TriangleStrip => (2..flat.len())
-                    .map(|i| {
-                        if i % 2 == 0 {
-                            [flat[i - 2], flat[i - 1], flat[i]]
-                        } else {
-                            [flat[i - 1], flat[i - 2], flat[i]]
-                        }
-                    })
-                    .collect(),
-                _ => (2..flat.len()).map(|i| [flat[0], flat[i - 1], flat[i]]).collect(),
-            };
-            if flip {
-                // A mirroring transform turns the winding around; swap it back
-                // so the front face (and emitting side) stays the file's.
-                for t in &mut triangles {
-                    t.swap(1, 2);
-                }
-            }
-            let material = self.material_index(prim.material())?;
-            let world_pos: Vec<Vec3> = positions
-                .iter()
-                .map(|p| world.transform_point3(Vec3::from(*p)))
-                .collect();
-            if let Some(bad) = world_pos.iter().position(|p| !p.is_finite()) {
-                return Err(format!(
-                    "{label}: vertex {bad} is not finite after the node transform (the transform overflows f32). \
-                     Fix the node's scale."
-                ));
-            }
-            let count = triangles.len();
-            let part = TriangleMesh {
-                positions: world_pos,
-                normals,
-                texcoords,
-                indices: triangles,
-                material_ids: vec![material; count],
-            };
-            let had_colors = !self.builder.vertex_colors.is_empty() || !colors.is_empty();
-            if had_colors {
-                let before = self.builder.mesh.positions.len();
-                self.builder.vertex_colors.resize(before, Vec3::ONE);
-                if colors.is_empty() {
-                    colors = vec![Vec3::ONE; n_vert];
-                }
-                self.builder.vertex_colors.extend(colors);
-            }
-            self.builder.mesh.append(&part);
+            self.add_primitive(&prim, world, &label)?;
         }
         Ok(())
+    }
+
+    /// One primitive of a mesh drawn with the transform `world`, appended to
+    /// the scene's mesh (or skipped with a note when it draws no triangles).
+    fn add_primitive(&mut self, prim: &gltf::Primitive, world: Mat4, label: &str) -> Result<(), String> {
+        let normal_matrix = Mat3::from_mat4(world).inverse().transpose();
+        let flip = Mat3::from_mat4(world).determinant() < 0.0;
+        use gltf::mesh::Mode;
+        let mode = prim.mode();
+        if !matches!(mode, Mode::Triangles | Mode::TriangleStrip | Mode::TriangleFan) {
+            self.builder
+                .notes
+                .push(format!("{label}: {mode:?} primitives are not rendered"));
+            return Ok(());
+        }
+        if prim.morph_targets().next().is_some() {
+            self.builder
+                .notes
+                .push(format!("{label}: morph targets are ignored (the base shape is drawn)"));
+        }
+        let Some(pos_acc) = prim.get(&gltf::Semantic::Positions) else {
+            self.builder
+                .notes
+                .push(format!("{label}: no POSITION attribute, skipped"));
+            return Ok(());
+        };
+        let buffers = self.buffers;
+        check_accessor(
+            buffers,
+            &pos_acc,
+            &format!("POSITION of {label}"),
+            POSITION_LAYOUTS,
+            false,
+        )?;
+        let reader = prim.reader(|b| buffers.get(b.index()).map(|d| &d[..]));
+        let positions: Vec<[f32; 3]> = reader
+            .read_positions()
+            .ok_or_else(|| format!("{label}: cannot read POSITION"))?
+            .collect();
+        if let Some(bad) = positions.iter().position(|p| !finite3(*p)) {
+            return Err(format!(
+                "{label}: POSITION accessor {} holds a non-finite value (NaN or Inf) at vertex {bad}. \
+                 Fix or re-export the mesh.",
+                pos_acc.index()
+            ));
+        }
+        let n_vert = positions.len();
+        let (normals, texcoords, mut colors) = self.read_shading(prim, n_vert, normal_matrix, label)?;
+        let triangles = self.read_triangles(prim, mode, n_vert, flip, label)?;
+        let material = self.material_index(prim.material())?;
+        let world_pos: Vec<Vec3> = positions
+            .iter()
+            .map(|p| world.transform_point3(Vec3::from(*p)))
+            .collect();
+        if let Some(bad) = world_pos.iter().position(|p| !p.is_finite()) {
+            return Err(format!(
+                "{label}: vertex {bad} is not finite after the node transform (the transform overflows f32). \
+                 Fix the node's scale."
+            ));
+        }
+        let count = triangles.len();
+        let part = TriangleMesh {
+            positions: world_pos,
+            normals,
+            texcoords,
+            indices: triangles,
+            material_ids: vec![material; count],
+        };
+        let had_colors = !self.builder.vertex_colors.is_empty() || !colors.is_empty();
+        if had_colors {
+            let before = self.builder.mesh.positions.len();
+            self.builder.vertex_colors.resize(before, Vec3::ONE);
+            if colors.is_empty() {
+                colors = vec![Vec3::ONE; n_vert];
+            }
+            self.builder.vertex_colors.extend(colors);
+        }
+        self.builder.mesh.append(&part);
+        Ok(())
+    }
+
+    /// NORMAL (transformed by `normal_matrix`), TEXCOORD_0 and COLOR_0 of a
+    /// primitive of `n_vert` vertices; an unusable one is left empty with a
+    /// note.
+    fn read_shading(
+        &mut self,
+        prim: &gltf::Primitive,
+        n_vert: usize,
+        normal_matrix: Mat3,
+        label: &str,
+    ) -> Result<(Vec<Vec3>, Vec<Vec2>, Vec<Vec3>), String> {
+        let buffers = self.buffers;
+        let reader = prim.reader(|b| buffers.get(b.index()).map(|d| &d[..]));
+        let mut normals: Vec<Vec3> = Vec::new();
+        if let Some(acc) = prim.get(&gltf::Semantic::Normals) {
+            check_accessor(buffers, &acc, &format!("NORMAL of {label}"), NORMAL_LAYOUTS, false)?;
+            let ns: Vec<[f32; 3]> = reader.read_normals().map(|r| r.collect()).unwrap_or_default();
+            if ns.len() == n_vert && ns.iter().all(|n| finite3(*n)) {
+                normals = ns
+                    .iter()
+                    .map(|n| (normal_matrix * Vec3::from(*n)).normalize_or_zero())
+                    .collect();
+            } else {
+                self.builder.notes.push(format!(
+                    "{label}: NORMAL is unusable (wrong count or non-finite), flat normals used"
+                ));
+            }
+        }
+        let mut texcoords: Vec<Vec2> = Vec::new();
+        if let Some(acc) = prim.get(&gltf::Semantic::TexCoords(0)) {
+            check_accessor(buffers, &acc, &format!("TEXCOORD_0 of {label}"), TEXCOORD_LAYOUTS, true)?;
+            let uv: Vec<[f32; 2]> = reader
+                .read_tex_coords(0)
+                .map(|r| r.into_f32().collect())
+                .unwrap_or_default();
+            if uv.len() == n_vert {
+                texcoords = uv.into_iter().map(Vec2::from).collect();
+            } else {
+                self.builder
+                    .notes
+                    .push(format!("{label}: TEXCOORD_0 has the wrong count, ignored"));
+            }
+        }
+        let mut colors: Vec<Vec3> = Vec::new();
+        if let Some(acc) = prim.get(&gltf::Semantic::Colors(0)) {
+            check_accessor(buffers, &acc, &format!("COLOR_0 of {label}"), COLOR_LAYOUTS, true)?;
+            let c: Vec<[f32; 3]> = reader
+                .read_colors(0)
+                .map(|r| r.into_rgb_f32().collect())
+                .unwrap_or_default();
+            if c.len() == n_vert && c.iter().all(|v| finite3(*v)) {
+                colors = c.into_iter().map(Vec3::from).collect();
+                self.vertex_colors_seen = true;
+            } else {
+                self.builder.notes.push(format!(
+                    "{label}: COLOR_0 is unusable (wrong count or non-finite), ignored"
+                ));
+            }
+        }
+        Ok((normals, texcoords, colors))
+    }
+
+    /// The triangles of a primitive of `n_vert` vertices (lists, strips and
+    /// fans; indexed or not), wound back when `flip` (a mirroring transform).
+    fn read_triangles(
+        &mut self,
+        prim: &gltf::Primitive,
+        mode: gltf::mesh::Mode,
+        n_vert: usize,
+        flip: bool,
+        label: &str,
+    ) -> Result<Vec<[u32; 3]>, String> {
+        use gltf::mesh::Mode;
+        let buffers = self.buffers;
+        let reader = prim.reader(|b| buffers.get(b.index()).map(|d| &d[..]));
+        let flat: Vec<u32> = match prim.indices() {
+            Some(acc) => {
+                check_accessor(buffers, &acc, &format!("indices of {label}"), INDEX_LAYOUTS, false)?;
+                let idx: Vec<u32> = reader
+                    .read_indices()
+                    .ok_or_else(|| format!("{label}: cannot read indices"))?
+                    .into_u32()
+                    .collect();
+                if let Some(bad) = idx.iter().find(|&&i| i as usize >= n_vert) {
+                    return Err(format!(
+                        "{label}: index {bad} in accessor {} is out of range (the primitive has {n_vert} \
+                         vertices). Re-export the mesh.",
+                        acc.index()
+                    ));
+                }
+                idx
+            }
+            None => (0..n_vert as u32).collect(),
+        };
+        if mode == Mode::Triangles && !flat.len().is_multiple_of(3) {
+            self.builder.notes.push(format!(
+                "{label}: {} vertices (indices) are not a multiple of 3; the last {} are ignored",
+                flat.len(),
+                flat.len() % 3
+            ));
+        }
+        let mut triangles: Vec<[u32; 3]> = match mode {
+            Mode::Triangles => flat.chunks_exact(3).map(|c| [c[0], c[1], c[2]]).collect(),
+            Mode::TriangleStrip => (2..flat.len())
+                .map(|i| {
+                    if i % 2 == 0 {
+                        [flat[i - 2], flat[i - 1], flat[i]]
+                    } else {
+                        [flat[i - 1], flat[i - 2], flat[i]]
+                    }
+                })
+                .collect(),
+            _ => (2..flat.len()).map(|i| [flat[0], flat[i - 1], flat[i]]).collect(),
+        };
+        if flip {
+            // A mirroring transform turns the winding around; swap it back
+            // so the front face (and emitting side) stays the file's.
+            for t in &mut triangles {
+                t.swap(1, 2);
+            }
+        }
+        Ok(triangles)
     }
 }
