@@ -467,83 +467,8 @@ impl GltfBuilder {
     /// buffer's bytes.
     pub fn encode(&self, bin_uri: &str) -> (String, Vec<u8>) {
         let mut bin = Vec::new();
-        let mut views = Vec::new();
-        let mut accessors = Vec::new();
-        // Appends `bytes` as a bufferView and returns its index.
-        let mut push_view = |bin: &mut Vec<u8>, bytes: Vec<u8>, target: u32| {
-            debug_assert!(bin.len().is_multiple_of(4), "views stay 4-byte aligned");
-            views.push(json!({
-                "buffer": 0,
-                "byteOffset": bin.len(),
-                "byteLength": bytes.len(),
-                "target": target,
-            }));
-            bin.extend_from_slice(&bytes);
-            views.len() - 1
-        };
-
-        let mut meshes = Vec::new();
-        for mesh in &self.meshes {
-            let d = &mesh.data;
-            let view = push_view(&mut bin, vec3_bytes(&d.positions), ARRAY_BUFFER);
-            let min = d.positions.iter().fold(Vec3::INFINITY, |a, p| a.min(*p));
-            let max = d.positions.iter().fold(Vec3::NEG_INFINITY, |a, p| a.max(*p));
-            accessors.push(json!({
-                "bufferView": view,
-                "componentType": FLOAT,
-                "count": d.positions.len(),
-                "type": "VEC3",
-                "min": numbers(min.to_array().map(f64::from)),
-                "max": numbers(max.to_array().map(f64::from)),
-            }));
-            let view = push_view(&mut bin, vec3_bytes(&d.normals), ARRAY_BUFFER);
-            accessors.push(json!({
-                "bufferView": view,
-                "componentType": FLOAT,
-                "count": d.normals.len(),
-                "type": "VEC3",
-            }));
-            let index_bytes = d.indices.iter().flat_map(|i| i.to_le_bytes()).collect();
-            let view = push_view(&mut bin, index_bytes, ELEMENT_ARRAY_BUFFER);
-            accessors.push(json!({
-                "bufferView": view,
-                "componentType": UNSIGNED_INT,
-                "count": d.indices.len(),
-                "type": "SCALAR",
-            }));
-            let first = accessors.len() - 3;
-            meshes.push(json!({
-                "name": mesh.name,
-                "primitives": [{
-                    "attributes": { "POSITION": first, "NORMAL": first + 1 },
-                    "indices": first + 2,
-                    "material": mesh.material.0,
-                    "mode": TRIANGLES,
-                }],
-            }));
-        }
-
-        let nodes: Vec<Value> = self
-            .nodes
-            .iter()
-            .map(|n| {
-                let mut m = Map::new();
-                m.insert("name".into(), json!(n.name));
-                n.transform.write_to(&mut m);
-                match n.content {
-                    NodeContent::Mesh(i) => {
-                        m.insert("mesh".into(), json!(i));
-                    }
-                    NodeContent::Camera(i) => {
-                        m.insert("camera".into(), json!(i));
-                    }
-                    NodeContent::Light(i) => {
-                        m.insert("extensions".into(), json!({ LIGHTS_PUNCTUAL: { "light": i } }));
-                    }
-                }
-                Value::Object(m)
-            })
-            .collect();
+        let (meshes, accessors, views) = self.encode_meshes(&mut bin);
+        let nodes = self.encode_nodes();
 
         let mut root = Map::new();
         root.insert(
@@ -595,6 +520,91 @@ impl GltfBuilder {
         let mut text = serde_json::to_string_pretty(&Value::Object(root)).expect("a JSON value always serialises");
         text.push('\n');
         (text, bin)
+    }
+
+    /// The meshes, their accessors and bufferViews, with the data appended
+    /// to `bin`.
+    fn encode_meshes(&self, bin: &mut Vec<u8>) -> (Vec<Value>, Vec<Value>, Vec<Value>) {
+        let mut views = Vec::new();
+        let mut accessors = Vec::new();
+        // Appends `bytes` as a bufferView and returns its index.
+        let mut push_view = |bin: &mut Vec<u8>, bytes: Vec<u8>, target: u32| {
+            debug_assert!(bin.len().is_multiple_of(4), "views stay 4-byte aligned");
+            views.push(json!({
+                "buffer": 0,
+                "byteOffset": bin.len(),
+                "byteLength": bytes.len(),
+                "target": target,
+            }));
+            bin.extend_from_slice(&bytes);
+            views.len() - 1
+        };
+
+        let mut meshes = Vec::new();
+        for mesh in &self.meshes {
+            let d = &mesh.data;
+            let view = push_view(bin, vec3_bytes(&d.positions), ARRAY_BUFFER);
+            let min = d.positions.iter().fold(Vec3::INFINITY, |a, p| a.min(*p));
+            let max = d.positions.iter().fold(Vec3::NEG_INFINITY, |a, p| a.max(*p));
+            accessors.push(json!({
+                "bufferView": view,
+                "componentType": FLOAT,
+                "count": d.positions.len(),
+                "type": "VEC3",
+                "min": numbers(min.to_array().map(f64::from)),
+                "max": numbers(max.to_array().map(f64::from)),
+            }));
+            let view = push_view(bin, vec3_bytes(&d.normals), ARRAY_BUFFER);
+            accessors.push(json!({
+                "bufferView": view,
+                "componentType": FLOAT,
+                "count": d.normals.len(),
+                "type": "VEC3",
+            }));
+            let index_bytes = d.indices.iter().flat_map(|i| i.to_le_bytes()).collect();
+            let view = push_view(bin, index_bytes, ELEMENT_ARRAY_BUFFER);
+            accessors.push(json!({
+                "bufferView": view,
+                "componentType": UNSIGNED_INT,
+                "count": d.indices.len(),
+                "type": "SCALAR",
+            }));
+            let first = accessors.len() - 3;
+            meshes.push(json!({
+                "name": mesh.name,
+                "primitives": [{
+                    "attributes": { "POSITION": first, "NORMAL": first + 1 },
+                    "indices": first + 2,
+                    "material": mesh.material.0,
+                    "mode": TRIANGLES,
+                }],
+            }));
+        }
+        (meshes, accessors, views)
+    }
+
+    /// The nodes, each with its transform and content.
+    fn encode_nodes(&self) -> Vec<Value> {
+        self.nodes
+            .iter()
+            .map(|n| {
+                let mut m = Map::new();
+                m.insert("name".into(), json!(n.name));
+                n.transform.write_to(&mut m);
+                match n.content {
+                    NodeContent::Mesh(i) => {
+                        m.insert("mesh".into(), json!(i));
+                    }
+                    NodeContent::Camera(i) => {
+                        m.insert("camera".into(), json!(i));
+                    }
+                    NodeContent::Light(i) => {
+                        m.insert("extensions".into(), json!({ LIGHTS_PUNCTUAL: { "light": i } }));
+                    }
+                }
+                Value::Object(m)
+            })
+            .collect()
     }
 
     /// Writes `dir/NAME.gltf` and `dir/NAME.bin`, creating `dir` if needed.

@@ -295,6 +295,27 @@ mod tests {
         b.objects().map(|o| o.0.to_string()).collect()
     }
 
+    /// `cargo xtask scenes` reproduces the committed `scenes/` byte for byte.
+    #[test]
+    fn committed_scenes_are_what_the_generators_write() {
+        let dir = crate::workspace_root().join("scenes");
+        for spec in ALL {
+            let b = (spec.build)();
+            let (json, bin) = b.encode(&format!("{}.bin", spec.name));
+            let read = |ext: &str| std::fs::read(dir.join(format!("{}.{ext}", spec.name))).unwrap();
+            assert!(
+                read("gltf") == json.as_bytes(),
+                "scenes/{}.gltf differs: run cargo xtask scenes",
+                spec.name
+            );
+            assert!(
+                read("bin") == bin,
+                "scenes/{}.bin differs: run cargo xtask scenes",
+                spec.name
+            );
+        }
+    }
+
     #[test]
     fn names_match_and_every_scene_builds() {
         for spec in ALL {
