@@ -10,6 +10,10 @@ use super::nodes::node_label;
 use glam::{Mat3, Mat4, Vec2, Vec3};
 use sl_geometry::TriangleMesh;
 
+/// Per-vertex shading attributes: normals, texture coordinates, colours
+/// (each empty when the primitive has none usable).
+type Shading = (Vec<Vec3>, Vec<Vec2>, Vec<Vec3>);
+
 impl Importer<'_> {
     pub(super) fn add_mesh(&mut self, mesh: &gltf::Mesh, world: Mat4, node: &gltf::Node) -> Result<(), String> {
         let mesh_label = match mesh.name() {
@@ -111,7 +115,7 @@ impl Importer<'_> {
         n_vert: usize,
         normal_matrix: Mat3,
         label: &str,
-    ) -> Result<(Vec<Vec3>, Vec<Vec2>, Vec<Vec3>), String> {
+    ) -> Result<Shading, String> {
         let buffers = self.buffers;
         let reader = prim.reader(|b| buffers.get(b.index()).map(|d| &d[..]));
         let mut normals: Vec<Vec3> = Vec::new();
