@@ -4,9 +4,9 @@
 //! real one-node Slurm that the script installs, starts and stops).
 
 use crate::CliError;
+use sl_testkit::workspace_root;
 use std::path::PathBuf;
 use std::process::Command;
-use xtask::workspace_root;
 
 /// `farm [--bin PATH]`: with `--bin`, runs the recipes with that binary
 /// instead of building the release one.

@@ -1,0 +1,25 @@
+//! sl-testkit (`publish = false`): what secondlight's tests and `cargo
+//! xtask` share — the deterministic glTF writer ([`gltf_writer`], [`mesh`]),
+//! the generated scenes ([`scenes`]) and the numerical-stability report
+//! format ([`stability`]).
+//!
+//! It must depend on no secondlight crate (only glam and serde_json), so
+//! every crate's tests can dev-depend on it without a cycle: tests build
+//! scenes with the same writer that `cargo xtask scenes` uses, and record
+//! stability rows that `cargo xtask stress` gathers into `tests/STABILITY.md`.
+
+pub mod gltf_writer;
+pub mod mesh;
+pub mod scenes;
+pub mod stability;
+
+use std::path::{Path, PathBuf};
+
+/// The workspace root (two levels above this crate's directory).
+pub fn workspace_root() -> PathBuf {
+    Path::new(env!("CARGO_MANIFEST_DIR"))
+        .ancestors()
+        .nth(2)
+        .expect("sl-testkit lives in crates/ of the workspace")
+        .to_path_buf()
+}
