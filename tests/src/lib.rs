@@ -1,7 +1,9 @@
 //! secondlight-tests: end-to-end checks of the whole renderer — scenes
 //! whose radiance is known analytically, the independent reference image,
 //! scale invariance, determinism, the numerical-stability suite
-//! ([`stress`], public so `cargo xtask stress` runs the same cases) and
+//! ([`stress`], public so `cargo xtask stress` runs the same cases), the
+//! bias table against path-traced references ([`bias`], run in full by
+//! `cargo xtask bias`) and
 //! regression tests named after the bugs it found. Helpers here build the test scenes;
 //! the tests are in the `#[cfg(test)]` modules.
 
@@ -34,6 +36,7 @@ mod scale;
 #[cfg(test)]
 mod tidy;
 
+pub mod bias;
 pub mod stress;
 
 /// The workspace root (for scenes/ and tests/references/).

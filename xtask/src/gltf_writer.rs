@@ -125,6 +125,20 @@ pub struct Material {
     pub emission: [f64; 3],
     /// glTF `doubleSided`.
     pub double_sided: bool,
+    /// A smooth solid dielectric (glass), written as
+    /// KHR_materials_transmission 1 with KHR_materials_ior and
+    /// KHR_materials_volume (solid, not thin-walled).
+    pub glass: Option<Glass>,
+}
+
+/// The dielectric of a glass [`Material`].
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Glass {
+    /// Index of refraction (KHR_materials_ior).
+    pub ior: f64,
+    /// KHR_materials_volume `thicknessFactor` in metres (a hint for
+    /// rasterisers; ray tracers use the geometry).
+    pub thickness: f64,
 }
 
 impl Material {
@@ -137,6 +151,21 @@ impl Material {
             roughness: 1.0,
             emission: [0.0; 3],
             double_sided: true,
+            glass: None,
+        }
+    }
+
+    /// Clear smooth glass of index `ior` (metallic 0, roughness 0,
+    /// transmission 1), a solid whose volume is `thickness` metres thick
+    /// (KHR_materials_volume's `thicknessFactor`, a hint for rasterisers).
+    pub fn glass(name: &str, ior: f64, thickness: f64) -> Self {
+        assert!(ior >= 1.0 && thickness > 0.0);
+        Self {
+            roughness: 0.0,
+            glass: Some(Glass { ior, thickness }),
+            // The volume extension is for closed, one-sided meshes.
+            double_sided: false,
+            ..Self::lambertian(name, [1.0; 3])
         }
     }
 
@@ -176,11 +205,17 @@ impl Material {
         if factor != [0.0; 3] {
             m.insert("emissiveFactor".into(), numbers(factor));
         }
+        let mut extensions = Map::new();
         if strength != 1.0 {
-            m.insert(
-                "extensions".into(),
-                json!({ EMISSIVE_STRENGTH: { "emissiveStrength": num(strength) } }),
-            );
+            extensions.insert(EMISSIVE_STRENGTH.into(), json!({ "emissiveStrength": num(strength) }));
+        }
+        if let Some(glass) = self.glass {
+            extensions.insert(TRANSMISSION.into(), json!({ "transmissionFactor": 1.0 }));
+            extensions.insert(IOR.into(), json!({ "ior": num(glass.ior) }));
+            extensions.insert(VOLUME.into(), json!({ "thicknessFactor": num(glass.thickness) }));
+        }
+        if !extensions.is_empty() {
+            m.insert("extensions".into(), Value::Object(extensions));
         }
         Value::Object(m)
     }
@@ -188,6 +223,9 @@ impl Material {
 
 const EMISSIVE_STRENGTH: &str = "KHR_materials_emissive_strength";
 const LIGHTS_PUNCTUAL: &str = "KHR_lights_punctual";
+const TRANSMISSION: &str = "KHR_materials_transmission";
+const IOR: &str = "KHR_materials_ior";
+const VOLUME: &str = "KHR_materials_volume";
 
 /// A perspective camera (glTF `cameras[]`, type "perspective").
 #[derive(Clone, Debug, PartialEq)]
@@ -234,7 +272,6 @@ impl Camera {
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub enum LightKind {
     /// Omnidirectional point light; intensity in W/sr.
-    #[allow(dead_code, reason = "builder API for the scenes later issues add")]
     Point,
     /// Spot light; intensity in W/sr, cone half-angles in radians.
     Spot {
@@ -271,6 +308,17 @@ impl Light {
                 inner_cone_angle,
                 outer_cone_angle,
             },
+            color: [1.0; 3],
+            intensity,
+        }
+    }
+
+    /// A white point light of `intensity` W/sr.
+    pub fn point(name: &str, intensity: f64) -> Self {
+        assert!(intensity >= 0.0);
+        Self {
+            name: name.into(),
+            kind: LightKind::Point,
             color: [1.0; 3],
             intensity,
         }
@@ -587,6 +635,9 @@ impl GltfBuilder {
         }
         if self.materials.iter().any(|m| m.emissive_parts().1 != 1.0) {
             extensions_used.push(EMISSIVE_STRENGTH);
+        }
+        if self.materials.iter().any(|m| m.glass.is_some()) {
+            extensions_used.extend([TRANSMISSION, IOR, VOLUME]);
         }
         if !extensions_used.is_empty() {
             root.insert("extensionsUsed".into(), json!(extensions_used));

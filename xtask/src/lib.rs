@@ -1,13 +1,16 @@
 //! The xtask library: project tooling shared by `cargo xtask` and the test
 //! suites — the deterministic glTF writer ([`gltf_writer`], [`mesh`]), the
-//! generated scenes ([`scenes`]) and the numerical-stability report format
-//! ([`stability`]).
+//! generated scenes ([`scenes`], with the bias table's in [`bias_scenes`]),
+//! the numerical-stability report format ([`stability`]) and the bias
+//! table's rows, contract and report format ([`bias`]).
 //!
 //! It depends on no secondlight crate (only glam and serde_json), so the
 //! renderer's tests can use it without a dependency cycle: tests build
 //! scenes with the same writer that `cargo xtask scenes` uses, and record
 //! stability rows that `cargo xtask stress` gathers into `tests/STABILITY.md`.
 
+pub mod bias;
+pub mod bias_scenes;
 pub mod gltf_writer;
 pub mod mesh;
 pub mod scenes;

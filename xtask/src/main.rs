@@ -12,8 +12,12 @@
 //!   micro-benchmarks as ratios to their baselines (`bench.rs`).
 //! - `stress [--out FILE]`: the numerical-stability suite with its long
 //!   cases; writes `tests/STABILITY.md` (see `xtask::stability`).
+//! - `bias [--references [--spp N] [SCENE...]] [--out FILE]`: the bias
+//!   table against path-traced references; writes `tests/BIAS.md`
+//!   (`bias_cmd.rs`, see `xtask::bias`).
 
 mod bench;
+mod bias_cmd;
 mod regress;
 
 use std::path::PathBuf;
@@ -39,6 +43,10 @@ commands:
                        criterion micro-benchmarks as ratios (out/bench.md)
   stress [--out FILE]  run the numerical-stability suite, fast and long cases,
                        and write its report (default: <workspace>/tests/STABILITY.md)
+  bias [--references [--spp N] [SCENE...]] [--out FILE]
+                       every bias scene x photon method x photon budget
+                       against its path-traced reference (tests/references/bias/;
+                       --references re-renders them first) -> tests/BIAS.md
   help                 print this message
 ";
 
@@ -54,6 +62,7 @@ fn main() -> ExitCode {
         "regress" => regress::cmd_regress(rest),
         "bench" => bench::cmd_bench(rest),
         "stress" => cmd_stress(rest),
+        "bias" => bias_cmd::cmd_bias(rest),
         "help" | "--help" | "-h" => {
             print!("{USAGE}");
             Ok(())

@@ -115,6 +115,38 @@ impl MeshData {
         mesh
     }
 
+    /// A UV sphere of `radius` centred at the origin, facing outward, with
+    /// `stacks` bands of latitude and `slices` of longitude and smooth
+    /// (radial) vertex normals: the one curved, smooth-shaded mesh here.
+    pub fn uv_sphere(radius: f32, stacks: u32, slices: u32) -> Self {
+        assert!(radius > 0.0 && stacks >= 2 && slices >= 3);
+        let mut mesh = Self::default();
+        for i in 0..=stacks {
+            let theta = std::f32::consts::PI * i as f32 / stacks as f32;
+            for j in 0..=slices {
+                let phi = std::f32::consts::TAU * j as f32 / slices as f32;
+                let n = Vec3::new(theta.sin() * phi.cos(), theta.cos(), -theta.sin() * phi.sin());
+                mesh.positions.push(radius * n);
+                mesh.normals.push(n);
+            }
+        }
+        let row = slices + 1;
+        for i in 0..stacks {
+            for j in 0..slices {
+                let (a, b) = (i * row + j, (i + 1) * row + j);
+                // Counter-clockwise seen from outside; skip the degenerate
+                // triangles at the poles.
+                if i != 0 {
+                    mesh.indices.extend_from_slice(&[a, b, a + 1]);
+                }
+                if i + 1 != stacks {
+                    mesh.indices.extend_from_slice(&[a + 1, b, b + 1]);
+                }
+            }
+        }
+        mesh
+    }
+
     /// Appends a planar quad (see [`MeshData::quad`]).
     pub fn push_quad(&mut self, corners: [Vec3; 4]) {
         let [a, b, c, d] = corners;
@@ -202,6 +234,17 @@ mod tests {
         let light = MeshData::rect(Vec3::Y, 0.5 * Vec3::X, 0.25 * Vec3::Z);
         assert!(light.normals.iter().all(|n| *n == Vec3::NEG_Y));
         check_winding_matches_normals(&light);
+    }
+
+    #[test]
+    fn sphere_faces_outward_on_its_radius() {
+        let s = MeshData::uv_sphere(0.5, 8, 12);
+        assert_eq!(s.triangle_count(), 2 * 12 * (8 - 1));
+        for (t, n) in s.indices.chunks_exact(3).zip(s.winding_normals()) {
+            let centroid = t.iter().map(|&i| s.positions[i as usize]).sum::<Vec3>() / 3.0;
+            assert!(n.dot(centroid) > 0.0, "triangle {t:?} faces inward");
+        }
+        assert!(s.positions.iter().all(|p| (p.length() - 0.5).abs() < 1e-6));
     }
 
     #[test]

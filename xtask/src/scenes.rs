@@ -34,6 +34,23 @@ pub const ALL: &[SceneSpec] = &[
         name: "sun-room",
         build: sun_room,
     },
+    // The bias table's scenes (issue 12): crate::bias_scenes.
+    SceneSpec {
+        name: "door-gap",
+        build: crate::bias_scenes::door_gap,
+    },
+    SceneSpec {
+        name: "glass-ball",
+        build: crate::bias_scenes::glass_ball,
+    },
+    SceneSpec {
+        name: "narrow-spot",
+        build: crate::bias_scenes::narrow_spot,
+    },
+    SceneSpec {
+        name: "low-sofa",
+        build: crate::bias_scenes::low_sofa,
+    },
 ];
 
 fn degrees(d: f64) -> f64 {
@@ -303,7 +320,9 @@ mod tests {
             assert!(b.triangle_count() > 0);
             assert_eq!(b.cameras().count(), 1, "{}: one camera", spec.name);
             for (_, _, m, _) in b.objects() {
-                assert_eq!((m.metallic, m.roughness), (0.0, 1.0), "Lambertian only");
+                if m.glass.is_none() {
+                    assert_eq!((m.metallic, m.roughness), (0.0, 1.0), "Lambertian or glass only");
+                }
             }
         }
     }

@@ -24,6 +24,9 @@ pub struct Reference {
     pub film: Film,
     /// relMSE of one half against the other.
     pub halves_relmse: f64,
+    /// The two independent halves (for noise measures beyond relMSE, e.g.
+    /// per block: `cargo xtask bias`).
+    pub halves: [Film; 2],
     /// What is written beside the EXR.
     pub provenance: serde_json::Value,
 }
@@ -89,10 +92,14 @@ pub fn render_reference(config: &Path, sets: &[String], spp: u32) -> Result<Refe
             sets.iter().map(|s| format!(" --set {s}")).collect::<String>()
         ),
     });
+    let halves: [Film; 2] = halves
+        .try_into()
+        .map_err(|_| "a reference has two halves".to_string())?;
     Ok(Reference {
         film,
         halves_relmse,
         provenance,
+        halves,
     })
 }
 

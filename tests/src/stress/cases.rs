@@ -280,14 +280,52 @@ fn furnace_case(m: &MethodSpec, rho: f32, tol: f64) -> Result<String, String> {
 
 // ----------------------------------------------------------------- cases
 
+/// The spot room at 1 m, the case whose time bounds the others': its
+/// image mean agrees with the path tracer's (a quiet reference rendered
+/// once per run, [`baseline_reference`]).
 fn baseline(m: &MethodSpec) -> Result<String, String> {
     let film = Settings::default().render(spot_room(1.0, 100.0), m)?;
     let mu = mean(&film);
-    if mu > 0.0 {
-        Ok(format!("mean {mu:.4} > 0"))
-    } else {
-        Err("black image".into())
+    if !(mu > 0.0) {
+        return Err("black image".into());
     }
+    let &(reference, noise) = baseline_reference()?;
+    let tol = BASELINE_MEAN_TOL + 2.0 * noise;
+    within(
+        &format!(
+            "mean {mu:.4} vs path-traced {reference:.4} (noise {:.1} %): rel. error",
+            100.0 * noise
+        ),
+        rel(mu, reference),
+        tol,
+    )
+}
+
+/// Every method's image mean in the baseline room agrees with the path
+/// tracer's within this (+ 2 × the reference's noise): a 5 % bias fails
+/// (issue 12; the photon methods were 7–9 % bright here).
+const BASELINE_MEAN_TOL: f64 = 0.03;
+
+/// The baseline room path-traced at 128 × the cases' samples in two
+/// halves (seeds 1001, 1002, independent of every case's), once per
+/// process: the mean of their image means and its relative noise (from
+/// the halves, pixel by pixel: `xtask::bias::ReferenceNoise`).
+fn baseline_reference() -> Result<&'static (f64, f64), String> {
+    static REFERENCE: std::sync::OnceLock<Result<(f64, f64), String>> = std::sync::OnceLock::new();
+    REFERENCE
+        .get_or_init(|| {
+            let path = &stability::METHODS[0];
+            let set = Settings {
+                path_spp_factor: 128,
+                ..Settings::default()
+            };
+            let a = set.seed(1001).render(spot_room(1.0, 100.0), path)?;
+            let b = set.seed(1002).render(spot_room(1.0, 100.0), path)?;
+            let noise = xtask::bias::ReferenceNoise::from_halves(&a.pixels, &b.pixels, a.width, a.height);
+            Ok((0.5 * (mean(&a) + mean(&b)), noise.mean))
+        })
+        .as_ref()
+        .map_err(Clone::clone)
 }
 
 /// The room at scale `s` against the room at 1 m, same seeds.

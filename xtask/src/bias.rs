@@ -1,0 +1,628 @@
+//! The bias table (`tests/BIAS.md`, issue 12): every scene of [`SCENES`] ×
+//! every photon method × two photon budgets, measured against a committed
+//! path-traced reference, and the accuracy contract of DESIGN.md each row
+//! is held to.
+//!
+//! This module is plain data and arithmetic on pixels (no renderer), so
+//! both the test suite (`tests/src/bias.rs`, which renders the rows) and
+//! `cargo xtask bias` (which renders the references and writes the file)
+//! use it. As with the stability suite ([`crate::stability`]): with
+//! `SL_BIAS_OUT=DIR` set the tests append each row to `DIR/rows.jsonl`;
+//! `cargo xtask bias` runs every row (`SL_BIAS_FULL`) and writes the
+//! Markdown; the normal test command renders the [`QUICK`] rows and
+//! [`check_listed`] asserts the committed file lists each with the same
+//! result and figures.
+//!
+//! The contract ([`verdict`]): the image mean within ±2 % of the reference
+//! at the default photon count and ±1 % at 4×, and no 8×8 block whose mean
+//! is off by more than 10 % beyond [`BLOCK_Z`] × the reference's own noise
+//! in that block. The reference's noise comes from its two independent
+//! halves (`sl_render::reference`): pixel by pixel, `((a − b)/2)²`
+//! estimates the variance of their mean, so a block's (or the image's)
+//! noise is the root of their sum over its pixels over the pixel count.
+
+use crate::stability::{METHODS, MethodSpec, Outcome};
+use glam::Vec3;
+use serde_json::{Value, json};
+use std::io::Write;
+use std::path::Path;
+
+/// One scene of the table: its config (relative to the workspace root)
+/// and the reference's samples per pixel.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct BiasScene {
+    /// Name (the scene file's stem, `configs/bias/NAME.toml`,
+    /// `tests/references/bias/NAME.exr`).
+    pub name: &'static str,
+    /// Samples per pixel of the path-traced reference (in two halves):
+    /// enough that its image-mean noise is far below the 1 % tested.
+    pub reference_spp: u32,
+}
+
+impl BiasScene {
+    /// The config, relative to the workspace root.
+    pub fn config(&self) -> String {
+        format!("configs/bias/{}.toml", self.name)
+    }
+
+    /// The reference EXR, relative to the workspace root (its provenance
+    /// and noise are in the `.json` beside it).
+    pub fn reference(&self) -> String {
+        format!("tests/references/bias/{}.exr", self.name)
+    }
+}
+
+/// The scenes, in table order.
+pub const SCENES: &[BiasScene] = &[
+    BiasScene {
+        name: "cornell-box",
+        reference_spp: 8192,
+    },
+    BiasScene {
+        name: "spotlight-room",
+        reference_spp: 16384,
+    },
+    BiasScene {
+        name: "sun-room",
+        reference_spp: 16384,
+    },
+    BiasScene {
+        name: "door-gap",
+        reference_spp: 32768,
+    },
+    BiasScene {
+        name: "glass-ball",
+        reference_spp: 16384,
+    },
+    BiasScene {
+        name: "narrow-spot",
+        reference_spp: 32768,
+    },
+    BiasScene {
+        name: "low-sofa",
+        reference_spp: 16384,
+    },
+];
+
+/// Photon budgets as multiples of the config's photon counts.
+pub const BUDGETS: [u32; 2] = [1, 4];
+
+/// The rows `cargo test` renders (scene, method, budget): cheap ones.
+pub const QUICK: &[(&str, &str, u32)] = &[
+    ("cornell-box", "photon traditional", 1),
+    ("cornell-box", "photon split", 1),
+];
+
+/// The photon methods of the stability suite (its table without the path
+/// tracer, which is the reference).
+pub fn methods() -> impl Iterator<Item = &'static MethodSpec> {
+    METHODS.iter().filter(|m| m.name != "path")
+}
+
+/// A method by name.
+pub fn method(name: &str) -> Option<&'static MethodSpec> {
+    methods().find(|m| m.name == name)
+}
+
+/// The overrides of a budget: the config's photon counts × `factor`.
+pub fn budget_overrides(global: u64, caustic: u64, factor: u32) -> Vec<String> {
+    let f = u64::from(factor);
+    vec![
+        format!("photons.global={}", global * f),
+        format!("photons.caustic={}", caustic * f),
+    ]
+}
+
+/// Edge of the blocks, pixels.
+pub const BLOCK: u32 = 8;
+/// A block fails when its mean is off by more than this …
+pub const BLOCK_TOL: f64 = 0.10;
+/// … plus this many times the reference's noise in the block.
+pub const BLOCK_Z: f64 = 3.0;
+/// Blocks darker than this fraction of the reference's image mean are not
+/// tested (their ratio is noise over nearly nothing).
+pub const DARK_BLOCK: f64 = 0.01;
+
+/// The image-mean tolerance at a photon budget (×1: 2 %, ×4: 1 %).
+pub fn mean_tolerance(factor: u32) -> f64 {
+    if factor >= 4 { 0.01 } else { 0.02 }
+}
+
+fn value(p: Vec3) -> f64 {
+    (f64::from(p.x) + f64::from(p.y) + f64::from(p.z)) / 3.0
+}
+
+/// Pixel indices of each [`BLOCK`]² block, row by row (edge blocks may be
+/// smaller).
+fn blocks(width: u32, height: u32) -> Vec<Vec<usize>> {
+    let (bw, bh) = (width.div_ceil(BLOCK), height.div_ceil(BLOCK));
+    let mut out = vec![Vec::new(); (bw * bh) as usize];
+    for y in 0..height {
+        for x in 0..width {
+            out[((y / BLOCK) * bw + x / BLOCK) as usize].push((y * width + x) as usize);
+        }
+    }
+    out
+}
+
+/// The mean (of the channels' mean) of every block.
+pub fn block_means(pixels: &[Vec3], width: u32, height: u32) -> Vec<f64> {
+    blocks(width, height)
+        .iter()
+        .map(|b| b.iter().map(|&i| value(pixels[i])).sum::<f64>() / b.len() as f64)
+        .collect()
+}
+
+/// The image mean (of the channels' mean).
+pub fn image_mean(pixels: &[Vec3]) -> f64 {
+    pixels.iter().map(|&p| value(p)).sum::<f64>() / pixels.len().max(1) as f64
+}
+
+/// Standard deviation of the mean of two independent halves `a`, `b` over
+/// the pixels `which`, relative to that mean (0 where the mean is 0).
+fn relative_noise(a: &[Vec3], b: &[Vec3], which: impl Iterator<Item = usize>) -> f64 {
+    let (mut sum, mut var) = (0.0, 0.0);
+    for i in which {
+        let (x, y) = (value(a[i]), value(b[i]));
+        sum += 0.5 * (x + y);
+        var += 0.25 * (x - y) * (x - y);
+    }
+    if sum > 0.0 { var.sqrt() / sum } else { 0.0 }
+}
+
+/// The reference's own noise: of its image mean and of every block mean,
+/// relative, from its two halves.
+#[derive(Clone, Debug, PartialEq)]
+pub struct ReferenceNoise {
+    /// Relative standard deviation of the image mean.
+    pub mean: f64,
+    /// Relative standard deviation of each block's mean, row by row.
+    pub blocks: Vec<f64>,
+}
+
+impl ReferenceNoise {
+    /// From the halves of a reference of `width × height`.
+    pub fn from_halves(a: &[Vec3], b: &[Vec3], width: u32, height: u32) -> Self {
+        assert_eq!(a.len(), b.len());
+        Self {
+            mean: relative_noise(a, b, 0..a.len()),
+            blocks: blocks(width, height)
+                .into_iter()
+                .map(|px| relative_noise(a, b, px.into_iter()))
+                .collect(),
+        }
+    }
+
+    /// Its fields for the reference's sidecar.
+    pub fn to_json(&self) -> Value {
+        json!({
+            "block_size": BLOCK,
+            "mean_noise": self.mean,
+            "block_noise": self.blocks,
+            "noise_rule": "relative std of the mean of the two halves: sqrt(Σ ((a−b)/2)²) / Σ (a+b)/2 \
+                           over the pixels (xtask/src/bias.rs)",
+        })
+    }
+
+    /// Reads it back from a sidecar; `None` when a field is missing.
+    pub fn from_json(v: &Value) -> Option<Self> {
+        if v["block_size"].as_u64()? != u64::from(BLOCK) {
+            return None;
+        }
+        let blocks = v["block_noise"]
+            .as_array()?
+            .iter()
+            .map(Value::as_f64)
+            .collect::<Option<Vec<_>>>()?;
+        Some(Self {
+            mean: v["mean_noise"].as_f64()?,
+            blocks,
+        })
+    }
+}
+
+/// A render measured against its reference.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Measures {
+    /// Image mean / the reference's.
+    pub mean_ratio: f64,
+    /// The ratio of the block furthest beyond its tolerance.
+    pub block_ratio: f64,
+    /// That block's reference noise (relative).
+    pub block_noise: f64,
+    /// `|block_ratio − 1| − BLOCK_Z · block_noise` (the block test fails
+    /// when it exceeds [`BLOCK_TOL`]).
+    pub block_excess: f64,
+}
+
+/// Measures `ours` against `reference` (same size) with the reference's noise.
+pub fn measure(ours: &[Vec3], reference: &[Vec3], noise: &ReferenceNoise, width: u32, height: u32) -> Measures {
+    let ref_mean = image_mean(reference);
+    let mean_ratio = image_mean(ours) / ref_mean;
+    let (o, r) = (block_means(ours, width, height), block_means(reference, width, height));
+    let mut worst = (1.0, 0.0, f64::NEG_INFINITY);
+    for ((o, r), s) in o.iter().zip(&r).zip(&noise.blocks) {
+        if *r <= DARK_BLOCK * ref_mean {
+            continue;
+        }
+        let ratio = o / r;
+        let excess = (ratio - 1.0).abs() - BLOCK_Z * s;
+        if excess > worst.2 {
+            worst = (ratio, *s, excess);
+        }
+    }
+    Measures {
+        mean_ratio,
+        block_ratio: worst.0,
+        block_noise: worst.1,
+        block_excess: worst.2.max(0.0),
+    }
+}
+
+/// The contract on a row measured at photon budget `factor`.
+pub fn verdict(factor: u32, m: &Measures) -> Outcome {
+    let mut failed = Vec::new();
+    let tol = mean_tolerance(factor);
+    if !((m.mean_ratio - 1.0).abs() <= tol) {
+        failed.push(format!(
+            "mean off by {:+.1} % > {:.0} %",
+            100.0 * (m.mean_ratio - 1.0),
+            100.0 * tol
+        ));
+    }
+    if !(m.block_excess <= BLOCK_TOL) {
+        failed.push(format!(
+            "block off by {:+.1} % > {:.0} % + {BLOCK_Z}σ",
+            100.0 * (m.block_ratio - 1.0),
+            100.0 * BLOCK_TOL
+        ));
+    }
+    if failed.is_empty() {
+        Outcome::Pass
+    } else {
+        Outcome::Fail(failed.join("; "))
+    }
+}
+
+/// One row of the table.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Row {
+    /// Scene name.
+    pub scene: String,
+    /// Method name ([`MethodSpec::name`]).
+    pub method: String,
+    /// Budget factor (1 or 4).
+    pub factor: u32,
+    /// Global photons emitted.
+    pub photons: u64,
+    /// The figures.
+    pub measures: Measures,
+    /// relMSE against the reference (DESIGN.md).
+    pub relmse: f64,
+    /// Wall seconds of the render.
+    pub seconds: f64,
+    /// Pass or fail (with why).
+    pub outcome: Outcome,
+}
+
+impl Row {
+    /// The result column: "pass" or "FAIL: …".
+    pub fn result(&self) -> String {
+        match &self.outcome {
+            Outcome::Pass => "pass".into(),
+            Outcome::NotApplicable => "n/a".into(),
+            Outcome::Fail(why) => format!("FAIL: {why}"),
+        }
+    }
+
+    /// The mean-ratio column.
+    pub fn mean_text(&self) -> String {
+        format!("{:.4}", self.measures.mean_ratio)
+    }
+
+    /// The worst-block column: its ratio and the reference's noise there.
+    pub fn block_text(&self) -> String {
+        format!(
+            "{:.3} (±{:.1} %)",
+            self.measures.block_ratio,
+            100.0 * self.measures.block_noise
+        )
+    }
+
+    /// As one JSON object (a line of `rows.jsonl`).
+    pub fn to_json(&self) -> Value {
+        let m = &self.measures;
+        json!({
+            "scene": self.scene, "method": self.method, "factor": self.factor, "photons": self.photons,
+            "mean_ratio": m.mean_ratio, "block_ratio": m.block_ratio, "block_noise": m.block_noise,
+            "block_excess": m.block_excess, "relmse": self.relmse, "seconds": self.seconds,
+            "result": self.result(),
+        })
+    }
+
+    /// Parses [`Row::to_json`]'s output.
+    pub fn from_json(v: &Value) -> Option<Row> {
+        let f = |k: &str| v[k].as_f64();
+        let result = v["result"].as_str()?;
+        let outcome = match result {
+            "pass" => Outcome::Pass,
+            "n/a" => Outcome::NotApplicable,
+            other => Outcome::Fail(other.trim_start_matches("FAIL: ").to_owned()),
+        };
+        Some(Row {
+            scene: v["scene"].as_str()?.to_owned(),
+            method: v["method"].as_str()?.to_owned(),
+            factor: u32::try_from(v["factor"].as_u64()?).ok()?,
+            photons: v["photons"].as_u64()?,
+            measures: Measures {
+                mean_ratio: f("mean_ratio")?,
+                block_ratio: f("block_ratio")?,
+                block_noise: f("block_noise")?,
+                block_excess: f("block_excess")?,
+            },
+            relmse: f("relmse")?,
+            seconds: f("seconds")?,
+            outcome,
+        })
+    }
+}
+
+/// Environment variable naming the directory rows are appended to.
+pub const OUT_ENV: &str = "SL_BIAS_OUT";
+/// Environment variable that makes the test render every row.
+pub const FULL_ENV: &str = "SL_BIAS_FULL";
+
+/// Whether this run renders every row (`cargo xtask bias`).
+pub fn full_run() -> bool {
+    std::env::var_os(FULL_ENV).is_some()
+}
+
+/// Appends `row` to `$SL_BIAS_OUT/rows.jsonl` when that is set.
+pub fn record(row: &Row) -> std::io::Result<()> {
+    let Some(dir) = std::env::var_os(OUT_ENV) else {
+        return Ok(());
+    };
+    let dir = Path::new(&dir);
+    std::fs::create_dir_all(dir)?;
+    let mut f = std::fs::OpenOptions::new()
+        .create(true)
+        .append(true)
+        .open(dir.join("rows.jsonl"))?;
+    writeln!(f, "{}", row.to_json())
+}
+
+/// Reads the rows a run recorded, in table order (scenes, then methods,
+/// then budgets).
+pub fn read_rows(dir: &Path) -> Result<Vec<Row>, String> {
+    let path = dir.join("rows.jsonl");
+    let text = std::fs::read_to_string(&path).map_err(|e| format!("{}: {e}", path.display()))?;
+    let mut rows = text
+        .lines()
+        .filter(|l| !l.trim().is_empty())
+        .enumerate()
+        .map(|(i, l)| {
+            serde_json::from_str::<Value>(l)
+                .ok()
+                .as_ref()
+                .and_then(Row::from_json)
+                .ok_or_else(|| format!("{}:{}: not a bias row", path.display(), i + 1))
+        })
+        .collect::<Result<Vec<_>, _>>()?;
+    rows.sort_by_key(|r| {
+        (
+            SCENES.iter().position(|s| s.name == r.scene),
+            methods().position(|m| m.name == r.method),
+            r.factor,
+        )
+    });
+    Ok(rows)
+}
+
+/// A reference as the table's header lists it.
+#[derive(Clone, Debug, PartialEq)]
+pub struct ReferenceLine {
+    /// Scene name.
+    pub scene: String,
+    /// Samples per pixel.
+    pub spp: u64,
+    /// Its noise.
+    pub noise: ReferenceNoise,
+    /// Seconds it took.
+    pub seconds: f64,
+}
+
+/// The first line of the file.
+pub const HEADER: &str = "# Bias against the path tracer: every scene × photon method × photon budget";
+
+/// `tests/BIAS.md` from the rows of a full run and the references.
+pub fn markdown(rows: &[Row], references: &[ReferenceLine], machine: &str) -> String {
+    let mut s = format!(
+        "{HEADER}\n\n\
+         Generated by `cargo xtask bias` (do not edit by hand). Each row renders `configs/bias/<scene>.toml`\n\
+         with a photon method's overrides (the stability suite's methods: `xtask/src/stability.rs`) at the\n\
+         config's photon counts (×1) and at 4× (`photons.global`, `photons.caustic`), and compares it with\n\
+         the committed path-traced reference `tests/references/bias/<scene>.exr` (the same size and\n\
+         `max_depth`; its provenance and noise in the `.json` beside it). To reproduce a row:\n\
+         `secondlight render configs/bias/<scene>.toml --set split.enabled=false --reference\n\
+         tests/references/bias/<scene>.exr` (traditional; `split.enabled=true` is the split,\n\
+         `--set gather.mode=\"cache\"` adds the cache; `--set photons.global=N` the 4× budget).\n\n\
+         The contract (DESIGN.md): the image mean within ±2 % of the reference at ×1 and ±1 % at 4×,\n\
+         and no {BLOCK}×{BLOCK} block's mean off by more than {:.0} % beyond {BLOCK_Z} × the reference's own\n\
+         noise in that block (from its two independent halves; blocks darker than {:.0} % of the image\n\
+         mean are not tested). `worst block` is the block furthest beyond that bound, with the\n\
+         reference's noise there. `cargo test` renders the quick rows (`QUICK` in `xtask/src/bias.rs`)\n\
+         again and fails unless each meets the contract and is listed here with the same figures.\n\
+         {machine}\n\n\
+         | scene | method | photons | mean ratio | worst block (ref. noise) | relMSE | seconds | result |\n\
+         |---|---|---|---|---|---|---|---|\n",
+        100.0 * BLOCK_TOL,
+        100.0 * DARK_BLOCK
+    );
+    for r in rows {
+        s += &format!(
+            "| {} | {} | {} (×{}) | {} | {} | {:.3e} | {:.2} | {} |\n",
+            r.scene,
+            r.method,
+            r.photons,
+            r.factor,
+            r.mean_text(),
+            r.block_text(),
+            r.relmse,
+            r.seconds,
+            r.result()
+        );
+    }
+    let failed = rows.iter().filter(|r| matches!(r.outcome, Outcome::Fail(_))).count();
+    s += &format!(
+        "\n{} rows: {} passed, {failed} failed.\n",
+        rows.len(),
+        rows.len() - failed
+    );
+    s += "\n## References\n\n| scene | spp | image-mean noise | median block noise | largest block noise | seconds |\n\
+          |---|---|---|---|---|---|\n";
+    for r in references {
+        let mut b = r.noise.blocks.clone();
+        b.sort_by(f64::total_cmp);
+        let median = b.get(b.len() / 2).copied().unwrap_or(0.0);
+        let max = b.last().copied().unwrap_or(0.0);
+        s += &format!(
+            "| {} | {} | {:.3} % | {:.2} % | {:.2} % | {:.0} |\n",
+            r.scene,
+            r.spp,
+            100.0 * r.noise.mean,
+            100.0 * median,
+            100.0 * max,
+            r.seconds
+        );
+    }
+    s
+}
+
+/// Checks that the committed file lists every row of `rows` with the same
+/// mean ratio, worst block and result. The error names each row that
+/// differs and the fix (`cargo xtask bias`).
+pub fn check_listed(rows: &[Row], md: &str) -> Result<(), String> {
+    let mut wrong = Vec::new();
+    for r in rows {
+        let key = format!("| {} | {} | {} (×{}) |", r.scene, r.method, r.photons, r.factor);
+        let want = format!("{key} {} | {} |", r.mean_text(), r.block_text());
+        match md.lines().find(|l| l.starts_with(&key)) {
+            Some(line) if line.starts_with(&want) && line.ends_with(&format!("| {} |", r.result())) => {}
+            Some(line) => wrong.push(format!(
+                "{key}: file says `{line}`, run says `{want} … | {} |`",
+                r.result()
+            )),
+            None => wrong.push(format!("{key}: not in the file")),
+        }
+    }
+    if wrong.is_empty() {
+        Ok(())
+    } else {
+        Err(format!(
+            "tests/BIAS.md is out of date ({}); regenerate it with `cargo xtask bias`",
+            wrong.join("; ")
+        ))
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn film(w: u32, h: u32, v: f32) -> Vec<Vec3> {
+        vec![Vec3::splat(v); (w * h) as usize]
+    }
+
+    fn row(outcome: Outcome, mean_ratio: f64) -> Row {
+        Row {
+            scene: "door-gap".into(),
+            method: "photon split".into(),
+            factor: 1,
+            photons: 500_000,
+            measures: Measures {
+                mean_ratio,
+                block_ratio: 1.02,
+                block_noise: 0.01,
+                block_excess: 0.0,
+            },
+            relmse: 1e-3,
+            seconds: 1.5,
+            outcome,
+        }
+    }
+
+    #[test]
+    fn a_five_percent_bias_fails_and_the_blocks_catch_a_local_one() {
+        let (w, h) = (16, 16);
+        let reference = film(w, h, 1.0);
+        let noise = ReferenceNoise::from_halves(&film(w, h, 0.99), &film(w, h, 1.01), w, h);
+        assert!(
+            (noise.mean - 0.01 / (16.0 * 16.0f64).sqrt()).abs() < 1e-6,
+            "{}",
+            noise.mean
+        );
+        assert_eq!(noise.blocks.len(), 4);
+        let ok = measure(&film(w, h, 1.005), &reference, &noise, w, h);
+        assert_eq!(verdict(1, &ok), Outcome::Pass);
+        assert!((ok.mean_ratio - 1.005).abs() < 1e-6);
+        let biased = measure(&film(w, h, 1.05), &reference, &noise, w, h);
+        assert!(matches!(verdict(1, &biased), Outcome::Fail(_)));
+        assert!(matches!(
+            verdict(4, &measure(&film(w, h, 1.015), &reference, &noise, w, h)),
+            Outcome::Fail(_)
+        ));
+        // One block of four 30 % dark: the block test names it.
+        let mut local = film(w, h, 1.0);
+        for y in 0..8 {
+            for x in 0..8 {
+                local[y * 16 + x] = Vec3::splat(0.7);
+            }
+        }
+        let m = measure(&local, &reference, &noise, w, h);
+        assert!((m.block_ratio - 0.7).abs() < 1e-6);
+        let Outcome::Fail(why) = verdict(1, &m) else {
+            panic!("a 30 % dark block passed")
+        };
+        assert!(why.contains("block"), "{why}");
+    }
+
+    #[test]
+    fn rows_round_trip_and_the_check_finds_changes() {
+        let rows = vec![row(Outcome::Pass, 1.004), row(Outcome::Fail("mean".into()), 0.8)];
+        let rows: Vec<Row> = rows
+            .into_iter()
+            .enumerate()
+            .map(|(i, mut r)| {
+                r.factor = [1, 4][i];
+                r
+            })
+            .collect();
+        for r in &rows {
+            assert_eq!(Row::from_json(&r.to_json()).as_ref(), Some(r));
+        }
+        let md = markdown(&rows, &[], "");
+        assert!(md.starts_with(HEADER));
+        check_listed(&rows, &md).unwrap();
+        let moved = row(Outcome::Pass, 1.010);
+        let e = check_listed(&[moved], &md).unwrap_err();
+        assert!(e.contains("door-gap") && e.contains("cargo xtask bias"), "{e}");
+        let mut other = row(Outcome::Pass, 1.004);
+        other.scene = "glass-ball".into();
+        assert!(check_listed(&[other], &md).is_err());
+    }
+
+    #[test]
+    fn the_table_names_real_methods_and_quick_rows() {
+        assert_eq!(methods().count(), 3);
+        for (scene, m, f) in QUICK {
+            assert!(SCENES.iter().any(|s| s.name == *scene), "{scene}");
+            assert!(method(m).is_some(), "{m}");
+            assert!(BUDGETS.contains(f));
+        }
+        let noise = ReferenceNoise {
+            mean: 1e-3,
+            blocks: vec![0.01, 0.02],
+        };
+        assert_eq!(ReferenceNoise::from_json(&noise.to_json()), Some(noise));
+    }
+}
