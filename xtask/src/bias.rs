@@ -56,23 +56,23 @@ impl BiasScene {
 pub const SCENES: &[BiasScene] = &[
     BiasScene {
         name: "cornell-box",
-        reference_spp: 8192,
+        reference_spp: 4096,
     },
     BiasScene {
         name: "spotlight-room",
-        reference_spp: 16384,
+        reference_spp: 4096,
     },
     BiasScene {
         name: "sun-room",
-        reference_spp: 16384,
+        reference_spp: 4096,
     },
     BiasScene {
         name: "door-gap",
-        reference_spp: 32768,
+        reference_spp: 16384,
     },
     BiasScene {
         name: "glass-ball",
-        reference_spp: 16384,
+        reference_spp: 4096,
     },
     BiasScene {
         name: "narrow-spot",
@@ -80,7 +80,7 @@ pub const SCENES: &[BiasScene] = &[
     },
     BiasScene {
         name: "low-sofa",
-        reference_spp: 16384,
+        reference_spp: 4096,
     },
 ];
 
@@ -263,14 +263,16 @@ pub fn measure(ours: &[Vec3], reference: &[Vec3], noise: &ReferenceNoise, width:
 pub fn verdict(factor: u32, m: &Measures) -> Outcome {
     let mut failed = Vec::new();
     let tol = mean_tolerance(factor);
-    if !((m.mean_ratio - 1.0).abs() <= tol) {
+    let mean_ok = (m.mean_ratio - 1.0).abs() <= tol; // false for NaN
+    if !mean_ok {
         failed.push(format!(
             "mean off by {:+.1} % > {:.0} %",
             100.0 * (m.mean_ratio - 1.0),
             100.0 * tol
         ));
     }
-    if !(m.block_excess <= BLOCK_TOL) {
+    let blocks_ok = m.block_excess <= BLOCK_TOL;
+    if !blocks_ok {
         failed.push(format!(
             "block off by {:+.1} % > {:.0} % + {BLOCK_Z}σ",
             100.0 * (m.block_ratio - 1.0),

@@ -478,7 +478,8 @@ mod tests {
         assert_eq!(name, "floor", "the floor under the sofa is in view");
         let (_, _, _, outer, _) = NARROW_SPOT;
         assert!(outer <= 2.0);
-        let (_, cam) = narrow_spot().cameras().next().unwrap();
+        let room = narrow_spot();
+        let (_, cam) = room.cameras().next().unwrap();
         let to_patch = (NARROW_SPOT.1 - cam.translation).normalize();
         assert!(to_patch.dot(cam.forward()) < 0.0, "the patch is behind the camera");
     }

@@ -286,7 +286,7 @@ fn furnace_case(m: &MethodSpec, rho: f32, tol: f64) -> Result<String, String> {
 fn baseline(m: &MethodSpec) -> Result<String, String> {
     let film = Settings::default().render(spot_room(1.0, 100.0), m)?;
     let mu = mean(&film);
-    if !(mu > 0.0) {
+    if mu.is_nan() || mu <= 0.0 {
         return Err("black image".into());
     }
     let &(reference, noise) = baseline_reference()?;
