@@ -310,7 +310,7 @@ const BASELINE_MEAN_TOL: f64 = 0.03;
 /// halves (seeds 1001, 1002, independent of every case's), once per
 /// process: the mean of their image means and its relative noise (from
 /// the halves, pixel by pixel: `xtask::bias::ReferenceNoise`).
-fn baseline_reference() -> Result<&'static (f64, f64), String> {
+pub(crate) fn baseline_reference() -> Result<&'static (f64, f64), String> {
     static REFERENCE: std::sync::OnceLock<Result<(f64, f64), String>> = std::sync::OnceLock::new();
     REFERENCE
         .get_or_init(|| {

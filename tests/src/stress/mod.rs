@@ -73,6 +73,9 @@ pub const TIME_SLACK: f64 = 30.0;
 /// Runs the cases of `part` (and the fast ones too when `part` is long)
 /// on every method; rows in table order, methods in table order.
 pub fn run(include_long: bool) -> Vec<Row> {
+    // The baseline's path-traced reference is rendered once, here, so its
+    // time counts in no case's (the baseline's time bounds the others').
+    let _ = cases::baseline_reference();
     let mut rows = Vec::new();
     for method in stability::METHODS {
         let mut baseline = None;
