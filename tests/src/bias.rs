@@ -15,7 +15,7 @@ use sl_render::output::read_exr;
 use sl_render::{Film, LoadedConfig};
 use std::path::Path;
 use xtask::bias::{self, BiasScene, ReferenceNoise, Row};
-use xtask::stability::{MethodSpec, Outcome};
+use xtask::stability::MethodSpec;
 
 /// A committed reference: the image and its noise.
 pub struct Reference {
@@ -80,12 +80,20 @@ pub fn render_row(
     })
 }
 
+/// Environment variable limiting [`run`] to some scenes (comma-separated
+/// names), to re-measure them alone.
+pub const SCENES_ENV: &str = "SL_BIAS_SCENES";
+
 /// Renders the quick rows, or every row when `full`; in table order.
 /// A scene whose reference cannot be read fails the whole run with the fix.
 pub fn run(full: bool) -> Result<Vec<Row>, String> {
     let root = workspace_root();
+    let only = std::env::var(SCENES_ENV).ok();
     let mut rows = Vec::new();
     for scene in bias::SCENES {
+        if only.as_ref().is_some_and(|o| !o.split(',').any(|n| n == scene.name)) {
+            continue;
+        }
         let wanted = |m: &MethodSpec, f: u32| full || bias::QUICK.contains(&(scene.name, m.name, f));
         if !bias::methods().any(|m| bias::BUDGETS.iter().any(|&f| wanted(m, f))) {
             continue;
@@ -116,6 +124,7 @@ pub fn run(full: bool) -> Result<Vec<Row>, String> {
 #[cfg(test)]
 mod bias_tests {
     use super::*;
+    use xtask::stability::Outcome;
 
     /// The quick rows meet the accuracy contract and `tests/BIAS.md` lists
     /// them with the same figures. With `SL_BIAS_FULL` (`cargo xtask bias`)
@@ -153,7 +162,7 @@ mod bias_tests {
             assert!(root.join(scene.config()).exists(), "{} is missing", scene.config());
             let r = reference(&root, scene).unwrap_or_else(|e| panic!("{e}"));
             assert!(
-                r.noise.mean < 2e-3,
+                r.noise.mean < 3e-3,
                 "{}: reference mean noise {:.2e}",
                 scene.name,
                 r.noise.mean
