@@ -14,8 +14,12 @@
 //!   cases; writes `tests/STABILITY.md` (see `sl_testkit::stability`).
 //! - `farm [--bin PATH]`: the farm recipes of `docs/farm.md` on a real
 //!   one-node Slurm and the Kubernetes manifests run locally (`farm.rs`).
+//! - `bias [--references [--spp N] [SCENE...]] [--out FILE]`: the bias
+//!   table against path-traced references; writes `tests/BIAS.md`
+//!   (`bias_cmd.rs`, see `sl_testkit::bias`).
 
 mod bench;
+mod bias_cmd;
 mod farm;
 mod regress;
 
@@ -46,6 +50,10 @@ commands:
                        manifests run locally, Slurm scripts on a real one-node
                        Slurm (installed with apt-get when missing); builds the
                        release binary unless --bin gives one
+  bias [--references [--spp N] [SCENE...]] [--out FILE]
+                       every bias scene x photon method x photon budget
+                       against its path-traced reference (tests/references/bias/;
+                       --references re-renders them first) -> tests/BIAS.md
   help                 print this message
 ";
 
@@ -62,6 +70,7 @@ fn main() -> ExitCode {
         "bench" => bench::cmd_bench(rest),
         "stress" => cmd_stress(rest),
         "farm" => farm::cmd_farm(rest),
+        "bias" => bias_cmd::cmd_bias(rest),
         "help" | "--help" | "-h" => {
             print!("{USAGE}");
             Ok(())

@@ -1,13 +1,16 @@
 //! sl-testkit (`publish = false`): what secondlight's tests and `cargo
 //! xtask` share — the deterministic glTF writer ([`gltf_writer`], [`mesh`]),
-//! the generated scenes ([`scenes`]) and the numerical-stability report
-//! format ([`stability`]).
+//! the generated scenes ([`scenes`], with the bias table's in
+//! [`bias_scenes`]), the numerical-stability report format ([`stability`])
+//! and the bias table's rows, contract and report format ([`bias`]).
 //!
 //! It must depend on no secondlight crate (only glam and serde_json), so
 //! every crate's tests can dev-depend on it without a cycle: tests build
 //! scenes with the same writer that `cargo xtask scenes` uses, and record
 //! stability rows that `cargo xtask stress` gathers into `tests/STABILITY.md`.
 
+pub mod bias;
+pub mod bias_scenes;
 pub mod gltf_writer;
 pub mod mesh;
 pub mod scenes;
