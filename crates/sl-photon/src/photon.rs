@@ -262,12 +262,9 @@ mod tests {
         }
     }
 
-    /// Uniformly spread photons on a plane estimate the irradiance they carry.
-    #[test]
-    fn uniform_photons_give_their_irradiance() {
-        let mut r = RandomStream::keyed(4, 4, 4);
-        let n = 200_000;
-        // 1 W total on a 2 m × 2 m square: E = 0.25 W/m².
+    /// `n` photons uniform on the 2 m × 2 m square of y = 0, 1 W in all:
+    /// E = 0.25 W/m².
+    fn uniform_square(n: u32, r: &mut RandomStream) -> PhotonMap {
         let photons: Vec<Photon> = (0..n)
             .map(|i| {
                 photon(
@@ -278,7 +275,13 @@ mod tests {
                 )
             })
             .collect();
-        let map = PhotonMap::new(photons, n as u64);
+        PhotonMap::new(photons, n as u64)
+    }
+
+    /// Uniformly spread photons on a plane estimate the irradiance they carry.
+    #[test]
+    fn uniform_photons_give_their_irradiance() {
+        let map = uniform_square(200_000, &mut RandomStream::keyed(4, 4, 4));
         let est = Estimate {
             k: 400,
             max_radius: 0.3,
@@ -296,18 +299,8 @@ mod tests {
     #[test]
     fn density_estimate_is_unbiased_at_points_and_at_photon_sites() {
         let mut r = RandomStream::keyed(7, 7, 7);
-        let n = 200_000;
-        let photons: Vec<Photon> = (0..n)
-            .map(|i| {
-                photon(
-                    Vec3::new(r.uniform() * 2.0, 0.0, r.uniform() * 2.0),
-                    Vec3::Y,
-                    1.0 / n as f32,
-                    i,
-                )
-            })
-            .collect();
-        let map = PhotonMap::new(photons, n as u64);
+        let n = 200_000u32;
+        let map = uniform_square(n, &mut r);
         let est = Estimate { k: 50, max_radius: 0.3 };
         let mut s = Vec::new();
         let (mut at_points, mut at_sites, mut at_sites4, mut m) = (0.0f64, 0.0f64, 0.0f64, 0);

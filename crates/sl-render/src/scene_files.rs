@@ -10,6 +10,7 @@
 //! or missing file pass as the same scene, and a photon file or tile made
 //! for the old one would be accepted.
 
+use sl_scene::percent_decode;
 use std::path::{Path, PathBuf};
 
 /// An external file a scene names.
@@ -35,28 +36,6 @@ fn gltf_json(bytes: &[u8]) -> Option<serde_json::Value> {
         return serde_json::from_slice(bytes.get(20..20usize.checked_add(len)?)?).ok();
     }
     serde_json::from_slice(bytes).ok()
-}
-
-/// Decodes `%XX` escapes as the gltf importer does (a malformed escape
-/// stays as it is); `None` when the result is not UTF-8.
-pub fn percent_decode(uri: &str) -> Option<String> {
-    let s = uri.as_bytes();
-    let mut out = Vec::with_capacity(s.len());
-    let mut i = 0;
-    while i < s.len() {
-        let hex = |c: u8| (c as char).to_digit(16);
-        if s[i] == b'%'
-            && i + 2 < s.len()
-            && let (Some(h), Some(l)) = (hex(s[i + 1]), hex(s[i + 2]))
-        {
-            out.push((h * 16 + l) as u8);
-            i += 3;
-            continue;
-        }
-        out.push(s[i]);
-        i += 1;
-    }
-    String::from_utf8(out).ok()
 }
 
 /// The external files that the scene `path` (whose bytes are `bytes`)

@@ -47,7 +47,7 @@ mod texture;
 pub use bsdf::{Bsdf, BsdfSample, TransportMode, fresnel_dielectric, reflect};
 pub use camera::Camera;
 #[cfg(feature = "gltf")]
-pub use gltf_import::{ImportOptions, load_gltf};
+pub use gltf_import::{ImportOptions, load_gltf, percent_decode};
 pub use light::{EmissionSample, Light, LightSample, LightSampler, ShadowTarget, spot_falloff};
 pub use material::{Material, MaterialKind};
 pub use scene::{Scene, SceneBuilder, SceneSummary};

@@ -223,7 +223,7 @@ mod stress_tests {
     /// The baseline room's image mean agrees with the path tracer's on
     /// every method (a 5 % bias fails: see `baseline` in `cases.rs`).
     #[test]
-    #[ignore = "until the bias fixes of issue 12 land"]
+    #[ignore = "traditional and split + cache are still 4.6–4.7 % bright in this room after the issue-12 fixes (split passes): see tests/BIAS.md and the stop note"]
     fn baseline_means_agree_with_the_path_tracer() {
         let case = CASES
             .iter()

@@ -21,7 +21,9 @@ pub(super) fn buffer_name(buffer: &gltf::Buffer) -> String {
 
 /// Decodes `%XX` escapes as the gltf crate does (malformed escapes stay as
 /// they are), but fails instead of panicking when the result is not UTF-8.
-fn percent_decode(uri: &str) -> Option<String> {
+/// Public so that whoever resolves a scene's files (the driver's scene
+/// digest) decodes URIs exactly as the importer reads them.
+pub fn percent_decode(uri: &str) -> Option<String> {
     let s = uri.as_bytes();
     let mut out = Vec::with_capacity(s.len());
     let mut i = 0;

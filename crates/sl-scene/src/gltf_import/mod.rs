@@ -21,6 +21,7 @@
 //! default scene.
 
 mod buffers;
+pub use buffers::percent_decode;
 mod container;
 mod materials;
 mod meshes;
