@@ -67,6 +67,19 @@ enum Command {
         #[arg(long, value_name = "FILE")]
         out: PathBuf,
     },
+    /// Build the irradiance cache of a `gather.mode = "cache"` config (over
+    /// the whole image) and write it to a cache file for
+    /// `irradiance_cache.load`: the tiles of a farm then share one cache.
+    Cache {
+        /// The TOML config.
+        config: PathBuf,
+        /// Override a config key (repeatable).
+        #[arg(long = "set", value_name = "KEY=VALUE")]
+        set: Vec<String>,
+        /// The cache file to write.
+        #[arg(long, value_name = "FILE")]
+        out: PathBuf,
+    },
     /// Render many configs in one process, loading each scene once and
     /// reusing pass 1 between configs whose pass-1 settings agree.
     Batch {
@@ -163,6 +176,11 @@ fn run(cli: Cli) -> Result<(), String> {
         Command::Photons { config, set, out } => {
             let loaded = sl_render::LoadedConfig::load(&config, &set)?;
             eprintln!("{}", sl_render::write_photon_file(&loaded, &out)?);
+            Ok(())
+        }
+        Command::Cache { config, set, out } => {
+            let loaded = sl_render::LoadedConfig::load(&config, &set)?;
+            eprintln!("{}", sl_render::write_cache_file(&loaded, &out)?);
             Ok(())
         }
         Command::Batch { inputs, set } => batch(&inputs, &set),

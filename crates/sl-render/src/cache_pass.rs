@@ -26,6 +26,10 @@ pub struct CachePassStats {
     pub rays: RayCounts,
     /// Records added by each pass, coarsest first.
     pub records_per_pass: Vec<usize>,
+    /// The records as computed, before [`IrradianceCache::insert`] clamped
+    /// their radii and gradients, in insertion order: inserting them again,
+    /// pass by pass, rebuilds the same cache (a cache file stores them).
+    pub computed: Vec<CacheRecord>,
 }
 
 /// The pixel strides of the passes: powers of two from the largest not
@@ -104,6 +108,7 @@ pub fn build_cache(
         stats.records_per_pass.push(records.len());
         cache.insert(records.into_iter().map(|(r, c)| {
             stats.rays.add(&c);
+            stats.computed.push(r.clone());
             r
         }));
         on_pass();

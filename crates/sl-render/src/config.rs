@@ -245,6 +245,10 @@ pub struct IrradianceCacheConfig {
     pub max_spacing: f32,
     /// Rotational and translational gradients on or off.
     pub gradients: bool,
+    /// A cache file (`secondlight cache CONFIG --out FILE`) to read the
+    /// records from instead of building them; its header must match this
+    /// config's cache settings, pass 1, camera, image and seed.
+    pub load: Option<PathBuf>,
 }
 
 impl Default for IrradianceCacheConfig {
@@ -255,6 +259,7 @@ impl Default for IrradianceCacheConfig {
             min_spacing: d.min_spacing,
             max_spacing: d.max_spacing,
             gradients: d.gradients,
+            load: None,
         }
     }
 }
@@ -417,6 +422,7 @@ impl LoadedConfig {
             &mut config.output.report,
             &mut config.reference.exr,
             &mut config.photons.load,
+            &mut config.irradiance_cache.load,
         ]
         .into_iter()
         .flatten()
@@ -524,6 +530,12 @@ impl Config {
             );
         }
         let ic = &self.irradiance_cache;
+        if ic.load.is_some() && (self.gather.mode != "cache" || self.integrator.method != Method::Photon) {
+            return bad(
+                "irradiance_cache.load",
+                "needs gather.mode = \"cache\" and integrator.method = \"photon\" (only they use the cache)",
+            );
+        }
         if !(ic.accuracy > 0.0 && ic.accuracy <= 2.0) {
             return bad(
                 "irradiance_cache.accuracy",

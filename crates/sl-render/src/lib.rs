@@ -25,11 +25,13 @@
 
 pub mod assembly;
 pub mod batch;
+pub mod cache_file;
 pub mod cache_pass;
 pub mod config;
 pub mod debug_image;
 pub mod film;
 pub mod interrupt;
+pub mod keyed_file;
 pub mod metrics;
 pub mod output;
 pub mod photon_file;
@@ -45,7 +47,7 @@ pub use film::Film;
 pub use metrics::{ImageError, image_error};
 pub use pipeline::{
     Job, RenderOutcome, load_scene, read_reference, render, render_job, render_loaded_scene, render_prepared,
-    write_photon_file,
+    write_cache_file, write_photon_file,
 };
 pub use stages::{Pass1Key, Stages};
 pub use tiles::{Tile, assemble};

@@ -10,26 +10,30 @@
 //! positions by the same deterministic build, so a loaded pass 1 renders
 //! the same image bit for bit, and the file stays plain data.
 //!
-//! Layout (little-endian): `SLPHOTON` · format version (u32) · key length
-//! (u32) · the key ([`Pass1Key::text`]: the scene's digest and every
-//! setting pass 1 depends on) · payload length (u64) · payload · xxh3-64
-//! checksum of everything before it. Reading checks, in order, the magic,
+//! Layout: the `keyed_file` container — `SLPHOTON` · format version · the
+//! key ([`Pass1Key::text`]: the scene's digest and every setting pass 1
+//! depends on) · payload · xxh3-64 checksum. Reading checks, in order, the magic,
 //! the version, the length (truncation), the checksum (corruption) and the
 //! key against the config's (a different scene or setting): any failure is
 //! an error naming the file and the fix, never a wrong image.
 
-use crate::output::write_atomically;
+use crate::keyed_file::{Kind, Malformed, Reader, put_bytes, put_f32, put_option, put_u32, put_u64, put_vec3};
 use crate::pipeline::{HighPass, PhotonPass, PlanItem};
 use crate::stages::{Pass1, Pass1Key};
-use glam::Vec3;
 use serde_json::json;
 use sl_photon::{Estimate, IrradianceRecord, Photon, PhotonMap, PrecomputedIrradiance};
 use sl_split::{HighVoxel, Split, VoxelGrid, VoxelKey};
 use std::path::Path;
 
-const MAGIC: &[u8; 8] = b"SLPHOTON";
 /// The format version this build writes and reads.
 pub const VERSION: u32 = 3;
+
+const KIND: Kind = Kind {
+    magic: b"SLPHOTON",
+    version: VERSION,
+    name: "photon file",
+    fix: "Re-create it with `secondlight photons CONFIG --out FILE` (same config), or remove photons.load",
+};
 
 /// Plan parts pass 1 reports (a file's plan names only these).
 const PASS1_PARTS: [&str; 5] = [
@@ -48,62 +52,16 @@ pub fn write(path: &Path, key: &Pass1Key, pass1: &Pass1) -> Result<u64, String> 
     put_bytes(&mut payload, report.to_string().as_bytes());
     encode(&mut payload, &pass1.pass);
 
-    let key = key.text();
-    let mut file = Vec::with_capacity(payload.len() + key.len() + 32);
-    file.extend_from_slice(MAGIC);
-    file.extend_from_slice(&VERSION.to_le_bytes());
-    file.extend_from_slice(&(key.len() as u32).to_le_bytes());
-    file.extend_from_slice(key.as_bytes());
-    file.extend_from_slice(&(payload.len() as u64).to_le_bytes());
-    file.extend_from_slice(&payload);
-    let checksum = xxhash_rust::xxh3::xxh3_64(&file);
-    file.extend_from_slice(&checksum.to_le_bytes());
-    write_atomically(path, |tmp| {
-        std::fs::write(tmp, &file).map_err(|e| format!("{}: cannot write the photon file: {e}", path.display()))
-    })?;
-    Ok(file.len() as u64)
+    crate::keyed_file::write(path, &KIND, &key.text(), &payload)
 }
 
 /// Reads the photon file at `path`, accepting it only when its key equals
 /// `wanted` (the config's pass-1 key).
 pub fn read(path: &Path, wanted: &Pass1Key) -> Result<Pass1, String> {
-    let fix = "Re-create it with `secondlight photons CONFIG --out FILE` (same config), or remove photons.load";
-    let fail = |why: String| format!("{}: {why}. {fix}.", path.display());
-    let bytes = std::fs::read(path).map_err(|e| fail(format!("cannot read the photon file: {e}")))?;
-    if bytes.len() < 12 || &bytes[..8] != MAGIC {
-        return Err(fail("not a secondlight photon file (no SLPHOTON header)".into()));
-    }
-    let version = u32::from_le_bytes(bytes[8..12].try_into().unwrap_or_default());
-    if version != VERSION {
-        return Err(fail(format!(
-            "photon file format version {version}, but this secondlight reads version {VERSION}"
-        )));
-    }
-    let truncated = || {
-        fail(format!(
-            "truncated ({} bytes): the write or the copy did not finish",
-            bytes.len()
-        ))
-    };
-    let mut r = Reader { buf: &bytes, pos: 12 };
-    let key_len = r.u32().map_err(|_| truncated())? as usize;
-    let key = r.take(key_len).map_err(|_| truncated())?;
-    let payload_len = r.u64().map_err(|_| truncated())?;
-    let end = (r.pos as u64).checked_add(payload_len).ok_or_else(truncated)?;
-    if bytes.len() as u64 != end + 8 {
-        return Err(if (bytes.len() as u64) < end + 8 {
-            truncated()
-        } else {
-            fail("corrupt: the file is longer than its header says".into())
-        });
-    }
-    let end = end as usize;
-    let stored = u64::from_le_bytes(bytes[end..].try_into().unwrap_or_default());
-    if xxhash_rust::xxh3::xxh3_64(&bytes[..end]) != stored {
-        return Err(fail("corrupt: its checksum does not match its contents".into()));
-    }
-    let key = std::str::from_utf8(key)
-        .ok()
+    let fail = |why: String| KIND.fail(path, &why);
+    let checked = crate::keyed_file::read(path, &KIND)?;
+    let key = checked
+        .key()
         .and_then(Pass1Key::parse)
         .ok_or_else(|| fail("corrupt: its header is not a pass-1 key".into()))?;
     if let Some((name, file, config)) = key.first_difference(wanted) {
@@ -115,14 +73,11 @@ pub fn read(path: &Path, wanted: &Pass1Key) -> Result<Pass1, String> {
         return Err(fail(what));
     }
     let corrupt = || fail("corrupt: its payload does not decode (a bug, or a file edited by hand)".into());
-    let mut p = Reader {
-        buf: &bytes[..end],
-        pos: r.pos,
-    };
+    let mut p = checked.payload();
     let report = p.bytes().map_err(|_| corrupt())?;
     let (plan, counts, seconds) = decode_report(report).ok_or_else(corrupt)?;
     let pass = decode(&mut p).map_err(|_| corrupt())?;
-    if p.pos != end {
+    if !p.at_end() {
         return Err(corrupt());
     }
     Ok(Pass1 {
@@ -157,29 +112,6 @@ fn decode_report(bytes: &[u8]) -> Option<(Vec<PlanItem>, JsonMap, JsonMap)> {
 
 // ---- encoding ----
 
-fn put_u32(out: &mut Vec<u8>, v: u32) {
-    out.extend_from_slice(&v.to_le_bytes());
-}
-
-fn put_u64(out: &mut Vec<u8>, v: u64) {
-    out.extend_from_slice(&v.to_le_bytes());
-}
-
-fn put_f32(out: &mut Vec<u8>, v: f32) {
-    put_u32(out, v.to_bits());
-}
-
-fn put_vec3(out: &mut Vec<u8>, v: Vec3) {
-    for c in v.to_array() {
-        put_f32(out, c);
-    }
-}
-
-fn put_bytes(out: &mut Vec<u8>, b: &[u8]) {
-    put_u64(out, b.len() as u64);
-    out.extend_from_slice(b);
-}
-
 fn put_photons(out: &mut Vec<u8>, photons: &[Photon]) {
     put_u64(out, photons.len() as u64);
     for p in photons {
@@ -199,13 +131,6 @@ fn put_records(out: &mut Vec<u8>, pre: &PrecomputedIrradiance) {
             put_vec3(out, v);
         }
         put_f32(out, r.radius2);
-    }
-}
-
-fn put_option<T>(out: &mut Vec<u8>, v: Option<&T>, put: impl FnOnce(&mut Vec<u8>, &T)) {
-    out.push(u8::from(v.is_some()));
-    if let Some(v) = v {
-        put(out, v);
     }
 }
 
@@ -252,128 +177,63 @@ fn encode(out: &mut Vec<u8>, pass: &PhotonPass) {
 
 // ---- decoding ----
 
-/// Bytes ran out, or a value is impossible.
-struct Malformed;
+// Photon-file values over the shared reader.
 
-struct Reader<'a> {
-    buf: &'a [u8],
-    pos: usize,
+fn photons(r: &mut Reader) -> Result<Vec<Photon>, Malformed> {
+    let n = r.count(54)?;
+    (0..n)
+        .map(|_| {
+            Ok(Photon {
+                position: r.vec3()?,
+                wi: r.vec3()?,
+                flux: r.vec3()?,
+                normal: r.vec3()?,
+                index: r.u32()?,
+                depth: r.u16()?,
+            })
+        })
+        .collect()
 }
 
-impl<'a> Reader<'a> {
-    fn take(&mut self, n: usize) -> Result<&'a [u8], Malformed> {
-        let end = self
-            .pos
-            .checked_add(n)
-            .filter(|&e| e <= self.buf.len())
-            .ok_or(Malformed)?;
-        let b = &self.buf[self.pos..end];
-        self.pos = end;
-        Ok(b)
+/// Records of precomputed irradiance estimated from `map`.
+fn records(r: &mut Reader, map: PhotonMap, estimate: &Estimate) -> Result<PrecomputedIrradiance, Malformed> {
+    let max_radius = r.f32()?;
+    if max_radius.to_bits() != estimate.max_radius.to_bits() {
+        return Err(Malformed);
     }
-
-    fn u8(&mut self) -> Result<u8, Malformed> {
-        Ok(self.take(1)?[0])
-    }
-
-    fn u32(&mut self) -> Result<u32, Malformed> {
-        Ok(u32::from_le_bytes(self.take(4)?.try_into().map_err(|_| Malformed)?))
-    }
-
-    fn u64(&mut self) -> Result<u64, Malformed> {
-        Ok(u64::from_le_bytes(self.take(8)?.try_into().map_err(|_| Malformed)?))
-    }
-
-    fn f32(&mut self) -> Result<f32, Malformed> {
-        Ok(f32::from_bits(self.u32()?))
-    }
-
-    fn f64(&mut self) -> Result<f64, Malformed> {
-        Ok(f64::from_bits(self.u64()?))
-    }
-
-    fn vec3(&mut self) -> Result<Vec3, Malformed> {
-        Ok(Vec3::new(self.f32()?, self.f32()?, self.f32()?))
-    }
-
-    fn bytes(&mut self) -> Result<&'a [u8], Malformed> {
-        let n = self.u64()?;
-        self.take(usize::try_from(n).map_err(|_| Malformed)?)
-    }
-
-    /// A count of items of `item_size` bytes each that fit in what is left.
-    fn count(&mut self, item_size: usize) -> Result<usize, Malformed> {
-        let n = usize::try_from(self.u64()?).map_err(|_| Malformed)?;
-        if n.checked_mul(item_size).is_none_or(|b| b > self.buf.len() - self.pos) {
-            return Err(Malformed);
-        }
-        Ok(n)
-    }
-
-    fn option<T>(&mut self, get: impl FnOnce(&mut Self) -> Result<T, Malformed>) -> Result<Option<T>, Malformed> {
-        match self.u8()? {
-            0 => Ok(None),
-            1 => get(self).map(Some),
-            _ => Err(Malformed),
-        }
-    }
-
-    fn photons(&mut self) -> Result<Vec<Photon>, Malformed> {
-        let n = self.count(54)?;
-        (0..n)
-            .map(|_| {
-                Ok(Photon {
-                    position: self.vec3()?,
-                    wi: self.vec3()?,
-                    flux: self.vec3()?,
-                    normal: self.vec3()?,
-                    index: self.u32()?,
-                    depth: u16::from_le_bytes(self.take(2)?.try_into().map_err(|_| Malformed)?),
-                })
+    let n = r.count(40)?;
+    let records = (0..n)
+        .map(|_| {
+            Ok(IrradianceRecord {
+                position: r.vec3()?,
+                normal: r.vec3()?,
+                irradiance: r.vec3()?,
+                radius2: r.f32()?,
             })
-            .collect()
-    }
-
-    /// Records of precomputed irradiance estimated from `map`.
-    fn records(&mut self, map: PhotonMap, estimate: &Estimate) -> Result<PrecomputedIrradiance, Malformed> {
-        let max_radius = self.f32()?;
-        if max_radius.to_bits() != estimate.max_radius.to_bits() {
-            return Err(Malformed);
-        }
-        let n = self.count(40)?;
-        let records = (0..n)
-            .map(|_| {
-                Ok(IrradianceRecord {
-                    position: self.vec3()?,
-                    normal: self.vec3()?,
-                    irradiance: self.vec3()?,
-                    radius2: self.f32()?,
-                })
-            })
-            .collect::<Result<Vec<_>, _>>()?;
-        Ok(PrecomputedIrradiance::from_records(map, records, estimate))
-    }
-
-    fn voxel(&mut self) -> Result<HighVoxel, Malformed> {
-        let cell = [self.u32()? as i32, self.u32()? as i32, self.u32()? as i32];
-        let side = self.u8()?;
-        let (first, count) = (self.u32()?, self.u32()?);
-        let (flux, normal) = (self.vec3()?, self.vec3()?);
-        let bounds = sl_geometry::Bounds3 {
-            min: self.vec3()?,
-            max: self.vec3()?,
-        };
-        Ok(HighVoxel {
-            key: VoxelKey { cell, side },
-            first,
-            count,
-            flux,
-            normal,
-            bounds,
-            cone_cos: self.f32()?,
-            cone_sin: self.f32()?,
         })
-    }
+        .collect::<Result<Vec<_>, _>>()?;
+    Ok(PrecomputedIrradiance::from_records(map, records, estimate))
+}
+
+fn voxel(r: &mut Reader) -> Result<HighVoxel, Malformed> {
+    let cell = [r.u32()? as i32, r.u32()? as i32, r.u32()? as i32];
+    let side = r.u8()?;
+    let (first, count) = (r.u32()?, r.u32()?);
+    let (flux, normal) = (r.vec3()?, r.vec3()?);
+    let bounds = sl_geometry::Bounds3 {
+        min: r.vec3()?,
+        max: r.vec3()?,
+    };
+    Ok(HighVoxel {
+        key: VoxelKey { cell, side },
+        first,
+        count,
+        flux,
+        normal,
+        bounds,
+        cone_cos: r.f32()?,
+        cone_sin: r.f32()?,
+    })
 }
 
 fn decode(r: &mut Reader) -> Result<PhotonPass, Malformed> {
@@ -383,20 +243,20 @@ fn decode(r: &mut Reader) -> Result<PhotonPass, Malformed> {
     };
     let irradiance = r.option(|r| {
         let emitted = r.u64()?;
-        let map = PhotonMap::new(r.photons()?, emitted);
-        r.records(map, &estimate)
+        let map = PhotonMap::new(photons(r)?, emitted);
+        records(r, map, &estimate)
     })?;
     let caustic = r.option(|r| {
         let emitted = r.u64()?;
-        Ok(PhotonMap::new(r.photons()?, emitted))
+        Ok(PhotonMap::new(photons(r)?, emitted))
     })?;
     let high = r.option(|r| {
         let grid = r.option(|r| Ok(VoxelGrid { edge: r.f32()? }))?;
         let low = irradiance.as_ref().ok_or(Malformed)?.map().photons.clone();
         let emitted = r.u64()?;
-        let high = r.photons()?;
+        let high = photons(r)?;
         let n = r.count(77)?;
-        let voxels = (0..n).map(|_| r.voxel()).collect::<Result<Vec<_>, _>>()?;
+        let voxels = (0..n).map(|_| voxel(r)).collect::<Result<Vec<_>, _>>()?;
         if voxels
             .iter()
             .any(|v| v.first as u64 + v.count as u64 > high.len() as u64)
@@ -416,7 +276,7 @@ fn decode(r: &mut Reader) -> Result<PhotonPass, Malformed> {
         let high_map = PhotonMap::new(split.high.clone(), emitted);
         Ok(HighPass {
             voxel_index: split.voxel_index(),
-            irradiance: r.records(high_map, &estimate)?,
+            irradiance: records(r, high_map, &estimate)?,
             split,
         })
     })?;
@@ -432,6 +292,7 @@ fn decode(r: &mut Reader) -> Result<PhotonPass, Malformed> {
 mod tests {
     use super::*;
     use crate::stages::tests::key;
+    use glam::Vec3;
     use sl_split::{EmaxRule, SplitSettings, split_photons};
 
     /// A pass 1 by hand: a caustic map, a split with one hot spot, and

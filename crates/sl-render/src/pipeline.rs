@@ -7,7 +7,7 @@ use crate::config::{LoadedConfig, Method};
 use crate::film::{Film, render_rows};
 use crate::metrics::{ImageError, image_error};
 use crate::output::{read_exr, write_exr, write_json, write_png};
-use crate::stages::{Pass1, Pass1Source, Stages, job_camera, prepare_scene};
+use crate::stages::{CacheSource, Pass1, Pass1Source, Stages, job_camera, prepare_scene};
 use crate::tiles::Tile;
 use glam::Vec3;
 use serde_json::json;
@@ -324,7 +324,7 @@ fn irradiance_cache_pass(
     plan: &mut Vec<PlanItem>,
     seconds: &mut serde_json::Map<String, serde_json::Value>,
     counts: &mut serde_json::Map<String, serde_json::Value>,
-) -> Option<Arc<crate::stages::SharedCache>> {
+) -> Result<Option<Arc<crate::stages::SharedCache>>, String> {
     let why_not = if cfg.gather.mode != "cache" {
         Some("gather.mode = \"final\": gathered at every pixel".to_owned())
     } else if maps.global.is_none() {
@@ -338,15 +338,10 @@ fn irradiance_cache_pass(
             built: false,
             reason,
         });
-        return None;
+        return Ok(None);
     }
     let ic = &cfg.irradiance_cache;
-    let settings = sl_gather::CacheSettings {
-        accuracy: ic.accuracy,
-        min_spacing: ic.min_spacing,
-        max_spacing: ic.max_spacing,
-        gradients: ic.gradients,
-    };
+    let settings = cache_settings(cfg);
     let record_gather = FinalGather {
         max_depth: cfg.integrator.max_depth,
         gather_rays: cfg.gather.stratified.max(1),
@@ -360,26 +355,34 @@ fn irradiance_cache_pass(
     );
     let t = Instant::now();
     let key = digest.map(|d| crate::stages::CacheKey::of(cfg, d, camera));
-    let (shared, reused) = stages.cache(key, || {
+    let (shared, source) = stages.cache(cfg, key, || {
         let (cache, stats) = pool.install(|| {
             crate::cache_pass::build_cache(scene, camera, maps, &record_gather, settings, w, h, cfg.seed, &|| {
                 bar.advance()
             })
         });
         crate::stages::SharedCache { cache, stats }
-    });
+    })?;
     bar.finish();
+    let built = source == CacheSource::Built;
     seconds.insert(
         "cache".into(),
-        json!(if reused { 0.0 } else { t.elapsed().as_secs_f64() }),
+        json!(if built { t.elapsed().as_secs_f64() } else { 0.0 }),
     );
+    if let CacheSource::Loaded(_) = source {
+        seconds.insert("cache_load".into(), json!(t.elapsed().as_secs_f64()));
+    }
     let (cache, stats) = (&shared.cache, &shared.stats);
     plan.push(PlanItem {
         part: "irradiance cache",
         built: true,
         reason: format!(
             "{}{} records ({} stratified + {} explicit rays each), accuracy {}, reach {}–{} px, gradients {}",
-            if reused { "reused: " } else { "" },
+            match &source {
+                CacheSource::Built => String::new(),
+                CacheSource::Reused => "reused: ".into(),
+                CacheSource::Loaded(f) => format!("read from {} (irradiance_cache.load): ", f.display()),
+            },
             cache.len(),
             record_gather.gather_rays,
             if maps.high.is_some() {
@@ -401,7 +404,42 @@ fn irradiance_cache_pass(
             "record_rays": stats.rays.gather + stats.rays.explicit,
         }),
     );
-    Some(shared.clone())
+    Ok(Some(shared))
+}
+
+/// The photon maps pass 2 reads, from pass 1 and `cfg`'s gather settings.
+fn photon_maps<'a>(cfg: &Config, pass1: &'a PhotonPass) -> PhotonMaps<'a> {
+    PhotonMaps {
+        global: pass1.irradiance.as_ref(),
+        caustic: pass1.caustic.as_ref().map(|m| (m, pass1.estimate)),
+        high: pass1.high.as_ref().map(|h| HighEnergy {
+            split: &h.split,
+            voxel_index: &h.voxel_index,
+            irradiance: &h.irradiance,
+            selection: match cfg.gather.selection.as_str() {
+                "count" => VoxelSelection::Count,
+                "fixed" => VoxelSelection::Fixed,
+                _ => VoxelSelection::Contribution,
+            },
+            target: if cfg.gather.target == "voxel" {
+                ExplicitTarget::VoxelPoint
+            } else {
+                ExplicitTarget::Photon
+            },
+            near_distance: 2.0 * h.split.grid.map_or(0.0, |g| g.edge),
+        }),
+    }
+}
+
+/// The `[irradiance_cache]` settings of `cfg` as sl-gather takes them.
+pub(crate) fn cache_settings(cfg: &Config) -> sl_gather::CacheSettings {
+    let ic = &cfg.irradiance_cache;
+    sl_gather::CacheSettings {
+        accuracy: ic.accuracy,
+        min_spacing: ic.min_spacing,
+        max_spacing: ic.max_spacing,
+        gradients: ic.gradients,
+    }
 }
 
 /// Loads a scene file (.gltf/.glb) for an image of `width × height`.
@@ -596,6 +634,68 @@ pub fn write_photon_file(loaded: &LoadedConfig, out: &Path) -> Result<String, St
     ))
 }
 
+/// `secondlight cache CONFIG --out FILE`: builds the irradiance cache of a
+/// `gather.mode = "cache"` config over the whole image (pass 1 traced, or
+/// read from `photons.load`) and writes it to a cache file for
+/// `irradiance_cache.load`; returns a summary line.
+pub fn write_cache_file(loaded: &LoadedConfig, out: &Path) -> Result<String, String> {
+    let mut cfg = loaded.config.clone();
+    if cfg.integrator.method != Method::Photon || cfg.gather.mode != "cache" {
+        return Err(format!(
+            "{}: `secondlight cache` builds the irradiance cache of gather.mode = \"cache\", but this config has \
+             integrator.method = \"{}\", gather.mode = \"{}\". Use a cache config, or add --set gather.mode=cache",
+            loaded.path.display(),
+            if cfg.integrator.method == Method::Path {
+                "path"
+            } else {
+                "photon"
+            },
+            cfg.gather.mode
+        ));
+    }
+    cfg.irradiance_cache.load = None; // built here, never read
+    let pool = thread_pool(cfg.threads)?;
+    let t = Instant::now();
+    let mut stages = Stages::default();
+    let (scene, _) = stages.scene(&cfg, &pool)?;
+    let (mut plan, mut counts, mut seconds) = (Vec::new(), JsonMap::new(), JsonMap::new());
+    let report = (&mut plan, &mut counts, &mut seconds);
+    let pass1 = shared_pass1(&mut stages, &cfg, (&scene.scene, Some(scene.digest)), &pool, report)?;
+    crate::interrupt::check()?;
+    let camera = job_camera(&scene.scene, &cfg);
+    let maps = photon_maps(&cfg, &pass1.pass);
+    let shared = irradiance_cache_pass(
+        &pool,
+        &mut stages,
+        (&cfg, Some(scene.digest)),
+        &scene.scene,
+        &camera,
+        &maps,
+        &mut plan,
+        &mut seconds,
+        &mut counts,
+    )?
+    .ok_or_else(|| {
+        format!(
+            "{}: the scene has no global photon map (no indirect light): there is no irradiance cache to write",
+            loaded.path.display()
+        )
+    })?;
+    // An interrupted build is incomplete: write nothing.
+    crate::interrupt::check()?;
+    let key = crate::stages::CacheKey::of(&cfg, scene.digest, &camera);
+    let bytes = crate::cache_file::write(out, &key, &shared)?;
+    let cache_seconds = seconds.get("cache").and_then(|v| v.as_f64()).unwrap_or(0.0);
+    Ok(format!(
+        "wrote {} ({} records, {:.2} MB) in {:.2} s (cache {:.2} s)",
+        out.display(),
+        shared.cache.len(),
+        bytes as f64 / 1e6,
+        t.elapsed().as_secs_f64(),
+        cache_seconds
+    ))
+}
+
 /// Renders an already loaded scene with a config (the config's `scene`
 /// path is not read): for tests and tools that build scenes in code.
 pub fn render_loaded_scene(loaded: &LoadedConfig, mut scene: Scene) -> Result<RenderOutcome, String> {
@@ -739,26 +839,7 @@ fn render_scene(
             let pass1 = &shared.pass;
             gather_plan(cfg, pass1, &mut plan);
             crate::interrupt::check()?;
-            let maps = PhotonMaps {
-                global: pass1.irradiance.as_ref(),
-                caustic: pass1.caustic.as_ref().map(|m| (m, pass1.estimate)),
-                high: pass1.high.as_ref().map(|h| HighEnergy {
-                    split: &h.split,
-                    voxel_index: &h.voxel_index,
-                    irradiance: &h.irradiance,
-                    selection: match cfg.gather.selection.as_str() {
-                        "count" => VoxelSelection::Count,
-                        "fixed" => VoxelSelection::Fixed,
-                        _ => VoxelSelection::Contribution,
-                    },
-                    target: if cfg.gather.target == "voxel" {
-                        ExplicitTarget::VoxelPoint
-                    } else {
-                        ExplicitTarget::Photon
-                    },
-                    near_distance: 2.0 * h.split.grid.map_or(0.0, |g| g.edge),
-                }),
-            };
+            let maps = photon_maps(cfg, pass1);
             let integrator = FinalGather {
                 max_depth: cfg.integrator.max_depth,
                 gather_rays: (cfg.gather.stratified / spp).max(1),
@@ -774,7 +855,7 @@ fn render_scene(
                 &mut plan,
                 &mut seconds,
                 &mut counts,
-            );
+            )?;
             let (mut r, cache_rays) = (
                 render_camera_rays(pool, cfg, view, &mut seconds, |ray, rng, counts| {
                     GATHER_SCRATCH.with_borrow_mut(|s| {

@@ -11,10 +11,11 @@
 //!   pass 1 reads. The same key heads a photon file (`photons.load`), so a
 //!   loaded file is accepted exactly when tracing would have built the same
 //!   maps.
-//! - (next: the irradiance cache of `gather.mode = "cache"` is one more
-//!   stage, keyed by the pass-1 key + camera and resolution + the gather
-//!   and `[irradiance_cache]` settings; a tile needs the whole image's
-//!   cache, so tiles share it like pass 1.)
+//! - the irradiance cache of `gather.mode = "cache"`: [`CacheKey`] — the
+//!   pass-1 key + camera and resolution + seed + the gather and
+//!   `[irradiance_cache]` settings. A tile needs the whole image's cache;
+//!   the same key heads a cache file (`irradiance_cache.load`), so tiles
+//!   of a farm share one cache like pass 1.
 //!
 //! A batch drops a stage as soon as no later job needs it.
 
@@ -183,6 +184,17 @@ pub struct Pass1 {
     pub seconds: serde_json::Map<String, serde_json::Value>,
 }
 
+/// Where a job's irradiance cache came from.
+#[derive(Clone, Debug, PartialEq)]
+pub enum CacheSource {
+    /// Built by this job.
+    Built,
+    /// Built by an earlier job of the batch with the same cache key.
+    Reused,
+    /// Read from a cache file.
+    Loaded(PathBuf),
+}
+
 /// Where a job's pass 1 came from.
 #[derive(Clone, Debug, PartialEq)]
 pub enum Pass1Source {
@@ -194,29 +206,56 @@ pub enum Pass1Source {
     Loaded(PathBuf),
 }
 
-/// What the irradiance cache depends on: pass 1 (its key), the camera and
-/// image size (records sit at pixel footprints), the seed of its rays, the
-/// gather counts and `[irradiance_cache]` settings, and the bounce limit.
+/// What the irradiance cache depends on, as `key = value` lines: pass 1
+/// (its key's lines), the camera and image size (records sit at pixel
+/// footprints), the seed of its rays, the gather counts and targets, and
+/// the `[irradiance_cache]` settings (not `load`). Equal keys ⇒ the same
+/// records; the key heads a cache file (`irradiance_cache.load`).
 #[derive(Clone, Debug, PartialEq, Eq, Hash)]
-pub struct CacheKey(String);
+pub struct CacheKey(Pass1Key);
 
 impl CacheKey {
     /// The key of `cfg`'s cache over a scene of digest `digest` seen by `camera`.
     pub fn of(cfg: &Config, digest: u64, camera: &Camera) -> Self {
-        Self(format!(
-            "{}\ncamera = {camera:?}\nimage = {}x{}\nseed = {}\ngather = {:?}\nirradiance_cache = {:?}\nmax_depth = {}",
-            Pass1Key::of(cfg, digest).text(),
-            cfg.image.width,
-            cfg.image.height,
-            cfg.seed,
-            cfg.gather,
-            cfg.irradiance_cache,
-            cfg.integrator.max_depth
-        ))
+        let mut key = Pass1Key::of(cfg, digest);
+        let (g, ic) = (&cfg.gather, &cfg.irradiance_cache);
+        let lines = [
+            ("camera", format!("{camera:?}")),
+            ("image.width", cfg.image.width.to_string()),
+            ("image.height", cfg.image.height.to_string()),
+            ("seed", cfg.seed.to_string()),
+            ("gather.stratified", g.stratified.to_string()),
+            ("gather.explicit", g.explicit.to_string()),
+            ("gather.selection", g.selection.clone()),
+            ("gather.target", g.target.clone()),
+            ("irradiance_cache.accuracy", format!("{:?}", ic.accuracy)),
+            ("irradiance_cache.min_spacing", format!("{:?}", ic.min_spacing)),
+            ("irradiance_cache.max_spacing", format!("{:?}", ic.max_spacing)),
+            ("irradiance_cache.gradients", ic.gradients.to_string()),
+        ];
+        key.0.extend(lines.into_iter().map(|(k, v)| (k.to_owned(), v)));
+        Self(key)
+    }
+
+    /// The key as text, one `key = value` line each (a cache file's header).
+    pub fn text(&self) -> String {
+        self.0.text()
+    }
+
+    /// Parses [`CacheKey::text`].
+    pub fn parse(text: &str) -> Option<Self> {
+        Pass1Key::parse(text).map(Self)
+    }
+
+    /// The first setting where `self` (a file's) and `wanted` differ:
+    /// `(key, self's value, wanted's value)`.
+    pub fn first_difference(&self, wanted: &CacheKey) -> Option<(String, String, String)> {
+        self.0.first_difference(&wanted.0)
     }
 }
 
-/// A built irradiance cache and what building it cost.
+/// An irradiance cache, built or read from a cache file, and what
+/// building it cost.
 pub struct SharedCache {
     /// The records.
     pub cache: sl_gather::IrradianceCache,
@@ -285,17 +324,37 @@ impl Stages {
         Ok((pass1, source))
     }
 
-    /// The irradiance cache of `key` (`None`: never shared), built by
-    /// `build` unless an earlier job made it; and whether it was reused.
-    pub fn cache(&mut self, key: Option<CacheKey>, build: impl FnOnce() -> SharedCache) -> (Arc<SharedCache>, bool) {
+    /// The irradiance cache of `cfg` under `key` (`None`: a scene built in
+    /// code, never shared): reused when an earlier job made it, else read
+    /// from `irradiance_cache.load`, else built by `build`.
+    pub fn cache(
+        &mut self,
+        cfg: &Config,
+        key: Option<CacheKey>,
+        build: impl FnOnce() -> SharedCache,
+    ) -> Result<(Arc<SharedCache>, CacheSource), String> {
+        let load = cfg.irradiance_cache.load.as_ref();
         if let Some(c) = key.as_ref().and_then(|k| self.caches.get(k)) {
-            return (c.clone(), true);
+            return Ok((c.clone(), CacheSource::Reused));
         }
-        let built = Arc::new(build());
+        let (cache, source) = match (load, &key) {
+            (Some(file), None) => {
+                return Err(format!(
+                    "{}: irradiance_cache.load needs a scene read from a file (its header names the scene's digest)",
+                    file.display()
+                ));
+            }
+            (Some(file), Some(key)) => (
+                crate::cache_file::read(file, key, crate::pipeline::cache_settings(cfg))?,
+                CacheSource::Loaded(file.clone()),
+            ),
+            (None, _) => (build(), CacheSource::Built),
+        };
+        let cache = Arc::new(cache);
         if let Some(k) = key {
-            self.caches.insert(k, built.clone());
+            self.caches.insert(k, cache.clone());
         }
-        (built, false)
+        Ok((cache, source))
     }
 
     /// Drops every stage that none of `later` (configs of the jobs still to

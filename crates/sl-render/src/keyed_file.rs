@@ -1,0 +1,237 @@
+//! Keyed files: the container that photon files (`photon_file`) and
+//! irradiance-cache files (`cache_file`) share, and the little-endian
+//! encoding helpers of their payloads.
+//!
+//! Layout (little-endian): an 8-byte magic · format version (u32) · key
+//! length (u32) · the key (`key = value` lines: what the contents depend
+//! on) · payload length (u64) · payload · xxh3-64 checksum of everything
+//! before it. [`read`] checks, in order, the magic, the version, the length
+//! (truncation) and the checksum (corruption), and hands back the key text
+//! and the payload; the caller compares the key with its config's. Every
+//! failure is an error naming the file, what is wrong and the fix.
+
+use crate::output::write_atomically;
+use glam::Vec3;
+use std::path::Path;
+
+/// One kind of keyed file.
+pub(crate) struct Kind {
+    /// The first 8 bytes.
+    pub magic: &'static [u8; 8],
+    /// The format version this build writes and reads.
+    pub version: u32,
+    /// What it is called in messages ("photon file").
+    pub name: &'static str,
+    /// The fix an error ends with ("Re-create it with …").
+    pub fix: &'static str,
+}
+
+impl Kind {
+    /// An error about the file at `path`: its name, `why`, and the fix.
+    pub fn fail(&self, path: &Path, why: &str) -> String {
+        format!("{}: {why}. {}.", path.display(), self.fix)
+    }
+}
+
+/// Writes a `kind` file of `key` and `payload` to `path` (atomically).
+/// Returns the file's size in bytes.
+pub(crate) fn write(path: &Path, kind: &Kind, key: &str, payload: &[u8]) -> Result<u64, String> {
+    let mut file = Vec::with_capacity(payload.len() + key.len() + 32);
+    file.extend_from_slice(kind.magic);
+    file.extend_from_slice(&kind.version.to_le_bytes());
+    file.extend_from_slice(&(key.len() as u32).to_le_bytes());
+    file.extend_from_slice(key.as_bytes());
+    file.extend_from_slice(&(payload.len() as u64).to_le_bytes());
+    file.extend_from_slice(payload);
+    let checksum = xxhash_rust::xxh3::xxh3_64(&file);
+    file.extend_from_slice(&checksum.to_le_bytes());
+    write_atomically(path, |tmp| {
+        std::fs::write(tmp, &file).map_err(|e| format!("{}: cannot write the {}: {e}", path.display(), kind.name))
+    })?;
+    Ok(file.len() as u64)
+}
+
+/// A checked file's bytes: the key text and where the payload lies.
+pub(crate) struct Checked {
+    bytes: Vec<u8>,
+    key: std::ops::Range<usize>,
+    payload: std::ops::Range<usize>,
+}
+
+impl Checked {
+    /// The key text (`None`: not UTF-8).
+    pub fn key(&self) -> Option<&str> {
+        std::str::from_utf8(&self.bytes[self.key.clone()]).ok()
+    }
+
+    /// A reader over the payload.
+    pub fn payload(&self) -> Reader<'_> {
+        Reader {
+            buf: &self.bytes[..self.payload.end],
+            pos: self.payload.start,
+        }
+    }
+}
+
+/// Reads the `kind` file at `path` and checks its magic, version, length
+/// and checksum.
+pub(crate) fn read(path: &Path, kind: &Kind) -> Result<Checked, String> {
+    let fail = |why: String| kind.fail(path, &why);
+    let bytes = std::fs::read(path).map_err(|e| fail(format!("cannot read the {}: {e}", kind.name)))?;
+    if bytes.len() < 12 || &bytes[..8] != kind.magic {
+        return Err(fail(format!(
+            "not a secondlight {} (no {} header)",
+            kind.name,
+            String::from_utf8_lossy(kind.magic)
+        )));
+    }
+    let version = u32::from_le_bytes(bytes[8..12].try_into().unwrap_or_default());
+    if version != kind.version {
+        return Err(fail(format!(
+            "{} format version {version}, but this secondlight reads version {}",
+            kind.name, kind.version
+        )));
+    }
+    let truncated = || {
+        fail(format!(
+            "truncated ({} bytes): the write or the copy did not finish",
+            bytes.len()
+        ))
+    };
+    let mut r = Reader { buf: &bytes, pos: 12 };
+    let key_len = r.u32().map_err(|_| truncated())? as usize;
+    let key_start = r.pos;
+    r.take(key_len).map_err(|_| truncated())?;
+    let key = key_start..r.pos;
+    let payload_len = r.u64().map_err(|_| truncated())?;
+    let start = r.pos;
+    let end = (start as u64).checked_add(payload_len).ok_or_else(truncated)?;
+    if bytes.len() as u64 != end + 8 {
+        return Err(if (bytes.len() as u64) < end + 8 {
+            truncated()
+        } else {
+            fail("corrupt: the file is longer than its header says".into())
+        });
+    }
+    let end = end as usize;
+    let stored = u64::from_le_bytes(bytes[end..].try_into().unwrap_or_default());
+    if xxhash_rust::xxh3::xxh3_64(&bytes[..end]) != stored {
+        return Err(fail("corrupt: its checksum does not match its contents".into()));
+    }
+    Ok(Checked {
+        bytes,
+        key,
+        payload: start..end,
+    })
+}
+
+// ---- encoding ----
+
+pub(crate) fn put_u32(out: &mut Vec<u8>, v: u32) {
+    out.extend_from_slice(&v.to_le_bytes());
+}
+
+pub(crate) fn put_u64(out: &mut Vec<u8>, v: u64) {
+    out.extend_from_slice(&v.to_le_bytes());
+}
+
+pub(crate) fn put_f32(out: &mut Vec<u8>, v: f32) {
+    put_u32(out, v.to_bits());
+}
+
+pub(crate) fn put_vec3(out: &mut Vec<u8>, v: Vec3) {
+    for c in v.to_array() {
+        put_f32(out, c);
+    }
+}
+
+pub(crate) fn put_bytes(out: &mut Vec<u8>, b: &[u8]) {
+    put_u64(out, b.len() as u64);
+    out.extend_from_slice(b);
+}
+
+pub(crate) fn put_option<T>(out: &mut Vec<u8>, v: Option<&T>, put: impl FnOnce(&mut Vec<u8>, &T)) {
+    out.push(u8::from(v.is_some()));
+    if let Some(v) = v {
+        put(out, v);
+    }
+}
+
+// ---- decoding ----
+
+/// Bytes ran out, or a value is impossible.
+pub(crate) struct Malformed;
+
+/// Reads little-endian values from a payload.
+pub(crate) struct Reader<'a> {
+    pub(crate) buf: &'a [u8],
+    pub(crate) pos: usize,
+}
+
+impl<'a> Reader<'a> {
+    /// Whether every byte was read.
+    pub fn at_end(&self) -> bool {
+        self.pos == self.buf.len()
+    }
+
+    pub fn take(&mut self, n: usize) -> Result<&'a [u8], Malformed> {
+        let end = self
+            .pos
+            .checked_add(n)
+            .filter(|&e| e <= self.buf.len())
+            .ok_or(Malformed)?;
+        let b = &self.buf[self.pos..end];
+        self.pos = end;
+        Ok(b)
+    }
+
+    pub fn u8(&mut self) -> Result<u8, Malformed> {
+        Ok(self.take(1)?[0])
+    }
+
+    pub fn u16(&mut self) -> Result<u16, Malformed> {
+        Ok(u16::from_le_bytes(self.take(2)?.try_into().map_err(|_| Malformed)?))
+    }
+
+    pub fn u32(&mut self) -> Result<u32, Malformed> {
+        Ok(u32::from_le_bytes(self.take(4)?.try_into().map_err(|_| Malformed)?))
+    }
+
+    pub fn u64(&mut self) -> Result<u64, Malformed> {
+        Ok(u64::from_le_bytes(self.take(8)?.try_into().map_err(|_| Malformed)?))
+    }
+
+    pub fn f32(&mut self) -> Result<f32, Malformed> {
+        Ok(f32::from_bits(self.u32()?))
+    }
+
+    pub fn f64(&mut self) -> Result<f64, Malformed> {
+        Ok(f64::from_bits(self.u64()?))
+    }
+
+    pub fn vec3(&mut self) -> Result<Vec3, Malformed> {
+        Ok(Vec3::new(self.f32()?, self.f32()?, self.f32()?))
+    }
+
+    pub fn bytes(&mut self) -> Result<&'a [u8], Malformed> {
+        let n = self.u64()?;
+        self.take(usize::try_from(n).map_err(|_| Malformed)?)
+    }
+
+    /// A count of items of `item_size` bytes each that fit in what is left.
+    pub fn count(&mut self, item_size: usize) -> Result<usize, Malformed> {
+        let n = usize::try_from(self.u64()?).map_err(|_| Malformed)?;
+        if n.checked_mul(item_size).is_none_or(|b| b > self.buf.len() - self.pos) {
+            return Err(Malformed);
+        }
+        Ok(n)
+    }
+
+    pub fn option<T>(&mut self, get: impl FnOnce(&mut Self) -> Result<T, Malformed>) -> Result<Option<T>, Malformed> {
+        match self.u8()? {
+            0 => Ok(None),
+            1 => get(self).map(Some),
+            _ => Err(Malformed),
+        }
+    }
+}
