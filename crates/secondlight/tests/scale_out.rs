@@ -293,6 +293,118 @@ fn a_batch_shares_the_irradiance_cache_and_cached_tiles_assemble() {
     );
 }
 
+/// The farm recipe with a shared cache: pass 1 into a photon file, the
+/// irradiance cache into a cache file (`secondlight cache`), 4 tile
+/// processes loading both, assemble; equal to the one-process render byte
+/// for byte. A cache file that does not fit is an error naming the file,
+/// what differs and the fix.
+#[test]
+fn tiles_loading_a_cache_file_assemble_to_the_full_render() {
+    let dir = temp_dir("cache-file");
+    let extra = "[irradiance_cache]\nmin_spacing = 2.0\n";
+    let c = config(&dir, "c.toml", extra);
+    let text = std::fs::read_to_string(&c).unwrap();
+    std::fs::write(&c, text.replace("explicit = 16", "explicit = 16\nmode = \"cache\"")).unwrap();
+    let photons = dir.join("pass1.slp");
+    ok(run(&[&"photons", &c, &"--out", &photons]));
+    let photons_load = format!("photons.load={}", photons.display());
+    let cache = dir.join("cache.slc");
+    let out = ok(run(&[&"cache", &c, &"--set", &photons_load, &"--out", &cache]));
+    assert!(String::from_utf8_lossy(&out.stderr).contains("records"));
+    let cache_load = format!("irradiance_cache.load={}", cache.display());
+    let children: Vec<_> = (0..4)
+        .map(|i| {
+            bin()
+                .arg("render")
+                .arg(&c)
+                .args([
+                    "--tile",
+                    &format!("{i}/4"),
+                    "--set",
+                    &photons_load,
+                    "--set",
+                    &cache_load,
+                ])
+                .spawn()
+                .unwrap()
+        })
+        .collect();
+    for child in children {
+        assert!(child.wait_with_output().unwrap().status.success());
+    }
+    let report = String::from_utf8(read(&dir.join("out.tile-1-of-4.json"))).unwrap();
+    assert!(report.contains("(irradiance_cache.load)"), "{report}");
+    let tiles: Vec<PathBuf> = (0..4).map(|i| dir.join(format!("out.tile-{i}-of-4.exr"))).collect();
+    let assembled = dir.join("assembled.exr");
+    ok(bin()
+        .arg("assemble")
+        .args(&tiles)
+        .arg("--out")
+        .arg(&assembled)
+        .output()
+        .unwrap());
+    ok(run(&[&"render", &c]));
+    assert!(
+        read(&assembled) == read(&dir.join("out.exr")),
+        "tiles that loaded the cache file differ from the full render"
+    );
+
+    let bytes = read(&cache);
+    let check = |name: &str, data: Option<Vec<u8>>, sets: &[&str], expect: &[&str]| {
+        let file = dir.join(name);
+        if let Some(d) = data {
+            std::fs::write(&file, d).unwrap();
+        }
+        let mut cmd = bin();
+        cmd.arg("render")
+            .arg(&c)
+            .args(["--set", &format!("irradiance_cache.load={}", file.display())])
+            .args(["--set", "output.exr=unfit.exr"]);
+        for s in sets {
+            cmd.args(["--set", s]);
+        }
+        let mut expect = expect.to_vec();
+        expect.extend([name, "secondlight cache CONFIG --out FILE"]);
+        check_error(&cmd.output().unwrap(), &expect);
+        assert!(!dir.join("unfit.exr").exists(), "{name}: rendered anyway");
+    };
+    check(
+        "cache.slc",
+        None,
+        &["irradiance_cache.accuracy=0.3"],
+        &["irradiance_cache.accuracy = 0.25, but the config has irradiance_cache.accuracy = 0.3"],
+    );
+    check(
+        "cache.slc",
+        None,
+        &["image.width=48"],
+        &["image.width = 40", "image.width = 48"],
+    );
+    check(
+        "cache.slc",
+        None,
+        &["photons.global=30000"],
+        &["photons.global = 20000"],
+    );
+    let mut flipped = bytes.clone();
+    let mid = flipped.len() / 2;
+    flipped[mid] ^= 0x10;
+    check("flipped.slc", Some(flipped), &[], &["corrupt", "checksum"]);
+    check(
+        "truncated.slc",
+        Some(bytes[..bytes.len() - 100].to_vec()),
+        &[],
+        &["truncated"],
+    );
+    let mut future = bytes.clone();
+    future[8] = 99;
+    check("future.slc", Some(future), &[], &["version 99"]);
+    check("pass1.slp", None, &[], &["not a secondlight irradiance cache file"]);
+    // The command refuses a config without the cache.
+    let out = run(&[&"cache", &c, &"--set", &"gather.mode=final", &"--out", &cache]);
+    check_error(&out, &["gather.mode = \"final\"", "--set gather.mode=cache"]);
+}
+
 /// The last stderr line of a failed batch.
 fn check_error_tail(out: &Output, expect: &str) {
     let stderr = String::from_utf8_lossy(&out.stderr);
