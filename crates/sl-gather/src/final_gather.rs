@@ -9,12 +9,13 @@
 //! emitter or escapes adds nothing — direct sampling counted it).
 
 use crate::IrradianceCache;
-use crate::path::{DirectMis, RayCounts, Roulette, direct_light};
+use crate::path::{DirectMis, RayCounts, direct_light};
+use crate::walk::{DiffuseHit, WalkEnd, WalkLimit, walk_to_diffuse};
 use glam::{Vec2, Vec3};
 use sl_geometry::sampling::{RandomStream, sample_cosine_hemisphere};
 use sl_geometry::{Frame, Ray, SurfaceInteraction, spawn_ray};
 use sl_photon::{Estimate, Neighbour, PhotonMap, PrecomputedIrradiance};
-use sl_scene::{Bsdf, Scene, TransportMode, luminance};
+use sl_scene::{Scene, luminance};
 use sl_split::{HighVoxel, Split, VoxelKey};
 use std::collections::HashMap;
 use std::f32::consts::FRAC_1_PI;
@@ -204,72 +205,66 @@ impl FinalGather {
         scratch: &mut GatherScratch,
     ) -> Vec3 {
         counts.camera += 1;
-        let mut ray = *ray;
-        let mut beta = Vec3::ONE;
         let mut radiance = Vec3::ZERO;
-        let mut roulette = Roulette::default();
-        for depth in 0..=self.max_depth {
-            let Some(hit) = scene.bvh.intersect(&ray, f32::INFINITY) else {
-                // Seen directly or through specular surfaces only.
-                return radiance + beta * scene.environment();
-            };
-            let wo = -ray.dir;
-            radiance += beta * scene.emitted(&hit, wo);
-            let bsdf = scene.bsdf(&hit);
-            if let Bsdf::Lambertian { albedo } = bsdf {
-                let remaining = self.max_depth - depth;
-                if remaining >= 1 {
-                    // No MIS: gather rays never count emission, so light sampling
-                    // alone carries all direct light.
-                    radiance += beta * direct_light(scene, &hit, wo, &bsdf, rng, counts, DirectMis::None);
-                }
-                if remaining >= 2 {
-                    let n = facing(hit.n_shading, wo);
-                    if let Some((map, est)) = &maps.caustic {
-                        // L S+ x: the photon's bounces, x and the camera path's
-                        // `depth` fit the budget (traced with max_depth − 1,
-                        // so only paths behind a specular chain drop some).
-                        let budget = remaining - 1;
-                        let e = map.irradiance_filtered(
-                            hit.p,
-                            facing(hit.n_geom, wo),
-                            est,
-                            |p| (p.depth as u32) <= budget,
-                            &mut scratch.neighbours,
-                        );
-                        radiance += beta * albedo * FRAC_1_PI * e;
-                    }
-                    let cached = maps.global.and(cache).and_then(|c| {
-                        counts.cache_lookups += 1;
-                        c.lookup(hit.p, n)
-                    });
-                    if let Some(e) = cached {
-                        radiance += beta * albedo * FRAC_1_PI * e;
-                        return radiance;
-                    }
-                    if cache.is_some() && maps.global.is_some() {
-                        counts.cache_fallbacks += 1;
-                    }
-                    let x = GatherPoint { hit, n, depth };
-                    if let Some(global) = maps.global {
-                        let l = self.gather(scene, global, maps.high.as_ref(), &x, rng, counts, scratch);
-                        radiance += beta * albedo * l;
-                    }
-                    if let Some(high) = &maps.high {
-                        let l = self.explicit(scene, high, &x, rng, counts, scratch);
-                        radiance += beta * albedo * FRAC_1_PI * l;
-                    }
-                }
+        let walk = walk_to_diffuse(scene, *ray, WalkLimit::Bounces(self.max_depth), rng, |_, hit, ray, beta| {
+            radiance += beta * scene.emitted(hit, -ray.dir);
+        });
+        counts.bounce += u64::from(walk.rays - 1);
+        let DiffuseHit {
+            hit,
+            wo,
+            bsdf,
+            depth,
+            beta,
+        } = match walk.end {
+            WalkEnd::Diffuse(d) => d,
+            // Seen directly or through specular surfaces only.
+            WalkEnd::Escaped(beta) => return radiance + beta * scene.environment(),
+            WalkEnd::Ended => return radiance,
+        };
+        let albedo = bsdf.diffuse_albedo();
+        let remaining = self.max_depth - depth;
+        if remaining >= 1 {
+            // No MIS: gather rays never count emission, so light sampling
+            // alone carries all direct light.
+            radiance += beta * direct_light(scene, &hit, wo, &bsdf, rng, counts, DirectMis::None);
+        }
+        if remaining >= 2 {
+            let n = facing(hit.n_shading, wo);
+            if let Some((map, est)) = &maps.caustic {
+                // L S+ x: the photon's bounces, x and the camera path's
+                // `depth` fit the budget (traced with max_depth − 1,
+                // so only paths behind a specular chain drop some).
+                let budget = remaining - 1;
+                let e = map.irradiance_filtered(
+                    hit.p,
+                    facing(hit.n_geom, wo),
+                    est,
+                    |p| (p.depth as u32) <= budget,
+                    &mut scratch.neighbours,
+                );
+                radiance += beta * albedo * FRAC_1_PI * e;
+            }
+            let cached = maps.global.and(cache).and_then(|c| {
+                counts.cache_lookups += 1;
+                c.lookup(hit.p, n)
+            });
+            if let Some(e) = cached {
+                radiance += beta * albedo * FRAC_1_PI * e;
                 return radiance;
             }
-            if depth == self.max_depth {
-                break;
+            if cache.is_some() && maps.global.is_some() {
+                counts.cache_fallbacks += 1;
             }
-            let Some(next) = specular_step(&hit, &bsdf, wo, (&mut beta, &mut roulette), depth + 1, rng) else {
-                break;
-            };
-            ray = next;
-            counts.bounce += 1;
+            let x = GatherPoint { hit, n, depth };
+            if let Some(global) = maps.global {
+                let l = self.gather(scene, global, maps.high.as_ref(), &x, rng, counts, scratch);
+                radiance += beta * albedo * l;
+            }
+            if let Some(high) = &maps.high {
+                let l = self.explicit(scene, high, &x, rng, counts, scratch);
+                radiance += beta * albedo * FRAC_1_PI * l;
+            }
         }
         radiance
     }
@@ -325,48 +320,45 @@ impl FinalGather {
         global: &PrecomputedIrradiance,
         high: Option<&HighEnergy>,
         gp: &GatherPoint,
-        mut ray: Ray,
+        ray: Ray,
         rng: &mut RandomStream,
         counts: &mut RayCounts,
         scratch: &mut GatherScratch,
     ) -> (Vec3, f32) {
-        let mut beta = Vec3::ONE;
         let mut first_distance = f32::INFINITY;
-        let mut roulette = Roulette::default();
+        // Bounces left for the photon at y: none left ends the ray.
+        let Some(last) = self.max_depth.checked_sub(gp.depth + 2) else {
+            return (Vec3::ZERO, first_distance);
+        };
         let x = gp.hit.p;
-        for bounce in 0..self.max_depth.max(1) {
-            // Bounces left for the photon at y: none left ends the ray.
-            let Some(budget) = self.max_depth.checked_sub(gp.depth + bounce + 2) else {
-                return (Vec3::ZERO, first_distance);
-            };
-            counts.gather += 1;
-            let Some(hit) = scene.bvh.intersect(&ray, f32::INFINITY) else {
-                return (Vec3::ZERO, first_distance);
-            };
+        let walk = walk_to_diffuse(scene, ray, WalkLimit::Vertices(last), rng, |bounce, hit, ray, _| {
             if bounce == 0 {
                 first_distance = hit.p.distance(ray.origin);
             }
-            let wo = -ray.dir;
-            let bsdf = scene.bsdf(&hit);
-            if let Bsdf::Lambertian { albedo } = bsdf {
-                let n = facing(hit.n_geom, wo);
-                let mut e = global.lookup_visible_within(hit.p, n, budget, &scene.bvh, &mut scratch.neighbours);
-                if let Some(h) = high
-                    && let Some(v) = h.voxel_at(hit.p, n)
-                    && (bounce > 0 || h.is_near(x, v))
-                {
-                    e += h
-                        .irradiance
-                        .lookup_visible_within(hit.p, n, budget, &scene.bvh, &mut scratch.neighbours);
-                }
-                return (beta * albedo * FRAC_1_PI * e, first_distance);
-            }
-            let Some(next) = specular_step(&hit, &bsdf, wo, (&mut beta, &mut roulette), bounce + 1, rng) else {
-                return (Vec3::ZERO, first_distance);
-            };
-            ray = next;
+        });
+        counts.gather += u64::from(walk.rays);
+        let WalkEnd::Diffuse(DiffuseHit {
+            hit,
+            wo,
+            bsdf,
+            depth: bounce,
+            beta,
+        }) = walk.end
+        else {
+            return (Vec3::ZERO, first_distance);
+        };
+        let budget = last - bounce;
+        let n = facing(hit.n_geom, wo);
+        let mut e = global.lookup_visible_within(hit.p, n, budget, &scene.bvh, &mut scratch.neighbours);
+        if let Some(h) = high
+            && let Some(v) = h.voxel_at(hit.p, n)
+            && (bounce > 0 || h.is_near(x, v))
+        {
+            e += h
+                .irradiance
+                .lookup_visible_within(hit.p, n, budget, &scene.bvh, &mut scratch.neighbours);
         }
-        (Vec3::ZERO, first_distance)
+        (beta * bsdf.diffuse_albedo() * FRAC_1_PI * e, first_distance)
     }
 }
 
@@ -516,9 +508,11 @@ fn photon_sample(
         return None;
     }
     let w = d / l2.sqrt();
-    let Bsdf::Lambertian { albedo: rho_y } = scene.bsdf(&y) else {
+    let bsdf_y = scene.bsdf(&y);
+    if !bsdf_y.is_diffuse() {
         return None;
-    };
+    }
+    let rho_y = bsdf_y.diffuse_albedo();
     let n_y = facing(y.n_geom, -w);
     let (cos_x, cos_y) = (n.dot(w), n_y.dot(-w));
     if cos_x <= 0.0 || cos_y <= 0.0 || p.normal.dot(-w) <= 0.0 {
@@ -561,9 +555,11 @@ fn voxel_point_sample(
     if grid.key(y.p, n_y) != v.key {
         return None;
     }
-    let Bsdf::Lambertian { albedo: rho_y } = scene.bsdf(&y) else {
+    let bsdf_y = scene.bsdf(&y);
+    if !bsdf_y.is_diffuse() {
         return None;
-    };
+    }
+    let rho_y = bsdf_y.diffuse_albedo();
     let cos_x = n.dot(w);
     if cos_x <= 0.0 || n_y.dot(-w) <= 0.0 || p_omega <= 0.0 {
         return None;
@@ -604,35 +600,9 @@ pub(crate) struct ExplicitSample {
     pub n_y: Vec3,
 }
 
-/// Follows a mirror or glass surface at `hit`, seen from `wo`: samples the
-/// BSDF, scales the throughput and plays Russian roulette (the path then has
-/// `depth` bounces) — mirror and glass chains end by roulette too, not only
-/// at max_depth (a box of mirrors never reaches a diffuse hit). The next
-/// ray, or `None` where the path ends.
-pub(crate) fn specular_step(
-    hit: &SurfaceInteraction,
-    bsdf: &Bsdf,
-    wo: Vec3,
-    (beta, roulette): (&mut Vec3, &mut Roulette),
-    depth: u32,
-    rng: &mut RandomStream,
-) -> Option<Ray> {
-    let bs = bsdf.sample(
-        wo,
-        hit.n_shading,
-        hit.n_geom,
-        rng.uniform2(),
-        rng.uniform(),
-        TransportMode::Radiance,
-    )?;
-    *beta *= bs.weight;
-    let next = spawn_ray(&hit.surface_point(), bs.wi);
-    roulette.survive(beta, &bs, wo, hit.n_geom, depth, rng).then_some(next)
-}
-
 /// `n` flipped to the side of `w`.
 #[inline]
-fn facing(n: Vec3, w: Vec3) -> Vec3 {
+pub(crate) fn facing(n: Vec3, w: Vec3) -> Vec3 {
     if n.dot(w) < 0.0 { -n } else { n }
 }
 

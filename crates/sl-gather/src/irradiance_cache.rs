@@ -22,13 +22,14 @@
 //! footprints) and decides the order; insertion is sequential, so the cache
 //! is deterministic whatever the thread count of the caller's record passes.
 
-use crate::final_gather::{FinalGather, GatherPoint, GatherScratch, PhotonMaps, strata};
+use crate::final_gather::{FinalGather, GatherPoint, GatherScratch, PhotonMaps, facing, strata};
 use crate::path::RayCounts;
+use crate::walk::{DiffuseHit, WalkEnd, WalkLimit, walk_to_diffuse};
 use glam::{DVec3, I64Vec3, Vec3};
 use rustc_hash::FxHashMap;
 use sl_geometry::sampling::RandomStream;
 use sl_geometry::{Frame, spawn_ray};
-use sl_scene::{Bsdf, Scene, luminance};
+use sl_scene::{Scene, luminance};
 use std::f32::consts::PI;
 
 /// How the cache places and reuses records.
@@ -319,29 +320,16 @@ impl FinalGather {
         ray: &sl_geometry::Ray,
         rng: &mut RandomStream,
     ) -> Option<(GatherPoint, f32)> {
-        let mut ray = *ray;
         let mut length = 0.0;
-        let (mut beta, mut roulette) = (Vec3::ONE, crate::path::Roulette::default());
-        for depth in 0..=self.max_depth {
-            let hit = scene.bvh.intersect(&ray, f32::INFINITY)?;
+        // Followed as `li_cached` follows it, Russian roulette included.
+        let walk = walk_to_diffuse(scene, *ray, WalkLimit::Bounces(self.max_depth), rng, |_, hit, ray, _| {
             length += hit.p.distance(ray.origin);
-            let wo = -ray.dir;
-            let bsdf = scene.bsdf(&hit);
-            if let Bsdf::Lambertian { .. } = bsdf {
-                let n = if hit.n_shading.dot(wo) < 0.0 {
-                    -hit.n_shading
-                } else {
-                    hit.n_shading
-                };
-                return (self.max_depth - depth >= 2).then_some((GatherPoint { hit, n, depth }, length));
-            }
-            if depth == self.max_depth {
-                return None;
-            }
-            // Followed as `li_cached` follows it, Russian roulette included.
-            ray = crate::final_gather::specular_step(&hit, &bsdf, wo, (&mut beta, &mut roulette), depth + 1, rng)?;
-        }
-        None
+        });
+        let WalkEnd::Diffuse(DiffuseHit { hit, wo, depth, .. }) = walk.end else {
+            return None;
+        };
+        let n = facing(hit.n_shading, wo);
+        (self.max_depth - depth >= 2).then_some((GatherPoint { hit, n, depth }, length))
     }
 
     /// Computes a record at gather point `gp` (normal `n` facing the viewer;

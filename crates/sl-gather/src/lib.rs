@@ -42,6 +42,7 @@
 mod final_gather;
 mod irradiance_cache;
 mod path;
+mod walk;
 
 pub use final_gather::{
     ExplicitTarget, FinalGather, GatherPoint, GatherScratch, HighEnergy, PhotonMaps, VoxelSelection, strata,

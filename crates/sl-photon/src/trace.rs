@@ -121,7 +121,7 @@ fn trace_one(scene: &Scene, s: &TraceSettings, index: u64, out: &mut TraceResult
         };
         let wi = -ray.dir.normalize();
         let bsdf = scene.bsdf(&hit);
-        let diffuse = !bsdf.is_specular();
+        let diffuse = bsdf.is_diffuse();
         if diffuse {
             let store = match s.kind {
                 MapKind::Global => true,
@@ -200,13 +200,11 @@ pub fn radius_for_density(k: usize, stored: usize, area: f64) -> f32 {
 }
 
 /// True when some light can reach a specular surface: the scene has a
-/// specular material on at least one triangle and at least one light.
-/// (Conservative: it does not test visibility.)
+/// material that is not diffuse ([`sl_scene::Bsdf::is_diffuse`], the
+/// question tracing and gathering ask) on at least one triangle and at
+/// least one light. (Conservative: it does not test visibility.)
 pub fn has_specular_paths(scene: &Scene) -> bool {
-    !scene.lights.is_empty()
-        && scene
-            .mesh()
-            .material_ids
-            .iter()
-            .any(|&m| !matches!(scene.materials[m as usize].kind, sl_scene::MaterialKind::Lambertian))
+    // Whether a material is diffuse does not depend on its colour.
+    let followed: Vec<bool> = scene.materials.iter().map(|m| !m.bsdf(glam::Vec3::ONE).is_diffuse()).collect();
+    !scene.lights.is_empty() && scene.mesh().material_ids.iter().any(|&m| followed[m as usize])
 }

@@ -85,6 +85,24 @@ impl Bsdf {
         !matches!(self, Bsdf::Lambertian { .. })
     }
 
+    /// Diffuse enough to store photons and to gather: photon mapping
+    /// estimates the light such a surface reflects from the irradiance
+    /// there (`ρ/π · E`, [`Bsdf::diffuse_albedo`]) and follows every other
+    /// surface by sampling its BSDF. Tracing, gathering and planning all
+    /// ask this one question, so each light path is counted exactly once.
+    pub fn is_diffuse(&self) -> bool {
+        matches!(self, Bsdf::Lambertian { .. })
+    }
+
+    /// The reflectance `ρ` that turns irradiance into reflected radiance
+    /// (`ρ/π · E`) at a diffuse BSDF ([`Bsdf::is_diffuse`]); zero otherwise.
+    pub fn diffuse_albedo(&self) -> Vec3 {
+        match self {
+            Bsdf::Lambertian { albedo } => *albedo,
+            _ => Vec3::ZERO,
+        }
+    }
+
     /// `f(wo, wi)` for the non-delta part (zero for mirror and glass).
     /// `n` is the shading normal, `ng` the geometric one: directions on
     /// opposite sides of the geometric surface do not reflect (this keeps

@@ -1,0 +1,142 @@
+//! The specular walk of photon mapping: from a ray through mirror and glass
+//! surfaces (each BSDF sampled, Russian roulette played) to the first
+//! diffuse hit ([`Bsdf::is_diffuse`]). Camera rays of the final gather,
+//! gather rays and the irradiance cache's record placement all walk here,
+//! so they agree on where a path stops and what it carries there.
+
+use crate::path::Roulette;
+use glam::Vec3;
+use sl_geometry::sampling::RandomStream;
+use sl_geometry::{Ray, SurfaceInteraction, spawn_ray};
+use sl_scene::{Bsdf, Scene, TransportMode};
+
+/// How far a walk may go. Vertex `d` is the hit after `d` specular bounces.
+#[derive(Clone, Copy, Debug)]
+pub(crate) enum WalkLimit {
+    /// At most `n` bounces: a specular surface at vertex `n` ends the walk
+    /// without being sampled (a camera path at `max_depth`).
+    Bounces(u32),
+    /// Vertices `0..=n` are traced; a specular surface is sampled at each,
+    /// the last one included, and the walk ends before tracing vertex
+    /// `n + 1` (a gather ray, whose bounce budget is checked before each
+    /// segment: the last bounce's draws are part of the random stream).
+    Vertices(u32),
+}
+
+/// The first diffuse hit of a walk.
+#[derive(Clone, Copy, Debug)]
+pub(crate) struct DiffuseHit {
+    /// The hit.
+    pub hit: SurfaceInteraction,
+    /// Towards the previous vertex.
+    pub wo: Vec3,
+    /// Its BSDF (diffuse).
+    pub bsdf: Bsdf,
+    /// Specular bounces before it.
+    pub depth: u32,
+    /// Throughput of those bounces.
+    pub beta: Vec3,
+}
+
+/// Where a walk ended.
+#[derive(Clone, Copy, Debug)]
+pub(crate) enum WalkEnd {
+    /// At a diffuse surface.
+    Diffuse(DiffuseHit),
+    /// The ray left the scene, with this throughput (the environment's
+    /// radiance arrives along it).
+    Escaped(Vec3),
+    /// At the limit, by Russian roulette, or where the BSDF had no sample.
+    Ended,
+}
+
+/// A walk: where it ended and how many rays it traced (one per vertex
+/// reached, the escaping ray included; bounces are `rays − 1`).
+#[derive(Clone, Copy, Debug)]
+pub(crate) struct Walk {
+    /// Where it ended.
+    pub end: WalkEnd,
+    /// Rays traced.
+    pub rays: u32,
+}
+
+/// Walks from `ray` to its first diffuse hit within `limit`; `visit` sees
+/// every hit before it is classified — `(vertex, hit, the ray that reached
+/// it, throughput so far)` — e.g. to add emission or measure distance.
+pub(crate) fn walk_to_diffuse(
+    scene: &Scene,
+    mut ray: Ray,
+    limit: WalkLimit,
+    rng: &mut RandomStream,
+    mut visit: impl FnMut(u32, &SurfaceInteraction, &Ray, Vec3),
+) -> Walk {
+    let (last, sample_last) = match limit {
+        WalkLimit::Bounces(n) => (n, false),
+        WalkLimit::Vertices(n) => (n, true),
+    };
+    let (mut beta, mut roulette) = (Vec3::ONE, Roulette::default());
+    let mut depth = 0;
+    loop {
+        let rays = depth + 1;
+        let Some(hit) = scene.bvh.intersect(&ray, f32::INFINITY) else {
+            return Walk {
+                end: WalkEnd::Escaped(beta),
+                rays,
+            };
+        };
+        visit(depth, &hit, &ray, beta);
+        let wo = -ray.dir;
+        let bsdf = scene.bsdf(&hit);
+        if bsdf.is_diffuse() {
+            let end = WalkEnd::Diffuse(DiffuseHit {
+                hit,
+                wo,
+                bsdf,
+                depth,
+                beta,
+            });
+            return Walk { end, rays };
+        }
+        let ended = Walk {
+            end: WalkEnd::Ended,
+            rays,
+        };
+        if depth == last && !sample_last {
+            return ended;
+        }
+        let Some(next) = specular_step(&hit, &bsdf, wo, (&mut beta, &mut roulette), depth + 1, rng) else {
+            return ended;
+        };
+        if depth == last {
+            return ended;
+        }
+        ray = next;
+        depth += 1;
+    }
+}
+
+/// Follows a mirror or glass surface at `hit`, seen from `wo`: samples the
+/// BSDF, scales the throughput and plays Russian roulette (the path then has
+/// `depth` bounces) — mirror and glass chains end by roulette too, not only
+/// at max_depth (a box of mirrors never reaches a diffuse hit). The next
+/// ray, or `None` where the path ends.
+fn specular_step(
+    hit: &SurfaceInteraction,
+    bsdf: &Bsdf,
+    wo: Vec3,
+    (beta, roulette): (&mut Vec3, &mut Roulette),
+    depth: u32,
+    rng: &mut RandomStream,
+) -> Option<Ray> {
+    let bs = bsdf.sample(
+        wo,
+        hit.n_shading,
+        hit.n_geom,
+        rng.uniform2(),
+        rng.uniform(),
+        TransportMode::Radiance,
+    )?;
+    *beta *= bs.weight;
+    let next = spawn_ray(&hit.surface_point(), bs.wi);
+    roulette.survive(beta, &bs, wo, hit.n_geom, depth, rng).then_some(next)
+}
