@@ -24,6 +24,8 @@ mod converge;
 #[cfg(test)]
 mod determinism;
 #[cfg(test)]
+mod example;
+#[cfg(test)]
 mod photon;
 #[cfg(test)]
 mod reference;

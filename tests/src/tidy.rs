@@ -276,8 +276,7 @@ const MAX_FUNCTION_LINES: usize = 100;
 
 /// Today's functions over [`MAX_FUNCTION_LINES`] that are being reworked
 /// on other branches (issue 13, after issue 12): this list may only shrink.
-const LONG_FUNCTIONS: [(&str, &str); 3] = [
-    ("crates/sl-render/src/pipeline.rs", "photon_pass"),
+const LONG_FUNCTIONS: [(&str, &str); 2] = [
     ("crates/sl-render/src/pipeline.rs", "render_scene"),
     ("crates/sl-render/src/config.rs", "validate"),
 ];

@@ -206,9 +206,15 @@ impl FinalGather {
     ) -> Vec3 {
         counts.camera += 1;
         let mut radiance = Vec3::ZERO;
-        let walk = walk_to_diffuse(scene, *ray, WalkLimit::Bounces(self.max_depth), rng, |_, hit, ray, beta| {
-            radiance += beta * scene.emitted(hit, -ray.dir);
-        });
+        let walk = walk_to_diffuse(
+            scene,
+            *ray,
+            WalkLimit::Bounces(self.max_depth),
+            rng,
+            |_, hit, ray, beta| {
+                radiance += beta * scene.emitted(hit, -ray.dir);
+            },
+        );
         counts.bounce += u64::from(walk.rays - 1);
         let DiffuseHit {
             hit,

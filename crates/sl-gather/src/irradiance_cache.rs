@@ -322,9 +322,15 @@ impl FinalGather {
     ) -> Option<(GatherPoint, f32)> {
         let mut length = 0.0;
         // Followed as `li_cached` follows it, Russian roulette included.
-        let walk = walk_to_diffuse(scene, *ray, WalkLimit::Bounces(self.max_depth), rng, |_, hit, ray, _| {
-            length += hit.p.distance(ray.origin);
-        });
+        let walk = walk_to_diffuse(
+            scene,
+            *ray,
+            WalkLimit::Bounces(self.max_depth),
+            rng,
+            |_, hit, ray, _| {
+                length += hit.p.distance(ray.origin);
+            },
+        );
         let WalkEnd::Diffuse(DiffuseHit { hit, wo, depth, .. }) = walk.end else {
             return None;
         };

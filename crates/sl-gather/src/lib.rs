@@ -42,6 +42,7 @@
 mod final_gather;
 mod irradiance_cache;
 mod path;
+mod photon_pass;
 mod walk;
 
 pub use final_gather::{
@@ -49,3 +50,8 @@ pub use final_gather::{
 };
 pub use irradiance_cache::{CacheRecord, CacheSettings, IrradianceCache};
 pub use path::{DirectMis, PathTracer, RayCounts, direct_light, power_heuristic, trace_shadow};
+pub use photon_pass::{
+    HighPass, Length, MapSkipped, MapStats, PassSeconds, PhotonPass, PhotonSettings, PhotonStats, SplitRule, SplitStats,
+};
+/// The `Emax` rule of [`SplitRule`], from sl-split.
+pub use sl_split::EmaxRule;

@@ -205,6 +205,10 @@ pub fn radius_for_density(k: usize, stored: usize, area: f64) -> f32 {
 /// least one light. (Conservative: it does not test visibility.)
 pub fn has_specular_paths(scene: &Scene) -> bool {
     // Whether a material is diffuse does not depend on its colour.
-    let followed: Vec<bool> = scene.materials.iter().map(|m| !m.bsdf(glam::Vec3::ONE).is_diffuse()).collect();
+    let followed: Vec<bool> = scene
+        .materials
+        .iter()
+        .map(|m| !m.bsdf(glam::Vec3::ONE).is_diffuse())
+        .collect();
     !scene.lights.is_empty() && scene.mesh().material_ids.iter().any(|&m| followed[m as usize])
 }

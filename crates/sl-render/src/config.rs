@@ -168,6 +168,16 @@ pub enum AutoLength {
     Named(String),
 }
 
+impl AutoLength {
+    /// The length as pass 1 takes it (a validated config's name is `"auto"`).
+    pub fn length(&self) -> sl_gather::Length {
+        match self {
+            AutoLength::Metres(m) => sl_gather::Length::Metres(*m),
+            AutoLength::Named(_) => sl_gather::Length::Auto,
+        }
+    }
+}
+
 /// `[split]`
 #[derive(Clone, Debug, Deserialize)]
 #[serde(deny_unknown_fields, default)]

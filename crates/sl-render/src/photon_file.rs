@@ -18,9 +18,10 @@
 //! an error naming the file and the fix, never a wrong image.
 
 use crate::keyed_file::{Kind, Malformed, Reader, put_bytes, put_f32, put_option, put_u32, put_u64, put_vec3};
-use crate::pipeline::{HighPass, PhotonPass, PlanItem};
+use crate::pipeline::PlanItem;
 use crate::stages::{Pass1, Pass1Key};
 use serde_json::json;
+use sl_gather::{HighPass, PhotonPass};
 use sl_photon::{Estimate, IrradianceRecord, Photon, PhotonMap, PrecomputedIrradiance};
 use sl_split::{HighVoxel, Split, VoxelGrid, VoxelKey};
 use std::path::Path;

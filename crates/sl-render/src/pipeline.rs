@@ -2,7 +2,7 @@
 //! integrator over the film, compare with a reference, write outputs and
 //! the report.
 
-use crate::config::{AutoLength, Config};
+use crate::config::Config;
 use crate::config::{LoadedConfig, Method};
 use crate::film::{Film, render_rows};
 use crate::metrics::{ImageError, image_error};
@@ -12,15 +12,11 @@ use crate::tiles::Tile;
 use glam::Vec3;
 use serde_json::json;
 use sl_gather::{
-    ExplicitTarget, FinalGather, GatherScratch, HighEnergy, PathTracer, PhotonMaps, RayCounts, VoxelSelection,
-};
-use sl_photon::{
-    Estimate, MapKind, PhotonMap, PrecomputedIrradiance, TraceSettings, has_specular_paths, photon_depth_budget,
-    trace_photons,
+    ExplicitTarget, FinalGather, GatherScratch, MapSkipped, MapStats, PathTracer, PhotonMaps, PhotonPass,
+    PhotonSettings, PhotonStats, RayCounts, SplitRule, VoxelSelection,
 };
 use sl_scene::{Camera, ImportOptions, Scene, load_gltf};
-use sl_split::{EmaxRule, Split, SplitSettings, split_photons};
-use std::collections::HashMap;
+use sl_split::EmaxRule;
 use std::path::Path;
 use std::sync::Arc;
 use std::time::Instant;
@@ -51,231 +47,130 @@ thread_local! {
     static GATHER_SCRATCH: std::cell::RefCell<GatherScratch> = std::cell::RefCell::new(GatherScratch::default());
 }
 
-/// What pass 1 built for the final gather (plain data: a photon file holds
-/// it, see `photon_file`).
-pub(crate) struct PhotonPass {
-    /// Precomputed irradiance of the global map, or of the low map with the split.
-    pub(crate) irradiance: Option<PrecomputedIrradiance>,
-    pub(crate) caustic: Option<PhotonMap>,
-    pub(crate) estimate: Estimate,
-    pub(crate) high: Option<HighPass>,
-}
-
-/// The split's high-energy part.
-pub(crate) struct HighPass {
-    pub(crate) split: Split,
-    pub(crate) voxel_index: HashMap<sl_split::VoxelKey, u32>,
-    pub(crate) irradiance: PrecomputedIrradiance,
-}
-
-/// Automatic estimate radius: twice the radius that holds `k` photons
-/// around a typical stored photon (measured in the map, so unlit geometry
-/// does not inflate it), capped at a tenth of the scene's size (sparse
-/// scenes must not blur across rooms).
-fn auto_radius(typical: f32, scene: &Scene) -> f32 {
-    let r = 2.0 * typical;
-    let cap = 0.1 * scene.radius();
-    if r > 0.0 { r.min(cap) } else { cap }
-}
-
-/// Pass 1 of photon mapping: the plan's photon parts, built or left out,
-/// with their plan items, counts and seconds.
-fn photon_pass(cfg: &Config, scene: &Scene) -> Pass1 {
-    let mut plan = Vec::new();
-    let mut seconds = serde_json::Map::new();
-    let mut counts = serde_json::Map::new();
-    plan.push(PlanItem {
-        part: "path tracer",
-        built: false,
-        reason: "integrator.method = \"photon\"".into(),
-    });
-    let depth = cfg.integrator.max_depth;
-    let has_lights = scene.light_sampler.sample(0.5).is_some();
-    let global_why_not = if depth < 2 {
-        Some(format!("integrator.max_depth = {depth} allows no indirect bounce"))
-    } else if !has_lights {
-        Some("the scene has no lights".into())
-    } else if cfg.photons.global == 0 {
-        Some("photons.global = 0".into())
-    } else {
-        None
-    };
-    let t = Instant::now();
-    let global = global_why_not.is_none().then(|| {
-        let traced = trace_photons(
-            scene,
-            &TraceSettings {
-                emitted: cfg.photons.global,
-                seed: cfg.photons.seed.unwrap_or(cfg.seed),
-                // Paths of at most max_depth bounces, as the path tracer's.
-                max_depth: photon_depth_budget(MapKind::Global, depth).unwrap_or(0),
-                kind: MapKind::Global,
-            },
-        );
-        PhotonMap::new(traced.photons, traced.emitted)
-    });
-    let stored = global.as_ref().map_or(0, |m| m.len());
-    let typical = global
-        .as_ref()
-        .map_or(0.0, |m| m.typical_radius(cfg.photons.k as usize));
-    let max_radius = match cfg.photons.radius {
-        AutoLength::Metres(m) => m as f32,
-        _ => auto_radius(typical, scene),
-    };
-    let estimate = Estimate {
-        k: cfg.photons.k as usize,
-        max_radius,
-    };
-    let caustic_why_not = if depth < 2 {
-        Some(format!("integrator.max_depth = {depth} allows no caustic bounce"))
-    } else if !has_specular_paths(scene) {
-        Some("no light can reach a specular surface: the scene has no mirror or glass".into())
-    } else if cfg.photons.caustic == 0 {
-        Some("photons.caustic = 0".into())
-    } else {
-        None
-    };
-    let caustic = caustic_why_not.is_none().then(|| {
-        let traced = trace_photons(
-            scene,
-            &TraceSettings {
-                emitted: cfg.photons.caustic,
-                seed: cfg.photons.seed.unwrap_or(cfg.seed),
-                max_depth: photon_depth_budget(MapKind::Caustic, depth).unwrap_or(0),
-                kind: MapKind::Caustic,
-            },
-        );
-        PhotonMap::new(traced.photons, traced.emitted)
-    });
-    seconds.insert("photons".into(), json!(t.elapsed().as_secs_f64()));
-
-    // The split (paper §3): low and high maps from the global photons.
-    let t = Instant::now();
-    let area = scene.mesh().total_area();
-    let mut split_note = if cfg.split.enabled {
-        None
-    } else {
-        Some("split.enabled = false: traditional photon mapping".to_owned())
-    };
-    let mut high = None;
-    let mut global = global;
-    if let (Some(map), true) = (&global, cfg.split.enabled) {
-        let edge = match cfg.split.voxel_size {
-            AutoLength::Metres(m) => m as f32,
-            // The voxel edge 2r, r the radius holding k photons (eq. 1's A = π r²).
-            _ => 2.0 * typical,
-        };
-        let settings = SplitSettings {
-            voxel_edge: edge.max(1e-6 * scene.radius()),
-            pilot_fraction: cfg.split.pilot_fraction,
-            emax: match cfg.split.emax {
+/// The pass-1 settings of `cfg` as sl-gather takes them.
+pub(crate) fn photon_settings(cfg: &Config) -> PhotonSettings {
+    let (p, s) = (&cfg.photons, &cfg.split);
+    PhotonSettings {
+        global: p.global,
+        caustic: p.caustic,
+        k: p.k,
+        radius: p.radius.length(),
+        precompute_every: p.precompute_every,
+        seed: p.seed.unwrap_or(cfg.seed),
+        max_depth: cfg.integrator.max_depth,
+        split: s.enabled.then(|| SplitRule {
+            pilot_fraction: s.pilot_fraction,
+            voxel_size: s.voxel_size.length(),
+            emax: match s.emax {
                 Some(e) => EmaxRule::Absolute(e),
-                None => EmaxRule::Factor(cfg.split.emax_factor),
+                None => EmaxRule::Factor(s.emax_factor),
             },
-        };
-        let split = split_photons(&map.photons, map.emitted, area, &settings);
-        counts.insert(
-            "split".into(),
-            json!({
-                "voxel_size": settings.voxel_edge,
-                "eavg": split.eavg,
-                "emax": split.emax,
-                "threshold_flux": split.threshold,
-                "cmax": if split.cmax.is_finite() { json!(split.cmax) } else { json!("inf") },
-                "high_voxels": split.voxels.len(),
-                "high_photons": split.high.len(),
-                "low_photons": split.low.len(),
-            }),
-        );
-        if split.voxels.is_empty() {
-            split_note = Some(format!(
-                "no voxel exceeds its threshold (Emax = {:.4} W/m², {:.1} photons per voxel): traditional photon mapping",
-                split.emax, split.cmax
-            ));
-        } else {
-            let low_map = PhotonMap::new(split.low.clone(), map.emitted);
-            let high_map = PhotonMap::new(split.high.clone(), map.emitted);
-            let every = cfg.photons.precompute_every as usize;
-            let irradiance = PrecomputedIrradiance::build(high_map, every, &estimate);
-            split_note = Some(format!(
-                "{} high-energy voxels of {:.4} m hold {} of {} photons (Emax = {:.4} W/m², cmax = {:.1})",
-                split.voxels.len(),
-                settings.voxel_edge,
-                split.high.len(),
-                map.len(),
-                split.emax,
-                split.cmax
-            ));
-            high = Some(HighPass {
-                voxel_index: split.voxel_index(),
-                split,
-                irradiance,
-            });
-            global = Some(low_map);
-        }
+        }),
     }
-    seconds.insert("split".into(), json!(t.elapsed().as_secs_f64()));
-    let t = Instant::now();
-    let global_built = global.is_some();
-    let irradiance = global.map(|m| PrecomputedIrradiance::build(m, cfg.photons.precompute_every as usize, &estimate));
-    seconds.insert("precompute".into(), json!(t.elapsed().as_secs_f64()));
+}
 
-    plan.push(PlanItem {
-        part: "global photon map",
-        built: global_built,
-        reason: global_why_not
-            .clone()
-            .unwrap_or_else(|| format!("{} photons emitted, {stored} stored", cfg.photons.global)),
-    });
-    plan.push(PlanItem {
-        part: "precomputed irradiance",
-        built: irradiance.is_some(),
-        reason: match &irradiance {
-            Some(p) => format!(
-                "{} records, at every {}th global photon",
-                p.len(),
-                cfg.photons.precompute_every
-            ),
-            None => "no global photon map".into(),
-        },
-    });
-    plan.push(PlanItem {
-        part: "caustic photon map",
-        built: caustic.is_some(),
-        reason: caustic_why_not.unwrap_or_else(|| {
-            format!(
-                "{} photons emitted, {} stored",
-                cfg.photons.caustic,
-                caustic.as_ref().map_or(0, |c| c.len())
-            )
-        }),
-    });
-    plan.push(PlanItem {
-        part: "low/high-energy split",
-        built: high.is_some(),
-        reason: split_note.unwrap_or_else(|| "no global photon map".into()),
-    });
-    counts.insert(
-        "photons".into(),
-        json!({
-            "global": { "emitted": if global_built { cfg.photons.global } else { 0 }, "stored": stored },
-            "caustic": { "emitted": if caustic.is_some() { cfg.photons.caustic } else { 0 }, "stored": caustic.as_ref().map_or(0, |c| c.len()) },
-            "k": estimate.k,
-            "max_radius": estimate.max_radius,
-            "precomputed_records": irradiance.as_ref().map_or(0, |p| p.len()),
-        }),
-    );
+/// Pass 1 of photon mapping ([`PhotonPass::build`]) with its part of the
+/// report.
+fn photon_pass(cfg: &Config, scene: &Scene) -> Pass1 {
+    let (pass, stats) = PhotonPass::build(scene, &photon_settings(cfg));
+    let (plan, counts, seconds) = pass1_report(cfg, &pass, &stats);
     Pass1 {
-        pass: PhotonPass {
-            irradiance,
-            caustic,
-            estimate,
-            high,
-        },
+        pass,
         plan,
         counts,
         seconds,
     }
+}
+
+/// Pass 1's plan items, counts and seconds, in the report's words.
+fn pass1_report(cfg: &Config, pass: &PhotonPass, stats: &PhotonStats) -> (Vec<PlanItem>, JsonMap, JsonMap) {
+    let depth = cfg.integrator.max_depth;
+    let map_reason = |m: &MapStats, bounce: &str, key: &str| match *m {
+        MapStats::Traced { emitted, stored } => format!("{emitted} photons emitted, {stored} stored"),
+        MapStats::Skipped(MapSkipped::TooShallow) => {
+            format!("integrator.max_depth = {depth} allows no {bounce} bounce")
+        }
+        MapStats::Skipped(MapSkipped::NoLights) => "the scene has no lights".into(),
+        MapStats::Skipped(MapSkipped::NoSpecularPaths) => {
+            "no light can reach a specular surface: the scene has no mirror or glass".into()
+        }
+        MapStats::Skipped(MapSkipped::NoPhotons) => format!("{key} = 0"),
+    };
+    let split_reason = match (&stats.split, &pass.high) {
+        _ if !cfg.split.enabled => "split.enabled = false: traditional photon mapping".to_owned(),
+        (None, _) => "no global photon map".into(),
+        (Some(s), None) => format!(
+            "no voxel exceeds its threshold (Emax = {:.4} W/m², {:.1} photons per voxel): traditional photon mapping",
+            s.emax, s.cmax
+        ),
+        (Some(s), Some(_)) => format!(
+            "{} high-energy voxels of {:.4} m hold {} of {} photons (Emax = {:.4} W/m², cmax = {:.1})",
+            s.high_voxels,
+            s.voxel_edge,
+            s.high_photons,
+            stats.global.stored(),
+            s.emax,
+            s.cmax
+        ),
+    };
+    let item = |part, built, reason| PlanItem { part, built, reason };
+    let plan = vec![
+        item("path tracer", false, "integrator.method = \"photon\"".into()),
+        item(
+            "global photon map",
+            pass.irradiance.is_some(),
+            map_reason(&stats.global, "indirect", "photons.global"),
+        ),
+        item(
+            "precomputed irradiance",
+            pass.irradiance.is_some(),
+            match &pass.irradiance {
+                Some(p) => format!(
+                    "{} records, at every {}th global photon",
+                    p.len(),
+                    cfg.photons.precompute_every
+                ),
+                None => "no global photon map".into(),
+            },
+        ),
+        item(
+            "caustic photon map",
+            pass.caustic.is_some(),
+            map_reason(&stats.caustic, "caustic", "photons.caustic"),
+        ),
+        item("low/high-energy split", pass.high.is_some(), split_reason),
+    ];
+    let mut counts = JsonMap::new();
+    if let Some(s) = &stats.split {
+        counts.insert(
+            "split".into(),
+            json!({
+                "voxel_size": s.voxel_edge,
+                "eavg": s.eavg,
+                "emax": s.emax,
+                "threshold_flux": s.threshold,
+                "cmax": if s.cmax.is_finite() { json!(s.cmax) } else { json!("inf") },
+                "high_voxels": s.high_voxels,
+                "high_photons": s.high_photons,
+                "low_photons": s.low_photons,
+            }),
+        );
+    }
+    let (g, c) = (&stats.global, &stats.caustic);
+    counts.insert(
+        "photons".into(),
+        json!({
+            "global": { "emitted": g.emitted(), "stored": g.stored() },
+            "caustic": { "emitted": c.emitted(), "stored": c.stored() },
+            "k": pass.estimate.k,
+            "max_radius": pass.estimate.max_radius,
+            "precomputed_records": stats.precomputed_records,
+        }),
+    );
+    let t = &stats.seconds;
+    let seconds = [("photons", t.photons), ("split", t.split), ("precompute", t.precompute)];
+    let seconds = seconds.into_iter().map(|(k, v)| (k.to_owned(), json!(v))).collect();
+    (plan, counts, seconds)
 }
 
 /// The plan items of pass 2's gathering over `pass`.
@@ -409,26 +304,17 @@ fn irradiance_cache_pass(
 
 /// The photon maps pass 2 reads, from pass 1 and `cfg`'s gather settings.
 fn photon_maps<'a>(cfg: &Config, pass1: &'a PhotonPass) -> PhotonMaps<'a> {
-    PhotonMaps {
-        global: pass1.irradiance.as_ref(),
-        caustic: pass1.caustic.as_ref().map(|m| (m, pass1.estimate)),
-        high: pass1.high.as_ref().map(|h| HighEnergy {
-            split: &h.split,
-            voxel_index: &h.voxel_index,
-            irradiance: &h.irradiance,
-            selection: match cfg.gather.selection.as_str() {
-                "count" => VoxelSelection::Count,
-                "fixed" => VoxelSelection::Fixed,
-                _ => VoxelSelection::Contribution,
-            },
-            target: if cfg.gather.target == "voxel" {
-                ExplicitTarget::VoxelPoint
-            } else {
-                ExplicitTarget::Photon
-            },
-            near_distance: 2.0 * h.split.grid.map_or(0.0, |g| g.edge),
-        }),
-    }
+    let selection = match cfg.gather.selection.as_str() {
+        "count" => VoxelSelection::Count,
+        "fixed" => VoxelSelection::Fixed,
+        _ => VoxelSelection::Contribution,
+    };
+    let target = if cfg.gather.target == "voxel" {
+        ExplicitTarget::VoxelPoint
+    } else {
+        ExplicitTarget::Photon
+    };
+    pass1.maps(selection, target)
 }
 
 /// The `[irradiance_cache]` settings of `cfg` as sl-gather takes them.

@@ -20,7 +20,8 @@
 //! A batch drops a stage as soon as no later job needs it.
 
 use crate::config::{AutoLength, Config};
-use crate::pipeline::{PhotonPass, PlanItem, load_scene};
+use crate::pipeline::{PlanItem, load_scene};
+use sl_gather::PhotonPass;
 use sl_scene::{Camera, Scene};
 use std::collections::HashMap;
 use std::path::{Path, PathBuf};

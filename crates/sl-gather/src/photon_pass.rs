@@ -1,0 +1,375 @@
+//! Pass 1 of photon mapping as a library: from a scene and typed
+//! [`PhotonSettings`] to the owned data that pass 2 reads — the caustic
+//! map, the precomputed irradiance of the global map (of the low map with
+//! the split), the split's high-energy part — with typed [`PhotonStats`] of
+//! what was built or left out and why. The gather borrows from it:
+//! [`PhotonPass::maps`].
+//!
+//! The rules every user of pass 1 gets:
+//! - a map is traced when `max_depth` leaves it a bounce to be used at
+//!   (`photon_depth_budget`), the scene has a light and photons are asked
+//!   for; the caustic map also needs a surface that is not diffuse;
+//! - the automatic estimate radius is twice the radius holding `k` photons
+//!   around a typical stored photon (measured in the map, so unlit
+//!   geometry does not inflate it), capped at a tenth of the scene's size
+//!   (sparse scenes must not blur across rooms);
+//! - the automatic voxel edge is `2r`, `r` that typical radius (eq. 1's
+//!   `A = π r²`), and no edge is below a millionth of the scene's size;
+//! - when no voxel exceeds its threshold, the split leaves traditional
+//!   photon mapping (the global map unsplit);
+//! - near-voxel policy: voxels nearer than two edges to a gather point are
+//!   gathered there, not sampled explicitly (`1/l²` is unbounded).
+
+use crate::{ExplicitTarget, HighEnergy, PhotonMaps, VoxelSelection};
+use sl_photon::{
+    Estimate, MapKind, PhotonMap, PrecomputedIrradiance, TraceSettings, has_specular_paths, photon_depth_budget,
+    trace_photons,
+};
+use sl_scene::Scene;
+use sl_split::{EmaxRule, Split, SplitSettings, VoxelKey, split_photons};
+use std::collections::HashMap;
+use std::time::Instant;
+
+/// A length that pass 1 may choose itself.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum Length {
+    /// Chosen from the traced photons (see the module's rules).
+    Auto,
+    /// This many metres.
+    Metres(f64),
+}
+
+/// What pass 1 traces and how it estimates.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct PhotonSettings {
+    /// Photons emitted for the global map.
+    pub global: u64,
+    /// Photons emitted for the caustic map.
+    pub caustic: u64,
+    /// Photons per density estimate.
+    pub k: u32,
+    /// Largest radius of a density estimate.
+    pub radius: Length,
+    /// Precomputed irradiance at every Nth stored photon (Christensen).
+    pub precompute_every: u32,
+    /// Seed of the photon streams.
+    pub seed: u64,
+    /// Bounces of the longest path (the path tracer's `max_depth`); each
+    /// map is traced to what its use leaves of it.
+    pub max_depth: u32,
+    /// The low/high split (paper §3); `None`: traditional photon mapping.
+    pub split: Option<SplitRule>,
+}
+
+impl Default for PhotonSettings {
+    /// The config's defaults: half a million global and 200,000 caustic
+    /// photons, `k = 50`, automatic radius and voxel edge, irradiance at
+    /// every 4th photon, 16 bounces, the split with `Emax = 10 Eavg` from a
+    /// tenth of the photons.
+    fn default() -> Self {
+        Self {
+            global: 500_000,
+            caustic: 200_000,
+            k: 50,
+            radius: Length::Auto,
+            precompute_every: 4,
+            seed: 1,
+            max_depth: 16,
+            split: Some(SplitRule {
+                pilot_fraction: 0.1,
+                voxel_size: Length::Auto,
+                emax: EmaxRule::Factor(10.0),
+            }),
+        }
+    }
+}
+
+/// How the split divides the global photons.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct SplitRule {
+    /// Fraction of the photons (by index) that estimate `Eavg`.
+    pub pilot_fraction: f64,
+    /// Voxel edge.
+    pub voxel_size: Length,
+    /// The `Emax` rule.
+    pub emax: EmaxRule,
+}
+
+/// Why a photon map was not traced.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum MapSkipped {
+    /// `max_depth` leaves no bounce at which the map could be used.
+    TooShallow,
+    /// The scene has no lights.
+    NoLights,
+    /// No light can reach a surface that is not diffuse (the caustic map).
+    NoSpecularPaths,
+    /// No photons were asked for.
+    NoPhotons,
+}
+
+/// A photon map, traced or not.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum MapStats {
+    /// Traced.
+    Traced {
+        /// Photons emitted.
+        emitted: u64,
+        /// Photons stored (before any split).
+        stored: usize,
+    },
+    /// Not traced, and why.
+    Skipped(MapSkipped),
+}
+
+impl MapStats {
+    /// Photons emitted (zero when not traced).
+    pub fn emitted(&self) -> u64 {
+        match *self {
+            MapStats::Traced { emitted, .. } => emitted,
+            MapStats::Skipped(_) => 0,
+        }
+    }
+
+    /// Photons stored (zero when not traced).
+    pub fn stored(&self) -> usize {
+        match *self {
+            MapStats::Traced { stored, .. } => stored,
+            MapStats::Skipped(_) => 0,
+        }
+    }
+}
+
+/// What the split found, when it ran.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct SplitStats {
+    /// Voxel edge (m).
+    pub voxel_edge: f32,
+    /// `Eavg` (W/m², eq. 2).
+    pub eavg: f64,
+    /// `Emax` (W/m²).
+    pub emax: f64,
+    /// The flux threshold `Emax · A` (W).
+    pub threshold: f64,
+    /// Photons a voxel may hold before it is high (eq. 1; may be infinite).
+    pub cmax: f64,
+    /// High-energy voxels.
+    pub high_voxels: usize,
+    /// Photons in them.
+    pub high_photons: usize,
+    /// Photons left in the low map.
+    pub low_photons: usize,
+}
+
+/// Seconds each stage of pass 1 took.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct PassSeconds {
+    /// Tracing both maps.
+    pub photons: f64,
+    /// The split.
+    pub split: f64,
+    /// Precomputing irradiance of the global (or low) map.
+    pub precompute: f64,
+}
+
+/// What pass 1 built, left out and measured.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct PhotonStats {
+    /// The global map.
+    pub global: MapStats,
+    /// The caustic map.
+    pub caustic: MapStats,
+    /// The split's figures, when it ran (asked for, over a global map).
+    pub split: Option<SplitStats>,
+    /// Records of precomputed irradiance of the global (or low) map.
+    pub precomputed_records: usize,
+    /// Stage times.
+    pub seconds: PassSeconds,
+}
+
+/// The split's high-energy part.
+pub struct HighPass {
+    /// The split: low and high photons, the voxels, the grid.
+    pub split: Split,
+    /// Voxel key → voxel index.
+    pub voxel_index: HashMap<VoxelKey, u32>,
+    /// Precomputed irradiance of the high map.
+    pub irradiance: PrecomputedIrradiance,
+}
+
+/// Pass 1 as pass 2 reads it (plain data: sl-render's photon file holds it).
+pub struct PhotonPass {
+    /// Precomputed irradiance of the global map, or of the low map with the
+    /// split (`None`: no global map).
+    pub irradiance: Option<PrecomputedIrradiance>,
+    /// The caustic map.
+    pub caustic: Option<PhotonMap>,
+    /// The density estimate both maps use.
+    pub estimate: Estimate,
+    /// The high-energy part (`None`: traditional photon mapping).
+    pub high: Option<HighPass>,
+}
+
+impl PhotonPass {
+    /// Traces and builds pass 1 of `scene` (in the current rayon pool).
+    /// The stats describe this build; a pass read back from a file has none.
+    pub fn build(scene: &Scene, s: &PhotonSettings) -> (PhotonPass, PhotonStats) {
+        let t = Instant::now();
+        let has_lights = scene.light_sampler.sample(0.5).is_some();
+        let global = trace_map(scene, s, MapKind::Global, s.global, || has_lights);
+        let caustic = trace_map(scene, s, MapKind::Caustic, s.caustic, || has_specular_paths(scene));
+        let (global, global_stats) = global;
+        let (caustic, caustic_stats) = caustic;
+        let typical = global.as_ref().map_or(0.0, |m| m.typical_radius(s.k as usize));
+        let estimate = Estimate {
+            k: s.k as usize,
+            max_radius: match s.radius {
+                Length::Metres(m) => m as f32,
+                Length::Auto => auto_radius(typical, scene),
+            },
+        };
+        let photons = t.elapsed().as_secs_f64();
+
+        let t = Instant::now();
+        let (mut global, mut high, mut split_stats) = (global, None, None);
+        if let (Some(map), Some(rule)) = (&global, &s.split) {
+            let (h, stats) = split_map(scene, map, rule, typical, s.precompute_every, &estimate);
+            split_stats = Some(stats);
+            if let Some((low, h)) = h {
+                high = Some(h);
+                global = Some(low);
+            }
+        }
+        let split = t.elapsed().as_secs_f64();
+
+        let t = Instant::now();
+        let every = s.precompute_every as usize;
+        let irradiance = global.map(|m| PrecomputedIrradiance::build(m, every, &estimate));
+        let stats = PhotonStats {
+            global: global_stats,
+            caustic: caustic_stats,
+            split: split_stats,
+            precomputed_records: irradiance.as_ref().map_or(0, |p| p.len()),
+            seconds: PassSeconds {
+                photons,
+                split,
+                precompute: t.elapsed().as_secs_f64(),
+            },
+        };
+        let pass = PhotonPass {
+            irradiance,
+            caustic,
+            estimate,
+            high,
+        };
+        (pass, stats)
+    }
+
+    /// The maps pass 2 reads, borrowed from this pass, with explicit rays
+    /// spread by `selection` and aimed at `target`.
+    pub fn maps(&self, selection: VoxelSelection, target: ExplicitTarget) -> PhotonMaps<'_> {
+        PhotonMaps {
+            global: self.irradiance.as_ref(),
+            caustic: self.caustic.as_ref().map(|m| (m, self.estimate)),
+            high: self.high.as_ref().map(|h| HighEnergy {
+                split: &h.split,
+                voxel_index: &h.voxel_index,
+                irradiance: &h.irradiance,
+                selection,
+                target,
+                near_distance: 2.0 * h.split.grid.map_or(0.0, |g| g.edge),
+            }),
+        }
+    }
+}
+
+/// One photon map of `kind` from `emitted` photons, or why not: `reachable`
+/// says whether light can reach where the map stores.
+fn trace_map(
+    scene: &Scene,
+    s: &PhotonSettings,
+    kind: MapKind,
+    emitted: u64,
+    reachable: impl FnOnce() -> bool,
+) -> (Option<PhotonMap>, MapStats) {
+    let skipped = if s.max_depth < 2 {
+        Some(MapSkipped::TooShallow)
+    } else if !reachable() {
+        Some(match kind {
+            MapKind::Global => MapSkipped::NoLights,
+            MapKind::Caustic => MapSkipped::NoSpecularPaths,
+        })
+    } else if emitted == 0 {
+        Some(MapSkipped::NoPhotons)
+    } else {
+        None
+    };
+    if let Some(why) = skipped {
+        return (None, MapStats::Skipped(why));
+    }
+    let traced = trace_photons(
+        scene,
+        &TraceSettings {
+            emitted,
+            seed: s.seed,
+            // Paths of at most max_depth bounces, as the path tracer's.
+            max_depth: photon_depth_budget(kind, s.max_depth).unwrap_or(0),
+            kind,
+        },
+    );
+    let map = PhotonMap::new(traced.photons, traced.emitted);
+    let stored = map.len();
+    (Some(map), MapStats::Traced { emitted, stored })
+}
+
+/// The split of the global map (paper §3): its figures, and — when some
+/// voxel is high — the low map and the high part with its precomputed
+/// irradiance.
+fn split_map(
+    scene: &Scene,
+    map: &PhotonMap,
+    rule: &SplitRule,
+    typical: f32,
+    every: u32,
+    estimate: &Estimate,
+) -> (Option<(PhotonMap, HighPass)>, SplitStats) {
+    let edge = match rule.voxel_size {
+        Length::Metres(m) => m as f32,
+        Length::Auto => 2.0 * typical,
+    };
+    let settings = SplitSettings {
+        voxel_edge: edge.max(1e-6 * scene.radius()),
+        pilot_fraction: rule.pilot_fraction,
+        emax: rule.emax,
+    };
+    let split = split_photons(&map.photons, map.emitted, scene.mesh().total_area(), &settings);
+    let stats = SplitStats {
+        voxel_edge: settings.voxel_edge,
+        eavg: split.eavg,
+        emax: split.emax,
+        threshold: split.threshold,
+        cmax: split.cmax,
+        high_voxels: split.voxels.len(),
+        high_photons: split.high.len(),
+        low_photons: split.low.len(),
+    };
+    if split.voxels.is_empty() {
+        return (None, stats);
+    }
+    let low = PhotonMap::new(split.low.clone(), map.emitted);
+    let high_map = PhotonMap::new(split.high.clone(), map.emitted);
+    let irradiance = PrecomputedIrradiance::build(high_map, every as usize, estimate);
+    let high = HighPass {
+        voxel_index: split.voxel_index(),
+        split,
+        irradiance,
+    };
+    (Some((low, high)), stats)
+}
+
+/// The automatic estimate radius (see the module's rules).
+fn auto_radius(typical: f32, scene: &Scene) -> f32 {
+    let r = 2.0 * typical;
+    let cap = 0.1 * scene.radius();
+    if r > 0.0 { r.min(cap) } else { cap }
+}
