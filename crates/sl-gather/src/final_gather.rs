@@ -35,6 +35,7 @@ pub struct PhotonMaps<'a> {
 
 /// How explicit rays are spread over the high-energy voxels.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
+#[cfg_attr(feature = "serde", derive(serde::Deserialize), serde(rename_all = "lowercase"))]
 pub enum VoxelSelection {
     /// In proportion to the voxel's high-energy photon count (paper).
     Count,
@@ -47,13 +48,36 @@ pub enum VoxelSelection {
 
 /// Where in the chosen voxel an explicit ray aims.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
+#[cfg_attr(feature = "serde", derive(serde::Deserialize), serde(rename_all = "lowercase"))]
 pub enum ExplicitTarget {
     /// A random stored high-energy photon of the voxel: it lies on a
     /// surface, and the density estimate cancels (a virtual point light).
     Photon,
     /// A uniformly random point of the voxel's cube; the surface inside is
     /// taken as a disc of area `A = π r²` (paper eq. 5).
+    #[cfg_attr(feature = "serde", serde(rename = "voxel"))]
     VoxelPoint,
+}
+
+impl VoxelSelection {
+    /// The scheme's name in a config (`gather.selection`).
+    pub fn name(self) -> &'static str {
+        match self {
+            VoxelSelection::Count => "count",
+            VoxelSelection::Fixed => "fixed",
+            VoxelSelection::Contribution => "contribution",
+        }
+    }
+}
+
+impl ExplicitTarget {
+    /// The scheme's name in a config (`gather.target`).
+    pub fn name(self) -> &'static str {
+        match self {
+            ExplicitTarget::Photon => "photon",
+            ExplicitTarget::VoxelPoint => "voxel",
+        }
+    }
 }
 
 /// The high-energy map and how to sample it.

@@ -39,6 +39,37 @@ pub enum Length {
     Metres(f64),
 }
 
+/// A config's `"auto"` or a number of metres (an integer too); anything
+/// else is an error that lists both.
+#[cfg(feature = "serde")]
+impl<'de> serde::Deserialize<'de> for Length {
+    fn deserialize<D: serde::Deserializer<'de>>(d: D) -> Result<Self, D::Error> {
+        struct LengthVisitor;
+        impl serde::de::Visitor<'_> for LengthVisitor {
+            type Value = Length;
+            fn expecting(&self, f: &mut std::fmt::Formatter) -> std::fmt::Result {
+                f.write_str("\"auto\" or a length in metres")
+            }
+            fn visit_f64<E: serde::de::Error>(self, m: f64) -> Result<Length, E> {
+                Ok(Length::Metres(m))
+            }
+            fn visit_i64<E: serde::de::Error>(self, m: i64) -> Result<Length, E> {
+                Ok(Length::Metres(m as f64))
+            }
+            fn visit_u64<E: serde::de::Error>(self, m: u64) -> Result<Length, E> {
+                Ok(Length::Metres(m as f64))
+            }
+            fn visit_str<E: serde::de::Error>(self, s: &str) -> Result<Length, E> {
+                match s {
+                    "auto" => Ok(Length::Auto),
+                    _ => Err(E::invalid_value(serde::de::Unexpected::Str(s), &self)),
+                }
+            }
+        }
+        d.deserialize_any(LengthVisitor)
+    }
+}
+
 /// What pass 1 traces and how it estimates.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct PhotonSettings {

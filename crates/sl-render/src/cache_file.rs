@@ -26,7 +26,8 @@ use sl_gather::{CacheRecord, CacheSettings, IrradianceCache};
 use std::path::Path;
 
 /// The format version this build writes and reads.
-pub const VERSION: u32 = 1;
+/// 2: the key names the camera's fields one by one (was its `Debug` text).
+pub const VERSION: u32 = 2;
 
 const KIND: Kind = Kind {
     magic: b"SLCACHE1",

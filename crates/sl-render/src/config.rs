@@ -4,6 +4,7 @@
 //! file's directory.
 
 use serde::Deserialize;
+pub use sl_gather::{ExplicitTarget, Length, VoxelSelection};
 use std::path::{Path, PathBuf};
 
 /// Which pass-2 integrator renders the image.
@@ -132,7 +133,7 @@ pub struct PhotonsConfig {
     pub k: u32,
     /// Largest radius of a density estimate: `"auto"` (from photon density
     /// and scene size) or metres.
-    pub radius: AutoLength,
+    pub radius: Length,
     /// Precomputed irradiance at every Nth stored global photon (Christensen).
     pub precompute_every: u32,
     /// Seed of the photon streams; defaults to the config's `seed`. Fixing
@@ -146,34 +147,15 @@ pub struct PhotonsConfig {
 
 impl Default for PhotonsConfig {
     fn default() -> Self {
+        let d = sl_gather::PhotonSettings::default();
         Self {
-            global: 500_000,
-            caustic: 200_000,
-            k: 50,
-            radius: AutoLength::Named("auto".into()),
-            precompute_every: 4,
+            global: d.global,
+            caustic: d.caustic,
+            k: d.k,
+            radius: d.radius,
+            precompute_every: d.precompute_every,
             seed: None,
             load: None,
-        }
-    }
-}
-
-/// `"auto"` or a length in metres (`split.voxel_size`, `photons.radius`).
-#[derive(Clone, Debug, Deserialize, PartialEq)]
-#[serde(untagged)]
-pub enum AutoLength {
-    /// An edge length in metres.
-    Metres(f64),
-    /// `"auto"`.
-    Named(String),
-}
-
-impl AutoLength {
-    /// The length as pass 1 takes it (a validated config's name is `"auto"`).
-    pub fn length(&self) -> sl_gather::Length {
-        match self {
-            AutoLength::Metres(m) => sl_gather::Length::Metres(*m),
-            AutoLength::Named(_) => sl_gather::Length::Auto,
         }
     }
 }
@@ -191,8 +173,8 @@ pub struct SplitConfig {
     pub emax_factor: f64,
     /// An explicit `Emax` in W/m².
     pub emax: Option<f64>,
-    /// Voxel edge.
-    pub voxel_size: AutoLength,
+    /// Voxel edge: `"auto"` (2r, r holding k photons) or metres.
+    pub voxel_size: Length,
     /// Where to write a debug image of the high-energy photons (the
     /// paper's Fig. 1), if anywhere.
     pub debug_image: Option<PathBuf>,
@@ -200,13 +182,40 @@ pub struct SplitConfig {
 
 impl Default for SplitConfig {
     fn default() -> Self {
+        let d = sl_gather::PhotonSettings::default()
+            .split
+            .expect("the split is on by default");
+        let sl_gather::EmaxRule::Factor(emax_factor) = d.emax else {
+            unreachable!("the default Emax is a factor of Eavg")
+        };
         Self {
             enabled: true,
-            pilot_fraction: 0.1,
-            emax_factor: 10.0,
+            pilot_fraction: d.pilot_fraction,
+            emax_factor,
             emax: None,
-            voxel_size: AutoLength::Named("auto".into()),
+            voxel_size: d.voxel_size,
             debug_image: None,
+        }
+    }
+}
+
+/// `gather.mode`: where the indirect diffuse light of a pixel comes from.
+#[derive(Clone, Copy, Debug, Deserialize, PartialEq, Eq)]
+#[serde(rename_all = "lowercase")]
+pub enum GatherMode {
+    /// Gathered at every pixel.
+    Final,
+    /// Interpolated from an irradiance cache's records (gathered where none
+    /// may be reused).
+    Cache,
+}
+
+impl GatherMode {
+    /// The mode's name in a config.
+    pub fn name(self) -> &'static str {
+        match self {
+            GatherMode::Final => "final",
+            GatherMode::Cache => "cache",
         }
     }
 }
@@ -216,7 +225,7 @@ impl Default for SplitConfig {
 #[serde(deny_unknown_fields, default)]
 pub struct GatherConfig {
     /// `"final"` or `"cache"`.
-    pub mode: String,
+    pub mode: GatherMode,
     /// Stratified final-gather rays per pixel (shared among its `spp`
     /// camera samples: each gathers `max(1, stratified / spp)`).
     pub stratified: u32,
@@ -225,20 +234,20 @@ pub struct GatherConfig {
     pub explicit: u32,
     /// How explicit rays are spread over voxels: `"contribution"` (ours),
     /// `"count"` or `"fixed"` (the paper's).
-    pub selection: String,
+    pub selection: VoxelSelection,
     /// What explicit rays aim at: `"photon"` (a stored high-energy photon)
     /// or `"voxel"` (a random point of the voxel, the paper's).
-    pub target: String,
+    pub target: ExplicitTarget,
 }
 
 impl Default for GatherConfig {
     fn default() -> Self {
         Self {
-            mode: "final".into(),
+            mode: GatherMode::Final,
             stratified: 48,
             explicit: 230,
-            selection: "contribution".into(),
-            target: "photon".into(),
+            selection: VoxelSelection::Contribution,
+            target: ExplicitTarget::Photon,
         }
     }
 }
@@ -499,17 +508,13 @@ impl Config {
             return bad("split.emax", &format!("is {e}: it must be ≥ 0 W/m² (inf allowed)"));
         }
         for (key, v) in [
-            ("split.voxel_size", &self.split.voxel_size),
-            ("photons.radius", &self.photons.radius),
+            ("split.voxel_size", self.split.voxel_size),
+            ("photons.radius", self.photons.radius),
         ] {
-            match v {
-                AutoLength::Metres(m) if !(m.is_finite() && *m > 0.0) => {
-                    return bad(key, &format!("is {m}: give \"auto\" or a length > 0 in metres"));
-                }
-                AutoLength::Named(n) if n != "auto" => {
-                    return bad(key, &format!("is \"{n}\": give \"auto\" or a length in metres"));
-                }
-                _ => {}
+            if let Length::Metres(m) = v
+                && !(m.is_finite() && m > 0.0)
+            {
+                return bad(key, &format!("is {m}: give \"auto\" or a length > 0 in metres"));
             }
         }
         if self.photons.precompute_every == 0 {
@@ -518,29 +523,8 @@ impl Config {
                 "is 0: precompute irradiance at every Nth photon, N ≥ 1",
             );
         }
-        if !matches!(self.gather.mode.as_str(), "final" | "cache") {
-            return bad(
-                "gather.mode",
-                &format!("is \"{}\": use \"final\" or \"cache\"", self.gather.mode),
-            );
-        }
-        if !matches!(self.gather.selection.as_str(), "contribution" | "count" | "fixed") {
-            return bad(
-                "gather.selection",
-                &format!(
-                    "is \"{}\": use \"contribution\", \"count\" or \"fixed\"",
-                    self.gather.selection
-                ),
-            );
-        }
-        if !matches!(self.gather.target.as_str(), "photon" | "voxel") {
-            return bad(
-                "gather.target",
-                &format!("is \"{}\": use \"photon\" or \"voxel\"", self.gather.target),
-            );
-        }
         let ic = &self.irradiance_cache;
-        if ic.load.is_some() && (self.gather.mode != "cache" || self.integrator.method != Method::Photon) {
+        if ic.load.is_some() && (self.gather.mode != GatherMode::Cache || self.integrator.method != Method::Photon) {
             return bad(
                 "irradiance_cache.load",
                 "needs gather.mode = \"cache\" and integrator.method = \"photon\" (only they use the cache)",
@@ -592,7 +576,9 @@ mod tests {
     }
 
     fn check_err(text: &str, overrides: &[&str], expect: &[&str]) {
-        let p = write(&format!("c{}.toml", text.len() + overrides.len()), text);
+        // Named by content: tests run in parallel, and two must not share a file.
+        let id = xxhash_rust::xxh3::xxh3_64(format!("{text}{overrides:?}").as_bytes());
+        let p = write(&format!("c{id:016x}.toml"), text);
         let o: Vec<String> = overrides.iter().map(|s| s.to_string()).collect();
         let e = LoadedConfig::load(&p, &o).unwrap_err();
         for x in expect {
@@ -638,7 +624,7 @@ mod tests {
         }
         let p = write("cache.toml", "scene = \"s.gltf\"\n[gather]\nmode = \"cache\"\n");
         let c = LoadedConfig::load(&p, &[]).unwrap().config;
-        assert_eq!(c.gather.mode, "cache");
+        assert_eq!(c.gather.mode, GatherMode::Cache);
         assert!(c.irradiance_cache.gradients);
     }
 
@@ -669,6 +655,64 @@ mod tests {
             "scene = \"s.gltf\"\n[integrator]\nmethod = \"pathh\"\n",
             &[],
             &["3:", "pathh"],
+        );
+    }
+
+    /// The choices are deserialised into their enums: an unknown name is an
+    /// error naming the key, its line and every allowed value.
+    #[test]
+    fn choices_name_the_key_and_the_allowed_values() {
+        let cases = [
+            ("[gather]\nmode = \"cached\"\n", "`gather.mode`", "`final` or `cache`"),
+            (
+                "[gather]\nselection = \"best\"\n",
+                "`gather.selection`",
+                "`count`, `fixed`, `contribution`",
+            ),
+            (
+                "[gather]\ntarget = \"point\"\n",
+                "`gather.target`",
+                "`photon` or `voxel`",
+            ),
+            (
+                "[split]\nvoxel_size = \"big\"\n",
+                "`split.voxel_size`",
+                "\"auto\" or a length in metres",
+            ),
+            (
+                "[photons]\nradius = true\n",
+                "`photons.radius`",
+                "\"auto\" or a length in metres",
+            ),
+        ];
+        for (text, key, allowed) in cases {
+            check_err(
+                &format!("scene = \"s.gltf\"\n{text}"),
+                &[],
+                &["3:", key, allowed, "Fix this line"],
+            );
+        }
+        check_err(
+            "scene = \"s.gltf\"\n",
+            &["gather.target=voxels"],
+            &[
+                "--set gather.target=voxels",
+                "unknown variant `voxels`",
+                "`photon` or `voxel`",
+            ],
+        );
+        let p = write(
+            "choices.toml",
+            "scene = \"s.gltf\"\n[split]\nvoxel_size = 2\n[gather]\ntarget = \"voxel\"\n",
+        );
+        let c = LoadedConfig::load(&p, &["gather.selection=count".into()])
+            .unwrap()
+            .config;
+        assert_eq!(c.split.voxel_size, Length::Metres(2.0));
+        assert_eq!(c.photons.radius, Length::Auto);
+        assert_eq!(
+            (c.gather.selection, c.gather.target),
+            (VoxelSelection::Count, ExplicitTarget::VoxelPoint)
         );
     }
 

@@ -2,8 +2,7 @@
 //! integrator over the film, compare with a reference, write outputs and
 //! the report.
 
-use crate::config::Config;
-use crate::config::{LoadedConfig, Method};
+use crate::config::{Config, GatherMode, LoadedConfig, Method, PhotonsConfig, SplitConfig};
 use crate::film::{Film, render_rows};
 use crate::metrics::{ImageError, image_error};
 use crate::output::{read_exr, write_exr, write_json, write_png};
@@ -12,8 +11,8 @@ use crate::tiles::Tile;
 use glam::Vec3;
 use serde_json::json;
 use sl_gather::{
-    ExplicitTarget, FinalGather, GatherScratch, MapSkipped, MapStats, PathTracer, PhotonMaps, PhotonPass,
-    PhotonSettings, PhotonStats, RayCounts, SplitRule, VoxelSelection,
+    FinalGather, GatherScratch, MapSkipped, MapStats, PathTracer, PhotonMaps, PhotonPass, PhotonSettings, PhotonStats,
+    RayCounts, SplitRule,
 };
 use sl_scene::{Camera, ImportOptions, Scene, load_gltf};
 use sl_split::EmaxRule;
@@ -47,23 +46,42 @@ thread_local! {
     static GATHER_SCRATCH: std::cell::RefCell<GatherScratch> = std::cell::RefCell::new(GatherScratch::default());
 }
 
-/// The pass-1 settings of `cfg` as sl-gather takes them.
+/// The pass-1 settings of `cfg` as sl-gather takes them. Every field of
+/// `[photons]` and `[split]` is named, so a new one does not compile until
+/// it is mapped here (and so joins the pass-1 key, [`crate::stages::Pass1Key`])
+/// or is declared no part of pass 1.
 pub(crate) fn photon_settings(cfg: &Config) -> PhotonSettings {
-    let (p, s) = (&cfg.photons, &cfg.split);
+    let PhotonsConfig {
+        global,
+        caustic,
+        k,
+        radius,
+        precompute_every,
+        seed,
+        load: _, // where pass 1 is read from, not what it is
+    } = cfg.photons;
+    let SplitConfig {
+        enabled,
+        pilot_fraction,
+        emax_factor,
+        emax,
+        voxel_size,
+        debug_image: _, // an extra output
+    } = cfg.split;
     PhotonSettings {
-        global: p.global,
-        caustic: p.caustic,
-        k: p.k,
-        radius: p.radius.length(),
-        precompute_every: p.precompute_every,
-        seed: p.seed.unwrap_or(cfg.seed),
+        global,
+        caustic,
+        k,
+        radius,
+        precompute_every,
+        seed: seed.unwrap_or(cfg.seed),
         max_depth: cfg.integrator.max_depth,
-        split: s.enabled.then(|| SplitRule {
-            pilot_fraction: s.pilot_fraction,
-            voxel_size: s.voxel_size.length(),
-            emax: match s.emax {
+        split: enabled.then_some(SplitRule {
+            pilot_fraction,
+            voxel_size,
+            emax: match emax {
                 Some(e) => EmaxRule::Absolute(e),
-                None => EmaxRule::Factor(s.emax_factor),
+                None => EmaxRule::Factor(emax_factor),
             },
         }),
     }
@@ -183,8 +201,8 @@ fn gather_plan(cfg: &Config, pass: &PhotonPass, plan: &mut Vec<PlanItem>) {
             format!(
                 "{} rays per pixel, selection \"{}\", target \"{}\"",
                 cfg.image.spp * (cfg.gather.explicit / cfg.image.spp).max(1),
-                cfg.gather.selection,
-                cfg.gather.target
+                cfg.gather.selection.name(),
+                cfg.gather.target.name()
             )
         } else {
             "no high-energy voxels".into()
@@ -220,7 +238,7 @@ fn irradiance_cache_pass(
     seconds: &mut serde_json::Map<String, serde_json::Value>,
     counts: &mut serde_json::Map<String, serde_json::Value>,
 ) -> Result<Option<Arc<crate::stages::SharedCache>>, String> {
-    let why_not = if cfg.gather.mode != "cache" {
+    let why_not = if cfg.gather.mode != GatherMode::Cache {
         Some("gather.mode = \"final\": gathered at every pixel".to_owned())
     } else if maps.global.is_none() {
         Some("no global photon map: no indirect light to cache".to_owned())
@@ -304,17 +322,7 @@ fn irradiance_cache_pass(
 
 /// The photon maps pass 2 reads, from pass 1 and `cfg`'s gather settings.
 fn photon_maps<'a>(cfg: &Config, pass1: &'a PhotonPass) -> PhotonMaps<'a> {
-    let selection = match cfg.gather.selection.as_str() {
-        "count" => VoxelSelection::Count,
-        "fixed" => VoxelSelection::Fixed,
-        _ => VoxelSelection::Contribution,
-    };
-    let target = if cfg.gather.target == "voxel" {
-        ExplicitTarget::VoxelPoint
-    } else {
-        ExplicitTarget::Photon
-    };
-    pass1.maps(selection, target)
+    pass1.maps(cfg.gather.selection, cfg.gather.target)
 }
 
 /// The `[irradiance_cache]` settings of `cfg` as sl-gather takes them.
@@ -526,7 +534,7 @@ pub fn write_photon_file(loaded: &LoadedConfig, out: &Path) -> Result<String, St
 /// `irradiance_cache.load`; returns a summary line.
 pub fn write_cache_file(loaded: &LoadedConfig, out: &Path) -> Result<String, String> {
     let mut cfg = loaded.config.clone();
-    if cfg.integrator.method != Method::Photon || cfg.gather.mode != "cache" {
+    if cfg.integrator.method != Method::Photon || cfg.gather.mode != GatherMode::Cache {
         return Err(format!(
             "{}: `secondlight cache` builds the irradiance cache of gather.mode = \"cache\", but this config has \
              integrator.method = \"{}\", gather.mode = \"{}\". Use a cache config, or add --set gather.mode=cache",
@@ -536,7 +544,7 @@ pub fn write_cache_file(loaded: &LoadedConfig, out: &Path) -> Result<String, Str
             } else {
                 "photon"
             },
-            cfg.gather.mode
+            cfg.gather.mode.name()
         ));
     }
     cfg.irradiance_cache.load = None; // built here, never read

@@ -19,9 +19,9 @@
 //!
 //! A batch drops a stage as soon as no later job needs it.
 
-use crate::config::{AutoLength, Config};
+use crate::config::{Config, GatherConfig, IrradianceCacheConfig};
 use crate::pipeline::{PlanItem, load_scene};
-use sl_gather::PhotonPass;
+use sl_gather::{EmaxRule, Length, PhotonPass, PhotonSettings, SplitRule};
 use sl_scene::{Camera, Scene};
 use std::collections::HashMap;
 use std::path::{Path, PathBuf};
@@ -102,40 +102,64 @@ pub fn scene_digest(path: &Path) -> Result<u64, String> {
 #[derive(Clone, Debug, PartialEq, Eq, Hash)]
 pub struct Pass1Key(Vec<(String, String)>);
 
-fn length(l: &AutoLength) -> String {
+/// A length as a key's value (`"auto"` quoted, as a config writes it).
+fn length(l: Length) -> String {
     match l {
-        AutoLength::Metres(m) => format!("{m:?}"),
-        AutoLength::Named(n) => format!("{n:?}"),
+        Length::Metres(m) => format!("{m:?}"),
+        Length::Auto => "\"auto\"".to_owned(),
     }
 }
 
 impl Pass1Key {
     /// The key of `cfg`'s pass 1 over a scene of digest `scene_digest`.
     pub fn of(cfg: &Config, scene_digest: u64) -> Self {
-        let (p, s) = (&cfg.photons, &cfg.split);
+        let environment = cfg.environment.as_ref().map_or([0.0; 3], |e| e.radiance);
+        Self::of_settings(&crate::pipeline::photon_settings(cfg), scene_digest, environment)
+    }
+
+    /// The key of pass 1 with `settings` over a scene of digest
+    /// `scene_digest` under an environment of radiance `environment` (a
+    /// light of the scene). Every setting is named (no `..`): a new one does
+    /// not compile until the key decides about it. Floats are written
+    /// exactly (`{:?}` of an `f64` round-trips).
+    pub fn of_settings(settings: &PhotonSettings, scene_digest: u64, environment: [f32; 3]) -> Self {
+        let PhotonSettings {
+            global,
+            caustic,
+            k,
+            radius,
+            precompute_every,
+            seed,
+            max_depth,
+            split,
+        } = *settings;
         let mut lines = vec![
             ("scene", format!("{scene_digest:016x}")),
-            ("photons.global", p.global.to_string()),
-            ("photons.caustic", p.caustic.to_string()),
-            ("photons.k", p.k.to_string()),
-            ("photons.radius", length(&p.radius)),
-            ("photons.precompute_every", p.precompute_every.to_string()),
-            ("photons.seed", p.seed.unwrap_or(cfg.seed).to_string()),
-            ("integrator.max_depth", cfg.integrator.max_depth.to_string()),
-            ("split.enabled", s.enabled.to_string()),
+            ("photons.global", global.to_string()),
+            ("photons.caustic", caustic.to_string()),
+            ("photons.k", k.to_string()),
+            ("photons.radius", length(radius)),
+            ("photons.precompute_every", precompute_every.to_string()),
+            ("photons.seed", seed.to_string()),
+            ("integrator.max_depth", max_depth.to_string()),
+            ("split.enabled", split.is_some().to_string()),
         ];
-        if s.enabled {
+        if let Some(SplitRule {
+            pilot_fraction,
+            voxel_size,
+            emax,
+        }) = split
+        {
             lines.extend([
-                ("split.pilot_fraction", format!("{:?}", s.pilot_fraction)),
-                ("split.voxel_size", length(&s.voxel_size)),
-                match s.emax {
-                    Some(e) => ("split.emax", format!("{e:?}")),
-                    None => ("split.emax_factor", format!("{:?}", s.emax_factor)),
+                ("split.pilot_fraction", format!("{pilot_fraction:?}")),
+                ("split.voxel_size", length(voxel_size)),
+                match emax {
+                    EmaxRule::Absolute(e) => ("split.emax", format!("{e:?}")),
+                    EmaxRule::Factor(f) => ("split.emax_factor", format!("{f:?}")),
                 },
             ]);
         }
-        let env = cfg.environment.as_ref().map_or([0.0; 3], |e| e.radiance);
-        lines.push(("environment.radiance", format!("{env:?}")));
+        lines.push(("environment.radiance", format!("{environment:?}")));
         Self(lines.into_iter().map(|(k, v)| (k.to_owned(), v)).collect())
     }
 
@@ -216,23 +240,50 @@ pub enum Pass1Source {
 pub struct CacheKey(Pass1Key);
 
 impl CacheKey {
-    /// The key of `cfg`'s cache over a scene of digest `digest` seen by `camera`.
+    /// The key of `cfg`'s cache over a scene of digest `digest` seen by
+    /// `camera`. Every field of the camera, `[gather]` and
+    /// `[irradiance_cache]` is named (no `..`): a new one does not compile
+    /// until the key decides about it.
     pub fn of(cfg: &Config, digest: u64, camera: &Camera) -> Self {
         let mut key = Pass1Key::of(cfg, digest);
-        let (g, ic) = (&cfg.gather, &cfg.irradiance_cache);
+        let Camera {
+            position,
+            right,
+            up,
+            forward,
+            yfov,
+        } = *camera;
+        let GatherConfig {
+            mode: _, // a cache exists only in mode "cache"
+            stratified,
+            explicit,
+            selection,
+            target,
+        } = cfg.gather;
+        let IrradianceCacheConfig {
+            accuracy,
+            min_spacing,
+            max_spacing,
+            gradients,
+            load: _, // where the records are read from, not what they are
+        } = cfg.irradiance_cache;
         let lines = [
-            ("camera", format!("{camera:?}")),
+            ("camera.position", format!("{:?}", position.to_array())),
+            ("camera.right", format!("{:?}", right.to_array())),
+            ("camera.up", format!("{:?}", up.to_array())),
+            ("camera.forward", format!("{:?}", forward.to_array())),
+            ("camera.yfov", format!("{yfov:?}")),
             ("image.width", cfg.image.width.to_string()),
             ("image.height", cfg.image.height.to_string()),
             ("seed", cfg.seed.to_string()),
-            ("gather.stratified", g.stratified.to_string()),
-            ("gather.explicit", g.explicit.to_string()),
-            ("gather.selection", g.selection.clone()),
-            ("gather.target", g.target.clone()),
-            ("irradiance_cache.accuracy", format!("{:?}", ic.accuracy)),
-            ("irradiance_cache.min_spacing", format!("{:?}", ic.min_spacing)),
-            ("irradiance_cache.max_spacing", format!("{:?}", ic.max_spacing)),
-            ("irradiance_cache.gradients", ic.gradients.to_string()),
+            ("gather.stratified", stratified.to_string()),
+            ("gather.explicit", explicit.to_string()),
+            ("gather.selection", selection.name().to_owned()),
+            ("gather.target", target.name().to_owned()),
+            ("irradiance_cache.accuracy", format!("{accuracy:?}")),
+            ("irradiance_cache.min_spacing", format!("{min_spacing:?}")),
+            ("irradiance_cache.max_spacing", format!("{max_spacing:?}")),
+            ("irradiance_cache.gradients", gradients.to_string()),
         ];
         key.0.extend(lines.into_iter().map(|(k, v)| (k.to_owned(), v)));
         Self(key)

@@ -16,7 +16,9 @@
 //! everything that decides the image (the config less output paths and
 //! threads, the scene's digest, the program version).
 
-use crate::config::Config;
+use crate::config::{
+    Config, GatherConfig, ImageConfig, IntegratorConfig, IrradianceCacheConfig, PhotonsConfig, SplitConfig,
+};
 use crate::film::{Film, TILE};
 use crate::output::{write_exr, write_exr_with};
 use exr::meta::attribute::{AttributeValue, IntegerBounds, Text};
@@ -94,18 +96,78 @@ impl Tile {
 }
 
 /// A digest of everything that decides a render's pixels: the config less
-/// what does not (output paths, threads, `photons.load`, the debug image,
-/// the reference), the scene's content digest and the program version.
-/// Tiles of one image agree on it; tiles of different renders do not.
+/// what does not (the scene's path, threads, outputs, `photons.load`, the
+/// debug image, the reference), the scene's content digest and the program
+/// version. Tiles of one image agree on it; tiles of different renders do
+/// not. Every config field is named (no `..`): a new one does not compile
+/// until it is declared part of the pixels or not.
 pub fn render_identity(cfg: &Config, scene_digest: u64) -> String {
-    let mut c = cfg.clone();
-    c.scene = PathBuf::new();
-    c.threads = 0;
-    c.output = Default::default();
-    c.reference = Default::default();
-    c.photons.load = None;
-    c.split.debug_image = None;
-    let text = format!("{} {scene_digest:016x} {c:?}", env!("CARGO_PKG_VERSION"));
+    let Config {
+        scene: _,
+        seed,
+        threads: _,
+        image,
+        output: _,
+        integrator,
+        photons,
+        split,
+        gather,
+        irradiance_cache,
+        reference: _,
+        environment,
+    } = cfg;
+    let ImageConfig {
+        width,
+        height,
+        spp,
+        time,
+    } = image;
+    let IntegratorConfig { method, max_depth } = integrator;
+    let PhotonsConfig {
+        global,
+        caustic,
+        k,
+        radius,
+        precompute_every,
+        seed: photon_seed,
+        load: _,
+    } = photons;
+    let SplitConfig {
+        enabled,
+        pilot_fraction,
+        emax_factor,
+        emax,
+        voxel_size,
+        debug_image: _,
+    } = split;
+    let GatherConfig {
+        mode,
+        stratified,
+        explicit,
+        selection,
+        target,
+    } = gather;
+    // `load` stays in, as before: a tile that read its cache and one that
+    // built it do not assemble together.
+    let IrradianceCacheConfig {
+        accuracy,
+        min_spacing,
+        max_spacing,
+        gradients,
+        load,
+    } = irradiance_cache;
+    let environment = environment.as_ref().map(|e| e.radiance);
+    let text = format!(
+        "{} {scene_digest:016x} seed={seed} image={width}x{height} spp={spp} time={time:?} method={method:?} \
+         max_depth={max_depth} photons={global},{caustic} k={k} radius={radius:?} every={precompute_every} \
+         photon_seed={photon_seed:?} split={enabled},{pilot_fraction:?},{emax_factor:?},{emax:?},{voxel_size:?} \
+         gather={},{stratified},{explicit},{},{} cache={accuracy:?},{min_spacing:?},{max_spacing:?},{gradients},\
+         {load:?} environment={environment:?}",
+        env!("CARGO_PKG_VERSION"),
+        mode.name(),
+        selection.name(),
+        target.name(),
+    );
     format!("{:016x}", xxhash_rust::xxh3::xxh3_64(text.as_bytes()))
 }
 
