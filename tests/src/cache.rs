@@ -114,8 +114,18 @@ fn gradients_lower_the_error_at_an_equal_record_count() {
         max_spacing: 32.0,
         gradients: true,
     };
-    let (with, _) =
-        sl_render::cache_pass::build_cache(&scene, &scene.camera, &maps, &record_gather, settings, w, h, 1, &|| {});
+    let (with, _) = sl_render::cache_pass::build_cache(
+        &sl_render::cache_pass::CacheJob {
+            scene: &scene,
+            camera: &scene.camera,
+            maps: &maps,
+            record_gather: &record_gather,
+            settings,
+            size: (w, h),
+            seed: 1,
+        },
+        &|| {},
+    );
     let without = with.with_gradients(false);
     // Indirect irradiance at each pixel centre's gather point: cached with
     // and without gradients, and gathered there with 4096 rays.

@@ -324,11 +324,9 @@ fn function_lengths_skip_strings_comments_and_tests() {
 
 /// Allowing clippy's too-many-arguments lint marks a missing context struct.
 /// Today's, per file: the count may only go down (lower it here when it does).
-const TOO_MANY_ARGUMENTS: [(&str, usize); 4] = [
+const TOO_MANY_ARGUMENTS: [(&str, usize); 2] = [
     ("crates/sl-gather/src/final_gather.rs", 5),
     ("crates/sl-gather/src/irradiance_cache.rs", 1),
-    ("crates/sl-render/src/cache_pass.rs", 1),
-    ("crates/sl-render/src/pipeline.rs", 1),
 ];
 
 #[test]

@@ -42,20 +42,38 @@ pub fn pass_strides(max_spacing: f32) -> Vec<u32> {
     std::iter::successors(Some(s), |&s| (s > 1).then_some(s / 2)).collect()
 }
 
-/// Builds the cache for a `width × height` image seen by `camera`. `record_gather` sets the rays per record (`[gather]` counts);
-/// `on_pass` is called after each of the [`pass_strides`].
-#[allow(clippy::too_many_arguments)]
-pub fn build_cache(
-    scene: &Scene,
-    camera: &Camera,
-    maps: &PhotonMaps,
-    record_gather: &FinalGather,
-    settings: CacheSettings,
-    width: u32,
-    height: u32,
-    seed: u64,
-    on_pass: &(dyn Fn() + Sync),
-) -> (IrradianceCache, CachePassStats) {
+/// What the cache's records are placed for: the scene and the maps they
+/// gather from, the rays each record takes, and the image they serve.
+#[derive(Clone, Copy)]
+pub struct CacheJob<'a> {
+    /// The scene.
+    pub scene: &'a Scene,
+    /// The camera whose pixels the records serve.
+    pub camera: &'a Camera,
+    /// The photon maps the records gather.
+    pub maps: &'a PhotonMaps<'a>,
+    /// Rays per record (the `[gather]` counts).
+    pub record_gather: &'a FinalGather,
+    /// Ward's settings.
+    pub settings: CacheSettings,
+    /// The image's width and height in pixels.
+    pub size: (u32, u32),
+    /// Seed of the records' random streams.
+    pub seed: u64,
+}
+
+/// Builds the cache for `job`'s image; `on_pass` is called after each of
+/// the [`pass_strides`].
+pub fn build_cache(job: &CacheJob, on_pass: &(dyn Fn() + Sync)) -> (IrradianceCache, CachePassStats) {
+    let CacheJob {
+        scene,
+        camera,
+        maps,
+        record_gather,
+        settings,
+        size: (width, height),
+        seed,
+    } = *job;
     let mut cache = IrradianceCache::new(settings);
     let mut stats = CachePassStats::default();
     let strides = pass_strides(settings.max_spacing);

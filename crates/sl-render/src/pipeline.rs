@@ -222,22 +222,34 @@ fn gather_plan(cfg: &Config, pass: &PhotonPass, plan: &mut Vec<PlanItem>) {
     });
 }
 
+/// What the irradiance cache is built for: a config over a scene (of
+/// digest `digest` when read from a file) seen by `camera`, and pass 1.
+#[derive(Clone, Copy)]
+struct CacheView<'a> {
+    cfg: &'a Config,
+    digest: Option<u64>,
+    scene: &'a Scene,
+    camera: &'a Camera,
+    maps: &'a PhotonMaps<'a>,
+}
+
 /// The irradiance cache, when `gather.mode = "cache"` and there is
 /// indirect light to cache: its records, placed over the whole image.
 /// Shared through `stages` (a batch) when the scene came from a file
 /// (`digest`): keyed by pass 1 and everything the records depend on.
-#[allow(clippy::too_many_arguments)]
 fn irradiance_cache_pass(
-    pool: &rayon::ThreadPool,
-    stages: &mut Stages,
-    (cfg, digest): (&Config, Option<u64>),
-    scene: &Scene,
-    camera: &Camera,
-    maps: &PhotonMaps,
-    plan: &mut Vec<PlanItem>,
-    seconds: &mut serde_json::Map<String, serde_json::Value>,
-    counts: &mut serde_json::Map<String, serde_json::Value>,
+    (pool, stages): (&rayon::ThreadPool, &mut Stages),
+    view: &CacheView,
+    report: &mut ReportParts,
 ) -> Result<Option<Arc<crate::stages::SharedCache>>, String> {
+    let CacheView {
+        cfg,
+        digest,
+        scene,
+        camera,
+        maps,
+    } = *view;
+    let ReportParts { plan, counts, seconds } = report;
     let why_not = if cfg.gather.mode != GatherMode::Cache {
         Some("gather.mode = \"final\": gathered at every pixel".to_owned())
     } else if maps.global.is_none() {
@@ -270,9 +282,16 @@ fn irradiance_cache_pass(
     let key = digest.map(|d| crate::stages::CacheKey::of(cfg, d, camera));
     let (shared, source) = stages.cache(cfg, key, || {
         let (cache, stats) = pool.install(|| {
-            crate::cache_pass::build_cache(scene, camera, maps, &record_gather, settings, w, h, cfg.seed, &|| {
-                bar.advance()
-            })
+            let job = crate::cache_pass::CacheJob {
+                scene,
+                camera,
+                maps,
+                record_gather: &record_gather,
+                settings,
+                size: (w, h),
+                seed: cfg.seed,
+            };
+            crate::cache_pass::build_cache(&job, &|| bar.advance())
         });
         crate::stages::SharedCache { cache, stats }
     })?;
@@ -552,24 +571,25 @@ pub fn write_cache_file(loaded: &LoadedConfig, out: &Path) -> Result<String, Str
     let t = Instant::now();
     let mut stages = Stages::default();
     let (scene, _) = stages.scene(&cfg, &pool)?;
-    let (mut plan, mut counts, mut seconds) = (Vec::new(), JsonMap::new(), JsonMap::new());
-    let report = (&mut plan, &mut counts, &mut seconds);
-    let pass1 = shared_pass1(&mut stages, &cfg, (&scene.scene, Some(scene.digest)), &pool, report)?;
+    let mut report = ReportParts::default();
+    let pass1 = shared_pass1(
+        &mut stages,
+        &cfg,
+        (&scene.scene, Some(scene.digest)),
+        &pool,
+        &mut report,
+    )?;
     crate::interrupt::check()?;
     let camera = job_camera(&scene.scene, &cfg);
     let maps = photon_maps(&cfg, &pass1.pass);
-    let shared = irradiance_cache_pass(
-        &pool,
-        &mut stages,
-        (&cfg, Some(scene.digest)),
-        &scene.scene,
-        &camera,
-        &maps,
-        &mut plan,
-        &mut seconds,
-        &mut counts,
-    )?
-    .ok_or_else(|| {
+    let view = CacheView {
+        cfg: &cfg,
+        digest: Some(scene.digest),
+        scene: &scene.scene,
+        camera: &camera,
+        maps: &maps,
+    };
+    let shared = irradiance_cache_pass((&pool, &mut stages), &view, &mut report)?.ok_or_else(|| {
         format!(
             "{}: the scene has no global photon map (no indirect light): there is no irradiance cache to write",
             loaded.path.display()
@@ -579,7 +599,7 @@ pub fn write_cache_file(loaded: &LoadedConfig, out: &Path) -> Result<String, Str
     crate::interrupt::check()?;
     let key = crate::stages::CacheKey::of(&cfg, scene.digest, &camera);
     let bytes = crate::cache_file::write(out, &key, &shared)?;
-    let cache_seconds = seconds.get("cache").and_then(|v| v.as_f64()).unwrap_or(0.0);
+    let cache_seconds = report.seconds.get("cache").and_then(|v| v.as_f64()).unwrap_or(0.0);
     Ok(format!(
         "wrote {} ({} records, {:.2} MB) in {:.2} s (cache {:.2} s)",
         out.display(),
@@ -609,6 +629,14 @@ pub fn render_loaded_scene(loaded: &LoadedConfig, mut scene: Scene) -> Result<Re
 
 type JsonMap = serde_json::Map<String, serde_json::Value>;
 
+/// The report's plan, counts and seconds, as a render's stages add to them.
+#[derive(Default)]
+struct ReportParts {
+    plan: Vec<PlanItem>,
+    counts: JsonMap,
+    seconds: JsonMap,
+}
+
 /// Pass 1 of `cfg` from `stages` (traced, reused or read from a file),
 /// with its plan items, counts and seconds added to the report's.
 fn shared_pass1(
@@ -616,8 +644,9 @@ fn shared_pass1(
     cfg: &Config,
     (scene, digest): (&Scene, Option<u64>),
     pool: &rayon::ThreadPool,
-    (plan, counts, seconds): (&mut Vec<PlanItem>, &mut JsonMap, &mut JsonMap),
+    report: &mut ReportParts,
 ) -> Result<Arc<Pass1>, String> {
+    let ReportParts { plan, counts, seconds } = report;
     let t = Instant::now();
     let (pass1, source) = stages.pass1(cfg, digest, || pool.install(|| photon_pass(cfg, scene)))?;
     plan.extend(pass1.plan.iter().cloned());
@@ -677,8 +706,8 @@ fn render_scene(
         job.label,
         progressive.as_ref().zip(setup.as_ref()),
     );
-    let mut plan = Vec::new();
-    plan.push(PlanItem {
+    let mut report = ReportParts::default();
+    report.plan.push(PlanItem {
         part: "texture decoding",
         built: !scene.textures.is_empty(),
         reason: format!(
@@ -692,13 +721,11 @@ fn render_scene(
         });
     }
     let (w, h, spp) = (cfg.image.width, cfg.image.height, cfg.image.spp);
-    let mut seconds = serde_json::Map::new();
-    seconds.insert("load".into(), json!(load_seconds));
-    let mut counts = serde_json::Map::new();
+    report.seconds.insert("load".into(), json!(load_seconds));
 
     let (film, rays, nonfinite, passes): CameraRays = match cfg.integrator.method {
         Method::Path => {
-            plan.push(PlanItem {
+            report.plan.push(PlanItem {
                 part: "path tracer",
                 built: true,
                 reason: "integrator.method = \"path\"".into(),
@@ -709,7 +736,7 @@ fn render_scene(
                 "low/high-energy split",
                 "final gather",
             ] {
-                plan.push(PlanItem {
+                report.plan.push(PlanItem {
                     part,
                     built: false,
                     reason: "the path tracer needs no photons".into(),
@@ -718,20 +745,14 @@ fn render_scene(
             let tracer = PathTracer {
                 max_depth: cfg.integrator.max_depth,
             };
-            render_camera_rays(pool, cfg, view, &mut seconds, |ray, rng, counts| {
+            render_camera_rays(pool, cfg, view, &mut report.seconds, |ray, rng, counts| {
                 tracer.li(scene, ray, rng, counts)
             })?
         }
         Method::Photon => {
-            let shared = shared_pass1(
-                stages,
-                cfg,
-                (scene, digest),
-                pool,
-                (&mut plan, &mut counts, &mut seconds),
-            )?;
+            let shared = shared_pass1(stages, cfg, (scene, digest), pool, &mut report)?;
             let pass1 = &shared.pass;
-            gather_plan(cfg, pass1, &mut plan);
+            gather_plan(cfg, pass1, &mut report.plan);
             crate::interrupt::check()?;
             let maps = photon_maps(cfg, pass1);
             let integrator = FinalGather {
@@ -739,19 +760,16 @@ fn render_scene(
                 gather_rays: (cfg.gather.stratified / spp).max(1),
                 explicit_rays: (cfg.gather.explicit / spp).max(1),
             };
-            let cache = irradiance_cache_pass(
-                pool,
-                stages,
-                (cfg, digest),
+            let cache_view = CacheView {
+                cfg,
+                digest,
                 scene,
-                &camera,
-                &maps,
-                &mut plan,
-                &mut seconds,
-                &mut counts,
-            )?;
+                camera: &camera,
+                maps: &maps,
+            };
+            let cache = irradiance_cache_pass((pool, stages), &cache_view, &mut report)?;
             let (mut r, cache_rays) = (
-                render_camera_rays(pool, cfg, view, &mut seconds, |ray, rng, counts| {
+                render_camera_rays(pool, cfg, view, &mut report.seconds, |ray, rng, counts| {
                     GATHER_SCRATCH.with_borrow_mut(|s| {
                         integrator.li_cached(scene, &maps, cache.as_ref().map(|c| &c.cache), ray, rng, counts, s)
                     })
@@ -762,7 +780,7 @@ fn render_scene(
             if let Some(c) = &cache_rays {
                 let gathered = c.gather + c.explicit + r.1.gather + r.1.explicit;
                 let pixels = cfg.image.width as f64 * rows.len() as f64;
-                if let Some(ic) = counts.get_mut("irradiance_cache") {
+                if let Some(ic) = report.counts.get_mut("irradiance_cache") {
                     ic["lookups"] = json!(r.1.cache_lookups);
                     ic["fallbacks"] = json!(r.1.cache_fallbacks);
                     ic["gather_rays_per_pixel"] = json!(gathered as f64 / pixels);
@@ -801,12 +819,16 @@ fn render_scene(
             }
         }
     }
-    seconds.insert("output".into(), json!(t_out.elapsed().as_secs_f64()));
-    seconds.insert("total".into(), json!(t_total.elapsed().as_secs_f64()));
+    report
+        .seconds
+        .insert("output".into(), json!(t_out.elapsed().as_secs_f64()));
+    report
+        .seconds
+        .insert("total".into(), json!(t_total.elapsed().as_secs_f64()));
     let summary = scene.summary();
-    counts.insert("triangles".into(), json!(summary.triangles));
-    counts.insert("lights".into(), json!(scene.lights.len()));
-    counts.insert(
+    report.counts.insert("triangles".into(), json!(summary.triangles));
+    report.counts.insert("lights".into(), json!(scene.lights.len()));
+    report.counts.insert(
         "rays".into(),
         json!({
             "camera": rays.camera,
@@ -818,9 +840,9 @@ fn render_scene(
             "total": rays.total(),
         }),
     );
-    counts.insert("nonfinite_samples".into(), json!(nonfinite));
+    report.counts.insert("nonfinite_samples".into(), json!(nonfinite));
     if let Some((n, resumed)) = passes {
-        counts.insert(
+        report.counts.insert(
             "passes".into(),
             json!({ "total": n, "resumed": resumed, "spp_total": n as u64 * spp as u64 }),
         );
@@ -832,9 +854,9 @@ fn render_scene(
         "image": { "width": w, "height": h, "spp": spp },
         "seed": cfg.seed,
         "threads": threads,
-        "seconds": seconds,
-        "plan": plan,
-        "counts": counts,
+        "seconds": report.seconds,
+        "plan": report.plan,
+        "counts": report.counts,
         "notes": scene.notes,
     });
     if let Some(e) = &error {
