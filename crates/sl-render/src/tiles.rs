@@ -16,9 +16,7 @@
 //! everything that decides the image (the config less output paths and
 //! threads, the scene's digest, the program version).
 
-use crate::config::{
-    Config, GatherConfig, ImageConfig, IntegratorConfig, IrradianceCacheConfig, PhotonsConfig, SplitConfig,
-};
+use crate::config::{Config, GatherConfig, ImageConfig, IntegratorConfig, IrradianceCacheConfig};
 use crate::film::{Film, TILE};
 use crate::output::{write_exr, write_exr_with};
 use exr::meta::attribute::{AttributeValue, IntegerBounds, Text};
@@ -109,37 +107,25 @@ pub fn render_identity(cfg: &Config, scene_digest: u64) -> String {
         image,
         output: _,
         integrator,
-        photons,
-        split,
+        // These three through the pass-1 key, which names their every field.
+        photons: _,
+        split: _,
+        environment: _,
         gather,
         irradiance_cache,
         reference: _,
-        environment,
     } = cfg;
+    let pass1 = crate::stages::Pass1Key::of(cfg, scene_digest).text();
     let ImageConfig {
         width,
         height,
         spp,
         time,
     } = image;
-    let IntegratorConfig { method, max_depth } = integrator;
-    let PhotonsConfig {
-        global,
-        caustic,
-        k,
-        radius,
-        precompute_every,
-        seed: photon_seed,
-        load: _,
-    } = photons;
-    let SplitConfig {
-        enabled,
-        pilot_fraction,
-        emax_factor,
-        emax,
-        voxel_size,
-        debug_image: _,
-    } = split;
+    let IntegratorConfig {
+        method,
+        max_depth: _, // in the pass-1 key
+    } = integrator;
     let GatherConfig {
         mode,
         stratified,
@@ -156,13 +142,10 @@ pub fn render_identity(cfg: &Config, scene_digest: u64) -> String {
         gradients,
         load,
     } = irradiance_cache;
-    let environment = environment.as_ref().map(|e| e.radiance);
     let text = format!(
-        "{} {scene_digest:016x} seed={seed} image={width}x{height} spp={spp} time={time:?} method={method:?} \
-         max_depth={max_depth} photons={global},{caustic} k={k} radius={radius:?} every={precompute_every} \
-         photon_seed={photon_seed:?} split={enabled},{pilot_fraction:?},{emax_factor:?},{emax:?},{voxel_size:?} \
+        "{} {pass1} seed={seed} image={width}x{height} spp={spp} time={time:?} method={method:?} \
          gather={},{stratified},{explicit},{},{} cache={accuracy:?},{min_spacing:?},{max_spacing:?},{gradients},\
-         {load:?} environment={environment:?}",
+         {load:?}",
         env!("CARGO_PKG_VERSION"),
         mode.name(),
         selection.name(),
