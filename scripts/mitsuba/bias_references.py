@@ -45,7 +45,7 @@ def main(argv):
     for name in opts.scenes:
         scene, w, h, depth = scene_job(name)
         spp = spp_of.get(name, opts.spp)
-        command = f"python scripts/mitsuba/bias_references.py {name} --spp {spp} --seed {opts.seed}"
+        command = f"scripts/mitsuba/run.sh bias_references {name} --spp {spp} --seed {opts.seed}"
         out = os.path.join(out_dir, f"{name}.exr")
         info = render.render_scene(scene, out, spp, w, h, depth, opts.seed, command=command)
         print(f"{name}: {spp} spp, {info['seconds']} s", flush=True)

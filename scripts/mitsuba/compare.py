@@ -88,7 +88,9 @@ def compare(scene, ours_dir, mitsuba_dir):
     sigma = np.hypot(o_blocks, m_blocks)
     tested = sm / count > DARK * mits.mean()
     excess = np.where(tested, np.abs(ratio - 1) - Z * sigma, -np.inf)
-    worst = np.unravel_index(np.argmax(excess), excess.shape)
+    # The worst block: the largest deviation in units of its own noise.
+    z = np.where(tested, np.abs(ratio - 1) / np.where(sigma > 0, sigma, np.inf), -1.0)
+    worst = np.unravel_index(np.argmax(z), z.shape)
     return {
         "scene": scene,
         "mitsuba_spp": mits_info["spp"],
@@ -103,6 +105,7 @@ def compare(scene, ours_dir, mitsuba_dir):
         "worst": worst,
         "worst_ratio": ratio[worst],
         "worst_sigma": sigma[worst],
+        "worst_z": z[worst],
         "beyond": int(np.sum(excess > SLACK)),
         "blocks": int(np.sum(tested)),
     }
@@ -170,14 +173,18 @@ def main(argv):
     if opts.halves or opts.reference:
         return check_one(opts.halves, opts.reference)
     results = [compare(s, opts.ours, opts.mitsuba) for s in opts.scenes]
-    print("| scene | Mitsuba spp | ours spp | mean ratio ours/Mitsuba (±1σ) | worst block ratio (±1σ) | verdict |")
-    print("|---|---|---|---|---|---|")
+    print(
+        "| scene | Mitsuba spp | ours spp | mean ratio ours/Mitsuba (±1σ: ours, Mitsuba) "
+        "| worst block: ratio (±1σ), deviation/σ, where | blocks beyond 3σ + 1 % | verdict |"
+    )
+    print("|---|---|---|---|---|---|---|")
     for r in results:
         y, x = r["worst"]
         print(
             f"| {r['scene']} | {r['mitsuba_spp']} | {r['ours_spp']} | {r['mean_ratio']:.4f} "
-            f"(±{100 * r['mean_sigma']:.2f} %: ours {100 * r['ours_noise']:.2f}, Mitsuba {100 * r['mitsuba_noise']:.2f}) "
-            f"| {r['worst_ratio']:.3f} (±{100 * r['worst_sigma']:.1f} %) at row {y}, col {x} | {verdict(r)} |"
+            f"(±{100 * r['mean_sigma']:.2f} %: {100 * r['ours_noise']:.2f}, {100 * r['mitsuba_noise']:.2f}) "
+            f"| {r['worst_ratio']:.3f} (±{100 * r['worst_sigma']:.1f} %), {r['worst_z']:.1f}σ, row {y} col {x} "
+            f"| {r['beyond']} of {r['blocks']} | {verdict(r)} |"
         )
     for r in results:
         if opts.grids == "all" or r["beyond"]:

@@ -83,7 +83,7 @@ def render_scene(scene_path, out, spp, width, height, max_depth, seed=1, variant
         "width": width,
         "height": height,
         "seconds": round(time.time() - t0, 1),
-        "command": command or "python scripts/mitsuba/render.py " + " ".join(sys.argv[1:]),
+        "command": command or "scripts/mitsuba/run.sh render " + " ".join(sys.argv[1:]),
     }
     tmp_json = f"{stem}.json.tmp"
     with open(tmp_json, "w") as f:
