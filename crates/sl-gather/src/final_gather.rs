@@ -9,12 +9,12 @@
 //! emitter or escapes adds nothing — direct sampling counted it).
 
 use crate::IrradianceCache;
-use crate::path::{DirectMis, RayCounts, Roulette, direct_light};
+use crate::path::{DirectMis, RayCounts, Roulette, direct_light, emission_mis_weight};
 use glam::{Vec2, Vec3};
 use sl_geometry::sampling::{RandomStream, sample_cosine_hemisphere};
 use sl_geometry::{Frame, Ray, SurfaceInteraction, spawn_ray};
 use sl_photon::{Estimate, Neighbour, PhotonMap, PrecomputedIrradiance};
-use sl_scene::{Bsdf, Scene, TransportMode, luminance};
+use sl_scene::{Bsdf, BsdfSample, Scene, TransportMode, luminance};
 use sl_split::{HighVoxel, Split, VoxelKey};
 use std::collections::HashMap;
 use std::f32::consts::FRAC_1_PI;
@@ -208,13 +208,19 @@ impl FinalGather {
         let mut beta = Vec3::ONE;
         let mut radiance = Vec3::ZERO;
         let mut roulette = Roulette::default();
+        // After a glossy bounce, the vertex and the BSDF's pdf: emission
+        // found next is weighted against that vertex's light sample.
+        let mut mis_from = None;
         for depth in 0..=self.max_depth {
             let Some(hit) = scene.bvh.intersect(&ray, f32::INFINITY) else {
-                // Seen directly or through specular surfaces only.
-                return radiance + beta * scene.environment();
+                // Seen directly or through specular and glossy surfaces only.
+                return radiance + beta * scene.environment() * emission_mis_weight(scene, mis_from, None, ray.dir);
             };
             let wo = -ray.dir;
-            radiance += beta * scene.emitted(&hit, wo);
+            let le = scene.emitted(&hit, wo);
+            if le != Vec3::ZERO {
+                radiance += beta * le * emission_mis_weight(scene, mis_from, Some(&hit), ray.dir);
+            }
             let bsdf = scene.bsdf(&hit);
             if let Bsdf::Lambertian { albedo } = bsdf {
                 let remaining = self.max_depth - depth;
@@ -265,9 +271,18 @@ impl FinalGather {
             if depth == self.max_depth {
                 break;
             }
-            let Some(next) = specular_step(&hit, &bsdf, wo, (&mut beta, &mut roulette), depth + 1, rng) else {
+            // A glossy surface is followed like a specular one, but it also
+            // takes a light sample, MIS-weighted against the BSDF ray (as in
+            // the path tracer): no photon map holds `L G` seen from the
+            // camera.
+            let glossy = !bsdf.is_specular();
+            if glossy {
+                radiance += beta * direct_light(scene, &hit, wo, &bsdf, rng, counts, DirectMis::PowerHeuristic);
+            }
+            let Some((next, bs)) = specular_step(&hit, &bsdf, wo, (&mut beta, &mut roulette), depth + 1, rng) else {
                 break;
             };
+            mis_from = glossy.then_some((hit.p, bs.pdf));
             ray = next;
             counts.bounce += 1;
         }
@@ -361,7 +376,7 @@ impl FinalGather {
                 }
                 return (beta * albedo * FRAC_1_PI * e, first_distance);
             }
-            let Some(next) = specular_step(&hit, &bsdf, wo, (&mut beta, &mut roulette), bounce + 1, rng) else {
+            let Some((next, _)) = specular_step(&hit, &bsdf, wo, (&mut beta, &mut roulette), bounce + 1, rng) else {
                 return (Vec3::ZERO, first_distance);
             };
             ray = next;
@@ -604,11 +619,11 @@ pub(crate) struct ExplicitSample {
     pub n_y: Vec3,
 }
 
-/// Follows a mirror or glass surface at `hit`, seen from `wo`: samples the
-/// BSDF, scales the throughput and plays Russian roulette (the path then has
-/// `depth` bounces) — mirror and glass chains end by roulette too, not only
-/// at max_depth (a box of mirrors never reaches a diffuse hit). The next
-/// ray, or `None` where the path ends.
+/// Follows a mirror, glass or glossy surface at `hit`, seen from `wo`:
+/// samples the BSDF, scales the throughput and plays Russian roulette (the
+/// path then has `depth` bounces) — mirror and glass chains end by roulette
+/// too, not only at max_depth (a box of mirrors never reaches a diffuse
+/// hit). The next ray and the sample, or `None` where the path ends.
 pub(crate) fn specular_step(
     hit: &SurfaceInteraction,
     bsdf: &Bsdf,
@@ -616,7 +631,7 @@ pub(crate) fn specular_step(
     (beta, roulette): (&mut Vec3, &mut Roulette),
     depth: u32,
     rng: &mut RandomStream,
-) -> Option<Ray> {
+) -> Option<(Ray, BsdfSample)> {
     let bs = bsdf.sample(
         wo,
         hit.n_shading,
@@ -627,7 +642,9 @@ pub(crate) fn specular_step(
     )?;
     *beta *= bs.weight;
     let next = spawn_ray(&hit.surface_point(), bs.wi);
-    roulette.survive(beta, &bs, wo, hit.n_geom, depth, rng).then_some(next)
+    roulette
+        .survive(beta, &bs, wo, hit.n_geom, depth, rng)
+        .then_some((next, bs))
 }
 
 /// `n` flipped to the side of `w`.

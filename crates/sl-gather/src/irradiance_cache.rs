@@ -339,7 +339,7 @@ impl FinalGather {
                 return None;
             }
             // Followed as `li_cached` follows it, Russian roulette included.
-            ray = crate::final_gather::specular_step(&hit, &bsdf, wo, (&mut beta, &mut roulette), depth + 1, rng)?;
+            ray = crate::final_gather::specular_step(&hit, &bsdf, wo, (&mut beta, &mut roulette), depth + 1, rng)?.0;
         }
         None
     }

@@ -71,6 +71,32 @@ pub fn trace_shadow(scene: &Scene, from: &SurfaceInteraction, ls: &LightSample, 
     }
 }
 
+/// The MIS weight of emission that a BSDF-sampled ray in direction `dir`
+/// found — on `hit`, or from the environment when `None` — against light
+/// sampling at the vertex it left: `from` = (that vertex, the BSDF's pdf of
+/// `dir`), `None` after a delta bounce or for a camera ray (weight 1: light
+/// sampling cannot find such paths).
+#[inline]
+pub fn emission_mis_weight(scene: &Scene, from: Option<(Vec3, f32)>, hit: Option<&SurfaceInteraction>, dir: Vec3) -> f32 {
+    let Some((prev_p, prev_pdf)) = from else {
+        return 1.0;
+    };
+    let pdf_light = match hit {
+        Some(hit) => {
+            let li = scene.triangle_light[hit.triangle as usize];
+            if li == u32::MAX {
+                0.0
+            } else {
+                scene.light_sampler.pmf(li as usize) * scene.lights[li as usize].pdf_li(prev_p, hit.p, dir)
+            }
+        }
+        None => scene
+            .environment_light()
+            .map_or(0.0, |env| scene.light_sampler.pmf(env) * scene.lights[env].pdf_li(prev_p, prev_p, dir)),
+    };
+    power_heuristic(prev_pdf, pdf_light)
+}
+
 /// Unbiased path tracing with next-event estimation and MIS.
 #[derive(Clone, Copy, Debug)]
 pub struct PathTracer {
@@ -146,32 +172,17 @@ impl PathTracer {
         let mut roulette = Roulette::default();
         loop {
             let Some(hit) = scene.bvh.intersect(&ray, f32::INFINITY) else {
-                if let Some(env) = scene.environment_light() {
-                    let le = scene.environment();
-                    if specular_bounce {
-                        radiance += beta * le;
-                    } else {
-                        let pdf_light =
-                            scene.light_sampler.pmf(env) * scene.lights[env].pdf_li(prev_p, prev_p, ray.dir);
-                        radiance += beta * le * power_heuristic(prev_pdf, pdf_light);
-                    }
+                if scene.environment_light().is_some() {
+                    let from = (!specular_bounce).then_some((prev_p, prev_pdf));
+                    radiance += beta * scene.environment() * emission_mis_weight(scene, from, None, ray.dir);
                 }
                 break;
             };
             let wo = -ray.dir;
             let le = scene.emitted(&hit, wo);
             if le != Vec3::ZERO {
-                if specular_bounce {
-                    radiance += beta * le;
-                } else {
-                    let li = scene.triangle_light[hit.triangle as usize];
-                    let pdf_light = if li == u32::MAX {
-                        0.0
-                    } else {
-                        scene.light_sampler.pmf(li as usize) * scene.lights[li as usize].pdf_li(prev_p, hit.p, ray.dir)
-                    };
-                    radiance += beta * le * power_heuristic(prev_pdf, pdf_light);
-                }
+                let from = (!specular_bounce).then_some((prev_p, prev_pdf));
+                radiance += beta * le * emission_mis_weight(scene, from, Some(&hit), ray.dir);
             }
             if depth == self.max_depth {
                 break;
@@ -256,5 +267,111 @@ mod tests {
         assert_eq!(power_heuristic(f32::INFINITY, 1.0), 1.0);
         assert!((power_heuristic(1.0, 1.0) - 0.5).abs() < 1e-7);
         assert!((power_heuristic(2.0, 1.0) + power_heuristic(1.0, 2.0) - 1.0).abs() < 1e-6);
+    }
+}
+
+#[cfg(test)]
+mod glossy_tests {
+    //! The path tracer on glossy surfaces: next-event estimation and BSDF
+    //! sampling combined by MIS must give the radiance that a quadrature
+    //! over the light's area gives.
+    use super::*;
+    use glam::Vec3;
+    use sl_geometry::TriangleMesh;
+    use sl_scene::{Material, MaterialKind, SceneBuilder};
+
+    const LIGHT_CENTRE: Vec3 = Vec3::new(1.0, 1.2, 0.0);
+    const LIGHT_HALF: f32 = 0.25;
+
+    /// A floor quad of material `floor` at y = 0 and a square emitter of
+    /// radiance 1 facing down above it, offset along +x.
+    fn scene(floor: Material) -> Scene {
+        let (c, h) = (LIGHT_CENTRE, LIGHT_HALF);
+        let vertices = vec![
+            Vec3::new(-4.0, 0.0, -4.0),
+            Vec3::new(4.0, 0.0, -4.0),
+            Vec3::new(4.0, 0.0, 4.0),
+            Vec3::new(-4.0, 0.0, 4.0),
+            c + Vec3::new(-h, 0.0, -h),
+            c + Vec3::new(h, 0.0, -h),
+            c + Vec3::new(h, 0.0, h),
+            c + Vec3::new(-h, 0.0, h),
+        ];
+        let mesh = TriangleMesh::from_triangles(
+            vertices,
+            vec![[0, 2, 1], [0, 3, 2], [4, 5, 6], [4, 6, 7]],
+            vec![0, 0, 1, 1],
+        );
+        SceneBuilder {
+            mesh,
+            materials: vec![floor, Material::lambertian("light", Vec3::ZERO).with_emission(Vec3::ONE)],
+            ..Default::default()
+        }
+        .build(1.0)
+    }
+
+    fn glossy(base: Vec3, metallic: f32, roughness: f32) -> Material {
+        Material::lambertian("floor", base).with_kind(MaterialKind::MetallicRoughness {
+            metallic,
+            roughness,
+            ior: 1.5,
+            specular: 1.0,
+            specular_color: Vec3::ONE,
+        })
+    }
+
+    /// `Lo(0, wo) = ∫_light f(wo, wi) Le cosθx cosθy / d² dA` on a grid.
+    fn quadrature(scene: &Scene, wo: Vec3) -> Vec3 {
+        let hit = scene.bvh.intersect(&Ray::new(wo, -wo), f32::INFINITY).unwrap();
+        let bsdf = scene.bsdf(&hit);
+        let n = 600;
+        let cell = (2.0 * LIGHT_HALF / n as f32).powi(2) as f64;
+        let mut sum = glam::DVec3::ZERO;
+        for i in 0..n {
+            for j in 0..n {
+                let d = Vec3::new(
+                    -LIGHT_HALF + (i as f32 + 0.5) * 2.0 * LIGHT_HALF / n as f32,
+                    0.0,
+                    -LIGHT_HALF + (j as f32 + 0.5) * 2.0 * LIGHT_HALF / n as f32,
+                );
+                let to = LIGHT_CENTRE + d - hit.p;
+                let wi = to.normalize();
+                let g = wi.y * wi.y / to.length_squared();
+                sum += (bsdf.eval(wo, wi, Vec3::Y, Vec3::Y) * g).as_dvec3() * cell;
+            }
+        }
+        sum.as_vec3()
+    }
+
+    #[test]
+    fn glossy_floor_under_an_area_light_matches_quadrature() {
+        // Viewed from the side opposite the light, near its mirror image.
+        let wo = Vec3::new(-1.0, 1.1, 0.1).normalize();
+        let cases = [
+            ("white metal 0.2", glossy(Vec3::ONE, 1.0, 0.2)),
+            ("white metal 0.5", glossy(Vec3::ONE, 1.0, 0.5)),
+            ("plastic 0.3", glossy(Vec3::new(0.8, 0.4, 0.2), 0.0, 0.3)),
+        ];
+        for (name, m) in cases {
+            let s = scene(m);
+            let expect = quadrature(&s, wo);
+            let pt = PathTracer { max_depth: 1 };
+            let n = 200_000u64;
+            let (mut sum, mut sum2) = (glam::DVec3::ZERO, glam::DVec3::ZERO);
+            let mut counts = RayCounts::default();
+            for i in 0..n {
+                let mut rng = RandomStream::keyed(3, 0, i);
+                let l = pt.li(&s, &Ray::new(wo * 2.0, -wo), &mut rng, &mut counts).as_dvec3();
+                sum += l;
+                sum2 += l * l;
+            }
+            let mean = sum / n as f64;
+            let sigma = ((sum2 / n as f64 - mean * mean).max(glam::DVec3::ZERO) / n as f64).sqrt();
+            for c in 0..3 {
+                let (e, m, s) = (expect[c] as f64, mean[c], sigma[c]);
+                assert!(e > 1e-3, "{name}: the light must be seen ({e})");
+                assert!((m - e).abs() < 4.0 * s + 2e-3 * e, "{name} channel {c}: path {m} ± {s}, quadrature {e}");
+            }
+        }
     }
 }

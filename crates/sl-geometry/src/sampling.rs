@@ -187,54 +187,17 @@ mod tests {
         Vec2::new(f(rng), f(rng))
     }
 
-    /// χ² statistic of observed counts against expected ones; the bound is
-    /// the 0.999 quantile for `bins − 1` degrees of freedom (Wilson–Hilferty).
     fn chi2_passes(observed: &[f64], expected: &[f64]) -> bool {
-        let mut chi2 = 0.0;
-        let mut dof = 0i32;
-        for (o, e) in observed.iter().zip(expected) {
-            if *e > 5.0 {
-                chi2 += (o - e) * (o - e) / e;
-                dof += 1;
-            }
-        }
-        let k = (dof - 1) as f64;
-        let z = 3.09; // 0.999 one-sided
-        let bound = k * (1.0 - 2.0 / (9.0 * k) + z * (2.0 / (9.0 * k)).sqrt()).powi(3);
-        chi2 < bound
+        sl_testkit::chi2::chi2_test(observed, expected).is_ok()
     }
 
-    /// Bins directions by (cosθ, φ) and compares with the pdf integrated
-    /// over each bin (numerically).
+    /// Bins directions by (cosθ, φ) over the sphere and compares with the
+    /// pdf integrated over each bin (numerically).
     fn check_direction_sampler(sample: impl Fn(Vec2) -> Vec3, pdf: impl Fn(Vec3) -> f32) {
-        let (nt, np, n) = (10usize, 20usize, 400_000usize);
+        let bins = sl_testkit::chi2::DirectionBins::new(Vec3::Z, PI, 10, 20);
         let mut rng = Pcg32::new(7, 11);
-        let mut obs = vec![0.0; nt * np];
-        for _ in 0..n {
-            let d = sample(u2(&mut rng));
-            assert!((d.length() - 1.0).abs() < 1e-4);
-            let ct = ((d.z + 1.0) * 0.5 * nt as f32).min(nt as f32 - 1.0) as usize;
-            let phi = d.y.atan2(d.x).rem_euclid(2.0 * PI);
-            let pi = ((phi / (2.0 * PI)) * np as f32).min(np as f32 - 1.0) as usize;
-            obs[ct * np + pi] += 1.0;
-        }
-        let mut exp = vec![0.0; nt * np];
-        let sub = 8;
-        for (b, e) in exp.iter_mut().enumerate() {
-            let (ct, pi) = (b / np, b % np);
-            let mut acc = 0.0f64;
-            for i in 0..sub {
-                for j in 0..sub {
-                    let z = -1.0 + 2.0 * (ct as f32 + (i as f32 + 0.5) / sub as f32) / nt as f32;
-                    let phi = 2.0 * PI * (pi as f32 + (j as f32 + 0.5) / sub as f32) / np as f32;
-                    let r = (1.0 - z * z).max(0.0).sqrt();
-                    acc += pdf(Vec3::new(r * phi.cos(), r * phi.sin(), z)) as f64;
-                }
-            }
-            let solid_angle = 4.0 * PI as f64 / (nt * np) as f64;
-            *e = acc / (sub * sub) as f64 * solid_angle * n as f64;
-        }
-        assert!(chi2_passes(&obs, &exp));
+        let r = sl_testkit::chi2::check_direction_sampler(&bins, |_| Some(sample(u2(&mut rng))), pdf, 400_000);
+        assert!(r.is_ok(), "{r:?}");
     }
 
     #[test]

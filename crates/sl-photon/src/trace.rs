@@ -121,7 +121,9 @@ fn trace_one(scene: &Scene, s: &TraceSettings, index: u64, out: &mut TraceResult
         };
         let wi = -ray.dir.normalize();
         let bsdf = scene.bsdf(&hit);
-        let diffuse = !bsdf.is_specular();
+        // Photons are stored only where the surface is diffuse enough to
+        // gather at (Lambertian); glossy surfaces pass them on like mirrors.
+        let diffuse = bsdf.is_diffuse();
         if diffuse {
             let store = match s.kind {
                 MapKind::Global => true,
@@ -172,7 +174,8 @@ fn trace_one(scene: &Scene, s: &TraceSettings, index: u64, out: &mut TraceResult
         if !flux.is_finite() {
             return;
         }
-        specular_path = bs.specular;
+        // L (S|G)+: every bounce so far off a non-diffuse surface.
+        specular_path = !diffuse;
         ray = spawn_ray(&hit.surface_point(), bs.wi);
     }
 }

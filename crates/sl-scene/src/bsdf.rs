@@ -1,10 +1,13 @@
-//! BSDFs at a surface point: Lambertian, perfect mirror, smooth dielectric.
+//! BSDFs at a surface point: Lambertian, perfect mirror, smooth dielectric,
+//! and the glTF metallic-roughness BSDF (GGX; [`MetallicRoughness`]).
 //!
 //! Directions are world-space unit vectors pointing away from the surface
 //! (`wo` towards the viewer or the previous vertex, `wi` towards the light).
-//! Lambertian and mirror surfaces are two-sided: they reflect on whichever
-//! side `wo` is. The dielectric's normal points outside (ior 1).
+//! Lambertian, mirror and metallic-roughness surfaces are two-sided: they
+//! reflect on whichever side `wo` is. The dielectric's normal points
+//! outside (ior 1).
 
+use crate::metallic_roughness::MetallicRoughness;
 use glam::{Vec2, Vec3};
 use sl_geometry::Frame;
 use sl_geometry::sampling::{cosine_hemisphere_pdf, sample_cosine_hemisphere};
@@ -39,6 +42,9 @@ pub enum Bsdf {
         /// Index of refraction inside relative to outside.
         ior: f32,
     },
+    /// The glTF metallic-roughness BSDF of a rough surface: GGX conductor
+    /// and dielectric specular lobes over Lambertian diffuse.
+    MetallicRoughness(MetallicRoughness),
 }
 
 /// A sampled direction and its weight `f·|cos θi|/pdf`.
@@ -82,7 +88,29 @@ pub fn reflect(wo: Vec3, n: Vec3) -> Vec3 {
 impl Bsdf {
     /// True when every lobe is a delta (no use in light sampling).
     pub fn is_specular(&self) -> bool {
-        !matches!(self, Bsdf::Lambertian { .. })
+        matches!(self, Bsdf::Mirror { .. } | Bsdf::Dielectric { .. })
+    }
+
+    /// True when the surface is diffuse enough to store photons and to
+    /// gather at: Lambertian only. Glossy surfaces are treated like
+    /// specular ones by photon mapping (followed by BSDF sampling, no
+    /// photons stored), because their reflected radiance depends on the
+    /// direction of the incident light, which a photon irradiance estimate
+    /// has lost.
+    pub fn is_diffuse(&self) -> bool {
+        matches!(self, Bsdf::Lambertian { .. })
+    }
+
+    /// The local shading frame on `wo`'s side of the (two-sided) surface,
+    /// with `wo` and `wi` in it, or `None` when `wi` lies on the other side
+    /// of the geometric surface.
+    #[inline]
+    fn two_sided_local(wo: Vec3, wi: Vec3, n: Vec3, ng: Vec3) -> Option<(Vec3, Vec3)> {
+        if wo.dot(ng) * wi.dot(ng) <= 0.0 {
+            return None;
+        }
+        let frame = Frame::from_z(if wo.dot(n) < 0.0 { -n } else { n });
+        Some((frame.to_local(wo), frame.to_local(wi)))
     }
 
     /// `f(wo, wi)` for the non-delta part (zero for mirror and glass).
@@ -99,6 +127,9 @@ impl Bsdf {
                     albedo * FRAC_1_PI
                 }
             }
+            Bsdf::MetallicRoughness(mr) => {
+                Self::two_sided_local(wo, wi, n, ng).map_or(Vec3::ZERO, |(wo, wi)| mr.eval(wo, wi))
+            }
             _ => Vec3::ZERO,
         }
     }
@@ -114,6 +145,7 @@ impl Bsdf {
                 let n = if wo.dot(n) < 0.0 { -n } else { n };
                 cosine_hemisphere_pdf(wi.dot(n))
             }
+            Bsdf::MetallicRoughness(mr) => Self::two_sided_local(wo, wi, n, ng).map_or(0.0, |(wo, wi)| mr.pdf(wo, wi)),
             _ => 0.0,
         }
     }
@@ -133,6 +165,22 @@ impl Bsdf {
                 Some(BsdfSample {
                     wi,
                     weight: albedo,
+                    pdf,
+                    specular: false,
+                })
+            }
+            Bsdf::MetallicRoughness(mr) => {
+                let frame = Frame::from_z(if wo.dot(n) < 0.0 { -n } else { n });
+                let wo_local = frame.to_local(wo);
+                let wi_local = mr.sample(wo_local, u, uc)?;
+                let wi = frame.to_world(wi_local);
+                let pdf = mr.pdf(wo_local, wi_local);
+                if pdf <= 0.0 || wo.dot(ng) * wi.dot(ng) <= 0.0 {
+                    return None;
+                }
+                Some(BsdfSample {
+                    wi,
+                    weight: mr.eval(wo_local, wi_local) * (wi_local.z / pdf),
                     pdf,
                     specular: false,
                 })

@@ -3,6 +3,8 @@
 //! resolves one into a [`Bsdf`] at a hit.
 
 use crate::bsdf::Bsdf;
+use crate::metallic_roughness::MetallicRoughness;
+use crate::microfacet::{ALPHA_MIN, TrowbridgeReitz};
 use glam::Vec3;
 
 /// The BSDF family of a material.
@@ -17,6 +19,21 @@ pub enum MaterialKind {
         /// Index of refraction (inside relative to outside).
         ior: f32,
     },
+    /// The glTF metallic-roughness BSDF of a rough surface (GGX lobes over
+    /// Lambertian diffuse; [`MetallicRoughness`]), in glTF's parameters.
+    MetallicRoughness {
+        /// `metallicFactor` in [0, 1].
+        metallic: f32,
+        /// `roughnessFactor` in [0, 1]; `alpha = roughness²`, raised to
+        /// [`ALPHA_MIN`] (the importer notes it where it raises it).
+        roughness: f32,
+        /// `KHR_materials_ior` (1.5 without it).
+        ior: f32,
+        /// `KHR_materials_specular` `specularFactor` (1 without it).
+        specular: f32,
+        /// `KHR_materials_specular` `specularColorFactor` (white without it).
+        specular_color: Vec3,
+    },
 }
 
 impl MaterialKind {
@@ -26,6 +43,7 @@ impl MaterialKind {
             MaterialKind::Lambertian => "lambertian",
             MaterialKind::Mirror => "mirror",
             MaterialKind::Dielectric { .. } => "dielectric",
+            MaterialKind::MetallicRoughness { .. } => "metallic-roughness",
         }
     }
 }
@@ -87,6 +105,24 @@ impl Material {
                 reflectance: color.clamp(Vec3::ZERO, Vec3::ONE),
             },
             MaterialKind::Dielectric { ior } => Bsdf::Dielectric { ior },
+            MaterialKind::MetallicRoughness {
+                metallic,
+                roughness,
+                ior,
+                specular,
+                specular_color,
+            } => {
+                let f0 = ((ior - 1.0) / (ior + 1.0)).powi(2);
+                Bsdf::MetallicRoughness(MetallicRoughness {
+                    base_color: color.clamp(Vec3::ZERO, Vec3::ONE),
+                    metallic,
+                    distribution: TrowbridgeReitz {
+                        alpha: (roughness * roughness).max(ALPHA_MIN),
+                    },
+                    dielectric_f0: (specular_color * f0).min(Vec3::ONE),
+                    specular_weight: specular,
+                })
+            }
         }
     }
 }

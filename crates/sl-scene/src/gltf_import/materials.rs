@@ -4,6 +4,7 @@
 
 use super::Importer;
 use crate::material::{Material, MaterialKind};
+use crate::microfacet::ALPHA_MIN;
 use glam::Vec3;
 
 fn material_name(m: &gltf::Material) -> String {
@@ -12,6 +13,11 @@ fn material_name(m: &gltf::Material) -> String {
         (Some(i), None) => format!("material {i}"),
         (Some(_), Some(n)) => n.to_owned(),
     }
+}
+
+/// " (material i)" for a material of the file, "" for glTF's default.
+fn material_place(m: &gltf::Material) -> String {
+    m.index().map(|i| format!(" (material {i})")).unwrap_or_default()
 }
 
 impl Importer<'_> {
@@ -65,22 +71,34 @@ pub(super) fn convert_material(m: &gltf::Material) -> Result<Material, String> {
         emissive_factor,
         [metallic, roughness, strength, transmission, ior],
     )?;
+    let specular = specular_factors(m, &name)?;
+    check_volume(m, &name)?;
     let emission = Vec3::from(emissive_factor) * strength;
     let mut base_color = Vec3::new(bc[0], bc[1], bc[2]);
     let mut notes: Vec<String> = Vec::new();
-    let kind = bsdf_kind([metallic, roughness, transmission, ior], &mut base_color, &mut notes);
+    let kind = bsdf_kind(
+        [metallic, roughness, transmission, ior],
+        specular,
+        &mut base_color,
+        &mut notes,
+    );
     if transmission > 0.0 && metallic > 0.0 && !matches!(kind, MaterialKind::Dielectric { .. }) {
         notes.push(format!(
             "transmission {transmission} is masked by metallic {metallic} (metals are opaque)"
         ));
     }
+    let ior_ignored = matches!(kind, MaterialKind::Lambertian)
+        || (matches!(kind, MaterialKind::Mirror) && ior != 0.0)
+        || matches!(kind, MaterialKind::MetallicRoughness { metallic: 1.0, .. });
     if let Some(x) = ior_ext
-        && !matches!(kind, MaterialKind::Dielectric { .. })
-        && !(ior == 0.0 && kind == MaterialKind::Mirror)
+        && ior_ignored
     {
         notes.push(format!(
-            "KHR_materials_ior {x} has no effect on this BSDF (it is not a dielectric)"
+            "KHR_materials_ior {x} has no effect on this BSDF (it has no dielectric layer)"
         ));
+    }
+    if specular.is_some() && !matches!(kind, MaterialKind::MetallicRoughness { .. }) {
+        notes.push(format!("KHR_materials_specular has no effect on this BSDF ({})", kind.name()));
     }
     ignored_features(m, &mut notes);
     Ok(Material {
@@ -91,6 +109,40 @@ pub(super) fn convert_material(m: &gltf::Material) -> Result<Material, String> {
         emission,
         approximation: (!notes.is_empty()).then(|| notes.join("; ")),
     })
+}
+
+/// `KHR_materials_specular`'s `(specularFactor, specularColorFactor)`,
+/// checked (finite; the factor in [0, 1], the colour ≥ 0), if present.
+fn specular_factors(m: &gltf::Material, name: &str) -> Result<Option<(f32, Vec3)>, String> {
+    let Some(sp) = m.specular() else {
+        return Ok(None);
+    };
+    let (factor, color) = (sp.specular_factor(), Vec3::from(sp.specular_color_factor()));
+    if !(0.0..=1.0).contains(&factor) || !color.is_finite() || color.min_element() < 0.0 {
+        return Err(format!(
+            "material \"{name}\"{} has KHR_materials_specular specularFactor {factor} (must be in [0, 1]) and \
+             specularColorFactor {color} (must be finite and ≥ 0). Fix the material.",
+            material_place(m)
+        ));
+    }
+    Ok(Some((factor, color)))
+}
+
+/// `KHR_materials_volume`: `attenuationDistance` > 0 (infinite when
+/// absent) and `thicknessFactor` ≥ 0, as the extension's schema demands.
+fn check_volume(m: &gltf::Material, name: &str) -> Result<(), String> {
+    let Some(v) = m.volume() else {
+        return Ok(());
+    };
+    let (distance, thickness) = (v.attenuation_distance(), v.thickness_factor());
+    if !(distance > 0.0) || !(thickness >= 0.0) || !thickness.is_finite() {
+        return Err(format!(
+            "material \"{name}\"{} has KHR_materials_volume attenuationDistance {distance} (must be > 0; omit it \
+             for a clear medium) and thicknessFactor {thickness} (must be finite and ≥ 0). Fix the material.",
+            material_place(m)
+        ));
+    }
+    Ok(())
 }
 
 /// Every factor finite and in its range: baseColorFactor, emissiveFactor
@@ -105,7 +157,7 @@ fn check_factors(
     let fail = |what: &str| {
         Err(format!(
             "material \"{name}\"{} has {what}. Fix the material.",
-            m.index().map(|i| format!(" (material {i})")).unwrap_or_default()
+            material_place(m)
         ))
     };
     let factors = [
@@ -144,10 +196,24 @@ fn check_factors(
 }
 
 /// The BSDF a material's factors map to (`metallic, roughness,
-/// transmission, ior`), with a note where it is approximated; a mirror
-/// made by `ior` 0 turns `base_color` white.
+/// transmission, ior` and `KHR_materials_specular`'s factor and colour),
+/// with a note where it is approximated; a mirror made by `ior` 0 turns
+/// `base_color` white.
+///
+/// - transmission (of the dielectric part) ≥ 0.5: the smooth dielectric,
+///   also when rough (rough transmission is not modelled: noted);
+/// - metallic 0, roughness 1, no specular extension: Lambertian. glTF's
+///   Appendix B adds a 4 % GGX lobe at α = 1 here, itself nearly diffuse;
+///   dropping it keeps every diffuse scene exactly Lambertian, which the
+///   photon methods store photons on and gather at;
+/// - metallic 1 and α = roughness² below `ALPHA_MIN`: the perfect mirror
+///   of reflectance baseColor (exact for a white metal; Schlick's rise
+///   towards grazing is dropped for a coloured one);
+/// - otherwise the metallic-roughness BSDF (GGX), with α raised to
+///   `ALPHA_MIN` when smaller (noted: a smooth coat over diffuse).
 fn bsdf_kind(
     [metallic, roughness, transmission, ior]: [f32; 4],
+    specular: Option<(f32, Vec3)>,
     base_color: &mut Vec3,
     notes: &mut Vec<String>,
 ) -> MaterialKind {
@@ -161,12 +227,7 @@ fn bsdf_kind(
         }
         s
     };
-    if roughness >= 0.5 {
-        if !(metallic == 0.0 && roughness == 1.0 && transmission == 0.0) {
-            notes.push(format!("{} rendered as Lambertian with the base colour", params()));
-        }
-        MaterialKind::Lambertian
-    } else if dielectric_transmission >= 0.5 {
+    if dielectric_transmission >= 0.5 {
         if ior == 0.0 {
             // ior 0: the Fresnel term is 1 everywhere, so all light is
             // reflected by the (white) specular layer and none transmitted.
@@ -175,24 +236,45 @@ fn bsdf_kind(
                 params()
             ));
             *base_color = Vec3::ONE;
-            MaterialKind::Mirror
-        } else {
-            if !(transmission == 1.0 && metallic == 0.0 && roughness == 0.0) {
-                notes.push(format!("{} rendered as a smooth dielectric (ior {ior})", params()));
-            }
-            if *base_color != Vec3::ONE {
-                notes.push("the base colour tint of the transmission is ignored (the dielectric is clear)".into());
-            }
-            MaterialKind::Dielectric { ior }
+            return MaterialKind::Mirror;
         }
-    } else if metallic >= 0.5 {
-        if !(metallic == 1.0 && roughness == 0.0 && transmission == 0.0) {
+        if !(transmission == 1.0 && metallic == 0.0 && roughness == 0.0) {
+            let rough = if roughness > 0.0 { " (rough transmission is not modelled)" } else { "" };
+            notes.push(format!("{} rendered as a smooth dielectric (ior {ior}){rough}", params()));
+        }
+        if *base_color != Vec3::ONE {
+            notes.push("the base colour tint of the transmission is ignored (the dielectric is clear)".into());
+        }
+        return MaterialKind::Dielectric { ior };
+    }
+    if transmission > 0.0 && metallic < 1.0 {
+        notes.push(format!("{} rendered opaque (transmission below 0.5 is ignored)", params()));
+    }
+    let (specular, specular_color) = specular.unwrap_or((1.0, Vec3::ONE));
+    let exact_specular = specular == 1.0 && specular_color == Vec3::ONE;
+    if metallic == 0.0 && roughness == 1.0 && exact_specular {
+        return MaterialKind::Lambertian;
+    }
+    let smooth = roughness * roughness < ALPHA_MIN;
+    if metallic == 1.0 && smooth {
+        if roughness > 0.0 {
             notes.push(format!("{} rendered as a perfect mirror", params()));
         }
-        MaterialKind::Mirror
-    } else {
-        notes.push(format!("{} rendered as Lambertian with the base colour", params()));
-        MaterialKind::Lambertian
+        return MaterialKind::Mirror;
+    }
+    if smooth {
+        notes.push(format!(
+            "{} rendered with roughness {} (a smooth coat over diffuse is not a delta lobe here)",
+            params(),
+            ALPHA_MIN.sqrt()
+        ));
+    }
+    MaterialKind::MetallicRoughness {
+        metallic,
+        roughness,
+        ior,
+        specular,
+        specular_color,
     }
 }
 
@@ -203,6 +285,19 @@ fn ignored_features(m: &gltf::Material, notes: &mut Vec<String>) {
         notes.push(format!(
             "transmissionTexture (texture {}) ignored (factor only)",
             t.texture().index()
+        ));
+    }
+    if let Some(sp) = m.specular()
+        && (sp.specular_texture().is_some() || sp.specular_color_texture().is_some())
+    {
+        notes.push("KHR_materials_specular textures ignored (factors only)".into());
+    }
+    if let Some(v) = m.volume()
+        && v.attenuation_distance().is_finite()
+    {
+        notes.push(format!(
+            "KHR_materials_volume attenuation (attenuationDistance {}) ignored: the dielectric is clear",
+            v.attenuation_distance()
         ));
     }
     if m.emissive_texture().is_some() {
