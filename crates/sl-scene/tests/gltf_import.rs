@@ -861,36 +861,66 @@ fn materials_exact_kinds() {
     check_material(glass(json!({})), MaterialKind::Dielectric { ior: 1.5 }, Vec3::ONE, None);
 }
 
+/// The metallic-roughness BSDF with these factors and no specular extension.
+fn glossy(metallic: f32, roughness: f32) -> MaterialKind {
+    MaterialKind::MetallicRoughness {
+        metallic,
+        roughness,
+        ior: 1.5,
+        specular: 1.0,
+        specular_color: Vec3::ONE,
+    }
+}
+
+#[test]
+fn materials_glossy_kinds() {
+    let base = Vec3::new(0.5, 0.25, 0.125);
+    // Rough metals and dielectrics are the GGX BSDF, exactly.
+    for (m, r) in [(1.0, 0.8), (1.0, 0.5), (1.0, 0.2), (0.0, 0.7), (0.3, 0.05), (0.0, 0.999)] {
+        check_material(pbr(m, r), glossy(m, r), base, None);
+    }
+    // KHR_materials_ior and KHR_materials_specular reach the dielectric layer.
+    let ext = json!({ "KHR_materials_ior": { "ior": 1.7 },
+                      "KHR_materials_specular": { "specularFactor": 0.5, "specularColorFactor": [1.0, 0.5, 2.0] } });
+    let kind = MaterialKind::MetallicRoughness {
+        metallic: 0.0,
+        roughness: 0.4,
+        ior: 1.7,
+        specular: 0.5,
+        specular_color: Vec3::new(1.0, 0.5, 2.0),
+    };
+    check_material(with_ext(pbr(0.0, 0.4), ext), kind, base, None);
+    // With the specular extension, roughness 1 is no longer plain Lambertian.
+    let ext = json!({ "KHR_materials_specular": { "specularFactor": 0.0 } });
+    let kind = MaterialKind::MetallicRoughness {
+        metallic: 0.0,
+        roughness: 1.0,
+        ior: 1.5,
+        specular: 0.0,
+        specular_color: Vec3::ONE,
+    };
+    check_material(with_ext(pbr(0.0, 1.0), ext), kind, base, None);
+    // On a pure metal the dielectric's factors do nothing, and say so.
+    let ext = json!({ "KHR_materials_ior": { "ior": 1.7 } });
+    let kind = MaterialKind::MetallicRoughness {
+        metallic: 1.0,
+        roughness: 0.4,
+        ior: 1.7,
+        specular: 1.0,
+        specular_color: Vec3::ONE,
+    };
+    check_material(with_ext(pbr(1.0, 0.4), ext), kind, base, Some("KHR_materials_ior 1.7 has no effect"));
+}
+
 #[test]
 fn materials_approximated_with_a_note() {
     let base = Vec3::new(0.5, 0.25, 0.125);
     use MaterialKind::{Dielectric, Lambertian, Mirror};
-    check_material(
-        pbr(1.0, 0.8),
-        Lambertian,
-        base,
-        Some("metallic 1, roughness 0.8 rendered as Lambertian"),
-    );
-    check_material(pbr(1.0, 0.5), Lambertian, base, Some("rendered as Lambertian"));
-    check_material(
-        pbr(1.0, 0.2),
-        Mirror,
-        base,
-        Some("metallic 1, roughness 0.2 rendered as a perfect mirror"),
-    );
-    check_material(
-        pbr(0.7, 0.0),
-        Mirror,
-        base,
-        Some("metallic 0.7, roughness 0 rendered as a perfect mirror"),
-    );
-    check_material(
-        pbr(0.0, 0.0),
-        Lambertian,
-        base,
-        Some("metallic 0, roughness 0 rendered as Lambertian"),
-    );
-    check_material(pbr(0.0, 0.7), Lambertian, base, Some("rendered as Lambertian"));
+    // Smoother than the GGX lobe resolves: a metal is the mirror, a coat
+    // over diffuse keeps the smallest roughness.
+    check_material(pbr(1.0, 0.02), Mirror, base, Some("metallic 1, roughness 0.02 rendered as a perfect mirror"));
+    check_material(pbr(0.7, 0.0), glossy(0.7, 0.0), base, Some("rendered with roughness 0.0316"));
+    check_material(pbr(0.0, 0.0), glossy(0.0, 0.0), base, Some("metallic 0, roughness 0 rendered with roughness"));
     // Transmission: a smooth, partly transmissive dielectric is still glass ...
     let glass = |t: f32, m: f32, r: f32| with_ext(pbr(m, r), transmission(t));
     check_material(
@@ -905,13 +935,15 @@ fn materials_approximated_with_a_note() {
         base,
         Some("tint of the transmission is ignored"),
     );
-    // ... a rough one is Lambertian (DESIGN: roughness ≥ 0.5 → Lambertian) ...
+    // ... a rough one too (rough transmission is not modelled) ...
     check_material(
         glass(1.0, 0.0, 1.0),
-        Lambertian,
+        Dielectric { ior: 1.5 },
         base,
-        Some("transmission 1 rendered as Lambertian"),
+        Some("transmission 1 rendered as a smooth dielectric (ior 1.5) (rough transmission is not modelled)"),
     );
+    // ... and a little transmission is dropped.
+    check_material(glass(0.3, 0.0, 0.5), glossy(0.0, 0.5), base, Some("transmission below 0.5 is ignored"));
     // ... and metal masks transmission (KHR_materials_transmission: metals are opaque).
     check_material(glass(1.0, 1.0, 0.0), Mirror, base, Some("masked by metallic 1"));
     // ior 0 (allowed by KHR_materials_ior): Fresnel 1, nothing is transmitted.
@@ -932,12 +964,7 @@ fn materials_approximated_with_a_note() {
 #[test]
 fn materials_use_gltf_defaults() {
     // metallicFactor and roughnessFactor default to 1: a rough metal.
-    check_material(
-        json!({}),
-        MaterialKind::Lambertian,
-        Vec3::ONE,
-        Some("metallic 1, roughness 1"),
-    );
+    check_material(json!({}), glossy(1.0, 1.0), Vec3::ONE, None);
     check_material(
         json!({ "pbrMetallicRoughness": { "roughnessFactor": 0.0 } }),
         MaterialKind::Mirror,
@@ -956,11 +983,11 @@ fn materials_use_gltf_defaults() {
     let m = &scene.materials[0];
     assert_eq!(
         (m.kind, m.base_color, m.emission),
-        (MaterialKind::Lambertian, Vec3::ONE, Vec3::ZERO)
+        (glossy(1.0, 1.0), Vec3::ONE, Vec3::ZERO)
     );
-    assert!(m.approximation.as_deref().unwrap().contains("metallic 1, roughness 1"));
+    assert_eq!(m.approximation, None);
     assert!(
-        scene.notes.iter().any(|n| n.starts_with("material \"default\"")),
+        !scene.notes.iter().any(|n| n.starts_with("material \"default\"")),
         "{:?}",
         scene.notes
     );
@@ -1471,8 +1498,9 @@ fn sample_boxes() {
         // Old COLLADA2GLTF export, two accessors in one view without a byteStride.
         assert_eq!(s.materials.len(), 1);
         assert_close(s.materials[0].base_color, Vec3::new(0.8, 0.0, 0.0));
-        assert_eq!(s.materials[0].kind, MaterialKind::Lambertian);
-        assert!(has_note(s, "metallic 1, roughness 1"));
+        // No factors: glTF's defaults, a rough metal (the GGX BSDF, exact).
+        assert_eq!(s.materials[0].kind, glossy(1.0, 1.0));
+        assert!(!has_note(s, "metallic 1, roughness 1"));
         // The parent's matrix turns +Y up into −Z... and the box spans ±0.5.
         assert_close(s.bounds.min, Vec3::splat(-0.5));
         assert_close(s.bounds.max, Vec3::splat(0.5));
@@ -1538,7 +1566,7 @@ fn sample_validator_extension_files_import_their_values() {
     check_sample("Validator_KHR_materials_transmission_valid.gltf", 0, |s| {
         // transmissionFactor 0.5 under the default metallic 1: a rough metal.
         let m = &s.materials[0];
-        assert_eq!(m.kind, MaterialKind::Lambertian);
+        assert_eq!(m.kind, glossy(1.0, 1.0));
         let note = m.approximation.as_deref().unwrap();
         assert!(
             note.contains("transmission 0.5") && note.contains("transmissionTexture"),
@@ -1873,6 +1901,14 @@ fn bad_material_factors() {
     );
     let ior = json!({ "extensions": { "KHR_materials_ior": { "ior": 0.5 } } });
     check_bad_json(with(ior), &["KHR_materials_ior 0.5"]);
+    let specular = json!({ "extensions": { "KHR_materials_specular": { "specularFactor": 1.5 } } });
+    check_bad_json(with(specular), &["material 0", "specularFactor 1.5", "[0, 1]"]);
+    let color = json!({ "extensions": { "KHR_materials_specular": { "specularColorFactor": [1, -1, 1] } } });
+    check_bad_json(with(color), &["specularColorFactor", "≥ 0"]);
+    let volume = json!({ "extensions": { "KHR_materials_volume": { "attenuationDistance": -1.0 } } });
+    check_bad_json(with(volume), &["material 0", "attenuationDistance -1", "must be > 0"]);
+    let thickness = json!({ "extensions": { "KHR_materials_volume": { "thicknessFactor": -0.5 } } });
+    check_bad_json(with(thickness), &["thicknessFactor -0.5"]);
     // An unused broken material is still an error: the file is broken.
     check_bad_json(
         |j| j["materials"] = json!([pbr("roughnessFactor", json!(1e39))]),

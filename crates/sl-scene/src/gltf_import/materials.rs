@@ -87,9 +87,12 @@ pub(super) fn convert_material(m: &gltf::Material) -> Result<Material, String> {
             "transmission {transmission} is masked by metallic {metallic} (metals are opaque)"
         ));
     }
-    let ior_ignored = matches!(kind, MaterialKind::Lambertian)
-        || (matches!(kind, MaterialKind::Mirror) && ior != 0.0)
-        || matches!(kind, MaterialKind::MetallicRoughness { metallic: 1.0, .. });
+    let ior_ignored = match kind {
+        MaterialKind::Lambertian => true,
+        MaterialKind::Mirror => ior != 0.0,
+        MaterialKind::MetallicRoughness { metallic, .. } => metallic == 1.0,
+        MaterialKind::Dielectric { .. } => false,
+    };
     if let Some(x) = ior_ext
         && ior_ignored
     {

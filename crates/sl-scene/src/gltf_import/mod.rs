@@ -37,11 +37,12 @@ use std::path::Path;
 
 /// Extensions this importer understands (others in `extensionsRequired`
 /// are refused; others merely used are ignored with a note).
-const SUPPORTED_EXTENSIONS: [&str; 4] = [
+const SUPPORTED_EXTENSIONS: [&str; 5] = [
     "KHR_lights_punctual",
     "KHR_materials_emissive_strength",
     "KHR_materials_transmission",
     "KHR_materials_ior",
+    "KHR_materials_specular",
 ];
 
 /// Options of the import.
