@@ -7,7 +7,23 @@
 //! ground truth — and [`FinalGather`], Jensen's photon mapping: direct light
 //! sampled, caustics from the caustic map, indirect diffuse by stratified
 //! gather rays reading precomputed irradiance — at every pixel, or at the
-//! sparse records of an [`IrradianceCache`]. It reads photon maps from
+//! sparse records of an [`IrradianceCache`].
+//!
+//! Glossy surfaces (the metallic-roughness BSDF) in photon mapping: only a
+//! diffuse surface ([`sl_scene::Bsdf::is_diffuse`], Lambertian) stores
+//! photons and is gathered at, because `ρ/π · E` needs a reflectance that
+//! does not depend on where the light comes from. A glossy surface is
+//! followed like a mirror — by camera rays, gather rays, cache placement
+//! and photons alike — so `L (S|G)+ x` is in the caustic map, `L … D
+//! (S|G)* x` is gathered, and the camera path takes a light sample at each
+//! glossy vertex (MIS against the BSDF ray, whose emission it weights), so
+//! `L G… camera` is counted once, by direct sampling or emission. The
+//! irradiance cache holds only diffuse irradiance: glossy parts are
+//! evaluated per camera sample. Cost: a glossy floor's indirect light is
+//! one BSDF sample per camera sample, not a gather, and rough-glossy
+//! caustics are blurred density estimates.
+//!
+//! It reads photon maps from
 //! sl-photon and knows nothing of images, tiles, files or configs (that is
 //! sl-render).
 //!
@@ -42,9 +58,16 @@
 mod final_gather;
 mod irradiance_cache;
 mod path;
+mod photon_pass;
+mod walk;
 
 pub use final_gather::{
     ExplicitTarget, FinalGather, GatherPoint, GatherScratch, HighEnergy, PhotonMaps, VoxelSelection, strata,
 };
 pub use irradiance_cache::{CacheRecord, CacheSettings, IrradianceCache};
 pub use path::{DirectMis, PathTracer, RayCounts, direct_light, power_heuristic, trace_shadow};
+pub use photon_pass::{
+    HighPass, Length, MapSkipped, MapStats, PassSeconds, PhotonPass, PhotonSettings, PhotonStats, SplitRule, SplitStats,
+};
+/// The `Emax` rule of [`SplitRule`], from sl-split.
+pub use sl_split::EmaxRule;

@@ -77,7 +77,12 @@ pub fn trace_shadow(scene: &Scene, from: &SurfaceInteraction, ls: &LightSample, 
 /// `dir`), `None` after a delta bounce or for a camera ray (weight 1: light
 /// sampling cannot find such paths).
 #[inline]
-pub fn emission_mis_weight(scene: &Scene, from: Option<(Vec3, f32)>, hit: Option<&SurfaceInteraction>, dir: Vec3) -> f32 {
+pub fn emission_mis_weight(
+    scene: &Scene,
+    from: Option<(Vec3, f32)>,
+    hit: Option<&SurfaceInteraction>,
+    dir: Vec3,
+) -> f32 {
     let Some((prev_p, prev_pdf)) = from else {
         return 1.0;
     };
@@ -90,9 +95,9 @@ pub fn emission_mis_weight(scene: &Scene, from: Option<(Vec3, f32)>, hit: Option
                 scene.light_sampler.pmf(li as usize) * scene.lights[li as usize].pdf_li(prev_p, hit.p, dir)
             }
         }
-        None => scene
-            .environment_light()
-            .map_or(0.0, |env| scene.light_sampler.pmf(env) * scene.lights[env].pdf_li(prev_p, prev_p, dir)),
+        None => scene.environment_light().map_or(0.0, |env| {
+            scene.light_sampler.pmf(env) * scene.lights[env].pdf_li(prev_p, prev_p, dir)
+        }),
     };
     power_heuristic(prev_pdf, pdf_light)
 }
@@ -304,7 +309,10 @@ mod glossy_tests {
         );
         SceneBuilder {
             mesh,
-            materials: vec![floor, Material::lambertian("light", Vec3::ZERO).with_emission(Vec3::ONE)],
+            materials: vec![
+                floor,
+                Material::lambertian("light", Vec3::ZERO).with_emission(Vec3::ONE),
+            ],
             ..Default::default()
         }
         .build(1.0)
@@ -370,7 +378,10 @@ mod glossy_tests {
             for c in 0..3 {
                 let (e, m, s) = (expect[c] as f64, mean[c], sigma[c]);
                 assert!(e > 1e-3, "{name}: the light must be seen ({e})");
-                assert!((m - e).abs() < 4.0 * s + 2e-3 * e, "{name} channel {c}: path {m} ± {s}, quadrature {e}");
+                assert!(
+                    (m - e).abs() < 4.0 * s + 2e-3 * e,
+                    "{name} channel {c}: path {m} ± {s}, quadrature {e}"
+                );
             }
         }
     }

@@ -91,16 +91,6 @@ impl Bsdf {
         matches!(self, Bsdf::Mirror { .. } | Bsdf::Dielectric { .. })
     }
 
-    /// True when the surface is diffuse enough to store photons and to
-    /// gather at: Lambertian only. Glossy surfaces are treated like
-    /// specular ones by photon mapping (followed by BSDF sampling, no
-    /// photons stored), because their reflected radiance depends on the
-    /// direction of the incident light, which a photon irradiance estimate
-    /// has lost.
-    pub fn is_diffuse(&self) -> bool {
-        matches!(self, Bsdf::Lambertian { .. })
-    }
-
     /// The local shading frame on `wo`'s side of the (two-sided) surface,
     /// with `wo` and `wi` in it, or `None` when `wi` lies on the other side
     /// of the geometric surface.
@@ -111,6 +101,27 @@ impl Bsdf {
         }
         let frame = Frame::from_z(if wo.dot(n) < 0.0 { -n } else { n });
         Some((frame.to_local(wo), frame.to_local(wi)))
+    }
+
+    /// Diffuse enough to store photons and to gather: photon mapping
+    /// estimates the light such a surface reflects from the irradiance
+    /// there (`ρ/π · E`, [`Bsdf::diffuse_albedo`]) and follows every other
+    /// surface by sampling its BSDF. Tracing, gathering and planning all
+    /// ask this one question, so each light path is counted exactly once.
+    /// Lambertian only: a glossy surface (metallic-roughness) is followed
+    /// like a specular one, because the light it reflects depends on where
+    /// the incident light comes from, which an irradiance estimate has lost.
+    pub fn is_diffuse(&self) -> bool {
+        matches!(self, Bsdf::Lambertian { .. })
+    }
+
+    /// The reflectance `ρ` that turns irradiance into reflected radiance
+    /// (`ρ/π · E`) at a diffuse BSDF ([`Bsdf::is_diffuse`]); zero otherwise.
+    pub fn diffuse_albedo(&self) -> Vec3 {
+        match self {
+            Bsdf::Lambertian { albedo } => *albedo,
+            _ => Vec3::ZERO,
+        }
     }
 
     /// `f(wo, wi)` for the non-delta part (zero for mirror and glass).

@@ -8,8 +8,10 @@
 //!
 //! Conventions (DESIGN.md): metres; linear RGB; point/spot intensity in
 //! W/sr, directional irradiance in W/m², emission as radiance in W/sr/m²
-//! from the front face; glTF metallic-roughness mapped to the nearest of
-//! Lambertian, mirror and smooth dielectric, with a note when approximated.
+//! from the front face; glTF metallic-roughness as the spec's Appendix B
+//! BSDF (GGX, [`MetallicRoughness`]) where rough, the mirror or smooth
+//! dielectric where smooth or transmissive, Lambertian for metallic 0 and
+//! roughness 1; a note says where a material is approximated.
 //!
 //! ```
 //! use glam::Vec3;

@@ -152,7 +152,10 @@ mod tests {
             v.push(("white metal", white_metal(r)));
             v.push(("plastic", plastic(r)));
         }
-        v.push(("half metal", glossy(Vec3::new(0.9, 0.6, 0.3), 0.5, 0.4, 0.6, Vec3::new(1.0, 0.5, 2.0))));
+        v.push((
+            "half metal",
+            glossy(Vec3::new(0.9, 0.6, 0.3), 0.5, 0.4, 0.6, Vec3::new(1.0, 0.5, 2.0)),
+        ));
         v
     }
 
@@ -181,7 +184,11 @@ mod tests {
     /// (each `wi` has one such `h`).
     fn half_vector_density(b: &Bsdf, wo: Vec3, h: Vec3) -> f32 {
         let c = wo.dot(h);
-        if c <= 0.0 { 0.0 } else { b.pdf(wo, reflect(wo, h), N, N) * 4.0 * c }
+        if c <= 0.0 {
+            0.0
+        } else {
+            b.pdf(wo, reflect(wo, h), N, N) * 4.0 * c
+        }
     }
 
     /// `∫ g(wi) dwi` over the sphere, integrated over the half vectors
@@ -190,7 +197,11 @@ mod tests {
     fn direction_integral(wo: Vec3, g: impl Fn(Vec3) -> f64) -> f64 {
         let over_h = |h: Vec3| {
             let c = wo.dot(h);
-            if c <= 0.0 { 0.0 } else { g(reflect(wo, h)) * 4.0 * c as f64 }
+            if c <= 0.0 {
+                0.0
+            } else {
+                g(reflect(wo, h)) * 4.0 * c as f64
+            }
         };
         sphere_integral(N, over_h, 8000, 32)
     }
@@ -219,10 +230,13 @@ mod tests {
         let mut rng = Pcg32::new(6, 1);
         for (name, b) in cases() {
             for _ in 0..500 {
-                let a = dir(uf(&mut rng) * 1.55, uf(&mut rng) * 6.28);
-                let c = dir(uf(&mut rng) * 1.55, uf(&mut rng) * 6.28);
+                let a = dir(uf(&mut rng) * 1.55, uf(&mut rng) * std::f32::consts::TAU);
+                let c = dir(uf(&mut rng) * 1.55, uf(&mut rng) * std::f32::consts::TAU);
                 let (f1, f2) = (b.eval(a, c, N, N), b.eval(c, a, N, N));
-                assert!((f1 - f2).abs().max_element() <= 1e-4 * f1.max_element(), "{name}: {f1} vs {f2}");
+                assert!(
+                    (f1 - f2).abs().max_element() <= 1e-4 * f1.max_element(),
+                    "{name}: {f1} vs {f2}"
+                );
             }
         }
     }
@@ -260,7 +274,12 @@ mod tests {
                     |h| half_vector_density(&b, wo, h),
                     200_000,
                 );
-                assert!(r.is_ok(), "{name}, α {}, θ {theta}, half vectors: {}", alpha(&b), r.unwrap_err());
+                assert!(
+                    r.is_ok(),
+                    "{name}, α {}, θ {theta}, half vectors: {}",
+                    alpha(&b),
+                    r.unwrap_err()
+                );
                 // The directions over the whole sphere, where the bins
                 // resolve the specular lobe.
                 if alpha(&b) >= 0.4 {
@@ -342,7 +361,10 @@ mod tests {
                 let (qd, md, sd) = albedo(&diffuse, wo, 20_000, &mut rng);
                 let (qb, _, _) = albedo(&both, wo, 10, &mut rng);
                 table += &format!("roughness {r}, θo {theta}: layer {ql:.4}, diffuse {qd:.4}, white plastic {qb:.4}\n");
-                assert!((ql - ml).abs() < 4.0 * sl + 2e-3 && (qd - md).abs() < 4.0 * sd + 2e-3, "{table}");
+                assert!(
+                    (ql - ml).abs() < 4.0 * sl + 2e-3 && (qd - md).abs() < 4.0 * sd + 2e-3,
+                    "{table}"
+                );
                 assert!(ql <= 1.0 + 1e-3 && (qd - 1.0).abs() < 3e-3, "{table}");
                 // Schlick at normal incidence: the layer reflects ≈ F0 = 4 %.
                 if theta == 0.0 && r <= 0.3 {

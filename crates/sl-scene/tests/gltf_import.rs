@@ -876,7 +876,14 @@ fn glossy(metallic: f32, roughness: f32) -> MaterialKind {
 fn materials_glossy_kinds() {
     let base = Vec3::new(0.5, 0.25, 0.125);
     // Rough metals and dielectrics are the GGX BSDF, exactly.
-    for (m, r) in [(1.0, 0.8), (1.0, 0.5), (1.0, 0.2), (0.0, 0.7), (0.3, 0.05), (0.0, 0.999)] {
+    for (m, r) in [
+        (1.0, 0.8),
+        (1.0, 0.5),
+        (1.0, 0.2),
+        (0.0, 0.7),
+        (0.3, 0.05),
+        (0.0, 0.999),
+    ] {
         check_material(pbr(m, r), glossy(m, r), base, None);
     }
     // KHR_materials_ior and KHR_materials_specular reach the dielectric layer.
@@ -909,7 +916,12 @@ fn materials_glossy_kinds() {
         specular: 1.0,
         specular_color: Vec3::ONE,
     };
-    check_material(with_ext(pbr(1.0, 0.4), ext), kind, base, Some("KHR_materials_ior 1.7 has no effect"));
+    check_material(
+        with_ext(pbr(1.0, 0.4), ext),
+        kind,
+        base,
+        Some("KHR_materials_ior 1.7 has no effect"),
+    );
 }
 
 #[test]
@@ -918,9 +930,24 @@ fn materials_approximated_with_a_note() {
     use MaterialKind::{Dielectric, Lambertian, Mirror};
     // Smoother than the GGX lobe resolves: a metal is the mirror, a coat
     // over diffuse keeps the smallest roughness.
-    check_material(pbr(1.0, 0.02), Mirror, base, Some("metallic 1, roughness 0.02 rendered as a perfect mirror"));
-    check_material(pbr(0.7, 0.0), glossy(0.7, 0.0), base, Some("rendered with roughness 0.0316"));
-    check_material(pbr(0.0, 0.0), glossy(0.0, 0.0), base, Some("metallic 0, roughness 0 rendered with roughness"));
+    check_material(
+        pbr(1.0, 0.02),
+        Mirror,
+        base,
+        Some("metallic 1, roughness 0.02 rendered as a perfect mirror"),
+    );
+    check_material(
+        pbr(0.7, 0.0),
+        glossy(0.7, 0.0),
+        base,
+        Some("rendered with roughness 0.0316"),
+    );
+    check_material(
+        pbr(0.0, 0.0),
+        glossy(0.0, 0.0),
+        base,
+        Some("metallic 0, roughness 0 rendered with roughness"),
+    );
     // Transmission: a smooth, partly transmissive dielectric is still glass ...
     let glass = |t: f32, m: f32, r: f32| with_ext(pbr(m, r), transmission(t));
     check_material(
@@ -943,7 +970,12 @@ fn materials_approximated_with_a_note() {
         Some("transmission 1 rendered as a smooth dielectric (ior 1.5) (rough transmission is not modelled)"),
     );
     // ... and a little transmission is dropped.
-    check_material(glass(0.3, 0.0, 0.5), glossy(0.0, 0.5), base, Some("transmission below 0.5 is ignored"));
+    check_material(
+        glass(0.3, 0.0, 0.5),
+        glossy(0.0, 0.5),
+        base,
+        Some("transmission below 0.5 is ignored"),
+    );
     // ... and metal masks transmission (KHR_materials_transmission: metals are opaque).
     check_material(glass(1.0, 1.0, 0.0), Mirror, base, Some("masked by metallic 1"));
     // ior 0 (allowed by KHR_materials_ior): Fresnel 1, nothing is transmitted.

@@ -101,7 +101,10 @@ pub(super) fn convert_material(m: &gltf::Material) -> Result<Material, String> {
         ));
     }
     if specular.is_some() && !matches!(kind, MaterialKind::MetallicRoughness { .. }) {
-        notes.push(format!("KHR_materials_specular has no effect on this BSDF ({})", kind.name()));
+        notes.push(format!(
+            "KHR_materials_specular has no effect on this BSDF ({})",
+            kind.name()
+        ));
     }
     ignored_features(m, &mut notes);
     Ok(Material {
@@ -138,7 +141,9 @@ fn check_volume(m: &gltf::Material, name: &str) -> Result<(), String> {
         return Ok(());
     };
     let (distance, thickness) = (v.attenuation_distance(), v.thickness_factor());
-    if !(distance > 0.0) || !(thickness >= 0.0) || !thickness.is_finite() {
+    let distance_ok = distance > 0.0;
+    let thickness_ok = thickness.is_finite() && thickness >= 0.0;
+    if !distance_ok || !thickness_ok {
         return Err(format!(
             "material \"{name}\"{} has KHR_materials_volume attenuationDistance {distance} (must be > 0; omit it \
              for a clear medium) and thicknessFactor {thickness} (must be finite and ≥ 0). Fix the material.",
@@ -242,8 +247,15 @@ fn bsdf_kind(
             return MaterialKind::Mirror;
         }
         if !(transmission == 1.0 && metallic == 0.0 && roughness == 0.0) {
-            let rough = if roughness > 0.0 { " (rough transmission is not modelled)" } else { "" };
-            notes.push(format!("{} rendered as a smooth dielectric (ior {ior}){rough}", params()));
+            let rough = if roughness > 0.0 {
+                " (rough transmission is not modelled)"
+            } else {
+                ""
+            };
+            notes.push(format!(
+                "{} rendered as a smooth dielectric (ior {ior}){rough}",
+                params()
+            ));
         }
         if *base_color != Vec3::ONE {
             notes.push("the base colour tint of the transmission is ignored (the dielectric is clear)".into());
@@ -251,7 +263,10 @@ fn bsdf_kind(
         return MaterialKind::Dielectric { ior };
     }
     if transmission > 0.0 && metallic < 1.0 {
-        notes.push(format!("{} rendered opaque (transmission below 0.5 is ignored)", params()));
+        notes.push(format!(
+            "{} rendered opaque (transmission below 0.5 is ignored)",
+            params()
+        ));
     }
     let (specular, specular_color) = specular.unwrap_or((1.0, Vec3::ONE));
     let exact_specular = specular == 1.0 && specular_color == Vec3::ONE;
