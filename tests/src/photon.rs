@@ -365,6 +365,10 @@ fn photon_methods_agree_with_the_path_tracer_on_glossy_surfaces() {
     for split in ["false", "true"] {
         let m = render_with("photon", &format!("{photons}[split]\nenabled = {split}\n"), 1);
         let rel = (m - reference) / reference;
+        println!(
+            "glossy spotlight room: split {split}: photon mean {m:.5}, path {reference:.5} ± {noise:.5} ({:+.2} %)",
+            100.0 * rel
+        );
         assert!(
             rel.abs() < 0.02,
             "split {split}: photon mean {m} vs path {reference} ({:+.2} %)",
