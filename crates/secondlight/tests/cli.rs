@@ -103,7 +103,14 @@ fn info_prints_triangles_lights_and_bounds() {
     let out = bin().arg("info").arg(dir.join("t.gltf")).output().unwrap();
     let text = String::from_utf8_lossy(&out.stdout);
     assert!(out.status.success());
-    for k in ["triangles: 1", "point: 1", "power 1.2566", "bounds:", "lambertian"] {
+    // No material: glTF's default, a rough white metal (the GGX BSDF).
+    for k in [
+        "triangles: 1",
+        "point: 1",
+        "power 1.2566",
+        "bounds:",
+        "metallic-roughness: 1",
+    ] {
         assert!(text.contains(k), "{text} lacks {k}");
     }
 }
