@@ -315,3 +315,64 @@ fn extreme_voxel_sizes_stay_finite_and_keep_the_energy() {
         );
     }
 }
+
+/// The spotlight room with a glossy floor (a rough grey metal) and a glossy
+/// table (rough plastic): surfaces photon mapping follows like mirrors.
+fn glossy_spotlight_room(width: u32, height: u32) -> Scene {
+    let root = workspace_root();
+    let mut scene = sl_render::load_scene(&root.join("scenes/spotlight-room.gltf"), width, height).unwrap();
+    for m in &mut scene.materials {
+        let (metallic, roughness) = match m.name.as_str() {
+            "floor_grey" => (1.0, 0.35),
+            "wood" => (0.0, 0.5),
+            _ => continue,
+        };
+        m.kind = sl_scene::MaterialKind::MetallicRoughness {
+            metallic,
+            roughness,
+            ior: 1.5,
+            specular: 1.0,
+            specular_color: Vec3::ONE,
+        };
+    }
+    scene
+}
+
+/// Each light path counted once with glossy surfaces: the camera walk
+/// takes light samples at glossy vertices (MIS against their BSDF rays),
+/// photons pass glossy surfaces into the caustic map, gather rays follow
+/// them. A path counted twice or dropped (e.g. `L G x` in no estimator,
+/// or light sampled at a glossy vertex without MIS) moves the image mean
+/// by far more than the 2 % allowed here.
+#[test]
+fn photon_methods_agree_with_the_path_tracer_on_glossy_surfaces() {
+    let (w, h) = (32, 24);
+    let render_with = |method: &str, extra: &str, seed: u64| {
+        let text = format!(
+            "scene = \"x.gltf\"\nseed = {seed}\n[integrator]\nmethod = \"{method}\"\n[image]\nwidth = {w}\nheight = {h}\n{extra}"
+        );
+        let cfg = LoadedConfig::from_text(&text, Path::new("/in-memory/c.toml"), &[]).unwrap();
+        let out = sl_render::render_loaded_scene(&cfg, glossy_spotlight_room(w, h)).unwrap();
+        assert_eq!(out.report["counts"]["nonfinite_samples"], 0);
+        mean(&out.film)
+    };
+    let path: Vec<f64> = (1..=2).map(|s| render_with("path", "spp = 512\n", s)).collect();
+    let reference = 0.5 * (path[0] + path[1]);
+    // The two halves' difference bounds the reference's own noise.
+    let noise = (path[0] - path[1]).abs() / 2.0;
+    assert!(noise < 0.005 * reference, "path tracer too noisy: {path:?}");
+    let photons = "spp = 4\n[photons]\nglobal = 200000\ncaustic = 200000\n[gather]\nstratified = 64\nexplicit = 64\n";
+    for split in ["false", "true"] {
+        let m = render_with("photon", &format!("{photons}[split]\nenabled = {split}\n"), 1);
+        let rel = (m - reference) / reference;
+        println!(
+            "glossy spotlight room: split {split}: photon mean {m:.5}, path {reference:.5} ± {noise:.5} ({:+.2} %)",
+            100.0 * rel
+        );
+        assert!(
+            rel.abs() < 0.02,
+            "split {split}: photon mean {m} vs path {reference} ({:+.2} %)",
+            100.0 * rel
+        );
+    }
+}

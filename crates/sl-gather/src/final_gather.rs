@@ -9,8 +9,8 @@
 //! emitter or escapes adds nothing — direct sampling counted it).
 
 use crate::IrradianceCache;
-use crate::path::{DirectMis, RayCounts, direct_light};
-use crate::walk::{DiffuseHit, WalkEnd, WalkLimit, walk_to_diffuse};
+use crate::path::{DirectMis, RayCounts, direct_light, emission_mis_weight};
+use crate::walk::{DiffuseHit, WalkEnd, WalkEvent, WalkLimit, walk_to_diffuse};
 use glam::{Vec2, Vec3};
 use sl_geometry::sampling::{RandomStream, sample_cosine_hemisphere};
 use sl_geometry::{Frame, Ray, SurfaceInteraction, spawn_ray};
@@ -235,8 +235,31 @@ impl FinalGather {
             *ray,
             WalkLimit::Bounces(self.max_depth),
             rng,
-            |_, hit, ray, beta| {
-                radiance += beta * scene.emitted(hit, -ray.dir);
+            // A glossy vertex is followed like a specular one, but it also
+            // takes a light sample, MIS-weighted against its BSDF ray (as in
+            // the path tracer): no photon map holds `L G` seen from here.
+            |event| match event {
+                WalkEvent::Hit {
+                    hit,
+                    ray,
+                    beta,
+                    mis_from,
+                    ..
+                } => {
+                    let le = scene.emitted(hit, -ray.dir);
+                    if le != Vec3::ZERO {
+                        radiance += beta * le * emission_mis_weight(scene, mis_from, Some(hit), ray.dir);
+                    }
+                }
+                WalkEvent::Glossy {
+                    hit,
+                    wo,
+                    bsdf,
+                    beta,
+                    rng,
+                } => {
+                    radiance += beta * direct_light(scene, hit, wo, bsdf, rng, counts, DirectMis::PowerHeuristic);
+                }
             },
         );
         counts.bounce += u64::from(walk.rays - 1);
@@ -248,8 +271,10 @@ impl FinalGather {
             beta,
         } = match walk.end {
             WalkEnd::Diffuse(d) => d,
-            // Seen directly or through specular surfaces only.
-            WalkEnd::Escaped(beta) => return radiance + beta * scene.environment(),
+            // Seen directly or through specular and glossy surfaces only.
+            WalkEnd::Escaped { beta, dir, mis_from } => {
+                return radiance + beta * scene.environment() * emission_mis_weight(scene, mis_from, None, dir);
+            }
             WalkEnd::Ended => return radiance,
         };
         let albedo = bsdf.diffuse_albedo();
@@ -361,8 +386,8 @@ impl FinalGather {
             return (Vec3::ZERO, first_distance);
         };
         let x = gp.hit.p;
-        let walk = walk_to_diffuse(scene, ray, WalkLimit::Vertices(last), rng, |bounce, hit, ray, _| {
-            if bounce == 0 {
+        let walk = walk_to_diffuse(scene, ray, WalkLimit::Vertices(last), rng, |event| {
+            if let WalkEvent::Hit { depth: 0, hit, ray, .. } = event {
                 first_distance = hit.p.distance(ray.origin);
             }
         });

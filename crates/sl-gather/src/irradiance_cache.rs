@@ -24,7 +24,7 @@
 
 use crate::final_gather::{FinalGather, GatherPoint, GatherScratch, PhotonMaps, facing, strata};
 use crate::path::RayCounts;
-use crate::walk::{DiffuseHit, WalkEnd, WalkLimit, walk_to_diffuse};
+use crate::walk::{DiffuseHit, WalkEnd, WalkEvent, WalkLimit, walk_to_diffuse};
 use glam::{DVec3, I64Vec3, Vec3};
 use rustc_hash::FxHashMap;
 use sl_geometry::sampling::RandomStream;
@@ -322,15 +322,11 @@ impl FinalGather {
     ) -> Option<(GatherPoint, f32)> {
         let mut length = 0.0;
         // Followed as `li_cached` follows it, Russian roulette included.
-        let walk = walk_to_diffuse(
-            scene,
-            *ray,
-            WalkLimit::Bounces(self.max_depth),
-            rng,
-            |_, hit, ray, _| {
+        let walk = walk_to_diffuse(scene, *ray, WalkLimit::Bounces(self.max_depth), rng, |event| {
+            if let WalkEvent::Hit { hit, ray, .. } = event {
                 length += hit.p.distance(ray.origin);
-            },
-        );
+            }
+        });
         let WalkEnd::Diffuse(DiffuseHit { hit, wo, depth, .. }) = walk.end else {
             return None;
         };

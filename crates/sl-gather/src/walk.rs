@@ -1,14 +1,17 @@
-//! The specular walk of photon mapping: from a ray through mirror and glass
-//! surfaces (each BSDF sampled, Russian roulette played) to the first
-//! diffuse hit ([`Bsdf::is_diffuse`]). Camera rays of the final gather,
-//! gather rays and the irradiance cache's record placement all walk here,
-//! so they agree on where a path stops and what it carries there.
+//! The specular walk of photon mapping: from a ray through mirror, glass
+//! and glossy surfaces (each BSDF sampled, Russian roulette played) to the
+//! first diffuse hit ([`Bsdf::is_diffuse`]). Camera rays of the final
+//! gather, gather rays and the irradiance cache's record placement all walk
+//! here, so they agree on where a path stops and what it carries there.
+//! At a glossy (non-delta) vertex the walker may take a light sample
+//! ([`WalkEvent::Glossy`]); emission found after such a bounce comes with
+//! the vertex and pdf that MIS weights it by.
 
 use crate::path::Roulette;
 use glam::Vec3;
 use sl_geometry::sampling::RandomStream;
 use sl_geometry::{Ray, SurfaceInteraction, spawn_ray};
-use sl_scene::{Bsdf, Scene, TransportMode};
+use sl_scene::{Bsdf, BsdfSample, Scene, TransportMode};
 
 /// How far a walk may go. Vertex `d` is the hit after `d` specular bounces.
 #[derive(Clone, Copy, Debug)]
@@ -43,9 +46,16 @@ pub(crate) struct DiffuseHit {
 pub(crate) enum WalkEnd {
     /// At a diffuse surface.
     Diffuse(DiffuseHit),
-    /// The ray left the scene, with this throughput (the environment's
-    /// radiance arrives along it).
-    Escaped(Vec3),
+    /// The ray left the scene (the environment's radiance arrives along it).
+    Escaped {
+        /// Throughput along it.
+        beta: Vec3,
+        /// Its direction.
+        dir: Vec3,
+        /// After a glossy bounce, the vertex and BSDF pdf it left with (for
+        /// MIS against the light sample taken there).
+        mis_from: Option<(Vec3, f32)>,
+    },
     /// At the limit, by Russian roulette, or where the BSDF had no sample.
     Ended,
 }
@@ -60,15 +70,50 @@ pub(crate) struct Walk {
     pub rays: u32,
 }
 
+/// What a walk shows its walker.
+pub(crate) enum WalkEvent<'a> {
+    /// A hit, before it is classified: its vertex, the hit, the ray that
+    /// reached it, the throughput so far, and — after a glossy bounce —
+    /// that vertex and the BSDF's pdf of the ray (MIS of emission found
+    /// here against the light sample taken there).
+    Hit {
+        /// Vertex index (bounces before it).
+        depth: u32,
+        /// The hit.
+        hit: &'a SurfaceInteraction,
+        /// The ray that reached it.
+        ray: &'a Ray,
+        /// Throughput so far.
+        beta: Vec3,
+        /// The previous vertex and the BSDF's pdf, after a glossy bounce.
+        mis_from: Option<(Vec3, f32)>,
+    },
+    /// A glossy surface about to be sampled (not at the walk's last
+    /// vertex): the walker may take a light sample here.
+    Glossy {
+        /// The hit.
+        hit: &'a SurfaceInteraction,
+        /// Towards the previous vertex.
+        wo: Vec3,
+        /// Its BSDF (neither diffuse nor all delta).
+        bsdf: &'a Bsdf,
+        /// Throughput so far.
+        beta: Vec3,
+        /// The walk's random stream.
+        rng: &'a mut RandomStream,
+    },
+}
+
 /// Walks from `ray` to its first diffuse hit within `limit`; `visit` sees
-/// every hit before it is classified — `(vertex, hit, the ray that reached
-/// it, throughput so far)` — e.g. to add emission or measure distance.
+/// every hit before it is classified and every glossy vertex before it is
+/// sampled ([`WalkEvent`]) — e.g. to add emission, measure distance or
+/// take a light sample.
 pub(crate) fn walk_to_diffuse(
     scene: &Scene,
     mut ray: Ray,
     limit: WalkLimit,
     rng: &mut RandomStream,
-    mut visit: impl FnMut(u32, &SurfaceInteraction, &Ray, Vec3),
+    mut visit: impl FnMut(WalkEvent),
 ) -> Walk {
     let (last, sample_last) = match limit {
         WalkLimit::Bounces(n) => (n, false),
@@ -76,15 +121,26 @@ pub(crate) fn walk_to_diffuse(
     };
     let (mut beta, mut roulette) = (Vec3::ONE, Roulette::default());
     let mut depth = 0;
+    let mut mis_from = None;
     loop {
         let rays = depth + 1;
         let Some(hit) = scene.bvh.intersect(&ray, f32::INFINITY) else {
             return Walk {
-                end: WalkEnd::Escaped(beta),
+                end: WalkEnd::Escaped {
+                    beta,
+                    dir: ray.dir,
+                    mis_from,
+                },
                 rays,
             };
         };
-        visit(depth, &hit, &ray, beta);
+        visit(WalkEvent::Hit {
+            depth,
+            hit: &hit,
+            ray: &ray,
+            beta,
+            mis_from,
+        });
         let wo = -ray.dir;
         let bsdf = scene.bsdf(&hit);
         if bsdf.is_diffuse() {
@@ -104,22 +160,33 @@ pub(crate) fn walk_to_diffuse(
         if depth == last && !sample_last {
             return ended;
         }
-        let Some(next) = specular_step(&hit, &bsdf, wo, (&mut beta, &mut roulette), depth + 1, rng) else {
+        let glossy = !bsdf.is_specular();
+        if glossy {
+            visit(WalkEvent::Glossy {
+                hit: &hit,
+                wo,
+                bsdf: &bsdf,
+                beta,
+                rng,
+            });
+        }
+        let Some((next, bs)) = specular_step(&hit, &bsdf, wo, (&mut beta, &mut roulette), depth + 1, rng) else {
             return ended;
         };
         if depth == last {
             return ended;
         }
+        mis_from = glossy.then_some((hit.p, bs.pdf));
         ray = next;
         depth += 1;
     }
 }
 
-/// Follows a mirror or glass surface at `hit`, seen from `wo`: samples the
-/// BSDF, scales the throughput and plays Russian roulette (the path then has
-/// `depth` bounces) — mirror and glass chains end by roulette too, not only
-/// at max_depth (a box of mirrors never reaches a diffuse hit). The next
-/// ray, or `None` where the path ends.
+/// Follows a mirror, glass or glossy surface at `hit`, seen from `wo`:
+/// samples the BSDF, scales the throughput and plays Russian roulette (the
+/// path then has `depth` bounces) — mirror and glass chains end by roulette
+/// too, not only at max_depth (a box of mirrors never reaches a diffuse
+/// hit). The next ray and the sample, or `None` where the path ends.
 fn specular_step(
     hit: &SurfaceInteraction,
     bsdf: &Bsdf,
@@ -127,7 +194,7 @@ fn specular_step(
     (beta, roulette): (&mut Vec3, &mut Roulette),
     depth: u32,
     rng: &mut RandomStream,
-) -> Option<Ray> {
+) -> Option<(Ray, BsdfSample)> {
     let bs = bsdf.sample(
         wo,
         hit.n_shading,
@@ -138,5 +205,7 @@ fn specular_step(
     )?;
     *beta *= bs.weight;
     let next = spawn_ray(&hit.surface_point(), bs.wi);
-    roulette.survive(beta, &bs, wo, hit.n_geom, depth, rng).then_some(next)
+    roulette
+        .survive(beta, &bs, wo, hit.n_geom, depth, rng)
+        .then_some((next, bs))
 }

@@ -172,7 +172,9 @@ fn trace_one(scene: &Scene, s: &TraceSettings, index: u64, out: &mut TraceResult
         if !flux.is_finite() {
             return;
         }
-        specular_path = bs.specular;
+        // L (S|G)+: every bounce so far off a surface that is not diffuse
+        // (glossy bounces are not delta, but photons pass them too).
+        specular_path = !diffuse;
         ray = spawn_ray(&hit.surface_point(), bs.wi);
     }
 }

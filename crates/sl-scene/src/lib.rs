@@ -8,8 +8,10 @@
 //!
 //! Conventions (DESIGN.md): metres; linear RGB; point/spot intensity in
 //! W/sr, directional irradiance in W/m², emission as radiance in W/sr/m²
-//! from the front face; glTF metallic-roughness mapped to the nearest of
-//! Lambertian, mirror and smooth dielectric, with a note when approximated.
+//! from the front face; glTF metallic-roughness as the spec's Appendix B
+//! BSDF (GGX, [`MetallicRoughness`]) where rough, the mirror or smooth
+//! dielectric where smooth or transmissive, Lambertian for metallic 0 and
+//! roughness 1; a note says where a material is approximated.
 //!
 //! ```
 //! use glam::Vec3;
@@ -40,6 +42,8 @@ mod camera;
 mod gltf_import;
 mod light;
 mod material;
+mod metallic_roughness;
+mod microfacet;
 mod scene;
 mod spectrum;
 mod texture;
@@ -50,6 +54,8 @@ pub use camera::Camera;
 pub use gltf_import::{ImportOptions, load_gltf, percent_decode};
 pub use light::{EmissionSample, Light, LightSample, LightSampler, ShadowTarget, spot_falloff};
 pub use material::{Material, MaterialKind};
+pub use metallic_roughness::{MetallicRoughness, fresnel_schlick};
+pub use microfacet::{ALPHA_MIN, TrowbridgeReitz};
 pub use scene::{Scene, SceneBuilder, SceneSummary};
 pub use spectrum::{linear_to_srgb, luminance, srgb_to_linear};
 pub use texture::{Texture, Wrap};
