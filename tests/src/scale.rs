@@ -42,6 +42,7 @@ fn scaled(scene: &Scene, s: f32) -> Scene {
         vertex_colors: scene.vertex_colors.clone(),
         materials: scene.materials.clone(),
         textures: scene.textures.clone(),
+        alpha_textures: scene.alpha_textures.to_vec(),
         lights,
         camera: Some(camera),
         notes: Vec::new(),

@@ -32,8 +32,25 @@ enum Hierarchy {
     Bvh2(Bvh2),
 }
 
+/// An any-hit filter: decides, hit by hit, whether a ray stops at a
+/// triangle or passes through it (alpha cut-outs, stochastic opacity). The
+/// BVH knows nothing of why; the scene supplies one.
+pub trait AnyHit: Send + Sync {
+    /// True when triangle `triangle` of `mesh` is filtered at all. Asked once per
+    /// triangle by [`Bvh::set_any_hit`]; hits on the others always count
+    /// and never reach [`AnyHit::accept`].
+    fn filters(&self, mesh: &TriangleMesh, triangle: u32) -> bool;
+
+    /// True when the hit of `ray` on triangle `triangle` (of `mesh`) at
+    /// `hit` counts; false lets the ray pass as if the triangle were not
+    /// there. Must be a pure function of its arguments, so queries stay
+    /// deterministic.
+    fn accept(&self, mesh: &TriangleMesh, ray: &Ray, triangle: u32, hit: &TriangleHit) -> bool;
+}
+
 /// A BVH that owns its [`TriangleMesh`] and answers closest-hit and
-/// occlusion queries with watertight triangle tests.
+/// occlusion queries with watertight triangle tests, every one of them
+/// through the [`AnyHit`] filter when one is set.
 ///
 /// Degenerate (zero-area) and non-finite triangles stay in the mesh, so
 /// triangle indices are unchanged, but are left out of the hierarchy: no
@@ -46,6 +63,11 @@ pub struct Bvh {
     /// Mesh triangle index and material id of each leaf entry (together,
     /// so a hit reads one cache line for both).
     leaf_triangles: Vec<[u32; 2]>,
+    /// The any-hit filter, only when it filters some triangle: without
+    /// one, queries run the unfiltered walk (no call, no test per hit).
+    any_hit: Option<Box<dyn AnyHit>>,
+    /// Per leaf entry, whether its triangle goes through `any_hit`.
+    leaf_filtered: Vec<bool>,
 }
 
 /// A triangle's box, widened by a few ulps so that the quantised boxes of
@@ -116,7 +138,41 @@ impl Bvh {
             hierarchy,
             leaf_vertices,
             leaf_triangles,
+            any_hit: None,
+            leaf_filtered: Vec::new(),
         }
+    }
+
+    /// Makes every query (closest hit, occlusion, segments) consult
+    /// `filter` on the triangles it [filters](AnyHit::filters). A filter
+    /// that filters no triangle is dropped, so such a BVH stays exactly as
+    /// fast as one without.
+    pub fn set_any_hit(&mut self, filter: Box<dyn AnyHit>) {
+        let filtered: Vec<bool> = self.leaf_triangles.iter().map(|&[t, _]| filter.filters(&self.mesh, t)).collect();
+        if filtered.iter().any(|&f| f) {
+            self.any_hit = Some(filter);
+            self.leaf_filtered = filtered;
+        } else {
+            self.any_hit = None;
+            self.leaf_filtered = Vec::new();
+        }
+    }
+
+    /// True when an any-hit filter is in use.
+    pub fn has_any_hit(&self) -> bool {
+        self.any_hit.is_some()
+    }
+
+    /// The leaf filter for `ray`: the filtered walk when there is one.
+    #[inline(always)]
+    fn filtered<'a>(&'a self, ray: &'a Ray) -> Option<Filtered<'a>> {
+        self.any_hit.as_deref().map(|filter| Filtered {
+            filter,
+            ray,
+            mesh: &self.mesh,
+            leaf_triangles: &self.leaf_triangles,
+            leaf_filtered: &self.leaf_filtered,
+        })
     }
 
     /// The mesh this BVH was built over.
@@ -201,13 +257,32 @@ impl Bvh {
         if self.leaf_vertices.is_empty() || t_max.partial_cmp(&0.0) != Some(Ordering::Greater) {
             return None;
         }
-        let mut v = ClosestHit {
-            sheared: ShearedRay::new(ray),
-            leaf_vertices: &self.leaf_vertices,
-            best: None,
-        };
-        self.traverse(ray, t_max, &mut v);
-        v.best
+        let sheared = ShearedRay::new(ray);
+        let leaf_vertices = &self.leaf_vertices[..];
+        // Two monomorphic walks: the unfiltered one is the code of a BVH
+        // that has never heard of filters.
+        match self.filtered(ray) {
+            None => {
+                let mut v = ClosestHit {
+                    sheared,
+                    leaf_vertices,
+                    best: None,
+                    filter: Unfiltered,
+                };
+                self.traverse(ray, t_max, &mut v);
+                v.best
+            }
+            Some(filter) => {
+                let mut v = ClosestHit {
+                    sheared,
+                    leaf_vertices,
+                    best: None,
+                    filter,
+                };
+                self.traverse(ray, t_max, &mut v);
+                v.best
+            }
+        }
     }
 
     /// The closest hit with `0 < t < t_max` as the triangle index and its
@@ -279,14 +354,32 @@ impl Bvh {
         if self.leaf_vertices.is_empty() || t_max.partial_cmp(&0.0) != Some(Ordering::Greater) {
             return false;
         }
-        let mut v = AnyHit {
-            sheared: ShearedRay::new(ray),
-            leaf_vertices: &self.leaf_vertices,
-            blocked: false,
-            guard_origin,
-        };
-        self.traverse(ray, t_max, &mut v);
-        v.blocked
+        let sheared = ShearedRay::new(ray);
+        let leaf_vertices = &self.leaf_vertices[..];
+        match self.filtered(ray) {
+            None => {
+                let mut v = FirstHit {
+                    sheared,
+                    leaf_vertices,
+                    blocked: false,
+                    guard_origin,
+                    filter: Unfiltered,
+                };
+                self.traverse(ray, t_max, &mut v);
+                v.blocked
+            }
+            Some(filter) => {
+                let mut v = FirstHit {
+                    sheared,
+                    leaf_vertices,
+                    blocked: false,
+                    guard_origin,
+                    filter,
+                };
+                self.traverse(ray, t_max, &mut v);
+                v.blocked
+            }
+        }
     }
 
     /// The obvhs CWBVH and the leaf-ordered vertices, for benchmarking bare
@@ -308,44 +401,79 @@ trait Visitor {
     fn visit(&mut self, id: usize, t_max: f32) -> Option<f32>;
 }
 
+/// Whether a walk drops a hit on a leaf entry (the any-hit filter's say).
+trait LeafFilter {
+    /// True when the hit `h` on leaf entry `id` does not count.
+    fn rejects(&self, id: usize, h: &TriangleHit) -> bool;
+}
+
+/// No filter: every hit counts, and the test folds away.
+struct Unfiltered;
+
+impl LeafFilter for Unfiltered {
+    #[inline(always)]
+    fn rejects(&self, _: usize, _: &TriangleHit) -> bool {
+        false
+    }
+}
+
+/// The BVH's [`AnyHit`] filter for one ray, asked only about the leaf
+/// entries it filters.
+struct Filtered<'a> {
+    filter: &'a dyn AnyHit,
+    ray: &'a Ray,
+    mesh: &'a TriangleMesh,
+    leaf_triangles: &'a [[u32; 2]],
+    leaf_filtered: &'a [bool],
+}
+
+impl LeafFilter for Filtered<'_> {
+    #[inline(always)]
+    fn rejects(&self, id: usize, h: &TriangleHit) -> bool {
+        self.leaf_filtered[id] && !self.filter.accept(self.mesh, self.ray, self.leaf_triangles[id][0], h)
+    }
+}
+
 /// Closest hit: every hit shortens the ray.
-struct ClosestHit<'a> {
+struct ClosestHit<'a, F> {
     sheared: ShearedRay,
     leaf_vertices: &'a [[Vec3; 3]],
     best: Option<(usize, TriangleHit)>,
+    filter: F,
 }
 
-impl Visitor for ClosestHit<'_> {
+impl<F: LeafFilter> Visitor for ClosestHit<'_, F> {
     #[inline(always)]
     fn visit(&mut self, id: usize, t_max: f32) -> Option<f32> {
         let [p0, p1, p2] = self.leaf_vertices[id];
         Some(match self.sheared.intersect(p0, p1, p2, t_max) {
-            Some(h) => {
+            Some(h) if !self.filter.rejects(id, &h) => {
                 self.best = Some((id, h));
                 h.t
             }
-            None => t_max,
+            _ => t_max,
         })
     }
 }
 
-/// Any hit: the first one ends the walk.
-struct AnyHit<'a> {
+/// Any hit: the first one that counts ends the walk.
+struct FirstHit<'a, F> {
     sheared: ShearedRay,
     leaf_vertices: &'a [[Vec3; 3]],
     blocked: bool,
     /// Reject hits the error bound cannot place in front of the origin.
     guard_origin: bool,
+    filter: F,
 }
 
-impl Visitor for AnyHit<'_> {
+impl<F: LeafFilter> Visitor for FirstHit<'_, F> {
     #[inline(always)]
     fn visit(&mut self, id: usize, t_max: f32) -> Option<f32> {
         let [p0, p1, p2] = self.leaf_vertices[id];
         if self
             .sheared
             .intersect_guarded(p0, p1, p2, t_max, self.guard_origin)
-            .is_some()
+            .is_some_and(|h| !self.filter.rejects(id, &h))
         {
             self.blocked = true;
             None
@@ -686,6 +814,77 @@ mod tests {
                 h.p_error
             );
         }
+    }
+
+    /// Rejects hits on even triangles where `b1 > 0.5` (a cut-out corner).
+    struct CutCorner;
+
+    impl AnyHit for CutCorner {
+        fn filters(&self, _: &TriangleMesh, triangle: u32) -> bool {
+            triangle % 2 == 0
+        }
+        fn accept(&self, _: &TriangleMesh, _: &Ray, _: u32, hit: &TriangleHit) -> bool {
+            hit.b1 <= 0.5
+        }
+    }
+
+    /// The filtered walk agrees with brute force that skips the same hits,
+    /// in closest-hit, occlusion and segment queries, on both hierarchies.
+    #[test]
+    fn any_hit_filter_agrees_with_brute_force() {
+        let mut mesh = sphere(1.0, Vec3::ZERO, 10);
+        mesh.append(&cube(3.0, Vec3::ZERO));
+        for kind in [BvhKind::Cwbvh, BvhKind::Bvh2] {
+            let mut bvh = Bvh::build_with(mesh.clone(), kind);
+            bvh.set_any_hit(Box::new(CutCorner));
+            assert!(bvh.has_any_hit());
+            let mut rng = Pcg32::new(5, 7);
+            let mut passed = 0;
+            for _ in 0..3000 {
+                let o = (Vec3::new(uf(&mut rng), uf(&mut rng), uf(&mut rng)) - 0.5) * 2.5;
+                let d = sample_uniform_sphere(Vec2::new(uf(&mut rng), uf(&mut rng)));
+                let ray = Ray::new(o, d);
+                let hits: Vec<(u32, TriangleHit)> = (0..mesh.len() as u32)
+                    .filter_map(|i| crate::intersect_triangle(&ray, f32::INFINITY, mesh.vertices(i)).map(|h| (i, h)))
+                    .collect();
+                let brute = hits
+                    .iter()
+                    .filter(|(i, h)| !CutCorner.filters(&mesh, *i) || CutCorner.accept(&mesh, &ray, *i, h))
+                    .min_by(|a, b| a.1.t.total_cmp(&b.1.t));
+                let nearest = hits.iter().min_by(|a, b| a.1.t.total_cmp(&b.1.t));
+                passed += usize::from(nearest.map(|n| n.0) != brute.map(|b| b.0));
+                let got = bvh.intersect(&ray, f32::INFINITY).map(|s| s.triangle);
+                assert_eq!(got, brute.map(|b| b.0), "{kind:?}");
+                assert_eq!(bvh.occluded(&ray, f32::INFINITY), brute.is_some());
+                if let Some((_, h)) = nearest {
+                    // A segment just short of the nearest hit's far side.
+                    let end = o + d * (h.t * 1.0001);
+                    let blocked_before = hits.iter().any(|(i, g)| {
+                        g.t < h.t * 1.0001 && (!CutCorner.filters(&mesh, *i) || CutCorner.accept(&mesh, &ray, *i, g))
+                    });
+                    assert_eq!(bvh.segment_occluded(o, end), blocked_before, "{kind:?}");
+                }
+            }
+            assert!(passed > 100, "the filter let {passed} rays through");
+        }
+    }
+
+    /// A filter that filters no triangle is dropped: the fast path stays.
+    #[test]
+    fn a_filter_of_nothing_is_dropped() {
+        struct Nothing;
+        impl AnyHit for Nothing {
+            fn filters(&self, _: &TriangleMesh, _: u32) -> bool {
+                false
+            }
+            fn accept(&self, _: &TriangleMesh, _: &Ray, _: u32, _: &TriangleHit) -> bool {
+                unreachable!("never asked")
+            }
+        }
+        let mut bvh = Bvh::build(cube(1.0, Vec3::ZERO));
+        bvh.set_any_hit(Box::new(Nothing));
+        assert!(!bvh.has_any_hit());
+        assert!(bvh.intersect(&Ray::new(Vec3::ZERO, Vec3::X), f32::INFINITY).is_some());
     }
 
     /// issue 12 (light leaked through a wall next to the query point): a

@@ -47,7 +47,7 @@ pub mod sampling;
 mod triangle;
 
 pub use bounds::Bounds3;
-pub use bvh::{Bvh, BvhKind};
+pub use bvh::{AnyHit, Bvh, BvhKind};
 pub use float::{gamma, next_float_down, next_float_up};
 pub use frame::Frame;
 pub use mesh::TriangleMesh;

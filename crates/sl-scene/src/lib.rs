@@ -34,6 +34,7 @@
 //! assert!((sample.li.x - 10.0).abs() < 1e-5); // I / d² with d = 1 m
 //! ```
 
+mod alpha;
 mod bsdf;
 mod camera;
 #[cfg(feature = "gltf")]
@@ -44,6 +45,7 @@ mod scene;
 mod spectrum;
 mod texture;
 
+pub use alpha::{Alpha, AlphaMode};
 pub use bsdf::{Bsdf, BsdfSample, TransportMode, fresnel_dielectric, reflect};
 pub use camera::Camera;
 #[cfg(feature = "gltf")]
@@ -52,7 +54,7 @@ pub use light::{EmissionSample, Light, LightSample, LightSampler, ShadowTarget, 
 pub use material::{Material, MaterialKind};
 pub use scene::{Scene, SceneBuilder, SceneSummary};
 pub use spectrum::{linear_to_srgb, luminance, srgb_to_linear};
-pub use texture::{Texture, Wrap};
+pub use texture::{Texel, Texture, Wrap};
 
 /// A scene that cannot be loaded: which file, and what is wrong with it
 /// (the message says where in the file and how to fix it).

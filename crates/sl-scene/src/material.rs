@@ -2,6 +2,7 @@
 //! vertex colours) and emission. [`Scene::bsdf`](crate::Scene::bsdf)
 //! resolves one into a [`Bsdf`] at a hit.
 
+use crate::alpha::Alpha;
 use crate::bsdf::Bsdf;
 use glam::Vec3;
 
@@ -43,6 +44,8 @@ pub struct Material {
     pub base_color_texture: Option<usize>,
     /// Emitted radiance (W/sr/m²) from the front face.
     pub emission: Vec3,
+    /// Alpha coverage (glTF alphaMode), honoured by every ray query.
+    pub alpha: Alpha,
     /// Why this material is an approximation of what the file asked for, if it is.
     pub approximation: Option<String>,
 }
@@ -56,6 +59,7 @@ impl Material {
             base_color: albedo,
             base_color_texture: None,
             emission: Vec3::ZERO,
+            alpha: Alpha::OPAQUE,
             approximation: None,
         }
     }

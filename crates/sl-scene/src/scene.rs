@@ -1,5 +1,6 @@
 //! The scene: plain data that integrators read.
 
+use crate::alpha::AlphaFilter;
 use crate::bsdf::Bsdf;
 use crate::camera::Camera;
 use crate::light::{Light, LightSampler};
@@ -9,6 +10,7 @@ use crate::texture::Texture;
 use glam::Vec3;
 use sl_geometry::{Bounds3, Bvh, SurfaceInteraction, TriangleMesh};
 use std::fmt;
+use std::sync::Arc;
 
 /// Everything the renderer needs, built once: geometry with its BVH,
 /// materials, textures, lights with their sampler, the camera.
@@ -23,6 +25,8 @@ pub struct Scene {
     pub materials: Vec<Material>,
     /// Decoded textures.
     pub textures: Vec<Texture>,
+    /// Alpha-coverage textures (shared with the BVH's alpha filter).
+    pub alpha_textures: Arc<[Texture<f32>]>,
     /// All lights: punctual ones, one per emissive triangle, the environment.
     pub lights: Vec<Light>,
     /// Chooses lights in proportion to power.
@@ -55,6 +59,8 @@ pub struct SceneBuilder {
     pub materials: Vec<Material>,
     /// Textures.
     pub textures: Vec<Texture>,
+    /// Alpha-coverage textures, indexed by [`Alpha::texture`](crate::Alpha::texture).
+    pub alpha_textures: Vec<Texture<f32>>,
     /// Punctual lights (area lights are derived from emissive materials).
     pub lights: Vec<Light>,
     /// The camera; `None` frames the bounds.
@@ -102,11 +108,17 @@ impl SceneBuilder {
         };
         let radius = bounds.bounding_radius();
         let light_sampler = LightSampler::new(&lights, radius);
+        let mut bvh = Bvh::build(self.mesh);
+        let alpha_textures: Arc<[Texture<f32>]> = self.alpha_textures.into();
+        if let Some(filter) = AlphaFilter::new(&self.materials, alpha_textures.clone()) {
+            bvh.set_any_hit(Box::new(filter));
+        }
         Scene {
-            bvh: Bvh::build(self.mesh),
+            bvh,
             vertex_colors: self.vertex_colors,
             materials: self.materials,
             textures: self.textures,
+            alpha_textures,
             lights,
             light_sampler,
             triangle_light,

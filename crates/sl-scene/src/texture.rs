@@ -1,6 +1,8 @@
-//! Image textures, stored decoded as linear RGB.
+//! Image textures, stored decoded: linear RGB colour, or one channel
+//! (alpha coverage) as `Texture<f32>`.
 
 use glam::{Vec2, Vec3};
+use std::ops::{Add, Mul};
 
 /// How texture coordinates outside [0,1] wrap (glTF sampler modes).
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Default)]
@@ -29,25 +31,30 @@ impl Wrap {
     }
 }
 
-/// A linear-RGB texture with bilinear filtering. Row 0 is the top of the
-/// image, which glTF maps to `v = 0`.
+/// What a texel can be: a value bilinear filtering can blend.
+pub trait Texel: Copy + Add<Output = Self> + Mul<f32, Output = Self> {}
+
+impl<T: Copy + Add<Output = T> + Mul<f32, Output = T>> Texel for T {}
+
+/// A texture with bilinear filtering, of linear-RGB texels by default.
+/// Row 0 is the top of the image, which glTF maps to `v = 0`.
 #[derive(Clone, Debug, PartialEq)]
-pub struct Texture {
+pub struct Texture<T = Vec3> {
     /// Width in texels.
     pub width: usize,
     /// Height in texels.
     pub height: usize,
     /// Texels, row-major from the top.
-    pub texels: Vec<Vec3>,
+    pub texels: Vec<T>,
     /// Wrap mode along u.
     pub wrap_u: Wrap,
     /// Wrap mode along v.
     pub wrap_v: Wrap,
 }
 
-impl Texture {
-    /// A 1×1 texture of one colour.
-    pub fn constant(c: Vec3) -> Self {
+impl<T: Texel> Texture<T> {
+    /// A 1×1 texture of one value.
+    pub fn constant(c: T) -> Self {
         Self {
             width: 1,
             height: 1,
@@ -58,7 +65,7 @@ impl Texture {
     }
 
     /// Bilinearly filtered value at `uv`; non-finite coordinates give texel 0.
-    pub fn eval(&self, uv: Vec2) -> Vec3 {
+    pub fn eval(&self, uv: Vec2) -> T {
         if !uv.is_finite() {
             return self.texels[0];
         }

@@ -3,6 +3,7 @@
 //! drawn primitive resolved on first use.
 
 use super::Importer;
+use crate::alpha::{Alpha, AlphaMode};
 use crate::material::{Material, MaterialKind};
 use glam::Vec3;
 
@@ -83,12 +84,14 @@ pub(super) fn convert_material(m: &gltf::Material) -> Result<Material, String> {
         ));
     }
     ignored_features(m, &mut notes);
+    let alpha = material_alpha(m, &name, bc[3])?;
     Ok(Material {
         name,
         kind,
         base_color,
         base_color_texture: None,
         emission,
+        alpha,
         approximation: (!notes.is_empty()).then(|| notes.join("; ")),
     })
 }
@@ -214,7 +217,28 @@ fn ignored_features(m: &gltf::Material, notes: &mut Vec<String>) {
     if m.normal_texture().is_some() {
         notes.push("normalTexture ignored".into());
     }
-    if !matches!(m.alpha_mode(), gltf::material::AlphaMode::Opaque) {
-        notes.push("alpha ignored: rendered opaque".into());
-    }
+}
+
+/// The material's alphaMode with its cutoff and factor; the coverage
+/// texture is resolved with the base-colour texture.
+fn material_alpha(m: &gltf::Material, name: &str, factor: f32) -> Result<Alpha, String> {
+    let mode = match m.alpha_mode() {
+        gltf::material::AlphaMode::Opaque => AlphaMode::Opaque,
+        gltf::material::AlphaMode::Blend => AlphaMode::Blend,
+        gltf::material::AlphaMode::Mask => {
+            let cutoff = m.alpha_cutoff().unwrap_or(0.5);
+            if !(cutoff.is_finite() && cutoff >= 0.0) {
+                return Err(format!(
+                    "material \"{name}\" has alphaCutoff {cutoff}; it must be a finite number ≥ 0 (default 0.5). \
+                     Fix the material."
+                ));
+            }
+            AlphaMode::Mask { cutoff }
+        }
+    };
+    Ok(Alpha {
+        mode,
+        factor,
+        texture: None,
+    })
 }

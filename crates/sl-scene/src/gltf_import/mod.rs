@@ -143,6 +143,7 @@ fn import(path: &Path, bytes: &[u8], options: &ImportOptions) -> Result<Scene, S
         used: Vec::new(),
         default_material: None,
         texture_map: HashMap::new(),
+        alpha_map: HashMap::new(),
         vertex_colors_seen: false,
         camera: None,
     }
@@ -161,6 +162,8 @@ struct Importer<'a> {
     default_material: Option<u32>,
     /// glTF texture index → ours (`None`: the texture has no image).
     texture_map: HashMap<usize, Option<usize>>,
+    /// glTF texture index → our alpha texture (its alpha channel).
+    alpha_map: HashMap<usize, Option<usize>>,
     vertex_colors_seen: bool,
     camera: Option<Camera>,
 }
