@@ -16,6 +16,8 @@ use sl_scene::{Camera, Light, Material, Scene, SceneBuilder};
 use std::path::PathBuf;
 
 #[cfg(test)]
+mod alpha;
+#[cfg(test)]
 mod analytic;
 #[cfg(test)]
 mod cache;
@@ -23,6 +25,8 @@ mod cache;
 mod converge;
 #[cfg(test)]
 mod determinism;
+#[cfg(test)]
+mod environment;
 #[cfg(test)]
 mod photon;
 #[cfg(test)]

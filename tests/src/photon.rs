@@ -12,7 +12,7 @@ fn photon_config(extra: &str) -> LoadedConfig {
     LoadedConfig::from_text(&text, Path::new("/in-memory/config.toml"), &[]).unwrap()
 }
 
-fn render(cfg: &LoadedConfig, scene: Scene) -> Film {
+pub(crate) fn render(cfg: &LoadedConfig, scene: Scene) -> Film {
     let out = sl_render::render_loaded_scene(cfg, scene).unwrap();
     assert_eq!(out.report["counts"]["nonfinite_samples"], 0);
     out.film

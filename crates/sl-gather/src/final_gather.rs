@@ -211,7 +211,7 @@ impl FinalGather {
         for depth in 0..=self.max_depth {
             let Some(hit) = scene.bvh.intersect(&ray, f32::INFINITY) else {
                 // Seen directly or through specular surfaces only.
-                return radiance + beta * scene.environment();
+                return radiance + beta * scene.environment(ray.dir.normalize());
             };
             let wo = -ray.dir;
             radiance += beta * scene.emitted(&hit, wo);

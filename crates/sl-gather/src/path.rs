@@ -147,7 +147,7 @@ impl PathTracer {
         loop {
             let Some(hit) = scene.bvh.intersect(&ray, f32::INFINITY) else {
                 if let Some(env) = scene.environment_light() {
-                    let le = scene.environment();
+                    let le = scene.environment(ray.dir.normalize());
                     if specular_bounce {
                         radiance += beta * le;
                     } else {

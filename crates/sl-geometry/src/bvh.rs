@@ -148,7 +148,11 @@ impl Bvh {
     /// that filters no triangle is dropped, so such a BVH stays exactly as
     /// fast as one without.
     pub fn set_any_hit(&mut self, filter: Box<dyn AnyHit>) {
-        let filtered: Vec<bool> = self.leaf_triangles.iter().map(|&[t, _]| filter.filters(&self.mesh, t)).collect();
+        let filtered: Vec<bool> = self
+            .leaf_triangles
+            .iter()
+            .map(|&[t, _]| filter.filters(&self.mesh, t))
+            .collect();
         if filtered.iter().any(|&f| f) {
             self.any_hit = Some(filter);
             self.leaf_filtered = filtered;

@@ -5,7 +5,9 @@
 //! segment blocked?" exactly (watertight, no self-intersection, no false
 //! occlusion) at any scene scale, plus the geometric sampling warps the
 //! renderer builds on. It knows nothing of materials, lights, photons or
-//! images: a triangle carries an opaque `material_id` and nothing else.
+//! images: a triangle carries an opaque `material_id` and nothing else; a
+//! user that cuts holes in surfaces (alpha masks) supplies an [`AnyHit`]
+//! filter, which every query consults on the triangles it filters.
 //!
 //! Key decisions:
 //! - The BVH is obvhs's compressed wide BVH8 (CWBVH); the benchmark

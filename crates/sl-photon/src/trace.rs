@@ -105,7 +105,7 @@ fn trace_one(scene: &Scene, s: &TraceSettings, index: u64, out: &mut TraceResult
         return;
     };
     // Equal flux: P_light / (pmf · N), whose luminance is the same for all.
-    let mut flux = light.power(scene.radius()) / (pmf * s.emitted as f32);
+    let mut flux = light.power(scene.radius()) / (pmf * s.emitted as f32) * e.weight;
     let mut ray = if e.on_surface {
         spawn_ray(&e.origin, e.dir)
     } else {

@@ -52,7 +52,7 @@ pub struct Config {
     /// A reference image for error metrics.
     #[serde(default)]
     pub reference: ReferenceConfig,
-    /// A constant environment around the scene.
+    /// A constant or HDR-map environment around the scene.
     #[serde(default)]
     pub environment: Option<EnvironmentConfig>,
 }
@@ -272,12 +272,28 @@ pub struct ReferenceConfig {
     pub exr: Option<PathBuf>,
 }
 
-/// `[environment]`
+/// `[environment]`: a constant `radiance`, or an equirectangular HDR
+/// `map` (OpenEXR) turned by `rotation` and scaled by `intensity`.
 #[derive(Clone, Debug, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct EnvironmentConfig {
-    /// Constant radiance (W/sr/m²) arriving from everywhere.
+    /// Constant radiance (W/sr/m²) arriving from everywhere (zero with a map).
+    #[serde(default)]
     pub radiance: [f32; 3],
+    /// An equirectangular map of radiance (linear EXR, row 0 looking up,
+    /// the centre looking along +Z), relative to the config file.
+    #[serde(default)]
+    pub map: Option<PathBuf>,
+    /// Rotation of the map about +Y, in degrees.
+    #[serde(default)]
+    pub rotation: f32,
+    /// Scale of the map's radiance.
+    #[serde(default = "one")]
+    pub intensity: f32,
+}
+
+fn one() -> f32 {
+    1.0
 }
 
 /// A config with the file it came from.
@@ -429,6 +445,9 @@ impl LoadedConfig {
         {
             resolve(p);
         }
+        if let Some(map) = config.environment.as_mut().and_then(|e| e.map.as_mut()) {
+            resolve(map);
+        }
         Ok(Self {
             path: path.to_path_buf(),
             config,
@@ -564,6 +583,20 @@ impl Config {
             && env.radiance.iter().any(|v| !(v.is_finite() && *v >= 0.0))
         {
             return bad("environment.radiance", "must be three finite numbers ≥ 0 (W/sr/m²)");
+        }
+        if let Some(env) = &self.environment {
+            if env.map.is_some() && env.radiance.iter().any(|&v| v != 0.0) {
+                return bad(
+                    "environment.radiance",
+                    "is given with `environment.map`: give one or the other (scale a map with `environment.intensity`)",
+                );
+            }
+            if !(env.intensity.is_finite() && env.intensity >= 0.0) {
+                return bad("environment.intensity", "must be a finite number ≥ 0");
+            }
+            if !env.rotation.is_finite() {
+                return bad("environment.rotation", "must be a finite number of degrees");
+            }
         }
         Ok(())
     }

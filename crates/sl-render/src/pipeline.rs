@@ -597,7 +597,7 @@ pub fn render_prepared(
     reference: Option<(&Film, &Path)>,
 ) -> Result<RenderOutcome, String> {
     let pool = thread_pool(loaded.config.threads)?;
-    prepare_scene(scene, &loaded.config);
+    prepare_scene(scene, &loaded.config)?;
     let job = Job {
         loaded,
         reference: None,
@@ -701,7 +701,7 @@ pub fn write_cache_file(loaded: &LoadedConfig, out: &Path) -> Result<String, Str
 pub fn render_loaded_scene(loaded: &LoadedConfig, mut scene: Scene) -> Result<RenderOutcome, String> {
     let cfg = &loaded.config;
     let pool = thread_pool(cfg.threads)?;
-    prepare_scene(&mut scene, cfg);
+    prepare_scene(&mut scene, cfg)?;
     let job = Job {
         loaded,
         reference: None,

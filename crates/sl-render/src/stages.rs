@@ -21,17 +21,19 @@
 
 use crate::config::{AutoLength, Config};
 use crate::pipeline::{PhotonPass, PlanItem, load_scene};
-use sl_scene::{Camera, Scene};
+use sl_scene::{Camera, EnvironmentMap, Scene};
 use std::collections::HashMap;
 use std::path::{Path, PathBuf};
 use std::sync::Arc;
 use std::time::Instant;
 
-/// The scene stage's key: the scene file and the environment radiance.
+/// The scene stage's key: the scene file and the environment (radiance,
+/// or map file with rotation and intensity).
 #[derive(Clone, Debug, PartialEq, Eq, Hash)]
 pub struct SceneKey {
     path: PathBuf,
     environment: Option<[u32; 3]>,
+    environment_map: Option<(PathBuf, [u32; 2])>,
 }
 
 impl SceneKey {
@@ -40,6 +42,11 @@ impl SceneKey {
         Self {
             path: std::fs::canonicalize(&cfg.scene).unwrap_or_else(|_| cfg.scene.clone()),
             environment: cfg.environment.as_ref().map(|e| e.radiance.map(f32::to_bits)),
+            environment_map: cfg.environment.as_ref().and_then(|e| {
+                let map = e.map.as_ref()?;
+                let path = std::fs::canonicalize(map).unwrap_or_else(|_| map.clone());
+                Some((path, [e.rotation.to_bits(), e.intensity.to_bits()]))
+            }),
         }
     }
 }
@@ -54,10 +61,60 @@ pub struct LoadedScene {
     pub load_seconds: f64,
 }
 
-/// Applies the parts of a config that change the scene itself.
-pub fn prepare_scene(scene: &mut Scene, cfg: &Config) {
+/// Applies the parts of a config that change the scene itself: the
+/// environment, whose map is read here.
+pub fn prepare_scene(scene: &mut Scene, cfg: &Config) -> Result<(), String> {
     if let Some(env) = &cfg.environment {
-        scene.set_environment(glam::Vec3::from(env.radiance));
+        match &env.map {
+            None => scene.set_environment(glam::Vec3::from(env.radiance)),
+            Some(path) => scene.set_environment_map(read_environment_map(path, env.intensity, env.rotation)?),
+        }
+    }
+    Ok(())
+}
+
+/// The `environment.map` EXR as an importance-sampled map.
+fn read_environment_map(path: &Path, intensity: f32, rotation: f32) -> Result<EnvironmentMap, String> {
+    let fail = |why: String| format!("{}: `environment.map` {why}", path.display());
+    if !path.extension().is_some_and(|e| e.eq_ignore_ascii_case("exr")) {
+        return Err(fail(
+            "is not an OpenEXR file (.exr): secondlight reads equirectangular maps as linear EXR. Convert the map."
+                .into(),
+        ));
+    }
+    if !path.exists() {
+        return Err(fail(
+            "does not exist. Check the path (relative to the config file).".into(),
+        ));
+    }
+    let image = crate::output::read_exr_layer(path).map_err(|e| {
+        fail(format!(
+            "cannot be read: {e}. It must be an OpenEXR image with R, G, B channels."
+        ))
+    })?;
+    let film = image.layer_data.channel_data.pixels;
+    let (w, h) = (film.width as usize, film.height as usize);
+    if let Some(i) = film
+        .pixels
+        .iter()
+        .position(|p| !(p.is_finite() && p.min_element() >= 0.0))
+    {
+        return Err(fail(format!(
+            "has a negative or non-finite texel at ({}, {}): radiance must be finite and ≥ 0. Fix the map.",
+            i % w,
+            i / w
+        )));
+    }
+    EnvironmentMap::new(w, h, film.pixels, intensity, rotation)
+        .ok_or_else(|| fail("is empty. Give a map of at least 1×1 texels.".into()))
+}
+
+/// What identifies the environment map's content in [`Pass1Key`]: its
+/// path and a digest of its bytes (unreadable: the load reports why).
+fn environment_map_digest(path: &Path) -> String {
+    match std::fs::read(path) {
+        Ok(b) => format!("{} (xxh3 {:016x})", path.display(), xxhash_rust::xxh3::xxh3_64(&b)),
+        Err(_) => format!("{} (unreadable)", path.display()),
     }
 }
 
@@ -135,6 +192,16 @@ impl Pass1Key {
         }
         let env = cfg.environment.as_ref().map_or([0.0; 3], |e| e.radiance);
         lines.push(("environment.radiance", format!("{env:?}")));
+        // Only with a map, so the keys of existing photon files stay as they were.
+        if let Some(e) = &cfg.environment
+            && let Some(map) = &e.map
+        {
+            lines.extend([
+                ("environment.map", environment_map_digest(map)),
+                ("environment.rotation", format!("{:?}", e.rotation)),
+                ("environment.intensity", format!("{:?}", e.intensity)),
+            ]);
+        }
         Self(lines.into_iter().map(|(k, v)| (k.to_owned(), v)).collect())
     }
 
@@ -283,7 +350,7 @@ impl Stages {
         let t = Instant::now();
         let digest = scene_digest(&cfg.scene)?;
         let mut scene = pool.install(|| load_scene(&cfg.scene, cfg.image.width, cfg.image.height))?;
-        prepare_scene(&mut scene, cfg);
+        prepare_scene(&mut scene, cfg)?;
         let loaded = Arc::new(LoadedScene {
             scene,
             digest,

@@ -193,7 +193,11 @@ mod tests {
             factor: 0.3,
             texture: None,
         };
-        let f = AlphaFilter::new(&[material(mask), material(blend), material(Alpha::OPAQUE)], vec![tex].into()).unwrap();
+        let f = AlphaFilter::new(
+            &[material(mask), material(blend), material(Alpha::OPAQUE)],
+            vec![tex].into(),
+        )
+        .unwrap();
         let ray = Ray::new(Vec3::ZERO, Vec3::Z);
         let at = |u: f32| TriangleHit {
             t: 1.0,

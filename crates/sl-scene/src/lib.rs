@@ -37,6 +37,7 @@
 mod alpha;
 mod bsdf;
 mod camera;
+mod environment;
 #[cfg(feature = "gltf")]
 mod gltf_import;
 mod light;
@@ -48,6 +49,7 @@ mod texture;
 pub use alpha::{Alpha, AlphaMode};
 pub use bsdf::{Bsdf, BsdfSample, TransportMode, fresnel_dielectric, reflect};
 pub use camera::Camera;
+pub use environment::EnvironmentMap;
 #[cfg(feature = "gltf")]
 pub use gltf_import::{ImportOptions, load_gltf, percent_decode};
 pub use light::{EmissionSample, Light, LightSample, LightSampler, ShadowTarget, spot_falloff};

@@ -5,6 +5,7 @@
 //! environment radiance (W/sr/m²). Emissive triangles emit from their front
 //! face only (by winding).
 
+use crate::environment::EnvironmentMap;
 use crate::spectrum::luminance;
 use glam::{Vec2, Vec3};
 use sl_geometry::sampling::{
@@ -13,6 +14,7 @@ use sl_geometry::sampling::{
 };
 use sl_geometry::{Bounds3, Frame, SurfacePoint, gamma};
 use std::f32::consts::PI;
+use std::sync::Arc;
 
 /// One light source.
 #[derive(Clone, Debug, PartialEq)]
@@ -60,10 +62,13 @@ pub enum Light {
         /// Emitted radiance (W/sr/m²).
         radiance: Vec3,
     },
-    /// Constant radiance arriving from every direction not blocked by geometry.
+    /// Radiance arriving from every direction not blocked by geometry:
+    /// constant, or an equirectangular map.
     Environment {
-        /// Radiance (W/sr/m²).
+        /// Radiance (W/sr/m²) when there is no map.
         radiance: Vec3,
+        /// The HDR map (importance-sampled), which replaces `radiance`.
+        map: Option<Arc<EnvironmentMap>>,
     },
 }
 
@@ -108,6 +113,10 @@ pub struct EmissionSample {
     /// True when `origin` lies on a scene surface (an emissive triangle) and
     /// the first ray must be spawned off it.
     pub on_surface: bool,
+    /// Per-channel factor of the photon's flux `power / (pmf · N)`: 1 when
+    /// the direction is sampled exactly by power in every channel; an
+    /// environment map, sampled by luminance, corrects the colour here.
+    pub weight: Vec3,
 }
 
 /// glTF KHR_lights_punctual spot attenuation `saturate(cd·scale + offset)²`,
@@ -220,7 +229,10 @@ impl Light {
             }
             Light::Directional { irradiance, .. } => irradiance * PI * scene_radius * scene_radius,
             Light::Area { area, radiance, .. } => radiance * PI * area,
-            Light::Environment { radiance } => radiance * 4.0 * PI * PI * scene_radius * scene_radius,
+            Light::Environment { radiance, ref map } => {
+                let integral = map.as_ref().map_or(radiance * 4.0 * PI, |m| m.integral());
+                integral * PI * scene_radius * scene_radius
+            }
         }
     }
 
@@ -301,13 +313,19 @@ impl Light {
                     }),
                 })
             }
-            Light::Environment { radiance } => Some(LightSample {
-                wi: sample_uniform_sphere(u),
-                li: radiance,
-                pdf: UNIFORM_SPHERE_PDF,
-                is_delta: false,
-                target: ShadowTarget::Infinite,
-            }),
+            Light::Environment { radiance, ref map } => {
+                let (wi, li, pdf) = match map {
+                    Some(m) => m.sample(u)?,
+                    None => (sample_uniform_sphere(u), radiance, UNIFORM_SPHERE_PDF),
+                };
+                Some(LightSample {
+                    wi,
+                    li,
+                    pdf,
+                    is_delta: false,
+                    target: ShadowTarget::Infinite,
+                })
+            }
         }
     }
 
@@ -320,6 +338,7 @@ impl Light {
             origin: SurfacePoint::exact(p, dir),
             dir,
             on_surface: false,
+            weight: Vec3::ONE,
         };
         match *self {
             Light::Point { position, .. } => Some(at(position, sample_uniform_sphere(u2))),
@@ -352,10 +371,21 @@ impl Light {
                 Some(at(position, Frame::from_z(direction).to_world(local)))
             }
             Light::Directional { direction, .. } => Some(disc_origin(direction, u1, bounds)),
-            Light::Environment { .. } => {
+            Light::Environment { map: None, .. } => {
                 // Incoming direction uniform on the sphere, through a disc.
                 let dir = -sample_uniform_sphere(u2);
                 Some(disc_origin(dir, u1, bounds))
+            }
+            Light::Environment { map: Some(ref m), .. } => {
+                // Incoming direction by the map's distribution; the flux of
+                // a photon from ω is L(ω) · πR² / (pdf(ω) · N), which is the
+                // equal share power / N times L(ω) / (pdf(ω) · ∫L dω).
+                let (from, l, pdf) = m.sample(u2)?;
+                let integral = m.integral();
+                let share = |c: f32, i: f32| if i > 0.0 { c / (pdf * i) } else { 0.0 };
+                let mut e = disc_origin(-from, u1, bounds);
+                e.weight = Vec3::new(share(l.x, integral.x), share(l.y, integral.y), share(l.z, integral.z));
+                Some(e)
             }
             Light::Area {
                 vertices, normal, area, ..
@@ -374,6 +404,7 @@ impl Light {
                     },
                     dir,
                     on_surface: true,
+                    weight: Vec3::ONE,
                 })
             }
         }
@@ -392,7 +423,8 @@ impl Light {
                     d2 / (cos_l * area)
                 }
             }
-            Light::Environment { .. } => UNIFORM_SPHERE_PDF,
+            Light::Environment { map: None, .. } => UNIFORM_SPHERE_PDF,
+            Light::Environment { map: Some(ref m), .. } => m.pdf(wi),
             _ => 0.0,
         }
     }
@@ -410,6 +442,7 @@ fn disc_origin(dir: Vec3, u: Vec2, bounds: &Bounds3) -> EmissionSample {
         origin: SurfacePoint::exact(p, dir),
         dir,
         on_surface: false,
+        weight: Vec3::ONE,
     }
 }
 

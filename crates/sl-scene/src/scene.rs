@@ -3,6 +3,7 @@
 use crate::alpha::AlphaFilter;
 use crate::bsdf::Bsdf;
 use crate::camera::Camera;
+use crate::environment::EnvironmentMap;
 use crate::light::{Light, LightSampler};
 use crate::material::{Material, MaterialKind};
 use crate::spectrum::luminance;
@@ -144,20 +145,35 @@ impl Scene {
     /// Adds a constant environment of radiance `radiance` (the config's
     /// `[environment]`), replacing any earlier one.
     pub fn set_environment(&mut self, radiance: Vec3) {
+        let light = Light::Environment { radiance, map: None };
+        self.replace_environment((radiance.max_element() > 0.0).then_some(light));
+    }
+
+    /// Adds an HDR environment map (the config's `[environment] map`),
+    /// replacing any earlier environment.
+    pub fn set_environment_map(&mut self, map: EnvironmentMap) {
+        let emits = map.integral().max_element() > 0.0;
+        let light = Light::Environment {
+            radiance: Vec3::ZERO,
+            map: Some(Arc::new(map)),
+        };
+        self.replace_environment(emits.then_some(light));
+    }
+
+    fn replace_environment(&mut self, environment: Option<Light>) {
         self.lights.retain(|l| !matches!(l, Light::Environment { .. }));
-        if radiance.max_element() > 0.0 {
-            self.lights.push(Light::Environment { radiance });
-        }
+        self.lights.extend(environment);
         // Indices of area lights are unchanged: the environment is last.
         self.light_sampler = LightSampler::new(&self.lights, self.radius());
     }
 
-    /// The environment radiance (zero without one).
-    pub fn environment(&self) -> Vec3 {
+    /// The environment radiance arriving from direction `dir` (unit,
+    /// pointing away from the scene; zero without an environment).
+    pub fn environment(&self, dir: Vec3) -> Vec3 {
         self.lights
             .iter()
             .find_map(|l| match l {
-                Light::Environment { radiance } => Some(*radiance),
+                Light::Environment { radiance, map } => Some(map.as_ref().map_or(*radiance, |m| m.eval(dir))),
                 _ => None,
             })
             .unwrap_or(Vec3::ZERO)

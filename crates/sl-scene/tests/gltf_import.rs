@@ -2014,3 +2014,78 @@ fn bad_node_hierarchies() {
         &["child of both"],
     );
 }
+
+/// An 8-bit RGBA PNG.
+fn png_rgba(width: u32, height: u32, rgba: &[u8]) -> Vec<u8> {
+    let img = image::RgbaImage::from_raw(width, height, rgba.to_vec()).unwrap();
+    let mut out = std::io::Cursor::new(Vec::new());
+    image::DynamicImage::ImageRgba8(img)
+        .write_to(&mut out, image::ImageFormat::Png)
+        .unwrap();
+    out.into_inner()
+}
+
+/// A quad whose base-colour texture is transparent on its left half and
+/// opaque on its right, with material `alpha` properties merged in.
+fn alpha_quad(alpha: Value) -> Doc {
+    let mut doc = quad_doc(json!({}), json!({ "material": 0 }));
+    let view = doc.view(&png_rgba(2, 1, &[255, 255, 255, 0, 255, 255, 255, 255]), None);
+    doc.push("images", json!({ "bufferView": view, "mimeType": "image/png" }));
+    doc.push("samplers", json!({ "wrapS": 33071, "wrapT": 33071 }));
+    doc.push("textures", json!({ "source": 0, "sampler": 0 }));
+    let uv = doc.vec2s(&[[0.0, 0.0], [1.0, 0.0], [1.0, 1.0], [0.0, 1.0]]);
+    doc.json["meshes"][0]["primitives"][0]["attributes"]["TEXCOORD_0"] = json!(uv);
+    let mut m = json!({ "pbrMetallicRoughness": { "metallicFactor": 0.0, "baseColorTexture": { "index": 0 } } });
+    merge(&mut m, alpha);
+    doc.material(m);
+    doc
+}
+
+/// Whether a ray down onto the quad at `x` (u = x) stops there, and
+/// whether it counts as occluded.
+fn stops_at(scene: &Scene, x: f32) -> (bool, bool) {
+    let ray = Ray::new(Vec3::new(x, 0.5, 1.0), Vec3::new(0.0, 0.0, -1.0) + Vec3::ZERO);
+    (
+        scene.bvh.intersect(&ray, f32::INFINITY).is_some(),
+        scene.bvh.occluded(&ray, f32::INFINITY),
+    )
+}
+
+#[test]
+fn alpha_mask_cuts_the_texture_alpha_out_of_every_query() {
+    let scene = load(&alpha_quad(json!({ "alphaMode": "MASK", "alphaCutoff": 0.5 })));
+    assert_eq!(scene.materials[0].alpha.mode, sl_scene::AlphaMode::Mask { cutoff: 0.5 });
+    assert_eq!(scene.alpha_textures.len(), 1);
+    assert!(scene.bvh.has_any_hit());
+    assert_eq!(stops_at(&scene, 0.1), (false, false), "through the hole");
+    assert_eq!(stops_at(&scene, 0.9), (true, true), "on the opaque half");
+    // A cutoff above every alpha cuts out the whole quad.
+    let scene = load(&alpha_quad(json!({ "alphaMode": "MASK", "alphaCutoff": 1.5 })));
+    assert_eq!(stops_at(&scene, 0.9), (false, false));
+    // OPAQUE ignores alpha and decodes no coverage texture.
+    let scene = load(&alpha_quad(json!({})));
+    assert_eq!(stops_at(&scene, 0.1), (true, true));
+    assert!(scene.alpha_textures.is_empty() && !scene.bvh.has_any_hit());
+}
+
+#[test]
+fn alpha_blend_stops_a_share_of_rays_equal_to_alpha() {
+    let scene = load(&alpha_quad(json!({
+        "alphaMode": "BLEND",
+        "pbrMetallicRoughness": { "baseColorFactor": [1.0, 1.0, 1.0, 0.4] }
+    })));
+    assert_eq!(stops_at(&scene, 0.1), (false, false), "alpha 0 never stops");
+    let n = 4000;
+    let stopped = (0..n)
+        .filter(|&i| stops_at(&scene, 0.8 + 0.15 * i as f32 / n as f32).0)
+        .count();
+    // alpha 0.4 × texture 1 there; σ = √(0.24/n) ≈ 0.008.
+    assert!((stopped as f64 / n as f64 - 0.4).abs() < 0.04, "{stopped} of {n}");
+}
+
+#[test]
+fn a_negative_alpha_cutoff_is_refused_naming_the_material() {
+    let mut doc = alpha_quad(json!({ "alphaMode": "MASK", "alphaCutoff": -0.5 }));
+    doc.json["materials"][0]["name"] = json!("leaves");
+    load_err(&doc, &["material \"leaves\"", "alphaCutoff"]);
+}

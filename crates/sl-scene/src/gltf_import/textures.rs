@@ -131,7 +131,9 @@ impl Importer<'_> {
                  Put the image file there, fix its uri, or remove the texture from the material."
             )
         })?;
-        decode(&data, tex.sampler()).map(Some).map_err(|e| format!("{what}: {e}"))
+        decode(&data, tex.sampler())
+            .map(Some)
+            .map_err(|e| format!("{what}: {e}"))
     }
 }
 
