@@ -825,7 +825,7 @@ mod tests {
 
     impl AnyHit for CutCorner {
         fn filters(&self, _: &TriangleMesh, triangle: u32) -> bool {
-            triangle % 2 == 0
+            triangle.is_multiple_of(2)
         }
         fn accept(&self, _: &TriangleMesh, _: &Ray, _: u32, hit: &TriangleHit) -> bool {
             hit.b1 <= 0.5

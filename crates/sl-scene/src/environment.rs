@@ -61,7 +61,7 @@ impl EnvironmentMap {
         if width == 0 || height == 0 || texels.len() != width * height {
             return None;
         }
-        if texels.iter().any(|t| !(t.is_finite() && t.min_element() >= 0.0)) || !(intensity >= 0.0) {
+        if texels.iter().any(|t| !(t.is_finite() && t.min_element() >= 0.0)) || intensity.is_nan() || intensity < 0.0 {
             return None;
         }
         let texels: Vec<Vec3> = texels.into_iter().map(|t| t * intensity).collect();
