@@ -8,28 +8,12 @@ use sl_render::LoadedConfig;
 use sl_scene::EnvironmentMap;
 use std::path::Path;
 
-/// A flat-shaded tessellated sphere of radius `r` at the origin, outward
-/// winding: a convex polyhedron.
-fn sphere(r: f32, n: u32) -> TriangleMesh {
-    let mut positions = Vec::new();
-    for i in 0..=n {
-        for j in 0..=2 * n {
-            let th = std::f32::consts::PI * i as f32 / n as f32;
-            let ph = std::f32::consts::PI * j as f32 / n as f32;
-            positions.push(Vec3::new(th.sin() * ph.cos(), th.cos(), th.sin() * ph.sin()) * r);
-        }
-    }
-    let w = 2 * n + 1;
-    let mut indices = Vec::new();
-    for i in 0..n {
-        for j in 0..2 * n {
-            let a = i * w + j;
-            indices.push([a, a + 1, a + w]);
-            indices.push([a + 1, a + w + 1, a + w]);
-        }
-    }
-    let k = indices.len();
-    TriangleMesh::from_triangles(positions, indices, vec![0; k])
+/// A flat-shaded tessellated sphere of radius `r` at the origin: a
+/// convex polyhedron.
+fn flat_sphere(r: f32, n: u32) -> TriangleMesh {
+    let mut m = sphere(Vec3::ZERO, r, n, 0);
+    m.normals.clear();
+    m
 }
 
 fn config(method: &str, sections: &str) -> LoadedConfig {
@@ -47,7 +31,7 @@ fn environment_furnace_renders_albedo_times_the_map() {
     let (rho, l) = (0.8f32, 1.5f32);
     let make = || {
         let mut scene = SceneBuilder {
-            mesh: sphere(1.0, 24),
+            mesh: flat_sphere(1.0, 24),
             materials: vec![Material::lambertian("white", Vec3::splat(rho))],
             camera: Some(Camera::look_at(Vec3::new(0.0, 0.3, 3.0), Vec3::ZERO, Vec3::Y, 0.15)),
             ..Default::default()
@@ -160,7 +144,7 @@ fn environment_map_from_the_config_and_its_errors() {
     };
     let scene = || {
         SceneBuilder {
-            mesh: sphere(1.0, 8),
+            mesh: flat_sphere(1.0, 8),
             materials: vec![Material::lambertian("white", Vec3::splat(0.5))],
             camera: Some(Camera::look_at(Vec3::new(0.0, 0.0, 3.0), Vec3::ZERO, Vec3::Y, 1.2)),
             ..Default::default()

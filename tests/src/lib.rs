@@ -80,6 +80,34 @@ pub fn box_inward(min: Vec3, max: Vec3, material: u32) -> TriangleMesh {
     TriangleMesh::from_triangles(positions, indices, vec![material; n])
 }
 
+/// A tessellated sphere of radius `r` at `c`, outward winding.
+pub fn sphere(c: Vec3, r: f32, n: u32, material: u32) -> TriangleMesh {
+    let mut positions = Vec::new();
+    let mut normals = Vec::new();
+    for i in 0..=n {
+        for j in 0..=2 * n {
+            let th = std::f32::consts::PI * i as f32 / n as f32;
+            let ph = std::f32::consts::PI * j as f32 / n as f32;
+            let d = Vec3::new(th.sin() * ph.cos(), th.cos(), th.sin() * ph.sin());
+            positions.push(c + d * r);
+            normals.push(d);
+        }
+    }
+    let w = 2 * n + 1;
+    let mut indices = Vec::new();
+    for i in 0..n {
+        for j in 0..2 * n {
+            let a = i * w + j;
+            indices.push([a, a + 1, a + w]);
+            indices.push([a + 1, a + w + 1, a + w]);
+        }
+    }
+    let k = indices.len();
+    let mut m = TriangleMesh::from_triangles(positions, indices, vec![material; k]);
+    m.normals = normals;
+    m
+}
+
 /// Renders a scene with the path tracer.
 pub fn path_trace(scene: &Scene, width: u32, height: u32, spp: u32, seed: u64, max_depth: u32) -> Film {
     let tracer = PathTracer { max_depth };

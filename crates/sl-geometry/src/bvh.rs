@@ -261,32 +261,24 @@ impl Bvh {
         if self.leaf_vertices.is_empty() || t_max.partial_cmp(&0.0) != Some(Ordering::Greater) {
             return None;
         }
-        let sheared = ShearedRay::new(ray);
-        let leaf_vertices = &self.leaf_vertices[..];
         // Two monomorphic walks: the unfiltered one is the code of a BVH
         // that has never heard of filters.
         match self.filtered(ray) {
-            None => {
-                let mut v = ClosestHit {
-                    sheared,
-                    leaf_vertices,
-                    best: None,
-                    filter: Unfiltered,
-                };
-                self.traverse(ray, t_max, &mut v);
-                v.best
-            }
-            Some(filter) => {
-                let mut v = ClosestHit {
-                    sheared,
-                    leaf_vertices,
-                    best: None,
-                    filter,
-                };
-                self.traverse(ray, t_max, &mut v);
-                v.best
-            }
+            None => self.closest_with(ray, t_max, Unfiltered),
+            Some(filter) => self.closest_with(ray, t_max, filter),
         }
+    }
+
+    #[inline(always)]
+    fn closest_with(&self, ray: &Ray, t_max: f32, filter: impl LeafFilter) -> Option<(usize, TriangleHit)> {
+        let mut v = ClosestHit {
+            sheared: ShearedRay::new(ray),
+            leaf_vertices: &self.leaf_vertices,
+            best: None,
+            filter,
+        };
+        self.traverse(ray, t_max, &mut v);
+        v.best
     }
 
     /// The closest hit with `0 < t < t_max` as the triangle index and its
@@ -358,32 +350,23 @@ impl Bvh {
         if self.leaf_vertices.is_empty() || t_max.partial_cmp(&0.0) != Some(Ordering::Greater) {
             return false;
         }
-        let sheared = ShearedRay::new(ray);
-        let leaf_vertices = &self.leaf_vertices[..];
         match self.filtered(ray) {
-            None => {
-                let mut v = FirstHit {
-                    sheared,
-                    leaf_vertices,
-                    blocked: false,
-                    guard_origin,
-                    filter: Unfiltered,
-                };
-                self.traverse(ray, t_max, &mut v);
-                v.blocked
-            }
-            Some(filter) => {
-                let mut v = FirstHit {
-                    sheared,
-                    leaf_vertices,
-                    blocked: false,
-                    guard_origin,
-                    filter,
-                };
-                self.traverse(ray, t_max, &mut v);
-                v.blocked
-            }
+            None => self.any_hit_with(ray, t_max, guard_origin, Unfiltered),
+            Some(filter) => self.any_hit_with(ray, t_max, guard_origin, filter),
         }
+    }
+
+    #[inline(always)]
+    fn any_hit_with(&self, ray: &Ray, t_max: f32, guard_origin: bool, filter: impl LeafFilter) -> bool {
+        let mut v = FirstHit {
+            sheared: ShearedRay::new(ray),
+            leaf_vertices: &self.leaf_vertices,
+            blocked: false,
+            guard_origin,
+            filter,
+        };
+        self.traverse(ray, t_max, &mut v);
+        v.blocked
     }
 
     /// The obvhs CWBVH and the leaf-ordered vertices, for benchmarking bare
