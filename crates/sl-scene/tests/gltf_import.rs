@@ -924,9 +924,9 @@ fn materials_approximated_with_a_note() {
     // KHR_materials_ior on an opaque material has no effect, and says so.
     let opaque_ior = with_ext(pbr(0.0, 1.0), json!({ "KHR_materials_ior": { "ior": 2.0 } }));
     check_material(opaque_ior, Lambertian, base, Some("KHR_materials_ior 2 has no effect"));
-    // Ignored inputs are named.
+    // alphaMode is honoured (issue 17), so it is no approximation.
     let alpha = json!({ "alphaMode": "BLEND", "pbrMetallicRoughness": { "metallicFactor": 0.0 } });
-    check_material(alpha, Lambertian, Vec3::ONE, Some("alpha ignored"));
+    check_material(alpha, Lambertian, Vec3::ONE, None);
 }
 
 #[test]
