@@ -273,7 +273,7 @@ impl FinalGather {
             WalkEnd::Diffuse(d) => d,
             // Seen directly or through specular and glossy surfaces only.
             WalkEnd::Escaped { beta, dir, mis_from } => {
-                return radiance + beta * scene.environment() * emission_mis_weight(scene, mis_from, None, dir);
+                return radiance + beta * scene.environment(dir.normalize()) * emission_mis_weight(scene, mis_from, None, dir);
             }
             WalkEnd::Ended => return radiance,
         };

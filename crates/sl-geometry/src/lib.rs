@@ -5,7 +5,9 @@
 //! segment blocked?" exactly (watertight, no self-intersection, no false
 //! occlusion) at any scene scale, plus the geometric sampling warps the
 //! renderer builds on. It knows nothing of materials, lights, photons or
-//! images: a triangle carries an opaque `material_id` and nothing else.
+//! images: a triangle carries an opaque `material_id` and nothing else; a
+//! user that cuts holes in surfaces (alpha masks) supplies an [`AnyHit`]
+//! filter, which every query consults on the triangles it filters.
 //!
 //! Key decisions:
 //! - The BVH is obvhs's compressed wide BVH8 (CWBVH); the benchmark
@@ -47,7 +49,7 @@ pub mod sampling;
 mod triangle;
 
 pub use bounds::Bounds3;
-pub use bvh::{Bvh, BvhKind};
+pub use bvh::{AnyHit, Bvh, BvhKind};
 pub use float::{gamma, next_float_down, next_float_up};
 pub use frame::Frame;
 pub use mesh::TriangleMesh;

@@ -36,8 +36,10 @@
 //! assert!((sample.li.x - 10.0).abs() < 1e-5); // I / d² with d = 1 m
 //! ```
 
+mod alpha;
 mod bsdf;
 mod camera;
+mod environment;
 #[cfg(feature = "gltf")]
 mod gltf_import;
 mod light;
@@ -48,8 +50,10 @@ mod scene;
 mod spectrum;
 mod texture;
 
+pub use alpha::{Alpha, AlphaMode};
 pub use bsdf::{Bsdf, BsdfSample, TransportMode, fresnel_dielectric, reflect};
 pub use camera::Camera;
+pub use environment::EnvironmentMap;
 #[cfg(feature = "gltf")]
 pub use gltf_import::{ImportOptions, load_gltf, percent_decode};
 pub use light::{EmissionSample, Light, LightSample, LightSampler, ShadowTarget, spot_falloff};
@@ -58,7 +62,7 @@ pub use metallic_roughness::{MetallicRoughness, fresnel_schlick};
 pub use microfacet::{ALPHA_MIN, TrowbridgeReitz};
 pub use scene::{Scene, SceneBuilder, SceneSummary};
 pub use spectrum::{linear_to_srgb, luminance, srgb_to_linear};
-pub use texture::{Texture, Wrap};
+pub use texture::{Texel, Texture, Wrap};
 
 /// A scene that cannot be loaded: which file, and what is wrong with it
 /// (the message says where in the file and how to fix it).

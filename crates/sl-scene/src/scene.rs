@@ -1,7 +1,9 @@
 //! The scene: plain data that integrators read.
 
+use crate::alpha::AlphaFilter;
 use crate::bsdf::Bsdf;
 use crate::camera::Camera;
+use crate::environment::EnvironmentMap;
 use crate::light::{Light, LightSampler};
 use crate::material::{Material, MaterialKind};
 use crate::spectrum::luminance;
@@ -9,6 +11,7 @@ use crate::texture::Texture;
 use glam::Vec3;
 use sl_geometry::{Bounds3, Bvh, SurfaceInteraction, TriangleMesh};
 use std::fmt;
+use std::sync::Arc;
 
 /// Everything the renderer needs, built once: geometry with its BVH,
 /// materials, textures, lights with their sampler, the camera.
@@ -23,6 +26,8 @@ pub struct Scene {
     pub materials: Vec<Material>,
     /// Decoded textures.
     pub textures: Vec<Texture>,
+    /// Alpha-coverage textures (shared with the BVH's alpha filter).
+    pub alpha_textures: Arc<[Texture<f32>]>,
     /// All lights: punctual ones, one per emissive triangle, the environment.
     pub lights: Vec<Light>,
     /// Chooses lights in proportion to power.
@@ -55,6 +60,8 @@ pub struct SceneBuilder {
     pub materials: Vec<Material>,
     /// Textures.
     pub textures: Vec<Texture>,
+    /// Alpha-coverage textures, indexed by [`Alpha::texture`](crate::Alpha::texture).
+    pub alpha_textures: Vec<Texture<f32>>,
     /// Punctual lights (area lights are derived from emissive materials).
     pub lights: Vec<Light>,
     /// The camera; `None` frames the bounds.
@@ -102,11 +109,17 @@ impl SceneBuilder {
         };
         let radius = bounds.bounding_radius();
         let light_sampler = LightSampler::new(&lights, radius);
+        let mut bvh = Bvh::build(self.mesh);
+        let alpha_textures: Arc<[Texture<f32>]> = self.alpha_textures.into();
+        if let Some(filter) = AlphaFilter::new(&self.materials, alpha_textures.clone()) {
+            bvh.set_any_hit(Box::new(filter));
+        }
         Scene {
-            bvh: Bvh::build(self.mesh),
+            bvh,
             vertex_colors: self.vertex_colors,
             materials: self.materials,
             textures: self.textures,
+            alpha_textures,
             lights,
             light_sampler,
             triangle_light,
@@ -132,20 +145,35 @@ impl Scene {
     /// Adds a constant environment of radiance `radiance` (the config's
     /// `[environment]`), replacing any earlier one.
     pub fn set_environment(&mut self, radiance: Vec3) {
+        let light = Light::Environment { radiance, map: None };
+        self.replace_environment((radiance.max_element() > 0.0).then_some(light));
+    }
+
+    /// Adds an HDR environment map (the config's `[environment] map`),
+    /// replacing any earlier environment.
+    pub fn set_environment_map(&mut self, map: EnvironmentMap) {
+        let emits = map.integral().max_element() > 0.0;
+        let light = Light::Environment {
+            radiance: Vec3::ZERO,
+            map: Some(Arc::new(map)),
+        };
+        self.replace_environment(emits.then_some(light));
+    }
+
+    fn replace_environment(&mut self, environment: Option<Light>) {
         self.lights.retain(|l| !matches!(l, Light::Environment { .. }));
-        if radiance.max_element() > 0.0 {
-            self.lights.push(Light::Environment { radiance });
-        }
+        self.lights.extend(environment);
         // Indices of area lights are unchanged: the environment is last.
         self.light_sampler = LightSampler::new(&self.lights, self.radius());
     }
 
-    /// The environment radiance (zero without one).
-    pub fn environment(&self) -> Vec3 {
+    /// The environment radiance arriving from direction `dir` (unit,
+    /// pointing away from the scene; zero without an environment).
+    pub fn environment(&self, dir: Vec3) -> Vec3 {
         self.lights
             .iter()
             .find_map(|l| match l {
-                Light::Environment { radiance } => Some(*radiance),
+                Light::Environment { radiance, map } => Some(map.as_ref().map_or(*radiance, |m| m.eval(dir))),
                 _ => None,
             })
             .unwrap_or(Vec3::ZERO)
