@@ -28,7 +28,7 @@ fn copy(r: &CaseRender, scale: f32) -> CaseRender {
     CaseRender {
         film,
         seconds: r.seconds,
-        exposure: r.exposure,
+        preview: r.preview,
     }
 }
 

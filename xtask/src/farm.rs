@@ -22,22 +22,7 @@ pub fn cmd_farm(args: &[String]) -> Result<(), CliError> {
     }
     let bin = match bin {
         Some(b) => b,
-        None => {
-            let cargo = std::env::var_os("CARGO").unwrap_or_else(|| "cargo".into());
-            println!("farm: cargo build --release --bin secondlight");
-            let status = Command::new(cargo)
-                .current_dir(&root)
-                .args(["build", "--release", "--bin", "secondlight"])
-                .status()
-                .map_err(|e| CliError::Failed(format!("cannot run cargo: {e}")))?;
-            if !status.success() {
-                return Err(CliError::Failed(
-                    "cargo build --release --bin secondlight failed".into(),
-                ));
-            }
-            let target = std::env::var_os("CARGO_TARGET_DIR").map_or_else(|| root.join("target"), PathBuf::from);
-            target.join("release/secondlight")
-        }
+        None => crate::release_binary()?,
     };
     let status = Command::new("bash")
         .arg(root.join("tests/farm/run.sh"))

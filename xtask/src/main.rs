@@ -14,6 +14,8 @@
 //!   cases; writes `tests/STABILITY.md` (see `sl_testkit::stability`).
 //! - `farm [--bin PATH]`: the farm recipes of `docs/farm.md` on a real
 //!   one-node Slurm and the Kubernetes manifests run locally (`farm.rs`).
+//! - `man [--out DIR]`: the man pages of the `secondlight` binary, which
+//!   renders them from its own clap description (`secondlight man`).
 //! - `bias [--references [--spp N] [SCENE...]] [--out FILE]`: the bias
 //!   table against path-traced references; writes `tests/BIAS.md`
 //!   (`bias_cmd.rs`, see `sl_testkit::bias`).
@@ -50,6 +52,8 @@ commands:
                        manifests run locally, Slurm scripts on a real one-node
                        Slurm (installed with apt-get when missing); builds the
                        release binary unless --bin gives one
+  man [--out DIR]      write the man pages of secondlight (secondlight.1 and one
+                       per subcommand) into DIR (default: <workspace>/target/man)
   bias [--references [--spp N] [SCENE...]] [--out FILE]
                        every bias scene x photon method x photon budget
                        against its path-traced reference (tests/references/bias/;
@@ -71,6 +75,7 @@ fn main() -> ExitCode {
         "stress" => cmd_stress(rest),
         "farm" => farm::cmd_farm(rest),
         "bias" => bias_cmd::cmd_bias(rest),
+        "man" => cmd_man(rest),
         "help" | "--help" | "-h" => {
             print!("{USAGE}");
             Ok(())
@@ -105,6 +110,49 @@ fn flag_value<'a>(args: &mut impl Iterator<Item = &'a String>, flag: &str) -> Re
     args.next()
         .cloned()
         .ok_or_else(|| CliError::Usage(format!("{flag} needs a value")))
+}
+
+/// Builds the release `secondlight` binary and returns its path.
+fn release_binary() -> Result<PathBuf, CliError> {
+    let root = workspace_root();
+    let cargo = std::env::var_os("CARGO").unwrap_or_else(|| "cargo".into());
+    println!("xtask: cargo build --release --bin secondlight");
+    let status = std::process::Command::new(cargo)
+        .current_dir(&root)
+        .args(["build", "--release", "--bin", "secondlight"])
+        .status()
+        .map_err(|e| CliError::Failed(format!("cannot run cargo: {e}")))?;
+    if !status.success() {
+        return Err(CliError::Failed(
+            "cargo build --release --bin secondlight failed".into(),
+        ));
+    }
+    let target = std::env::var_os("CARGO_TARGET_DIR").map_or_else(|| root.join("target"), PathBuf::from);
+    Ok(target.join("release/secondlight"))
+}
+
+/// `man [--out DIR]`: the binary writes its man pages (clap_mangen, from
+/// the clap description it parses with, so they match what it accepts).
+fn cmd_man(args: &[String]) -> Result<(), CliError> {
+    let mut out = workspace_root().join("target/man");
+    let mut args = args.iter();
+    while let Some(arg) = args.next() {
+        match arg.as_str() {
+            "--out" => out = PathBuf::from(flag_value(&mut args, "--out")?),
+            other => return Err(CliError::Usage(format!("man: unknown argument `{other}`"))),
+        }
+    }
+    let status = std::process::Command::new(release_binary()?)
+        .arg("man")
+        .arg("--out")
+        .arg(&out)
+        .status()
+        .map_err(|e| CliError::Failed(format!("cannot run secondlight man: {e}")))?;
+    if !status.success() {
+        return Err(CliError::Failed("secondlight man failed (see above)".into()));
+    }
+    println!("man: read them with `man -l {}/secondlight.1`", out.display());
+    Ok(())
 }
 
 /// `scenes [NAME...] [--out DIR]`: writes the named scenes of

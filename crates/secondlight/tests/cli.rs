@@ -191,7 +191,7 @@ fn a_reference_of_another_size_is_refused() {
 /// each of `expect`, and no panic.
 fn check_cli_fails(args: &[&std::ffi::OsStr], expect: &[&str]) {
     let out = bin().args(args).output().unwrap();
-    let stderr = String::from_utf8_lossy(&out.stderr);
+    let stderr = common::messages(&out.stderr);
     assert!(!out.status.success(), "expected failure, got success: {stderr}");
     assert!(!stderr.contains("panicked"), "panic: {stderr}");
     assert!(stderr.starts_with("error: "), "{stderr}");
@@ -318,5 +318,253 @@ fn compare_prints_metrics_and_writes_a_difference_image() {
             dir.join("c.exr").as_os_str(),
         ],
         &["a.exr", "4×3", "5×3"],
+    );
+}
+
+/// A committed scene of `scenes/`.
+fn scene(name: &str) -> PathBuf {
+    Path::new(env!("CARGO_MANIFEST_DIR")).join("../../scenes").join(name)
+}
+
+/// A small, quick render of any scene: a 16×12 image, few photons and rays.
+const SMALL: &[&str] = &[
+    "--set",
+    "image.width=16",
+    "--set",
+    "image.height=12",
+    "--set",
+    "photons.global=4000",
+    "--set",
+    "photons.caustic=2000",
+    "--set",
+    "gather.stratified=4",
+    "--set",
+    "gather.explicit=4",
+];
+
+/// Runs `secondlight ARGS` in `dir`, expecting success; returns stderr.
+fn run_in(dir: &Path, args: &[&std::ffi::OsStr]) -> String {
+    let out = bin().current_dir(dir).args(args).output().unwrap();
+    let stderr = String::from_utf8_lossy(&out.stderr).into_owned();
+    assert!(out.status.success(), "{stderr}");
+    stderr
+}
+
+fn os<'a>(args: &'a [&'a str]) -> Vec<&'a std::ffi::OsStr> {
+    args.iter().map(|a| a.as_ref()).collect()
+}
+
+#[test]
+fn a_gltf_renders_without_a_config_like_the_config_it_stands_for() {
+    let dir = temp_dir("gltf");
+    let cornell = scene("cornell-box.gltf");
+    let mut args = vec!["render".as_ref(), cornell.as_os_str()];
+    args.extend(os(SMALL));
+    args.extend(os(&["--spp", "2", "--method", "path", "--threads", "2"]));
+    run_in(&dir, &args);
+    // STEM.exr and its preview land in the working directory.
+    let exr = sl_render::output::read_exr(&dir.join("cornell-box.exr")).unwrap();
+    assert_eq!((exr.width, exr.height), (16, 12));
+    let mean: f32 = exr.pixels.iter().map(|p| p.element_sum()).sum::<f32>() / exr.pixels.len() as f32;
+    assert!(mean > 0.01, "the Cornell box rendered black: {mean}");
+    assert!(dir.join("cornell-box.png").exists());
+    // The same image as the config that writes it down: the flags mean
+    // image.spp, integrator.method and threads (1 thread: determinism).
+    let c = dir.join("same.toml");
+    std::fs::write(
+        &c,
+        format!(
+            "scene = {:?}\n[image]\nwidth = 16\nheight = 12\nspp = 2\n[integrator]\nmethod = \"path\"\n\
+             [output]\nexr = \"config.exr\"\n",
+            cornell.to_str().unwrap()
+        ),
+    )
+    .unwrap();
+    run_in(&dir, &os(&["render", c.to_str().unwrap(), "--threads", "1"]));
+    let bytes = |n: &str| std::fs::read(dir.join(n)).unwrap();
+    assert!(bytes("config.exr") == bytes("cornell-box.exr"), "flags and config differ");
+    // -o moves the EXR (relative to the working directory) and its PNG.
+    let mut args = vec!["render".as_ref(), cornell.as_os_str(), "-o".as_ref(), "out/x.exr".as_ref()];
+    args.extend(os(SMALL));
+    args.extend(os(&["--spp", "1", "--method", "photon"]));
+    run_in(&dir, &args);
+    assert!(dir.join("out/x.exr").exists() && dir.join("out/x.png").exists());
+    // A config's output is moved by -o too.
+    run_in(&dir, &os(&["render", c.to_str().unwrap(), "-o", "moved.exr"]));
+    assert!(bytes("moved.exr") == bytes("config.exr"));
+}
+
+#[test]
+fn a_missing_scene_or_a_bad_flag_fails_clearly() {
+    let dir = temp_dir("gltf-bad");
+    let missing = dir.join("nowhere.glb");
+    check_cli_fails(&["render".as_ref(), missing.as_os_str()], &["nowhere.glb", "does not exist"]);
+    let cornell = scene("cornell-box.gltf");
+    check_cli_fails(
+        &["render".as_ref(), cornell.as_os_str(), "--set".as_ref(), "image.widht=3".as_ref()],
+        &["cornell-box.gltf", "with the config defaults", "widht"],
+    );
+    let out = bin().arg("render").arg(&cornell).args(["--spp", "0"]).output().unwrap();
+    assert!(!out.status.success() && String::from_utf8_lossy(&out.stderr).contains("--spp"));
+}
+
+#[test]
+fn completions_and_man_pages_come_from_the_command_line_itself() {
+    let out = bin().args(["completions", "bash"]).output().unwrap();
+    let script = String::from_utf8_lossy(&out.stdout);
+    assert!(out.status.success());
+    for word in ["secondlight", "render", "--spp", "--method", "completions", "assemble"] {
+        assert!(script.contains(word), "bash completions lack {word}");
+    }
+    let out = bin().args(["completions", "zsh"]).output().unwrap();
+    assert!(out.status.success() && String::from_utf8_lossy(&out.stdout).contains("#compdef secondlight"));
+    let dir = temp_dir("man");
+    let out = bin().arg("man").arg("--out").arg(&dir).output().unwrap();
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    let page = |n: &str| std::fs::read_to_string(dir.join(n)).unwrap_or_default();
+    assert!(page("secondlight.1").starts_with(".ie") || page("secondlight.1").contains(".TH secondlight"));
+    let render = page("secondlight-render.1");
+    for word in [".TH secondlight-render", "\\-\\-spp", "\\-\\-method", "photon"] {
+        assert!(render.contains(word), "secondlight-render.1 lacks {word}: {render}");
+    }
+    assert!(!dir.join("secondlight-man.1").exists(), "the hidden man command has no page");
+}
+
+#[test]
+fn a_log_gets_a_line_per_stage_when_stderr_is_not_a_terminal() {
+    let dir = temp_dir("log");
+    let cornell = scene("cornell-box.gltf");
+    let mut args = vec!["render".as_ref(), cornell.as_os_str()];
+    args.extend(os(SMALL));
+    let stderr = run_in(&dir, &args);
+    let lines: Vec<&str> = stderr.lines().filter(|l| l.starts_with("secondlight: ")).collect();
+    for (stage, unit) in [("scene", "1 step"), ("pass 1", "1 step"), ("render", "1 tiles")] {
+        let started = format!("secondlight: {stage}: started ({unit})");
+        assert!(lines.contains(&started.as_str()), "no {started:?} in {stderr}");
+        let done = format!("secondlight: {stage}: done in ");
+        assert!(lines.iter().any(|l| l.starts_with(&done)), "no {done:?} in {stderr}");
+    }
+    // A 1-tile render is over before a progress line is due (one per 5 s).
+    assert!(!lines.iter().any(|l| l.contains("ETA")), "{stderr}");
+    assert!(stderr.lines().last().unwrap().starts_with("rendered "), "{stderr}");
+}
+
+/// Every channel of an EXR as the exr crate reads it: name → values.
+fn exr_channels(path: &Path) -> Vec<(String, exr::prelude::FlatSamples)> {
+    use exr::prelude::*;
+    let image = read()
+        .no_deep_data()
+        .largest_resolution_level()
+        .all_channels()
+        .all_layers()
+        .all_attributes()
+        .from_file(path)
+        .unwrap();
+    assert_eq!(image.layer_data.len(), 1, "one part");
+    let layer = image.layer_data.into_iter().next().unwrap();
+    layer
+        .channel_data
+        .list
+        .into_iter()
+        .map(|c| (c.name.to_string(), c.sample_data))
+        .collect()
+}
+
+#[test]
+fn aovs_are_extra_exr_layers_and_leave_the_beauty_image_bit_identical() {
+    let dir = temp_dir("aovs");
+    let cornell = scene("cornell-box.gltf");
+    let render = |out: &str, extra: &[&str]| {
+        let mut args = vec!["render".as_ref(), cornell.as_os_str(), "-o".as_ref(), out.as_ref()];
+        args.extend(os(SMALL));
+        args.extend(os(extra));
+        run_in(&dir, &args);
+    };
+    // 32×24, so the walls' pixels below are whole pixels of one wall.
+    let size = ["--set", "image.width=32", "--set", "image.height=24"];
+    let aovs = ["--set", "output.aovs=[\"albedo\", \"normal\", \"depth\"]"];
+    render("plain.exr", &size);
+    render("aovs.exr", &[&size[..], &aovs[..]].concat());
+    let channels = exr_channels(&dir.join("aovs.exr"));
+    let names: Vec<&str> = channels.iter().map(|(n, _)| n.as_str()).collect();
+    assert_eq!(
+        names,
+        ["B", "G", "R", "albedo.B", "albedo.G", "albedo.R", "depth.Z", "normal.X", "normal.Y", "normal.Z"]
+    );
+    let values = |name: &str| -> Vec<f32> {
+        let (_, s) = channels.iter().find(|(n, _)| n == name).unwrap();
+        match s {
+            exr::prelude::FlatSamples::F32(v) => v.clone(),
+            other => panic!("{name} is not float32: {other:?}"),
+        }
+    };
+    // The beauty channels are the plain render's, bit for bit.
+    let plain = sl_render::output::read_exr(&dir.join("plain.exr")).unwrap();
+    for (c, name) in ["R", "G", "B"].iter().enumerate() {
+        let want: Vec<f32> = plain.pixels.iter().map(|p| p[c]).collect();
+        assert!(values(name).iter().zip(&want).all(|(a, b)| a.to_bits() == b.to_bits()), "{name} differs");
+    }
+    // Everywhere: an albedo in [0, 1], a normal no longer than 1 (a mean
+    // of unit vectors), a depth in the scene or +inf where no sample hit —
+    // and there nothing is seen: albedo and normal 0.
+    let (ar, ag, ab) = (values("albedo.R"), values("albedo.G"), values("albedo.B"));
+    let (nx, ny, nz) = (values("normal.X"), values("normal.Y"), values("normal.Z"));
+    let depth = values("depth.Z");
+    let at = |x: usize, y: usize| y * 32 + x;
+    for i in 0..depth.len() {
+        let a = [ar[i], ag[i], ab[i]];
+        assert!(a.iter().all(|c| (0.0..=1.0).contains(c)), "pixel {i}: albedo {a:?}");
+        let n = [nx[i], ny[i], nz[i]];
+        assert!(n.iter().map(|c| c * c).sum::<f32>() <= 1.0 + 1e-5, "pixel {i}: normal {n:?}");
+        if depth[i].is_infinite() {
+            assert_eq!((a, n), ([0.0; 3], [0.0; 3]), "pixel {i}: nothing seen");
+        } else {
+            assert!(depth[i] > 0.5 && depth[i] < 10.0, "pixel {i}: depth {}", depth[i]);
+        }
+    }
+    // The Cornell box seen from its open front: the red left wall faces +x,
+    // the green right wall −x, the floor up and the ceiling down.
+    let (left, right, floor, ceiling) = (at(6, 12), at(26, 12), at(16, 22), at(16, 1));
+    assert!((nx[left] - 1.0).abs() < 1e-4 && ar[left] > 5.0 * ag[left], "left wall");
+    assert!((nx[right] + 1.0).abs() < 1e-4 && ag[right] > 2.0 * ar[right], "right wall");
+    assert!((ny[floor] - 1.0).abs() < 1e-4 && (ny[ceiling] + 1.0).abs() < 1e-4, "floor, ceiling");
+    assert!(depth[floor].is_finite() && (ar[floor] - ag[floor]).abs() < 0.05, "the floor is white");
+    // The same render twice: the AOVs are deterministic too.
+    render("again.exr", &[&size[..], &aovs[..]].concat());
+    assert!(std::fs::read(dir.join("again.exr")).unwrap() == std::fs::read(dir.join("aovs.exr")).unwrap());
+    // Half floats on request: every channel, the beauty within f16 rounding.
+    render("half.exr", &[&size[..], &["--set", "output.aovs=[\"depth\"]", "--set", "output.half=true"]].concat());
+    let half = exr_channels(&dir.join("half.exr"));
+    let names: Vec<&str> = half.iter().map(|(n, _)| n.as_str()).collect();
+    assert_eq!(names, ["B", "G", "R", "depth.Z"]);
+    for (name, s) in &half {
+        let exr::prelude::FlatSamples::F16(v) = s else {
+            panic!("{name} is not half");
+        };
+        if name == "R" {
+            let want = plain.pixels.iter().map(|p| p.x);
+            assert!(v.iter().zip(want).all(|(h, w)| (h.to_f32() - w).abs() <= 1e-3 * w.abs() + 1e-7));
+        }
+    }
+    // Twice the same layer, or --tile with AOVs, is refused clearly.
+    check_cli_fails(
+        &[
+            "render".as_ref(),
+            cornell.as_os_str(),
+            "--set".as_ref(),
+            "output.aovs=[\"depth\", \"depth\"]".as_ref(),
+        ],
+        &["output.aovs", "\"depth\" twice"],
+    );
+    check_cli_fails(
+        &[
+            "render".as_ref(),
+            cornell.as_os_str(),
+            "--set".as_ref(),
+            "output.aovs=[\"depth\"]".as_ref(),
+            "--tile".as_ref(),
+            "0/2".as_ref(),
+        ],
+        &["--tile 0/2", "output.aovs"],
     );
 }

@@ -38,7 +38,7 @@ fn ok(out: Output) -> Output {
 
 /// A failed command: one `error:` line holding each of `expect`, no panic.
 fn check_error(out: &Output, expect: &[&str]) {
-    let stderr = String::from_utf8_lossy(&out.stderr);
+    let stderr = common::messages(&out.stderr);
     assert!(!out.status.success(), "expected failure: {stderr}");
     assert!(!stderr.contains("panicked"), "{stderr}");
     assert!(

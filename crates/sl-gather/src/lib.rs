@@ -7,7 +7,9 @@
 //! ground truth — and [`FinalGather`], Jensen's photon mapping: direct light
 //! sampled, caustics from the caustic map, indirect diffuse by stratified
 //! gather rays reading precomputed irradiance — at every pixel, or at the
-//! sparse records of an [`IrradianceCache`]. It reads photon maps from
+//! sparse records of an [`IrradianceCache`]. Beside them, [`surface_features`]:
+//! what a camera ray sees (albedo, normal, depth) for a denoiser's
+//! auxiliary images. It reads photon maps from
 //! sl-photon and knows nothing of images, tiles, files or configs (that is
 //! sl-render).
 //!
@@ -39,10 +41,12 @@
 //! assert!((l.x - 0.5 / std::f32::consts::PI * 10.0).abs() < 1e-4);
 //! ```
 
+mod aov;
 mod final_gather;
 mod irradiance_cache;
 mod path;
 
+pub use aov::{SurfaceFeatures, surface_features};
 pub use final_gather::{
     ExplicitTarget, FinalGather, GatherPoint, GatherScratch, HighEnergy, PhotonMaps, VoxelSelection, strata,
 };

@@ -16,6 +16,7 @@
 use crate::compare::write_difference_png;
 use crate::reference::{render_reference, write_reference};
 use sl_render::config::LoadedConfig;
+use sl_render::display::{Preview, auto_exposure};
 use sl_render::film::Film;
 use sl_render::metrics::{ImageError, image_error};
 use sl_render::output::{read_exr, write_atomically, write_png};
@@ -81,8 +82,8 @@ pub struct CaseResult {
     pub threshold: f64,
     /// Render wall seconds.
     pub seconds: f64,
-    /// Preview exposure of the config (stops).
-    pub exposure: f32,
+    /// The config's preview settings (view, exposure).
+    pub preview: Preview,
 }
 
 impl CaseResult {
@@ -92,14 +93,14 @@ impl CaseResult {
     }
 }
 
-/// A case rendered (outputs off): image, seconds, preview exposure.
+/// A case rendered (outputs off): image, seconds, preview settings.
 pub struct CaseRender {
     /// The image.
     pub film: Film,
     /// Wall seconds.
     pub seconds: f64,
-    /// Preview exposure.
-    pub exposure: f32,
+    /// The config's preview settings.
+    pub preview: Preview,
 }
 
 /// Renders a case.
@@ -109,7 +110,7 @@ pub fn render_case(case: &RegressCase) -> Result<CaseRender, String> {
     Ok(CaseRender {
         film: out.film,
         seconds: out.report["seconds"]["total"].as_f64().unwrap_or(0.0),
-        exposure: loaded.config.output.exposure,
+        preview: loaded.config.output.preview(),
     })
 }
 
@@ -151,7 +152,7 @@ pub fn check(case: &RegressCase, rendered: CaseRender) -> Result<CaseResult, Str
         film: rendered.film,
         reference,
         seconds: rendered.seconds,
-        exposure: rendered.exposure,
+        preview: rendered.preview,
     })
 }
 
@@ -202,8 +203,14 @@ pub fn write_report(results: &[CaseResult], dir: &Path) -> Result<PathBuf, Strin
     md += "\n| case | ours | reference | difference |\n|---|---|---|---|\n";
     for r in results {
         let n = &r.case.name;
-        write_png(&dir.join(format!("{n}-ours.png")), &r.film, r.exposure)?;
-        write_png(&dir.join(format!("{n}-reference.png")), &r.reference, r.exposure)?;
+        // One exposure for both (the reference's when the config gives
+        // none), so the two previews compare.
+        let preview = Preview {
+            exposure: Some(r.preview.exposure.unwrap_or_else(|| auto_exposure(&r.reference))),
+            ..r.preview
+        };
+        write_png(&dir.join(format!("{n}-ours.png")), &r.film, &preview)?;
+        write_png(&dir.join(format!("{n}-reference.png")), &r.reference, &preview)?;
         write_difference_png(&dir.join(format!("{n}-difference.png")), &r.film, &r.reference)?;
         let _ = writeln!(
             md,

@@ -19,8 +19,8 @@ use std::path::{Path, PathBuf};
 pub struct FrameOutputs {
     /// The full EXR.
     pub exr: PathBuf,
-    /// The sRGB PNG preview, with its exposure in stops.
-    pub png: Option<(PathBuf, f32)>,
+    /// The sRGB PNG preview, with its exposure and view.
+    pub png: Option<(PathBuf, crate::display::Preview)>,
     /// The merged report (needs each tile's `NAME.tile-I-of-N.json`).
     pub report: Option<PathBuf>,
 }
@@ -41,8 +41,8 @@ pub fn assemble_frame(tiles: &[PathBuf], out: &FrameOutputs) -> Result<Film, Str
     let film = assemble_tiles(tiles)?;
     let report = out.report.as_ref().map(|_| merge_reports(tiles)).transpose()?;
     write_exr(&out.exr, &film)?;
-    if let Some((png, exposure)) = &out.png {
-        write_png(png, &film, *exposure)?;
+    if let Some((png, preview)) = &out.png {
+        write_png(png, &film, preview)?;
     }
     if let (Some(path), Some(report)) = (&out.report, report) {
         write_json(path, &report)?;

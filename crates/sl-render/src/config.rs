@@ -97,8 +97,26 @@ pub struct OutputConfig {
     pub png: Option<PathBuf>,
     /// JSON report.
     pub report: Option<PathBuf>,
-    /// Exposure of the PNG preview in stops (the EXR is never scaled).
-    pub exposure: f32,
+    /// Exposure of the PNG preview in stops (the EXR is never scaled);
+    /// absent: from the image (`display::auto_exposure`).
+    pub exposure: Option<f32>,
+    /// The PNG preview's view transform: `"filmic"` (default) or `"clip"`.
+    pub view: crate::display::View,
+    /// Auxiliary images written as extra layers of the EXR:
+    /// `"albedo"`, `"normal"`, `"depth"` (see `aovs`).
+    pub aovs: Vec<crate::aovs::Aov>,
+    /// Store the EXR's channels as 16-bit half floats (big frames).
+    pub half: bool,
+}
+
+impl OutputConfig {
+    /// The PNG preview's settings.
+    pub fn preview(&self) -> crate::display::Preview {
+        crate::display::Preview {
+            view: self.view,
+            exposure: self.exposure,
+        }
+    }
 }
 
 /// `[integrator]`
@@ -436,6 +454,74 @@ impl LoadedConfig {
     }
 }
 
+/// What `secondlight render` takes besides the input file: `--set`
+/// overrides, then the flags that name a key of their own (`-o`, `--spp`,
+/// `--method`, `--threads`), which win over both the file and `--set`.
+#[derive(Clone, Debug, Default)]
+pub struct CommandLine {
+    /// `--set key=value` overrides, in order.
+    pub set: Vec<String>,
+    /// `-o OUT.exr`: `output.exr`, relative to the working directory; the
+    /// PNG preview, when there is one, moves beside it as `OUT.png`.
+    pub exr: Option<PathBuf>,
+    /// `--spp N`: `image.spp`.
+    pub spp: Option<u32>,
+    /// `--method`: `integrator.method`.
+    pub method: Option<Method>,
+    /// `--threads N`: `threads`.
+    pub threads: Option<usize>,
+}
+
+/// Whether `path` names a glTF scene (.gltf or .glb) rather than a config.
+pub fn is_scene_file(path: &Path) -> bool {
+    path.extension()
+        .and_then(|e| e.to_str())
+        .is_some_and(|e| e.eq_ignore_ascii_case("gltf") || e.eq_ignore_ascii_case("glb"))
+}
+
+impl LoadedConfig {
+    /// `secondlight render INPUT`: a TOML config, or a glTF scene rendered
+    /// with the config defaults — as if from a config `scene = INPUT` in the
+    /// working directory, writing `STEM.exr` and its preview `STEM.png`
+    /// there — then `cli` applied.
+    pub fn load_input(input: &Path, cli: &CommandLine) -> Result<Self, String> {
+        let cwd = std::env::current_dir().map_err(|e| format!("cannot read the working directory: {e}"))?;
+        let mut loaded = if is_scene_file(input) {
+            if !input.is_file() {
+                return Err(format!("{}: the scene file does not exist. Check the path.", input.display()));
+            }
+            let stem = input.file_stem().map_or("render".into(), |s| s.to_string_lossy().into_owned());
+            let quoted = |p: &Path| toml::Value::String(cwd.join(p).to_string_lossy().into_owned()).to_string();
+            let text = format!(
+                "scene = {}\n[output]\nexr = {}\npng = {}\n",
+                quoted(input),
+                quoted(Path::new(&format!("{stem}.exr"))),
+                quoted(Path::new(&format!("{stem}.png")))
+            );
+            // The errors name the scene, not the config it stands in for.
+            let virtual_config = cwd.join(format!("{stem}.toml"));
+            let named = format!("{} (with the config defaults)", input.display());
+            Self::from_text(&text, &virtual_config, &cli.set)
+                .map_err(|e| e.replacen(&virtual_config.display().to_string(), &named, 1))?
+        } else {
+            Self::load(input, &cli.set)?
+        };
+        let c = &mut loaded.config;
+        if let Some(exr) = &cli.exr {
+            let exr = cwd.join(exr);
+            if c.output.png.is_some() {
+                c.output.png = Some(exr.with_extension("png"));
+            }
+            c.output.exr = Some(exr);
+        }
+        c.image.spp = cli.spp.unwrap_or(c.image.spp);
+        c.integrator.method = cli.method.unwrap_or(c.integrator.method);
+        c.threads = cli.threads.unwrap_or(c.threads);
+        c.validate().map_err(|e| format!("{}: {e}", input.display()))?;
+        Ok(loaded)
+    }
+}
+
 impl Config {
     /// Checks value ranges; the message names the key and the fix.
     pub fn validate(&self) -> Result<(), String> {
@@ -557,8 +643,13 @@ impl Config {
                 ),
             );
         }
-        if !self.output.exposure.is_finite() {
+        if let Some(e) = self.output.exposure
+            && !e.is_finite()
+        {
             return bad("output.exposure", "must be a finite number of stops");
+        }
+        if let Some(a) = self.output.aovs.iter().enumerate().find_map(|(i, a)| self.output.aovs[..i].contains(a).then_some(a)) {
+            return bad("output.aovs", &format!("names \"{}\" twice: list each auxiliary image once", a.name()));
         }
         if let Some(env) = &self.environment
             && env.radiance.iter().any(|v| !(v.is_finite() && *v >= 0.0))

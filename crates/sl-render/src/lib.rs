@@ -23,12 +23,14 @@
 //! assert_eq!(nonfinite, 0);
 //! ```
 
+pub mod aovs;
 pub mod assembly;
 pub mod batch;
 pub mod cache_file;
 pub mod cache_pass;
 pub mod config;
 pub mod debug_image;
+pub mod display;
 pub mod film;
 pub mod interrupt;
 pub mod keyed_file;
@@ -42,7 +44,7 @@ pub mod scene_files;
 pub mod stages;
 pub mod tiles;
 
-pub use config::{Config, LoadedConfig, Method};
+pub use config::{CommandLine, Config, LoadedConfig, Method};
 pub use film::Film;
 pub use metrics::{ImageError, image_error};
 pub use pipeline::{

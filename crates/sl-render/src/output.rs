@@ -5,7 +5,8 @@
 use crate::film::Film;
 use exr::meta::header::{ImageAttributes, LayerAttributes};
 use glam::Vec3;
-use sl_scene::linear_to_srgb;
+use crate::aovs::AovImage;
+use crate::display::{Preview, display_image};
 use std::path::{Path, PathBuf};
 
 fn temp_path(path: &Path) -> PathBuf {
@@ -70,21 +71,55 @@ pub(crate) fn write_exr_with(
     })
 }
 
-/// Writes an 8-bit sRGB PNG preview: `value · 2^exposure`, clamped.
-pub fn write_png(path: &Path, film: &Film, exposure: f32) -> Result<(), String> {
-    let scale = 2f32.powf(exposure);
-    let mut img = image::RgbImage::new(film.width, film.height);
-    for (i, px) in img.pixels_mut().enumerate() {
-        let v = film.pixels[i] * scale;
-        let enc = |c: f32| {
-            let c = if c.is_finite() { c.clamp(0.0, 1.0) } else { 0.0 };
-            (linear_to_srgb(c) * 255.0 + 0.5) as u8
-        };
-        *px = image::Rgb([enc(v.x), enc(v.y), enc(v.z)]);
-    }
+/// Writes the 8-bit sRGB PNG preview under `preview`'s exposure and view
+/// (see `display`).
+pub fn write_png(path: &Path, film: &Film, preview: &Preview) -> Result<(), String> {
+    let img = display_image(film, preview);
     write_atomically(path, |tmp| {
         img.save_with_format(tmp, image::ImageFormat::Png)
             .map_err(|e| format!("{}: cannot write the PNG: {e}", path.display()))
+    })
+}
+
+/// Writes the beauty image with auxiliary images as extra channels (see
+/// `aovs`), as float32 or, with `half`, 16-bit half floats. With no AOVs
+/// and float32 this is [`write_exr`], byte for byte.
+pub fn write_exr_layers(path: &Path, film: &Film, aovs: &[AovImage], half: bool) -> Result<(), String> {
+    use exr::prelude::{
+        AnyChannel, AnyChannels, Encoding, FlatSamples, Image, Layer, LayerAttributes, LineOrder, SmallVec, WritableImage, f16,
+    };
+    if aovs.is_empty() && !half {
+        return write_exr(path, film);
+    }
+    let samples = |values: Vec<f32>| {
+        if half {
+            FlatSamples::F16(values.into_iter().map(f16::from_f32).collect())
+        } else {
+            FlatSamples::F32(values)
+        }
+    };
+    let component = |f: &Film, c: usize| f.pixels.iter().map(|p| p[c]).collect::<Vec<f32>>();
+    let mut channels = SmallVec::new();
+    for (c, name) in ["R", "G", "B"].iter().enumerate() {
+        channels.push(AnyChannel::new(*name, samples(component(film, c))));
+    }
+    for a in aovs {
+        for (c, name) in a.aov.channels().iter().enumerate() {
+            channels.push(AnyChannel::new(*name, samples(component(&a.film, c))));
+        }
+    }
+    let encoding = Encoding {
+        line_order: LineOrder::Increasing,
+        ..Encoding::FAST_LOSSLESS
+    };
+    let size = (film.width as usize, film.height as usize);
+    let layer = Layer::new(size, LayerAttributes::default(), encoding, AnyChannels::sort(channels));
+    let image = Image::from_layer(layer);
+    write_atomically(path, |tmp| {
+        image
+            .write()
+            .to_file(tmp)
+            .map_err(|e| format!("{}: cannot write the EXR: {e}", path.display()))
     })
 }
 
@@ -152,7 +187,7 @@ mod tests {
         let p = dir.join("a.exr");
         write_exr(&p, &f).unwrap();
         assert_eq!(read_exr(&p).unwrap(), f);
-        write_png(&dir.join("a.png"), &f, 0.0).unwrap();
+        write_png(&dir.join("a.png"), &f, &Preview::default()).unwrap();
         // No temporaries are left behind.
         let left: Vec<_> = std::fs::read_dir(&dir)
             .unwrap()

@@ -6,7 +6,7 @@ use crate::config::{AutoLength, Config};
 use crate::config::{LoadedConfig, Method};
 use crate::film::{Film, render_rows};
 use crate::metrics::{ImageError, image_error};
-use crate::output::{read_exr, write_exr, write_json, write_png};
+use crate::output::{read_exr, write_exr_layers, write_json, write_png};
 use crate::stages::{CacheSource, Pass1, Pass1Source, Stages, job_camera, prepare_scene};
 use crate::tiles::Tile;
 use glam::Vec3;
@@ -475,7 +475,6 @@ fn render_camera_rays(
 ) -> Result<CameraRays, String> {
     let (w, h) = (cfg.image.width, cfg.image.height);
     let tile_rows = rows.end.div_ceil(crate::film::TILE) - rows.start / crate::film::TILE;
-    let bar = crate::progress::stage(label, "tiles", (w.div_ceil(crate::film::TILE) * tile_rows) as u64);
     let t_render = Instant::now();
     let sample = |film, rng: &mut _, counts: &mut _| li(&camera.generate_ray(film, w, h), rng, counts);
     let r = pool.install(|| match progressive {
@@ -483,11 +482,12 @@ fn render_camera_rays(
             crate::progressive::render(p, setup, sample).map(|o| (o.film, o.stats, o.nonfinite, Some(o.passes)))
         }
         None => {
+            let bar = crate::progress::stage(label, "tiles", (w.div_ceil(crate::film::TILE) * tile_rows) as u64);
             let (film, counts, nonfinite) = render_rows(w, h, rows, cfg.image.spp, cfg.seed, sample, &|| bar.advance());
+            bar.finish();
             Ok((film, counts, nonfinite, None))
         }
     });
-    bar.finish();
     seconds.insert("render".into(), json!(t_render.elapsed().as_secs_f64()));
     r
 }
@@ -557,7 +557,7 @@ pub fn render_job(stages: &mut Stages, job: &Job) -> Result<RenderOutcome, Strin
         }
         None => job_reference(cfg, job.reference)?,
     };
-    let (scene, loaded_now) = stages.scene(cfg, &pool)?;
+    let (scene, loaded_now) = one_step_stage("scene", || stages.scene(cfg, &pool))?;
     let load_seconds = if loaded_now { scene.load_seconds } else { 0.0 };
     let timing = (load_seconds, t_total);
     render_scene(job, &scene.scene, Some(scene.digest), reference, &pool, stages, timing)
@@ -715,6 +715,18 @@ pub fn render_loaded_scene(loaded: &LoadedConfig, mut scene: Scene) -> Result<Re
 
 type JsonMap = serde_json::Map<String, serde_json::Value>;
 
+/// Runs `work` as a progress stage of one step named `what` (so a log
+/// shows where a render is between the tile stages).
+fn one_step_stage<T>(what: &str, work: impl FnOnce() -> Result<T, String>) -> Result<T, String> {
+    let stage = crate::progress::stage(what, "step", 1);
+    let result = work();
+    if result.is_ok() {
+        stage.advance();
+    }
+    stage.finish();
+    result
+}
+
 /// Pass 1 of `cfg` from `stages` (traced, reused or read from a file),
 /// with its plan items, counts and seconds added to the report's.
 fn shared_pass1(
@@ -725,7 +737,9 @@ fn shared_pass1(
     (plan, counts, seconds): (&mut Vec<PlanItem>, &mut JsonMap, &mut JsonMap),
 ) -> Result<Arc<Pass1>, String> {
     let t = Instant::now();
-    let (pass1, source) = stages.pass1(cfg, digest, || pool.install(|| photon_pass(cfg, scene)))?;
+    let (pass1, source) = one_step_stage("pass 1", || {
+        stages.pass1(cfg, digest, || pool.install(|| photon_pass(cfg, scene)))
+    })?;
     plan.extend(pass1.plan.iter().cloned());
     counts.extend(pass1.counts.clone());
     if source == Pass1Source::Traced {
@@ -900,10 +914,21 @@ fn render_scene(
         (Some(_), None) => {}
         (None, exr) => {
             if let Some(p) = exr {
-                write_exr(p, &film)?;
+                let pass = crate::aovs::AovPass {
+                    scene,
+                    camera: &camera,
+                    size: (w, h),
+                    rows: rows.clone(),
+                    spp,
+                    seed: cfg.seed,
+                    max_depth: cfg.integrator.max_depth,
+                };
+                let aovs = pool.install(|| crate::aovs::render_aovs(&pass, &cfg.output.aovs));
+                crate::interrupt::check()?;
+                write_exr_layers(p, &film, &aovs, cfg.output.half)?;
             }
             if let Some(p) = &cfg.output.png {
-                write_png(p, &film, cfg.output.exposure)?;
+                write_png(p, &film, &cfg.output.preview())?;
             }
         }
     }

@@ -75,6 +75,14 @@ impl Tile {
                 self.index, self.count
             ));
         }
+        if !cfg.output.aovs.is_empty() || cfg.output.half {
+            return Err(format!(
+                "--tile {}/{}: output.aovs and output.half are written for whole frames only (assemble merges \
+                 R, G, B float32 tiles); render the AOVs in one process, or remove them with --set output.aovs=[] \
+                 --set output.half=false",
+                self.index, self.count
+            ));
+        }
         Ok(())
     }
 

@@ -33,6 +33,16 @@ pub fn config(dir: &Path, scene: &str, extra: &str) -> PathBuf {
     p
 }
 
+/// `stderr` without the progress lines a log gets (`secondlight: …`, see
+/// the binary's `log` module): what is left are the messages.
+pub fn messages(stderr: &[u8]) -> String {
+    String::from_utf8_lossy(stderr)
+        .lines()
+        .filter(|l| !l.starts_with("secondlight: "))
+        .map(|l| format!("{l}\n"))
+        .collect()
+}
+
 /// Temporary files left in `dir` (an interrupted or failed write).
 pub fn temporaries(dir: &Path) -> Vec<String> {
     std::fs::read_dir(dir)
@@ -51,7 +61,7 @@ pub fn check_fails(dir: &Path, config: &Path, args: &[&str], expect: &[&str]) ->
     let _ = std::fs::remove_file(dir.join("out.png"));
     let _ = std::fs::remove_file(dir.join("out.json"));
     let out = bin().arg("render").arg(config).args(args).output().unwrap();
-    let stderr = String::from_utf8_lossy(&out.stderr).into_owned();
+    let stderr = messages(&out.stderr);
     let fail = |why: &str| Err(format!("{why}: {stderr:?}"));
     if out.status.success() {
         return fail("expected failure, got success");
