@@ -157,6 +157,21 @@ pub enum Command {
         #[arg(long, value_name = "DIR", default_value = "out/converge")]
         out: PathBuf,
     },
+    /// Write the PNG preview of a rendered EXR again, with another exposure
+    /// or view (the EXR's R, G, B; no re-render).
+    Preview {
+        /// The linear EXR.
+        exr: PathBuf,
+        /// The PNG to write.
+        #[arg(short = 'o', long = "output", value_name = "OUT.png")]
+        out: PathBuf,
+        /// Exposure in stops; default: from the image.
+        #[arg(long, allow_negative_numbers = true)]
+        exposure: Option<f32>,
+        /// The view transform.
+        #[arg(long, value_enum, default_value_t = ViewArg::Filmic)]
+        view: ViewArg,
+    },
     /// Print a shell completion script (e.g. `secondlight completions bash
     /// > /etc/bash_completion.d/secondlight`).
     Completions {

@@ -115,7 +115,12 @@ impl StageProgress for LogStage {
         eprintln!(
             "secondlight: {}: {} {:.1} s ({done}/{} {})",
             self.what,
-            if done >= self.len { "done in" } else { "stopped at" },
+            // Tiles skipped after Ctrl-C count as steps: the flag tells.
+            if done >= self.len && !sl_render::interrupt::requested() {
+                "done in"
+            } else {
+                "stopped at"
+            },
             self.started.elapsed().as_secs_f64(),
             self.len,
             self.unit

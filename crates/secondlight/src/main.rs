@@ -110,6 +110,21 @@ fn run(cli: Cli) -> Result<(), String> {
             };
             converge(&settings, &out)
         }
+        Command::Preview {
+            exr,
+            out,
+            exposure,
+            view,
+        } => {
+            let film = sl_render::output::read_exr(&exr)?;
+            let preview = sl_render::display::Preview {
+                view: view.into(),
+                exposure,
+            };
+            sl_render::output::write_png(&out, &film, &preview)?;
+            eprintln!("wrote {}", out.display());
+            Ok(())
+        }
         Command::Completions { shell } => {
             clap_complete::generate(shell, &mut Cli::command(), "secondlight", &mut std::io::stdout());
             Ok(())

@@ -568,3 +568,36 @@ fn aovs_are_extra_exr_layers_and_leave_the_beauty_image_bit_identical() {
         &["--tile 0/2", "output.aovs"],
     );
 }
+
+#[test]
+fn preview_re_tone_maps_an_exr_filmic_or_clipped() {
+    let dir = temp_dir("preview");
+    let mut f = sl_render::Film::new(3, 1);
+    f.pixels = vec![glam::Vec3::splat(0.5), glam::Vec3::splat(4.0), glam::Vec3::splat(8.0)];
+    sl_render::output::write_exr(&dir.join("hdr.exr"), &f).unwrap();
+    let png = |view: &str| {
+        let out = dir.join(format!("{view}.png"));
+        let args = ["preview", "hdr.exr", "-o", out.to_str().unwrap(), "--exposure", "0", "--view", view];
+        run_in(&dir, &os(&args));
+        let bytes = std::fs::read(&out).unwrap();
+        let img = image_pixels(&bytes);
+        assert_eq!(img.len(), 3, "{view}: 3 pixels");
+        img
+    };
+    let clip = png("clip");
+    assert_eq!((clip[1], clip[2]), (255, 255), "clip: 4 and 8 are both white");
+    assert!(clip[0] > 180 && clip[0] < 195, "clip: 0.5 is sRGB 188: {}", clip[0]);
+    let filmic = png("filmic");
+    assert!(filmic[1] < filmic[2] && filmic[2] < 255, "filmic keeps 4 and 8 apart: {filmic:?}");
+    check_cli_fails(
+        &["preview".as_ref(), dir.join("none.exr").as_os_str(), "-o".as_ref(), "x.png".as_ref()],
+        &["none.exr", "does not exist"],
+    );
+}
+
+/// The red channel of each pixel of an 8-bit RGB PNG, as the image crate
+/// decodes it (through sl-render's own reader would test nothing).
+fn image_pixels(png: &[u8]) -> Vec<u8> {
+    let img = image::load_from_memory_with_format(png, image::ImageFormat::Png).unwrap().to_rgb8();
+    img.pixels().map(|p| p[0]).collect()
+}

@@ -51,14 +51,8 @@ pub fn surface_features(scene: &Scene, ray: &Ray, max_depth: u32, rng: &mut Rand
         }
         // Importance mode: the refraction weight carries no 1/η², so the
         // throughput stays a reflectance/transmittance.
-        let Some(bs) = bsdf.sample(
-            wo,
-            hit.n_shading,
-            hit.n_geom,
-            rng.uniform2(),
-            rng.uniform(),
-            TransportMode::Importance,
-        ) else {
+        let (u, uc) = (rng.uniform2(), rng.uniform());
+        let Some(bs) = bsdf.sample(wo, hit.n_shading, hit.n_geom, u, uc, TransportMode::Importance) else {
             break;
         };
         throughput *= bs.weight;

@@ -151,7 +151,7 @@ pub(crate) fn read_exr_layer(
 pub fn read_exr(path: &Path) -> Result<Film, String> {
     if !path.exists() {
         return Err(format!(
-            "{}: the reference EXR does not exist. Check the path.",
+            "{}: the EXR does not exist. Check the path.",
             path.display()
         ));
     }
