@@ -242,7 +242,8 @@ pub fn write_man_pages(cmd: clap::Command, dir: &std::path::Path) -> Result<Vec<
         let man = clap_mangen::Man::new(page);
         let path = dir.join(man.get_filename());
         let mut roff = Vec::new();
-        man.render(&mut roff).map_err(|e| format!("{}: cannot render: {e}", path.display()))?;
+        man.render(&mut roff)
+            .map_err(|e| format!("{}: cannot render: {e}", path.display()))?;
         sl_render::output::write_atomically(&path, |tmp| {
             std::fs::write(tmp, &roff).map_err(|e| format!("{}: cannot write: {e}", path.display()))
         })?;

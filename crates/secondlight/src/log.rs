@@ -86,7 +86,10 @@ impl LogStage {
             len,
             done: AtomicU64::new(0),
             started,
-            throttle: Mutex::new(Throttle { interval, last: started }),
+            throttle: Mutex::new(Throttle {
+                interval,
+                last: started,
+            }),
         }
     }
 
@@ -181,7 +184,10 @@ mod tests {
             last: t0,
         };
         let at = |s: f64| t0 + Duration::from_secs_f64(s);
-        let due: Vec<bool> = [1.0, 4.9, 5.0, 6.0, 9.9, 10.5, 30.0].iter().map(|&s| t.due(at(s))).collect();
+        let due: Vec<bool> = [1.0, 4.9, 5.0, 6.0, 9.9, 10.5, 30.0]
+            .iter()
+            .map(|&s| t.due(at(s)))
+            .collect();
         assert_eq!(due, [false, false, true, false, false, true, true]);
     }
 }

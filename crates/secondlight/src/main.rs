@@ -46,7 +46,13 @@ fn run(cli: Cli) -> Result<(), String> {
                 method: method.map(Into::into),
                 threads,
             };
-            render(&input, &command_line, reference.as_deref(), tile.as_deref(), progressive)
+            render(
+                &input,
+                &command_line,
+                reference.as_deref(),
+                tile.as_deref(),
+                progressive,
+            )
         }
         Command::Photons { config, set, out } => {
             let loaded = sl_render::LoadedConfig::load(&config, &set)?;

@@ -382,9 +382,17 @@ fn a_gltf_renders_without_a_config_like_the_config_it_stands_for() {
     .unwrap();
     run_in(&dir, &os(&["render", c.to_str().unwrap(), "--threads", "1"]));
     let bytes = |n: &str| std::fs::read(dir.join(n)).unwrap();
-    assert!(bytes("config.exr") == bytes("cornell-box.exr"), "flags and config differ");
+    assert!(
+        bytes("config.exr") == bytes("cornell-box.exr"),
+        "flags and config differ"
+    );
     // -o moves the EXR (relative to the working directory) and its PNG.
-    let mut args = vec!["render".as_ref(), cornell.as_os_str(), "-o".as_ref(), "out/x.exr".as_ref()];
+    let mut args = vec![
+        "render".as_ref(),
+        cornell.as_os_str(),
+        "-o".as_ref(),
+        "out/x.exr".as_ref(),
+    ];
     args.extend(os(SMALL));
     args.extend(os(&["--spp", "1", "--method", "photon"]));
     run_in(&dir, &args);
@@ -398,10 +406,18 @@ fn a_gltf_renders_without_a_config_like_the_config_it_stands_for() {
 fn a_missing_scene_or_a_bad_flag_fails_clearly() {
     let dir = temp_dir("gltf-bad");
     let missing = dir.join("nowhere.glb");
-    check_cli_fails(&["render".as_ref(), missing.as_os_str()], &["nowhere.glb", "does not exist"]);
+    check_cli_fails(
+        &["render".as_ref(), missing.as_os_str()],
+        &["nowhere.glb", "does not exist"],
+    );
     let cornell = scene("cornell-box.gltf");
     check_cli_fails(
-        &["render".as_ref(), cornell.as_os_str(), "--set".as_ref(), "image.widht=3".as_ref()],
+        &[
+            "render".as_ref(),
+            cornell.as_os_str(),
+            "--set".as_ref(),
+            "image.widht=3".as_ref(),
+        ],
         &["cornell-box.gltf", "with the config defaults", "widht"],
     );
     let out = bin().arg("render").arg(&cornell).args(["--spp", "0"]).output().unwrap();
@@ -427,7 +443,10 @@ fn completions_and_man_pages_come_from_the_command_line_itself() {
     for word in [".TH secondlight-render", "\\-\\-spp", "\\-\\-method", "photon"] {
         assert!(render.contains(word), "secondlight-render.1 lacks {word}: {render}");
     }
-    assert!(!dir.join("secondlight-man.1").exists(), "the hidden man command has no page");
+    assert!(
+        !dir.join("secondlight-man.1").exists(),
+        "the hidden man command has no page"
+    );
 }
 
 #[test]
@@ -489,7 +508,9 @@ fn aovs_are_extra_exr_layers_and_leave_the_beauty_image_bit_identical() {
     let names: Vec<&str> = channels.iter().map(|(n, _)| n.as_str()).collect();
     assert_eq!(
         names,
-        ["B", "G", "R", "albedo.B", "albedo.G", "albedo.R", "depth.Z", "normal.X", "normal.Y", "normal.Z"]
+        [
+            "B", "G", "R", "albedo.B", "albedo.G", "albedo.R", "depth.Z", "normal.X", "normal.Y", "normal.Z"
+        ]
     );
     let values = |name: &str| -> Vec<f32> {
         let (_, s) = channels.iter().find(|(n, _)| n == name).unwrap();
@@ -502,7 +523,10 @@ fn aovs_are_extra_exr_layers_and_leave_the_beauty_image_bit_identical() {
     let plain = sl_render::output::read_exr(&dir.join("plain.exr")).unwrap();
     for (c, name) in ["R", "G", "B"].iter().enumerate() {
         let want: Vec<f32> = plain.pixels.iter().map(|p| p[c]).collect();
-        assert!(values(name).iter().zip(&want).all(|(a, b)| a.to_bits() == b.to_bits()), "{name} differs");
+        assert!(
+            values(name).iter().zip(&want).all(|(a, b)| a.to_bits() == b.to_bits()),
+            "{name} differs"
+        );
     }
     // Everywhere: an albedo in [0, 1], a normal no longer than 1 (a mean
     // of unit vectors), a depth in the scene or +inf where no sample hit —
@@ -515,7 +539,10 @@ fn aovs_are_extra_exr_layers_and_leave_the_beauty_image_bit_identical() {
         let a = [ar[i], ag[i], ab[i]];
         assert!(a.iter().all(|c| (0.0..=1.0).contains(c)), "pixel {i}: albedo {a:?}");
         let n = [nx[i], ny[i], nz[i]];
-        assert!(n.iter().map(|c| c * c).sum::<f32>() <= 1.0 + 1e-5, "pixel {i}: normal {n:?}");
+        assert!(
+            n.iter().map(|c| c * c).sum::<f32>() <= 1.0 + 1e-5,
+            "pixel {i}: normal {n:?}"
+        );
         if depth[i].is_infinite() {
             assert_eq!((a, n), ([0.0; 3], [0.0; 3]), "pixel {i}: nothing seen");
         } else {
@@ -526,14 +553,30 @@ fn aovs_are_extra_exr_layers_and_leave_the_beauty_image_bit_identical() {
     // the green right wall −x, the floor up and the ceiling down.
     let (left, right, floor, ceiling) = (at(6, 12), at(26, 12), at(16, 22), at(16, 1));
     assert!((nx[left] - 1.0).abs() < 1e-4 && ar[left] > 5.0 * ag[left], "left wall");
-    assert!((nx[right] + 1.0).abs() < 1e-4 && ag[right] > 2.0 * ar[right], "right wall");
-    assert!((ny[floor] - 1.0).abs() < 1e-4 && (ny[ceiling] + 1.0).abs() < 1e-4, "floor, ceiling");
-    assert!(depth[floor].is_finite() && (ar[floor] - ag[floor]).abs() < 0.05, "the floor is white");
+    assert!(
+        (nx[right] + 1.0).abs() < 1e-4 && ag[right] > 2.0 * ar[right],
+        "right wall"
+    );
+    assert!(
+        (ny[floor] - 1.0).abs() < 1e-4 && (ny[ceiling] + 1.0).abs() < 1e-4,
+        "floor, ceiling"
+    );
+    assert!(
+        depth[floor].is_finite() && (ar[floor] - ag[floor]).abs() < 0.05,
+        "the floor is white"
+    );
     // The same render twice: the AOVs are deterministic too.
     render("again.exr", &[&size[..], &aovs[..]].concat());
     assert!(std::fs::read(dir.join("again.exr")).unwrap() == std::fs::read(dir.join("aovs.exr")).unwrap());
     // Half floats on request: every channel, the beauty within f16 rounding.
-    render("half.exr", &[&size[..], &["--set", "output.aovs=[\"depth\"]", "--set", "output.half=true"]].concat());
+    render(
+        "half.exr",
+        &[
+            &size[..],
+            &["--set", "output.aovs=[\"depth\"]", "--set", "output.half=true"],
+        ]
+        .concat(),
+    );
     let half = exr_channels(&dir.join("half.exr"));
     let names: Vec<&str> = half.iter().map(|(n, _)| n.as_str()).collect();
     assert_eq!(names, ["B", "G", "R", "depth.Z"]);
@@ -543,7 +586,11 @@ fn aovs_are_extra_exr_layers_and_leave_the_beauty_image_bit_identical() {
         };
         if name == "R" {
             let want = plain.pixels.iter().map(|p| p.x);
-            assert!(v.iter().zip(want).all(|(h, w)| (h.to_f32() - w).abs() <= 1e-3 * w.abs() + 1e-7));
+            assert!(
+                v.iter()
+                    .zip(want)
+                    .all(|(h, w)| (h.to_f32() - w).abs() <= 1e-3 * w.abs() + 1e-7)
+            );
         }
     }
     // Twice the same layer, or --tile with AOVs, is refused clearly.
@@ -577,7 +624,16 @@ fn preview_re_tone_maps_an_exr_filmic_or_clipped() {
     sl_render::output::write_exr(&dir.join("hdr.exr"), &f).unwrap();
     let png = |view: &str| {
         let out = dir.join(format!("{view}.png"));
-        let args = ["preview", "hdr.exr", "-o", out.to_str().unwrap(), "--exposure", "0", "--view", view];
+        let args = [
+            "preview",
+            "hdr.exr",
+            "-o",
+            out.to_str().unwrap(),
+            "--exposure",
+            "0",
+            "--view",
+            view,
+        ];
         run_in(&dir, &os(&args));
         let bytes = std::fs::read(&out).unwrap();
         let img = image_pixels(&bytes);
@@ -588,9 +644,17 @@ fn preview_re_tone_maps_an_exr_filmic_or_clipped() {
     assert_eq!((clip[1], clip[2]), (255, 255), "clip: 4 and 8 are both white");
     assert!(clip[0] > 180 && clip[0] < 195, "clip: 0.5 is sRGB 188: {}", clip[0]);
     let filmic = png("filmic");
-    assert!(filmic[1] < filmic[2] && filmic[2] < 255, "filmic keeps 4 and 8 apart: {filmic:?}");
+    assert!(
+        filmic[1] < filmic[2] && filmic[2] < 255,
+        "filmic keeps 4 and 8 apart: {filmic:?}"
+    );
     check_cli_fails(
-        &["preview".as_ref(), dir.join("none.exr").as_os_str(), "-o".as_ref(), "x.png".as_ref()],
+        &[
+            "preview".as_ref(),
+            dir.join("none.exr").as_os_str(),
+            "-o".as_ref(),
+            "x.png".as_ref(),
+        ],
         &["none.exr", "does not exist"],
     );
 }
@@ -598,6 +662,8 @@ fn preview_re_tone_maps_an_exr_filmic_or_clipped() {
 /// The red channel of each pixel of an 8-bit RGB PNG, as the image crate
 /// decodes it (through sl-render's own reader would test nothing).
 fn image_pixels(png: &[u8]) -> Vec<u8> {
-    let img = image::load_from_memory_with_format(png, image::ImageFormat::Png).unwrap().to_rgb8();
+    let img = image::load_from_memory_with_format(png, image::ImageFormat::Png)
+        .unwrap()
+        .to_rgb8();
     img.pixels().map(|p| p[0]).collect()
 }

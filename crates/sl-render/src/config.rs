@@ -488,9 +488,14 @@ impl LoadedConfig {
         let cwd = std::env::current_dir().map_err(|e| format!("cannot read the working directory: {e}"))?;
         let mut loaded = if is_scene_file(input) {
             if !input.is_file() {
-                return Err(format!("{}: the scene file does not exist. Check the path.", input.display()));
+                return Err(format!(
+                    "{}: the scene file does not exist. Check the path.",
+                    input.display()
+                ));
             }
-            let stem = input.file_stem().map_or("render".into(), |s| s.to_string_lossy().into_owned());
+            let stem = input
+                .file_stem()
+                .map_or("render".into(), |s| s.to_string_lossy().into_owned());
             let quoted = |p: &Path| toml::Value::String(cwd.join(p).to_string_lossy().into_owned()).to_string();
             let text = format!(
                 "scene = {}\n[output]\nexr = {}\npng = {}\n",
@@ -648,8 +653,17 @@ impl Config {
         {
             return bad("output.exposure", "must be a finite number of stops");
         }
-        if let Some(a) = self.output.aovs.iter().enumerate().find_map(|(i, a)| self.output.aovs[..i].contains(a).then_some(a)) {
-            return bad("output.aovs", &format!("names \"{}\" twice: list each auxiliary image once", a.name()));
+        if let Some(a) = self
+            .output
+            .aovs
+            .iter()
+            .enumerate()
+            .find_map(|(i, a)| self.output.aovs[..i].contains(a).then_some(a))
+        {
+            return bad(
+                "output.aovs",
+                &format!("names \"{}\" twice: list each auxiliary image once", a.name()),
+            );
         }
         if let Some(env) = &self.environment
             && env.radiance.iter().any(|v| !(v.is_finite() && *v >= 0.0))

@@ -73,7 +73,7 @@ pub fn aces_fitted(c: Vec3) -> Vec3 {
     let v = input * c;
     // The rational fit of RRT + ODT, per channel.
     let a = v * (v + 0.0245786) - 0.000090537;
-    let b = v * (0.983729 * v + 0.4329510) + 0.238081;
+    let b = v * (0.983729 * v + 0.432951) + 0.238081;
     (output * (a / b)).clamp(Vec3::ZERO, Vec3::ONE)
 }
 
@@ -83,7 +83,11 @@ pub fn display_image(film: &Film, preview: &Preview) -> image::RgbImage {
     let scale = 2f32.powf(stops);
     let mut img = image::RgbImage::new(film.width, film.height);
     for (px, &p) in img.pixels_mut().zip(&film.pixels) {
-        let v = if p.is_finite() { (p * scale).max(Vec3::ZERO) } else { Vec3::ZERO };
+        let v = if p.is_finite() {
+            (p * scale).max(Vec3::ZERO)
+        } else {
+            Vec3::ZERO
+        };
         let d = match preview.view {
             View::Filmic => aces_fitted(v),
             View::Clip => v.min(Vec3::ONE),
@@ -102,7 +106,13 @@ mod tests {
     fn auto_exposure_brings_the_median_to_middle_grey() {
         // 5 pixels: black (ignored), three at 0.5, one sun pixel at 1e4.
         let mut f = Film::new(5, 1);
-        f.pixels = vec![Vec3::ZERO, Vec3::splat(0.5), Vec3::splat(0.5), Vec3::splat(1e4), Vec3::splat(0.5)];
+        f.pixels = vec![
+            Vec3::ZERO,
+            Vec3::splat(0.5),
+            Vec3::splat(0.5),
+            Vec3::splat(1e4),
+            Vec3::splat(0.5),
+        ];
         let stops = auto_exposure(&f);
         assert!((0.5 * 2f32.powf(stops) - 0.18).abs() < 1e-6, "{stops}");
         assert_eq!(auto_exposure(&Film::new(3, 3)), 0.0);
@@ -127,10 +137,25 @@ mod tests {
     fn clip_view_is_the_old_preview_and_filmic_keeps_highlight_detail() {
         let mut f = Film::new(3, 1);
         f.pixels = vec![Vec3::splat(0.5), Vec3::splat(4.0), Vec3::splat(8.0)];
-        let clip = display_image(&f, &Preview { view: View::Clip, exposure: Some(0.0) });
+        let clip = display_image(
+            &f,
+            &Preview {
+                view: View::Clip,
+                exposure: Some(0.0),
+            },
+        );
         assert_eq!(clip.get_pixel(0, 0)[0], (linear_to_srgb(0.5) * 255.0 + 0.5) as u8);
         assert_eq!(clip.get_pixel(1, 0), clip.get_pixel(2, 0), "clip: both white");
-        let filmic = display_image(&f, &Preview { view: View::Filmic, exposure: Some(0.0) });
-        assert!(filmic.get_pixel(1, 0)[0] < filmic.get_pixel(2, 0)[0], "filmic: 4 and 8 stay apart");
+        let filmic = display_image(
+            &f,
+            &Preview {
+                view: View::Filmic,
+                exposure: Some(0.0),
+            },
+        );
+        assert!(
+            filmic.get_pixel(1, 0)[0] < filmic.get_pixel(2, 0)[0],
+            "filmic: 4 and 8 stay apart"
+        );
     }
 }

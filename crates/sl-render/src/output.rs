@@ -2,11 +2,11 @@
 //! and renamed into place, so an existing output is never left half
 //! written (a failed or interrupted render keeps the old file).
 
+use crate::aovs::AovImage;
+use crate::display::{Preview, display_image};
 use crate::film::Film;
 use exr::meta::header::{ImageAttributes, LayerAttributes};
 use glam::Vec3;
-use crate::aovs::AovImage;
-use crate::display::{Preview, display_image};
 use std::path::{Path, PathBuf};
 
 fn temp_path(path: &Path) -> PathBuf {
@@ -86,7 +86,8 @@ pub fn write_png(path: &Path, film: &Film, preview: &Preview) -> Result<(), Stri
 /// and float32 this is [`write_exr`], byte for byte.
 pub fn write_exr_layers(path: &Path, film: &Film, aovs: &[AovImage], half: bool) -> Result<(), String> {
     use exr::prelude::{
-        AnyChannel, AnyChannels, Encoding, FlatSamples, Image, Layer, LayerAttributes, LineOrder, SmallVec, WritableImage, f16,
+        AnyChannel, AnyChannels, Encoding, FlatSamples, Image, Layer, LayerAttributes, LineOrder, SmallVec,
+        WritableImage, f16,
     };
     if aovs.is_empty() && !half {
         return write_exr(path, film);
@@ -150,10 +151,7 @@ pub(crate) fn read_exr_layer(
 /// non-finite pixels (a reference must be a finished image).
 pub fn read_exr(path: &Path) -> Result<Film, String> {
     if !path.exists() {
-        return Err(format!(
-            "{}: the EXR does not exist. Check the path.",
-            path.display()
-        ));
+        return Err(format!("{}: the EXR does not exist. Check the path.", path.display()));
     }
     let image = read_exr_layer(path).map_err(|e| {
         format!(
