@@ -442,6 +442,20 @@ pub(crate) fn cache_settings(cfg: &Config) -> sl_gather::CacheSettings {
     }
 }
 
+/// A whole frame's outputs: the EXR with the AOVs `[output]` asks for
+/// (rendered here, by `pass`), and the PNG preview.
+fn write_frame(cfg: &Config, film: &Film, pass: &crate::aovs::AovPass, pool: &rayon::ThreadPool) -> Result<(), String> {
+    if let Some(p) = &cfg.output.exr {
+        let aovs = pool.install(|| crate::aovs::render_aovs(pass, &cfg.output.aovs));
+        crate::interrupt::check()?;
+        write_exr_layers(p, film, &aovs, cfg.output.half)?;
+    }
+    if let Some(p) = &cfg.output.png {
+        write_png(p, film, &cfg.output.preview())?;
+    }
+    Ok(())
+}
+
 /// Loads a scene file (.gltf/.glb) for an image of `width × height`.
 pub fn load_scene(path: &Path, width: u32, height: u32) -> Result<Scene, String> {
     let ext = path
@@ -912,24 +926,17 @@ fn render_scene(
             report_path = report_path.map(|r| tile.path(&r));
         }
         (Some(_), None) => {}
-        (None, exr) => {
-            if let Some(p) = exr {
-                let pass = crate::aovs::AovPass {
-                    scene,
-                    camera: &camera,
-                    size: (w, h),
-                    rows: rows.clone(),
-                    spp,
-                    seed: cfg.seed,
-                    max_depth: cfg.integrator.max_depth,
-                };
-                let aovs = pool.install(|| crate::aovs::render_aovs(&pass, &cfg.output.aovs));
-                crate::interrupt::check()?;
-                write_exr_layers(p, &film, &aovs, cfg.output.half)?;
-            }
-            if let Some(p) = &cfg.output.png {
-                write_png(p, &film, &cfg.output.preview())?;
-            }
+        (None, _) => {
+            let pass = crate::aovs::AovPass {
+                scene,
+                camera: &camera,
+                size: (w, h),
+                rows: rows.clone(),
+                spp,
+                seed: cfg.seed,
+                max_depth: cfg.integrator.max_depth,
+            };
+            write_frame(cfg, &film, &pass, pool)?;
         }
     }
     seconds.insert("output".into(), json!(t_out.elapsed().as_secs_f64()));
