@@ -21,47 +21,7 @@ pub struct Cli {
 pub enum Command {
     /// Render a config (writes the EXR, PNG and report it names), or a glTF
     /// scene with the config defaults (writes STEM.exr and STEM.png here).
-    Render {
-        /// A TOML config, or a .gltf/.glb scene.
-        #[arg(value_name = "CONFIG.toml|SCENE.gltf")]
-        input: PathBuf,
-        /// The EXR to write (output.exr); the PNG preview goes beside it.
-        #[arg(short = 'o', long = "output", value_name = "OUT.exr")]
-        output: Option<PathBuf>,
-        /// Camera rays per pixel (image.spp).
-        #[arg(long, value_name = "N", value_parser = clap::value_parser!(u32).range(1..))]
-        spp: Option<u32>,
-        /// The integrator (integrator.method).
-        #[arg(long, value_enum)]
-        method: Option<MethodArg>,
-        /// Worker threads, 0 for all cores (threads).
-        #[arg(long, value_name = "N")]
-        threads: Option<usize>,
-        /// Override a config key, e.g. --set image.width=64 (repeatable).
-        #[arg(long = "set", value_name = "KEY=VALUE")]
-        set: Vec<String>,
-        /// A reference EXR: adds relMSE and RMSE to the report.
-        #[arg(long, value_name = "REF.exr")]
-        reference: Option<PathBuf>,
-        /// Render only tile I of N (0-based bands of 16-pixel tile rows),
-        /// written as NAME.tile-I-of-N.exr beside output.exr; merge the
-        /// tiles with `secondlight assemble`.
-        #[arg(long, value_name = "I/N")]
-        tile: Option<String>,
-        /// Render progressive passes of image.spp samples per pixel until
-        /// this many seconds have passed since the start (as `[image] time`).
-        #[arg(long, value_name = "SECONDS")]
-        time: Option<f64>,
-        /// Render progressive passes until this many in all.
-        #[arg(long, value_name = "N")]
-        passes: Option<u32>,
-        /// Save the accumulated passes here (atomically; also on SIGTERM).
-        #[arg(long, value_name = "FILE")]
-        checkpoint: Option<PathBuf>,
-        /// Continue the progressive render saved in this checkpoint.
-        #[arg(long, value_name = "FILE")]
-        resume: Option<PathBuf>,
-    },
+    Render(RenderArgs),
     /// Trace pass 1 of a config (photon maps, split, precomputed
     /// irradiance) and write it to a photon file for `photons.load`.
     Photons {
@@ -192,6 +152,50 @@ pub enum Command {
         /// A .gltf or .glb file.
         scene: PathBuf,
     },
+}
+
+/// `secondlight render`'s input and flags.
+#[derive(clap::Args)]
+pub struct RenderArgs {
+    /// A TOML config, or a .gltf/.glb scene.
+    #[arg(value_name = "CONFIG.toml|SCENE.gltf")]
+    pub input: PathBuf,
+    /// The EXR to write (output.exr); the PNG preview goes beside it.
+    #[arg(short = 'o', long = "output", value_name = "OUT.exr")]
+    pub output: Option<PathBuf>,
+    /// Camera rays per pixel (image.spp).
+    #[arg(long, value_name = "N", value_parser = clap::value_parser!(u32).range(1..))]
+    pub spp: Option<u32>,
+    /// The integrator (integrator.method).
+    #[arg(long, value_enum)]
+    pub method: Option<MethodArg>,
+    /// Worker threads, 0 for all cores (threads).
+    #[arg(long, value_name = "N")]
+    pub threads: Option<usize>,
+    /// Override a config key, e.g. --set image.width=64 (repeatable).
+    #[arg(long = "set", value_name = "KEY=VALUE")]
+    pub set: Vec<String>,
+    /// A reference EXR: adds relMSE and RMSE to the report.
+    #[arg(long, value_name = "REF.exr")]
+    pub reference: Option<PathBuf>,
+    /// Render only tile I of N (0-based bands of 16-pixel tile rows),
+    /// written as NAME.tile-I-of-N.exr beside output.exr; merge the
+    /// tiles with `secondlight assemble`.
+    #[arg(long, value_name = "I/N")]
+    pub tile: Option<String>,
+    /// Render progressive passes of image.spp samples per pixel until
+    /// this many seconds have passed since the start (as `[image] time`).
+    #[arg(long, value_name = "SECONDS")]
+    pub time: Option<f64>,
+    /// Render progressive passes until this many in all.
+    #[arg(long, value_name = "N")]
+    pub passes: Option<u32>,
+    /// Save the accumulated passes here (atomically; also on SIGTERM).
+    #[arg(long, value_name = "FILE")]
+    pub checkpoint: Option<PathBuf>,
+    /// Continue the progressive render saved in this checkpoint.
+    #[arg(long, value_name = "FILE")]
+    pub resume: Option<PathBuf>,
 }
 
 /// `--method`.

@@ -19,41 +19,7 @@ use std::process::ExitCode;
 
 fn run(cli: Cli) -> Result<(), String> {
     match cli.command {
-        Command::Render {
-            input,
-            output,
-            spp,
-            method,
-            threads,
-            set,
-            reference,
-            tile,
-            time,
-            passes,
-            checkpoint,
-            resume,
-        } => {
-            let progressive = sl_render::progressive::Progressive {
-                time,
-                passes,
-                checkpoint,
-                resume,
-            };
-            let command_line = sl_render::CommandLine {
-                set,
-                exr: output,
-                spp,
-                method: method.map(Into::into),
-                threads,
-            };
-            render(
-                &input,
-                &command_line,
-                reference.as_deref(),
-                tile.as_deref(),
-                progressive,
-            )
-        }
+        Command::Render(args) => render(args),
         Command::Photons { config, set, out } => {
             let loaded = sl_render::LoadedConfig::load(&config, &set)?;
             eprintln!("{}", sl_render::write_photon_file(&loaded, &out)?);
@@ -151,15 +117,24 @@ fn run(cli: Cli) -> Result<(), String> {
 
 /// `secondlight render`: one config or scene (or one tile of it),
 /// progressive when a time, pass count or checkpoint asks; a line on stderr.
-fn render(
-    input: &Path,
-    command_line: &sl_render::CommandLine,
-    reference: Option<&Path>,
-    tile: Option<&str>,
-    mut progressive: sl_render::progressive::Progressive,
-) -> Result<(), String> {
+fn render(args: cli::RenderArgs) -> Result<(), String> {
+    let mut progressive = sl_render::progressive::Progressive {
+        time: args.time,
+        passes: args.passes,
+        checkpoint: args.checkpoint,
+        resume: args.resume,
+    };
+    let command_line = sl_render::CommandLine {
+        set: args.set,
+        exr: args.output,
+        spp: args.spp,
+        method: args.method.map(Into::into),
+        threads: args.threads,
+    };
+    let (input, reference) = (args.input.as_path(), args.reference.as_deref());
+    let tile = args.tile.as_deref();
     let tile = tile.map(sl_render::Tile::parse).transpose()?;
-    let loaded = sl_render::LoadedConfig::load_input(input, command_line)?;
+    let loaded = sl_render::LoadedConfig::load_input(input, &command_line)?;
     progressive.time = progressive.time.or(loaded.config.image.time);
     if progressive.requested() {
         progressive.check()?;
