@@ -117,11 +117,12 @@ mod tests {
     #[test]
     fn through_a_mirror_the_floor_is_seen_tinted_and_depth_is_the_mirrors() {
         let s = scene(true);
-        // From (0, 1, 0) towards the mirror at x = 1, down 45°: the mirror at
-        // distance √2, then the floor at (0, 0, 0) after the reflection.
-        let ray = Ray::new(Vec3::new(0.0, 1.0, 0.0), Vec3::new(1.0, -1.0, 0.0).normalize());
+        // From (0, 1, 0) towards the mirror at x = 1, down 1 in 2: the mirror
+        // at (1, 0.5, 0), distance √1.25, then the floor at (0, 0, 0) after
+        // the reflection.
+        let ray = Ray::new(Vec3::new(0.0, 1.0, 0.0), Vec3::new(1.0, -0.5, 0.0).normalize());
         let f = surface_features(&s, &ray, 16, &mut RandomStream::keyed(1, 2, 3));
-        assert!((f.depth.unwrap() - 2f32.sqrt()).abs() < 1e-5, "{f:?}");
+        assert!((f.depth.unwrap() - 1.25f32.sqrt()).abs() < 1e-5, "{f:?}");
         let want = 0.8 * Vec3::new(0.25, 0.5, 0.75);
         assert!((f.albedo - want).length() < 1e-5, "{f:?}");
         assert!((f.normal - Vec3::Y).length() < 1e-6);
