@@ -7,7 +7,9 @@
 //! ground truth — and [`FinalGather`], Jensen's photon mapping: direct light
 //! sampled, caustics from the caustic map, indirect diffuse by stratified
 //! gather rays reading precomputed irradiance — at every pixel, or at the
-//! sparse records of an [`IrradianceCache`].
+//! sparse records of an [`IrradianceCache`]. Beside them, [`surface_features`]:
+//! what a camera ray sees (albedo, normal, depth) for a denoiser's
+//! auxiliary images.
 //!
 //! Glossy surfaces (the metallic-roughness BSDF) in photon mapping: only a
 //! diffuse surface ([`sl_scene::Bsdf::is_diffuse`], Lambertian) stores
@@ -55,12 +57,14 @@
 //! assert!((l.x - 0.5 / std::f32::consts::PI * 10.0).abs() < 1e-4);
 //! ```
 
+mod aov;
 mod final_gather;
 mod irradiance_cache;
 mod path;
 mod photon_pass;
 mod walk;
 
+pub use aov::{SurfaceFeatures, surface_features};
 pub use final_gather::{
     ExplicitTarget, FinalGather, GatherPoint, GatherScratch, HighEnergy, PhotonMaps, VoxelSelection, strata,
 };
