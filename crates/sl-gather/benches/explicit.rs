@@ -130,22 +130,18 @@ fn main() {
         !split.voxels.is_empty(),
         "the spotlight room must have high-energy voxels"
     );
-    let low_map = PhotonMap::new(split.low.clone(), global.emitted);
-    let high_map = PhotonMap::new(split.high.clone(), global.emitted);
-    let high_irradiance = PrecomputedIrradiance::build(high_map, PRECOMPUTE_EVERY, &estimate);
-    let low_irradiance = PrecomputedIrradiance::build(low_map, PRECOMPUTE_EVERY, &estimate);
-    let voxel_index = split.voxel_index();
+    let irradiance =
+        PrecomputedIrradiance::build_split(global.clone(), split.is_high.clone(), PRECOMPUTE_EVERY, &estimate);
     eprintln!(
         "pass 1 ({:.1} s): spotlight room, {EMITTED} emitted → {} stored, radius {:.4} m, voxel edge {:.4} m: \
-         {} high-energy voxels hold {} photons; {} low + {} high irradiance records; caustic map: {}",
+         {} high-energy voxels hold {} photons; {} irradiance records; caustic map: {}",
         t.elapsed().as_secs_f64(),
         global.len(),
         estimate.max_radius,
         settings.voxel_edge,
         split.voxels.len(),
         split.high.len(),
-        low_irradiance.len(),
-        high_irradiance.len(),
+        irradiance.len(),
         caustic
             .as_ref()
             .map_or("none (no specular paths)".to_owned(), |c| format!(
@@ -163,12 +159,11 @@ fn main() {
         })
         .collect();
     let maps_with = |selection, target| PhotonMaps {
-        global: Some(&low_irradiance),
+        global: Some(&irradiance),
         caustic: caustic.as_ref().map(|m| (m, estimate)),
         high: Some(HighEnergy {
             split: &split,
-            voxel_index: &voxel_index,
-            irradiance: &high_irradiance,
+            irradiance: &irradiance,
             selection,
             target,
             near_distance: 2.0 * settings.voxel_edge,

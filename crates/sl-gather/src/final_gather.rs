@@ -13,18 +13,18 @@ use crate::path::{DirectMis, RayCounts, Roulette, direct_light};
 use glam::{Vec2, Vec3};
 use sl_geometry::sampling::{RandomStream, sample_cosine_hemisphere};
 use sl_geometry::{Frame, Ray, SurfaceInteraction, spawn_ray};
-use sl_photon::{Estimate, Neighbour, PhotonMap, PrecomputedIrradiance};
+use sl_photon::{Estimate, Neighbour, Part, PhotonMap, PrecomputedIrradiance};
 use sl_scene::{Bsdf, Scene, TransportMode, luminance};
-use sl_split::{HighVoxel, Split, VoxelKey};
-use std::collections::HashMap;
+use sl_split::{HighVoxel, Split};
 use std::f32::consts::FRAC_1_PI;
 
 /// The photon maps pass 2 reads.
 #[derive(Clone, Copy)]
 pub struct PhotonMaps<'a> {
-    /// Precomputed irradiance of the global map — of the low-energy map when
-    /// the split is on (`None`: no indirect light, e.g. when `max_depth`
-    /// allows no indirect bounce).
+    /// Precomputed irradiance of the global map, with the split's classes
+    /// when the split is on (gather rays then read its low part where
+    /// explicit rays cover the high one; `None`: no indirect light, e.g.
+    /// when `max_depth` allows no indirect bounce).
     pub global: Option<&'a PrecomputedIrradiance>,
     /// The caustic map and its estimate (`None`: no specular paths).
     pub caustic: Option<(&'a PhotonMap, Estimate)>,
@@ -60,41 +60,43 @@ pub enum ExplicitTarget {
 pub struct HighEnergy<'a> {
     /// The split (high photons grouped by voxel, the voxels, the grid).
     pub split: &'a Split,
-    /// Voxel key → voxel index.
-    pub voxel_index: &'a HashMap<VoxelKey, u32>,
-    /// Precomputed irradiance of the high-energy map.
+    /// Precomputed irradiance of the global map with the split's classes
+    /// (the same as [`PhotonMaps::global`]): its high part at a voxel point.
     pub irradiance: &'a PrecomputedIrradiance,
     /// Voxel selection scheme.
     pub selection: VoxelSelection,
     /// Target scheme.
     pub target: ExplicitTarget,
-    /// Voxels whose centre is nearer than this to the gather point are not
-    /// sampled explicitly (`1/l²` is unbounded there); gather rays landing
-    /// in them add the high-energy estimate instead.
+    /// High photons nearer than this to the gather point are not sampled
+    /// explicitly (`1/l²` is unbounded there): gather rays landing nearer
+    /// read the whole estimate, low and high, instead of the low part.
+    /// A sphere, not a set of voxels, so the density estimate's blur across
+    /// its boundary cancels (in as much as out), where a voxel's faces
+    /// would lose the high photons' blur outside them.
     pub near_distance: f32,
 }
 
 impl HighEnergy<'_> {
-    /// The high voxel holding surface point `p` on its side facing `n`, if any.
+    /// Whether surface point `y` is near the gather point `x`: gathered,
+    /// not sampled explicitly.
     #[inline]
-    fn voxel_at(&self, p: Vec3, n: Vec3) -> Option<&HighVoxel> {
-        let grid = self.split.grid?;
-        self.voxel_index
-            .get(&grid.key(p, n))
-            .map(|&i| &self.split.voxels[i as usize])
+    fn is_near(&self, x: Vec3, y: Vec3) -> bool {
+        x.distance_squared(y) < self.near_distance * self.near_distance
     }
 
+    /// Whether every photon of `v` is near `x` (the box around them lies
+    /// within the near sphere): nothing of it to sample explicitly.
     #[inline]
-    fn is_near(&self, x: Vec3, v: &HighVoxel) -> bool {
-        let grid = self.split.grid.expect("voxels imply a grid");
-        grid.center(glam::IVec3::from_array(v.key.cell)).distance_squared(x) < self.near_distance * self.near_distance
+    fn is_wholly_near(&self, x: Vec3, v: &HighVoxel) -> bool {
+        let far = (v.bounds.min - x).abs().max((v.bounds.max - x).abs());
+        far.length_squared() < self.near_distance * self.near_distance
     }
 
     /// Unnormalised selection weight of voxel `v` seen from `x` (normal `n`).
     /// Zero only where the voxel cannot contribute (near, or wholly behind).
     #[inline]
     fn weight(&self, x: Vec3, n: Vec3, v: &HighVoxel) -> f64 {
-        if self.is_near(x, v) {
+        if self.is_wholly_near(x, v) {
             return 0.0;
         }
         let grid = self.split.grid.expect("voxels imply a grid");
@@ -313,9 +315,9 @@ impl FinalGather {
     /// Radiance a gather ray brings back: the precomputed irradiance at its
     /// first diffuse hit `y` times `ρ(y)/π`, following specular surfaces;
     /// and the distance to its first hit (infinite when it escapes).
-    /// With the split, `y` adds the high-energy irradiance too where explicit
-    /// sampling from `x` does not cover it: in a voxel near `x`, or after a
-    /// specular bounce (explicit rays only reach voxels directly).
+    /// With the split, `y` reads the low part only where explicit sampling
+    /// from `x` covers the high one: far from `x` and in its direct view
+    /// (explicit rays reach no photon through a specular bounce).
     /// Photons count where the whole path fits `max_depth`: the camera
     /// path to `x`, `x`, the specular bounces, `y`, and the photon's own.
     #[allow(clippy::too_many_arguments)]
@@ -350,15 +352,13 @@ impl FinalGather {
             let bsdf = scene.bsdf(&hit);
             if let Bsdf::Lambertian { albedo } = bsdf {
                 let n = facing(hit.n_geom, wo);
-                let mut e = global.lookup_visible_within(hit.p, n, budget, &scene.bvh, &mut scratch.neighbours);
-                if let Some(h) = high
-                    && let Some(v) = h.voxel_at(hit.p, n)
-                    && (bounce > 0 || h.is_near(x, v))
-                {
-                    e += h
-                        .irradiance
-                        .lookup_visible_within(hit.p, n, budget, &scene.bvh, &mut scratch.neighbours);
-                }
+                // Explicit rays cover the high photons far from x and in
+                // its direct view; the gather covers the rest.
+                let part = match high {
+                    Some(h) if bounce == 0 && !h.is_near(x, hit.p) => Part::Low,
+                    _ => Part::All,
+                };
+                let e = global.lookup_visible_within(hit.p, n, budget, part, &scene.bvh, &mut scratch.neighbours);
                 return (beta * albedo * FRAC_1_PI * e, first_distance);
             }
             let Some(next) = specular_step(&hit, &bsdf, wo, (&mut beta, &mut roulette), bounce + 1, rng) else {
@@ -459,7 +459,7 @@ impl FinalGather {
             let sample = match high.target {
                 ExplicitTarget::Photon => {
                     let p = high.split.sample_photon(v, rng);
-                    if p.depth as u32 > budget || below(p.position - x.p) {
+                    if p.depth as u32 > budget || below(p.position - x.p) || high.is_near(x.p, p.position) {
                         continue; // no contribution, but not a miss
                     }
                     photon_sample(scene, &sp, x.p, n, p, v.count, p_v)
@@ -494,9 +494,14 @@ pub struct GatherPoint {
     pub depth: u32,
 }
 
+/// An explicit ray's hit is the photon's surface when the normals agree
+/// within ~26° (the photon's normal is its surface's shading-side normal).
+const PHOTON_SURFACE_COS_MIN: f32 = 0.9;
+
 /// The explicit sample aimed at high photon `p` of a voxel of `count`
 /// photons (eq. 4–5 as a virtual point light), `None` when V = 0: the ray's
-/// first hit is not `p`'s surface point, or either side faces away.
+/// first hit is not `p`'s surface point (near it, on the side the photon
+/// arrived on), or either side faces away.
 fn photon_sample(
     scene: &Scene,
     sp: &sl_geometry::SurfacePoint,
@@ -520,6 +525,12 @@ fn photon_sample(
         return None;
     };
     let n_y = facing(y.n_geom, -w);
+    // The hit's side facing x must be the side the photon arrived on: the
+    // distance test alone took the outside of a wall for a photon just
+    // inside it (light leaked out of a closed box).
+    if n_y.dot(p.normal) < PHOTON_SURFACE_COS_MIN {
+        return None;
+    }
     let (cos_x, cos_y) = (n.dot(w), n_y.dot(-w));
     if cos_x <= 0.0 || cos_y <= 0.0 || p.normal.dot(-w) <= 0.0 {
         return None;
@@ -558,7 +569,7 @@ fn voxel_point_sample(
     let y = scene.bvh.intersect(&spawn_ray(sp, w), f32::INFINITY)?;
     let d = y.p - x;
     let n_y = facing(y.n_geom, -w);
-    if grid.key(y.p, n_y) != v.key {
+    if grid.key(y.p, n_y) != v.key || high.is_near(x, y.p) {
         return None;
     }
     let Bsdf::Lambertian { albedo: rho_y } = scene.bsdf(&y) else {
@@ -570,7 +581,7 @@ fn voxel_point_sample(
     }
     let e_h = high
         .irradiance
-        .lookup_visible_within(y.p, n_y, budget, &scene.bvh, &mut scratch.neighbours);
+        .lookup_visible_within(y.p, n_y, budget, Part::High, &scene.bvh, &mut scratch.neighbours);
     Some(ExplicitSample {
         irradiance: rho_y * FRAC_1_PI * e_h * (cos_x as f64 / (p_omega * p_v as f64)) as f32,
         dir: w,

@@ -3,7 +3,7 @@
 //! normal agrees — the cheap `E(y)` that final-gather rays read.
 
 use crate::kdtree::{KdTree, Neighbour};
-use crate::photon::{Estimate, Photon, PhotonMap};
+use crate::photon::{Estimate, Parts, Photon, PhotonMap};
 use glam::Vec3;
 use rayon::prelude::*;
 use sl_geometry::Bvh;
@@ -17,6 +17,9 @@ pub struct IrradianceRecord {
     pub normal: Vec3,
     /// Irradiance from the map's k nearest photons (W/m²).
     pub irradiance: Vec3,
+    /// The part of `irradiance` from the split's high-energy photons (zero
+    /// without a split).
+    pub high: Vec3,
     /// Squared radius of the disc that estimate covered: the record
     /// stands for the irradiance there and nowhere else.
     pub radius2: f32,
@@ -36,6 +39,41 @@ pub struct PrecomputedIrradiance {
     /// The most bounces a photon of `map` took: a bounce budget at least
     /// this large is met by every record.
     map_max_depth: u16,
+    /// Which photons of `map` (by position) the split sent to the
+    /// high-energy map; empty without a split.
+    high: Vec<bool>,
+}
+
+/// Which photons a lookup counts: with the split, gather rays read the
+/// low-energy part where explicit sampling covers the high one, and the
+/// whole where it does not (a voxel near the gather point, or past a
+/// specular bounce). Both parts come from one estimate over all photons,
+/// so they add up to the traditional estimate exactly.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Part {
+    /// Every photon.
+    All,
+    /// The low-energy photons only.
+    Low,
+    /// The high-energy photons only.
+    High,
+}
+
+impl Part {
+    fn of(self, e: Parts) -> Vec3 {
+        match self {
+            Part::All => e.all,
+            Part::Low => e.low(),
+            Part::High => e.high,
+        }
+    }
+
+    fn of_record(self, r: &IrradianceRecord) -> Vec3 {
+        self.of(Parts {
+            all: r.irradiance,
+            high: r.high,
+        })
+    }
 }
 
 /// A record serves a point when their normals are within ~37°.
@@ -53,7 +91,20 @@ impl PrecomputedIrradiance {
     /// `every ≥ 2` ([`PhotonMap::irradiance_at_photon`] says why). Parallel,
     /// and independent of the thread count.
     pub fn build(map: PhotonMap, every: usize, est: &Estimate) -> Self {
+        Self::build_split(map, Vec::new(), every, est)
+    }
+
+    /// [`build`](Self::build) over a map that the split partitioned:
+    /// `high[i]` tells whether photon `i` is a high-energy one (empty: no
+    /// split). Each record holds the whole estimate and the high part of
+    /// it, over one disc (see [`Part`]).
+    ///
+    /// # Panics
+    /// If `high` is neither empty nor as long as the map.
+    pub fn build_split(map: PhotonMap, high: Vec<bool>, every: usize, est: &Estimate) -> Self {
+        assert!(high.is_empty() || high.len() == map.len(), "one class per photon");
         let every = every.max(1);
+        let classes = (!high.is_empty()).then_some(high.as_slice());
         let sites: Vec<usize> = (0..map.len()).step_by(every).collect();
         let records: Vec<IrradianceRecord> = sites
             .par_chunks(1024)
@@ -63,24 +114,29 @@ impl PrecomputedIrradiance {
                     .iter()
                     .map(|&i| {
                         let p = &map.photons[i];
-                        let (irradiance, radius2) = map.irradiance_at_photon(i, every, est, &mut scratch);
+                        let (e, radius2) = map.irradiance_at_photon(i, every, est, classes, &mut scratch);
                         IrradianceRecord {
                             position: p.position,
                             normal: p.normal,
-                            irradiance,
+                            irradiance: e.all,
+                            high: e.high,
                             radius2,
                         }
                     })
                     .collect::<Vec<_>>()
             })
             .collect();
-        Self::from_records(map, records, est)
+        Self::from_records(map, high, records, est)
     }
 
-    /// Records as [`PrecomputedIrradiance::build`] made them from `map`
-    /// (e.g. read back from a file) with estimate `est`: the same records
-    /// and map give the same lookups, bit for bit.
-    pub fn from_records(map: PhotonMap, records: Vec<IrradianceRecord>, est: &Estimate) -> Self {
+    /// Records as [`PrecomputedIrradiance::build_split`] made them from
+    /// `map` and `high` (e.g. read back from a file) with estimate `est`:
+    /// the same records, map and classes give the same lookups, bit for bit.
+    ///
+    /// # Panics
+    /// If `high` is neither empty nor as long as the map.
+    pub fn from_records(map: PhotonMap, high: Vec<bool>, records: Vec<IrradianceRecord>, est: &Estimate) -> Self {
+        assert!(high.is_empty() || high.len() == map.len(), "one class per photon");
         let positions: Vec<Vec3> = records.iter().map(|r| r.position).collect();
         Self {
             tree: KdTree::build(&positions),
@@ -88,7 +144,13 @@ impl PrecomputedIrradiance {
             map_max_depth: map.max_depth(),
             map,
             estimate: *est,
+            high,
         }
+    }
+
+    /// Which photons of the map are high-energy ones (empty: no split).
+    pub fn high_classes(&self) -> &[bool] {
+        &self.high
     }
 
     /// The photon map the records were estimated from.
@@ -139,6 +201,11 @@ impl PrecomputedIrradiance {
     /// nearest visible one of the next few serves; when none does, the
     /// density estimate at `x` over the photons in view of it.
     pub fn lookup_visible(&self, x: Vec3, n: Vec3, bvh: &Bvh, scratch: &mut Vec<Neighbour>) -> Vec3 {
+        self.lookup_visible_part(x, n, Part::All, bvh, scratch)
+    }
+
+    /// [`lookup_visible`](Self::lookup_visible) of one [`Part`].
+    fn lookup_visible_part(&self, x: Vec3, n: Vec3, part: Part, bvh: &Bvh, scratch: &mut Vec<Neighbour>) -> Vec3 {
         let in_view = |nb: &Neighbour| {
             let r = &self.records[nb.index as usize];
             visible(x, n, r.position, r.normal, bvh)
@@ -147,55 +214,61 @@ impl PrecomputedIrradiance {
         // and it is nearly always in view.
         self.nearest(x, n, 1, scratch);
         match scratch.first() {
-            Some(nb) if in_view(nb) => return self.records[nb.index as usize].irradiance,
+            Some(nb) if in_view(nb) => return part.of_record(&self.records[nb.index as usize]),
             Some(_) => {
                 self.nearest(x, n, VISIBLE_CANDIDATES, scratch);
                 if let Some(nb) = scratch.iter().skip(1).find(|nb| in_view(nb)) {
-                    return self.records[nb.index as usize].irradiance;
+                    return part.of_record(&self.records[nb.index as usize]);
                 }
             }
             None => {}
         }
-        self.visible_estimate(x, n, bvh, |_| true, scratch)
+        self.visible_estimate(x, n, part, bvh, |_| true, scratch)
     }
 
-    /// [`lookup_visible`](Self::lookup_visible) of the photons that took at
-    /// most `max_depth` bounces: `max_depth` is what is left of the path's
-    /// budget (a gather point behind a specular chain has less). The
-    /// records hold every photon of the map, so they serve only when every
-    /// photon meets the budget; otherwise the estimate at `x` over the
-    /// photons that do.
+    /// [`lookup_visible`](Self::lookup_visible) of one [`Part`] of the
+    /// photons that took at most `max_depth` bounces: `max_depth` is what
+    /// is left of the path's budget (a gather point behind a specular chain
+    /// has less). The records hold every photon of the map, so they serve
+    /// only when every photon meets the budget; otherwise the estimate at
+    /// `x` over the photons that do.
     pub fn lookup_visible_within(
         &self,
         x: Vec3,
         n: Vec3,
         max_depth: u32,
+        part: Part,
         bvh: &Bvh,
         scratch: &mut Vec<Neighbour>,
     ) -> Vec3 {
         if max_depth >= self.map_max_depth as u32 {
-            return self.lookup_visible(x, n, bvh, scratch);
+            return self.lookup_visible_part(x, n, part, bvh, scratch);
         }
-        self.visible_estimate(x, n, bvh, |p| (p.depth as u32) <= max_depth, scratch)
+        self.visible_estimate(x, n, part, bvh, |p| (p.depth as u32) <= max_depth, scratch)
     }
 
-    /// The map's density estimate at `x` over the photons `accept` takes
-    /// that `x` can see (at most k visibility rays: the k nearest photons).
+    /// The map's density estimate at `x` of `part` over the photons
+    /// `accept` takes that `x` can see (at most k visibility rays: the k
+    /// nearest photons).
     fn visible_estimate(
         &self,
         x: Vec3,
         n: Vec3,
+        part: Part,
         bvh: &Bvh,
         mut accept: impl FnMut(&Photon) -> bool,
         scratch: &mut Vec<Neighbour>,
     ) -> Vec3 {
-        self.map.irradiance_filtered(
+        let classes = (!self.high.is_empty()).then_some(self.high.as_slice());
+        let e = self.map.irradiance_filtered_parts(
             x,
             n,
             &self.estimate,
             |p| accept(p) && visible(x, n, p.position, p.normal, bvh),
+            classes,
             scratch,
-        )
+        );
+        part.of(e)
     }
 
     /// The `k` nearest records that may serve `x` (normal `n`) into `scratch`.
@@ -371,9 +444,81 @@ mod tests {
         ));
         let mut s = Vec::new();
         let x = Vec3::new(0.5, 0.0, 0.5);
-        let all = pre.lookup_visible_within(x, Vec3::Y, 1, &bvh, &mut s).x;
+        let all = pre.lookup_visible_within(x, Vec3::Y, 1, Part::All, &bvh, &mut s).x;
         assert_eq!(all, pre.lookup_visible(x, Vec3::Y, &bvh, &mut s).x);
-        let direct_only = pre.lookup_visible_within(x, Vec3::Y, 0, &bvh, &mut s).x;
+        let direct_only = pre.lookup_visible_within(x, Vec3::Y, 0, Part::All, &bvh, &mut s).x;
         assert!((direct_only / all - 0.5).abs() < 0.15, "{direct_only} vs {all}");
+    }
+
+    /// issue 12 (the split 1.6 % darker than traditional photon mapping in
+    /// the sun room): the low and high maps were estimated apart, each over
+    /// its own nearest photons, so next to every voxel face between them
+    /// each disc took in the other class's empty side and both estimates
+    /// were diluted. Now both parts come from one disc: they add up to the
+    /// traditional estimate exactly, and the low part next to the face is
+    /// the low photons' true density.
+    #[test]
+    fn split_parts_share_one_disc_and_add_up_to_the_whole() {
+        // A uniform floor x, z ∈ [0, 4], 1 W/m² (1,600 photons of 10 mW at
+        // uniformly random points); x < 1 is high.
+        let mut rng = sl_geometry::sampling::RandomStream::keyed(7, 0, 0);
+        let photons: Vec<Photon> = (0..1600u32)
+            .map(|i| Photon {
+                position: Vec3::new(4.0 * rng.uniform(), 0.0, 4.0 * rng.uniform()),
+                wi: Vec3::Y,
+                flux: Vec3::splat(0.01),
+                normal: Vec3::Y,
+                index: i,
+                depth: 0,
+            })
+            .collect();
+        let high: Vec<bool> = photons.iter().map(|p| p.position.x < 1.0).collect();
+        let est = Estimate { k: 30, max_radius: 0.5 };
+        let map = PhotonMap::new(photons.clone(), 1600);
+        let pre = PrecomputedIrradiance::build_split(map.clone(), high.clone(), 4, &est);
+        let bvh = Bvh::build(sl_geometry::TriangleMesh::from_triangles(
+            vec![
+                Vec3::splat(-9.0),
+                Vec3::new(-9.0, -9.0, -8.9),
+                Vec3::new(-8.9, -9.0, -9.0),
+            ],
+            vec![[0, 1, 2]],
+            vec![0],
+        ));
+        let traditional = PrecomputedIrradiance::build(map, 4, &est);
+        let low_only: Vec<Photon> = photons
+            .iter()
+            .zip(&high)
+            .filter(|(_, h)| !**h)
+            .map(|(p, _)| *p)
+            .collect();
+        let apart = PrecomputedIrradiance::build(PhotonMap::new(low_only, 1600), 4, &est);
+        let mut s = Vec::new();
+        // Across the face, x ∈ [0.5, 3.5] (the floor's own edges, at 0 and
+        // 4, are farther than a disc radius): the low photons there carry
+        // 2.5 W per metre of z (x ∈ [1, 3.5] at 1 W/m²).
+        let (mut low_int, mut apart_int) = (0.0f64, 0.0f64);
+        let (nx, nz) = (120, 10);
+        for i in 0..nx {
+            for j in 0..nz {
+                let x = Vec3::new(0.5 + (i as f32 + 0.5) * 3.0 / nx as f32, 0.0, 1.5 + j as f32 * 0.1);
+                let parts = [Part::All, Part::Low, Part::High]
+                    .map(|p| pre.lookup_visible_within(x, Vec3::Y, 0, p, &bvh, &mut s));
+                let whole = traditional.lookup_visible_within(x, Vec3::Y, 0, Part::All, &bvh, &mut s);
+                assert_eq!(parts[0], whole);
+                assert!(
+                    (parts[1] + parts[2] - parts[0]).abs().max_element() <= 1e-6 * parts[0].x,
+                    "{parts:?}"
+                );
+                let dx = 3.0 / nx as f64 / nz as f64;
+                low_int += parts[1].x as f64 * dx;
+                apart_int += apart.lookup_visible(x, Vec3::Y, &bvh, &mut s).x as f64 * dx;
+            }
+        }
+        assert!(
+            (low_int / 2.5 - 1.0).abs() < 0.03,
+            "the low part carries {low_int} W/m of 2.5"
+        );
+        assert!((apart_int / 2.5 - 1.0).abs() > 0.04, "apart: {apart_int} W/m of 2.5");
     }
 }

@@ -44,9 +44,9 @@ mod kdtree;
 mod photon;
 mod trace;
 
-pub use irradiance::{IrradianceRecord, PrecomputedIrradiance};
+pub use irradiance::{IrradianceRecord, Part, PrecomputedIrradiance};
 pub use kdtree::{KdTree, Neighbour};
-pub use photon::{Estimate, Photon, PhotonMap};
+pub use photon::{Estimate, Parts, Photon, PhotonMap};
 pub use trace::{
     MapKind, TraceResult, TraceSettings, has_specular_paths, photon_depth_budget, radius_for_density, trace_photons,
 };

@@ -48,6 +48,33 @@ const DISC_THICKNESS: f32 = 0.25;
 /// ~60° (other side of a thin wall, a perpendicular face) do not count.
 const NORMAL_COS_MIN: f32 = 0.5;
 
+/// A density estimate and the part of it that the photons of one class
+/// (the split's high-energy photons) contribute, over the same disc: the
+/// rest is the low-energy part, and the two add up to the whole, as the
+/// split's partition of the photons does (issue 12: estimating each class
+/// over its own neighbours dilutes both at every voxel face between them).
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct Parts {
+    /// The estimate over every photon.
+    pub all: Vec3,
+    /// The part of `all` from the marked (high-energy) photons.
+    pub high: Vec3,
+}
+
+impl Parts {
+    /// The part of `all` from the unmarked (low-energy) photons.
+    pub fn low(&self) -> Vec3 {
+        (self.all - self.high).max(Vec3::ZERO)
+    }
+
+    fn scaled(self, s: f64) -> Self {
+        Self {
+            all: (self.all.as_dvec3() * s).as_vec3(),
+            high: (self.high.as_dvec3() * s).as_vec3(),
+        }
+    }
+}
+
 /// Photons with a kd-tree over their positions.
 #[derive(Clone, Debug, Default)]
 pub struct PhotonMap {
@@ -156,11 +183,14 @@ impl PhotonMap {
     /// every photon in it counts.
     pub fn irradiance_and_radius(&self, x: Vec3, n: Vec3, est: &Estimate, scratch: &mut Vec<Neighbour>) -> (Vec3, f32) {
         self.gather(x, n, est, scratch);
-        self.disc_estimate(est, None, |_| true, scratch)
+        let (e, r2) = self.disc_estimate(est, None, |_| true, None, scratch);
+        (e.all, r2)
     }
 
     /// Irradiance at stored photon `site`, a precomputed-irradiance record
-    /// among the sites `0, every, 2·every, …`, with its disc's squared radius.
+    /// among the sites `0, every, 2·every, …`, with its disc's squared
+    /// radius; the part of it from the photons `high` marks (map positions;
+    /// `None`: no such part) beside the whole.
     ///
     /// A record serves the points nearer to it than to any other record, so
     /// lookups weight it by its Voronoi cell, which is large where photons
@@ -178,20 +208,21 @@ impl PhotonMap {
         site: usize,
         every: usize,
         est: &Estimate,
+        high: Option<&[bool]>,
         scratch: &mut Vec<Neighbour>,
-    ) -> (Vec3, f32) {
+    ) -> (Parts, f32) {
         let p = &self.photons[site];
         if every >= 2 && self.photons.len() > 1 {
             let every = every as u32;
             self.gather_where(p.position, p.normal, est, |i| !i.is_multiple_of(every), scratch);
             let n = self.photons.len();
             let others = n - n.div_ceil(every as usize);
-            let (e, r2) = self.disc_estimate(est, None, |_| true, scratch);
+            let (e, r2) = self.disc_estimate(est, None, |_| true, high, scratch);
             let scale = if others > 0 { n as f64 / others as f64 } else { 0.0 };
-            return ((e.as_dvec3() * scale).as_vec3(), r2);
+            return (e.scaled(scale), r2);
         }
         self.gather(p.position, p.normal, est, scratch);
-        self.disc_estimate(est, Some(site as u32), |_| true, scratch)
+        self.disc_estimate(est, Some(site as u32), |_| true, high, scratch)
     }
 
     /// [`irradiance`](Self::irradiance) over the photons that `accept`
@@ -206,22 +237,39 @@ impl PhotonMap {
         accept: impl FnMut(&Photon) -> bool,
         scratch: &mut Vec<Neighbour>,
     ) -> Vec3 {
+        self.irradiance_filtered_parts(x, n, est, accept, None, scratch).all
+    }
+
+    /// [`irradiance_filtered`](Self::irradiance_filtered) with the part
+    /// from the photons `high` marks (map positions) beside the whole: one
+    /// disc for both, so the parts add up to the whole estimate exactly.
+    pub fn irradiance_filtered_parts(
+        &self,
+        x: Vec3,
+        n: Vec3,
+        est: &Estimate,
+        accept: impl FnMut(&Photon) -> bool,
+        high: Option<&[bool]>,
+        scratch: &mut Vec<Neighbour>,
+    ) -> Parts {
         self.gather(x, n, est, scratch);
-        self.disc_estimate(est, None, accept, scratch).0
+        self.disc_estimate(est, None, accept, high, scratch).0
     }
 
     /// The disc estimate over the neighbours in `scratch` (as [`gather`]
     /// found them, nearest first): the boundary photon and `site` excluded,
-    /// the rest counted where `accept` takes them.
+    /// the rest counted where `accept` takes them; the photons `high` marks
+    /// also counted apart.
     fn disc_estimate(
         &self,
         est: &Estimate,
         site: Option<u32>,
         mut accept: impl FnMut(&Photon) -> bool,
+        high: Option<&[bool]>,
         scratch: &[Neighbour],
-    ) -> (Vec3, f32) {
+    ) -> (Parts, f32) {
         if scratch.is_empty() {
-            return (Vec3::ZERO, 0.0);
+            return (Parts::default(), 0.0);
         }
         let full = scratch.len() == est.k;
         let (r2, inside) = if full {
@@ -230,14 +278,24 @@ impl PhotonMap {
             (est.max_radius * est.max_radius, scratch)
         };
         let r2 = r2.max(est.min_radius() * est.min_radius());
-        let mut flux = glam::DVec3::ZERO;
+        let (mut flux, mut flux_high) = (glam::DVec3::ZERO, glam::DVec3::ZERO);
         for nb in inside {
             let p = &self.photons[nb.index as usize];
             if Some(nb.index) != site && accept(p) {
                 flux += p.flux.as_dvec3();
+                if high.is_some_and(|h| h[nb.index as usize]) {
+                    flux_high += p.flux.as_dvec3();
+                }
             }
         }
-        ((flux / (std::f64::consts::PI * r2 as f64)).as_vec3(), r2)
+        let area = std::f64::consts::PI * r2 as f64;
+        (
+            Parts {
+                all: (flux / area).as_vec3(),
+                high: (flux_high / area).as_vec3(),
+            },
+            r2,
+        )
     }
 
     /// The most bounces any stored photon took (0 for an empty map).
@@ -310,8 +368,8 @@ mod tests {
                 continue;
             }
             m += 1;
-            at_sites += map.irradiance_at_photon(i, 1, &est, &mut s).0.x as f64;
-            at_sites4 += map.irradiance_at_photon(i - i % 4, 4, &est, &mut s).0.x as f64;
+            at_sites += map.irradiance_at_photon(i, 1, &est, None, &mut s).0.all.x as f64;
+            at_sites4 += map.irradiance_at_photon(i - i % 4, 4, &est, None, &mut s).0.all.x as f64;
             let q = Vec3::new(0.5 + r.uniform(), 0.0, 0.5 + r.uniform());
             at_points += map.irradiance(q, Vec3::Y, &est, &mut s).x as f64;
         }

@@ -42,7 +42,7 @@ pub fn pass_strides(max_spacing: f32) -> Vec<u32> {
     std::iter::successors(Some(s), |&s| (s > 1).then_some(s / 2)).collect()
 }
 
-/// Builds the cache for a `width × height` image seen by `camera`. `record_gather` sets the rays per record (`[gather]` counts);
+/// Builds the cache for a `width × height` image seen by `camera`. `record_gather` sets the rays per record (`irradiance_cache.stratified`/`explicit`);
 /// `on_pass` is called after each of the [`pass_strides`].
 #[allow(clippy::too_many_arguments)]
 pub fn build_cache(

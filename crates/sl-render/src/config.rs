@@ -233,7 +233,17 @@ impl Default for GatherConfig {
     }
 }
 
-/// `[irradiance_cache]`: Ward's cache; `[gather]` sample counts apply per record.
+/// Default stratified rays of a cache record: Radiance's default ambient
+/// divisions (`-ad 512`); measured on the door-gap scene of the bias table,
+/// 48 rays per record left 8×8 blocks 45 % off, 1024 about 14 %.
+const RECORD_STRATIFIED: u32 = 512;
+/// Default explicit rays of a cache record (the per-pixel 230 of the paper's
+/// Fig. 3 setting, scaled as the stratified count is).
+const RECORD_EXPLICIT: u32 = 1024;
+
+/// `[irradiance_cache]`: Ward's cache. Its records gather with their own ray
+/// counts, not the per-pixel `[gather]` ones: a record serves many pixels,
+/// so its noise is not averaged by their samples but shows as blotches.
 #[derive(Clone, Debug, Deserialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct IrradianceCacheConfig {
@@ -245,6 +255,10 @@ pub struct IrradianceCacheConfig {
     pub max_spacing: f32,
     /// Rotational and translational gradients on or off.
     pub gradients: bool,
+    /// Stratified gather rays per record (the low part).
+    pub stratified: u32,
+    /// Explicit rays per record towards the high-energy voxels.
+    pub explicit: u32,
     /// A cache file (`secondlight cache CONFIG --out FILE`) to read the
     /// records from instead of building them; its header must match this
     /// config's cache settings, pass 1, camera, image and seed.
@@ -259,6 +273,8 @@ impl Default for IrradianceCacheConfig {
             min_spacing: d.min_spacing,
             max_spacing: d.max_spacing,
             gradients: d.gradients,
+            stratified: RECORD_STRATIFIED,
+            explicit: RECORD_EXPLICIT,
             load: None,
         }
     }

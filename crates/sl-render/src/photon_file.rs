@@ -3,10 +3,10 @@
 //! and every tile or batch job reuses them.
 //!
 //! What is stored: pass 1 as pass 2 reads it — the caustic map's photons,
-//! the split (low and high photons, high-energy voxels, `Eavg`, `Emax`,
-//! threshold, `cmax`), the precomputed-irradiance records of the global
-//! (or low) and high maps, the estimate's `k` and radius, and pass 1's part
-//! of the report. kd-trees are not stored: they are rebuilt from the stored
+//! the global map's photons with the split's class of each, the
+//! precomputed-irradiance records (whole and high part), the split's
+//! high-energy photons by voxel, its voxels, `Eavg`, `Emax`, threshold,
+//! `cmax`, the estimate's `k` and radius, and pass 1's part of the report. kd-trees are not stored: they are rebuilt from the stored
 //! positions by the same deterministic build, so a loaded pass 1 renders
 //! the same image bit for bit, and the file stays plain data.
 //!
@@ -26,7 +26,7 @@ use sl_split::{HighVoxel, Split, VoxelGrid, VoxelKey};
 use std::path::Path;
 
 /// The format version this build writes and reads.
-pub const VERSION: u32 = 3;
+pub const VERSION: u32 = 4;
 
 const KIND: Kind = Kind {
     magic: b"SLPHOTON",
@@ -127,7 +127,7 @@ fn put_records(out: &mut Vec<u8>, pre: &PrecomputedIrradiance) {
     put_f32(out, pre.max_radius());
     put_u64(out, pre.records.len() as u64);
     for r in &pre.records {
-        for v in [r.position, r.normal, r.irradiance] {
+        for v in [r.position, r.normal, r.irradiance, r.high] {
             put_vec3(out, v);
         }
         put_f32(out, r.radius2);
@@ -137,11 +137,13 @@ fn put_records(out: &mut Vec<u8>, pre: &PrecomputedIrradiance) {
 fn encode(out: &mut Vec<u8>, pass: &PhotonPass) {
     put_u64(out, pass.estimate.k as u64);
     put_f32(out, pass.estimate.max_radius);
-    // The global (or low) map's photons travel with its records: lookups
-    // fall back to the map where no record serves.
+    // The global map's photons travel with its records: lookups fall back
+    // to the map where no record serves.
     put_option(out, pass.irradiance.as_ref(), |out, pre| {
         put_u64(out, pre.map().emitted);
         put_photons(out, &pre.map().photons);
+        put_u64(out, pre.high_classes().len() as u64);
+        out.extend(pre.high_classes().iter().map(|&h| h as u8));
         put_records(out, pre);
     });
     put_option(out, pass.caustic.as_ref(), |out, map| {
@@ -151,8 +153,7 @@ fn encode(out: &mut Vec<u8>, pass: &PhotonPass) {
     put_option(out, pass.high.as_ref(), |out, high| {
         let s = &high.split;
         put_option(out, s.grid.as_ref(), |out, g| put_f32(out, g.edge));
-        // The low photons are the global map's, written above.
-        put_u64(out, high.irradiance.map().emitted);
+        // Which photons are high is written with the global map above.
         put_photons(out, &s.high);
         put_u64(out, s.voxels.len() as u64);
         for v in &s.voxels {
@@ -171,7 +172,6 @@ fn encode(out: &mut Vec<u8>, pass: &PhotonPass) {
         for x in [s.eavg, s.emax, s.threshold, s.cmax] {
             put_u64(out, x.to_bits());
         }
-        put_records(out, &high.irradiance);
     });
 }
 
@@ -195,24 +195,31 @@ fn photons(r: &mut Reader) -> Result<Vec<Photon>, Malformed> {
         .collect()
 }
 
-/// Records of precomputed irradiance estimated from `map`.
-fn records(r: &mut Reader, map: PhotonMap, estimate: &Estimate) -> Result<PrecomputedIrradiance, Malformed> {
+/// Records of precomputed irradiance estimated from `map`, whose photons
+/// `high` marks as the split's high-energy ones.
+fn records(
+    r: &mut Reader,
+    map: PhotonMap,
+    high: Vec<bool>,
+    estimate: &Estimate,
+) -> Result<PrecomputedIrradiance, Malformed> {
     let max_radius = r.f32()?;
     if max_radius.to_bits() != estimate.max_radius.to_bits() {
         return Err(Malformed);
     }
-    let n = r.count(40)?;
+    let n = r.count(52)?;
     let records = (0..n)
         .map(|_| {
             Ok(IrradianceRecord {
                 position: r.vec3()?,
                 normal: r.vec3()?,
                 irradiance: r.vec3()?,
+                high: r.vec3()?,
                 radius2: r.f32()?,
             })
         })
         .collect::<Result<Vec<_>, _>>()?;
-    Ok(PrecomputedIrradiance::from_records(map, records, estimate))
+    Ok(PrecomputedIrradiance::from_records(map, high, records, estimate))
 }
 
 fn voxel(r: &mut Reader) -> Result<HighVoxel, Malformed> {
@@ -244,7 +251,12 @@ fn decode(r: &mut Reader) -> Result<PhotonPass, Malformed> {
     let irradiance = r.option(|r| {
         let emitted = r.u64()?;
         let map = PhotonMap::new(photons(r)?, emitted);
-        records(r, map, &estimate)
+        let n = r.count(1)?;
+        if n != 0 && n != map.len() {
+            return Err(Malformed);
+        }
+        let high = (0..n).map(|_| Ok(r.u8()? != 0)).collect::<Result<Vec<_>, _>>()?;
+        records(r, map, high, &estimate)
     })?;
     let caustic = r.option(|r| {
         let emitted = r.u64()?;
@@ -252,9 +264,11 @@ fn decode(r: &mut Reader) -> Result<PhotonPass, Malformed> {
     })?;
     let high = r.option(|r| {
         let grid = r.option(|r| Ok(VoxelGrid { edge: r.f32()? }))?;
-        let low = irradiance.as_ref().ok_or(Malformed)?.map().photons.clone();
-        let emitted = r.u64()?;
+        let is_high = irradiance.as_ref().ok_or(Malformed)?.high_classes().to_vec();
         let high = photons(r)?;
+        if is_high.iter().filter(|&&h| h).count() != high.len() {
+            return Err(Malformed);
+        }
         let n = r.count(77)?;
         let voxels = (0..n).map(|_| voxel(r)).collect::<Result<Vec<_>, _>>()?;
         if voxels
@@ -265,7 +279,7 @@ fn decode(r: &mut Reader) -> Result<PhotonPass, Malformed> {
         }
         let split = Split {
             grid,
-            low,
+            is_high,
             high,
             voxels,
             eavg: r.f64()?,
@@ -273,12 +287,7 @@ fn decode(r: &mut Reader) -> Result<PhotonPass, Malformed> {
             threshold: r.f64()?,
             cmax: r.f64()?,
         };
-        let high_map = PhotonMap::new(split.high.clone(), emitted);
-        Ok(HighPass {
-            voxel_index: split.voxel_index(),
-            irradiance: records(r, high_map, &estimate)?,
-            split,
-        })
+        Ok(HighPass { split })
     })?;
     Ok(PhotonPass {
         irradiance,
@@ -318,17 +327,13 @@ mod tests {
         };
         let split = split_photons(&photons, 3000, 1.0, &settings);
         assert!(!split.voxels.is_empty());
-        let low = PrecomputedIrradiance::build(PhotonMap::new(split.low.clone(), 3000), 2, &estimate);
-        let high = PrecomputedIrradiance::build(PhotonMap::new(split.high.clone(), 3000), 2, &estimate);
+        let global = PhotonMap::new(photons.clone(), 3000);
+        let irradiance = PrecomputedIrradiance::build_split(global, split.is_high.clone(), 2, &estimate);
         let pass = PhotonPass {
-            irradiance: Some(low),
+            irradiance: Some(irradiance),
             caustic: Some(PhotonMap::new(photons[..500].to_vec(), 900)),
             estimate,
-            high: Some(HighPass {
-                voxel_index: split.voxel_index(),
-                split,
-                irradiance: high,
-            }),
+            high: Some(HighPass { split }),
         };
         Pass1 {
             pass,
@@ -356,16 +361,19 @@ mod tests {
         assert_eq!(a.estimate, b.estimate);
         let (ai, bi) = (a.irradiance.as_ref().unwrap(), b.irradiance.as_ref().unwrap());
         assert_eq!(ai.records, bi.records);
+        assert!(
+            ai.records.iter().any(|r| r.high != Vec3::ZERO),
+            "records hold a high part"
+        );
         assert_eq!(ai.map().photons, bi.map().photons);
+        assert_eq!(ai.high_classes(), bi.high_classes());
         let (ac, bc) = (a.caustic.as_ref().unwrap(), b.caustic.as_ref().unwrap());
         assert_eq!((&ac.photons, ac.emitted), (&bc.photons, bc.emitted));
         let (ah, bh) = (a.high.as_ref().unwrap(), b.high.as_ref().unwrap());
         assert_eq!(ah.split.voxels, bh.split.voxels);
-        assert_eq!((&ah.split.low, &ah.split.high), (&bh.split.low, &bh.split.high));
+        assert_eq!((&ah.split.is_high, &ah.split.high), (&bh.split.is_high, &bh.split.high));
         assert_eq!(ah.split.grid, bh.split.grid);
         assert_eq!(ah.split.cmax.to_bits(), bh.split.cmax.to_bits());
-        assert_eq!(ah.voxel_index, bh.voxel_index);
-        assert_eq!(ah.irradiance.records, bh.irradiance.records);
         // Rebuilt trees answer exactly as the originals.
         let mut s = Vec::new();
         for i in 0..200 {

@@ -20,7 +20,6 @@ use sl_photon::{
 };
 use sl_scene::{Camera, ImportOptions, Scene, load_gltf};
 use sl_split::{EmaxRule, Split, SplitSettings, split_photons};
-use std::collections::HashMap;
 use std::path::Path;
 use std::sync::Arc;
 use std::time::Instant;
@@ -54,7 +53,8 @@ thread_local! {
 /// What pass 1 built for the final gather (plain data: a photon file holds
 /// it, see `photon_file`).
 pub(crate) struct PhotonPass {
-    /// Precomputed irradiance of the global map, or of the low map with the split.
+    /// Precomputed irradiance of the global map (with the split's classes
+    /// of its photons when the split is on).
     pub(crate) irradiance: Option<PrecomputedIrradiance>,
     pub(crate) caustic: Option<PhotonMap>,
     pub(crate) estimate: Estimate,
@@ -64,8 +64,6 @@ pub(crate) struct PhotonPass {
 /// The split's high-energy part.
 pub(crate) struct HighPass {
     pub(crate) split: Split,
-    pub(crate) voxel_index: HashMap<sl_split::VoxelKey, u32>,
-    pub(crate) irradiance: PrecomputedIrradiance,
 }
 
 /// Automatic estimate radius: twice the radius that holds `k` photons
@@ -158,7 +156,6 @@ fn photon_pass(cfg: &Config, scene: &Scene) -> Pass1 {
         Some("split.enabled = false: traditional photon mapping".to_owned())
     };
     let mut high = None;
-    let mut global = global;
     if let (Some(map), true) = (&global, cfg.split.enabled) {
         let edge = match cfg.split.voxel_size {
             AutoLength::Metres(m) => m as f32,
@@ -184,7 +181,7 @@ fn photon_pass(cfg: &Config, scene: &Scene) -> Pass1 {
                 "cmax": if split.cmax.is_finite() { json!(split.cmax) } else { json!("inf") },
                 "high_voxels": split.voxels.len(),
                 "high_photons": split.high.len(),
-                "low_photons": split.low.len(),
+                "low_photons": split.low_count(),
             }),
         );
         if split.voxels.is_empty() {
@@ -193,10 +190,6 @@ fn photon_pass(cfg: &Config, scene: &Scene) -> Pass1 {
                 split.emax, split.cmax
             ));
         } else {
-            let low_map = PhotonMap::new(split.low.clone(), map.emitted);
-            let high_map = PhotonMap::new(split.high.clone(), map.emitted);
-            let every = cfg.photons.precompute_every as usize;
-            let irradiance = PrecomputedIrradiance::build(high_map, every, &estimate);
             split_note = Some(format!(
                 "{} high-energy voxels of {:.4} m hold {} of {} photons (Emax = {:.4} W/m², cmax = {:.1})",
                 split.voxels.len(),
@@ -206,18 +199,19 @@ fn photon_pass(cfg: &Config, scene: &Scene) -> Pass1 {
                 split.emax,
                 split.cmax
             ));
-            high = Some(HighPass {
-                voxel_index: split.voxel_index(),
-                split,
-                irradiance,
-            });
-            global = Some(low_map);
+            high = Some(HighPass { split });
         }
     }
     seconds.insert("split".into(), json!(t.elapsed().as_secs_f64()));
     let t = Instant::now();
     let global_built = global.is_some();
-    let irradiance = global.map(|m| PrecomputedIrradiance::build(m, cfg.photons.precompute_every as usize, &estimate));
+    let every = cfg.photons.precompute_every as usize;
+    let irradiance = global.map(|m| {
+        // One estimate over all photons: the split's parts share their
+        // neighbours (see `sl_photon::Part`).
+        let classes = high.as_ref().map_or_else(Vec::new, |h| h.split.is_high.clone());
+        PrecomputedIrradiance::build_split(m, classes, every, &estimate)
+    });
     seconds.insert("precompute".into(), json!(t.elapsed().as_secs_f64()));
 
     plan.push(PlanItem {
@@ -344,8 +338,8 @@ fn irradiance_cache_pass(
     let settings = cache_settings(cfg);
     let record_gather = FinalGather {
         max_depth: cfg.integrator.max_depth,
-        gather_rays: cfg.gather.stratified.max(1),
-        explicit_rays: cfg.gather.explicit.max(1),
+        gather_rays: ic.stratified.max(1),
+        explicit_rays: ic.explicit.max(1),
     };
     let (w, h) = (cfg.image.width, cfg.image.height);
     let bar = crate::progress::stage(
@@ -412,22 +406,25 @@ fn photon_maps<'a>(cfg: &Config, pass1: &'a PhotonPass) -> PhotonMaps<'a> {
     PhotonMaps {
         global: pass1.irradiance.as_ref(),
         caustic: pass1.caustic.as_ref().map(|m| (m, pass1.estimate)),
-        high: pass1.high.as_ref().map(|h| HighEnergy {
-            split: &h.split,
-            voxel_index: &h.voxel_index,
-            irradiance: &h.irradiance,
-            selection: match cfg.gather.selection.as_str() {
-                "count" => VoxelSelection::Count,
-                "fixed" => VoxelSelection::Fixed,
-                _ => VoxelSelection::Contribution,
-            },
-            target: if cfg.gather.target == "voxel" {
-                ExplicitTarget::VoxelPoint
-            } else {
-                ExplicitTarget::Photon
-            },
-            near_distance: 2.0 * h.split.grid.map_or(0.0, |g| g.edge),
-        }),
+        high: pass1
+            .high
+            .as_ref()
+            .zip(pass1.irradiance.as_ref())
+            .map(|(h, irradiance)| HighEnergy {
+                split: &h.split,
+                irradiance,
+                selection: match cfg.gather.selection.as_str() {
+                    "count" => VoxelSelection::Count,
+                    "fixed" => VoxelSelection::Fixed,
+                    _ => VoxelSelection::Contribution,
+                },
+                target: if cfg.gather.target == "voxel" {
+                    ExplicitTarget::VoxelPoint
+                } else {
+                    ExplicitTarget::Photon
+                },
+                near_distance: 2.0 * h.split.grid.map_or(0.0, |g| g.edge),
+            }),
     }
 }
 

@@ -232,6 +232,8 @@ impl CacheKey {
             ("irradiance_cache.min_spacing", format!("{:?}", ic.min_spacing)),
             ("irradiance_cache.max_spacing", format!("{:?}", ic.max_spacing)),
             ("irradiance_cache.gradients", ic.gradients.to_string()),
+            ("irradiance_cache.stratified", ic.stratified.to_string()),
+            ("irradiance_cache.explicit", ic.explicit.to_string()),
         ];
         key.0.extend(lines.into_iter().map(|(k, v)| (k.to_owned(), v)));
         Self(key)

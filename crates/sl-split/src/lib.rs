@@ -27,7 +27,7 @@
 //! let s = split_photons(&photons, 2000, 1.0, &SplitSettings {
 //!     voxel_edge: 0.1, pilot_fraction: 1.0, emax: EmaxRule::Factor(10.0) });
 //! assert!(s.high.len() > 800 && s.voxels.len() == 1);       // the spot is a strong secondary light
-//! assert_eq!(s.low.len() + s.high.len(), photons.len());    // a partition
+//! assert_eq!(s.low_count() + s.high.len(), photons.len());    // a partition
 //! ```
 
 use glam::{IVec3, Vec3};
@@ -175,8 +175,10 @@ pub struct HighVoxel {
 pub struct Split {
     /// The grid.
     pub grid: Option<VoxelGrid>,
-    /// Low-energy photons, in photon-index order.
-    pub low: Vec<Photon>,
+    /// Whether each input photon (in input order) went to the high-energy
+    /// map; the others are the low-energy map. The photons stay in one
+    /// map, so density estimates of both parts share their neighbours.
+    pub is_high: Vec<bool>,
     /// High-energy photons, grouped by voxel (voxels in cell order), each
     /// group in photon-index order.
     pub high: Vec<Photon>,
@@ -193,6 +195,11 @@ pub struct Split {
 }
 
 impl Split {
+    /// Number of low-energy photons.
+    pub fn low_count(&self) -> usize {
+        self.is_high.len() - self.high.len()
+    }
+
     /// A lookup table voxel → index into [`Split::voxels`].
     pub fn voxel_index(&self) -> HashMap<VoxelKey, u32> {
         self.voxels.iter().enumerate().map(|(i, v)| (v.key, i as u32)).collect()
@@ -246,17 +253,18 @@ pub fn split_photons(photons: &[Photon], emitted: u64, total_area: f64, s: &Spli
 
     // Photon-index order: each voxel keeps its first `threshold` of flux low.
     let mut accumulated: HashMap<VoxelKey, f64> = HashMap::new();
-    let mut low = Vec::with_capacity(photons.len());
+    let mut is_high = Vec::with_capacity(photons.len());
     let mut high_by_voxel: HashMap<VoxelKey, Vec<Photon>> = HashMap::new();
     for p in photons {
         let cell = grid.key(p.position, p.normal);
         let acc = accumulated.entry(cell).or_insert(0.0);
-        if *acc >= threshold && threshold.is_finite() {
+        let high = *acc >= threshold && threshold.is_finite();
+        if high {
             high_by_voxel.entry(cell).or_default().push(*p);
         } else {
             *acc += luminance(p.flux) as f64;
-            low.push(*p);
         }
+        is_high.push(high);
     }
     let mut cells: Vec<VoxelKey> = high_by_voxel.keys().copied().collect();
     cells.sort();
@@ -291,7 +299,7 @@ pub fn split_photons(photons: &[Photon], emitted: u64, total_area: f64, s: &Spli
     }
     Split {
         grid: Some(grid),
-        low,
+        is_high,
         high,
         voxels,
         eavg,
@@ -336,7 +344,7 @@ mod tests {
         };
         // Emax = 0: everything is high.
         let all_high = split_photons(&photons, 500, 1.0, &base);
-        assert_eq!((all_high.low.len(), all_high.high.len()), (0, 500));
+        assert_eq!((all_high.low_count(), all_high.high.len()), (0, 500));
         // Emax = ∞: everything low (= traditional).
         let none = split_photons(
             &photons,
@@ -347,7 +355,7 @@ mod tests {
                 ..base
             },
         );
-        assert_eq!(none.low.len(), 500);
+        assert_eq!(none.low_count(), 500);
         assert!(none.voxels.is_empty());
         // Grouping: voxel ranges tile the high map.
         let mut next = 0;
@@ -380,7 +388,7 @@ mod tests {
             s.eavg,
             s.emax,
             s.threshold,
-            s.low.len()
+            s.low_count()
         );
         assert!(s.cmax.is_finite() && s.cmax > 0.0);
         let lone = split_photons(
@@ -394,7 +402,7 @@ mod tests {
             },
         );
         // Emax = 0: even a voxel's first photon is high.
-        assert_eq!((lone.low.len(), lone.high.len(), lone.voxels.len()), (0, 1, 1));
+        assert_eq!((lone.low_count(), lone.high.len(), lone.voxels.len()), (0, 1, 1));
     }
 
     /// issue 12 (4d): a floor at y = 0 and a wall at x = 1 with a round
