@@ -223,7 +223,7 @@ mod stress_tests {
     /// The baseline room's image mean agrees with the path tracer's on
     /// every method (a 5 % bias fails: see `baseline` in `cases.rs`).
     #[test]
-    #[ignore = "traditional and split + cache are still 4.6–4.7 % bright in this room after the issue-12 fixes (split passes): see tests/BIAS.md and the stop note"]
+    #[ignore = "traditional photon mapping is still 4.6 % bright in this room (split and split + cache pass since issue 12's joint split estimate and cache record rays): see the stop note"]
     fn baseline_means_agree_with_the_path_tracer() {
         let case = CASES
             .iter()
