@@ -179,7 +179,8 @@ impl PathTracer {
             let Some(hit) = scene.bvh.intersect(&ray, f32::INFINITY) else {
                 if scene.environment_light().is_some() {
                     let from = (!specular_bounce).then_some((prev_p, prev_pdf));
-                    radiance += beta * scene.environment(ray.dir.normalize()) * emission_mis_weight(scene, from, None, ray.dir);
+                    radiance +=
+                        beta * scene.environment(ray.dir.normalize()) * emission_mis_weight(scene, from, None, ray.dir);
                 }
                 break;
             };

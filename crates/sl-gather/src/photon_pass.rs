@@ -26,8 +26,7 @@ use sl_photon::{
     trace_photons,
 };
 use sl_scene::Scene;
-use sl_split::{EmaxRule, Split, SplitSettings, VoxelKey, split_photons};
-use std::collections::HashMap;
+use sl_split::{EmaxRule, Split, SplitSettings, split_photons};
 use std::time::Instant;
 
 /// A length that pass 1 may choose itself.
@@ -212,7 +211,7 @@ pub struct PhotonStats {
     pub caustic: MapStats,
     /// The split's figures, when it ran (asked for, over a global map).
     pub split: Option<SplitStats>,
-    /// Records of precomputed irradiance of the global (or low) map.
+    /// Records of precomputed irradiance of the global map.
     pub precomputed_records: usize,
     /// Stage times.
     pub seconds: PassSeconds,
@@ -220,18 +219,15 @@ pub struct PhotonStats {
 
 /// The split's high-energy part.
 pub struct HighPass {
-    /// The split: low and high photons, the voxels, the grid.
+    /// The split: which photons are high, the high ones by voxel, the
+    /// voxels, the grid.
     pub split: Split,
-    /// Voxel key → voxel index.
-    pub voxel_index: HashMap<VoxelKey, u32>,
-    /// Precomputed irradiance of the high map.
-    pub irradiance: PrecomputedIrradiance,
 }
 
 /// Pass 1 as pass 2 reads it (plain data: sl-render's photon file holds it).
 pub struct PhotonPass {
-    /// Precomputed irradiance of the global map, or of the low map with the
-    /// split (`None`: no global map).
+    /// Precomputed irradiance of the global map, with the split's classes
+    /// of its photons when the split is on (`None`: no global map).
     pub irradiance: Option<PrecomputedIrradiance>,
     /// The caustic map.
     pub caustic: Option<PhotonMap>,
@@ -262,20 +258,24 @@ impl PhotonPass {
         let photons = t.elapsed().as_secs_f64();
 
         let t = Instant::now();
-        let (mut global, mut high, mut split_stats) = (global, None, None);
+        let (mut high, mut split_stats) = (None, None);
         if let (Some(map), Some(rule)) = (&global, &s.split) {
-            let (h, stats) = split_map(scene, map, rule, typical, s.precompute_every, &estimate);
+            let (h, stats) = split_map(scene, map, rule, typical);
             split_stats = Some(stats);
-            if let Some((low, h)) = h {
-                high = Some(h);
-                global = Some(low);
-            }
+            high = h;
         }
         let split = t.elapsed().as_secs_f64();
 
         let t = Instant::now();
         let every = s.precompute_every as usize;
-        let irradiance = global.map(|m| PrecomputedIrradiance::build(m, every, &estimate));
+        let irradiance = global.map(|m| {
+            // One estimate over all photons: the split's parts share their
+            // neighbours (see `sl_photon::Part`).
+            let classes = high
+                .as_ref()
+                .map_or_else(Vec::new, |h: &HighPass| h.split.is_high.clone());
+            PrecomputedIrradiance::build_split(m, classes, every, &estimate)
+        });
         let stats = PhotonStats {
             global: global_stats,
             caustic: caustic_stats,
@@ -302,14 +302,17 @@ impl PhotonPass {
         PhotonMaps {
             global: self.irradiance.as_ref(),
             caustic: self.caustic.as_ref().map(|m| (m, self.estimate)),
-            high: self.high.as_ref().map(|h| HighEnergy {
-                split: &h.split,
-                voxel_index: &h.voxel_index,
-                irradiance: &h.irradiance,
-                selection,
-                target,
-                near_distance: 2.0 * h.split.grid.map_or(0.0, |g| g.edge),
-            }),
+            high: self
+                .high
+                .as_ref()
+                .zip(self.irradiance.as_ref())
+                .map(|(h, irradiance)| HighEnergy {
+                    split: &h.split,
+                    irradiance,
+                    selection,
+                    target,
+                    near_distance: 2.0 * h.split.grid.map_or(0.0, |g| g.edge),
+                }),
         }
     }
 }
@@ -354,16 +357,8 @@ fn trace_map(
 }
 
 /// The split of the global map (paper §3): its figures, and — when some
-/// voxel is high — the low map and the high part with its precomputed
-/// irradiance.
-fn split_map(
-    scene: &Scene,
-    map: &PhotonMap,
-    rule: &SplitRule,
-    typical: f32,
-    every: u32,
-    estimate: &Estimate,
-) -> (Option<(PhotonMap, HighPass)>, SplitStats) {
+/// voxel is high — the high part (the photons stay in the global map).
+fn split_map(scene: &Scene, map: &PhotonMap, rule: &SplitRule, typical: f32) -> (Option<HighPass>, SplitStats) {
     let edge = match rule.voxel_size {
         Length::Metres(m) => m as f32,
         Length::Auto => 2.0 * typical,
@@ -382,20 +377,12 @@ fn split_map(
         cmax: split.cmax,
         high_voxels: split.voxels.len(),
         high_photons: split.high.len(),
-        low_photons: split.low.len(),
+        low_photons: split.low_count(),
     };
     if split.voxels.is_empty() {
         return (None, stats);
     }
-    let low = PhotonMap::new(split.low.clone(), map.emitted);
-    let high_map = PhotonMap::new(split.high.clone(), map.emitted);
-    let irradiance = PrecomputedIrradiance::build(high_map, every as usize, estimate);
-    let high = HighPass {
-        voxel_index: split.voxel_index(),
-        split,
-        irradiance,
-    };
-    (Some((low, high)), stats)
+    (Some(HighPass { split }), stats)
 }
 
 /// The automatic estimate radius (see the module's rules).

@@ -52,7 +52,7 @@ pub struct CacheJob<'a> {
     pub camera: &'a Camera,
     /// The photon maps the records gather.
     pub maps: &'a PhotonMaps<'a>,
-    /// Rays per record (the `[gather]` counts).
+    /// Rays per record (`irradiance_cache.stratified` and `explicit`).
     pub record_gather: &'a FinalGather,
     /// Ward's settings.
     pub settings: CacheSettings,

@@ -269,8 +269,8 @@ fn irradiance_cache_pass(
     let settings = cache_settings(cfg);
     let record_gather = FinalGather {
         max_depth: cfg.integrator.max_depth,
-        gather_rays: cfg.gather.stratified.max(1),
-        explicit_rays: cfg.gather.explicit.max(1),
+        gather_rays: ic.stratified.max(1),
+        explicit_rays: ic.explicit.max(1),
     };
     let (w, h) = (cfg.image.width, cfg.image.height);
     let bar = crate::progress::stage(

@@ -336,6 +336,8 @@ impl CacheKey {
             min_spacing,
             max_spacing,
             gradients,
+            stratified: record_stratified,
+            explicit: record_explicit,
             load: _, // where the records are read from, not what they are
         } = cfg.irradiance_cache;
         let lines = [
@@ -355,6 +357,8 @@ impl CacheKey {
             ("irradiance_cache.min_spacing", format!("{min_spacing:?}")),
             ("irradiance_cache.max_spacing", format!("{max_spacing:?}")),
             ("irradiance_cache.gradients", gradients.to_string()),
+            ("irradiance_cache.stratified", record_stratified.to_string()),
+            ("irradiance_cache.explicit", record_explicit.to_string()),
         ];
         key.0.extend(lines.into_iter().map(|(k, v)| (k.to_owned(), v)));
         Self(key)

@@ -148,12 +148,14 @@ pub fn render_identity(cfg: &Config, scene_digest: u64) -> String {
         min_spacing,
         max_spacing,
         gradients,
+        stratified: record_stratified,
+        explicit: record_explicit,
         load,
     } = irradiance_cache;
     let text = format!(
         "{} {pass1} seed={seed} image={width}x{height} spp={spp} time={time:?} method={method:?} \
          gather={},{stratified},{explicit},{},{} cache={accuracy:?},{min_spacing:?},{max_spacing:?},{gradients},\
-         {load:?}",
+         {record_stratified},{record_explicit},{load:?}",
         env!("CARGO_PKG_VERSION"),
         mode.name(),
         selection.name(),
