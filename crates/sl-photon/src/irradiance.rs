@@ -309,6 +309,20 @@ fn visible(x: Vec3, n: Vec3, y: Vec3, ny: Vec3, bvh: &Bvh) -> bool {
 mod tests {
     use super::*;
 
+    /// A scene that occludes nothing near the origin: one tiny triangle
+    /// far away.
+    fn far_away_bvh() -> Bvh {
+        Bvh::build(sl_geometry::TriangleMesh::from_triangles(
+            vec![
+                Vec3::splat(-9.0),
+                Vec3::new(-9.0, -9.0, -8.9),
+                Vec3::new(-8.9, -9.0, -9.0),
+            ],
+            vec![[0, 1, 2]],
+            vec![0],
+        ))
+    }
+
     #[test]
     fn lookup_takes_the_nearest_record_with_an_agreeing_normal() {
         let mut photons = Vec::new();
@@ -433,15 +447,7 @@ mod tests {
             })
             .collect();
         let pre = PrecomputedIrradiance::build(PhotonMap::new(photons, 400), 1, &Estimate { k: 40, max_radius: 0.3 });
-        let bvh = Bvh::build(sl_geometry::TriangleMesh::from_triangles(
-            vec![
-                Vec3::splat(-5.0),
-                Vec3::new(-5.0, -5.0, -4.9),
-                Vec3::new(-4.9, -5.0, -5.0),
-            ],
-            vec![[0, 1, 2]],
-            vec![0],
-        ));
+        let bvh = far_away_bvh();
         let mut s = Vec::new();
         let x = Vec3::new(0.5, 0.0, 0.5);
         let all = pre.lookup_visible_within(x, Vec3::Y, 1, Part::All, &bvh, &mut s).x;
@@ -476,15 +482,7 @@ mod tests {
         let est = Estimate { k: 30, max_radius: 0.5 };
         let map = PhotonMap::new(photons.clone(), 1600);
         let pre = PrecomputedIrradiance::build_split(map.clone(), high.clone(), 4, &est);
-        let bvh = Bvh::build(sl_geometry::TriangleMesh::from_triangles(
-            vec![
-                Vec3::splat(-9.0),
-                Vec3::new(-9.0, -9.0, -8.9),
-                Vec3::new(-8.9, -9.0, -9.0),
-            ],
-            vec![[0, 1, 2]],
-            vec![0],
-        ));
+        let bvh = far_away_bvh();
         let traditional = PrecomputedIrradiance::build(map, 4, &est);
         let low_only: Vec<Photon> = photons
             .iter()
