@@ -42,6 +42,8 @@ pub struct PrecomputedIrradiance {
     /// Which photons of `map` (by position) the split sent to the
     /// high-energy map; empty without a split.
     high: Vec<bool>,
+    /// The records are at photons `0, every, 2·every, …`.
+    every: usize,
 }
 
 /// Which photons a lookup counts: with the split, gather rays read the
@@ -126,16 +128,23 @@ impl PrecomputedIrradiance {
                     .collect::<Vec<_>>()
             })
             .collect();
-        Self::from_records(map, high, records, est)
+        Self::from_records(map, high, records, every, est)
     }
 
     /// Records as [`PrecomputedIrradiance::build_split`] made them from
-    /// `map` and `high` (e.g. read back from a file) with estimate `est`:
-    /// the same records, map and classes give the same lookups, bit for bit.
+    /// `map` and `high` at every `every`-th photon (e.g. read back from a
+    /// file) with estimate `est`: the same records, map, classes and
+    /// spacing give the same lookups, bit for bit.
     ///
     /// # Panics
     /// If `high` is neither empty nor as long as the map.
-    pub fn from_records(map: PhotonMap, high: Vec<bool>, records: Vec<IrradianceRecord>, est: &Estimate) -> Self {
+    pub fn from_records(
+        map: PhotonMap,
+        high: Vec<bool>,
+        records: Vec<IrradianceRecord>,
+        every: usize,
+        est: &Estimate,
+    ) -> Self {
         assert!(high.is_empty() || high.len() == map.len(), "one class per photon");
         let positions: Vec<Vec3> = records.iter().map(|r| r.position).collect();
         Self {
@@ -145,7 +154,13 @@ impl PrecomputedIrradiance {
             map,
             estimate: *est,
             high,
+            every: every.max(1),
         }
+    }
+
+    /// The records are at every `every`-th photon of the map.
+    pub fn every(&self) -> usize {
+        self.every
     }
 
     /// Which photons of the map are high-energy ones (empty: no split).
@@ -181,7 +196,8 @@ impl PrecomputedIrradiance {
     /// Irradiance at `x` (normal `n`, on the side of interest): the nearest
     /// record whose normal agrees with `n` and whose estimate's disc holds
     /// `x`; where none does (records sparser than their discs, where few
-    /// photons land), the map's density estimate at `x` itself. Zero only
+    /// photons land), the map's density estimate at `x` itself over the
+    /// photons that are not records ([`PhotonMap`]'s thinning). Zero only
     /// where no photon is near. The disc test keeps a record inside a small
     /// bright spot (coincident photons, a tiny disc and a huge irradiance)
     /// from serving points outside it.
@@ -189,7 +205,7 @@ impl PrecomputedIrradiance {
         self.nearest(x, n, 1, scratch);
         match scratch.first() {
             Some(nb) => self.records[nb.index as usize].irradiance,
-            None => self.map.irradiance(x, n, &self.estimate, scratch),
+            None => self.fallback(x, n, Part::All, None, scratch),
         }
     }
 
@@ -199,7 +215,8 @@ impl PrecomputedIrradiance {
     /// the lit side of the floor serve the dark side, in the same plane
     /// with the same normal. When the nearest record is hidden, the
     /// nearest visible one of the next few serves; when none does, the
-    /// density estimate at `x` over the photons in view of it.
+    /// density estimate at `x` over the photons in view of it that are not
+    /// records.
     pub fn lookup_visible(&self, x: Vec3, n: Vec3, bvh: &Bvh, scratch: &mut Vec<Neighbour>) -> Vec3 {
         self.lookup_visible_part(x, n, Part::All, bvh, scratch)
     }
@@ -223,7 +240,30 @@ impl PrecomputedIrradiance {
             }
             None => {}
         }
-        self.visible_estimate(x, n, part, bvh, |_| true, scratch)
+        self.fallback(x, n, part, Some(bvh), scratch)
+    }
+
+    /// The estimate a lookup that no record serves reads at `x`: over the
+    /// photons that are not records (in view of `x` when `bvh` is given),
+    /// scaled to the density of all. Over all photons it would be low by
+    /// `1/every`: a lookup falls back where no record is near, and a
+    /// record is a photon (see [`PhotonMap::gather_non_sites`]). With a
+    /// record at every photon, the estimate over all photons.
+    fn fallback(&self, x: Vec3, n: Vec3, part: Part, bvh: Option<&Bvh>, scratch: &mut Vec<Neighbour>) -> Vec3 {
+        let in_view = |p: &Photon| bvh.is_none_or(|bvh| visible(x, n, p.position, p.normal, bvh));
+        if self.every < 2 {
+            return match bvh {
+                Some(bvh) => self.visible_estimate(x, n, part, bvh, |_| true, scratch),
+                None => part.of(Parts {
+                    all: self.map.irradiance(x, n, &self.estimate, scratch),
+                    high: Vec3::ZERO,
+                }),
+            };
+        }
+        let classes = (!self.high.is_empty()).then_some(self.high.as_slice());
+        let scale = self.map.gather_non_sites(x, n, &self.estimate, self.every, scratch);
+        let (e, _) = self.map.disc_estimate(&self.estimate, None, in_view, classes, scratch);
+        part.of(e.scaled(scale))
     }
 
     /// [`lookup_visible`](Self::lookup_visible) of one [`Part`] of the
@@ -430,6 +470,56 @@ mod tests {
         }
         let mean = sum / m as f64;
         assert!((mean - 0.1).abs() < 0.02, "mean {mean} W/m² vs 0.1");
+    }
+
+    /// issue 12 (the sun room 1–4 % dark, more so at small k): a lookup
+    /// falls back to the map's estimate exactly where no record is near,
+    /// and records are photons, so an estimate over every photon there
+    /// counted the non-records only and read `1 − 1/every` of the density.
+    /// Poisson photons on a plane, sparse (about 2 in a lookup disc: most
+    /// lookups fall back) and dense (k within the disc: none does): the
+    /// mean lookup at random points is the irradiance within 2 % (the
+    /// fallback over all photons read −15 % in the sparse case).
+    #[test]
+    fn lookups_where_no_record_serves_are_not_biased_low() {
+        use sl_geometry::sampling::RandomStream;
+        let (side, n) = (10.0f32, 200_000u32);
+        let mut rng = RandomStream::keyed(5, 0, 0);
+        let photons: Vec<Photon> = (0..n)
+            .map(|i| Photon {
+                position: Vec3::new(rng.uniform() * side, 0.0, rng.uniform() * side),
+                wi: Vec3::Y,
+                flux: Vec3::splat(1e-3),
+                normal: Vec3::Y,
+                index: i,
+                depth: 0,
+            })
+            .collect();
+        let map = PhotonMap::new(photons, n as u64);
+        let truth = (n as f64 * 1e-3) / (side * side) as f64;
+        let density = n as f32 / (side * side);
+        let bvh = far_away_bvh();
+        for (in_disc, every) in [(2.0f32, 4usize), (2.0, 2), (60.0, 4)] {
+            let est = Estimate {
+                k: 20,
+                max_radius: (in_disc / (std::f32::consts::PI * density)).sqrt(),
+            };
+            let pre = PrecomputedIrradiance::build(map.clone(), every, &est);
+            let mut s = Vec::new();
+            let mut q = RandomStream::keyed(6, 0, every as u64);
+            let m = 40_000;
+            let sum: f64 = (0..m)
+                .map(|_| {
+                    let x = Vec3::new(1.0 + q.uniform() * (side - 2.0), 0.0, 1.0 + q.uniform() * (side - 2.0));
+                    pre.lookup_visible(x, Vec3::Y, &bvh, &mut s).x as f64
+                })
+                .sum();
+            let ratio = sum / m as f64 / truth;
+            assert!(
+                (ratio - 1.0).abs() < 0.02,
+                "{in_disc} photons per disc, records at every {every}: mean lookup {ratio} of the irradiance"
+            );
+        }
     }
 
     /// A bounce budget below the map's deepest photon leaves the deeper

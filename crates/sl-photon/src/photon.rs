@@ -67,7 +67,7 @@ impl Parts {
         (self.all - self.high).max(Vec3::ZERO)
     }
 
-    fn scaled(self, s: f64) -> Self {
+    pub(crate) fn scaled(self, s: f64) -> Self {
         Self {
             all: (self.all.as_dvec3() * s).as_vec3(),
             high: (self.high.as_dvec3() * s).as_vec3(),
@@ -213,16 +213,52 @@ impl PhotonMap {
     ) -> (Parts, f32) {
         let p = &self.photons[site];
         if every >= 2 && self.photons.len() > 1 {
-            let every = every as u32;
-            self.gather_where(p.position, p.normal, est, |i| !i.is_multiple_of(every), scratch);
-            let n = self.photons.len();
-            let others = n - n.div_ceil(every as usize);
+            let scale = self.gather_non_sites(p.position, p.normal, est, every, scratch);
             let (e, r2) = self.disc_estimate(est, None, |_| true, high, scratch);
-            let scale = if others > 0 { n as f64 / others as f64 } else { 0.0 };
+            // No other photon in range is an estimate too — zero over the
+            // largest disc — and the record serves that disc like any
+            // other: were it left out, lookups would skip exactly the
+            // records that read zero (+28 % where ~2 photons fall in a
+            // disc, issue 12).
+            let r2 = if scratch.is_empty() {
+                est.max_radius * est.max_radius
+            } else {
+                r2
+            };
             return (e.scaled(scale), r2);
         }
         self.gather(p.position, p.normal, est, scratch);
         self.disc_estimate(est, Some(site as u32), |_| true, high, scratch)
+    }
+
+    /// The photons near `x` (normal `n`) that are not sites of precomputed
+    /// irradiance (`0, every, 2·every, …`; `every ≥ 2`) into `scratch`, as
+    /// [`gather`](Self::gather) finds them, and the factor `n / (n − sites)`
+    /// that scales their density to that of all photons (zero when every
+    /// photon is a site). The non-sites are an independent thinning of the
+    /// map, so an estimate over them does not depend on where the sites
+    /// happen to lie: it is the one a record and a lookup that no record
+    /// serves may use without bias. (A lookup falls back exactly where no
+    /// site is near, so an estimate over every photon there counts the
+    /// non-sites only and reads `1 − 1/every` of the density: −4 % over the
+    /// sun room at k = 20, issue 12.)
+    pub(crate) fn gather_non_sites(
+        &self,
+        x: Vec3,
+        n: Vec3,
+        est: &Estimate,
+        every: usize,
+        scratch: &mut Vec<Neighbour>,
+    ) -> f64 {
+        let every = every.max(1);
+        let others = self.photons.len() - self.photons.len().div_ceil(every);
+        if every < 2 || others == 0 {
+            scratch.clear();
+            return 0.0;
+        }
+        let every = every as u32;
+        self.gather_where(x, n, est, |i| !i.is_multiple_of(every), scratch);
+        self.photons.len() as f64 / others as f64
     }
 
     /// [`irradiance`](Self::irradiance) over the photons that `accept`
@@ -260,7 +296,7 @@ impl PhotonMap {
     /// found them, nearest first): the boundary photon and `site` excluded,
     /// the rest counted where `accept` takes them; the photons `high` marks
     /// also counted apart.
-    fn disc_estimate(
+    pub(crate) fn disc_estimate(
         &self,
         est: &Estimate,
         site: Option<u32>,

@@ -27,7 +27,7 @@ use sl_split::{HighVoxel, Split, VoxelGrid, VoxelKey};
 use std::path::Path;
 
 /// The format version this build writes and reads.
-pub const VERSION: u32 = 4;
+pub const VERSION: u32 = 5;
 
 const KIND: Kind = Kind {
     magic: b"SLPHOTON",
@@ -126,6 +126,7 @@ fn put_photons(out: &mut Vec<u8>, photons: &[Photon]) {
 
 fn put_records(out: &mut Vec<u8>, pre: &PrecomputedIrradiance) {
     put_f32(out, pre.max_radius());
+    put_u64(out, pre.every() as u64);
     put_u64(out, pre.records.len() as u64);
     for r in &pre.records {
         for v in [r.position, r.normal, r.irradiance, r.high] {
@@ -208,6 +209,10 @@ fn records(
     if max_radius.to_bits() != estimate.max_radius.to_bits() {
         return Err(Malformed);
     }
+    let every = r.u64()?;
+    if every == 0 {
+        return Err(Malformed);
+    }
     let n = r.count(52)?;
     let records = (0..n)
         .map(|_| {
@@ -220,7 +225,17 @@ fn records(
             })
         })
         .collect::<Result<Vec<_>, _>>()?;
-    Ok(PrecomputedIrradiance::from_records(map, high, records, estimate))
+    // The records sit at photons 0, every, 2·every, …
+    if records.len() != map.len().div_ceil(every as usize) {
+        return Err(Malformed);
+    }
+    Ok(PrecomputedIrradiance::from_records(
+        map,
+        high,
+        records,
+        every as usize,
+        estimate,
+    ))
 }
 
 fn voxel(r: &mut Reader) -> Result<HighVoxel, Malformed> {
