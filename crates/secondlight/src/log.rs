@@ -31,10 +31,19 @@ impl sl_render::progress::Observer for Console {
             eprintln!("{}", stage.started_line());
             return Box::new(stage);
         }
-        let bar = indicatif::ProgressBar::new(len);
-        if let Ok(style) = indicatif::ProgressStyle::with_template(&format!(
-            "{{msg}} [{{bar:40}}] {{pos}}/{{len}} {unit}, {{elapsed}} (eta {{eta}})"
-        )) {
+        // An open-ended stage (len 0) counts up without a bar or an ETA.
+        let (bar, template) = if len == 0 {
+            (
+                indicatif::ProgressBar::no_length(),
+                format!("{{msg}} {{pos}} {unit}, {{elapsed}}"),
+            )
+        } else {
+            (
+                indicatif::ProgressBar::new(len),
+                format!("{{msg}} [{{bar:40}}] {{pos}}/{{len}} {unit}, {{elapsed}} (eta {{eta}})"),
+            )
+        };
+        if let Ok(style) = indicatif::ProgressStyle::with_template(&template) {
             bar.set_style(style.progress_chars("=> "));
         }
         bar.set_message(what.to_owned());
@@ -94,6 +103,9 @@ impl LogStage {
     }
 
     fn started_line(&self) -> String {
+        if self.len == 0 {
+            return format!("secondlight: {}: started ({}, open-ended)", self.what, self.unit);
+        }
         format!("secondlight: {}: started ({} {})", self.what, self.len, self.unit)
     }
 }
@@ -107,7 +119,7 @@ impl StageProgress for LogStage {
             return;
         };
         let now = Instant::now();
-        if done < self.len && throttle.due(now) {
+        if (self.len == 0 || done < self.len) && throttle.due(now) {
             let elapsed = now.duration_since(self.started).as_secs_f64();
             eprintln!("{}", progress_line(&self.what, &self.unit, (done, self.len), elapsed));
         }
@@ -115,8 +127,13 @@ impl StageProgress for LogStage {
 
     fn finish(&self) {
         let done = self.done.load(Ordering::Relaxed);
+        let steps = if self.len == 0 {
+            format!("{done} {}", self.unit)
+        } else {
+            format!("{done}/{} {}", self.len, self.unit)
+        };
         eprintln!(
-            "secondlight: {}: {} {:.1} s ({done}/{} {})",
+            "secondlight: {}: {} {:.1} s ({steps})",
             self.what,
             // Tiles skipped after Ctrl-C count as steps: the flag tells.
             if done >= self.len && !sl_render::interrupt::requested() {
@@ -125,8 +142,6 @@ impl StageProgress for LogStage {
                 "stopped at"
             },
             self.started.elapsed().as_secs_f64(),
-            self.len,
-            self.unit
         );
     }
 }
@@ -149,8 +164,12 @@ impl Throttle {
 }
 
 /// `secondlight: WHAT: P% (DONE/LEN UNIT), E s elapsed, ETA R s`, the ETA
-/// from the mean rate so far.
+/// from the mean rate so far; `secondlight: WHAT: DONE UNIT, E s elapsed`
+/// for an open-ended stage (`len` 0).
 fn progress_line(what: &str, unit: &str, (done, len): (u64, u64), elapsed: f64) -> String {
+    if len == 0 {
+        return format!("secondlight: {what}: {done} {unit}, {elapsed:.1} s elapsed");
+    }
     let fraction = if len == 0 { 1.0 } else { done as f64 / len as f64 };
     let eta = if done == 0 {
         "unknown".to_owned()
@@ -174,6 +193,11 @@ mod tests {
             "secondlight: render: 45% (135/300 tiles), 12.3 s elapsed, ETA 15.0 s"
         );
         assert!(progress_line("render", "tiles", (0, 300), 1.0).ends_with("ETA unknown"));
+        assert_eq!(
+            progress_line("render", "passes", (7, 0), 30.31),
+            "secondlight: render: 7 passes, 30.3 s elapsed",
+            "open-ended: no percent, no ETA"
+        );
     }
 
     #[test]

@@ -623,6 +623,112 @@ fn aovs_are_extra_exr_layers_and_leave_the_beauty_image_bit_identical() {
     );
 }
 
+/// The float32 values of channel `name` among `channels`.
+fn channel(channels: &[(String, exr::prelude::FlatSamples)], name: &str) -> Vec<f32> {
+    match channels.iter().find(|(n, _)| n == name) {
+        Some((_, exr::prelude::FlatSamples::F32(v))) => v.clone(),
+        other => panic!("{name}: no float32 channel ({other:?})"),
+    }
+}
+
+#[test]
+fn the_methods_passes_add_up_to_the_beauty_image() {
+    let dir = temp_dir("passes");
+    // A glass ball under a spot: caustics, and a bright patch.
+    let glass = scene("glass-ball.gltf");
+    let all = "output.passes=[\"direct\", \"caustic\", \"indirect.low\", \"indirect.high\"]";
+    let render = |out: &str, extra: &[&str]| {
+        let mut args = vec!["render".as_ref(), glass.as_os_str(), "-o".as_ref(), out.as_ref()];
+        let size = [
+            "--set",
+            "image.width=32",
+            "--set",
+            "image.height=24",
+            "--set",
+            "photons.global=20000",
+            "--set",
+            "photons.caustic=20000",
+            "--set",
+            "gather.stratified=8",
+            "--set",
+            "gather.explicit=8",
+        ];
+        args.extend(os(&size));
+        args.extend(os(extra));
+        run_in(&dir, &args);
+    };
+    // A low split threshold, so that 20 000 photons make high-energy voxels.
+    let split = ["--set", "split.enabled=true", "--set", "split.emax_factor=1.5"];
+    let cache = [&split[..], &["--set", "gather.mode=\"cache\""]].concat();
+    let methods: [(&str, &[&str]); 3] = [
+        ("traditional", &["--set", "split.enabled=false"]),
+        ("split", &split),
+        ("split-cache", &cache),
+    ];
+    for (name, method) in methods {
+        let (plain, layered) = (format!("{name}.exr"), format!("{name}-passes.exr"));
+        render(&plain, method);
+        render(&layered, &[method, &["--set", all]].concat());
+        let channels = exr_channels(&dir.join(&layered));
+        let names: Vec<&str> = channels.iter().map(|(n, _)| n.as_str()).collect();
+        assert_eq!(names.len(), 15, "{name}: {names:?}");
+        // Asking for passes changes no bit of the beauty image.
+        let beauty = sl_render::output::read_exr(&dir.join(&plain)).unwrap();
+        let mut means = std::collections::BTreeMap::new();
+        for (c, rgb) in ["R", "G", "B"].iter().enumerate() {
+            let b = channel(&channels, rgb);
+            assert!(
+                b.iter().zip(&beauty.pixels).all(|(x, p)| x.to_bits() == p[c].to_bits()),
+                "{name}: {rgb} differs from the render without passes"
+            );
+            let passes: Vec<Vec<f32>> = ["direct", "caustic", "indirect.low", "indirect.high"]
+                .iter()
+                .map(|p| channel(&channels, &format!("{p}.{rgb}")))
+                .collect();
+            for (i, &want) in b.iter().enumerate() {
+                // sl_render::passes: every term ≥ 0, so the sum is off by
+                // float rounding only, at most 6·2⁻²⁴ of the beauty value.
+                let sum: f64 = passes.iter().map(|p| p[i] as f64).sum();
+                let bound = 6.0 * f64::from(f32::EPSILON) / 2.0 * want as f64 + 4.0 * f32::MIN_POSITIVE as f64;
+                assert!(
+                    passes.iter().all(|p| p[i] >= 0.0) && (sum - want as f64).abs() <= bound,
+                    "{name}: pixel {i} {rgb}: passes sum to {sum}, beauty {want}"
+                );
+            }
+            for (p, v) in ["direct", "caustic", "indirect.low", "indirect.high"]
+                .iter()
+                .zip(&passes)
+            {
+                *means.entry(*p).or_insert(0.0) += v.iter().map(|&x| x as f64).sum::<f64>();
+            }
+        }
+        for p in ["direct", "caustic", "indirect.low"] {
+            assert!(means[p] > 0.0, "{name}: the {p} pass is black: {means:?}");
+        }
+        // Without the split nothing is sampled explicitly.
+        assert_eq!(means["indirect.high"] > 0.0, name != "traditional", "{name}: {means:?}");
+    }
+    // A pass twice, or passes of the path tracer, are refused clearly.
+    let fails = |set: &str, expect: &[&str]| {
+        check_cli_fails(
+            &[
+                "render".as_ref(),
+                glass.as_os_str(),
+                "--set".as_ref(),
+                set.as_ref(),
+                "--set".as_ref(),
+                "integrator.method=\"path\"".as_ref(),
+            ],
+            expect,
+        )
+    };
+    fails(
+        "output.passes=[\"caustic\", \"caustic\"]",
+        &["output.passes", "\"caustic\" twice"],
+    );
+    fails(all, &["output.passes", "path tracer"]);
+}
+
 #[test]
 fn preview_re_tone_maps_an_exr_filmic_or_clipped() {
     let dir = temp_dir("preview");

@@ -9,6 +9,7 @@
 //! emitter or escapes adds nothing — direct sampling counted it).
 
 use crate::IrradianceCache;
+use crate::passes::{Pass, RadiancePasses};
 use crate::path::{DirectMis, RayCounts, direct_light, emission_mis_weight};
 use crate::walk::{DiffuseHit, WalkEnd, WalkEvent, WalkLimit, walk_to_diffuse};
 use glam::{Vec2, Vec3};
@@ -213,12 +214,13 @@ impl FinalGather {
         counts: &mut RayCounts,
         scratch: &mut GatherScratch,
     ) -> Vec3 {
-        self.li_cached(scene, maps, None, ray, rng, counts, scratch)
+        self.li_cached(scene, maps, None, ray, rng, counts, scratch).total
     }
 
-    /// Radiance along a camera ray, the indirect diffuse part interpolated
-    /// from `cache` where one of its records may be reused (and gathered as
-    /// by [`FinalGather::li`] where none may, or without a cache).
+    /// Radiance along a camera ray, whole and by pass (see `passes`), the
+    /// indirect diffuse part interpolated from `cache` where one of its
+    /// records may be reused (and gathered as by [`FinalGather::li`] where
+    /// none may, or without a cache).
     #[allow(clippy::too_many_arguments)]
     pub fn li_cached(
         &self,
@@ -229,9 +231,9 @@ impl FinalGather {
         rng: &mut RandomStream,
         counts: &mut RayCounts,
         scratch: &mut GatherScratch,
-    ) -> Vec3 {
+    ) -> RadiancePasses {
         counts.camera += 1;
-        let mut radiance = Vec3::ZERO;
+        let mut radiance = RadiancePasses::default();
         let walk = walk_to_diffuse(
             scene,
             *ray,
@@ -250,7 +252,8 @@ impl FinalGather {
                 } => {
                     let le = scene.emitted(hit, -ray.dir);
                     if le != Vec3::ZERO {
-                        radiance += beta * le * emission_mis_weight(scene, mis_from, Some(hit), ray.dir);
+                        let w = emission_mis_weight(scene, mis_from, Some(hit), ray.dir);
+                        radiance.add(Pass::Direct, beta * le * w);
                     }
                 }
                 WalkEvent::Glossy {
@@ -260,7 +263,8 @@ impl FinalGather {
                     beta,
                     rng,
                 } => {
-                    radiance += beta * direct_light(scene, hit, wo, bsdf, rng, counts, DirectMis::PowerHeuristic);
+                    let l = direct_light(scene, hit, wo, bsdf, rng, counts, DirectMis::PowerHeuristic);
+                    radiance.add(Pass::Direct, beta * l);
                 }
             },
         );
@@ -275,8 +279,9 @@ impl FinalGather {
             WalkEnd::Diffuse(d) => d,
             // Seen directly or through specular and glossy surfaces only.
             WalkEnd::Escaped { beta, dir, mis_from } => {
-                return radiance
-                    + beta * scene.environment(dir.normalize()) * emission_mis_weight(scene, mis_from, None, dir);
+                let w = emission_mis_weight(scene, mis_from, None, dir);
+                radiance.add(Pass::Direct, beta * scene.environment(dir.normalize()) * w);
+                return radiance;
             }
             WalkEnd::Ended => return radiance,
         };
@@ -285,7 +290,8 @@ impl FinalGather {
         if remaining >= 1 {
             // No MIS: gather rays never count emission, so light sampling
             // alone carries all direct light.
-            radiance += beta * direct_light(scene, &hit, wo, &bsdf, rng, counts, DirectMis::None);
+            let l = direct_light(scene, &hit, wo, &bsdf, rng, counts, DirectMis::None);
+            radiance.add(Pass::Direct, beta * l);
         }
         if remaining >= 2 {
             let n = facing(hit.n_shading, wo);
@@ -301,14 +307,15 @@ impl FinalGather {
                     |p| (p.depth as u32) <= budget,
                     &mut scratch.neighbours,
                 );
-                radiance += beta * albedo * FRAC_1_PI * e;
+                radiance.add(Pass::Caustic, beta * albedo * FRAC_1_PI * e);
             }
             let cached = maps.global.and(cache).and_then(|c| {
                 counts.cache_lookups += 1;
-                c.lookup(hit.p, n)
+                c.lookup_parts(hit.p, n)
             });
-            if let Some(e) = cached {
-                radiance += beta * albedo * FRAC_1_PI * e;
+            if let Some((e, e_high)) = cached {
+                // The same factors on both, so `high ≤ term` stays true.
+                radiance.add_indirect(beta * albedo * FRAC_1_PI * e, beta * albedo * FRAC_1_PI * e_high);
                 return radiance;
             }
             if cache.is_some() && maps.global.is_some() {
@@ -317,11 +324,11 @@ impl FinalGather {
             let x = GatherPoint { hit, n, depth };
             if let Some(global) = maps.global {
                 let l = self.gather(scene, global, maps.high.as_ref(), &x, rng, counts, scratch);
-                radiance += beta * albedo * l;
+                radiance.add(Pass::IndirectLow, beta * albedo * l);
             }
             if let Some(high) = &maps.high {
                 let l = self.explicit(scene, high, &x, rng, counts, scratch);
-                radiance += beta * albedo * FRAC_1_PI * l;
+                radiance.add(Pass::IndirectHigh, beta * albedo * FRAC_1_PI * l);
             }
         }
         radiance

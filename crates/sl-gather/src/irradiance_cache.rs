@@ -72,6 +72,9 @@ pub struct CacheRecord {
     pub tangent: Vec3,
     /// Indirect irradiance `E_i` (W/m²), low part + high part.
     pub irradiance: Vec3,
+    /// The part of `irradiance` the explicit rays brought (the method's
+    /// `indirect.high` pass; 0 without the split).
+    pub high: Vec3,
     /// Rotational gradient per channel: `E(n) ≈ E_i + ∇_r·(n_i × n)`.
     pub rotational: [Vec3; 3],
     /// Translational gradient per channel (in the tangent plane):
@@ -285,15 +288,27 @@ impl IrradianceCache {
     /// record may be reused. Weights `1/ε − 1/a` fall to zero at the edge of
     /// each record's reach, so the interpolation has no seams.
     pub fn lookup(&self, p: Vec3, n: Vec3) -> Option<Vec3> {
+        self.lookup_parts(p, n).map(|(e, _)| e)
+    }
+
+    /// [`IrradianceCache::lookup`], and the part of it the explicit rays
+    /// brought: the records' explicit parts interpolated with the same
+    /// weights, as a share of their irradiance per channel (so the
+    /// gradients scale both alike), times the irradiance. The part lies in
+    /// `[0, E]`.
+    pub fn lookup_parts(&self, p: Vec3, n: Vec3) -> Option<(Vec3, Vec3)> {
         let a = self.settings.accuracy;
         let mut sum = DVec3::ZERO;
         let mut weights = 0.0f64;
+        let (mut high, mut plain) = (DVec3::ZERO, DVec3::ZERO);
         self.for_each_candidate(p, |_, r| {
             let (e, reuse) = self.reuse(r, p, n, 0.0);
             if reuse == Reuse::Reject {
                 return;
             }
             let w = (1.0 / e.max(1e-3 * a) - 1.0 / a) as f64;
+            high += r.high.as_dvec3() * w;
+            plain += r.irradiance.as_dvec3() * w;
             let mut value = r.irradiance;
             if self.settings.gradients {
                 let (axis, d) = (r.n.cross(n), p - r.p);
@@ -305,7 +320,14 @@ impl IrradianceCache {
             sum += value.as_dvec3() * w;
             weights += w;
         });
-        (weights > 0.0).then(|| (sum / weights).as_vec3())
+        (weights > 0.0).then(|| {
+            let e = (sum / weights).as_vec3();
+            let share = DVec3::select(plain.cmpgt(DVec3::ZERO), high / plain, DVec3::ZERO);
+            (
+                e,
+                (e.as_dvec3() * share.clamp(DVec3::ZERO, DVec3::ONE)).as_vec3().min(e),
+            )
+        })
     }
 }
 
@@ -403,6 +425,7 @@ impl FinalGather {
             }
         }
         let mut irradiance = sum * weight as f64;
+        let mut explicit = DVec3::ZERO;
         let mut translational = [DVec3::ZERO; 3];
         if gradients {
             ward_heckbert_translational(&frame, m, nphi, &radiance, &distance, &mut translational);
@@ -412,6 +435,7 @@ impl FinalGather {
             self.explicit_samples(scene, high, gp, rng, counts, scratch, |s| {
                 let c = s.irradiance * inv;
                 irradiance += c.as_dvec3();
+                explicit += c.as_dvec3();
                 let (rot, trans) = point_source_gradients(n, s.dir, s.distance, s.n_y);
                 for ch in 0..3 {
                     rotational[ch] += (rot * c[ch]).as_dvec3();
@@ -440,6 +464,7 @@ impl FinalGather {
             n,
             tangent: frame.x,
             irradiance: irradiance.as_vec3(),
+            high: explicit.as_vec3().min(irradiance.as_vec3()),
             rotational: rotational.map(|g| g.as_vec3()),
             translational,
             harmonic_radius: harmonic,
@@ -648,6 +673,7 @@ mod tests {
             n,
             tangent: Frame::from_z(n).x,
             irradiance: Vec3::splat(e),
+            high: Vec3::ZERO,
             rotational: [Vec3::ZERO; 3],
             translational: [Vec3::ZERO; 3],
             harmonic_radius: harmonic,
@@ -678,6 +704,29 @@ mod tests {
         assert!(cache.lookup(Vec3::new(3.0, 0.0, 0.0), Vec3::Z).is_none());
         // Behind the tangent plane (a step down).
         assert!(cache.lookup(Vec3::new(0.0, 0.0, -0.2), Vec3::Z).is_none());
+    }
+
+    #[test]
+    fn lookup_parts_interpolates_the_explicit_share_with_the_same_weights() {
+        let mut cache = IrradianceCache::new(CacheSettings {
+            accuracy: 0.5,
+            min_spacing: 0.0,
+            max_spacing: 1e9,
+            gradients: true,
+        });
+        let mut a = record(Vec3::ZERO, Vec3::Z, 1.0, 1.0);
+        a.high = Vec3::new(0.5, 0.0, 1.0); // half, none, all of E
+        let mut b = record(Vec3::X * 0.2, Vec3::Z, 3.0, 1.0);
+        b.high = Vec3::new(1.5, 0.0, 3.0);
+        // A gradient that raises E towards +x: both parts scale alike.
+        b.translational = [Vec3::X; 3];
+        cache.insert([a, b]);
+        for x in [0.01, 0.1, 0.15] {
+            let (e, high) = cache.lookup_parts(Vec3::X * x, Vec3::Z).unwrap();
+            assert_eq!(Some(e), cache.lookup(Vec3::X * x, Vec3::Z));
+            assert!((high.x - 0.5 * e.x).abs() <= 1e-6 * e.x, "x = {x}: {high} of {e}");
+            assert_eq!((high.y, high.z), (0.0, e.z), "x = {x}");
+        }
     }
 
     #[test]

@@ -9,7 +9,10 @@
 //! gather rays reading precomputed irradiance — at every pixel, or at the
 //! sparse records of an [`IrradianceCache`]. Beside them, [`surface_features`]:
 //! what a camera ray sees (albedo, normal, depth) for a denoiser's
-//! auxiliary images.
+//! auxiliary images. [`FinalGather::li_cached`] returns the sample's
+//! radiance taken apart by estimator as well: the method's passes
+//! ([`RadiancePasses`]: direct, caustic, indirect low and high), which add
+//! up to the beauty value.
 //!
 //! Glossy surfaces (the metallic-roughness BSDF) in photon mapping: only a
 //! diffuse surface ([`sl_scene::Bsdf::is_diffuse`], Lambertian) stores
@@ -60,6 +63,7 @@
 mod aov;
 mod final_gather;
 mod irradiance_cache;
+mod passes;
 mod path;
 mod photon_pass;
 mod walk;
@@ -69,6 +73,7 @@ pub use final_gather::{
     ExplicitTarget, FinalGather, GatherPoint, GatherScratch, HighEnergy, PhotonMaps, VoxelSelection, strata,
 };
 pub use irradiance_cache::{CacheRecord, CacheSettings, IrradianceCache};
+pub use passes::{Pass, RadiancePasses};
 pub use path::{DirectMis, PathTracer, RayCounts, direct_light, power_heuristic, trace_shadow};
 pub use photon_pass::{
     HighPass, Length, MapSkipped, MapStats, PassSeconds, PhotonPass, PhotonSettings, PhotonStats, SplitRule, SplitStats,

@@ -100,7 +100,8 @@ pub fn render_aovs(pass: &AovPass, aovs: &[Aov]) -> Vec<AovImage> {
                     Aov::Depth => f.depth.map_or(Vec3::ZERO, |d| Vec3::new(d, 1.0, 0.0)),
                 }
             };
-            let (sums, _, _) = sample_rows::<RayCounts, _>(w, h, pass.rows.clone(), pass.spp, stream, sample, &|| {});
+            let (sums, _, _) =
+                sample_rows::<RayCounts, Vec3, _>(w, h, pass.rows.clone(), pass.spp, stream, sample, &|| {});
             let mut film = Film::new(sums.width, sums.height);
             for (p, s) in film.pixels.iter_mut().zip(&sums.pixels) {
                 *p = match aov {

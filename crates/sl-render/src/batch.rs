@@ -10,7 +10,7 @@
 
 use crate::config::LoadedConfig;
 use crate::pipeline::{Job, RenderOutcome, render_job};
-use crate::stages::Stages;
+use crate::stages::{Pass1Source, Stages};
 use std::path::{Component, Path, PathBuf};
 use std::time::Instant;
 
@@ -78,14 +78,11 @@ pub fn collect_configs(inputs: &[PathBuf]) -> Result<Vec<PathBuf>, String> {
     Ok(configs)
 }
 
-fn pass1_source(report: &serde_json::Value) -> &'static str {
-    let item = report["plan"]
-        .as_array()
-        .and_then(|plan| plan.iter().find(|i| i["part"] == "pass 1"));
-    match item.and_then(|i| i["reason"].as_str()) {
-        Some(r) if r.starts_with("traced") => "traced",
-        Some(r) if r.starts_with("reused") => "reused",
-        Some(_) => "loaded",
+fn pass1_source(outcome: &RenderOutcome) -> &'static str {
+    match outcome.pass1 {
+        Some(Pass1Source::Traced) => "traced",
+        Some(Pass1Source::Reused) => "reused",
+        Some(Pass1Source::Loaded(_)) => "loaded",
         None => "-",
     }
 }
@@ -152,8 +149,8 @@ pub fn run_batch(
             Ok((outcome, outputs)) => JobSummary {
                 config: path.clone(),
                 seconds,
-                relmse: outcome.error.map(|e| e.relmse),
-                pass1: pass1_source(&outcome.report),
+                relmse: outcome.error.as_ref().map(|e| e.relmse),
+                pass1: pass1_source(&outcome),
                 outputs,
                 error: None,
             },

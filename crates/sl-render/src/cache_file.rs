@@ -27,7 +27,8 @@ use std::path::Path;
 
 /// The format version this build writes and reads.
 /// 2: the key names the camera's fields one by one (was its `Debug` text).
-pub const VERSION: u32 = 2;
+/// 3: a record stores its explicit rays' part (the `indirect.high` pass).
+pub const VERSION: u32 = 3;
 
 const KIND: Kind = Kind {
     magic: b"SLCACHE1",
@@ -37,7 +38,7 @@ const KIND: Kind = Kind {
 };
 
 /// Bytes of one stored record.
-const RECORD_BYTES: usize = 10 * 12 + 3 * 4 + 16 * 4;
+const RECORD_BYTES: usize = 11 * 12 + 3 * 4 + 16 * 4;
 
 /// Writes the cache of `shared` (built under `key`) to `path`, atomically.
 /// Returns the file's size in bytes.
@@ -96,7 +97,7 @@ pub fn read(path: &Path, wanted: &CacheKey, settings: CacheSettings) -> Result<S
 }
 
 fn put_record(out: &mut Vec<u8>, r: &CacheRecord) {
-    for v in [r.p, r.n, r.tangent, r.irradiance] {
+    for v in [r.p, r.n, r.tangent, r.irradiance, r.high] {
         put_vec3(out, v);
     }
     for v in r.rotational.iter().chain(&r.translational) {
@@ -111,7 +112,7 @@ fn put_record(out: &mut Vec<u8>, r: &CacheRecord) {
 }
 
 fn record(r: &mut Reader) -> Result<CacheRecord, Malformed> {
-    let (p, n, tangent, irradiance) = (r.vec3()?, r.vec3()?, r.vec3()?, r.vec3()?);
+    let (p, n, tangent, irradiance, high) = (r.vec3()?, r.vec3()?, r.vec3()?, r.vec3()?, r.vec3()?);
     let rotational = [r.vec3()?, r.vec3()?, r.vec3()?];
     let translational = [r.vec3()?, r.vec3()?, r.vec3()?];
     let (harmonic_radius, footprint, radius) = (r.f32()?, r.f32()?, r.f32()?);
@@ -124,6 +125,7 @@ fn record(r: &mut Reader) -> Result<CacheRecord, Malformed> {
         n,
         tangent,
         irradiance,
+        high,
         rotational,
         translational,
         harmonic_radius,
@@ -160,6 +162,7 @@ mod tests {
                     n: Vec3::Y,
                     tangent: Vec3::X,
                     irradiance: Vec3::new(1.0 + f * 0.01, 2.0, 0.5),
+                    high: Vec3::new(0.5, 0.25 * f.cos().abs(), 0.0),
                     rotational: [Vec3::splat(0.1 * f.sin()); 3],
                     translational: [Vec3::new(f.cos(), 0.0, 0.3); 3],
                     harmonic_radius: 0.05 + 0.2 * ((f * 1.7).sin().abs()),

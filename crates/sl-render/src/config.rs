@@ -106,6 +106,10 @@ pub struct OutputConfig {
     /// Auxiliary images written as extra layers of the EXR:
     /// `"albedo"`, `"normal"`, `"depth"` (see `aovs`).
     pub aovs: Vec<crate::aovs::Aov>,
+    /// The method's passes written as extra layers of the EXR, adding up
+    /// to the beauty image: `"direct"`, `"caustic"`, `"indirect.low"`,
+    /// `"indirect.high"` (see `passes`; photon mapping only).
+    pub passes: Vec<sl_gather::Pass>,
     /// Store the EXR's channels as 16-bit half floats (big frames).
     pub half: bool,
 }
@@ -682,16 +686,24 @@ impl Config {
         {
             return bad("output.exposure", "must be a finite number of stops");
         }
-        if let Some(a) = self
-            .output
-            .aovs
-            .iter()
-            .enumerate()
-            .find_map(|(i, a)| self.output.aovs[..i].contains(a).then_some(a))
-        {
+        if let Some(a) = first_repeat(&self.output.aovs) {
             return bad(
                 "output.aovs",
                 &format!("names \"{}\" twice: list each auxiliary image once", a.name()),
+            );
+        }
+        if let Some(p) = first_repeat(&self.output.passes) {
+            return bad(
+                "output.passes",
+                &format!("names \"{}\" twice: list each pass once", p.name()),
+            );
+        }
+        if !self.output.passes.is_empty() && self.integrator.method == Method::Path {
+            return bad(
+                "output.passes",
+                "are photon mapping's passes (direct, caustic, indirect.low, indirect.high); the path tracer \
+                 (integrator.method = \"path\") estimates whole paths and has none: remove output.passes or set \
+                 integrator.method = \"photon\"",
             );
         }
         if let Some(env) = &self.environment
@@ -715,6 +727,13 @@ impl Config {
         }
         Ok(())
     }
+}
+
+/// The first item of `list` that an earlier one equals.
+fn first_repeat<T: PartialEq>(list: &[T]) -> Option<&T> {
+    list.iter()
+        .enumerate()
+        .find_map(|(i, a)| list[..i].contains(a).then_some(a))
 }
 
 #[cfg(test)]

@@ -90,39 +90,99 @@ where
     S: Default + Send + MergeStats,
     F: Fn(Vec2, &mut RandomStream, &mut S) -> Vec3 + Sync,
 {
-    let (sums, stats, nonfinite) = sample_rows(
-        width,
-        height,
-        rows,
-        spp,
-        |index| RandomStream::keyed(seed, PURPOSE_CAMERA, index),
-        sample,
-        on_tile,
-    );
-    let mut film = Film::new(sums.width, sums.height);
-    for (p, s) in film.pixels.iter_mut().zip(&sums.pixels) {
-        *p = (*s / spp as f64).as_vec3();
+    let (sums, stats, nonfinite) = camera_sums(width, height, rows, spp, seed, sample, on_tile);
+    (sums.beauty::<Vec3>(spp as f64), stats, nonfinite)
+}
+
+/// [`render_rows`]' tile loop for any kind of sample, returning each
+/// pixel's sum of `spp` samples (the camera streams of [`render_rows`]:
+/// the same samples).
+pub fn camera_sums<S, V, F>(
+    width: u32,
+    height: u32,
+    rows: std::ops::Range<u32>,
+    spp: u32,
+    seed: u64,
+    sample: F,
+    on_tile: &(dyn Fn() + Sync),
+) -> (SampleSums<V::Sum>, S, u64)
+where
+    S: Default + Send + MergeStats,
+    V: FilmSample,
+    F: Fn(Vec2, &mut RandomStream, &mut S) -> V + Sync,
+{
+    let stream = |index| RandomStream::keyed(seed, PURPOSE_CAMERA, index);
+    sample_rows(width, height, rows, spp, stream, sample, on_tile)
+}
+
+/// What a camera sample gives the film: the beauty RGB alone, or more
+/// (the method's passes beside it). A sample joins its pixel's sum when its
+/// beauty value is finite; otherwise the whole sample is dropped and
+/// counted.
+pub trait FilmSample: Copy {
+    /// A pixel's sum of samples (f64, per DESIGN: sums accumulate in f64).
+    type Sum: Copy + Default + Send;
+    /// The beauty value.
+    fn beauty(&self) -> Vec3;
+    /// Adds the sample to `sum`.
+    fn accumulate(&self, sum: &mut Self::Sum);
+    /// The beauty value's sum in `sum`.
+    fn beauty_sum(sum: &Self::Sum) -> glam::DVec3;
+}
+
+impl FilmSample for Vec3 {
+    type Sum = glam::DVec3;
+
+    #[inline]
+    fn beauty(&self) -> Vec3 {
+        *self
     }
-    (film, stats, nonfinite)
+
+    #[inline]
+    fn accumulate(&self, sum: &mut glam::DVec3) {
+        *sum += self.as_dvec3();
+    }
+
+    #[inline]
+    fn beauty_sum(sum: &glam::DVec3) -> glam::DVec3 {
+        *sum
+    }
 }
 
 /// Per-pixel sums of samples (f64) over a band of pixel rows, as
 /// [`sample_rows`] returns them.
 #[derive(Clone, Debug, PartialEq)]
-pub struct SampleSums {
+pub struct SampleSums<T = glam::DVec3> {
     /// Width in pixels.
     pub width: u32,
     /// Rows in the band.
     pub height: u32,
     /// Sums of finite samples, `width × height`, row-major.
-    pub pixels: Vec<glam::DVec3>,
+    pub pixels: Vec<T>,
+}
+
+impl<T> SampleSums<T> {
+    /// The beauty image of sums of samples of kind `V`: each pixel's sum
+    /// over `n` samples, as f32.
+    pub fn beauty<V: FilmSample<Sum = T>>(&self, n: f64) -> Film {
+        self.film(|s| V::beauty_sum(s) / n)
+    }
+
+    /// An image of one value per pixel, `value(sum)` as f32.
+    pub fn film(&self, value: impl Fn(&T) -> glam::DVec3) -> Film {
+        Film {
+            width: self.width,
+            height: self.height,
+            pixels: self.pixels.iter().map(|s| value(s).as_vec3()).collect(),
+        }
+    }
 }
 
 /// The tile loop of [`render_rows`], returning each pixel's *sum* of `spp`
 /// samples, with pixel `index` (in the whole image) drawing from the stream
 /// `stream(index)`: progressive passes (`progressive`) key their streams
 /// by pass as well.
-pub fn sample_rows<S, F>(
+pub fn sample_rows<S, V, F>(
     width: u32,
     height: u32,
     rows: std::ops::Range<u32>,
@@ -130,17 +190,18 @@ pub fn sample_rows<S, F>(
     stream: impl Fn(u64) -> RandomStream + Sync,
     sample: F,
     on_tile: &(dyn Fn() + Sync),
-) -> (SampleSums, S, u64)
+) -> (SampleSums<V::Sum>, S, u64)
 where
     S: Default + Send + MergeStats,
-    F: Fn(Vec2, &mut RandomStream, &mut S) -> Vec3 + Sync,
+    V: FilmSample,
+    F: Fn(Vec2, &mut RandomStream, &mut S) -> V + Sync,
 {
     let rows = rows.start.min(height)..rows.end.min(height);
     let tiles_x = width.div_ceil(TILE);
     let tiles: Vec<(u32, u32)> = (rows.start / TILE..rows.end.div_ceil(TILE))
         .flat_map(|ty| (0..tiles_x).map(move |tx| (tx, ty)))
         .collect();
-    let results: Vec<TileResult<S>> = tiles
+    let results: Vec<TileResult<S, V::Sum>> = tiles
         .par_iter()
         .map(|&(tx, ty)| {
             let mut stats = S::default();
@@ -155,12 +216,12 @@ where
                 for x in tx * TILE..((tx + 1) * TILE).min(width) {
                     let index = y * width + x;
                     let mut rng = stream(index as u64);
-                    let mut sum = glam::DVec3::ZERO;
+                    let mut sum = V::Sum::default();
                     for _ in 0..spp {
                         let film = Vec2::new(x as f32, y as f32) + rng.uniform2();
                         let l = sample(film, &mut rng, &mut stats);
-                        if l.is_finite() {
-                            sum += l.as_dvec3();
+                        if l.beauty().is_finite() {
+                            l.accumulate(&mut sum);
                         } else {
                             nonfinite += 1;
                         }
@@ -179,7 +240,7 @@ where
     let mut sums = SampleSums {
         width,
         height: rows.end - rows.start,
-        pixels: vec![glam::DVec3::ZERO; width as usize * (rows.end - rows.start) as usize],
+        pixels: vec![V::Sum::default(); width as usize * (rows.end - rows.start) as usize],
     };
     let mut stats = S::default();
     let mut nonfinite = 0;
@@ -195,8 +256,8 @@ where
 
 /// What one tile produced: its pixels (index in the band, value), statistics and
 /// non-finite sample count.
-struct TileResult<S> {
-    pixels: Vec<(u32, glam::DVec3)>,
+struct TileResult<S, T> {
+    pixels: Vec<(u32, T)>,
     stats: S,
     nonfinite: u64,
 }

@@ -36,6 +36,7 @@ pub mod interrupt;
 pub mod keyed_file;
 pub mod metrics;
 pub mod output;
+pub mod passes;
 pub mod photon_file;
 pub mod pipeline;
 pub mod progress;

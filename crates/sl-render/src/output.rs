@@ -2,7 +2,6 @@
 //! and renamed into place, so an existing output is never left half
 //! written (a failed or interrupted render keeps the old file).
 
-use crate::aovs::AovImage;
 use crate::display::{Preview, display_image};
 use crate::film::Film;
 use exr::meta::header::{ImageAttributes, LayerAttributes};
@@ -81,15 +80,24 @@ pub fn write_png(path: &Path, film: &Film, preview: &Preview) -> Result<(), Stri
     })
 }
 
-/// Writes the beauty image with auxiliary images as extra channels (see
-/// `aovs`), as float32 or, with `half`, 16-bit half floats. With no AOVs
-/// and float32 this is [`write_exr`], byte for byte.
-pub fn write_exr_layers(path: &Path, film: &Film, aovs: &[AovImage], half: bool) -> Result<(), String> {
+/// An extra layer of an EXR: an image and its channel names
+/// (`layer.channel`), one per used component of its pixels (x, y, z).
+pub struct ExrLayer<'a> {
+    /// The channel names.
+    pub channels: &'static [&'static str],
+    /// The pixels, the size of the beauty image.
+    pub film: &'a Film,
+}
+
+/// Writes the beauty image with extra layers (the AOVs of `aovs`, the
+/// method's passes of `passes`) as float32 or, with `half`, 16-bit half
+/// floats. With no layers and float32 this is [`write_exr`], byte for byte.
+pub fn write_exr_layers(path: &Path, film: &Film, layers: &[ExrLayer], half: bool) -> Result<(), String> {
     use exr::prelude::{
         AnyChannel, AnyChannels, Encoding, FlatSamples, Image, Layer, LayerAttributes, LineOrder, SmallVec,
         WritableImage, f16,
     };
-    if aovs.is_empty() && !half {
+    if layers.is_empty() && !half {
         return write_exr(path, film);
     }
     let samples = |values: Vec<f32>| {
@@ -104,9 +112,9 @@ pub fn write_exr_layers(path: &Path, film: &Film, aovs: &[AovImage], half: bool)
     for (c, name) in ["R", "G", "B"].iter().enumerate() {
         channels.push(AnyChannel::new(*name, samples(component(film, c))));
     }
-    for a in aovs {
-        for (c, name) in a.aov.channels().iter().enumerate() {
-            channels.push(AnyChannel::new(*name, samples(component(&a.film, c))));
+    for layer in layers {
+        for (c, name) in layer.channels.iter().enumerate() {
+            channels.push(AnyChannel::new(*name, samples(component(layer.film, c))));
         }
     }
     let encoding = Encoding {

@@ -18,7 +18,7 @@
 //! an error naming the file and the fix, never a wrong image.
 
 use crate::keyed_file::{Kind, Malformed, Reader, put_bytes, put_f32, put_option, put_u32, put_u64, put_vec3};
-use crate::pipeline::PlanItem;
+use crate::pipeline::{PlanItem, PlanPart};
 use crate::stages::{Pass1, Pass1Key};
 use serde_json::json;
 use sl_gather::{HighPass, PhotonPass};
@@ -35,15 +35,6 @@ const KIND: Kind = Kind {
     name: "photon file",
     fix: "Re-create it with `secondlight photons CONFIG --out FILE` (same config), or remove photons.load",
 };
-
-/// Plan parts pass 1 reports (a file's plan names only these).
-const PASS1_PARTS: [&str; 5] = [
-    "path tracer",
-    "global photon map",
-    "precomputed irradiance",
-    "caustic photon map",
-    "low/high-energy split",
-];
 
 /// Writes `pass1`, built under `key`, to `path` (atomically). Returns the
 /// file's size in bytes.
@@ -98,7 +89,9 @@ fn decode_report(bytes: &[u8]) -> Option<(Vec<PlanItem>, JsonMap, JsonMap)> {
         .iter()
         .map(|item| {
             Some(PlanItem {
-                part: PASS1_PARTS.into_iter().find(|p| Some(*p) == item["part"].as_str())?,
+                part: PlanPart::PASS1
+                    .into_iter()
+                    .find(|p| Some(p.name()) == item["part"].as_str())?,
                 built: item["built"].as_bool()?,
                 reason: item["reason"].as_str()?.to_owned(),
             })
@@ -339,7 +332,7 @@ mod tests {
         Pass1 {
             pass,
             plan: vec![PlanItem {
-                part: "global photon map",
+                part: PlanPart::GlobalMap,
                 built: true,
                 reason: "3000 photons".into(),
             }],
@@ -386,7 +379,7 @@ mod tests {
                 bc.irradiance(x, Vec3::Y, est, &mut s)
             );
         }
-        assert_eq!(back.plan[0].part, "global photon map");
+        assert_eq!(back.plan[0].part, PlanPart::GlobalMap);
         assert_eq!(back.counts, original.counts);
         let e = read(&path, &key(&["photons.k=7"])).err().unwrap();
         assert!(e.contains("photons.k = 50, but the config has photons.k = 7"), "{e}");

@@ -3,12 +3,12 @@
 //! the report.
 
 use crate::config::{Config, GatherMode, LoadedConfig, Method, PhotonsConfig, SplitConfig};
-use crate::film::{Film, render_rows};
+use crate::film::{Film, camera_sums};
 use crate::metrics::{ImageError, image_error};
-use crate::output::{read_exr, write_exr_layers, write_json, write_png};
+use crate::output::{ExrLayer, read_exr, write_exr_layers, write_json, write_png};
+use crate::passes::{PassImage, PassSample};
 use crate::stages::{CacheSource, Pass1, Pass1Source, Stages, job_camera, prepare_scene};
 use crate::tiles::Tile;
-use glam::Vec3;
 use serde_json::json;
 use sl_gather::{
     FinalGather, GatherScratch, MapSkipped, MapStats, PathTracer, PhotonMaps, PhotonPass, PhotonSettings, PhotonStats,
@@ -20,11 +20,73 @@ use std::path::Path;
 use std::sync::Arc;
 use std::time::Instant;
 
+/// A part of the pipeline the plan decides about.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, serde::Serialize)]
+pub enum PlanPart {
+    /// Decoding the textures drawn materials use.
+    #[serde(rename = "texture decoding")]
+    TextureDecoding,
+    /// The reference path tracer as pass 2.
+    #[serde(rename = "path tracer")]
+    PathTracer,
+    /// Pass 1 as a whole: traced, reused from a batch's earlier job, or read.
+    #[serde(rename = "pass 1")]
+    Pass1,
+    /// The global photon map.
+    #[serde(rename = "global photon map")]
+    GlobalMap,
+    /// Christensen's precomputed irradiance over the global map.
+    #[serde(rename = "precomputed irradiance")]
+    PrecomputedIrradiance,
+    /// The caustic photon map.
+    #[serde(rename = "caustic photon map")]
+    CausticMap,
+    /// The paper's low/high-energy split of the global map.
+    #[serde(rename = "low/high-energy split")]
+    Split,
+    /// Explicit rays towards the high-energy voxels (paper eq. 3–5).
+    #[serde(rename = "explicit sampling of high-energy voxels")]
+    ExplicitSampling,
+    /// Stratified gather rays.
+    #[serde(rename = "final gather")]
+    FinalGather,
+    /// Ward's irradiance cache.
+    #[serde(rename = "irradiance cache")]
+    IrradianceCache,
+}
+
+impl PlanPart {
+    /// The parts pass 1 reports (a photon file's plan names only these).
+    pub const PASS1: [PlanPart; 5] = [
+        PlanPart::PathTracer,
+        PlanPart::GlobalMap,
+        PlanPart::PrecomputedIrradiance,
+        PlanPart::CausticMap,
+        PlanPart::Split,
+    ];
+
+    /// The part's name in the report.
+    pub fn name(self) -> &'static str {
+        match self {
+            PlanPart::TextureDecoding => "texture decoding",
+            PlanPart::PathTracer => "path tracer",
+            PlanPart::Pass1 => "pass 1",
+            PlanPart::GlobalMap => "global photon map",
+            PlanPart::PrecomputedIrradiance => "precomputed irradiance",
+            PlanPart::CausticMap => "caustic photon map",
+            PlanPart::Split => "low/high-energy split",
+            PlanPart::ExplicitSampling => "explicit sampling of high-energy voxels",
+            PlanPart::FinalGather => "final gather",
+            PlanPart::IrradianceCache => "irradiance cache",
+        }
+    }
+}
+
 /// One part of the pipeline, built or left out, and why (the report's `plan`).
 #[derive(Clone, Debug, serde::Serialize)]
 pub struct PlanItem {
     /// What the part is.
-    pub part: &'static str,
+    pub part: PlanPart,
     /// Whether it was built.
     pub built: bool,
     /// Why.
@@ -39,6 +101,8 @@ pub struct RenderOutcome {
     pub report: serde_json::Value,
     /// Error against the reference, when one was given.
     pub error: Option<ImageError>,
+    /// Where pass 1 came from (`None`: the path tracer needs none).
+    pub pass1: Option<Pass1Source>,
 }
 
 thread_local! {
@@ -133,14 +197,14 @@ fn pass1_report(cfg: &Config, pass: &PhotonPass, stats: &PhotonStats) -> (Vec<Pl
     };
     let item = |part, built, reason| PlanItem { part, built, reason };
     let plan = vec![
-        item("path tracer", false, "integrator.method = \"photon\"".into()),
+        item(PlanPart::PathTracer, false, "integrator.method = \"photon\"".into()),
         item(
-            "global photon map",
+            PlanPart::GlobalMap,
             pass.irradiance.is_some(),
             map_reason(&stats.global, "indirect", "photons.global"),
         ),
         item(
-            "precomputed irradiance",
+            PlanPart::PrecomputedIrradiance,
             pass.irradiance.is_some(),
             match &pass.irradiance {
                 Some(p) => format!(
@@ -152,11 +216,11 @@ fn pass1_report(cfg: &Config, pass: &PhotonPass, stats: &PhotonStats) -> (Vec<Pl
             },
         ),
         item(
-            "caustic photon map",
+            PlanPart::CausticMap,
             pass.caustic.is_some(),
             map_reason(&stats.caustic, "caustic", "photons.caustic"),
         ),
-        item("low/high-energy split", pass.high.is_some(), split_reason),
+        item(PlanPart::Split, pass.high.is_some(), split_reason),
     ];
     let mut counts = JsonMap::new();
     if let Some(s) = &stats.split {
@@ -195,7 +259,7 @@ fn pass1_report(cfg: &Config, pass: &PhotonPass, stats: &PhotonStats) -> (Vec<Pl
 fn gather_plan(cfg: &Config, pass: &PhotonPass, plan: &mut Vec<PlanItem>) {
     let (high, irradiance) = (&pass.high, &pass.irradiance);
     plan.push(PlanItem {
-        part: "explicit sampling of high-energy voxels",
+        part: PlanPart::ExplicitSampling,
         built: high.is_some(),
         reason: if high.is_some() {
             format!(
@@ -209,7 +273,7 @@ fn gather_plan(cfg: &Config, pass: &PhotonPass, plan: &mut Vec<PlanItem>) {
         },
     });
     plan.push(PlanItem {
-        part: "final gather",
+        part: PlanPart::FinalGather,
         built: irradiance.is_some(),
         reason: match &irradiance {
             Some(_) => format!(
@@ -249,7 +313,9 @@ fn irradiance_cache_pass(
         camera,
         maps,
     } = *view;
-    let ReportParts { plan, counts, seconds } = report;
+    let ReportParts {
+        plan, counts, seconds, ..
+    } = report;
     let why_not = if cfg.gather.mode != GatherMode::Cache {
         Some("gather.mode = \"final\": gathered at every pixel".to_owned())
     } else if maps.global.is_none() {
@@ -259,7 +325,7 @@ fn irradiance_cache_pass(
     };
     if let Some(reason) = why_not {
         plan.push(PlanItem {
-            part: "irradiance cache",
+            part: PlanPart::IrradianceCache,
             built: false,
             reason,
         });
@@ -306,7 +372,7 @@ fn irradiance_cache_pass(
     }
     let (cache, stats) = (&shared.cache, &shared.stats);
     plan.push(PlanItem {
-        part: "irradiance cache",
+        part: PlanPart::IrradianceCache,
         built: true,
         reason: format!(
             "{}{} records ({} stratified + {} explicit rays each), accuracy {}, reach {}–{} px, gradients {}",
@@ -356,12 +422,27 @@ pub(crate) fn cache_settings(cfg: &Config) -> sl_gather::CacheSettings {
 }
 
 /// A whole frame's outputs: the EXR with the AOVs `[output]` asks for
-/// (rendered here, by `pass`), and the PNG preview.
-fn write_frame(cfg: &Config, film: &Film, pass: &crate::aovs::AovPass, pool: &rayon::ThreadPool) -> Result<(), String> {
+/// (rendered here, by `pass`) and the method's passes (rendered with the
+/// beauty image), and the PNG preview.
+fn write_frame(
+    cfg: &Config,
+    (film, passes): (&Film, &[PassImage]),
+    pass: &crate::aovs::AovPass,
+    pool: &rayon::ThreadPool,
+) -> Result<(), String> {
     if let Some(p) = &cfg.output.exr {
         let aovs = pool.install(|| crate::aovs::render_aovs(pass, &cfg.output.aovs));
         crate::interrupt::check()?;
-        write_exr_layers(p, film, &aovs, cfg.output.half)?;
+        let aov_layers = aovs.iter().map(|a| ExrLayer {
+            channels: a.aov.channels(),
+            film: &a.film,
+        });
+        let pass_layers = passes.iter().map(|p| ExrLayer {
+            channels: crate::passes::channels(p.pass),
+            film: &p.film,
+        });
+        let layers: Vec<ExrLayer> = aov_layers.chain(pass_layers).collect();
+        write_exr_layers(p, film, &layers, cfg.output.half)?;
     }
     if let Some(p) = &cfg.output.png {
         write_png(p, film, &cfg.output.preview())?;
@@ -392,13 +473,15 @@ pub fn load_scene(path: &Path, width: u32, height: u32) -> Result<Scene, String>
 /// (the whole image, or a tile's band), tile by tile on `pool`, with a
 /// progress bar labelled `label`; records the stage's seconds.
 /// With `progressive`, renders passes until its budget instead (and
-/// returns the passes: in all, and resumed from a checkpoint).
-fn render_camera_rays(
+/// returns the passes: in all, and resumed from a checkpoint). When `li`'s
+/// samples carry the method's passes, returns the images of those
+/// `[output] passes` asks for.
+fn render_camera_rays<V: PassSample>(
     pool: &rayon::ThreadPool,
     cfg: &Config,
     (camera, rows, label, progressive): (&Camera, std::ops::Range<u32>, &str, Option<Passes>),
     seconds: &mut serde_json::Map<String, serde_json::Value>,
-    li: impl Fn(&sl_geometry::Ray, &mut sl_geometry::sampling::RandomStream, &mut RayCounts) -> Vec3 + Sync,
+    li: impl Fn(&sl_geometry::Ray, &mut sl_geometry::sampling::RandomStream, &mut RayCounts) -> V + Sync,
 ) -> Result<CameraRays, String> {
     let (w, h) = (cfg.image.width, cfg.image.height);
     let tile_rows = rows.end.div_ceil(crate::film::TILE) - rows.start / crate::film::TILE;
@@ -406,13 +489,16 @@ fn render_camera_rays(
     let sample = |film, rng: &mut _, counts: &mut _| li(&camera.generate_ray(film, w, h), rng, counts);
     let r = pool.install(|| match progressive {
         Some((p, setup)) => {
-            crate::progressive::render(p, setup, sample).map(|o| (o.film, o.stats, o.nonfinite, Some(o.passes)))
+            crate::progressive::render(p, setup, |film, rng, counts| sample(film, rng, counts).beauty())
+                .map(|o| (o.film, o.stats, o.nonfinite, Some(o.passes), Vec::new()))
         }
         None => {
             let bar = crate::progress::stage(label, "tiles", (w.div_ceil(crate::film::TILE) * tile_rows) as u64);
-            let (film, counts, nonfinite) = render_rows(w, h, rows, cfg.image.spp, cfg.seed, sample, &|| bar.advance());
+            let spp = cfg.image.spp;
+            let (sums, counts, nonfinite) = camera_sums(w, h, rows, spp, cfg.seed, sample, &|| bar.advance());
             bar.finish();
-            Ok((film, counts, nonfinite, None))
+            let passes = V::pass_images(&sums, spp as f64, &cfg.output.passes);
+            Ok((sums.beauty::<V>(spp as f64), counts, nonfinite, None, passes))
         }
     });
     seconds.insert("render".into(), json!(t_render.elapsed().as_secs_f64()));
@@ -422,7 +508,7 @@ fn render_camera_rays(
 /// A progressive render's settings and setup.
 type Passes<'a> = (&'a crate::progressive::Progressive, &'a crate::progressive::PassSetup);
 /// Pass 2's film, ray counts, non-finite samples and progressive passes.
-type CameraRays = (Film, RayCounts, u64, Option<(u32, u32)>);
+type CameraRays = (Film, RayCounts, u64, Option<(u32, u32)>, Vec<PassImage>);
 
 /// The worker pool: `threads` workers, or one per core for 0.
 pub(crate) fn thread_pool(threads: usize) -> Result<rayon::ThreadPool, String> {
@@ -649,6 +735,8 @@ struct ReportParts {
     plan: Vec<PlanItem>,
     counts: JsonMap,
     seconds: JsonMap,
+    /// Where pass 1 came from (`None`: no photons, the path tracer).
+    pass1: Option<Pass1Source>,
 }
 
 /// Runs `work` as a progress stage of one step named `what` (so a log
@@ -672,7 +760,12 @@ fn shared_pass1(
     pool: &rayon::ThreadPool,
     report: &mut ReportParts,
 ) -> Result<Arc<Pass1>, String> {
-    let ReportParts { plan, counts, seconds } = report;
+    let ReportParts {
+        plan,
+        counts,
+        seconds,
+        pass1: pass1_source,
+    } = report;
     let t = Instant::now();
     let (pass1, source) = one_step_stage("pass 1", || {
         stages.pass1(cfg, digest, || pool.install(|| photon_pass(cfg, scene)))
@@ -688,7 +781,7 @@ fn shared_pass1(
         seconds.insert("pass1_load".into(), json!(t.elapsed().as_secs_f64()));
     }
     plan.push(PlanItem {
-        part: "pass 1",
+        part: PlanPart::Pass1,
         built: source == Pass1Source::Traced,
         reason: match &source {
             Pass1Source::Traced => "traced by this render".into(),
@@ -696,6 +789,7 @@ fn shared_pass1(
             Pass1Source::Loaded(f) => format!("read from {} (photons.load)", f.display()),
         },
     });
+    *pass1_source = Some(source);
     Ok(pass1)
 }
 
@@ -727,6 +821,7 @@ fn render_scene(
         seed: cfg.seed,
         identity: crate::tiles::render_identity(cfg, digest.unwrap_or(0)),
         started: t_total,
+        label: job.label.to_owned(),
     });
     let view = (
         &camera,
@@ -736,7 +831,7 @@ fn render_scene(
     );
     let mut report = ReportParts::default();
     report.plan.push(PlanItem {
-        part: "texture decoding",
+        part: PlanPart::TextureDecoding,
         built: !scene.textures.is_empty(),
         reason: format!(
             "{} texture(s) decoded: only those a drawn material uses",
@@ -751,18 +846,26 @@ fn render_scene(
     let (w, h, spp) = (cfg.image.width, cfg.image.height, cfg.image.spp);
     report.seconds.insert("load".into(), json!(load_seconds));
 
-    let (film, rays, nonfinite, passes): CameraRays = match cfg.integrator.method {
+    if progressive.is_some() && !cfg.output.passes.is_empty() {
+        return Err(
+            "output.passes: the method's passes are written for one-shot renders only; a progressive \
+                    render (--time, --passes, [image] time) keeps the beauty image's sums alone. Remove them with \
+                    --set output.passes=[]"
+                .into(),
+        );
+    }
+    let (film, rays, nonfinite, passes, pass_images): CameraRays = match cfg.integrator.method {
         Method::Path => {
             report.plan.push(PlanItem {
-                part: "path tracer",
+                part: PlanPart::PathTracer,
                 built: true,
                 reason: "integrator.method = \"path\"".into(),
             });
             for part in [
-                "global photon map",
-                "caustic photon map",
-                "low/high-energy split",
-                "final gather",
+                PlanPart::GlobalMap,
+                PlanPart::CausticMap,
+                PlanPart::Split,
+                PlanPart::FinalGather,
             ] {
                 report.plan.push(PlanItem {
                     part,
@@ -796,14 +899,20 @@ fn render_scene(
                 maps: &maps,
             };
             let cache = irradiance_cache_pass((pool, stages), &cache_view, &mut report)?;
-            let (mut r, cache_rays) = (
+            let li = |ray: &sl_geometry::Ray, rng: &mut _, counts: &mut _| {
+                GATHER_SCRATCH.with_borrow_mut(|s| {
+                    integrator.li_cached(scene, &maps, cache.as_ref().map(|c| &c.cache), ray, rng, counts, s)
+                })
+            };
+            // Only with passes asked for does the film sum them (4× the memory).
+            let mut r = if cfg.output.passes.is_empty() {
                 render_camera_rays(pool, cfg, view, &mut report.seconds, |ray, rng, counts| {
-                    GATHER_SCRATCH.with_borrow_mut(|s| {
-                        integrator.li_cached(scene, &maps, cache.as_ref().map(|c| &c.cache), ray, rng, counts, s)
-                    })
-                })?,
-                cache.as_ref().map(|c| c.stats.rays),
-            );
+                    li(ray, rng, counts).total
+                })?
+            } else {
+                render_camera_rays(pool, cfg, view, &mut report.seconds, li)?
+            };
+            let cache_rays = cache.as_ref().map(|c| c.stats.rays);
             crate::interrupt::check()?;
             if let Some(c) = &cache_rays {
                 let gathered = c.gather + c.explicit + r.1.gather + r.1.explicit;
@@ -848,7 +957,7 @@ fn render_scene(
                 seed: cfg.seed,
                 max_depth: cfg.integrator.max_depth,
             };
-            write_frame(cfg, &film, &pass, pool)?;
+            write_frame(cfg, (&film, &pass_images), &pass, pool)?;
         }
     }
     report
@@ -879,6 +988,7 @@ fn render_scene(
             json!({ "total": n, "resumed": resumed, "spp_total": n as u64 * spp as u64 }),
         );
     }
+    let pass1_source = report.pass1.take();
     let mut report = json!({
         "config": loaded.path,
         "scene": cfg.scene,
@@ -900,5 +1010,10 @@ fn render_scene(
     if let Some(p) = &report_path {
         write_json(p, &report)?;
     }
-    Ok(RenderOutcome { film, report, error })
+    Ok(RenderOutcome {
+        film,
+        report,
+        error,
+        pass1: pass1_source,
+    })
 }

@@ -31,7 +31,9 @@ pub trait StageProgress: Send + Sync {
 /// ([`install`]); called from any thread.
 pub trait Observer: Send + Sync {
     /// A stage of `len` steps named `what` (e.g. a job's label, "irradiance
-    /// cache") counted in `unit`s ("tiles", "passes") starts.
+    /// cache") counted in `unit`s ("tiles", "passes") starts. `len` 0: the
+    /// number of steps is not known ahead (progressive passes to a time
+    /// budget).
     fn stage(&self, what: &str, unit: &str, len: u64) -> Box<dyn StageProgress>;
     /// A warning.
     fn warning(&self, warning: &Warning);

@@ -22,7 +22,6 @@ use crate::film::{Film, MergeStats, SampleSums, sample_rows};
 use crate::output::write_atomically;
 use glam::{DVec3, Vec2, Vec3};
 use sl_geometry::sampling::RandomStream;
-use std::io::IsTerminal;
 use std::path::{Path, PathBuf};
 use std::time::{Duration, Instant};
 
@@ -31,7 +30,7 @@ pub const PURPOSE_PASS: u64 = 4;
 const MAGIC: &[u8; 8] = b"SLCHECKP";
 /// The checkpoint format version this build writes and reads.
 pub const VERSION: u32 = 1;
-/// At most one checkpoint write and one progress line per this interval.
+/// At most one checkpoint write per this interval.
 const EVERY: Duration = Duration::from_secs(5);
 
 /// How a progressive render runs and stops.
@@ -120,6 +119,8 @@ pub struct PassSetup {
     pub identity: String,
     /// When the render started (the time budget counts from here).
     pub started: Instant,
+    /// The progress stage's name (the job's label).
+    pub label: String,
 }
 
 impl PassSetup {
@@ -155,9 +156,11 @@ where
     };
     let resumed = state.passes;
     let mut stats = S::default();
-    let (mut last_save, mut last_line) = (Instant::now(), Instant::now());
+    let mut last_save = Instant::now();
     let mut pass_seconds = 0.0;
-    let quiet = std::io::stderr().is_terminal();
+    // A pass count is known ahead; a time budget's is not (0: open-ended).
+    let ahead = settings.passes.map_or(0, |n| n.saturating_sub(resumed));
+    let progress = crate::progress::stage(&setup.label, "passes", ahead as u64);
     loop {
         if settings.passes.is_some_and(|n| state.passes >= n) {
             break;
@@ -171,9 +174,11 @@ where
         let stream = |i: u64| RandomStream::keyed(setup.seed, PURPOSE_PASS, (k << 32) | i);
         let (sums, s, nonfinite) = sample_rows(w, h, setup.rows.clone(), setup.spp, stream, &sample, &|| {});
         if crate::interrupt::requested() {
+            progress.finish();
             // The pass is incomplete: keep what the finished passes hold.
             return Err(interrupted(settings, &state));
         }
+        progress.advance();
         for (a, b) in state.sums.pixels.iter_mut().zip(&sums.pixels) {
             *a += *b;
         }
@@ -187,16 +192,8 @@ where
             state.write(file)?;
             last_save = Instant::now();
         }
-        if !quiet && last_line.elapsed() >= EVERY {
-            eprintln!(
-                "progress: pass {} ({} spp), {:.1} s",
-                state.passes,
-                state.passes * setup.spp,
-                setup.started.elapsed().as_secs_f64()
-            );
-            last_line = Instant::now();
-        }
     }
+    progress.finish();
     if let Some(file) = &settings.checkpoint {
         state.write(file)?;
     }
@@ -339,6 +336,7 @@ mod tests {
             seed: 5,
             identity: "r".into(),
             started: Instant::now(),
+            label: "render".into(),
         }
     }
 

@@ -75,11 +75,11 @@ impl Tile {
                 self.index, self.count
             ));
         }
-        if !cfg.output.aovs.is_empty() || cfg.output.half {
+        if !cfg.output.aovs.is_empty() || !cfg.output.passes.is_empty() || cfg.output.half {
             return Err(format!(
-                "--tile {}/{}: output.aovs and output.half are written for whole frames only (assemble merges \
-                 R, G, B float32 tiles); render the AOVs in one process, or remove them with --set output.aovs=[] \
-                 --set output.half=false",
+                "--tile {}/{}: output.aovs, output.passes and output.half are written for whole frames only \
+                 (assemble merges R, G, B float32 tiles); render the AOVs in one process, or remove them with \
+                 --set output.aovs=[] --set output.passes=[] --set output.half=false",
                 self.index, self.count
             ));
         }
