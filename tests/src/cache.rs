@@ -60,7 +60,7 @@ fn the_cache_agrees_with_final_gathering_at_every_pixel() {
 /// lower the error against a dense final gather.
 #[test]
 fn gradients_lower_the_error_at_an_equal_record_count() {
-    use sl_gather::{CacheSettings, FinalGather, GatherScratch, RayCounts};
+    use sl_gather::{CacheSettings, FinalGather, GatherScratch, RayCounts, SampleState};
     // A floor lit by a point light: the indirect light from a bright wall
     // beside it falls off across the floor, smoothly — what gradients are for.
     let mut mesh = floor(2.0, 0);
@@ -154,9 +154,11 @@ fn gradients_lower_the_error_at_an_equal_record_count() {
                     &gp,
                     1.0,
                     false,
-                    &mut rng,
-                    &mut RayCounts::default(),
-                    &mut scratch,
+                    &mut SampleState {
+                        rng: &mut rng,
+                        counts: &mut RayCounts::default(),
+                        scratch: &mut scratch,
+                    },
                 )
                 .irradiance;
             let rel = |v: Vec3| (((v - truth).length_squared()) / (truth.length_squared() + 1e-4)) as f64;

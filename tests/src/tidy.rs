@@ -322,12 +322,9 @@ fn function_lengths_skip_strings_comments_and_tests() {
     assert_eq!(found, vec![("a".into(), 1, 3), ("b".into(), 12, 0)]);
 }
 
-/// Allowing clippy's too-many-arguments lint marks a missing context struct.
-/// Today's, per file: the count may only go down (lower it here when it does).
-const TOO_MANY_ARGUMENTS: [(&str, usize); 2] = [
-    ("crates/sl-gather/src/final_gather.rs", 5),
-    ("crates/sl-gather/src/irradiance_cache.rs", 1),
-];
+/// Allowing clippy's too-many-arguments lint marks a missing context struct:
+/// no file may (pass a struct that is a concept, as `SampleState` is).
+const TOO_MANY_ARGUMENTS: [(&str, usize); 0] = [];
 
 #[test]
 fn no_new_too_many_arguments_allowances() {

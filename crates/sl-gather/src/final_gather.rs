@@ -203,6 +203,18 @@ pub struct GatherScratch {
     cdf: Vec<f64>,
 }
 
+/// What a camera sample carries through the estimators and writes to as
+/// it goes (pbrt's sampler and scratch buffer, which travel together): its
+/// random stream, the rays it traces by kind, and its worker's buffers.
+pub struct SampleState<'a> {
+    /// The sample's random stream.
+    pub rng: &'a mut RandomStream,
+    /// Rays traced, by kind.
+    pub counts: &'a mut RayCounts,
+    /// The worker's reusable buffers.
+    pub scratch: &'a mut GatherScratch,
+}
+
 impl FinalGather {
     /// Radiance along a camera ray.
     pub fn li(
@@ -214,31 +226,29 @@ impl FinalGather {
         counts: &mut RayCounts,
         scratch: &mut GatherScratch,
     ) -> Vec3 {
-        self.li_cached(scene, maps, None, ray, rng, counts, scratch).total
+        let mut state = SampleState { rng, counts, scratch };
+        self.li_cached(scene, maps, None, ray, &mut state).total
     }
 
     /// Radiance along a camera ray, whole and by pass (see `passes`), the
     /// indirect diffuse part interpolated from `cache` where one of its
     /// records may be reused (and gathered as by [`FinalGather::li`] where
     /// none may, or without a cache).
-    #[allow(clippy::too_many_arguments)]
     pub fn li_cached(
         &self,
         scene: &Scene,
         maps: &PhotonMaps,
         cache: Option<&IrradianceCache>,
         ray: &Ray,
-        rng: &mut RandomStream,
-        counts: &mut RayCounts,
-        scratch: &mut GatherScratch,
+        state: &mut SampleState,
     ) -> RadiancePasses {
-        counts.camera += 1;
+        state.counts.camera += 1;
         let mut radiance = RadiancePasses::default();
         let walk = walk_to_diffuse(
             scene,
             *ray,
             WalkLimit::Bounces(self.max_depth),
-            rng,
+            state.rng,
             // A glossy vertex is followed like a specular one, but it also
             // takes a light sample, MIS-weighted against its BSDF ray (as in
             // the path tracer): no photon map holds `L G` seen from here.
@@ -263,12 +273,12 @@ impl FinalGather {
                     beta,
                     rng,
                 } => {
-                    let l = direct_light(scene, hit, wo, bsdf, rng, counts, DirectMis::PowerHeuristic);
+                    let l = direct_light(scene, hit, wo, bsdf, rng, state.counts, DirectMis::PowerHeuristic);
                     radiance.add(Pass::Direct, beta * l);
                 }
             },
         );
-        counts.bounce += u64::from(walk.rays - 1);
+        state.counts.bounce += u64::from(walk.rays - 1);
         let DiffuseHit {
             hit,
             wo,
@@ -290,7 +300,7 @@ impl FinalGather {
         if remaining >= 1 {
             // No MIS: gather rays never count emission, so light sampling
             // alone carries all direct light.
-            let l = direct_light(scene, &hit, wo, &bsdf, rng, counts, DirectMis::None);
+            let l = direct_light(scene, &hit, wo, &bsdf, state.rng, state.counts, DirectMis::None);
             radiance.add(Pass::Direct, beta * l);
         }
         if remaining >= 2 {
@@ -305,12 +315,12 @@ impl FinalGather {
                     facing(hit.n_geom, wo),
                     est,
                     |p| (p.depth as u32) <= budget,
-                    &mut scratch.neighbours,
+                    &mut state.scratch.neighbours,
                 );
                 radiance.add(Pass::Caustic, beta * albedo * FRAC_1_PI * e);
             }
             let cached = maps.global.and(cache).and_then(|c| {
-                counts.cache_lookups += 1;
+                state.counts.cache_lookups += 1;
                 c.lookup_parts(hit.p, n)
             });
             if let Some((e, e_high)) = cached {
@@ -319,15 +329,15 @@ impl FinalGather {
                 return radiance;
             }
             if cache.is_some() && maps.global.is_some() {
-                counts.cache_fallbacks += 1;
+                state.counts.cache_fallbacks += 1;
             }
             let x = GatherPoint { hit, n, depth };
             if let Some(global) = maps.global {
-                let l = self.gather(scene, global, maps.high.as_ref(), &x, rng, counts, scratch);
+                let l = self.gather(scene, global, maps.high.as_ref(), &x, state);
                 radiance.add(Pass::IndirectLow, beta * albedo * l);
             }
             if let Some(high) = &maps.high {
-                let l = self.explicit(scene, high, &x, rng, counts, scratch);
+                let l = self.explicit(scene, high, &x, state);
                 radiance.add(Pass::IndirectHigh, beta * albedo * FRAC_1_PI * l);
             }
         }
@@ -337,16 +347,13 @@ impl FinalGather {
     /// Mean radiance arriving at `x` over the cosine-weighted hemisphere of
     /// `n`: `(1/N) Σ L(yᵢ)`, so that `ρ · gather` is the reflected indirect
     /// radiance of a Lambertian `x` (the cosine and π cancel with the pdf).
-    #[allow(clippy::too_many_arguments)]
     fn gather(
         &self,
         scene: &Scene,
         global: &PrecomputedIrradiance,
         high: Option<&HighEnergy>,
         gp: &GatherPoint,
-        rng: &mut RandomStream,
-        counts: &mut RayCounts,
-        scratch: &mut GatherScratch,
+        state: &mut SampleState,
     ) -> Vec3 {
         let (x, n) = (&gp.hit, gp.n);
         let (nx, ny) = strata(self.gather_rays);
@@ -356,14 +363,14 @@ impl FinalGather {
         for j in 0..ny {
             for i in 0..nx {
                 let u = Vec2::new(
-                    (i as f32 + rng.uniform()) / nx as f32,
-                    (j as f32 + rng.uniform()) / ny as f32,
+                    (i as f32 + state.rng.uniform()) / nx as f32,
+                    (j as f32 + state.rng.uniform()) / ny as f32,
                 );
                 let dir = frame.to_world(sample_cosine_hemisphere(u));
                 if dir.dot(x.n_geom) * n.dot(x.n_geom) <= 0.0 {
                     continue; // below the geometric surface: no light from there
                 }
-                let (l, _) = self.gather_ray(scene, global, high, gp, spawn_ray(&sp, dir), rng, counts, scratch);
+                let (l, _) = self.gather_ray(scene, global, high, gp, spawn_ray(&sp, dir), state);
                 sum += l.as_dvec3();
             }
         }
@@ -378,7 +385,6 @@ impl FinalGather {
     /// (explicit rays reach no photon through a specular bounce).
     /// Photons count where the whole path fits `max_depth`: the camera
     /// path to `x`, `x`, the specular bounces, `y`, and the photon's own.
-    #[allow(clippy::too_many_arguments)]
     pub(crate) fn gather_ray(
         &self,
         scene: &Scene,
@@ -386,9 +392,7 @@ impl FinalGather {
         high: Option<&HighEnergy>,
         gp: &GatherPoint,
         ray: Ray,
-        rng: &mut RandomStream,
-        counts: &mut RayCounts,
-        scratch: &mut GatherScratch,
+        state: &mut SampleState,
     ) -> (Vec3, f32) {
         let mut first_distance = f32::INFINITY;
         // Bounces left for the photon at y: none left ends the ray.
@@ -396,12 +400,12 @@ impl FinalGather {
             return (Vec3::ZERO, first_distance);
         };
         let x = gp.hit.p;
-        let walk = walk_to_diffuse(scene, ray, WalkLimit::Vertices(last), rng, |event| {
+        let walk = walk_to_diffuse(scene, ray, WalkLimit::Vertices(last), state.rng, |event| {
             if let WalkEvent::Hit { depth: 0, hit, ray, .. } = event {
                 first_distance = hit.p.distance(ray.origin);
             }
         });
-        counts.gather += u64::from(walk.rays);
+        state.counts.gather += u64::from(walk.rays);
         let WalkEnd::Diffuse(DiffuseHit {
             hit,
             wo,
@@ -420,7 +424,7 @@ impl FinalGather {
             Some(h) if bounce == 0 && !h.is_near(x, hit.p) => Part::Low,
             _ => Part::All,
         };
-        let e = global.lookup_visible_within(hit.p, n, budget, part, &scene.bvh, &mut scratch.neighbours);
+        let e = global.lookup_visible_within(hit.p, n, budget, part, &scene.bvh, &mut state.scratch.neighbours);
         (beta * bsdf.diffuse_albedo() * FRAC_1_PI * e, first_distance)
     }
 }
@@ -430,19 +434,9 @@ impl FinalGather {
     /// high-energy voxels not near `x` send directly to it, estimated with
     /// `explicit_rays` rays spread over the voxels by the selection scheme.
     /// Returns `E_high(x)` so that `ρ/π ·` it is the reflected radiance.
-    fn explicit(
-        &self,
-        scene: &Scene,
-        high: &HighEnergy,
-        gp: &GatherPoint,
-        rng: &mut RandomStream,
-        counts: &mut RayCounts,
-        scratch: &mut GatherScratch,
-    ) -> Vec3 {
+    fn explicit(&self, scene: &Scene, high: &HighEnergy, gp: &GatherPoint, state: &mut SampleState) -> Vec3 {
         let mut sum = glam::DVec3::ZERO;
-        self.explicit_samples(scene, high, gp, rng, counts, scratch, |s| {
-            sum += s.irradiance.as_dvec3()
-        });
+        self.explicit_samples(scene, high, gp, state, |s| sum += s.irradiance.as_dvec3());
         (sum / self.explicit_rays.max(1) as f64).as_vec3()
     }
 
@@ -466,15 +460,12 @@ impl FinalGather {
     /// Directions below the geometric surface at `x` (possible with shading
     /// normals) bring nothing, as for gather rays; photons beyond the
     /// path's bounce budget neither.
-    #[allow(clippy::too_many_arguments)]
     pub(crate) fn explicit_samples(
         &self,
         scene: &Scene,
         high: &HighEnergy,
         gp: &GatherPoint,
-        rng: &mut RandomStream,
-        counts: &mut RayCounts,
-        scratch: &mut GatherScratch,
+        state: &mut SampleState,
         mut on_sample: impl FnMut(ExplicitSample),
     ) {
         let (x, n) = (&gp.hit, gp.n);
@@ -489,11 +480,11 @@ impl FinalGather {
         if voxels.is_empty() || self.explicit_rays == 0 {
             return;
         }
-        scratch.cdf.clear();
+        state.scratch.cdf.clear();
         let mut total = 0.0f64;
         for v in voxels {
             total += high.weight(x.p, n, v);
-            scratch.cdf.push(total);
+            state.scratch.cdf.push(total);
         }
         if total <= 0.0 {
             return;
@@ -501,36 +492,41 @@ impl FinalGather {
         let sp = x.surface_point();
         let below = |w: Vec3| w.dot(x.n_geom) * n.dot(x.n_geom) <= 0.0;
         for _ in 0..self.explicit_rays {
-            counts.explicit += 1;
-            let u = rng.uniform() as f64 * total;
-            let i = scratch.cdf.partition_point(|&c| c <= u).min(voxels.len() - 1);
+            state.counts.explicit += 1;
+            let u = state.rng.uniform() as f64 * total;
+            let i = state.scratch.cdf.partition_point(|&c| c <= u).min(voxels.len() - 1);
             let v = &voxels[i];
-            let lo = if i == 0 { 0.0 } else { scratch.cdf[i - 1] };
-            let p_v = ((scratch.cdf[i] - lo) / total) as f32;
+            let lo = if i == 0 { 0.0 } else { state.scratch.cdf[i - 1] };
+            let p_v = ((state.scratch.cdf[i] - lo) / total) as f32;
             if p_v <= 0.0 {
-                counts.explicit_missed += 1;
+                state.counts.explicit_missed += 1;
                 continue;
             }
             let sample = match high.target {
                 ExplicitTarget::Photon => {
-                    let p = high.split.sample_photon(v, rng);
+                    let p = high.split.sample_photon(v, state.rng);
                     if p.depth as u32 > budget || below(p.position - x.p) || high.is_near(x.p, p.position) {
                         continue; // no contribution, but not a miss
                     }
                     photon_sample(scene, &sp, x.p, n, p, v.count, p_v)
                 }
                 ExplicitTarget::VoxelPoint => {
-                    let target = high.split.sample_point(v, rng);
+                    let target = high.split.sample_point(v, state.rng);
                     if below(target - x.p) {
                         continue;
                     }
-                    let cube = grid.cell_bounds(glam::IVec3::from_array(v.key.cell));
-                    voxel_point_sample(scene, high, &sp, x.p, n, target, (v, &cube), budget, p_v, scratch)
+                    let aim = VoxelAim {
+                        voxel: v,
+                        cube: grid.cell_bounds(glam::IVec3::from_array(v.key.cell)),
+                        target,
+                        p_v,
+                    };
+                    voxel_point_sample(scene, high, gp, &aim, budget, state.scratch)
                 }
             };
             match sample {
                 Some(s) => on_sample(s),
-                None => counts.explicit_missed += 1,
+                None => state.counts.explicit_missed += 1,
             }
         }
     }
@@ -601,26 +597,37 @@ fn photon_sample(
     })
 }
 
-/// The explicit sample through a uniform point `target` of voxel `v`'s
-/// `cube`: the first hit `y`, accepted when it lies in `v`, weighted by the
+/// Where a `VoxelPoint` explicit ray aims (paper eq. 3): the voxel
+/// chosen, with the probability `p_v` of choosing it, and a uniform point
+/// of its cube.
+struct VoxelAim<'a> {
+    /// The voxel.
+    voxel: &'a HighVoxel,
+    /// Its cell of the grid.
+    cube: sl_geometry::Bounds3,
+    /// The point aimed at.
+    target: Vec3,
+    /// The selection probability of the voxel.
+    p_v: f32,
+}
+
+/// The explicit sample from gather point `gp` through `aim`'s point: the
+/// first hit `y`, accepted when it lies in the voxel, weighted by the
 /// exact solid-angle pdf of the direction (see `explicit_samples`).
-#[allow(clippy::too_many_arguments)]
 fn voxel_point_sample(
     scene: &Scene,
     high: &HighEnergy,
-    sp: &sl_geometry::SurfacePoint,
-    x: Vec3,
-    n: Vec3,
-    target: Vec3,
-    (v, cube): (&HighVoxel, &sl_geometry::Bounds3),
+    gp: &GatherPoint,
+    aim: &VoxelAim,
     budget: u32,
-    p_v: f32,
     scratch: &mut GatherScratch,
 ) -> Option<ExplicitSample> {
+    let (sp, x, n) = (&gp.hit.surface_point(), gp.hit.p, gp.n);
+    let (v, target, p_v) = (aim.voxel, aim.target, aim.p_v);
     let grid = high.split.grid?;
     let to = target - x;
     let w = to.normalize();
-    let (t0, t1) = slab_interval(x, w, cube)?;
+    let (t0, t1) = slab_interval(x, w, &aim.cube)?;
     let volume = (grid.edge as f64).powi(3);
     let p_omega = ((t1 as f64).powi(3) - (t0 as f64).powi(3)) / (3.0 * volume);
     let y = scene.bvh.intersect(&spawn_ray(sp, w), f32::INFINITY)?;

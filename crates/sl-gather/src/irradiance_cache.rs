@@ -22,8 +22,7 @@
 //! footprints) and decides the order; insertion is sequential, so the cache
 //! is deterministic whatever the thread count of the caller's record passes.
 
-use crate::final_gather::{FinalGather, GatherPoint, GatherScratch, PhotonMaps, facing, strata};
-use crate::path::RayCounts;
+use crate::final_gather::{FinalGather, GatherPoint, PhotonMaps, SampleState, facing, strata};
 use crate::walk::{DiffuseHit, WalkEnd, WalkEvent, WalkLimit, walk_to_diffuse};
 use glam::{DVec3, I64Vec3, Vec3};
 use rustc_hash::FxHashMap;
@@ -362,7 +361,6 @@ impl FinalGather {
     /// and of the high map by `explicit_rays` explicit rays, with gradients
     /// and radius. `footprint` is the size of a pixel at `x`, in metres.
     /// Its radius is not yet clamped: [`IrradianceCache::insert`] does that.
-    #[allow(clippy::too_many_arguments)]
     pub fn irradiance_record(
         &self,
         scene: &Scene,
@@ -370,9 +368,7 @@ impl FinalGather {
         gp: &GatherPoint,
         footprint: f32,
         gradients: bool,
-        rng: &mut RandomStream,
-        counts: &mut RayCounts,
-        scratch: &mut GatherScratch,
+        state: &mut SampleState,
     ) -> CacheRecord {
         let (x, n) = (&gp.hit, gp.n);
         // M θ-strata (sin²θ uniform: cosine-weighted) × N φ-strata.
@@ -390,24 +386,15 @@ impl FinalGather {
         if let Some(global) = maps.global {
             for j in 0..m {
                 for k in 0..nphi {
-                    let sin2 = (j as f32 + rng.uniform()) / m as f32;
-                    let phi = 2.0 * PI * (k as f32 + rng.uniform()) / nphi as f32;
+                    let sin2 = (j as f32 + state.rng.uniform()) / m as f32;
+                    let phi = 2.0 * PI * (k as f32 + state.rng.uniform()) / nphi as f32;
                     let (sin_t, cos_t) = (sin2.sqrt(), (1.0 - sin2).max(0.0).sqrt());
                     let local = Vec3::new(phi.cos() * sin_t, phi.sin() * sin_t, cos_t);
                     let dir = frame.to_world(local);
                     if dir.dot(x.n_geom) * n.dot(x.n_geom) <= 0.0 {
                         continue; // below the geometric surface
                     }
-                    let (l, r) = self.gather_ray(
-                        scene,
-                        global,
-                        maps.high.as_ref(),
-                        gp,
-                        spawn_ray(&sp, dir),
-                        rng,
-                        counts,
-                        scratch,
-                    );
+                    let (l, r) = self.gather_ray(scene, global, maps.high.as_ref(), gp, spawn_ray(&sp, dir), state);
                     radiance[j * nphi + k] = l;
                     distance[j * nphi + k] = r;
                     sum += l.as_dvec3();
@@ -432,7 +419,7 @@ impl FinalGather {
         }
         if let Some(high) = &maps.high {
             let inv = 1.0 / self.explicit_rays.max(1) as f32;
-            self.explicit_samples(scene, high, gp, rng, counts, scratch, |s| {
+            self.explicit_samples(scene, high, gp, state, |s| {
                 let c = s.irradiance * inv;
                 irradiance += c.as_dvec3();
                 explicit += c.as_dvec3();

@@ -70,7 +70,8 @@ mod walk;
 
 pub use aov::{SurfaceFeatures, surface_features};
 pub use final_gather::{
-    ExplicitTarget, FinalGather, GatherPoint, GatherScratch, HighEnergy, PhotonMaps, VoxelSelection, strata,
+    ExplicitTarget, FinalGather, GatherPoint, GatherScratch, HighEnergy, PhotonMaps, SampleState, VoxelSelection,
+    strata,
 };
 pub use irradiance_cache::{CacheRecord, CacheSettings, IrradianceCache};
 pub use passes::{Pass, RadiancePasses};

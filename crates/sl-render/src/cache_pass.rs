@@ -6,7 +6,9 @@
 
 use glam::Vec2;
 use rayon::prelude::*;
-use sl_gather::{CacheRecord, CacheSettings, FinalGather, GatherScratch, IrradianceCache, PhotonMaps, RayCounts};
+use sl_gather::{
+    CacheRecord, CacheSettings, FinalGather, GatherScratch, IrradianceCache, PhotonMaps, RayCounts, SampleState,
+};
 use sl_geometry::sampling::RandomStream;
 use sl_scene::{Camera, Scene};
 
@@ -109,16 +111,12 @@ pub fn build_cache(job: &CacheJob, on_pass: &(dyn Fn() + Sync)) -> (IrradianceCa
                 let mut rng = RandomStream::keyed(seed, PURPOSE_CACHE_RECORD, *i as u64);
                 let mut counts = RayCounts::default();
                 let record = SCRATCH.with_borrow_mut(|scratch| {
-                    record_gather.irradiance_record(
-                        scene,
-                        maps,
-                        gp,
-                        *footprint,
-                        settings.gradients,
-                        &mut rng,
-                        &mut counts,
+                    let mut state = SampleState {
+                        rng: &mut rng,
+                        counts: &mut counts,
                         scratch,
-                    )
+                    };
+                    record_gather.irradiance_record(scene, maps, gp, *footprint, settings.gradients, &mut state)
                 });
                 (record, counts)
             })

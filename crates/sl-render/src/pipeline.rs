@@ -12,7 +12,7 @@ use crate::tiles::Tile;
 use serde_json::json;
 use sl_gather::{
     FinalGather, GatherScratch, MapSkipped, MapStats, PathTracer, PhotonMaps, PhotonPass, PhotonSettings, PhotonStats,
-    RayCounts, SplitRule,
+    RayCounts, SampleState, SplitRule,
 };
 use sl_scene::{Camera, ImportOptions, Scene, load_gltf};
 use sl_split::EmaxRule;
@@ -900,8 +900,9 @@ fn render_scene(
             };
             let cache = irradiance_cache_pass((pool, stages), &cache_view, &mut report)?;
             let li = |ray: &sl_geometry::Ray, rng: &mut _, counts: &mut _| {
-                GATHER_SCRATCH.with_borrow_mut(|s| {
-                    integrator.li_cached(scene, &maps, cache.as_ref().map(|c| &c.cache), ray, rng, counts, s)
+                GATHER_SCRATCH.with_borrow_mut(|scratch| {
+                    let mut state = SampleState { rng, counts, scratch };
+                    integrator.li_cached(scene, &maps, cache.as_ref().map(|c| &c.cache), ray, &mut state)
                 })
             };
             // Only with passes asked for does the film sum them (4× the memory).
