@@ -68,36 +68,19 @@ where
     S: Default + Send + MergeStats,
     F: Fn(Vec2, &mut RandomStream, &mut S) -> Vec3 + Sync,
 {
-    render_rows(width, height, 0..height, spp, seed, sample, on_tile)
-}
-
-/// [`render_tiles`] for the pixel rows `rows` of a `width × height` image
-/// only: returns the band (`width × rows.len()`, its first row is image row
-/// `rows.start`). Its pixels equal those of the whole image bit for bit —
-/// streams are keyed by the pixel's index in the whole image and the tile
-/// grid is the whole image's (clipped to the band) — which is what makes
-/// `render --tile` + `assemble` equal a full render.
-pub fn render_rows<S, F>(
-    width: u32,
-    height: u32,
-    rows: std::ops::Range<u32>,
-    spp: u32,
-    seed: u64,
-    sample: F,
-    on_tile: &(dyn Fn() + Sync),
-) -> (Film, S, u64)
-where
-    S: Default + Send + MergeStats,
-    F: Fn(Vec2, &mut RandomStream, &mut S) -> Vec3 + Sync,
-{
-    let (sums, stats, nonfinite) = camera_sums(width, height, rows, spp, seed, sample, on_tile);
+    let (sums, stats, nonfinite) = render_rows(width, height, 0..height, spp, seed, sample, on_tile);
     (sums.beauty::<Vec3>(spp as f64), stats, nonfinite)
 }
 
-/// [`render_rows`]' tile loop for any kind of sample, returning each
-/// pixel's sum of `spp` samples (the camera streams of [`render_rows`]:
-/// the same samples).
-pub fn camera_sums<S, V, F>(
+/// [`render_tiles`] for the pixel rows `rows` of a `width × height` image
+/// only, and for any kind of sample (the beauty RGB, or the method's
+/// passes beside it): returns the band's pixel sums (`width × rows.len()`,
+/// its first row is image row `rows.start`). Its pixels equal those of the
+/// whole image bit for bit — streams are keyed by the pixel's index in the
+/// whole image and the tile grid is the whole image's (clipped to the
+/// band) — which is what makes `render --tile` + `assemble` equal a full
+/// render.
+pub fn render_rows<S, V, F>(
     width: u32,
     height: u32,
     rows: std::ops::Range<u32>,
@@ -314,7 +297,8 @@ mod tests {
         let sample = |p: Vec2, rng: &mut RandomStream, _: &mut Count| Vec3::new(p.x, p.y, rng.uniform());
         let (whole, _, _) = render_tiles::<Count, _>(37, 40, 2, 9, sample, &|| {});
         for rows in [0..16, 16..40, 5..23, 39..40] {
-            let (band, _, _) = render_rows::<Count, _>(37, 40, rows.clone(), 2, 9, sample, &|| {});
+            let (band, _, _) = render_rows::<Count, Vec3, _>(37, 40, rows.clone(), 2, 9, sample, &|| {});
+            let band = band.beauty::<Vec3>(2.0);
             assert_eq!(band.height, rows.end - rows.start);
             let start = (rows.start * 37) as usize;
             assert_eq!(band.pixels[..], whole.pixels[start..start + band.pixels.len()]);

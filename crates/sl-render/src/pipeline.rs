@@ -3,7 +3,7 @@
 //! the report.
 
 use crate::config::{Config, GatherMode, LoadedConfig, Method, PhotonsConfig, SplitConfig};
-use crate::film::{Film, camera_sums};
+use crate::film::{Film, render_rows};
 use crate::metrics::{ImageError, image_error};
 use crate::output::{ExrLayer, read_exr, write_exr_layers, write_json, write_png};
 use crate::passes::{PassImage, PassSample};
@@ -495,7 +495,7 @@ fn render_camera_rays<V: PassSample>(
         None => {
             let bar = crate::progress::stage(label, "tiles", (w.div_ceil(crate::film::TILE) * tile_rows) as u64);
             let spp = cfg.image.spp;
-            let (sums, counts, nonfinite) = camera_sums(w, h, rows, spp, cfg.seed, sample, &|| bar.advance());
+            let (sums, counts, nonfinite) = render_rows(w, h, rows, spp, cfg.seed, sample, &|| bar.advance());
             bar.finish();
             let passes = V::pass_images(&sums, spp as f64, &cfg.output.passes);
             Ok((sums.beauty::<V>(spp as f64), counts, nonfinite, None, passes))
