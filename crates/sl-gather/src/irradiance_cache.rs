@@ -654,6 +654,16 @@ mod tests {
         }
     }
 
+    /// A cache of accuracy 0.5 whose spacing bounds never clamp a radius.
+    fn unclamped(gradients: bool) -> IrradianceCache {
+        IrradianceCache::new(CacheSettings {
+            accuracy: 0.5,
+            min_spacing: 0.0,
+            max_spacing: 1e9,
+            gradients,
+        })
+    }
+
     fn record(p: Vec3, n: Vec3, e: f32, harmonic: f32) -> CacheRecord {
         CacheRecord {
             p,
@@ -672,12 +682,7 @@ mod tests {
 
     #[test]
     fn lookup_interpolates_and_rejects_creases_and_far_points() {
-        let mut cache = IrradianceCache::new(CacheSettings {
-            accuracy: 0.5,
-            min_spacing: 0.0,
-            max_spacing: 1e9,
-            gradients: true,
-        });
+        let mut cache = unclamped(true);
         cache.insert([
             record(Vec3::ZERO, Vec3::Z, 1.0, 1.0),
             record(Vec3::X * 0.2, Vec3::Z, 3.0, 1.0),
@@ -695,12 +700,7 @@ mod tests {
 
     #[test]
     fn lookup_parts_interpolates_the_explicit_share_with_the_same_weights() {
-        let mut cache = IrradianceCache::new(CacheSettings {
-            accuracy: 0.5,
-            min_spacing: 0.0,
-            max_spacing: 1e9,
-            gradients: true,
-        });
+        let mut cache = unclamped(true);
         let mut a = record(Vec3::ZERO, Vec3::Z, 1.0, 1.0);
         a.high = Vec3::new(0.5, 0.0, 1.0); // half, none, all of E
         let mut b = record(Vec3::X * 0.2, Vec3::Z, 3.0, 1.0);
@@ -718,12 +718,7 @@ mod tests {
 
     #[test]
     fn free_distance_stops_reuse_behind_a_wall() {
-        let mut cache = IrradianceCache::new(CacheSettings {
-            accuracy: 0.5,
-            min_spacing: 0.0,
-            max_spacing: 1e9,
-            gradients: false,
-        });
+        let mut cache = unclamped(false);
         let mut r = record(Vec3::ZERO, Vec3::Z, 1.0, 1.0);
         // A wall at x = 0.1 in the bins towards +x.
         let bin = r.free_bin(Vec3::X);
@@ -736,12 +731,7 @@ mod tests {
 
     #[test]
     fn neighbour_clamping_shrinks_large_records_next_to_small_ones() {
-        let mut cache = IrradianceCache::new(CacheSettings {
-            accuracy: 0.5,
-            min_spacing: 0.0,
-            max_spacing: 1e9,
-            gradients: false,
-        });
+        let mut cache = unclamped(false);
         cache.insert([record(Vec3::ZERO, Vec3::Z, 1.0, 1.0)]);
         cache.insert([
             record(Vec3::X * 0.4, Vec3::Z, 1.0, 10.0),
