@@ -68,16 +68,19 @@ where
     S: Default + Send + MergeStats,
     F: Fn(Vec2, &mut RandomStream, &mut S) -> Vec3 + Sync,
 {
-    render_rows(width, height, 0..height, spp, seed, sample, on_tile)
+    let (sums, stats, nonfinite) = render_rows(width, height, 0..height, spp, seed, sample, on_tile);
+    (sums.beauty::<Vec3>(spp as f64), stats, nonfinite)
 }
 
 /// [`render_tiles`] for the pixel rows `rows` of a `width × height` image
-/// only: returns the band (`width × rows.len()`, its first row is image row
-/// `rows.start`). Its pixels equal those of the whole image bit for bit —
-/// streams are keyed by the pixel's index in the whole image and the tile
-/// grid is the whole image's (clipped to the band) — which is what makes
-/// `render --tile` + `assemble` equal a full render.
-pub fn render_rows<S, F>(
+/// only, and for any kind of sample (the beauty RGB, or the method's
+/// passes beside it): returns the band's pixel sums (`width × rows.len()`,
+/// its first row is image row `rows.start`). Its pixels equal those of the
+/// whole image bit for bit — streams are keyed by the pixel's index in the
+/// whole image and the tile grid is the whole image's (clipped to the
+/// band) — which is what makes `render --tile` + `assemble` equal a full
+/// render.
+pub fn render_rows<S, V, F>(
     width: u32,
     height: u32,
     rows: std::ops::Range<u32>,
@@ -85,44 +88,84 @@ pub fn render_rows<S, F>(
     seed: u64,
     sample: F,
     on_tile: &(dyn Fn() + Sync),
-) -> (Film, S, u64)
+) -> (SampleSums<V::Sum>, S, u64)
 where
     S: Default + Send + MergeStats,
-    F: Fn(Vec2, &mut RandomStream, &mut S) -> Vec3 + Sync,
+    V: FilmSample,
+    F: Fn(Vec2, &mut RandomStream, &mut S) -> V + Sync,
 {
-    let (sums, stats, nonfinite) = sample_rows(
-        width,
-        height,
-        rows,
-        spp,
-        |index| RandomStream::keyed(seed, PURPOSE_CAMERA, index),
-        sample,
-        on_tile,
-    );
-    let mut film = Film::new(sums.width, sums.height);
-    for (p, s) in film.pixels.iter_mut().zip(&sums.pixels) {
-        *p = (*s / spp as f64).as_vec3();
+    let stream = |index| RandomStream::keyed(seed, PURPOSE_CAMERA, index);
+    sample_rows(width, height, rows, spp, stream, sample, on_tile)
+}
+
+/// What a camera sample gives the film: the beauty RGB alone, or more
+/// (the method's passes beside it). A sample joins its pixel's sum when its
+/// beauty value is finite; otherwise the whole sample is dropped and
+/// counted.
+pub trait FilmSample: Copy {
+    /// A pixel's sum of samples (f64, per DESIGN: sums accumulate in f64).
+    type Sum: Copy + Default + Send;
+    /// The beauty value.
+    fn beauty(&self) -> Vec3;
+    /// Adds the sample to `sum`.
+    fn accumulate(&self, sum: &mut Self::Sum);
+    /// The beauty value's sum in `sum`.
+    fn beauty_sum(sum: &Self::Sum) -> glam::DVec3;
+}
+
+impl FilmSample for Vec3 {
+    type Sum = glam::DVec3;
+
+    #[inline]
+    fn beauty(&self) -> Vec3 {
+        *self
     }
-    (film, stats, nonfinite)
+
+    #[inline]
+    fn accumulate(&self, sum: &mut glam::DVec3) {
+        *sum += self.as_dvec3();
+    }
+
+    #[inline]
+    fn beauty_sum(sum: &glam::DVec3) -> glam::DVec3 {
+        *sum
+    }
 }
 
 /// Per-pixel sums of samples (f64) over a band of pixel rows, as
 /// [`sample_rows`] returns them.
 #[derive(Clone, Debug, PartialEq)]
-pub struct SampleSums {
+pub struct SampleSums<T = glam::DVec3> {
     /// Width in pixels.
     pub width: u32,
     /// Rows in the band.
     pub height: u32,
     /// Sums of finite samples, `width × height`, row-major.
-    pub pixels: Vec<glam::DVec3>,
+    pub pixels: Vec<T>,
+}
+
+impl<T> SampleSums<T> {
+    /// The beauty image of sums of samples of kind `V`: each pixel's sum
+    /// over `n` samples, as f32.
+    pub fn beauty<V: FilmSample<Sum = T>>(&self, n: f64) -> Film {
+        self.film(|s| V::beauty_sum(s) / n)
+    }
+
+    /// An image of one value per pixel, `value(sum)` as f32.
+    pub fn film(&self, value: impl Fn(&T) -> glam::DVec3) -> Film {
+        Film {
+            width: self.width,
+            height: self.height,
+            pixels: self.pixels.iter().map(|s| value(s).as_vec3()).collect(),
+        }
+    }
 }
 
 /// The tile loop of [`render_rows`], returning each pixel's *sum* of `spp`
 /// samples, with pixel `index` (in the whole image) drawing from the stream
 /// `stream(index)`: progressive passes (`progressive`) key their streams
 /// by pass as well.
-pub fn sample_rows<S, F>(
+pub fn sample_rows<S, V, F>(
     width: u32,
     height: u32,
     rows: std::ops::Range<u32>,
@@ -130,17 +173,18 @@ pub fn sample_rows<S, F>(
     stream: impl Fn(u64) -> RandomStream + Sync,
     sample: F,
     on_tile: &(dyn Fn() + Sync),
-) -> (SampleSums, S, u64)
+) -> (SampleSums<V::Sum>, S, u64)
 where
     S: Default + Send + MergeStats,
-    F: Fn(Vec2, &mut RandomStream, &mut S) -> Vec3 + Sync,
+    V: FilmSample,
+    F: Fn(Vec2, &mut RandomStream, &mut S) -> V + Sync,
 {
     let rows = rows.start.min(height)..rows.end.min(height);
     let tiles_x = width.div_ceil(TILE);
     let tiles: Vec<(u32, u32)> = (rows.start / TILE..rows.end.div_ceil(TILE))
         .flat_map(|ty| (0..tiles_x).map(move |tx| (tx, ty)))
         .collect();
-    let results: Vec<TileResult<S>> = tiles
+    let results: Vec<TileResult<S, V::Sum>> = tiles
         .par_iter()
         .map(|&(tx, ty)| {
             let mut stats = S::default();
@@ -155,12 +199,12 @@ where
                 for x in tx * TILE..((tx + 1) * TILE).min(width) {
                     let index = y * width + x;
                     let mut rng = stream(index as u64);
-                    let mut sum = glam::DVec3::ZERO;
+                    let mut sum = V::Sum::default();
                     for _ in 0..spp {
                         let film = Vec2::new(x as f32, y as f32) + rng.uniform2();
                         let l = sample(film, &mut rng, &mut stats);
-                        if l.is_finite() {
-                            sum += l.as_dvec3();
+                        if l.beauty().is_finite() {
+                            l.accumulate(&mut sum);
                         } else {
                             nonfinite += 1;
                         }
@@ -179,7 +223,7 @@ where
     let mut sums = SampleSums {
         width,
         height: rows.end - rows.start,
-        pixels: vec![glam::DVec3::ZERO; width as usize * (rows.end - rows.start) as usize],
+        pixels: vec![V::Sum::default(); width as usize * (rows.end - rows.start) as usize],
     };
     let mut stats = S::default();
     let mut nonfinite = 0;
@@ -195,8 +239,8 @@ where
 
 /// What one tile produced: its pixels (index in the band, value), statistics and
 /// non-finite sample count.
-struct TileResult<S> {
-    pixels: Vec<(u32, glam::DVec3)>,
+struct TileResult<S, T> {
+    pixels: Vec<(u32, T)>,
     stats: S,
     nonfinite: u64,
 }
@@ -253,7 +297,8 @@ mod tests {
         let sample = |p: Vec2, rng: &mut RandomStream, _: &mut Count| Vec3::new(p.x, p.y, rng.uniform());
         let (whole, _, _) = render_tiles::<Count, _>(37, 40, 2, 9, sample, &|| {});
         for rows in [0..16, 16..40, 5..23, 39..40] {
-            let (band, _, _) = render_rows::<Count, _>(37, 40, rows.clone(), 2, 9, sample, &|| {});
+            let (band, _, _) = render_rows::<Count, Vec3, _>(37, 40, rows.clone(), 2, 9, sample, &|| {});
+            let band = band.beauty::<Vec3>(2.0);
             assert_eq!(band.height, rows.end - rows.start);
             let start = (rows.start * 37) as usize;
             assert_eq!(band.pixels[..], whole.pixels[start..start + band.pixels.len()]);
