@@ -58,6 +58,32 @@ enum Between {
 /// a ceiling at y = 2 (`bounced`: the floor is lit by the ceiling, through
 /// gather, explicit and photon rays).
 fn scene(between: Between, bounced: bool) -> Scene {
+    let mut black = Material::lambertian("sheet", Vec3::ZERO);
+    black.alpha = match between {
+        Between::Nothing => Alpha::OPAQUE,
+        Between::Checkerboard => Alpha {
+            mode: AlphaMode::Mask { cutoff: 0.5 },
+            factor: 1.0,
+            texture: Some(0),
+        },
+        Between::HalfOpaque => Alpha {
+            mode: AlphaMode::Blend,
+            factor: 0.5,
+            texture: None,
+        },
+    };
+    let sheet = (!matches!(between, Between::Nothing)).then_some(black);
+    light_over_sheet(sheet, bounced, vec![checkerboard()])
+}
+
+/// A floor (albedo ½) at y = 0 seen from 0.6 m above, a sheet of material
+/// `between` at y = 1 (none when `None`; 32 texture repeats across it, 64
+/// checker cells of 12.5 cm), and either a point light at y = 2
+/// (`bounced` false: direct light, through shadow rays) or a wide spot at
+/// y = 1.1 aimed up at a ceiling at y = 2 (`bounced`: the floor is lit by
+/// the ceiling, through gather, explicit and photon rays). The sheet's
+/// material may read `alpha_textures`.
+pub(crate) fn light_over_sheet(between: Option<Material>, bounced: bool, alpha_textures: Vec<Texture<f32>>) -> Scene {
     let mut mesh = floor(3.0, 0);
     let mut lights = Vec::new();
     if bounced {
@@ -77,32 +103,18 @@ fn scene(between: Between, bounced: bool) -> Scene {
             intensity: Vec3::splat(10.0),
         });
     }
-    let mut black = Material::lambertian("sheet", Vec3::ZERO);
-    black.alpha = match between {
-        Between::Nothing => Alpha::OPAQUE,
-        Between::Checkerboard => Alpha {
-            mode: AlphaMode::Mask { cutoff: 0.5 },
-            factor: 1.0,
-            texture: Some(0),
-        },
-        Between::HalfOpaque => Alpha {
-            mode: AlphaMode::Blend,
-            factor: 0.5,
-            texture: None,
-        },
-    };
-    if !matches!(between, Between::Nothing) {
-        // 64 checker cells of 12.5 cm across the sheet.
+    let mut materials = vec![
+        Material::lambertian("floor", Vec3::splat(0.5)),
+        Material::lambertian("ceiling", Vec3::splat(0.8)),
+    ];
+    if let Some(m) = between {
         mesh.append(&sheet(4.0, 1.0, 32.0, 2));
+        materials.push(m);
     }
     SceneBuilder {
         mesh,
-        materials: vec![
-            Material::lambertian("floor", Vec3::splat(0.5)),
-            Material::lambertian("ceiling", Vec3::splat(0.8)),
-            black,
-        ],
-        alpha_textures: vec![checkerboard()],
+        materials,
+        alpha_textures,
         lights,
         camera: Some(Camera::look_at(Vec3::new(0.0, 0.6, 0.0), Vec3::ZERO, Vec3::Z, 1.2)),
         ..Default::default()

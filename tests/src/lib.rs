@@ -41,6 +41,8 @@ mod regression;
 mod scale;
 #[cfg(test)]
 mod tidy;
+#[cfg(test)]
+mod transmission;
 
 pub mod bias;
 pub mod stress;

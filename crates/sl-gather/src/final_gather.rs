@@ -271,6 +271,7 @@ impl FinalGather {
             bsdf,
             depth,
             beta,
+            ..
         } = match walk.end {
             WalkEnd::Diffuse(d) => d,
             // Seen directly or through specular and glossy surfaces only.
@@ -368,7 +369,8 @@ impl FinalGather {
     /// and the distance to its first hit (infinite when it escapes).
     /// With the split, `y` reads the low part only where explicit sampling
     /// from `x` covers the high one: far from `x` and in its direct view
-    /// (explicit rays reach no photon through a specular bounce).
+    /// (explicit rays reach no photon through a specular bounce or a thin
+    /// wall).
     /// Photons count where the whole path fits `max_depth`: the camera
     /// path to `x`, `x`, the specular bounces, `y`, and the photon's own.
     #[allow(clippy::too_many_arguments)]
@@ -390,7 +392,10 @@ impl FinalGather {
         };
         let x = gp.hit.p;
         let walk = walk_to_diffuse(scene, ray, WalkLimit::Vertices(last), rng, |event| {
-            if let WalkEvent::Hit { depth: 0, hit, ray, .. } = event {
+            // The first hit only (a thin wall passed is also at depth 0).
+            if let WalkEvent::Hit { depth: 0, hit, ray, .. } = event
+                && first_distance == f32::INFINITY
+            {
                 first_distance = hit.p.distance(ray.origin);
             }
         });
@@ -401,6 +406,7 @@ impl FinalGather {
             bsdf,
             depth: bounce,
             beta,
+            passed_wall,
         }) = walk.end
         else {
             return (Vec3::ZERO, first_distance);
@@ -408,9 +414,9 @@ impl FinalGather {
         let budget = last - bounce;
         let n = facing(hit.n_geom, wo);
         // Explicit rays cover the high photons far from x and in its direct
-        // view; the gather covers the rest.
+        // view (they stop at a thin wall); the gather covers the rest.
         let part = match high {
-            Some(h) if bounce == 0 && !h.is_near(x, hit.p) => Part::Low,
+            Some(h) if bounce == 0 && !passed_wall && !h.is_near(x, hit.p) => Part::Low,
             _ => Part::All,
         };
         let e = global.lookup_visible_within(hit.p, n, budget, part, &scene.bvh, &mut scratch.neighbours);

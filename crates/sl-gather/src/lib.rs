@@ -69,7 +69,7 @@ pub use final_gather::{
     ExplicitTarget, FinalGather, GatherPoint, GatherScratch, HighEnergy, PhotonMaps, VoxelSelection, strata,
 };
 pub use irradiance_cache::{CacheRecord, CacheSettings, IrradianceCache};
-pub use path::{DirectMis, PathTracer, RayCounts, direct_light, power_heuristic, trace_shadow};
+pub use path::{DirectMis, PathTracer, RayCounts, direct_light, power_heuristic, shadow_transmittance};
 pub use photon_pass::{
     HighPass, Length, MapSkipped, MapStats, PassSeconds, PhotonPass, PhotonSettings, PhotonStats, SplitRule, SplitStats,
 };

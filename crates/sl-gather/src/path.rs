@@ -2,8 +2,8 @@
 
 use glam::Vec3;
 use sl_geometry::sampling::RandomStream;
-use sl_geometry::{Ray, SHADOW_EPSILON, SurfaceInteraction, spawn_ray, spawn_ray_to, spawn_ray_to_point};
-use sl_scene::{BsdfSample, Light, LightSample, Scene, ShadowTarget, TransportMode};
+use sl_geometry::{Ray, SHADOW_EPSILON, SurfaceInteraction, SurfacePoint, spawn_ray, spawn_ray_to, spawn_ray_to_point};
+use sl_scene::{BsdfSample, Light, LightSample, MAX_PASS_THROUGH, Scene, ShadowTarget, TransportMode};
 
 /// Rays traced, by kind; summed over pixels in a fixed order so reports
 /// are deterministic.
@@ -59,16 +59,49 @@ pub fn power_heuristic(pdf_a: f32, pdf_b: f32) -> f32 {
     }
 }
 
-/// True when nothing blocks the light sample seen from `from`.
+/// What arrives of the light sample at `from` through the scene: one
+/// (nothing blocks it), zero (something does), or the product of the
+/// transmittances of the thin walls it passes ([`Bsdf::pass_through_transmittance`]).
+/// Without thin walls a single any-hit query answers; with them, a loop of
+/// closest-hit segment queries walks from wall to wall — sl-geometry stays
+/// unaware of materials.
+///
+/// [`Bsdf::pass_through_transmittance`]: sl_scene::Bsdf::pass_through_transmittance
 #[inline]
-pub fn trace_shadow(scene: &Scene, from: &SurfaceInteraction, ls: &LightSample, counts: &mut RayCounts) -> bool {
+pub fn shadow_transmittance(
+    scene: &Scene,
+    from: &SurfaceInteraction,
+    ls: &LightSample,
+    counts: &mut RayCounts,
+) -> Vec3 {
     counts.shadow += 1;
-    let sp = from.surface_point();
-    match ls.target {
-        ShadowTarget::Point(p) => !scene.bvh.occluded(&spawn_ray_to_point(&sp, p), 1.0 - SHADOW_EPSILON),
-        ShadowTarget::Surface(t) => !scene.bvh.occluded(&spawn_ray_to(&sp, &t), 1.0 - SHADOW_EPSILON),
-        ShadowTarget::Infinite => !scene.bvh.occluded(&spawn_ray(&sp, ls.wi), f32::INFINITY),
+    let segment = |sp: &SurfacePoint| match ls.target {
+        ShadowTarget::Point(p) => (spawn_ray_to_point(sp, p), 1.0 - SHADOW_EPSILON),
+        ShadowTarget::Surface(t) => (spawn_ray_to(sp, &t), 1.0 - SHADOW_EPSILON),
+        ShadowTarget::Infinite => (spawn_ray(sp, ls.wi), f32::INFINITY),
+    };
+    let mut sp = from.surface_point();
+    if !scene.has_pass_through {
+        let (ray, t_max) = segment(&sp);
+        return if scene.bvh.occluded(&ray, t_max) {
+            Vec3::ZERO
+        } else {
+            Vec3::ONE
+        };
     }
+    let mut transmittance = Vec3::ONE;
+    for _ in 0..=MAX_PASS_THROUGH {
+        let (ray, t_max) = segment(&sp);
+        let Some(hit) = scene.bvh.intersect(&ray, t_max) else {
+            return transmittance;
+        };
+        transmittance *= scene.bsdf(&hit).pass_through_transmittance(ray.dir, hit.n_shading);
+        if transmittance == Vec3::ZERO {
+            return Vec3::ZERO;
+        }
+        sp = hit.surface_point();
+    }
+    Vec3::ZERO
 }
 
 /// The MIS weight of emission that a BSDF-sampled ray in direction `dir`
@@ -175,6 +208,7 @@ impl PathTracer {
         let mut prev_p = ray.origin;
         let mut prev_pdf = 0.0f32;
         let mut roulette = Roulette::default();
+        let mut passes = 0u32;
         loop {
             let Some(hit) = scene.bvh.intersect(&ray, f32::INFINITY) else {
                 if scene.environment_light().is_some() {
@@ -184,25 +218,42 @@ impl PathTracer {
                 }
                 break;
             };
+            beta *= scene.medium_transmittance(&hit, &ray);
             let wo = -ray.dir;
             let le = scene.emitted(&hit, wo);
             if le != Vec3::ZERO {
                 let from = (!specular_bounce).then_some((prev_p, prev_pdf));
                 radiance += beta * le * emission_mis_weight(scene, from, Some(&hit), ray.dir);
             }
-            if depth == self.max_depth {
+            let bsdf = scene.bsdf(&hit);
+            let at_limit = depth == self.max_depth;
+            // At the limit only a thin wall's pass-through (no bounce) goes on.
+            if at_limit && !bsdf.has_pass_through() {
                 break;
             }
-            let bsdf = scene.bsdf(&hit);
             let (n, ng) = (hit.n_shading, hit.n_geom);
 
-            if !bsdf.is_specular() {
+            if !bsdf.is_specular() && !at_limit {
                 radiance += beta * direct_light(scene, &hit, wo, &bsdf, rng, counts, DirectMis::PowerHeuristic);
             }
 
             let Some(bs) = bsdf.sample(wo, n, ng, rng.uniform2(), rng.uniform(), TransportMode::Radiance) else {
                 break;
             };
+            if bs.pass_through {
+                // No scattering: the last real vertex stays the MIS origin.
+                passes += 1;
+                if passes > MAX_PASS_THROUGH {
+                    break;
+                }
+                beta *= bs.weight;
+                ray = spawn_ray(&hit.surface_point(), bs.wi);
+                counts.bounce += 1;
+                continue;
+            }
+            if at_limit {
+                break;
+            }
             beta *= bs.weight;
             specular_bounce = bs.specular;
             prev_pdf = bs.pdf;
@@ -251,9 +302,14 @@ pub fn direct_light(
     };
     let (n, ng) = (hit.n_shading, hit.n_geom);
     let f = bsdf.eval(wo, ls.wi, n, ng) * ls.wi.dot(n).abs();
-    if f == Vec3::ZERO || ls.li == Vec3::ZERO || !trace_shadow(scene, hit, &ls, counts) {
+    if f == Vec3::ZERO || ls.li == Vec3::ZERO {
         return Vec3::ZERO;
     }
+    let transmittance = shadow_transmittance(scene, hit, &ls, counts);
+    if transmittance == Vec3::ZERO {
+        return Vec3::ZERO;
+    }
+    let f = f * transmittance;
     let pdf_light = pmf * ls.pdf;
     if ls.is_delta || mis == DirectMis::None {
         f * ls.li / pdf_light
@@ -274,6 +330,24 @@ mod tests {
         assert!((power_heuristic(1.0, 1.0) - 0.5).abs() < 1e-7);
         assert!((power_heuristic(2.0, 1.0) + power_heuristic(1.0, 2.0) - 1.0).abs() < 1e-6);
     }
+}
+
+/// The mean radiance the path tracer brings back along `ray` over `n`
+/// samples (streams keyed by `seed` and the sample index) and its
+/// standard error, per channel.
+#[cfg(test)]
+fn path_mean(scene: &Scene, tracer: &PathTracer, ray: &Ray, n: u64, seed: u64) -> (glam::DVec3, glam::DVec3) {
+    let (mut sum, mut sum2) = (glam::DVec3::ZERO, glam::DVec3::ZERO);
+    let mut counts = RayCounts::default();
+    for i in 0..n {
+        let mut rng = RandomStream::keyed(seed, 0, i);
+        let l = tracer.li(scene, ray, &mut rng, &mut counts).as_dvec3();
+        sum += l;
+        sum2 += l * l;
+    }
+    let mean = sum / n as f64;
+    let sigma = ((sum2 / n as f64 - mean * mean).max(glam::DVec3::ZERO) / n as f64).sqrt();
+    (mean, sigma)
 }
 
 #[cfg(test)]
@@ -365,17 +439,7 @@ mod glossy_tests {
             let s = scene(m);
             let expect = quadrature(&s, wo);
             let pt = PathTracer { max_depth: 1 };
-            let n = 200_000u64;
-            let (mut sum, mut sum2) = (glam::DVec3::ZERO, glam::DVec3::ZERO);
-            let mut counts = RayCounts::default();
-            for i in 0..n {
-                let mut rng = RandomStream::keyed(3, 0, i);
-                let l = pt.li(&s, &Ray::new(wo * 2.0, -wo), &mut rng, &mut counts).as_dvec3();
-                sum += l;
-                sum2 += l * l;
-            }
-            let mean = sum / n as f64;
-            let sigma = ((sum2 / n as f64 - mean * mean).max(glam::DVec3::ZERO) / n as f64).sqrt();
+            let (mean, sigma) = path_mean(&s, &pt, &Ray::new(wo * 2.0, -wo), 200_000, 3);
             for c in 0..3 {
                 let (e, m, s) = (expect[c] as f64, mean[c], sigma[c]);
                 assert!(e > 1e-3, "{name}: the light must be seen ({e})");
@@ -385,5 +449,143 @@ mod glossy_tests {
                 );
             }
         }
+    }
+}
+
+#[cfg(test)]
+mod thin_wall_tests {
+    //! Shadow rays through thin walls: a pane of transmittance `T` between
+    //! a point light and a floor passes exactly `T ×` the direct light,
+    //! two panes the product, an opaque sheet nothing; camera paths pass
+    //! it too, without a bounce.
+    use super::*;
+    use sl_geometry::TriangleMesh;
+    use sl_scene::{Material, MaterialKind, SceneBuilder, fresnel_dielectric};
+
+    const LIGHT: Vec3 = Vec3::new(0.0, 2.0, 0.0);
+    const TINT: Vec3 = Vec3::new(0.9, 0.6, 0.3);
+
+    /// The square `[-4, 4]²` of the plane y = `y` with material `m`.
+    fn sheet(y: f32, m: u32) -> TriangleMesh {
+        let s = 4.0;
+        TriangleMesh::from_triangles(
+            vec![
+                Vec3::new(-s, y, -s),
+                Vec3::new(s, y, -s),
+                Vec3::new(s, y, s),
+                Vec3::new(-s, y, s),
+            ],
+            vec![[0, 2, 1], [0, 3, 2]],
+            vec![m; 2],
+        )
+    }
+
+    /// A floor (albedo ½) at y = 0 under a 10 W/sr point light at y = 2,
+    /// with sheets of material 1 (a thin pane of ior 1.5 tinted `TINT`, or
+    /// an opaque white sheet when `opaque`) at each height of `panes`.
+    fn scene(panes: &[f32], opaque: bool) -> Scene {
+        let mut mesh = sheet(0.0, 0);
+        for &y in panes {
+            mesh.append(&sheet(y, 1));
+        }
+        let pane = if opaque {
+            Material::lambertian("sheet", Vec3::ONE)
+        } else {
+            Material::lambertian("pane", TINT).with_kind(MaterialKind::ThinDielectric {
+                ior: 1.5,
+                roughness: 0.0,
+            })
+        };
+        SceneBuilder {
+            mesh,
+            materials: vec![Material::lambertian("floor", Vec3::splat(0.5)), pane],
+            lights: vec![Light::Point {
+                position: LIGHT,
+                intensity: Vec3::splat(10.0),
+            }],
+            ..Default::default()
+        }
+        .build(1.0)
+    }
+
+    /// Direct light at the floor point `p` seen from straight above.
+    fn direct_at(scene: &Scene, p: Vec3) -> Vec3 {
+        let hit = scene
+            .bvh
+            .intersect(&Ray::new(p + Vec3::Y * 0.5, -Vec3::Y), 0.6)
+            .unwrap();
+        assert_eq!(hit.material_id, 0);
+        let bsdf = scene.bsdf(&hit);
+        let mut counts = RayCounts::default();
+        let mut rng = RandomStream::keyed(1, 2, 3);
+        direct_light(
+            scene,
+            &hit,
+            Vec3::Y,
+            &bsdf,
+            &mut rng,
+            &mut counts,
+            DirectMis::PowerHeuristic,
+        )
+    }
+
+    /// The pane's transmittance towards the light from floor point `p`.
+    fn pane_transmittance(p: Vec3) -> Vec3 {
+        let cos = (LIGHT - p).normalize().y;
+        TINT * (1.0 - fresnel_dielectric(cos, 1.5))
+    }
+
+    #[test]
+    fn shadow_rays_carry_the_panes_transmittance() {
+        let clear = scene(&[], false);
+        let one = scene(&[1.0], false);
+        let two = scene(&[0.7, 1.3], false);
+        assert!(one.has_pass_through && !clear.has_pass_through);
+        for p in [
+            Vec3::new(0.0, 0.0, 0.0),
+            Vec3::new(1.5, 0.0, -0.7),
+            Vec3::new(-2.5, 0.0, 2.0),
+        ] {
+            let unoccluded = direct_at(&clear, p);
+            // Analytic: ρ/π · I · cosθ / d².
+            let d = LIGHT - p;
+            let expect = 0.5 / std::f32::consts::PI * 10.0 * d.normalize().y / d.length_squared();
+            assert!((unoccluded - Vec3::splat(expect)).abs().max_element() < 1e-5 * expect);
+            let t = pane_transmittance(p);
+            let through = direct_at(&one, p);
+            assert!(
+                (through - unoccluded * t).abs().max_element() < 1e-5 * expect,
+                "{p}: {through} vs {unoccluded} × {t}"
+            );
+            let through2 = direct_at(&two, p);
+            assert!((through2 - unoccluded * t * t).abs().max_element() < 1e-5 * expect);
+        }
+        assert_eq!(direct_at(&scene(&[1.0], true), Vec3::ZERO), Vec3::ZERO);
+    }
+
+    #[test]
+    fn the_camera_path_passes_the_pane_without_a_bounce() {
+        // Seen from above the pane with max_depth 0 the floor is black;
+        // with max_depth 1 it shows its direct light through the pane
+        // twice (camera side, light side): the pass-through is no bounce.
+        let s = scene(&[1.0], false);
+        let p = Vec3::new(0.4, 0.0, 0.3);
+        let eye = Vec3::new(0.4, 1.6, 0.3);
+        let ray = Ray::new(eye, (p - eye).normalize());
+        let expect =
+            direct_at(&scene(&[], false), p) * pane_transmittance(p) * TINT * (1.0 - fresnel_dielectric(1.0, 1.5));
+        let (mean, sigma) = path_mean(&s, &PathTracer { max_depth: 1 }, &ray, 40_000, 9);
+        for c in 0..3 {
+            let (e, m, s) = (expect[c] as f64, mean[c], sigma[c]);
+            assert!(
+                (m - e).abs() < 4.0 * s + 1e-4 * e,
+                "channel {c}: path {m} ± {s}, analytic {e}"
+            );
+        }
+        let (mut rng, mut counts) = (RandomStream::keyed(9, 1, 0), RayCounts::default());
+        assert_eq!(
+            PathTracer { max_depth: 0 }.li(&s, &ray, &mut rng, &mut counts),
+            Vec3::ZERO
+        );
     }
 }

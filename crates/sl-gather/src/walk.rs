@@ -5,13 +5,15 @@
 //! here, so they agree on where a path stops and what it carries there.
 //! At a glossy (non-delta) vertex the walker may take a light sample
 //! ([`WalkEvent::Glossy`]); emission found after such a bounce comes with
-//! the vertex and pdf that MIS weights it by.
+//! the vertex and pdf that MIS weights it by. A thin wall's pass-through
+//! ([`BsdfSample::pass_through`]) is no bounce: the walk goes on with the
+//! same vertex count and MIS origin, as shadow rays pass the wall.
 
 use crate::path::Roulette;
 use glam::Vec3;
 use sl_geometry::sampling::RandomStream;
 use sl_geometry::{Ray, SurfaceInteraction, spawn_ray};
-use sl_scene::{Bsdf, BsdfSample, Scene, TransportMode};
+use sl_scene::{Bsdf, BsdfSample, MAX_PASS_THROUGH, Scene, TransportMode};
 
 /// How far a walk may go. Vertex `d` is the hit after `d` specular bounces.
 #[derive(Clone, Copy, Debug)]
@@ -39,6 +41,9 @@ pub(crate) struct DiffuseHit {
     pub depth: u32,
     /// Throughput of those bounces.
     pub beta: Vec3,
+    /// True when the walk passed a thin wall on the way (an explicit ray,
+    /// which stops at the wall, cannot reach this hit).
+    pub passed_wall: bool,
 }
 
 /// Where a walk ended.
@@ -61,7 +66,8 @@ pub(crate) enum WalkEnd {
 }
 
 /// A walk: where it ended and how many rays it traced (one per vertex
-/// reached, the escaping ray included; bounces are `rays − 1`).
+/// reached and per thin wall passed, the escaping ray included; the
+/// continuation rays are `rays − 1`).
 #[derive(Clone, Copy, Debug)]
 pub(crate) struct Walk {
     /// Where it ended.
@@ -120,10 +126,10 @@ pub(crate) fn walk_to_diffuse(
         WalkLimit::Vertices(n) => (n, true),
     };
     let (mut beta, mut roulette) = (Vec3::ONE, Roulette::default());
-    let mut depth = 0;
+    let (mut depth, mut rays, mut passes) = (0, 0, 0);
     let mut mis_from = None;
     loop {
-        let rays = depth + 1;
+        rays += 1;
         let Some(hit) = scene.bvh.intersect(&ray, f32::INFINITY) else {
             return Walk {
                 end: WalkEnd::Escaped {
@@ -134,6 +140,7 @@ pub(crate) fn walk_to_diffuse(
                 rays,
             };
         };
+        beta *= scene.medium_transmittance(&hit, &ray);
         visit(WalkEvent::Hit {
             depth,
             hit: &hit,
@@ -150,6 +157,7 @@ pub(crate) fn walk_to_diffuse(
                 bsdf,
                 depth,
                 beta,
+                passed_wall: passes > 0,
             });
             return Walk { end, rays };
         }
@@ -157,11 +165,13 @@ pub(crate) fn walk_to_diffuse(
             end: WalkEnd::Ended,
             rays,
         };
-        if depth == last && !sample_last {
+        // Beyond the last bounce only a thin wall's pass-through goes on.
+        let at_limit = depth == last && !sample_last;
+        if at_limit && !bsdf.has_pass_through() {
             return ended;
         }
         let glossy = !bsdf.is_specular();
-        if glossy {
+        if glossy && !at_limit {
             visit(WalkEvent::Glossy {
                 hit: &hit,
                 wo,
@@ -173,6 +183,14 @@ pub(crate) fn walk_to_diffuse(
         let Some((next, bs)) = specular_step(&hit, &bsdf, wo, (&mut beta, &mut roulette), depth + 1, rng) else {
             return ended;
         };
+        if bs.pass_through {
+            passes += 1;
+            if passes > MAX_PASS_THROUGH {
+                return ended;
+            }
+            ray = next;
+            continue;
+        }
         if depth == last {
             return ended;
         }
@@ -186,7 +204,8 @@ pub(crate) fn walk_to_diffuse(
 /// samples the BSDF, scales the throughput and plays Russian roulette (the
 /// path then has `depth` bounces) — mirror and glass chains end by roulette
 /// too, not only at max_depth (a box of mirrors never reaches a diffuse
-/// hit). The next ray and the sample, or `None` where the path ends.
+/// hit). A thin wall's pass-through plays no roulette (it is no bounce).
+/// The next ray and the sample, or `None` where the path ends.
 fn specular_step(
     hit: &SurfaceInteraction,
     bsdf: &Bsdf,
@@ -205,6 +224,9 @@ fn specular_step(
     )?;
     *beta *= bs.weight;
     let next = spawn_ray(&hit.surface_point(), bs.wi);
+    if bs.pass_through {
+        return Some((next, bs));
+    }
     roulette
         .survive(beta, &bs, wo, hit.n_geom, depth, rng)
         .then_some((next, bs))

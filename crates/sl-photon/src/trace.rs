@@ -5,7 +5,7 @@ use glam::DVec3;
 use rayon::prelude::*;
 use sl_geometry::sampling::RandomStream;
 use sl_geometry::{Ray, spawn_ray};
-use sl_scene::{Scene, TransportMode, luminance};
+use sl_scene::{MAX_PASS_THROUGH, Scene, TransportMode, luminance};
 
 /// Which photon map a tracing pass fills.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -112,13 +112,17 @@ fn trace_one(scene: &Scene, s: &TraceSettings, index: u64, out: &mut TraceResult
         Ray::new(e.origin.p, e.dir)
     };
     let mut specular_path = false;
-    for depth in 0..=s.max_depth {
+    // A thin wall's pass-through is no bounce (shadow rays pass the wall
+    // too): it keeps the depth and whether the path is a caustic one.
+    let (mut depth, mut passes) = (0, 0);
+    loop {
         let Some(hit) = scene.bvh.intersect(&ray, f32::INFINITY) else {
-            if depth == 0 {
+            if depth == 0 && passes == 0 {
                 out.escaped += 1;
             }
             return;
         };
+        flux *= scene.medium_transmittance(&hit, &ray);
         let wi = -ray.dir.normalize();
         let bsdf = scene.bsdf(&hit);
         let diffuse = bsdf.is_diffuse();
@@ -149,7 +153,7 @@ fn trace_one(scene: &Scene, s: &TraceSettings, index: u64, out: &mut TraceResult
                 return; // L S+ D ends at its first diffuse hit
             }
         }
-        if depth == s.max_depth {
+        if depth == s.max_depth && !bsdf.has_pass_through() {
             return;
         }
         let Some(bs) = bsdf.sample(
@@ -162,6 +166,9 @@ fn trace_one(scene: &Scene, s: &TraceSettings, index: u64, out: &mut TraceResult
         ) else {
             return;
         };
+        if depth == s.max_depth && !bs.pass_through {
+            return;
+        }
         // Russian roulette by the bounce's reflectance: survivors keep the
         // luminance of their flux, so it stays constant in expectation.
         let survive = luminance(bs.weight).clamp(0.0, 1.0);
@@ -172,10 +179,18 @@ fn trace_one(scene: &Scene, s: &TraceSettings, index: u64, out: &mut TraceResult
         if !flux.is_finite() {
             return;
         }
+        ray = spawn_ray(&hit.surface_point(), bs.wi);
+        if bs.pass_through {
+            passes += 1;
+            if passes > MAX_PASS_THROUGH {
+                return;
+            }
+            continue;
+        }
         // L (S|G)+: every bounce so far off a surface that is not diffuse
         // (glossy bounces are not delta, but photons pass them too).
         specular_path = !diffuse;
-        ray = spawn_ray(&hit.surface_point(), bs.wi);
+        depth += 1;
     }
 }
 

@@ -1,13 +1,17 @@
-//! BSDFs at a surface point: Lambertian, perfect mirror, smooth dielectric,
-//! and the glTF metallic-roughness BSDF (GGX; [`MetallicRoughness`]).
+//! BSDFs at a surface point: Lambertian, perfect mirror, smooth and rough
+//! dielectric ([`RoughDielectric`]), the thin-walled dielectric of a window
+//! pane ([`ThinDielectric`]), and the glTF metallic-roughness BSDF (GGX;
+//! [`MetallicRoughness`]).
 //!
 //! Directions are world-space unit vectors pointing away from the surface
 //! (`wo` towards the viewer or the previous vertex, `wi` towards the light).
-//! Lambertian, mirror and metallic-roughness surfaces are two-sided: they
-//! reflect on whichever side `wo` is. The dielectric's normal points
-//! outside (ior 1).
+//! Lambertian, mirror, thin-walled and metallic-roughness surfaces are
+//! two-sided: they reflect on whichever side `wo` is. The dielectrics'
+//! normal points outside (ior 1).
 
 use crate::metallic_roughness::MetallicRoughness;
+use crate::rough_dielectric::RoughDielectric;
+use crate::thin_dielectric::ThinDielectric;
 use glam::{Vec2, Vec3};
 use sl_geometry::Frame;
 use sl_geometry::sampling::{cosine_hemisphere_pdf, sample_cosine_hemisphere};
@@ -23,6 +27,11 @@ pub enum TransportMode {
     /// Paths traced from the lights (photons).
     Importance,
 }
+
+/// Most thin walls one ray passes ([`BsdfSample::pass_through`]) before
+/// a tracer takes it as stopped: a bound on the work per ray where walls
+/// overlap, far above any real glazing.
+pub const MAX_PASS_THROUGH: u32 = 64;
 
 /// A BSDF with its parameters resolved at one point (textures applied).
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -45,6 +54,13 @@ pub enum Bsdf {
     /// The glTF metallic-roughness BSDF of a rough surface: GGX conductor
     /// and dielectric specular lobes over Lambertian diffuse.
     MetallicRoughness(MetallicRoughness),
+    /// A thin wall (glTF transmission without a volume): Fresnel
+    /// reflection, smooth or GGX, and tinted transmission straight through
+    /// ([`BsdfSample::pass_through`]).
+    ThinDielectric(ThinDielectric),
+    /// A rough dielectric interface (Walter et al. 2007; [`RoughDielectric`]):
+    /// GGX reflection and refraction, its normal pointing outside.
+    RoughDielectric(RoughDielectric),
 }
 
 /// A sampled direction and its weight `f·|cos θi|/pdf`.
@@ -56,8 +72,16 @@ pub struct BsdfSample {
     pub weight: Vec3,
     /// Solid-angle pdf; for specular lobes the discrete probability of the lobe.
     pub pdf: f32,
-    /// True for a delta lobe (mirror, refraction).
+    /// True for a delta lobe (mirror, refraction, pass-through).
     pub specular: bool,
+    /// True for a thin wall's straight-through transmission (`wi = −wo`):
+    /// the ray goes on unbent, so integrators treat the hit as no
+    /// scattering at all — no bounce counted, the MIS state of the last
+    /// real vertex kept — as shadow rays do, which pass the wall with its
+    /// transmittance ([`Bsdf::pass_through_transmittance`]). Each light
+    /// path is then counted once: light sampling through the wall and BSDF
+    /// sampling through it are two strategies for the same paths.
+    pub pass_through: bool,
 }
 
 /// Unpolarised Fresnel reflectance of a dielectric interface (pbrt-v4
@@ -88,7 +112,27 @@ pub fn reflect(wo: Vec3, n: Vec3) -> Vec3 {
 impl Bsdf {
     /// True when every lobe is a delta (no use in light sampling).
     pub fn is_specular(&self) -> bool {
-        matches!(self, Bsdf::Mirror { .. } | Bsdf::Dielectric { .. })
+        match self {
+            Bsdf::Mirror { .. } | Bsdf::Dielectric { .. } => true,
+            Bsdf::ThinDielectric(t) => t.distribution.is_none(),
+            Bsdf::Lambertian { .. } | Bsdf::MetallicRoughness(_) | Bsdf::RoughDielectric(_) => false,
+        }
+    }
+
+    /// True when a ray may pass straight through ([`BsdfSample::pass_through`]).
+    pub fn has_pass_through(&self) -> bool {
+        matches!(self, Bsdf::ThinDielectric(_))
+    }
+
+    /// What a ray in direction `dir` (either way) carries straight through
+    /// the surface of shading normal `n`: a thin wall's `(1 − F) · tint`,
+    /// zero for every opaque or refracting BSDF (a shadow ray stops there).
+    #[inline]
+    pub fn pass_through_transmittance(&self, dir: Vec3, n: Vec3) -> Vec3 {
+        match self {
+            Bsdf::ThinDielectric(t) => t.transmittance(dir.normalize().dot(n).abs()),
+            _ => Vec3::ZERO,
+        }
     }
 
     /// The local shading frame on `wo`'s side of the (two-sided) surface,
@@ -101,6 +145,18 @@ impl Bsdf {
         }
         let frame = Frame::from_z(if wo.dot(n) < 0.0 { -n } else { n });
         Some((frame.to_local(wo), frame.to_local(wi)))
+    }
+
+    /// The local frame of the (one-sided) rough dielectric — `z` the
+    /// outward shading normal — with `wo` and `wi` in it, or `None` when
+    /// the shading frame and the geometric surface disagree on whether
+    /// `wi` is reflected or transmitted.
+    #[inline]
+    fn interface_local(wo: Vec3, wi: Vec3, n: Vec3, ng: Vec3) -> Option<(Vec3, Vec3)> {
+        let frame = Frame::from_z(n);
+        let (wo_l, wi_l) = (frame.to_local(wo), frame.to_local(wi));
+        let geometric = wo.dot(ng) * wi.dot(ng) > 0.0;
+        (geometric == (wo_l.z * wi_l.z > 0.0)).then_some((wo_l, wi_l))
     }
 
     /// Diffuse enough to store photons and to gather: photon mapping
@@ -141,6 +197,11 @@ impl Bsdf {
             Bsdf::MetallicRoughness(mr) => {
                 Self::two_sided_local(wo, wi, n, ng).map_or(Vec3::ZERO, |(wo, wi)| mr.eval(wo, wi))
             }
+            Bsdf::ThinDielectric(t) => {
+                Self::two_sided_local(wo, wi, n, ng).map_or(Vec3::ZERO, |(wo, wi)| t.eval(wo, wi))
+            }
+            Bsdf::RoughDielectric(r) => Self::interface_local(wo, wi, n, ng)
+                .map_or(Vec3::ZERO, |(wo, wi)| r.eval(wo, wi, TransportMode::Radiance)),
             _ => Vec3::ZERO,
         }
     }
@@ -157,6 +218,8 @@ impl Bsdf {
                 cosine_hemisphere_pdf(wi.dot(n))
             }
             Bsdf::MetallicRoughness(mr) => Self::two_sided_local(wo, wi, n, ng).map_or(0.0, |(wo, wi)| mr.pdf(wo, wi)),
+            Bsdf::ThinDielectric(t) => Self::two_sided_local(wo, wi, n, ng).map_or(0.0, |(wo, wi)| t.pdf(wo, wi)),
+            Bsdf::RoughDielectric(r) => Self::interface_local(wo, wi, n, ng).map_or(0.0, |(wo, wi)| r.pdf(wo, wi)),
             _ => 0.0,
         }
     }
@@ -178,6 +241,7 @@ impl Bsdf {
                     weight: albedo,
                     pdf,
                     specular: false,
+                    pass_through: false,
                 })
             }
             Bsdf::MetallicRoughness(mr) => {
@@ -194,6 +258,42 @@ impl Bsdf {
                     weight: mr.eval(wo_local, wi_local) * (wi_local.z / pdf),
                     pdf,
                     specular: false,
+                    pass_through: false,
+                })
+            }
+            Bsdf::ThinDielectric(t) => {
+                let frame = Frame::from_z(if wo.dot(n) < 0.0 { -n } else { n });
+                let s = t.sample(frame.to_local(wo), u, uc)?;
+                let wi = if s.pass_through { -wo } else { frame.to_world(s.wi) };
+                if !s.pass_through && wo.dot(ng) * wi.dot(ng) <= 0.0 {
+                    return None;
+                }
+                Some(BsdfSample {
+                    wi,
+                    weight: s.weight,
+                    pdf: s.pdf,
+                    specular: s.specular,
+                    pass_through: s.pass_through,
+                })
+            }
+            Bsdf::RoughDielectric(r) => {
+                let frame = Frame::from_z(n);
+                let wo_local = frame.to_local(wo);
+                let wi_local = r.sample(wo_local, u, uc)?;
+                let wi = frame.to_world(wi_local);
+                let pdf = r.pdf(wo_local, wi_local);
+                // The geometric surface must agree with the shading frame
+                // on reflection against transmission.
+                let geometric = wo.dot(ng) * wi.dot(ng) > 0.0;
+                if pdf <= 0.0 || geometric != (wo_local.z * wi_local.z > 0.0) {
+                    return None;
+                }
+                Some(BsdfSample {
+                    wi,
+                    weight: r.eval(wo_local, wi_local, mode) * (wi_local.z.abs() / pdf),
+                    pdf,
+                    specular: false,
+                    pass_through: false,
                 })
             }
             Bsdf::Mirror { reflectance } => {
@@ -206,6 +306,7 @@ impl Bsdf {
                     weight: reflectance,
                     pdf: 1.0,
                     specular: true,
+                    pass_through: false,
                 })
             }
             Bsdf::Dielectric { ior } => {
@@ -218,6 +319,7 @@ impl Bsdf {
                         weight: Vec3::ONE,
                         pdf: r,
                         specular: true,
+                        pass_through: false,
                     });
                 }
                 // Refraction (Snell): η is the relative ior across the interface.
@@ -241,6 +343,7 @@ impl Bsdf {
                     weight: Vec3::splat(scale),
                     pdf: 1.0 - r,
                     specular: true,
+                    pass_through: false,
                 })
             }
         }

@@ -10,8 +10,10 @@
 //! W/sr, directional irradiance in W/m², emission as radiance in W/sr/m²
 //! from the front face; glTF metallic-roughness as the spec's Appendix B
 //! BSDF (GGX, [`MetallicRoughness`]) where rough, the mirror or smooth
-//! dielectric where smooth or transmissive, Lambertian for metallic 0 and
-//! roughness 1; a note says where a material is approximated.
+//! dielectric where smooth or transmissive (a volume), the thin wall
+//! ([`ThinDielectric`]) for transmission without a volume, Lambertian for
+//! metallic 0 and roughness 1; a note says where a material is
+//! approximated.
 //!
 //! ```
 //! use glam::Vec3;
@@ -46,12 +48,14 @@ mod light;
 mod material;
 mod metallic_roughness;
 mod microfacet;
+mod rough_dielectric;
 mod scene;
 mod spectrum;
 mod texture;
+mod thin_dielectric;
 
 pub use alpha::{Alpha, AlphaMode};
-pub use bsdf::{Bsdf, BsdfSample, TransportMode, fresnel_dielectric, reflect};
+pub use bsdf::{Bsdf, BsdfSample, MAX_PASS_THROUGH, TransportMode, fresnel_dielectric, reflect};
 pub use camera::Camera;
 pub use environment::EnvironmentMap;
 #[cfg(feature = "gltf")]
@@ -60,9 +64,11 @@ pub use light::{EmissionSample, Light, LightSample, LightSampler, ShadowTarget, 
 pub use material::{Material, MaterialKind};
 pub use metallic_roughness::{MetallicRoughness, fresnel_schlick};
 pub use microfacet::{ALPHA_MIN, TrowbridgeReitz};
+pub use rough_dielectric::RoughDielectric;
 pub use scene::{Scene, SceneBuilder, SceneSummary};
 pub use spectrum::{linear_to_srgb, luminance, srgb_to_linear};
 pub use texture::{Texel, Texture, Wrap};
+pub use thin_dielectric::ThinDielectric;
 
 /// A scene that cannot be loaded: which file, and what is wrong with it
 /// (the message says where in the file and how to fix it).

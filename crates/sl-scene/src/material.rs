@@ -6,6 +6,8 @@ use crate::alpha::Alpha;
 use crate::bsdf::Bsdf;
 use crate::metallic_roughness::MetallicRoughness;
 use crate::microfacet::{ALPHA_MIN, TrowbridgeReitz};
+use crate::rough_dielectric::RoughDielectric;
+use crate::thin_dielectric::ThinDielectric;
 use glam::Vec3;
 
 /// The BSDF family of a material.
@@ -19,6 +21,24 @@ pub enum MaterialKind {
     Dielectric {
         /// Index of refraction (inside relative to outside).
         ior: f32,
+    },
+    /// A rough solid dielectric (glTF transmission with a volume and
+    /// roughness; [`RoughDielectric`], Walter et al. 2007).
+    RoughDielectric {
+        /// Index of refraction (inside relative to outside).
+        ior: f32,
+        /// `roughnessFactor`; `alpha = roughness² ≥ ALPHA_MIN`.
+        roughness: f32,
+    },
+    /// A thin wall (glTF transmission without a volume; [`ThinDielectric`]):
+    /// Fresnel reflection and straight-through transmission tinted by the
+    /// base colour.
+    ThinDielectric {
+        /// `KHR_materials_ior` (1.5 without it).
+        ior: f32,
+        /// `roughnessFactor` of the reflection (`alpha = roughness²`; a
+        /// smooth mirror below [`ALPHA_MIN`]).
+        roughness: f32,
     },
     /// The glTF metallic-roughness BSDF of a rough surface (GGX lobes over
     /// Lambertian diffuse; [`MetallicRoughness`]), in glTF's parameters.
@@ -44,6 +64,8 @@ impl MaterialKind {
             MaterialKind::Lambertian => "lambertian",
             MaterialKind::Mirror => "mirror",
             MaterialKind::Dielectric { .. } => "dielectric",
+            MaterialKind::ThinDielectric { .. } => "thin-walled dielectric",
+            MaterialKind::RoughDielectric { .. } => "rough dielectric",
             MaterialKind::MetallicRoughness { .. } => "metallic-roughness",
         }
     }
@@ -64,6 +86,12 @@ pub struct Material {
     pub emission: Vec3,
     /// Alpha coverage (glTF alphaMode), honoured by every ray query.
     pub alpha: Alpha,
+    /// Beer–Lambert attenuation coefficient `σ` (per metre, per channel)
+    /// of the medium inside a solid dielectric (`KHR_materials_volume`:
+    /// `σ = −ln(attenuationColor) / attenuationDistance`); zero: clear.
+    /// Light crossing a length `d` of it keeps `exp(−σ d)`
+    /// ([`Scene::medium_transmittance`](crate::Scene::medium_transmittance)).
+    pub attenuation: Vec3,
     /// Why this material is an approximation of what the file asked for, if it is.
     pub approximation: Option<String>,
 }
@@ -78,6 +106,7 @@ impl Material {
             base_color_texture: None,
             emission: Vec3::ZERO,
             alpha: Alpha::OPAQUE,
+            attenuation: Vec3::ZERO,
             approximation: None,
         }
     }
@@ -91,6 +120,12 @@ impl Material {
     /// This material with BSDF family `kind`.
     pub fn with_kind(mut self, kind: MaterialKind) -> Self {
         self.kind = kind;
+        self
+    }
+
+    /// This material with the medium attenuation coefficient `sigma` (per metre).
+    pub fn with_attenuation(mut self, sigma: Vec3) -> Self {
+        self.attenuation = sigma;
         self
     }
 
@@ -109,6 +144,20 @@ impl Material {
                 reflectance: color.clamp(Vec3::ZERO, Vec3::ONE),
             },
             MaterialKind::Dielectric { ior } => Bsdf::Dielectric { ior },
+            MaterialKind::RoughDielectric { ior, roughness } => Bsdf::RoughDielectric(RoughDielectric {
+                ior,
+                distribution: TrowbridgeReitz {
+                    alpha: (roughness * roughness).max(ALPHA_MIN),
+                },
+            }),
+            MaterialKind::ThinDielectric { ior, roughness } => {
+                let alpha = roughness * roughness;
+                Bsdf::ThinDielectric(ThinDielectric {
+                    ior,
+                    tint: color.clamp(Vec3::ZERO, Vec3::ONE),
+                    distribution: (alpha >= ALPHA_MIN).then_some(TrowbridgeReitz { alpha }),
+                })
+            }
             MaterialKind::MetallicRoughness {
                 metallic,
                 roughness,

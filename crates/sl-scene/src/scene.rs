@@ -42,6 +42,10 @@ pub struct Scene {
     pub camera_framed: bool,
     /// Bounds of the geometry (or of the lights when there is none).
     pub bounds: Bounds3,
+    /// True when some triangle's material lets rays pass straight through
+    /// ([`Bsdf::has_pass_through`], a thin wall): shadow rays then carry
+    /// a transmittance instead of stopping at the first hit.
+    pub has_pass_through: bool,
     /// What the import did that a user should know (approximated materials,
     /// a default camera, ignored parts of the file).
     pub notes: Vec<String>,
@@ -107,6 +111,12 @@ impl SceneBuilder {
                 Camera::framing(&bounds, aspect)
             }
         };
+        let passes: Vec<bool> = self
+            .materials
+            .iter()
+            .map(|m| m.bsdf(Vec3::ONE).has_pass_through())
+            .collect();
+        let has_pass_through = self.mesh.material_ids.iter().any(|&m| passes[m as usize]);
         let radius = bounds.bounding_radius();
         let light_sampler = LightSampler::new(&lights, radius);
         let mut bvh = Bvh::build(self.mesh);
@@ -126,6 +136,7 @@ impl SceneBuilder {
             camera,
             camera_framed,
             bounds,
+            has_pass_through,
             notes: self.notes,
         }
     }
@@ -230,6 +241,24 @@ impl Scene {
             MaterialKind::Dielectric { ior } => Bsdf::Dielectric { ior },
             _ => m.bsdf(self.base_color(hit)),
         }
+    }
+
+    /// Beer–Lambert transmittance `exp(−σ d)` of the medium that `ray`
+    /// crossed to reach `hit`: where it leaves a solid dielectric with an
+    /// attenuating medium ([`Material::attenuation`]) through its back face
+    /// (the dielectric's normal points outside), `d` being the length
+    /// inside since its last vertex; one otherwise. Every tracer applies
+    /// it at every hit, so a path is attenuated along each segment it
+    /// spends inside — internal reflections included.
+    #[inline]
+    pub fn medium_transmittance(&self, hit: &SurfaceInteraction, ray: &sl_geometry::Ray) -> Vec3 {
+        let sigma = self.material(hit).attenuation;
+        if sigma == Vec3::ZERO || ray.dir.dot(hit.n_geom) <= 0.0 {
+            return Vec3::ONE;
+        }
+        let d = ray.origin.distance(hit.p);
+        // σ = ∞ (a black attenuationColor) at d > 0 gives 0, not NaN.
+        Vec3::new((-sigma.x * d).exp(), (-sigma.y * d).exp(), (-sigma.z * d).exp())
     }
 
     /// Radiance emitted at a hit towards `wo` (front face only).

@@ -846,19 +846,63 @@ fn materials_exact_kinds() {
             ext,
         )
     };
+    // Without KHR_materials_volume (or with its thicknessFactor 0, the
+    // default) transmission is a thin wall; with a volume, the solid.
+    let thin = |ior| MaterialKind::ThinDielectric { ior, roughness: 0.0 };
+    check_material(glass(json!({ "ior": 1.33 })), thin(1.33), Vec3::ONE, None);
+    check_material(glass(Value::Null), thin(1.5), Vec3::ONE, None);
+    check_material(glass(json!({})), thin(1.5), Vec3::ONE, None);
+    let with_volume = |thickness: f32| {
+        let mut m = glass(json!({ "ior": 1.33 }));
+        m["extensions"]["KHR_materials_volume"] = json!({ "thicknessFactor": thickness });
+        m
+    };
     check_material(
-        glass(json!({ "ior": 1.33 })),
+        with_volume(0.02),
         MaterialKind::Dielectric { ior: 1.33 },
         Vec3::ONE,
         None,
     );
-    check_material(
-        glass(Value::Null),
-        MaterialKind::Dielectric { ior: 1.5 },
-        Vec3::ONE,
-        None,
+    check_material(with_volume(0.0), thin(1.33), Vec3::ONE, None);
+    // A thin wall's tint is its base colour, as the extension defines.
+    let tinted = with_ext(pbr(0.0, 0.0), transmission(1.0));
+    check_material(tinted, thin(1.5), Vec3::new(0.5, 0.25, 0.125), None);
+}
+
+#[test]
+fn materials_volume_attenuation() {
+    // σ = −ln(attenuationColor) / attenuationDistance, per metre, on the
+    // solid dielectric; a thin wall has no inside, and says so.
+    let glass = |thickness: f32| {
+        json!({ "pbrMetallicRoughness": { "metallicFactor": 0.0, "roughnessFactor": 0.0 },
+                "extensions": { "KHR_materials_transmission": { "transmissionFactor": 1.0 },
+                                "KHR_materials_volume": { "thicknessFactor": thickness, "attenuationDistance": 2.0,
+                                                          "attenuationColor": [0.5, 0.25, 1.0] } } })
+    };
+    let load_one = |m: Value| {
+        let mut doc = quad_doc(json!({}), json!({ "material": 0 }));
+        doc.material(m);
+        load(&doc).materials.remove(0)
+    };
+    let solid = load_one(glass(0.1));
+    assert_eq!(solid.kind, MaterialKind::Dielectric { ior: 1.5 });
+    let ln2 = std::f32::consts::LN_2;
+    assert_close(solid.attenuation, Vec3::new(ln2 / 2.0, ln2, 0.0));
+    assert_eq!(solid.approximation, None);
+    let thin = load_one(glass(0.0));
+    assert_eq!(
+        thin.kind,
+        MaterialKind::ThinDielectric {
+            ior: 1.5,
+            roughness: 0.0
+        }
     );
-    check_material(glass(json!({})), MaterialKind::Dielectric { ior: 1.5 }, Vec3::ONE, None);
+    assert_eq!(thin.attenuation, Vec3::ZERO);
+    assert!(thin.approximation.unwrap().contains("attenuation has no effect"));
+    // The default distance is infinite: a clear medium.
+    let mut clear = glass(0.1);
+    clear["extensions"]["KHR_materials_volume"] = json!({ "thicknessFactor": 0.1 });
+    assert_eq!(load_one(clear).attenuation, Vec3::ZERO);
 }
 
 /// The metallic-roughness BSDF with these factors and no specular extension.
@@ -948,26 +992,62 @@ fn materials_approximated_with_a_note() {
         base,
         Some("metallic 0, roughness 0 rendered with roughness"),
     );
-    // Transmission: a smooth, partly transmissive dielectric is still glass ...
-    let glass = |t: f32, m: f32, r: f32| with_ext(pbr(m, r), transmission(t));
+    // Transmission with a volume: a smooth, partly transmissive dielectric
+    // is still glass, and one smoother than GGX resolves is smooth ...
+    let solid = |t: f32, m: f32, r: f32| {
+        let mut ext = transmission(t);
+        ext["KHR_materials_volume"] = json!({ "thicknessFactor": 0.01 });
+        with_ext(pbr(m, r), ext)
+    };
     check_material(
-        glass(0.8, 0.0, 0.0),
+        solid(0.8, 0.0, 0.0),
         Dielectric { ior: 1.5 },
         base,
         Some("rendered as a smooth dielectric"),
     );
     check_material(
-        glass(1.0, 0.0, 0.1),
+        solid(1.0, 0.0, 0.02),
         Dielectric { ior: 1.5 },
         base,
         Some("tint of the transmission is ignored"),
     );
-    // ... a rough one too (rough transmission is not modelled) ...
     check_material(
-        glass(1.0, 0.0, 1.0),
+        solid(1.0, 0.0, 0.02),
         Dielectric { ior: 1.5 },
         base,
-        Some("transmission 1 rendered as a smooth dielectric (ior 1.5) (rough transmission is not modelled)"),
+        Some("roughness 0.02, transmission 1 rendered as a smooth dielectric"),
+    );
+    // ... a rough one is the rough dielectric (Walter et al.) ...
+    check_material(
+        solid(1.0, 0.0, 0.5),
+        MaterialKind::RoughDielectric {
+            ior: 1.5,
+            roughness: 0.5,
+        },
+        base,
+        Some("tint of the transmission is ignored"),
+    );
+    // Without a volume, a thin wall: partial transmission rounded up, a
+    // rough wall's reflection rough but its transmission straight.
+    let glass = |t: f32, m: f32, r: f32| with_ext(pbr(m, r), transmission(t));
+    let thin = |roughness| MaterialKind::ThinDielectric { ior: 1.5, roughness };
+    check_material(
+        glass(0.8, 0.0, 0.0),
+        thin(0.0),
+        base,
+        Some("transmission 0.8 rendered as a thin wall transmitting all that it does not reflect"),
+    );
+    check_material(
+        glass(1.0, 0.0, 0.3),
+        thin(0.3),
+        base,
+        Some("transmission goes straight through, not blurred by roughness 0.3"),
+    );
+    check_material(
+        glass(1.0, 0.4, 0.0),
+        thin(0.0),
+        base,
+        Some("metallic 0.4, roughness 0, transmission 1 rendered as a thin wall"),
     );
     // ... and a little transmission is dropped.
     check_material(
@@ -1941,6 +2021,8 @@ fn bad_material_factors() {
     check_bad_json(with(volume), &["material 0", "attenuationDistance -1", "must be > 0"]);
     let thickness = json!({ "extensions": { "KHR_materials_volume": { "thicknessFactor": -0.5 } } });
     check_bad_json(with(thickness), &["thicknessFactor -0.5"]);
+    let attenuation = json!({ "extensions": { "KHR_materials_volume": { "attenuationColor": [1.5, 0.5, 0.5] } } });
+    check_bad_json(with(attenuation), &["material 0", "attenuationColor", "[0, 1]"]);
     // An unused broken material is still an error: the file is broken.
     check_bad_json(
         |j| j["materials"] = json!([pbr("roughnessFactor", json!(1e39))]),

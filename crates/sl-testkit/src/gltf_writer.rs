@@ -125,9 +125,9 @@ pub struct Material {
     pub emission: [f64; 3],
     /// glTF `doubleSided`.
     pub double_sided: bool,
-    /// A smooth solid dielectric (glass), written as
-    /// KHR_materials_transmission 1 with KHR_materials_ior and
-    /// KHR_materials_volume (solid, not thin-walled).
+    /// A smooth dielectric (glass), written as KHR_materials_transmission 1
+    /// with KHR_materials_ior, and KHR_materials_volume for a solid (none
+    /// for a thin wall).
     pub glass: Option<Glass>,
 }
 
@@ -137,8 +137,10 @@ pub struct Glass {
     /// Index of refraction (KHR_materials_ior).
     pub ior: f64,
     /// KHR_materials_volume `thicknessFactor` in metres (a hint for
-    /// rasterisers; ray tracers use the geometry).
-    pub thickness: f64,
+    /// rasterisers; ray tracers use the geometry) of a solid; `None`: a
+    /// thin wall (no volume extension), its transmission tinted by the
+    /// base colour.
+    pub thickness: Option<f64>,
 }
 
 impl Material {
@@ -162,10 +164,25 @@ impl Material {
         assert!(ior >= 1.0 && thickness > 0.0);
         Self {
             roughness: 0.0,
-            glass: Some(Glass { ior, thickness }),
+            glass: Some(Glass {
+                ior,
+                thickness: Some(thickness),
+            }),
             // The volume extension is for closed, one-sided meshes.
             double_sided: false,
             ..Self::lambertian(name, [1.0; 3])
+        }
+    }
+
+    /// A smooth thin wall of index `ior` (a window pane as one surface:
+    /// transmission 1 without KHR_materials_volume), its transmission
+    /// tinted by `tint` (the base colour).
+    pub fn thin_glass(name: &str, ior: f64, tint: [f64; 3]) -> Self {
+        assert!(ior >= 1.0);
+        Self {
+            roughness: 0.0,
+            glass: Some(Glass { ior, thickness: None }),
+            ..Self::lambertian(name, tint)
         }
     }
 
@@ -212,7 +229,9 @@ impl Material {
         if let Some(glass) = self.glass {
             extensions.insert(TRANSMISSION.into(), json!({ "transmissionFactor": 1.0 }));
             extensions.insert(IOR.into(), json!({ "ior": num(glass.ior) }));
-            extensions.insert(VOLUME.into(), json!({ "thicknessFactor": num(glass.thickness) }));
+            if let Some(thickness) = glass.thickness {
+                extensions.insert(VOLUME.into(), json!({ "thicknessFactor": num(thickness) }));
+            }
         }
         if !extensions.is_empty() {
             m.insert("extensions".into(), Value::Object(extensions));
@@ -562,7 +581,14 @@ impl GltfBuilder {
             extensions_used.push(EMISSIVE_STRENGTH);
         }
         if self.materials.iter().any(|m| m.glass.is_some()) {
-            extensions_used.extend([TRANSMISSION, IOR, VOLUME]);
+            extensions_used.extend([TRANSMISSION, IOR]);
+        }
+        if self
+            .materials
+            .iter()
+            .any(|m| m.glass.is_some_and(|g| g.thickness.is_some()))
+        {
+            extensions_used.push(VOLUME);
         }
         if !extensions_used.is_empty() {
             root.insert("extensionsUsed".into(), json!(extensions_used));

@@ -230,14 +230,29 @@ fn wall_with_window() -> MeshData {
 /// patch on the floor, a strong secondary light for the rest of the room.
 /// Camera inside in the far corner. Intended 320×240.
 fn sun_room() -> GltfBuilder {
+    sun_room_with("sun-room", "no glass", None)
+}
+
+/// The sun room with its window glazed: one quad of clear glass (ior 1.5)
+/// in the gap, a thin wall (KHR_materials_transmission without
+/// KHR_materials_volume), so the sun reaches the floor through it by
+/// next-event estimation. Not in [`ALL`]: tests write it where they need it.
+pub fn sun_room_glazed() -> GltfBuilder {
+    let pane = Material::thin_glass("window_glass", 1.5, [1.0; 3]);
+    sun_room_with("sun-room-glazed", "glazed with a thin pane of ior 1.5", Some(pane))
+}
+
+/// The sun room named `name`, its window `glazing` (the description's
+/// words) and its `pane`, if any.
+fn sun_room_with(name: &str, glazing: &str, pane: Option<Material>) -> GltfBuilder {
     let floor_irradiance = SUN_IRRADIANCE * -sun_direction().y;
     let mut b = GltfBuilder::new(
-        "sun-room",
+        name,
         &format!(
             "Closed room 5 x 3 x 4 m (x in [-2.5,2.5], y in [0,3], z in [-2,2]), all walls \
              facing inward: white walls and ceiling (albedo 0.7), warm light floor (~0.6); \
              a table, a cabinet, a cube and a bench on the floor. The only opening is a \
-             window gap in the +x wall (y in [{}, {}], z in [{}, {}], no glass). Lit ONLY by \
+             window gap in the +x wall (y in [{}, {}], z in [{}, {}], {glazing}). Lit ONLY by \
              a directional sun ({SUN_IRRADIANCE} W/m^2, {SUN_ELEVATION_DEG} deg elevation) \
              shining in through the window: all direct light falls in one patch on the floor \
              (~{floor_irradiance:.0} W/m^2), a strong secondary light that lights the room \
@@ -260,6 +275,17 @@ fn sun_room() -> GltfBuilder {
         here,
     );
     b.add_object("wall_window", wall_with_window(), white, here);
+    if let Some(pane) = pane {
+        let (x, [y0, y1], [z0, z1]) = (SUN_ROOM_MAX.x, WINDOW_Y, WINDOW_Z);
+        let glass = b.add_material(pane);
+        let quad = MeshData::aabb_faces(
+            Vec3::new(x, y0, z0),
+            Vec3::new(x, y1, z1),
+            Facing::Inward,
+            &[Face::PosX],
+        );
+        b.add_object("window_pane", quad, glass, here);
+    }
     b.add_object("floor", room(&[Face::NegY]), floor, here);
 
     // A box of `size` standing on the floor at (x, z), turned `turn` degrees.

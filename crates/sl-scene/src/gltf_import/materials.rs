@@ -73,17 +73,24 @@ pub(super) fn convert_material(m: &gltf::Material) -> Result<Material, String> {
         [metallic, roughness, strength, transmission, ior],
     )?;
     let specular = specular_factors(m, &name)?;
-    check_volume(m, &name)?;
+    let attenuation = volume_attenuation(m, &name)?;
     let emission = Vec3::from(emissive_factor) * strength;
     let mut base_color = Vec3::new(bc[0], bc[1], bc[2]);
     let mut notes: Vec<String> = Vec::new();
+    // KHR_materials_volume: thicknessFactor 0 (its default) is thin-walled.
+    let thin = m.volume().is_none_or(|v| v.thickness_factor() == 0.0);
     let kind = bsdf_kind(
         [metallic, roughness, transmission, ior],
+        thin,
         specular,
         &mut base_color,
         &mut notes,
     );
-    if transmission > 0.0 && metallic > 0.0 && !matches!(kind, MaterialKind::Dielectric { .. }) {
+    let transmissive = matches!(
+        kind,
+        MaterialKind::Dielectric { .. } | MaterialKind::ThinDielectric { .. } | MaterialKind::RoughDielectric { .. }
+    );
+    if transmission > 0.0 && metallic > 0.0 && !transmissive {
         notes.push(format!(
             "transmission {transmission} is masked by metallic {metallic} (metals are opaque)"
         ));
@@ -92,7 +99,9 @@ pub(super) fn convert_material(m: &gltf::Material) -> Result<Material, String> {
         MaterialKind::Lambertian => true,
         MaterialKind::Mirror => ior != 0.0,
         MaterialKind::MetallicRoughness { metallic, .. } => metallic == 1.0,
-        MaterialKind::Dielectric { .. } => false,
+        MaterialKind::Dielectric { .. }
+        | MaterialKind::ThinDielectric { .. }
+        | MaterialKind::RoughDielectric { .. } => false,
     };
     if let Some(x) = ior_ext
         && ior_ignored
@@ -107,6 +116,16 @@ pub(super) fn convert_material(m: &gltf::Material) -> Result<Material, String> {
             kind.name()
         ));
     }
+    let solid = matches!(
+        kind,
+        MaterialKind::Dielectric { .. } | MaterialKind::RoughDielectric { .. }
+    );
+    if attenuation != Vec3::ZERO && !solid {
+        notes.push(format!(
+            "KHR_materials_volume attenuation has no effect on this BSDF ({}: no medium inside)",
+            kind.name()
+        ));
+    }
     ignored_features(m, &mut notes);
     let alpha = material_alpha(m, &name, bc[3])?;
     Ok(Material {
@@ -116,6 +135,7 @@ pub(super) fn convert_material(m: &gltf::Material) -> Result<Material, String> {
         base_color_texture: None,
         emission,
         alpha,
+        attenuation: if solid { attenuation } else { Vec3::ZERO },
         approximation: (!notes.is_empty()).then(|| notes.join("; ")),
     })
 }
@@ -137,23 +157,35 @@ fn specular_factors(m: &gltf::Material, name: &str) -> Result<Option<(f32, Vec3)
     Ok(Some((factor, color)))
 }
 
-/// `KHR_materials_volume`: `attenuationDistance` > 0 (infinite when
-/// absent) and `thicknessFactor` ≥ 0, as the extension's schema demands.
-fn check_volume(m: &gltf::Material, name: &str) -> Result<(), String> {
+/// `KHR_materials_volume`'s Beer–Lambert coefficient
+/// `σ = −ln(attenuationColor) / attenuationDistance` per metre (zero
+/// without the extension or with an infinite distance, its default),
+/// after checking `attenuationDistance` > 0, `thicknessFactor` ≥ 0 and
+/// the colour in [0, 1], as the extension's schema demands.
+/// `thicknessFactor` itself is a rasteriser's hint: a ray tracer measures
+/// the path length inside the geometry.
+fn volume_attenuation(m: &gltf::Material, name: &str) -> Result<Vec3, String> {
     let Some(v) = m.volume() else {
-        return Ok(());
+        return Ok(Vec3::ZERO);
     };
     let (distance, thickness) = (v.attenuation_distance(), v.thickness_factor());
+    let color = Vec3::from(v.attenuation_color());
     let distance_ok = distance > 0.0;
     let thickness_ok = thickness.is_finite() && thickness >= 0.0;
-    if !distance_ok || !thickness_ok {
+    let color_ok = color.is_finite() && color.min_element() >= 0.0 && color.max_element() <= 1.0;
+    if !distance_ok || !thickness_ok || !color_ok {
         return Err(format!(
             "material \"{name}\"{} has KHR_materials_volume attenuationDistance {distance} (must be > 0; omit it \
-             for a clear medium) and thicknessFactor {thickness} (must be finite and ≥ 0). Fix the material.",
+             for a clear medium), thicknessFactor {thickness} (must be finite and ≥ 0) and attenuationColor \
+             {color} (each component in [0, 1]). Fix the material.",
             material_place(m)
         ));
     }
-    Ok(())
+    if distance.is_infinite() {
+        return Ok(Vec3::ZERO);
+    }
+    // −ln(0) = ∞: a black channel absorbs everything at any depth.
+    Ok(Vec3::new(-color.x.ln(), -color.y.ln(), -color.z.ln()) / distance)
 }
 
 /// Every factor finite and in its range: baseColorFactor, emissiveFactor
@@ -207,12 +239,17 @@ fn check_factors(
 }
 
 /// The BSDF a material's factors map to (`metallic, roughness,
-/// transmission, ior` and `KHR_materials_specular`'s factor and colour),
-/// with a note where it is approximated; a mirror made by `ior` 0 turns
-/// `base_color` white.
+/// transmission, ior`, whether a transmissive material is `thin`-walled —
+/// no `KHR_materials_volume` or its thicknessFactor 0 — and
+/// `KHR_materials_specular`'s factor and colour), with a note where it is
+/// approximated; a mirror made by `ior` 0 turns `base_color` white.
 ///
-/// - transmission (of the dielectric part) ≥ 0.5: the smooth dielectric,
-///   also when rough (rough transmission is not modelled: noted);
+/// - transmission (of the dielectric part) ≥ 0.5 and thin-walled: the thin
+///   wall (Fresnel reflection, smooth or GGX, and straight-through
+///   transmission tinted by the base colour; a rough wall's transmission
+///   is not blurred: noted);
+/// - transmission ≥ 0.5 with a volume: the solid dielectric, smooth, or
+///   rough (Walter et al.) when `alpha = roughness² ≥ ALPHA_MIN`;
 /// - metallic 0, roughness 1, no specular extension: Lambertian. glTF's
 ///   Appendix B adds a 4 % GGX lobe at α = 1 here, itself nearly diffuse;
 ///   dropping it keeps every diffuse scene exactly Lambertian, which the
@@ -224,6 +261,7 @@ fn check_factors(
 ///   `ALPHA_MIN` when smaller (noted: a smooth coat over diffuse).
 fn bsdf_kind(
     [metallic, roughness, transmission, ior]: [f32; 4],
+    thin: bool,
     specular: Option<(f32, Vec3)>,
     base_color: &mut Vec3,
     notes: &mut Vec<String>,
@@ -249,21 +287,25 @@ fn bsdf_kind(
             *base_color = Vec3::ONE;
             return MaterialKind::Mirror;
         }
-        if !(transmission == 1.0 && metallic == 0.0 && roughness == 0.0) {
-            let rough = if roughness > 0.0 {
-                " (rough transmission is not modelled)"
-            } else {
-                ""
-            };
-            notes.push(format!(
-                "{} rendered as a smooth dielectric (ior {ior}){rough}",
-                params()
-            ));
+        if thin {
+            return thin_wall([metallic, roughness, transmission, ior], params(), notes);
+        }
+        let rough = roughness * roughness >= ALPHA_MIN;
+        if transmission < 1.0 || metallic > 0.0 || (roughness > 0.0 && !rough) {
+            let what = if rough { "rough" } else { "smooth" };
+            notes.push(format!("{} rendered as a {what} dielectric (ior {ior})", params()));
         }
         if *base_color != Vec3::ONE {
-            notes.push("the base colour tint of the transmission is ignored (the dielectric is clear)".into());
+            notes.push(
+                "the base colour tint of the transmission is ignored (the dielectric's colour is its attenuation)"
+                    .into(),
+            );
         }
-        return MaterialKind::Dielectric { ior };
+        return if rough {
+            MaterialKind::RoughDielectric { ior, roughness }
+        } else {
+            MaterialKind::Dielectric { ior }
+        };
     }
     if transmission > 0.0 && metallic < 1.0 {
         notes.push(format!(
@@ -299,6 +341,26 @@ fn bsdf_kind(
     }
 }
 
+/// The thin wall of a transmissive material without a volume, with notes
+/// for what it leaves out (`params` names the factors).
+fn thin_wall(
+    [metallic, roughness, transmission, ior]: [f32; 4],
+    params: String,
+    notes: &mut Vec<String>,
+) -> MaterialKind {
+    if transmission < 1.0 || metallic > 0.0 {
+        notes.push(format!(
+            "{params} rendered as a thin wall transmitting all that it does not reflect"
+        ));
+    }
+    if roughness > 0.0 {
+        notes.push(format!(
+            "the thin wall's transmission goes straight through, not blurred by roughness {roughness}"
+        ));
+    }
+    MaterialKind::ThinDielectric { ior, roughness }
+}
+
 /// Notes for the parts of a material that are not rendered.
 fn ignored_features(m: &gltf::Material, notes: &mut Vec<String>) {
     let pbr = m.pbr_metallic_roughness();
@@ -312,14 +374,6 @@ fn ignored_features(m: &gltf::Material, notes: &mut Vec<String>) {
         && (sp.specular_texture().is_some() || sp.specular_color_texture().is_some())
     {
         notes.push("KHR_materials_specular textures ignored (factors only)".into());
-    }
-    if let Some(v) = m.volume()
-        && v.attenuation_distance().is_finite()
-    {
-        notes.push(format!(
-            "KHR_materials_volume attenuation (attenuationDistance {}) ignored: the dielectric is clear",
-            v.attenuation_distance()
-        ));
     }
     if m.emissive_texture().is_some() {
         notes.push("emissiveTexture ignored (emission = emissiveFactor × strength)".into());
