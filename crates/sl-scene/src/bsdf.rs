@@ -261,41 +261,8 @@ impl Bsdf {
                     pass_through: false,
                 })
             }
-            Bsdf::ThinDielectric(t) => {
-                let frame = Frame::from_z(if wo.dot(n) < 0.0 { -n } else { n });
-                let s = t.sample(frame.to_local(wo), u, uc)?;
-                let wi = if s.pass_through { -wo } else { frame.to_world(s.wi) };
-                if !s.pass_through && wo.dot(ng) * wi.dot(ng) <= 0.0 {
-                    return None;
-                }
-                Some(BsdfSample {
-                    wi,
-                    weight: s.weight,
-                    pdf: s.pdf,
-                    specular: s.specular,
-                    pass_through: s.pass_through,
-                })
-            }
-            Bsdf::RoughDielectric(r) => {
-                let frame = Frame::from_z(n);
-                let wo_local = frame.to_local(wo);
-                let wi_local = r.sample(wo_local, u, uc)?;
-                let wi = frame.to_world(wi_local);
-                let pdf = r.pdf(wo_local, wi_local);
-                // The geometric surface must agree with the shading frame
-                // on reflection against transmission.
-                let geometric = wo.dot(ng) * wi.dot(ng) > 0.0;
-                if pdf <= 0.0 || geometric != (wo_local.z * wi_local.z > 0.0) {
-                    return None;
-                }
-                Some(BsdfSample {
-                    wi,
-                    weight: r.eval(wo_local, wi_local, mode) * (wi_local.z.abs() / pdf),
-                    pdf,
-                    specular: false,
-                    pass_through: false,
-                })
-            }
+            Bsdf::ThinDielectric(t) => sample_thin(&t, wo, n, ng, u, uc),
+            Bsdf::RoughDielectric(r) => sample_rough(&r, wo, (n, ng), u, uc, mode),
             Bsdf::Mirror { reflectance } => {
                 let wi = reflect(wo, n).normalize();
                 if wo.dot(ng) * wi.dot(ng) <= 0.0 {
@@ -348,6 +315,48 @@ impl Bsdf {
             }
         }
     }
+}
+
+/// [`Bsdf::sample`] of a thin wall, in the shading frame on `wo`'s side;
+/// the pass-through goes on as `−wo` exactly.
+fn sample_thin(t: &ThinDielectric, wo: Vec3, n: Vec3, ng: Vec3, u: Vec2, uc: f32) -> Option<BsdfSample> {
+    let frame = Frame::from_z(if wo.dot(n) < 0.0 { -n } else { n });
+    let mut s = t.sample(frame.to_local(wo), u, uc)?;
+    if s.pass_through {
+        s.wi = -wo;
+        return Some(s);
+    }
+    s.wi = frame.to_world(s.wi);
+    (wo.dot(ng) * s.wi.dot(ng) > 0.0).then_some(s)
+}
+
+/// [`Bsdf::sample`] of the rough interface, in the frame of the outward
+/// shading normal `n`; the geometric surface (`ng`) must agree with it on
+/// reflection against transmission.
+fn sample_rough(
+    r: &RoughDielectric,
+    wo: Vec3,
+    (n, ng): (Vec3, Vec3),
+    u: Vec2,
+    uc: f32,
+    mode: TransportMode,
+) -> Option<BsdfSample> {
+    let frame = Frame::from_z(n);
+    let wo_local = frame.to_local(wo);
+    let wi_local = r.sample(wo_local, u, uc)?;
+    let wi = frame.to_world(wi_local);
+    let pdf = r.pdf(wo_local, wi_local);
+    let geometric = wo.dot(ng) * wi.dot(ng) > 0.0;
+    if pdf <= 0.0 || geometric != (wo_local.z * wi_local.z > 0.0) {
+        return None;
+    }
+    Some(BsdfSample {
+        wi,
+        weight: r.eval(wo_local, wi_local, mode) * (wi_local.z.abs() / pdf),
+        pdf,
+        specular: false,
+        pass_through: false,
+    })
 }
 
 #[cfg(test)]

@@ -16,7 +16,7 @@
 //!
 //! Directions are in the local shading frame, `z` on the side of `wo`.
 
-use crate::bsdf::fresnel_dielectric;
+use crate::bsdf::{BsdfSample, fresnel_dielectric};
 use crate::microfacet::TrowbridgeReitz;
 use crate::spectrum::luminance;
 use glam::{Vec2, Vec3};
@@ -30,21 +30,6 @@ pub struct ThinDielectric {
     pub tint: Vec3,
     /// The reflection lobe's microfacets; `None`: a smooth (delta) mirror.
     pub distribution: Option<TrowbridgeReitz>,
-}
-
-/// A sampled direction of a [`ThinDielectric`], in the local frame.
-#[derive(Clone, Copy, Debug, PartialEq)]
-pub(crate) struct ThinSample {
-    /// Incident direction (`−wo` for the pass-through).
-    pub wi: Vec3,
-    /// `f·cos/pdf` (delta lobes: the lobe's weight over its probability).
-    pub weight: Vec3,
-    /// Solid-angle pdf, or the lobe's probability for a delta lobe.
-    pub pdf: f32,
-    /// A delta lobe.
-    pub specular: bool,
-    /// The straight-through transmission.
-    pub pass_through: bool,
 }
 
 impl ThinDielectric {
@@ -96,14 +81,15 @@ impl ThinDielectric {
     }
 
     /// Passes straight through or reflects (`uc` picks the lobe, `u` the
-    /// microfacet of a rough one); `None` where the sample carries nothing.
-    pub(crate) fn sample(&self, wo: Vec3, u: Vec2, uc: f32) -> Option<ThinSample> {
+    /// microfacet of a rough one), `wi` in the local frame (`−wo` for the
+    /// pass-through); `None` where the sample carries nothing.
+    pub(crate) fn sample(&self, wo: Vec3, u: Vec2, uc: f32) -> Option<BsdfSample> {
         if wo.z <= 0.0 {
             return None;
         }
         let p = self.pass_through_probability(wo.z)?;
         if uc < p {
-            return Some(ThinSample {
+            return Some(BsdfSample {
                 wi: -wo,
                 weight: self.transmittance(wo.z) / p,
                 pdf: p,
@@ -112,7 +98,7 @@ impl ThinDielectric {
             });
         }
         let Some(tr) = self.distribution else {
-            return Some(ThinSample {
+            return Some(BsdfSample {
                 wi: Vec3::new(-wo.x, -wo.y, wo.z),
                 weight: Vec3::splat(self.fresnel(wo.z) / (1.0 - p)),
                 pdf: 1.0 - p,
@@ -126,7 +112,7 @@ impl ThinDielectric {
         if wi.z <= 0.0 || pdf <= 0.0 {
             return None;
         }
-        Some(ThinSample {
+        Some(BsdfSample {
             wi,
             weight: self.eval(wo, wi) * (wi.z / pdf),
             pdf,
