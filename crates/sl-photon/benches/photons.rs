@@ -8,7 +8,8 @@
 //! 2. Photon tracing (`trace_photons`) on the Cornell box and the spotlight
 //!    room with 1 and 2 threads.
 //! 3. `PrecomputedIrradiance::build` on a Cornell-box map of 500k emitted
-//!    photons.
+//!    photons, with every record estimated (`estimate_all`) and alone
+//!    (records are estimated at their first lookup).
 //! 4. `PrecomputedIrradiance::lookup`.
 //!
 //! After criterion's own output, a summary table prints the medians of the
@@ -542,7 +543,14 @@ fn precompute_benches(c: &mut Criterion) {
         pre.len()
     );
     let mut g = group(c, "precompute", Duration::from_secs(4));
+    // Every record estimated (what pass 1 did before records were
+    // estimated on demand), and the build alone (what it does now).
     g.bench("cornell_500k_every4_2t", pre.len() as u64, || {
+        let pre = pool2.install(|| PrecomputedIrradiance::build(map.clone(), 4, &est));
+        pool2.install(|| pre.estimate_all());
+        black_box(pre);
+    });
+    g.bench("cornell_500k_every4_build_only_2t", pre.len() as u64, || {
         black_box(pool2.install(|| PrecomputedIrradiance::build(map.clone(), 4, &est)));
     });
     g.finish();

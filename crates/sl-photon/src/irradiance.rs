@@ -1,12 +1,22 @@
-//! Precomputed irradiance (Christensen 1999): irradiance estimated once at
+//! Precomputed irradiance (Christensen 1999): irradiance estimated at
 //! every Nth photon position, then looked up as the nearest record whose
 //! normal agrees — the cheap `E(y)` that final-gather rays read.
+//!
+//! Records are estimated on demand: a record's estimate is computed the
+//! first time a lookup needs it (its disc radius decides whether it may
+//! serve) and memoised. The estimate is a pure function of the map, the
+//! site and the settings, so it is the same bit for bit whichever thread
+//! computes it first, and lookups do not depend on the thread count or
+//! on the order of earlier lookups. Pass 1 then costs only the tree over
+//! the sites, and records that no gather ray comes near (the outside of a
+//! closed room, surfaces behind the camera in a tile) are never estimated.
 
 use crate::kdtree::{KdTree, Neighbour};
 use crate::photon::{Estimate, Parts, Photon, PhotonMap};
 use glam::Vec3;
 use rayon::prelude::*;
 use sl_geometry::Bvh;
+use std::sync::OnceLock;
 
 /// Irradiance at one photon position.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -25,14 +35,24 @@ pub struct IrradianceRecord {
     pub radius2: f32,
 }
 
+/// A record's estimate, memoised at its first use.
+#[derive(Clone, Copy, Debug, PartialEq)]
+struct SiteEstimate {
+    parts: Parts,
+    radius2: f32,
+}
+
 /// Records of precomputed irradiance with a kd-tree for lookups, and the
-/// photon map they were estimated from: where no record may serve a query,
+/// photon map they are estimated from: where no record may serve a query,
 /// the map's own density estimate does (DESIGN.md: a missing record is a
 /// fallback to the direct estimate, not a hole).
 #[derive(Clone, Debug, Default)]
 pub struct PrecomputedIrradiance {
-    /// The records, in photon-index order.
-    pub records: Vec<IrradianceRecord>,
+    /// Record `j` sits at photon `j · every` of the map.
+    every: usize,
+    /// The records' estimates, computed at first use.
+    estimates: Vec<OnceLock<SiteEstimate>>,
+    /// Over the record sites' positions (indices are record numbers).
     tree: KdTree,
     map: PhotonMap,
     estimate: Estimate,
@@ -67,13 +87,6 @@ impl Part {
             Part::High => e.high,
         }
     }
-
-    fn of_record(self, r: &IrradianceRecord) -> Vec3 {
-        self.of(Parts {
-            all: r.irradiance,
-            high: r.high,
-        })
-    }
 }
 
 /// A record serves a point when their normals are within ~37°.
@@ -86,10 +99,10 @@ const VISIBLE_CANDIDATES: usize = 8;
 const VISIBILITY_LIFT: f32 = 0.25;
 
 impl PrecomputedIrradiance {
-    /// Estimates irradiance at every `every`-th photon of `map` (in photon
-    /// order) with `est`, each from the photons that are not records when
-    /// `every ≥ 2` ([`PhotonMap::irradiance_at_photon`] says why). Parallel,
-    /// and independent of the thread count.
+    /// Records at every `every`-th photon of `map` (in photon order) with
+    /// estimate `est`, each estimated — at its first lookup — from the
+    /// photons that are not records when `every ≥ 2`
+    /// ([`PhotonMap::irradiance_at_photon`] says why).
     pub fn build(map: PhotonMap, every: usize, est: &Estimate) -> Self {
         Self::build_split(map, Vec::new(), every, est)
     }
@@ -104,48 +117,76 @@ impl PrecomputedIrradiance {
     pub fn build_split(map: PhotonMap, high: Vec<bool>, every: usize, est: &Estimate) -> Self {
         assert!(high.is_empty() || high.len() == map.len(), "one class per photon");
         let every = every.max(1);
-        let classes = (!high.is_empty()).then_some(high.as_slice());
-        let sites: Vec<usize> = (0..map.len()).step_by(every).collect();
-        let records: Vec<IrradianceRecord> = sites
-            .par_chunks(1024)
-            .flat_map_iter(|chunk| {
-                let mut scratch = Vec::with_capacity(est.k);
-                chunk
-                    .iter()
-                    .map(|&i| {
-                        let p = &map.photons[i];
-                        let (e, radius2) = map.irradiance_at_photon(i, every, est, classes, &mut scratch);
-                        IrradianceRecord {
-                            position: p.position,
-                            normal: p.normal,
-                            irradiance: e.all,
-                            high: e.high,
-                            radius2,
-                        }
-                    })
-                    .collect::<Vec<_>>()
-            })
-            .collect();
-        Self::from_records(map, high, records, est)
-    }
-
-    /// Records as [`PrecomputedIrradiance::build_split`] made them from
-    /// `map` and `high` (e.g. read back from a file) with estimate `est`:
-    /// the same records, map and classes give the same lookups, bit for bit.
-    ///
-    /// # Panics
-    /// If `high` is neither empty nor as long as the map.
-    pub fn from_records(map: PhotonMap, high: Vec<bool>, records: Vec<IrradianceRecord>, est: &Estimate) -> Self {
-        assert!(high.is_empty() || high.len() == map.len(), "one class per photon");
-        let positions: Vec<Vec3> = records.iter().map(|r| r.position).collect();
+        let positions: Vec<Vec3> = map.photons.iter().step_by(every).map(|p| p.position).collect();
         Self {
+            every,
+            estimates: (0..positions.len()).map(|_| OnceLock::new()).collect(),
             tree: KdTree::build(&positions),
-            records,
             map_max_depth: map.max_depth(),
             map,
             estimate: *est,
             high,
         }
+    }
+
+    /// Estimates every record now, in parallel (a benchmark's or a test's
+    /// eager baseline; lookups estimate what they need by themselves).
+    pub fn estimate_all(&self) {
+        (0..self.estimates.len() as u32).into_par_iter().for_each(|j| {
+            self.site_estimate(j);
+        });
+    }
+
+    /// Records estimated so far.
+    pub fn estimated(&self) -> usize {
+        self.estimates.iter().filter(|e| e.get().is_some()).count()
+    }
+
+    /// Record `j` (estimated now if no lookup needed it yet).
+    ///
+    /// # Panics
+    /// If `j` is not below [`len`](Self::len).
+    pub fn record(&self, j: usize) -> IrradianceRecord {
+        let p = self.site(j as u32);
+        let e = self.site_estimate(j as u32);
+        IrradianceRecord {
+            position: p.position,
+            normal: p.normal,
+            irradiance: e.parts.all,
+            high: e.parts.high,
+            radius2: e.radius2,
+        }
+    }
+
+    /// Records sit at every this many photons of the map.
+    pub fn every(&self) -> usize {
+        self.every
+    }
+
+    /// The photon record `j` sits at.
+    fn site(&self, j: u32) -> &Photon {
+        &self.map.photons[j as usize * self.every]
+    }
+
+    /// Record `j`'s estimate, computed on first use.
+    fn site_estimate(&self, j: u32) -> &SiteEstimate {
+        self.estimates[j as usize].get_or_init(|| {
+            let classes = (!self.high.is_empty()).then_some(self.high.as_slice());
+            let mut scratch = Vec::with_capacity(self.estimate.k);
+            let (parts, radius2) = self.map.irradiance_at_photon(
+                j as usize * self.every,
+                self.every,
+                &self.estimate,
+                classes,
+                &mut scratch,
+            );
+            SiteEstimate { parts, radius2 }
+        })
+    }
+
+    /// `part` of record `j`.
+    fn part_of_record(&self, j: u32, part: Part) -> Vec3 {
+        part.of(self.site_estimate(j).parts)
     }
 
     /// Which photons of the map are high-energy ones (empty: no split).
@@ -170,12 +211,12 @@ impl PrecomputedIrradiance {
 
     /// Number of records.
     pub fn len(&self) -> usize {
-        self.records.len()
+        self.estimates.len()
     }
 
     /// True without records.
     pub fn is_empty(&self) -> bool {
-        self.records.is_empty()
+        self.estimates.is_empty()
     }
 
     /// Irradiance at `x` (normal `n`, on the side of interest): the nearest
@@ -188,7 +229,7 @@ impl PrecomputedIrradiance {
     pub fn lookup(&self, x: Vec3, n: Vec3, scratch: &mut Vec<Neighbour>) -> Vec3 {
         self.nearest(x, n, 1, scratch);
         match scratch.first() {
-            Some(nb) => self.records[nb.index as usize].irradiance,
+            Some(nb) => self.part_of_record(nb.index, Part::All),
             None => self.map.irradiance(x, n, &self.estimate, scratch),
         }
     }
@@ -207,18 +248,18 @@ impl PrecomputedIrradiance {
     /// [`lookup_visible`](Self::lookup_visible) of one [`Part`].
     fn lookup_visible_part(&self, x: Vec3, n: Vec3, part: Part, bvh: &Bvh, scratch: &mut Vec<Neighbour>) -> Vec3 {
         let in_view = |nb: &Neighbour| {
-            let r = &self.records[nb.index as usize];
+            let r = self.site(nb.index);
             visible(x, n, r.position, r.normal, bvh)
         };
         // The nearest record alone first: k = 1 prunes the search hardest,
         // and it is nearly always in view.
         self.nearest(x, n, 1, scratch);
         match scratch.first() {
-            Some(nb) if in_view(nb) => return part.of_record(&self.records[nb.index as usize]),
+            Some(nb) if in_view(nb) => return self.part_of_record(nb.index, part),
             Some(_) => {
                 self.nearest(x, n, VISIBLE_CANDIDATES, scratch);
                 if let Some(nb) = scratch.iter().skip(1).find(|nb| in_view(nb)) {
-                    return part.of_record(&self.records[nb.index as usize]);
+                    return self.part_of_record(nb.index, part);
                 }
             }
             None => {}
@@ -281,8 +322,11 @@ impl PrecomputedIrradiance {
             k,
             r * r,
             |i| {
-                let rec = &self.records[i as usize];
-                rec.normal.dot(n) > LOOKUP_NORMAL_COS_MIN && rec.position.distance_squared(x) <= rec.radius2
+                // The normal test first: it is cheap, and a record that
+                // fails it need not be estimated.
+                let site = self.site(i);
+                site.normal.dot(n) > LOOKUP_NORMAL_COS_MIN
+                    && site.position.distance_squared(x) <= self.site_estimate(i).radius2
             },
             scratch,
         );

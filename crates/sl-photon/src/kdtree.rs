@@ -88,7 +88,9 @@ fn build_range(entries: &mut [Entry], nodes: &[AtomicU64], id: usize) {
         2
     };
     let mid = n / 2;
-    entries.select_nth_unstable_by(mid, |a, b| a.p[axis].total_cmp(&b.p[axis]).then(a.index.cmp(&b.index)));
+    // The order of `total_cmp` on the axis, ties by index, as one integer
+    // (one compare instead of two chained ones: the build's hot loop).
+    entries.select_nth_unstable_by_key(mid, |e| (ordered_bits(e.p[axis]) << 32) | e.index as u64);
     // Everything before `mid` is ≤ the split, everything from it on ≥.
     let split = entries[mid].p[axis];
     nodes[id].store(((split.to_bits() as u64) << 32) | axis as u64, Relaxed);
@@ -99,6 +101,15 @@ fn build_range(entries: &mut [Entry], nodes: &[AtomicU64], id: usize) {
         build_range(el, nodes, 2 * id);
         build_range(er, nodes, 2 * id + 1);
     }
+}
+
+/// `x`'s bits as an unsigned integer in the order of `f32::total_cmp`:
+/// negative numbers have their bits flipped (larger magnitude, smaller),
+/// the others the sign bit set (above every negative one).
+#[inline(always)]
+fn ordered_bits(x: f32) -> u64 {
+    let b = x.to_bits();
+    u64::from(if b >> 31 == 1 { !b } else { b | 1 << 31 })
 }
 
 /// True when `a` ranks before `b`: nearer, or as near with a smaller index
@@ -360,6 +371,28 @@ mod tests {
         all.sort_by(|a, b| a.d2.total_cmp(&b.d2).then(a.index.cmp(&b.index)));
         all.truncate(k);
         all
+    }
+
+    #[test]
+    fn ordered_bits_sort_as_total_cmp() {
+        let mut xs = vec![
+            f32::NEG_INFINITY,
+            -3.5,
+            -1e-40,
+            -0.0,
+            0.0,
+            1e-40,
+            1.0,
+            2.5e30,
+            f32::INFINITY,
+            f32::NAN,
+            -f32::NAN,
+        ];
+        let mut by_bits = xs.clone();
+        xs.sort_by(f32::total_cmp);
+        by_bits.sort_by_key(|&x| ordered_bits(x));
+        let bits = |v: &[f32]| v.iter().map(|x| x.to_bits()).collect::<Vec<_>>();
+        assert_eq!(bits(&xs), bits(&by_bits));
     }
 
     #[test]

@@ -145,6 +145,16 @@ pub(crate) fn put_vec3(out: &mut Vec<u8>, v: Vec3) {
     }
 }
 
+/// `v` as an unsigned LEB128 varint: 7 bits a byte, low bits first, the
+/// top bit set on every byte but the last (small numbers take one byte).
+pub(crate) fn put_varint(out: &mut Vec<u8>, mut v: u64) {
+    while v >= 0x80 {
+        out.push((v as u8) | 0x80);
+        v >>= 7;
+    }
+    out.push(v as u8);
+}
+
 pub(crate) fn put_bytes(out: &mut Vec<u8>, b: &[u8]) {
     put_u64(out, b.len() as u64);
     out.extend_from_slice(b);
@@ -189,10 +199,6 @@ impl<'a> Reader<'a> {
         Ok(self.take(1)?[0])
     }
 
-    pub fn u16(&mut self) -> Result<u16, Malformed> {
-        Ok(u16::from_le_bytes(self.take(2)?.try_into().map_err(|_| Malformed)?))
-    }
-
     pub fn u32(&mut self) -> Result<u32, Malformed> {
         Ok(u32::from_le_bytes(self.take(4)?.try_into().map_err(|_| Malformed)?))
     }
@@ -211,6 +217,23 @@ impl<'a> Reader<'a> {
 
     pub fn vec3(&mut self) -> Result<Vec3, Malformed> {
         Ok(Vec3::new(self.f32()?, self.f32()?, self.f32()?))
+    }
+
+    /// A [`put_varint`] value (at most 10 bytes, no bits beyond 64).
+    pub fn varint(&mut self) -> Result<u64, Malformed> {
+        let mut v = 0u64;
+        for shift in (0..64).step_by(7) {
+            let byte = self.u8()?;
+            let bits = u64::from(byte & 0x7f);
+            if shift == 63 && bits > 1 {
+                return Err(Malformed);
+            }
+            v |= bits << shift;
+            if byte & 0x80 == 0 {
+                return Ok(v);
+            }
+        }
+        Err(Malformed)
     }
 
     pub fn bytes(&mut self) -> Result<&'a [u8], Malformed> {
@@ -233,5 +256,33 @@ impl<'a> Reader<'a> {
             1 => get(self).map(Some),
             _ => Err(Malformed),
         }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn varints_round_trip_and_overlong_ones_are_malformed() {
+        let values = [0, 1, 127, 128, 300, u32::MAX as u64, u64::MAX - 1, u64::MAX];
+        let mut buf = Vec::new();
+        for v in values {
+            put_varint(&mut buf, v);
+        }
+        // One byte below 128, two up to 2¹⁴, ten for the top bit.
+        assert_eq!(buf.len(), 1 + 1 + 1 + 2 + 2 + 5 + 10 + 10);
+        let mut r = Reader { buf: &buf, pos: 0 };
+        for v in values {
+            assert_eq!(r.varint().ok(), Some(v));
+        }
+        assert!(r.at_end());
+        // Eleven continuation bytes, or a tenth byte with bits beyond 64.
+        let too_long = [0x80u8; 11];
+        assert!(Reader { buf: &too_long, pos: 0 }.varint().is_err());
+        let mut beyond = vec![0xffu8; 9];
+        beyond.push(0x02);
+        assert!(Reader { buf: &beyond, pos: 0 }.varint().is_err());
+        assert!(Reader { buf: &[0x80], pos: 0 }.varint().is_err(), "truncated");
     }
 }

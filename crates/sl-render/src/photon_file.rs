@@ -3,12 +3,18 @@
 //! and every tile or batch job reuses them.
 //!
 //! What is stored: pass 1 as pass 2 reads it — the caustic map's photons,
-//! the global map's photons with the split's class of each, the
-//! precomputed-irradiance records (whole and high part), the split's
-//! high-energy photons by voxel, its voxels, `Eavg`, `Emax`, threshold,
-//! `cmax`, the estimate's `k` and radius, and pass 1's part of the report. kd-trees are not stored: they are rebuilt from the stored
-//! positions by the same deterministic build, so a loaded pass 1 renders
-//! the same image bit for bit, and the file stays plain data.
+//! the global map's photons with the split's class of each (one bit), the
+//! spacing of the precomputed-irradiance records, the split's high-energy
+//! photons by voxel (as their places in the global map), its voxels,
+//! `Eavg`, `Emax`, threshold, `cmax`, the estimate's `k` and radius, and
+//! pass 1's part of the report. Photons are written losslessly in about
+//! half their size in memory ([`put_photons`]). Neither kd-trees nor the
+//! records' estimates are stored: trees are rebuilt from the stored
+//! positions by the same deterministic build and records are estimated at
+//! their first lookup, as in the pass that wrote the file, so a loaded
+//! pass 1 renders the same image bit for bit, and the file stays plain
+//! data. Version 5 (this layout) replaced version 4, which stored every
+//! photon at 54 bytes, the records and a copy of each high-energy photon.
 //!
 //! Layout: the `keyed_file` container — `SLPHOTON` · format version · the
 //! key ([`Pass1Key::text`]: the scene's digest and every setting pass 1
@@ -17,17 +23,21 @@
 //! key against the config's (a different scene or setting): any failure is
 //! an error naming the file and the fix, never a wrong image.
 
-use crate::keyed_file::{Kind, Malformed, Reader, put_bytes, put_f32, put_option, put_u32, put_u64, put_vec3};
+use crate::keyed_file::{
+    Kind, Malformed, Reader, put_bytes, put_f32, put_option, put_u32, put_u64, put_varint, put_vec3,
+};
 use crate::pipeline::PlanItem;
 use crate::stages::{Pass1, Pass1Key};
+use glam::Vec3;
 use serde_json::json;
 use sl_gather::{HighPass, PhotonPass};
-use sl_photon::{Estimate, IrradianceRecord, Photon, PhotonMap, PrecomputedIrradiance};
+use sl_photon::{Estimate, Photon, PhotonMap, PrecomputedIrradiance};
 use sl_split::{HighVoxel, Split, VoxelGrid, VoxelKey};
+use std::collections::HashMap;
 use std::path::Path;
 
 /// The format version this build writes and reads.
-pub const VERSION: u32 = 4;
+pub const VERSION: u32 = 5;
 
 const KIND: Kind = Kind {
     magic: b"SLPHOTON",
@@ -51,7 +61,7 @@ pub fn write(path: &Path, key: &Pass1Key, pass1: &Pass1) -> Result<u64, String> 
     let mut payload = Vec::new();
     let report = json!({ "plan": pass1.plan, "counts": pass1.counts, "seconds": pass1.seconds });
     put_bytes(&mut payload, report.to_string().as_bytes());
-    encode(&mut payload, &pass1.pass);
+    encode(&mut payload, &pass1.pass).map_err(|e| format!("{}: cannot write the photon file: {e}", path.display()))?;
 
     crate::keyed_file::write(path, &KIND, &key.text(), &payload)
 }
@@ -113,49 +123,111 @@ fn decode_report(bytes: &[u8]) -> Option<(Vec<PlanItem>, JsonMap, JsonMap)> {
 
 // ---- encoding ----
 
+/// Photons are written in the map's order, each as its position and
+/// incident direction (the only values that differ from photon to photon)
+/// and small numbers: the index of its flux and of its normal in a palette
+/// of the distinct values (a photon's flux changes only by the albedos it
+/// bounced off, and flat walls share one normal), the step from the
+/// previous photon's index and its bounce count, all as varints — about
+/// 28 bytes a photon instead of 54, and lossless, so a loaded pass renders
+/// the same image bit for bit.
 fn put_photons(out: &mut Vec<u8>, photons: &[Photon]) {
     put_u64(out, photons.len() as u64);
-    for p in photons {
-        for v in [p.position, p.wi, p.flux, p.normal] {
-            put_vec3(out, v);
-        }
-        put_u32(out, p.index);
-        out.extend_from_slice(&p.depth.to_le_bytes());
+    let (flux_palette, flux_ids) = palette(photons.iter().map(|p| p.flux));
+    let (normal_palette, normal_ids) = palette(photons.iter().map(|p| p.normal));
+    for palette in [&flux_palette, &normal_palette] {
+        put_u64(out, palette.len() as u64);
+        palette.iter().for_each(|&v| put_vec3(out, v));
+    }
+    let mut previous = 0u32;
+    for ((p, flux), normal) in photons.iter().zip(flux_ids).zip(normal_ids) {
+        put_vec3(out, p.position);
+        put_vec3(out, p.wi);
+        put_varint(out, flux as u64);
+        put_varint(out, normal as u64);
+        put_varint(out, zigzag(p.index as i64 - previous as i64));
+        put_varint(out, p.depth as u64);
+        previous = p.index;
     }
 }
 
-fn put_records(out: &mut Vec<u8>, pre: &PrecomputedIrradiance) {
-    put_f32(out, pre.max_radius());
-    put_u64(out, pre.records.len() as u64);
-    for r in &pre.records {
-        for v in [r.position, r.normal, r.irradiance, r.high] {
-            put_vec3(out, v);
-        }
-        put_f32(out, r.radius2);
-    }
+/// The distinct values of `values` (by their bits: −0 and 0 stay apart)
+/// in order of first appearance, and each value's place among them.
+fn palette(values: impl Iterator<Item = Vec3>) -> (Vec<Vec3>, Vec<u32>) {
+    let mut places: HashMap<[u32; 3], u32> = HashMap::new();
+    let mut distinct = Vec::new();
+    let ids = values
+        .map(|v| {
+            *places.entry(v.to_array().map(f32::to_bits)).or_insert_with(|| {
+                distinct.push(v);
+                distinct.len() as u32 - 1
+            })
+        })
+        .collect();
+    (distinct, ids)
 }
 
-fn encode(out: &mut Vec<u8>, pass: &PhotonPass) {
+/// A signed step as an unsigned varint value: 0, −1, 1, −2, … → 0, 1, 2, 3, …
+fn zigzag(v: i64) -> u64 {
+    ((v << 1) ^ (v >> 63)) as u64
+}
+
+fn unzigzag(z: u64) -> i64 {
+    ((z >> 1) as i64) ^ -((z & 1) as i64)
+}
+
+/// One bit per photon: whether the split sent it to the high-energy map.
+fn put_classes(out: &mut Vec<u8>, high: &[bool]) {
+    put_u64(out, high.len() as u64);
+    out.extend(
+        high.chunks(8)
+            .map(|c| c.iter().rev().fold(0u8, |b, &h| (b << 1) | h as u8)),
+    );
+}
+
+/// The split's high-energy photons as their places in the global map (they
+/// are copies of its photons, grouped by voxel): a map's photons are in
+/// order of (photon index, bounce), and no path stores twice at one bounce.
+fn put_high_places(out: &mut Vec<u8>, high: &[Photon], global: &PhotonMap) -> Result<(), String> {
+    put_u64(out, high.len() as u64);
+    let mut previous = 0i64;
+    for h in high {
+        let place = global
+            .photons
+            .binary_search_by_key(&(h.index, h.depth), |p| (p.index, p.depth))
+            .ok()
+            .filter(|&i| global.photons[i] == *h)
+            .ok_or("a high-energy photon is not one of the global map's (a bug in pass 1)")?;
+        put_varint(out, zigzag(place as i64 - previous));
+        previous = place as i64;
+    }
+    Ok(())
+}
+
+fn encode(out: &mut Vec<u8>, pass: &PhotonPass) -> Result<(), String> {
     put_u64(out, pass.estimate.k as u64);
     put_f32(out, pass.estimate.max_radius);
-    // The global map's photons travel with its records: lookups fall back
-    // to the map where no record serves.
+    // The records are not stored: they are estimated from the map at
+    // their first lookup, as in the pass that wrote the file.
     put_option(out, pass.irradiance.as_ref(), |out, pre| {
         put_u64(out, pre.map().emitted);
+        put_u64(out, pre.every() as u64);
         put_photons(out, &pre.map().photons);
-        put_u64(out, pre.high_classes().len() as u64);
-        out.extend(pre.high_classes().iter().map(|&h| h as u8));
-        put_records(out, pre);
+        put_classes(out, pre.high_classes());
     });
     put_option(out, pass.caustic.as_ref(), |out, map| {
         put_u64(out, map.emitted);
         put_photons(out, &map.photons);
     });
+    let mut high_places = Ok(());
     put_option(out, pass.high.as_ref(), |out, high| {
         let s = &high.split;
         put_option(out, s.grid.as_ref(), |out, g| put_f32(out, g.edge));
         // Which photons are high is written with the global map above.
-        put_photons(out, &s.high);
+        high_places = match &pass.irradiance {
+            Some(pre) => put_high_places(out, &s.high, pre.map()),
+            None => Err("a split without a global map (a bug in pass 1)".into()),
+        };
         put_u64(out, s.voxels.len() as u64);
         for v in &s.voxels {
             for c in v.key.cell {
@@ -174,53 +246,72 @@ fn encode(out: &mut Vec<u8>, pass: &PhotonPass) {
             put_u64(out, x.to_bits());
         }
     });
+    high_places
 }
 
 // ---- decoding ----
 
 // Photon-file values over the shared reader.
 
+/// The smallest a photon can be written in (see [`put_photons`]).
+const MIN_PHOTON_BYTES: usize = 28;
+
 fn photons(r: &mut Reader) -> Result<Vec<Photon>, Malformed> {
-    let n = r.count(54)?;
+    let n = r.count(MIN_PHOTON_BYTES)?;
+    let mut palette = || {
+        let m = r.count(12)?;
+        (0..m).map(|_| r.vec3()).collect::<Result<Vec<_>, _>>()
+    };
+    let (fluxes, normals) = (palette()?, palette()?);
+    let pick = |palette: &[Vec3], id: u64| usize::try_from(id).ok().and_then(|i| palette.get(i).copied());
+    let mut previous = 0i64;
     (0..n)
         .map(|_| {
+            let (position, wi) = (r.vec3()?, r.vec3()?);
+            let flux = pick(&fluxes, r.varint()?).ok_or(Malformed)?;
+            let normal = pick(&normals, r.varint()?).ok_or(Malformed)?;
+            let index = previous.checked_add(unzigzag(r.varint()?)).ok_or(Malformed)?;
+            previous = index;
             Ok(Photon {
-                position: r.vec3()?,
-                wi: r.vec3()?,
-                flux: r.vec3()?,
-                normal: r.vec3()?,
-                index: r.u32()?,
-                depth: r.u16()?,
+                position,
+                wi,
+                flux,
+                normal,
+                index: u32::try_from(index).map_err(|_| Malformed)?,
+                depth: u16::try_from(r.varint()?).map_err(|_| Malformed)?,
             })
         })
         .collect()
 }
 
-/// Records of precomputed irradiance estimated from `map`, whose photons
-/// `high` marks as the split's high-energy ones.
-fn records(
-    r: &mut Reader,
-    map: PhotonMap,
-    high: Vec<bool>,
-    estimate: &Estimate,
-) -> Result<PrecomputedIrradiance, Malformed> {
-    let max_radius = r.f32()?;
-    if max_radius.to_bits() != estimate.max_radius.to_bits() {
+fn classes(r: &mut Reader, photons: usize) -> Result<Vec<bool>, Malformed> {
+    let n = usize::try_from(r.u64()?).map_err(|_| Malformed)?;
+    if n != 0 && n != photons {
         return Err(Malformed);
     }
-    let n = r.count(52)?;
-    let records = (0..n)
+    let bytes = r.take(n.div_ceil(8))?;
+    Ok((0..n).map(|i| (bytes[i / 8] >> (i % 8)) & 1 == 1).collect())
+}
+
+/// The high-energy photons [`put_high_places`] wrote, from the global map
+/// and its classes.
+fn high_photons(r: &mut Reader, global: &PhotonMap, is_high: &[bool]) -> Result<Vec<Photon>, Malformed> {
+    let n = r.count(1)?;
+    if is_high.iter().filter(|&&h| h).count() != n {
+        return Err(Malformed);
+    }
+    let mut previous = 0i64;
+    (0..n)
         .map(|_| {
-            Ok(IrradianceRecord {
-                position: r.vec3()?,
-                normal: r.vec3()?,
-                irradiance: r.vec3()?,
-                high: r.vec3()?,
-                radius2: r.f32()?,
-            })
+            let place = previous.checked_add(unzigzag(r.varint()?)).ok_or(Malformed)?;
+            previous = place;
+            let place = usize::try_from(place).map_err(|_| Malformed)?;
+            match is_high.get(place) {
+                Some(true) => Ok(global.photons[place]),
+                _ => Err(Malformed),
+            }
         })
-        .collect::<Result<Vec<_>, _>>()?;
-    Ok(PrecomputedIrradiance::from_records(map, high, records, estimate))
+        .collect()
 }
 
 fn voxel(r: &mut Reader) -> Result<HighVoxel, Malformed> {
@@ -251,13 +342,10 @@ fn decode(r: &mut Reader) -> Result<PhotonPass, Malformed> {
     };
     let irradiance = r.option(|r| {
         let emitted = r.u64()?;
+        let every = usize::try_from(r.u64()?).ok().filter(|&e| e >= 1).ok_or(Malformed)?;
         let map = PhotonMap::new(photons(r)?, emitted);
-        let n = r.count(1)?;
-        if n != 0 && n != map.len() {
-            return Err(Malformed);
-        }
-        let high = (0..n).map(|_| Ok(r.u8()? != 0)).collect::<Result<Vec<_>, _>>()?;
-        records(r, map, high, &estimate)
+        let high = classes(r, map.len())?;
+        Ok(PrecomputedIrradiance::build_split(map, high, every, &estimate))
     })?;
     let caustic = r.option(|r| {
         let emitted = r.u64()?;
@@ -265,11 +353,9 @@ fn decode(r: &mut Reader) -> Result<PhotonPass, Malformed> {
     })?;
     let high = r.option(|r| {
         let grid = r.option(|r| Ok(VoxelGrid { edge: r.f32()? }))?;
-        let is_high = irradiance.as_ref().ok_or(Malformed)?.high_classes().to_vec();
-        let high = photons(r)?;
-        if is_high.iter().filter(|&&h| h).count() != high.len() {
-            return Err(Malformed);
-        }
+        let pre = irradiance.as_ref().ok_or(Malformed)?;
+        let is_high = pre.high_classes().to_vec();
+        let high = high_photons(r, pre.map(), &is_high)?;
         let n = r.count(77)?;
         let voxels = (0..n).map(|_| voxel(r)).collect::<Result<Vec<_>, _>>()?;
         if voxels
@@ -302,7 +388,6 @@ fn decode(r: &mut Reader) -> Result<PhotonPass, Malformed> {
 mod tests {
     use super::*;
     use crate::stages::tests::key;
-    use glam::Vec3;
     use sl_split::{EmaxRule, SplitSettings, split_photons};
 
     /// A pass 1 by hand: a caustic map, a split with one hot spot, and
@@ -361,9 +446,12 @@ mod tests {
         let (a, b) = (&original.pass, &back.pass);
         assert_eq!(a.estimate, b.estimate);
         let (ai, bi) = (a.irradiance.as_ref().unwrap(), b.irradiance.as_ref().unwrap());
-        assert_eq!(ai.records, bi.records);
+        assert_eq!((ai.len(), ai.every()), (bi.len(), bi.every()));
+        assert_eq!(bi.estimated(), 0, "a loaded pass estimates records on demand");
+        let records = |p: &PrecomputedIrradiance| (0..p.len()).map(|j| p.record(j)).collect::<Vec<_>>();
+        assert_eq!(records(ai), records(bi));
         assert!(
-            ai.records.iter().any(|r| r.high != Vec3::ZERO),
+            records(ai).iter().any(|r| r.high != Vec3::ZERO),
             "records hold a high part"
         );
         assert_eq!(ai.map().photons, bi.map().photons);
@@ -390,5 +478,48 @@ mod tests {
         assert_eq!(back.counts, original.counts);
         let e = read(&path, &key(&["photons.k=7"])).err().unwrap();
         assert!(e.contains("photons.k = 50, but the config has photons.k = 7"), "{e}");
+    }
+
+    /// The file holds the photons losslessly in well under their 54 bytes
+    /// of version 4: 28 bytes each for these (two fluxes and one normal in
+    /// the palettes, index steps and bounces below 128), and version-4
+    /// files are refused with the fix.
+    #[test]
+    fn photons_are_written_compactly_and_old_versions_are_refused() {
+        let dir = std::env::temp_dir().join(format!("sl-photon-file-v-{}", std::process::id()));
+        let path = dir.join("p.slp");
+        let original = pass1();
+        let size = write(&path, &key(&[]), &original).unwrap();
+        let pass = &original.pass;
+        let photons = pass.irradiance.as_ref().unwrap().map().len() + pass.caustic.as_ref().unwrap().len();
+        assert!(size < (photons * 30) as u64, "{size} bytes for {photons} photons");
+        let mut bytes = std::fs::read(&path).unwrap();
+        bytes[8..12].copy_from_slice(&4u32.to_le_bytes());
+        std::fs::write(&path, &bytes).unwrap();
+        let e = read(&path, &key(&[])).err().unwrap();
+        assert!(
+            e.contains("photon file format version 4, but this secondlight reads version 5")
+                && e.contains("Re-create it"),
+            "{e}"
+        );
+        let _ = std::fs::remove_dir_all(&dir);
+    }
+
+    #[test]
+    fn zigzag_steps_round_trip() {
+        for v in [
+            0i64,
+            1,
+            -1,
+            2,
+            -2,
+            i32::MAX as i64,
+            -(u32::MAX as i64),
+            i64::MAX,
+            i64::MIN,
+        ] {
+            assert_eq!(unzigzag(zigzag(v)), v);
+        }
+        assert_eq!([0, -1, 1, -2].map(zigzag), [0, 1, 2, 3]);
     }
 }

@@ -144,7 +144,7 @@ fn pass1_report(cfg: &Config, pass: &PhotonPass, stats: &PhotonStats) -> (Vec<Pl
             pass.irradiance.is_some(),
             match &pass.irradiance {
                 Some(p) => format!(
-                    "{} records, at every {}th global photon",
+                    "{} records, at every {}th global photon, each estimated at its first lookup",
                     p.len(),
                     cfg.photons.precompute_every
                 ),
@@ -189,6 +189,15 @@ fn pass1_report(cfg: &Config, pass: &PhotonPass, stats: &PhotonStats) -> (Vec<Pl
     let seconds = [("photons", t.photons), ("split", t.split), ("precompute", t.precompute)];
     let seconds = seconds.into_iter().map(|(k, v)| (k.to_owned(), json!(v))).collect();
     (plan, counts, seconds)
+}
+
+/// Records of precomputed irradiance are estimated at their first lookup:
+/// `counts.photons.records_estimated` says how many of them pass 2 needed
+/// (with a pass 1 shared in a batch, earlier jobs' lookups count too).
+fn count_estimated_records(pass: &PhotonPass, counts: &mut JsonMap) {
+    if let (Some(pre), Some(photons)) = (&pass.irradiance, counts.get_mut("photons")) {
+        photons["records_estimated"] = json!(pre.estimated());
+    }
 }
 
 /// The plan items of pass 2's gathering over `pass`.
@@ -805,6 +814,7 @@ fn render_scene(
                 cache.as_ref().map(|c| c.stats.rays),
             );
             crate::interrupt::check()?;
+            count_estimated_records(pass1, &mut report.counts);
             if let Some(c) = &cache_rays {
                 let gathered = c.gather + c.explicit + r.1.gather + r.1.explicit;
                 let pixels = cfg.image.width as f64 * rows.len() as f64;

@@ -31,6 +31,7 @@
 //! ```
 
 use glam::{IVec3, Vec3};
+use rustc_hash::FxHashMap;
 use sl_geometry::Bounds3;
 use sl_geometry::sampling::RandomStream;
 use sl_photon::Photon;
@@ -251,51 +252,39 @@ pub fn split_photons(photons: &[Photon], emitted: u64, total_area: f64, s: &Spli
         f64::INFINITY
     };
 
-    // Photon-index order: each voxel keeps its first `threshold` of flux low.
-    let mut accumulated: HashMap<VoxelKey, f64> = HashMap::new();
+    // Photon-index order: each voxel keeps its first `threshold` of flux
+    // low. Voxels are numbered as they are first met (one FxHash lookup a
+    // photon) and their high photons kept as indices; they are copied out,
+    // grouped by voxel in key order, once every photon is classed.
+    let mut slot_of: FxHashMap<VoxelKey, u32> = FxHashMap::default();
+    let mut accumulated: Vec<f64> = Vec::new();
+    let mut high_of: Vec<Vec<u32>> = Vec::new();
     let mut is_high = Vec::with_capacity(photons.len());
-    let mut high_by_voxel: HashMap<VoxelKey, Vec<Photon>> = HashMap::new();
-    for p in photons {
-        let cell = grid.key(p.position, p.normal);
-        let acc = accumulated.entry(cell).or_insert(0.0);
-        let high = *acc >= threshold && threshold.is_finite();
+    for (i, p) in photons.iter().enumerate() {
+        let slot = *slot_of.entry(grid.key(p.position, p.normal)).or_insert_with(|| {
+            accumulated.push(0.0);
+            high_of.push(Vec::new());
+            accumulated.len() as u32 - 1
+        }) as usize;
+        let high = accumulated[slot] >= threshold && threshold.is_finite();
         if high {
-            high_by_voxel.entry(cell).or_default().push(*p);
+            high_of[slot].push(i as u32);
         } else {
-            *acc += luminance(p.flux) as f64;
+            accumulated[slot] += luminance(p.flux) as f64;
         }
         is_high.push(high);
     }
-    let mut cells: Vec<VoxelKey> = high_by_voxel.keys().copied().collect();
-    cells.sort();
-    let mut high = Vec::new();
+    let mut cells: Vec<(VoxelKey, u32)> = slot_of
+        .into_iter()
+        .filter(|&(_, slot)| !high_of[slot as usize].is_empty())
+        .collect();
+    cells.sort_unstable();
+    let mut high = Vec::with_capacity(high_of.iter().map(Vec::len).sum());
     let mut voxels = Vec::with_capacity(cells.len());
-    for cell in cells {
-        let ps = &high_by_voxel[&cell];
-        let flux = ps
-            .iter()
-            .fold(glam::DVec3::ZERO, |a, p| a + p.flux.as_dvec3())
-            .as_vec3();
-        let normal = ps.iter().fold(Vec3::ZERO, |a, p| a + p.normal).normalize_or_zero();
-        let cone_cos = if normal == Vec3::ZERO {
-            -1.0
-        } else {
-            ps.iter()
-                .map(|p| p.normal.dot(normal))
-                .fold(1.0f32, f32::min)
-                .clamp(-1.0, 1.0)
-        };
-        voxels.push(HighVoxel {
-            key: cell,
-            first: high.len() as u32,
-            count: ps.len() as u32,
-            flux,
-            normal,
-            bounds: Bounds3::from_points(ps.iter().map(|p| p.position)),
-            cone_cos,
-            cone_sin: (1.0 - cone_cos * cone_cos).max(0.0).sqrt(),
-        });
-        high.extend_from_slice(ps);
+    for (cell, slot) in cells {
+        let first = high.len();
+        high.extend(high_of[slot as usize].iter().map(|&i| photons[i as usize]));
+        voxels.push(high_voxel(cell, first, &high[first..]));
     }
     Split {
         grid: Some(grid),
@@ -306,6 +295,34 @@ pub fn split_photons(photons: &[Photon], emitted: u64, total_area: f64, s: &Spli
         emax,
         threshold,
         cmax,
+    }
+}
+
+/// The high-energy voxel `key` whose photons `ps` (in photon-index order)
+/// start at `first` in [`Split::high`].
+fn high_voxel(key: VoxelKey, first: usize, ps: &[Photon]) -> HighVoxel {
+    let flux = ps
+        .iter()
+        .fold(glam::DVec3::ZERO, |a, p| a + p.flux.as_dvec3())
+        .as_vec3();
+    let normal = ps.iter().fold(Vec3::ZERO, |a, p| a + p.normal).normalize_or_zero();
+    let cone_cos = if normal == Vec3::ZERO {
+        -1.0
+    } else {
+        ps.iter()
+            .map(|p| p.normal.dot(normal))
+            .fold(1.0f32, f32::min)
+            .clamp(-1.0, 1.0)
+    };
+    HighVoxel {
+        key,
+        first: first as u32,
+        count: ps.len() as u32,
+        flux,
+        normal,
+        bounds: Bounds3::from_points(ps.iter().map(|p| p.position)),
+        cone_cos,
+        cone_sin: (1.0 - cone_cos * cone_cos).max(0.0).sqrt(),
     }
 }
 
