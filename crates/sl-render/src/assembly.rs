@@ -2,7 +2,7 @@
 //! (`tiles::assemble_tiles`) and writes the full EXR, optionally the PNG
 //! preview and one report made of the tiles' reports — seconds summed per
 //! stage, the counts of work done (rays, cache lookups, non-finite
-//! samples) summed, pass-1 counts (equal in every tile: they read one
+//! samples, irradiance records estimated) summed, pass-1 counts (equal in every tile: they read one
 //! photon file) kept, and one line per tile.
 //!
 //! Everything is read and checked before anything is written, so a refused
@@ -31,6 +31,7 @@ pub struct FrameOutputs {
 const SUMMED_COUNTS: &[&[&str]] = &[
     &["rays"],
     &["nonfinite_samples"],
+    &["records_estimated"],
     &["irradiance_cache", "lookups"],
     &["irradiance_cache", "fallbacks"],
 ];
@@ -130,8 +131,9 @@ pub fn merge_reports(tiles: &[PathBuf]) -> Result<Value, String> {
         json!({
             "count": reports.len(),
             "seconds_slowest": slowest,
-            "note": "seconds and the counts of rays, cache lookups and non-finite samples are summed over the \
-                     tiles; the other counts are pass 1's and the cache's, the same in every tile",
+            "note": "seconds and the counts of rays, cache lookups, non-finite samples and irradiance records \
+                     estimated are summed over the tiles; the other counts are pass 1's and the cache's, the same \
+                     in every tile",
             "each": per_tile,
         }),
     );

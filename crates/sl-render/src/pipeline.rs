@@ -192,11 +192,12 @@ fn pass1_report(cfg: &Config, pass: &PhotonPass, stats: &PhotonStats) -> (Vec<Pl
 }
 
 /// Records of precomputed irradiance are estimated at their first lookup:
-/// `counts.photons.records_estimated` says how many of them pass 2 needed
-/// (with a pass 1 shared in a batch, earlier jobs' lookups count too).
+/// `counts.records_estimated` says how many of them this process needed —
+/// work, not a pass-1 figure: tiles sum it, and with a pass 1 shared in a
+/// batch earlier jobs' lookups count too.
 fn count_estimated_records(pass: &PhotonPass, counts: &mut JsonMap) {
-    if let (Some(pre), Some(photons)) = (&pass.irradiance, counts.get_mut("photons")) {
-        photons["records_estimated"] = json!(pre.estimated());
+    if let Some(pre) = &pass.irradiance {
+        counts.insert("records_estimated".into(), json!(pre.estimated()));
     }
 }
 
