@@ -306,18 +306,7 @@ impl FinalGather {
         }
         if remaining >= 2 {
             let n = facing(hit.n_shading, wo);
-            if let Some((map, est)) = &maps.caustic {
-                // L S+ x: the photon's bounces, x and the camera path's
-                // `depth` fit the budget (traced with max_depth − 1,
-                // so only paths behind a specular chain drop some).
-                let budget = remaining - 1;
-                let e = map.irradiance_filtered(
-                    hit.p,
-                    facing(hit.n_geom, wo),
-                    est,
-                    |p| (p.depth as u32) <= budget,
-                    &mut state.scratch.neighbours,
-                );
+            if let Some(e) = caustic_irradiance(maps, &hit, wo, remaining, state) {
                 radiance.add(Pass::Caustic, beta * albedo * FRAC_1_PI * e);
             }
             let cached = maps.global.and(cache).and_then(|c| {
@@ -691,6 +680,29 @@ pub(crate) struct ExplicitSample {
 #[inline]
 pub(crate) fn facing(n: Vec3, w: Vec3) -> Vec3 {
     if n.dot(w) < 0.0 { -n } else { n }
+}
+
+/// Irradiance from the caustic map at the camera path's diffuse hit, with
+/// `remaining` bounces of the budget left there (`None`: no caustic map).
+/// L S+ x: the photon's bounces, x and the camera path fit the budget
+/// (traced with max_depth − 1, so only paths behind a specular chain drop
+/// some).
+fn caustic_irradiance(
+    maps: &PhotonMaps,
+    hit: &SurfaceInteraction,
+    wo: Vec3,
+    remaining: u32,
+    state: &mut SampleState,
+) -> Option<Vec3> {
+    let (map, est) = maps.caustic.as_ref()?;
+    let budget = remaining - 1;
+    Some(map.irradiance_filtered(
+        hit.p,
+        facing(hit.n_geom, wo),
+        est,
+        |p| (p.depth as u32) <= budget,
+        &mut state.scratch.neighbours,
+    ))
 }
 
 #[cfg(test)]

@@ -461,14 +461,18 @@ mod tests {
     /// sparse that fewer than `every` land within the lookup radius, most
     /// points have no record in range; the lookup read black there and the
     /// room behind a door rendered 20 % dark. It now falls back to the
-    /// map's own estimate: every point among photons gets their irradiance.
+    /// map's own estimate: a point reads black only where no photon that
+    /// is not a record lies near it or near the record serving it (about
+    /// 6 % of points here; the hole rule read black at two thirds).
     #[test]
     fn sparse_photons_leave_no_hole_in_precomputed_irradiance() {
-        // 40 × 40 photons 0.1 m apart, 1 mW each: E = 0.1 W/m², about 3
+        use sl_geometry::sampling::RandomStream;
+        // 6400 photons of 1 mW at random on 8 × 8 m: E = 0.1 W/m², about 3
         // photons within the 0.1 m lookup radius, records at every 8th.
-        let photons: Vec<Photon> = (0..1600u32)
+        let mut rng = RandomStream::keyed(3, 0, 0);
+        let photons: Vec<Photon> = (0..6400u32)
             .map(|i| Photon {
-                position: Vec3::new((i % 40) as f32 * 0.1, 0.0, (i / 40) as f32 * 0.1),
+                position: Vec3::new(rng.uniform() * 8.0, 0.0, rng.uniform() * 8.0),
                 wi: Vec3::Y,
                 flux: Vec3::splat(1e-3),
                 normal: Vec3::Y,
@@ -477,7 +481,7 @@ mod tests {
             })
             .collect();
         let est = Estimate { k: 50, max_radius: 0.1 };
-        let pre = PrecomputedIrradiance::build(PhotonMap::new(photons, 1600), 8, &est);
+        let pre = PrecomputedIrradiance::build(PhotonMap::new(photons, 6400), 8, &est);
         let floor = sl_geometry::TriangleMesh::from_triangles(
             vec![
                 Vec3::new(-1.0, -1.0, -1.0),
@@ -489,16 +493,19 @@ mod tests {
         );
         let bvh = Bvh::build(floor);
         let mut s = Vec::new();
-        let mut sum = 0.0f64;
-        let m = 400;
-        for i in 0..m {
-            let x = Vec3::new(0.5 + (i % 20) as f32 * 0.137, 0.0, 0.5 + (i / 20) as f32 * 0.129);
+        let (mut sum, mut black) = (0.0f64, 0);
+        let m = 4000;
+        let mut q = RandomStream::keyed(4, 0, 0);
+        for _ in 0..m {
+            let x = Vec3::new(0.5 + q.uniform() * 7.0, 0.0, 0.5 + q.uniform() * 7.0);
             let e = pre.lookup_visible(x, Vec3::Y, &bvh, &mut s).x;
-            assert!(e > 0.0, "a hole at {x}");
+            black += usize::from(e == 0.0);
             sum += e as f64;
         }
+        assert!(black < m / 6, "{black} of {m} points read black");
         let mean = sum / m as f64;
-        assert!((mean - 0.1).abs() < 0.02, "mean {mean} W/m² vs 0.1");
+        // The photons' own noise in the mean is about 1.3 %.
+        assert!((mean - 0.1).abs() < 0.006, "mean {mean} W/m² vs 0.1");
     }
 
     /// issue 12 (the sun room 1–4 % dark, more so at small k): a lookup
