@@ -8,7 +8,7 @@ use crate::photon::render;
 use crate::*;
 use sl_photon::{MapKind, TraceSettings, trace_photons};
 use sl_render::LoadedConfig;
-use sl_scene::{Alpha, AlphaMode, Texture, Wrap};
+use sl_scene::{Alpha, AlphaMode, Texture, TextureInfo, Wrap};
 use std::path::Path;
 
 /// The square `[-s, s]²` of the plane y = `y`, facing −y, with texture
@@ -33,13 +33,7 @@ fn sheet(s: f32, y: f32, uv: f32, material: u32) -> TriangleMesh {
 /// exactly half its area (it maps to 1 − itself under x → 1 − x): MASK
 /// with cutoff ½ leaves exactly half the sheet.
 fn checkerboard() -> Texture<f32> {
-    Texture {
-        width: 2,
-        height: 2,
-        texels: vec![1.0, 0.0, 0.0, 1.0],
-        wrap_u: Wrap::Repeat,
-        wrap_v: Wrap::Repeat,
-    }
+    Texture::new(2, 2, vec![1.0, 0.0, 0.0, 1.0]).with_wrap(Wrap::Repeat, Wrap::Repeat)
 }
 
 /// What hangs between the light and the floor.
@@ -83,7 +77,7 @@ fn scene(between: Between, bounced: bool) -> Scene {
         Between::Checkerboard => Alpha {
             mode: AlphaMode::Mask { cutoff: 0.5 },
             factor: 1.0,
-            texture: Some(0),
+            texture: Some(TextureInfo::new(0)),
         },
         Between::HalfOpaque => Alpha {
             mode: AlphaMode::Blend,

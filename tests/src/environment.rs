@@ -135,6 +135,12 @@ fn environment_map_from_the_config_and_its_errors() {
     sky.pixels.iter_mut().for_each(|p| *p = Vec3::splat(0.25));
     sl_render::output::write_exr(&dir.join("sky.exr"), &sky).unwrap();
     std::fs::write(dir.join("broken.exr"), b"not an exr").unwrap();
+    // The same sky as a Radiance file: flat RGBE texels (128, 128, 128,
+    // 127) = 128 · 2^(127 − 136) = 0.25 exactly.
+    let mut hdr = b"#?RADIANCE\nFORMAT=32-bit_rle_rgbe\n\n-Y 4 +X 8\n".to_vec();
+    hdr.extend([128u8, 128, 128, 127].repeat(32));
+    std::fs::write(dir.join("sky.hdr"), hdr).unwrap();
+    std::fs::write(dir.join("broken.hdr"), b"#?RADIANCE\nnot an hdr").unwrap();
     std::fs::write(dir.join("sky.png"), b"png").unwrap();
     let load = |env: &str| {
         let text = format!(
@@ -151,10 +157,13 @@ fn environment_map_from_the_config_and_its_errors() {
         }
         .build(1.0)
     };
-    // A miss sees the map: 0.25 × intensity 4 = 1 in the image corners.
-    let cfg = load("map = \"sky.exr\"\nintensity = 4.0\nrotation = 90.0\n").unwrap();
-    let film = render(&cfg, scene());
-    assert!((film.pixels[0].x - 1.0).abs() < 1e-6, "{}", film.pixels[0]);
+    // A miss sees the map: 0.25 × intensity 4 = 1 in the image corners,
+    // from an OpenEXR and a Radiance map alike.
+    for map in ["sky.exr", "sky.hdr"] {
+        let cfg = load(&format!("map = \"{map}\"\nintensity = 4.0\nrotation = 90.0\n")).unwrap();
+        let film = render(&cfg, scene());
+        assert!((film.pixels[0].x - 1.0).abs() < 1e-6, "{map}: {}", film.pixels[0]);
+    }
     for (env, words) in [
         (
             "map = \"missing.exr\"\n",
@@ -164,7 +173,14 @@ fn environment_map_from_the_config_and_its_errors() {
             "map = \"broken.exr\"\n",
             vec!["broken.exr", "environment.map", "cannot be read"],
         ),
-        ("map = \"sky.png\"\n", vec!["sky.png", "environment.map", "OpenEXR"]),
+        (
+            "map = \"broken.hdr\"\n",
+            vec!["broken.hdr", "environment.map", "cannot be read"],
+        ),
+        (
+            "map = \"sky.png\"\n",
+            vec!["sky.png", "environment.map", "OpenEXR", "Radiance"],
+        ),
     ] {
         let err = match sl_render::render_loaded_scene(&load(env).unwrap(), scene()) {
             Ok(_) => panic!("{env} rendered"),

@@ -40,6 +40,8 @@ mod regression;
 #[cfg(test)]
 mod scale;
 #[cfg(test)]
+mod textures;
+#[cfg(test)]
 mod tidy;
 
 pub mod bias;

@@ -41,7 +41,7 @@ fn scaled(scene: &Scene, s: f32) -> Scene {
         mesh,
         vertex_colors: scene.vertex_colors.clone(),
         materials: scene.materials.clone(),
-        textures: scene.textures.clone(),
+        textures: scene.textures.iter().map(|t| (**t).clone()).collect(),
         alpha_textures: scene.alpha_textures.to_vec(),
         lights,
         camera: Some(camera),

@@ -7,16 +7,20 @@ use crate::triangle::interpolate_point;
 use glam::{Vec2, Vec3};
 
 /// All triangles of a scene in world space, as flat arrays: positions,
-/// optional per-vertex normals and texture coordinates, index triples, and
-/// one opaque material id per triangle.
+/// optional per-vertex normals and texture-coordinate sets, index triples,
+/// and one opaque material id per triangle.
 #[derive(Clone, Debug, Default)]
 pub struct TriangleMesh {
     /// Vertex positions.
     pub positions: Vec<Vec3>,
     /// Unit vertex normals, one per position, or empty (flat shading).
     pub normals: Vec<Vec3>,
-    /// Texture coordinates, one per position, or empty.
+    /// Texture coordinates (glTF TEXCOORD_0), one per position, or empty.
+    /// Hits carry these ([`SurfaceInteraction::uv`](crate::SurfaceInteraction::uv)).
     pub texcoords: Vec<Vec2>,
+    /// The further texture-coordinate sets: `texcoord_sets[n − 1]` is
+    /// TEXCOORD_n, one per position or empty.
+    pub texcoord_sets: Vec<Vec<Vec2>>,
     /// Vertex indices of each triangle; winding gives the front side.
     pub indices: Vec<[u32; 3]>,
     /// The material id of each triangle (opaque to this crate).
@@ -31,6 +35,7 @@ impl TriangleMesh {
             positions,
             normals: Vec::new(),
             texcoords: Vec::new(),
+            texcoord_sets: Vec::new(),
             indices,
             material_ids,
         }
@@ -41,31 +46,15 @@ impl TriangleMesh {
     /// (geometric) and zero texcoords.
     pub fn append(&mut self, other: &TriangleMesh) {
         let base = self.positions.len() as u32;
-        let need_normals = !self.normals.is_empty() || !other.normals.is_empty();
-        let need_uv = !self.texcoords.is_empty() || !other.texcoords.is_empty();
-        if need_normals && self.normals.is_empty() {
-            self.normals = vec![Vec3::ZERO; self.positions.len()];
-        }
-        if need_uv && self.texcoords.is_empty() {
-            self.texcoords = vec![Vec2::ZERO; self.positions.len()];
+        let (mine, theirs) = (self.positions.len(), other.positions.len());
+        extend_attribute(&mut self.normals, &other.normals, mine, theirs);
+        extend_attribute(&mut self.texcoords, &other.texcoords, mine, theirs);
+        let sets = self.texcoord_sets.len().max(other.texcoord_sets.len());
+        self.texcoord_sets.resize(sets, Vec::new());
+        for (n, set) in self.texcoord_sets.iter_mut().enumerate() {
+            extend_attribute(set, other.texcoord_sets.get(n).map_or(&[], |s| &s[..]), mine, theirs);
         }
         self.positions.extend_from_slice(&other.positions);
-        if need_normals {
-            if other.normals.is_empty() {
-                self.normals
-                    .extend(std::iter::repeat_n(Vec3::ZERO, other.positions.len()));
-            } else {
-                self.normals.extend_from_slice(&other.normals);
-            }
-        }
-        if need_uv {
-            if other.texcoords.is_empty() {
-                self.texcoords
-                    .extend(std::iter::repeat_n(Vec2::ZERO, other.positions.len()));
-            } else {
-                self.texcoords.extend_from_slice(&other.texcoords);
-            }
-        }
         self.indices
             .extend(other.indices.iter().map(|t| [t[0] + base, t[1] + base, t[2] + base]));
         self.material_ids.extend_from_slice(&other.material_ids);
@@ -146,6 +135,22 @@ impl TriangleMesh {
         self.texcoords[a as usize] * b[0] + self.texcoords[c as usize] * b[1] + self.texcoords[d as usize] * b[2]
     }
 
+    /// Texture coordinates of set `set` (TEXCOORD_`set`) at barycentrics
+    /// `b` (zero where the mesh has no such set).
+    #[inline]
+    pub fn texcoord_in(&self, set: u32, i: u32, b: [f32; 3]) -> Vec2 {
+        if set == 0 {
+            return self.texcoord(i, b);
+        }
+        match self.texcoord_sets.get(set as usize - 1) {
+            Some(uv) if !uv.is_empty() => {
+                let [a, c, d] = self.indices[i as usize];
+                uv[a as usize] * b[0] + uv[c as usize] * b[1] + uv[d as usize] * b[2]
+            }
+            _ => Vec2::ZERO,
+        }
+    }
+
     /// A uniformly distributed point on triangle `i` from `u ∈ [0,1)²`
     /// (pdf `1/area` with respect to area), with its error bound and the
     /// geometric normal, and the barycentrics used.
@@ -161,6 +166,21 @@ impl TriangleMesh {
             },
             b,
         )
+    }
+}
+
+/// Appends `theirs` vertices' attribute `other` to `mine` vertices'
+/// `attribute`, keeping it one per position: empty when both sides lack
+/// it, zero-filled on the side that does.
+fn extend_attribute<T: Copy + Default>(attribute: &mut Vec<T>, other: &[T], mine: usize, theirs: usize) {
+    if attribute.is_empty() && other.is_empty() {
+        return;
+    }
+    attribute.resize(mine, T::default());
+    if other.is_empty() {
+        attribute.resize(mine + theirs, T::default());
+    } else {
+        attribute.extend_from_slice(other);
     }
 }
 
@@ -180,5 +200,15 @@ mod tests {
         assert!((a.total_area() - 1.0).abs() < 1e-12);
         // The first half had no normals: the shading normal falls back to geometric.
         assert_eq!(a.shading_normal(0, [1.0 / 3.0; 3], Vec3::Z), Vec3::Z);
+        // A second texture-coordinate set on one side only: zero on the other.
+        let mut c = b.clone();
+        c.texcoord_sets = vec![Vec::new(), vec![Vec2::ONE, Vec2::X, Vec2::Y]];
+        a.append(&c);
+        assert_eq!(a.texcoord_sets.len(), 2);
+        assert!(a.texcoord_sets[0].is_empty());
+        assert_eq!(a.texcoord_sets[1].len(), 9);
+        assert_eq!(a.texcoord_in(2, 0, [1.0, 0.0, 0.0]), Vec2::ZERO);
+        assert_eq!(a.texcoord_in(2, 2, [0.5, 0.5, 0.0]), Vec2::new(1.0, 0.5));
+        assert_eq!(a.texcoord_in(3, 2, [0.5, 0.5, 0.0]), Vec2::ZERO, "a set the mesh lacks");
     }
 }

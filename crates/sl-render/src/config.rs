@@ -333,7 +333,7 @@ pub struct EnvironmentConfig {
     /// Constant radiance (W/sr/m²) arriving from everywhere (zero with a map).
     #[serde(default)]
     pub radiance: [f32; 3],
-    /// An equirectangular map of radiance (linear EXR, row 0 looking up,
+    /// An equirectangular map of radiance (linear .exr or .hdr, row 0 looking up,
     /// the centre looking along +Z), relative to the config file.
     #[serde(default)]
     pub map: Option<PathBuf>,

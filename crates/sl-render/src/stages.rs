@@ -74,12 +74,16 @@ pub fn prepare_scene(scene: &mut Scene, cfg: &Config) -> Result<(), String> {
     Ok(())
 }
 
-/// The `environment.map` EXR as an importance-sampled map.
+/// The `environment.map` — an OpenEXR (.exr) or Radiance (.hdr) image,
+/// linear — as an importance-sampled map.
 fn read_environment_map(path: &Path, intensity: f32, rotation: f32) -> Result<EnvironmentMap, String> {
     let fail = |why: String| format!("{}: `environment.map` {why}", path.display());
-    if !path.extension().is_some_and(|e| e.eq_ignore_ascii_case("exr")) {
+    let extension = path.extension().map(|e| e.to_ascii_lowercase());
+    let is = |ext: &str| extension.as_deref() == Some(std::ffi::OsStr::new(ext));
+    if !is("exr") && !is("hdr") {
         return Err(fail(
-            "is not an OpenEXR file (.exr): secondlight reads equirectangular maps as linear EXR. Convert the map."
+            "is neither an OpenEXR (.exr) nor a Radiance (.hdr) file: secondlight reads equirectangular maps in \
+             these linear formats. Convert the map."
                 .into(),
         ));
     }
@@ -88,26 +92,37 @@ fn read_environment_map(path: &Path, intensity: f32, rotation: f32) -> Result<En
             "does not exist. Check the path (relative to the config file).".into(),
         ));
     }
-    let image = crate::output::read_exr_layer(path).map_err(|e| {
-        fail(format!(
-            "cannot be read: {e}. It must be an OpenEXR image with R, G, B channels."
-        ))
-    })?;
-    let film = image.layer_data.channel_data.pixels;
-    let (w, h) = (film.width as usize, film.height as usize);
-    if let Some(i) = film
-        .pixels
-        .iter()
-        .position(|p| !(p.is_finite() && p.min_element() >= 0.0))
-    {
+    let (w, h, texels) = if is("exr") {
+        let image = crate::output::read_exr_layer(path).map_err(|e| {
+            fail(format!(
+                "cannot be read: {e}. It must be an OpenEXR image with R, G, B channels."
+            ))
+        })?;
+        let film = image.layer_data.channel_data.pixels;
+        (film.width as usize, film.height as usize, film.pixels)
+    } else {
+        read_radiance_hdr(path).map_err(|e| fail(format!("cannot be read: {e}. It must be a Radiance RGBE image.")))?
+    };
+    if let Some(i) = texels.iter().position(|p| !(p.is_finite() && p.min_element() >= 0.0)) {
         return Err(fail(format!(
             "has a negative or non-finite texel at ({}, {}): radiance must be finite and ≥ 0. Fix the map.",
             i % w,
             i / w
         )));
     }
-    EnvironmentMap::new(w, h, film.pixels, intensity, rotation)
+    EnvironmentMap::new(w, h, texels, intensity, rotation)
         .ok_or_else(|| fail("is empty. Give a map of at least 1×1 texels.".into()))
+}
+
+/// A Radiance .hdr image: width, height and texels, row 0 at the top.
+fn read_radiance_hdr(path: &Path) -> Result<(usize, usize, Vec<glam::Vec3>), String> {
+    let file = std::fs::File::open(path).map_err(|e| e.to_string())?;
+    let decoder = image::codecs::hdr::HdrDecoder::new(std::io::BufReader::new(file)).map_err(|e| e.to_string())?;
+    let image = image::DynamicImage::from_decoder(decoder)
+        .map_err(|e| e.to_string())?
+        .into_rgb32f();
+    let (w, h) = (image.width() as usize, image.height() as usize);
+    Ok((w, h, image.pixels().map(|p| glam::Vec3::from(p.0)).collect()))
 }
 
 /// What identifies the environment map's content in [`Pass1Key`]: its

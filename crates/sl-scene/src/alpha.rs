@@ -11,7 +11,7 @@
 //! stay pure functions, so renders are bit-identical at any thread count.
 
 use crate::material::Material;
-use crate::texture::Texture;
+use crate::texture::{Texture, TextureInfo};
 use sl_geometry::{AnyHit, Ray, TriangleHit, TriangleMesh};
 use std::sync::Arc;
 
@@ -37,9 +37,9 @@ pub struct Alpha {
     pub mode: AlphaMode,
     /// baseColorFactor's alpha.
     pub factor: f32,
-    /// Index into the builder's `alpha_textures` of the base-colour
-    /// texture's alpha channel, if any.
-    pub texture: Option<usize>,
+    /// The base-colour texture's alpha channel (in the builder's
+    /// `alpha_textures`), read as the base colour is, if any.
+    pub texture: Option<TextureInfo>,
 }
 
 impl Default for Alpha {
@@ -84,7 +84,10 @@ impl AlphaFilter {
     fn alpha(&self, mesh: &TriangleMesh, triangle: u32, hit: &TriangleHit) -> (AlphaMode, f32) {
         let a = &self.alphas[mesh.material_ids[triangle as usize] as usize];
         let coverage = match a.texture {
-            Some(t) => self.textures[t].eval(mesh.texcoord(triangle, [hit.b0, hit.b1, hit.b2])),
+            Some(t) => {
+                let uv = mesh.texcoord_in(t.tex_coord, triangle, [hit.b0, hit.b1, hit.b2]);
+                self.textures[t.texture].eval(t.uv(uv))
+            }
             None => 1.0,
         };
         (a.mode, a.factor * coverage)
@@ -176,17 +179,11 @@ mod tests {
     #[test]
     fn mask_cuts_by_texture_alpha_and_blend_passes_a_share() {
         // Left half of the texture transparent (alpha 0), right half opaque.
-        let tex = Texture {
-            width: 2,
-            height: 1,
-            texels: vec![0.0, 1.0],
-            wrap_u: crate::Wrap::ClampToEdge,
-            wrap_v: crate::Wrap::ClampToEdge,
-        };
+        let tex = Texture::new(2, 1, vec![0.0, 1.0]).with_wrap(crate::Wrap::ClampToEdge, crate::Wrap::ClampToEdge);
         let mask = Alpha {
             mode: AlphaMode::Mask { cutoff: 0.5 },
             factor: 1.0,
-            texture: Some(0),
+            texture: Some(TextureInfo::new(0)),
         };
         let blend = Alpha {
             mode: AlphaMode::Blend,

@@ -62,7 +62,7 @@ pub use metallic_roughness::{MetallicRoughness, fresnel_schlick};
 pub use microfacet::{ALPHA_MIN, TrowbridgeReitz};
 pub use scene::{Scene, SceneBuilder, SceneSummary};
 pub use spectrum::{linear_to_srgb, luminance, srgb_to_linear};
-pub use texture::{Texel, Texture, Wrap};
+pub use texture::{Filter, Texel, Texture, TextureInfo, Wrap};
 
 /// A scene that cannot be loaded: which file, and what is wrong with it
 /// (the message says where in the file and how to fix it).

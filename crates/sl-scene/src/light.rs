@@ -3,10 +3,11 @@
 //! Units follow DESIGN.md: point and spot lights give radiant intensity
 //! (W/sr), directional lights irradiance (W/m²), emissive triangles and the
 //! environment radiance (W/sr/m²). Emissive triangles emit from their front
-//! face only (by winding).
+//! face only (by winding), uniformly or as their emissive texture says.
 
 use crate::environment::EnvironmentMap;
 use crate::spectrum::luminance;
+use crate::texture::Texture;
 use glam::{Vec2, Vec3};
 use sl_geometry::sampling::{
     Distribution1d, UNIFORM_SPHERE_PDF, sample_cosine_hemisphere, sample_uniform_disk_concentric,
@@ -59,8 +60,11 @@ pub enum Light {
         normal: Vec3,
         /// Area (m²).
         area: f32,
-        /// Emitted radiance (W/sr/m²).
+        /// Emitted radiance (W/sr/m²); with a texture, its mean over the
+        /// triangle (so `power` is `π · area · radiance` either way).
         radiance: Vec3,
+        /// The emissive texture, when the radiance varies over the triangle.
+        texture: Option<Arc<EmissiveTexture>>,
     },
     /// Radiance arriving from every direction not blocked by geometry:
     /// constant, or an equirectangular map.
@@ -70,6 +74,64 @@ pub enum Light {
         /// The HDR map (importance-sampled), which replaces `radiance`.
         map: Option<Arc<EnvironmentMap>>,
     },
+}
+
+/// The radiance of a textured emissive triangle: `scale × texture(uv)`,
+/// with `uv` interpolated from the lookup coordinates at its vertices
+/// (the `KHR_texture_transform` is affine, so transforming the vertices'
+/// coordinates and interpolating is transforming the interpolated ones).
+#[derive(Clone, Debug, PartialEq)]
+pub struct EmissiveTexture {
+    /// The texture (linear RGB).
+    pub texture: Arc<Texture>,
+    /// Lookup coordinates at the three vertices.
+    pub uv: [Vec2; 3],
+    /// emissiveFactor × strength.
+    pub scale: Vec3,
+}
+
+impl EmissiveTexture {
+    /// The radiance at barycentrics `b`.
+    #[inline]
+    pub fn radiance(&self, b: [f32; 3]) -> Vec3 {
+        let uv = self.uv[0] * b[0] + self.uv[1] * b[1] + self.uv[2] * b[2];
+        self.scale * self.texture.eval(uv)
+    }
+
+    /// The mean radiance over the triangle by the midpoint rule on a
+    /// grid of `k²` congruent sub-triangles, `k` eight per texel along the
+    /// longest edge (at most 256), summed in f64: second-order accurate
+    /// for bilinear filtering; under nearest filtering the texel edges
+    /// cost first-order accuracy (≈ 1/k of the contrast).
+    pub fn mean_radiance(&self) -> Vec3 {
+        let texels = Vec2::new(self.texture.width as f32, self.texture.height as f32);
+        let [a, b, c] = self.uv.map(|uv| uv * texels);
+        let longest = (b - a).length().max((c - b).length()).max((a - c).length());
+        let k = if longest.is_finite() {
+            (8.0 * longest).ceil().clamp(1.0, 256.0) as usize
+        } else {
+            1
+        };
+        let kf = k as f32;
+        let mut sum = glam::DVec3::ZERO;
+        // Sub-triangle (i, j) upright: corners (i, j), (i+1, j), (i, j+1)
+        // in units of 1/k of the barycentrics (b1, b2); inverted: (i+1, j),
+        // (i+1, j+1), (i, j+1). Their centroids carry equal area.
+        for i in 0..k {
+            for j in 0..k - i {
+                let mut at = |b1: f32, b2: f32| {
+                    let (b1, b2) = (b1 / kf, b2 / kf);
+                    sum += self.radiance([1.0 - b1 - b2, b1, b2]).as_dvec3();
+                };
+                let (fi, fj) = (i as f32, j as f32);
+                at(fi + 1.0 / 3.0, fj + 1.0 / 3.0);
+                if i + j + 1 < k {
+                    at(fi + 2.0 / 3.0, fj + 2.0 / 3.0);
+                }
+            }
+        }
+        (sum / (k * k) as f64).as_vec3()
+    }
 }
 
 /// What a light sample hits: where the shadow ray must reach.
@@ -102,7 +164,8 @@ pub struct LightSample {
 
 /// A ray leaving a light (pbrt `SampleLe`), for photon emission. The
 /// direction is distributed exactly as the light's emitted power, so every
-/// photon of one light carries the same flux.
+/// photon of one light carries the same flux, but for the lights whose
+/// [`EmissionSample::weight`] corrects it.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct EmissionSample {
     /// Where the photon starts (with its error bound and, for surfaces, the
@@ -115,7 +178,8 @@ pub struct EmissionSample {
     pub on_surface: bool,
     /// Per-channel factor of the photon's flux `power / (pmf · N)`: 1 when
     /// the direction is sampled exactly by power in every channel; an
-    /// environment map, sampled by luminance, corrects the colour here.
+    /// environment map, sampled by luminance, corrects the colour here, and
+    /// a textured emissive triangle, sampled uniformly, its radiance.
     pub weight: Vec3,
 }
 
@@ -178,7 +242,7 @@ impl Light {
         }
     }
 
-    /// An emissive triangle light.
+    /// An emissive triangle light of uniform radiance.
     pub fn area(triangle: u32, vertices: [Vec3; 3], radiance: Vec3) -> Self {
         let c = (vertices[1] - vertices[0]).cross(vertices[2] - vertices[0]);
         let area = 0.5 * c.as_dvec3().length() as f32;
@@ -188,7 +252,17 @@ impl Light {
             normal: c.normalize_or_zero(),
             area,
             radiance,
+            texture: None,
         }
+    }
+
+    /// An emissive triangle light whose radiance follows `texture`.
+    pub fn textured_area(triangle: u32, vertices: [Vec3; 3], texture: EmissiveTexture) -> Self {
+        let mut light = Light::area(triangle, vertices, texture.mean_radiance());
+        if let Light::Area { texture: t, .. } = &mut light {
+            *t = Some(Arc::new(texture));
+        }
+        light
     }
 
     /// True for lights that are points or directions (no area).
@@ -285,6 +359,7 @@ impl Light {
                 normal,
                 area,
                 radiance,
+                ref texture,
                 ..
             } => {
                 let b = sample_uniform_triangle(u);
@@ -303,7 +378,7 @@ impl Light {
                 }
                 Some(LightSample {
                     wi,
-                    li: radiance,
+                    li: texture.as_ref().map_or(radiance, |t| t.radiance(b)),
                     pdf: d2 / (cos_l * area),
                     is_delta: false,
                     target: ShadowTarget::Surface(SurfacePoint {
@@ -388,7 +463,12 @@ impl Light {
                 Some(e)
             }
             Light::Area {
-                vertices, normal, area, ..
+                vertices,
+                normal,
+                area,
+                radiance,
+                ref texture,
+                ..
             } => {
                 if area <= 0.0 {
                     return None;
@@ -396,6 +476,14 @@ impl Light {
                 let b = sample_uniform_triangle(u1);
                 let (a, c, e) = (vertices[0] * b[0], vertices[1] * b[1], vertices[2] * b[2]);
                 let dir = Frame::from_z(normal).to_world(sample_cosine_hemisphere(u2));
+                // Uniform in area: a photon from a textured triangle carries
+                // the power share times L(y) / mean L, so the flux leaving is
+                // π ∫ L dA exactly, however the mean was estimated.
+                let share = |l: f32, mean: f32| if mean > 0.0 { l / mean } else { 0.0 };
+                let weight = texture.as_ref().map_or(Vec3::ONE, |t| {
+                    let l = t.radiance(b);
+                    Vec3::new(share(l.x, radiance.x), share(l.y, radiance.y), share(l.z, radiance.z))
+                });
                 Some(EmissionSample {
                     origin: SurfacePoint {
                         p: a + c + e,
@@ -404,7 +492,7 @@ impl Light {
                     },
                     dir,
                     on_surface: true,
-                    weight: Vec3::ONE,
+                    weight,
                 })
             }
         }
@@ -595,6 +683,62 @@ mod tests {
         let s = l.sample_li(p, Vec2::new(0.4, 0.1)).unwrap();
         let ShadowTarget::Surface(y) = s.target else { panic!() };
         assert!((l.pdf_li(p, y.p, s.wi) - s.pdf).abs() < 1e-4 * s.pdf);
+    }
+
+    /// A textured emissive triangle: its mean radiance (hence power) by the
+    /// 2D midpoint rule matches a fine 1D integral of the texture's
+    /// bilinear ramp along u, light samples carry the texture's radiance at
+    /// their point, and photon weights L(y)/mean average to 1 in every
+    /// channel (so photons carry π ∫ L dA in all).
+    #[test]
+    fn textured_area_light_follows_its_texture() {
+        let texels = vec![Vec3::new(2.0, 0.0, 1.0), Vec3::new(0.0, 1.0, 1.0)];
+        let texture = Arc::new(Texture::new(2, 1, texels));
+        let scale = Vec3::new(3.0, 2.0, 1.0);
+        let emissive = EmissiveTexture {
+            texture: texture.clone(),
+            uv: [Vec2::ZERO, Vec2::X, Vec2::Y],
+            scale,
+        };
+        // Over the triangle u has density 2(1 − u) and the texture depends
+        // on u only.
+        let n = 200_000;
+        let mut exact = glam::DVec3::ZERO;
+        for i in 0..n {
+            let u = (i as f64 + 0.5) / n as f64;
+            exact += texture.eval(Vec2::new(u as f32, 0.5)).as_dvec3() * (2.0 * (1.0 - u) / n as f64);
+        }
+        let exact = exact.as_vec3() * scale;
+        let l = Light::textured_area(0, [Vec3::ZERO, Vec3::X, Vec3::Y], emissive);
+        let power = l.power(1.0);
+        let expect = exact * 0.5 * PI;
+        assert!(
+            (power - expect).abs().max_element() < 1e-3 * expect.max_element(),
+            "{power} vs {expect}"
+        );
+        let p = Vec3::new(0.2, 0.3, 1.0);
+        let mut r = sl_geometry::sampling::RandomStream::keyed(5, 6, 7);
+        for _ in 0..100 {
+            let s = l.sample_li(p, r.uniform2()).unwrap();
+            let ShadowTarget::Surface(y) = s.target else { panic!() };
+            let at = scale * texture.eval(Vec2::new(y.p.x, y.p.y));
+            assert!((s.li - at).abs().max_element() < 1e-5, "{} vs {at}", s.li);
+        }
+        let b = Bounds3::from_points([Vec3::splat(-1.0), Vec3::ONE]);
+        let (m, mut sum, mut sum2) = (100_000, glam::DVec3::ZERO, glam::DVec3::ZERO);
+        for _ in 0..m {
+            let w = l.sample_le(r.uniform2(), r.uniform2(), &b).unwrap().weight.as_dvec3();
+            sum += w;
+            sum2 += w * w;
+        }
+        let mean = sum / m as f64;
+        let sigma = ((sum2 / m as f64 - mean * mean) / m as f64).powf(0.5);
+        for c in 0..3 {
+            assert!(
+                (mean[c] - 1.0).abs() < 4.0 * sigma[c] + 1e-3,
+                "channel {c}: mean weight {mean} ± {sigma}"
+            );
+        }
     }
 
     #[test]

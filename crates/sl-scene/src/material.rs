@@ -1,11 +1,13 @@
 //! Materials as imported: a BSDF kind, its base colour (factor, texture,
-//! vertex colours) and emission. [`Scene::bsdf`](crate::Scene::bsdf)
-//! resolves one into a [`Bsdf`] at a hit.
+//! vertex colours), metallic-roughness texture and emission (factor,
+//! texture). [`Scene::bsdf`](crate::Scene::bsdf) resolves one into a
+//! [`Bsdf`] at a hit.
 
 use crate::alpha::Alpha;
 use crate::bsdf::Bsdf;
 use crate::metallic_roughness::MetallicRoughness;
 use crate::microfacet::{ALPHA_MIN, TrowbridgeReitz};
+use crate::texture::TextureInfo;
 use glam::Vec3;
 
 /// The BSDF family of a material.
@@ -47,61 +49,10 @@ impl MaterialKind {
             MaterialKind::MetallicRoughness { .. } => "metallic-roughness",
         }
     }
-}
 
-/// A material of the scene.
-#[derive(Clone, Debug, PartialEq)]
-pub struct Material {
-    /// Name from the file (or generated).
-    pub name: String,
-    /// BSDF family.
-    pub kind: MaterialKind,
-    /// Linear base colour factor (albedo or reflectance before textures).
-    pub base_color: Vec3,
-    /// Index into the scene's textures of the base-colour texture, if any.
-    pub base_color_texture: Option<usize>,
-    /// Emitted radiance (W/sr/m²) from the front face.
-    pub emission: Vec3,
-    /// Alpha coverage (glTF alphaMode), honoured by every ray query.
-    pub alpha: Alpha,
-    /// Why this material is an approximation of what the file asked for, if it is.
-    pub approximation: Option<String>,
-}
-
-impl Material {
-    /// A plain Lambertian material.
-    pub fn lambertian(name: &str, albedo: Vec3) -> Self {
-        Self {
-            name: name.to_owned(),
-            kind: MaterialKind::Lambertian,
-            base_color: albedo,
-            base_color_texture: None,
-            emission: Vec3::ZERO,
-            alpha: Alpha::OPAQUE,
-            approximation: None,
-        }
-    }
-
-    /// This material with emitted radiance `radiance`.
-    pub fn with_emission(mut self, radiance: Vec3) -> Self {
-        self.emission = radiance;
-        self
-    }
-
-    /// This material with BSDF family `kind`.
-    pub fn with_kind(mut self, kind: MaterialKind) -> Self {
-        self.kind = kind;
-        self
-    }
-
-    /// True when it emits light.
-    pub fn is_emissive(&self) -> bool {
-        self.emission.max_element() > 0.0
-    }
-
-    /// The BSDF for a resolved base colour `color`.
+    /// The BSDF of this kind for a resolved base colour `color`.
     pub fn bsdf(&self, color: Vec3) -> Bsdf {
-        match self.kind {
+        match *self {
             MaterialKind::Lambertian => Bsdf::Lambertian {
                 albedo: color.clamp(Vec3::ZERO, Vec3::ONE),
             },
@@ -128,5 +79,106 @@ impl Material {
                 })
             }
         }
+    }
+}
+
+/// A material of the scene.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Material {
+    /// Name from the file (or generated).
+    pub name: String,
+    /// BSDF family.
+    pub kind: MaterialKind,
+    /// Linear base colour factor (albedo or reflectance before textures).
+    pub base_color: Vec3,
+    /// The base-colour texture (sRGB-decoded, in the scene's textures), if any.
+    pub base_color_texture: Option<TextureInfo>,
+    /// The metallic-roughness texture (linear, in the scene's textures):
+    /// blue × `metallic`, green × `roughness` at each hit. Only a
+    /// [`MaterialKind::MetallicRoughness`] material has one.
+    pub metallic_roughness_texture: Option<TextureInfo>,
+    /// Emitted radiance (W/sr/m²) from the front face: emissiveFactor ×
+    /// strength, times the emissive texture where there is one.
+    pub emission: Vec3,
+    /// The emissive texture (sRGB-decoded, in the scene's textures), if any.
+    pub emissive_texture: Option<TextureInfo>,
+    /// Alpha coverage (glTF alphaMode), honoured by every ray query.
+    pub alpha: Alpha,
+    /// Why this material is an approximation of what the file asked for, if it is.
+    pub approximation: Option<String>,
+}
+
+impl Material {
+    /// A plain Lambertian material.
+    pub fn lambertian(name: &str, albedo: Vec3) -> Self {
+        Self {
+            name: name.to_owned(),
+            kind: MaterialKind::Lambertian,
+            base_color: albedo,
+            base_color_texture: None,
+            metallic_roughness_texture: None,
+            emission: Vec3::ZERO,
+            emissive_texture: None,
+            alpha: Alpha::OPAQUE,
+            approximation: None,
+        }
+    }
+
+    /// This material with emitted radiance `radiance`.
+    pub fn with_emission(mut self, radiance: Vec3) -> Self {
+        self.emission = radiance;
+        self
+    }
+
+    /// This material with BSDF family `kind`.
+    pub fn with_kind(mut self, kind: MaterialKind) -> Self {
+        self.kind = kind;
+        self
+    }
+
+    /// True when it emits light.
+    pub fn is_emissive(&self) -> bool {
+        self.emission.max_element() > 0.0
+    }
+
+    /// The BSDF for a resolved base colour `color`.
+    pub fn bsdf(&self, color: Vec3) -> Bsdf {
+        self.kind.bsdf(color)
+    }
+
+    /// The BSDF for base colour `color` and a metallic-roughness texel
+    /// `texel` (blue scales metallic, green roughness, as glTF packs them).
+    /// The textured factors map to a BSDF by the importer's rule for
+    /// uniform ones, so a texel region renders as the uniform material of
+    /// its values: metallic 0 and roughness 1 (no specular extension) is
+    /// Lambertian, metallic 1 with `roughness² < ALPHA_MIN` the mirror.
+    pub fn bsdf_textured(&self, color: Vec3, texel: Vec3) -> Bsdf {
+        let MaterialKind::MetallicRoughness {
+            metallic,
+            roughness,
+            ior,
+            specular,
+            specular_color,
+        } = self.kind
+        else {
+            return self.bsdf(color);
+        };
+        let metallic = (metallic * texel.z).clamp(0.0, 1.0);
+        let roughness = (roughness * texel.y).clamp(0.0, 1.0);
+        let exact_specular = specular == 1.0 && specular_color == Vec3::ONE;
+        let kind = if metallic == 0.0 && roughness == 1.0 && exact_specular {
+            MaterialKind::Lambertian
+        } else if metallic == 1.0 && roughness * roughness < ALPHA_MIN {
+            MaterialKind::Mirror
+        } else {
+            MaterialKind::MetallicRoughness {
+                metallic,
+                roughness,
+                ior,
+                specular,
+                specular_color,
+            }
+        };
+        kind.bsdf(color)
     }
 }

@@ -4,11 +4,11 @@ use crate::alpha::AlphaFilter;
 use crate::bsdf::Bsdf;
 use crate::camera::Camera;
 use crate::environment::EnvironmentMap;
-use crate::light::{Light, LightSampler};
+use crate::light::{EmissiveTexture, Light, LightSampler};
 use crate::material::{Material, MaterialKind};
 use crate::spectrum::luminance;
-use crate::texture::Texture;
-use glam::Vec3;
+use crate::texture::{Texture, TextureInfo};
+use glam::{Vec2, Vec3};
 use sl_geometry::{Bounds3, Bvh, SurfaceInteraction, TriangleMesh};
 use std::fmt;
 use std::sync::Arc;
@@ -24,8 +24,8 @@ pub struct Scene {
     pub vertex_colors: Vec<Vec3>,
     /// Materials.
     pub materials: Vec<Material>,
-    /// Decoded textures.
-    pub textures: Vec<Texture>,
+    /// Decoded textures (shared with the textured emissive-triangle lights).
+    pub textures: Vec<Arc<Texture>>,
     /// Alpha-coverage textures (shared with the BVH's alpha filter).
     pub alpha_textures: Arc<[Texture<f32>]>,
     /// All lights: punctual ones, one per emissive triangle, the environment.
@@ -75,14 +75,34 @@ impl SceneBuilder {
     /// default camera.
     pub fn build(mut self, aspect: f32) -> Scene {
         let mut lights = std::mem::take(&mut self.lights);
+        let textures: Vec<Arc<Texture>> = self.textures.into_iter().map(Arc::new).collect();
         let mut triangle_light = vec![u32::MAX; self.mesh.len()];
         for (t, &m) in self.mesh.material_ids.iter().enumerate() {
             let mat = &self.materials[m as usize];
             if mat.is_emissive() && self.mesh.area(t as u32) > 0.0 {
                 let v = self.mesh.vertices(t as u32);
                 if v.iter().all(|p| p.is_finite()) {
-                    triangle_light[t] = lights.len() as u32;
-                    lights.push(Light::area(t as u32, v, mat.emission));
+                    let light = match mat.emissive_texture {
+                        None => Light::area(t as u32, v, mat.emission),
+                        Some(info) => {
+                            let corner = |b| info.uv(self.mesh.texcoord_in(info.tex_coord, t as u32, b));
+                            let texture = EmissiveTexture {
+                                texture: textures[info.texture].clone(),
+                                uv: [
+                                    corner([1.0, 0.0, 0.0]),
+                                    corner([0.0, 1.0, 0.0]),
+                                    corner([0.0, 0.0, 1.0]),
+                                ],
+                                scale: mat.emission,
+                            };
+                            Light::textured_area(t as u32, v, texture)
+                        }
+                    };
+                    // A triangle whose texture is black there emits nothing.
+                    if luminance(light.power(1.0)) > 0.0 {
+                        triangle_light[t] = lights.len() as u32;
+                        lights.push(light);
+                    }
                 }
             }
         }
@@ -118,7 +138,7 @@ impl SceneBuilder {
             bvh,
             vertex_colors: self.vertex_colors,
             materials: self.materials,
-            textures: self.textures,
+            textures,
             alpha_textures,
             lights,
             light_sampler,
@@ -190,13 +210,29 @@ impl Scene {
         &self.materials[hit.material_id as usize]
     }
 
+    /// The texture coordinates of set `set` (TEXCOORD_`set`) at a hit.
+    #[inline]
+    pub fn texcoord(&self, hit: &SurfaceInteraction, set: u32) -> Vec2 {
+        if set == 0 {
+            hit.uv
+        } else {
+            self.mesh().texcoord_in(set, hit.triangle, self.barycentrics(hit))
+        }
+    }
+
+    /// The value a material's texture `info` gives at a hit.
+    #[inline]
+    pub fn texture(&self, hit: &SurfaceInteraction, info: TextureInfo) -> Vec3 {
+        self.textures[info.texture].eval(info.uv(self.texcoord(hit, info.tex_coord)))
+    }
+
     /// The base colour at a hit: factor × texture × vertex colour.
     #[inline]
     pub fn base_color(&self, hit: &SurfaceInteraction) -> Vec3 {
         let m = self.material(hit);
         let mut c = m.base_color;
         if let Some(t) = m.base_color_texture {
-            c *= self.textures[t].eval(hit.uv);
+            c *= self.texture(hit, t);
         }
         if !self.vertex_colors.is_empty() {
             let [a, b, d] = self.mesh().indices[hit.triangle as usize];
@@ -226,20 +262,24 @@ impl Scene {
     #[inline]
     pub fn bsdf(&self, hit: &SurfaceInteraction) -> Bsdf {
         let m = self.material(hit);
-        match m.kind {
-            MaterialKind::Dielectric { ior } => Bsdf::Dielectric { ior },
-            _ => m.bsdf(self.base_color(hit)),
+        match (m.kind, m.metallic_roughness_texture) {
+            (MaterialKind::Dielectric { ior }, _) => Bsdf::Dielectric { ior },
+            (_, None) => m.bsdf(self.base_color(hit)),
+            (_, Some(t)) => m.bsdf_textured(self.base_color(hit), self.texture(hit, t)),
         }
     }
 
-    /// Radiance emitted at a hit towards `wo` (front face only).
+    /// Radiance emitted at a hit towards `wo` (front face only): the
+    /// emission times the emissive texture there.
     #[inline]
     pub fn emitted(&self, hit: &SurfaceInteraction, wo: Vec3) -> Vec3 {
         let m = self.material(hit);
-        if m.is_emissive() && wo.dot(hit.n_geom) > 0.0 {
-            m.emission
-        } else {
-            Vec3::ZERO
+        if !(m.is_emissive() && wo.dot(hit.n_geom) > 0.0) {
+            return Vec3::ZERO;
+        }
+        match m.emissive_texture {
+            None => m.emission,
+            Some(t) => m.emission * self.texture(hit, t),
         }
     }
 

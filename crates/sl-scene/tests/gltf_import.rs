@@ -1117,7 +1117,7 @@ fn texture_from_an_image_file_beside_the_gltf() {
         (t.wrap_u, t.wrap_v),
         (sl_scene::Wrap::ClampToEdge, sl_scene::Wrap::MirroredRepeat)
     );
-    assert_eq!(scene.materials[0].base_color_texture, Some(0));
+    assert_eq!(scene.materials[0].base_color_texture.map(|t| t.texture), Some(0));
 }
 
 #[test]
@@ -1545,7 +1545,7 @@ fn sample_boxes() {
     });
     check_sample("BoxTextured.gltf", 12, |s| {
         assert_eq!(s.textures.len(), 1);
-        assert_eq!(s.materials[0].base_color_texture, Some(0));
+        assert_eq!(s.materials[0].base_color_texture.map(|t| t.texture), Some(0));
         assert_eq!(s.materials[0].kind, MaterialKind::Lambertian);
         assert_eq!(s.mesh().texcoords.len(), 24);
         let t = &s.textures[0];
@@ -2156,4 +2156,215 @@ fn a_negative_alpha_cutoff_is_refused_naming_the_material() {
     let mut doc = alpha_quad(json!({ "alphaMode": "MASK", "alphaCutoff": -0.5 }));
     doc.json["materials"][0]["name"] = json!("leaves");
     load_err(&doc, &["material \"leaves\"", "alphaCutoff"]);
+}
+
+// ---------------------------------------------------------------------------
+// Textures beyond the base colour: texture-coordinate sets, transforms,
+// filters, metallic-roughness and emissive textures
+// ---------------------------------------------------------------------------
+
+/// A 4×4 RGB image of distinct texels: texel (i, j) (column, row) is
+/// `(60 i, 60 j, 200)`.
+fn distinct_texels() -> Vec<u8> {
+    (0..16u8).flat_map(|k| [k % 4 * 60, k / 4 * 60, 200]).collect()
+}
+
+/// The quad of `quad_doc` with TEXCOORD_0 constant (a texture read there
+/// shows one texel) and TEXCOORD_1 = its (x, y); material 0 reads the
+/// 4×4 `distinct_texels` with a NEAREST sampler through `texture_info`.
+fn two_uv_sets_quad(texture_info: Value) -> Doc {
+    let mut doc = quad_doc(json!({}), json!({ "material": 0 }));
+    let image = doc.png_image(4, 4, &distinct_texels());
+    doc.push("samplers", json!({ "magFilter": 9728, "minFilter": 9728 }));
+    doc.push("textures", json!({ "source": image, "sampler": 0 }));
+    let uv0 = doc.vec2s(&[[0.9, 0.9]; 4]);
+    let uv1 = doc.vec2s(&[[0.0, 0.0], [1.0, 0.0], [1.0, 1.0], [0.0, 1.0]]);
+    let attributes = &mut doc.json["meshes"][0]["primitives"][0]["attributes"];
+    attributes["TEXCOORD_0"] = json!(uv0);
+    attributes["TEXCOORD_1"] = json!(uv1);
+    doc.material(json!({ "name": "checker", "pbrMetallicRoughness": { "metallicFactor": 0.0, "baseColorTexture": texture_info } }));
+    doc
+}
+
+/// One ray per pixel of a 16×16 image of the quad: each sees the texel
+/// that `KHR_texture_transform` (`offset`, `rotation`, `scale`; the
+/// spec's translation · rotation · scale) of its TEXCOORD_1 = (x, y)
+/// falls in under REPEAT, worked out here by hand. Pixels within 10⁻³
+/// texel of a texel edge are skipped (either side is right there).
+fn check_texel_per_pixel(texture_info: Value, offset: [f32; 2], rotation: f32, scale: [f32; 2]) {
+    let scene = load(&two_uv_sets_quad(texture_info));
+    assert_eq!(scene.textures[0].filter, sl_scene::Filter::Nearest);
+    assert_eq!(scene.mesh().texcoord_sets.len(), 1);
+    let texels = distinct_texels();
+    let (s, c) = rotation.sin_cos();
+    let mut checked = 0;
+    for j in 0..16 {
+        for i in 0..16 {
+            let (x, y) = ((i as f32 + 0.5) / 16.0, (j as f32 + 0.5) / 16.0);
+            let (sx, sy) = (scale[0] * x, scale[1] * y);
+            let (u, v) = (c * sx + s * sy + offset[0], -s * sx + c * sy + offset[1]);
+            let (tu, tv) = (u * 4.0, v * 4.0);
+            let near_edge = |t: f32| (t - t.round()).abs() < 1e-3;
+            if near_edge(tu) || near_edge(tv) {
+                continue;
+            }
+            let k = (tv.floor().rem_euclid(4.0) * 4.0 + tu.floor().rem_euclid(4.0)) as usize;
+            let texel = Vec3::from_slice(&[0, 1, 2].map(|ch| srgb_to_linear(texels[3 * k + ch] as f32 / 255.0)));
+            let h = hit(&scene, Vec3::new(x, y, 1.0), -Vec3::Z);
+            let got = scene.base_color(&h);
+            assert!(
+                close(got, texel),
+                "pixel ({i}, {j}), uv' ({u}, {v}): {got} ≠ texel {k} {texel}"
+            );
+            checked += 1;
+        }
+    }
+    assert!(checked > 200, "only {checked} pixels away from texel edges");
+}
+
+#[test]
+fn texcoord_1_and_texture_transform_give_the_analytic_texel_per_pixel() {
+    // TEXCOORD_1 as the reference names it.
+    check_texel_per_pixel(json!({ "index": 0, "texCoord": 1 }), [0.0, 0.0], 0.0, [1.0, 1.0]);
+    // TEXCOORD_1 by the extension's override, through offset, rotation and
+    // scale (coordinates beyond [0, 1] repeat).
+    let transform = json!({ "offset": [0.3, -0.2], "rotation": 0.4, "scale": [1.7, 0.8], "texCoord": 1 });
+    check_texel_per_pixel(
+        json!({ "index": 0, "texCoord": 0, "extensions": { "KHR_texture_transform": transform } }),
+        [0.3, -0.2],
+        0.4,
+        [1.7, 0.8],
+    );
+    // The spec's example: the lower left quadrant, turned 90°.
+    let transform = json!({ "offset": [0.0, 1.0], "rotation": FRAC_PI_2, "scale": [0.5, 0.5], "texCoord": 1 });
+    check_texel_per_pixel(
+        json!({ "index": 0, "extensions": { "KHR_texture_transform": transform } }),
+        [0.0, 1.0],
+        FRAC_PI_2,
+        [0.5, 0.5],
+    );
+}
+
+#[test]
+fn a_texcoord_index_the_primitive_lacks_is_refused_naming_the_material() {
+    load_err(
+        &two_uv_sets_quad(json!({ "index": 0, "texCoord": 2 })),
+        &["material \"checker\"", "TEXCOORD_2", "TEXCOORD_0, TEXCOORD_1"],
+    );
+    // 1e39 overflows f32 to infinity.
+    let transform = json!({ "rotation": 1e39 });
+    let doc = two_uv_sets_quad(json!({ "index": 0, "extensions": { "KHR_texture_transform": transform } }));
+    load_err(&doc, &["material \"checker\"", "KHR_texture_transform", "non-finite"]);
+}
+
+/// A quad whose material (factors `pbr` merged in) has a NEAREST
+/// metallic-roughness texture of three texels across u: (·, 255, 0) rough
+/// dielectric, (·, 0, 255) smooth metal, (·, 128, 0) half rough.
+fn metallic_roughness_quad(pbr: Value) -> Scene {
+    let mut doc = quad_doc(json!({}), json!({ "material": 0 }));
+    let image = doc.png_image(3, 1, &[0, 255, 0, 0, 0, 255, 0, 128, 0]);
+    doc.push("samplers", json!({ "magFilter": 9728 }));
+    doc.push("textures", json!({ "source": image, "sampler": 0 }));
+    let uv = doc.vec2s(&[[0.0, 0.0], [1.0, 0.0], [1.0, 1.0], [0.0, 1.0]]);
+    doc.json["meshes"][0]["primitives"][0]["attributes"]["TEXCOORD_0"] = json!(uv);
+    let mut m = json!({ "baseColorFactor": [0.8, 0.6, 0.4, 1.0], "metallicRoughnessTexture": { "index": 0 } });
+    merge(&mut m, pbr);
+    doc.material(json!({ "pbrMetallicRoughness": m }));
+    load(&doc)
+}
+
+#[test]
+fn metallic_roughness_texture_sets_the_bsdf_per_hit() {
+    use sl_scene::Bsdf;
+    let base = Vec3::new(0.8, 0.6, 0.4);
+    let at = |scene: &Scene, u: f32| scene.bsdf(&hit(scene, Vec3::new(u, 0.5, 1.0), -Vec3::Z));
+    // glTF's default factors (1, 1): the texture alone decides.
+    let scene = metallic_roughness_quad(json!({}));
+    assert!(matches!(
+        scene.materials[0].kind,
+        MaterialKind::MetallicRoughness { .. }
+    ));
+    assert_eq!(
+        at(&scene, 0.1),
+        Bsdf::Lambertian { albedo: base },
+        "metallic 0, roughness 1"
+    );
+    assert_eq!(
+        at(&scene, 0.5),
+        Bsdf::Mirror { reflectance: base },
+        "metallic 1, roughness 0"
+    );
+    // Green is linear data, not sRGB: roughness 128/255, α = roughness².
+    let Bsdf::MetallicRoughness(mr) = at(&scene, 0.9) else {
+        panic!("{:?}", at(&scene, 0.9))
+    };
+    let r = 128.0 / 255.0;
+    assert_closef(mr.distribution.alpha, r * r);
+    assert_eq!((mr.metallic, mr.base_color), (0.0, base));
+    // The factors scale the texels: metallic 0.5 × 1, roughness 0.5 × 1.
+    let scene = metallic_roughness_quad(json!({ "metallicFactor": 0.5, "roughnessFactor": 0.5 }));
+    let Bsdf::MetallicRoughness(mr) = at(&scene, 0.5) else {
+        panic!()
+    };
+    assert_closef(mr.metallic, 0.5);
+    assert_closef(mr.distribution.alpha, sl_scene::ALPHA_MIN);
+    let Bsdf::MetallicRoughness(mr) = at(&scene, 0.1) else {
+        panic!()
+    };
+    assert_closef(mr.metallic, 0.0);
+    assert_closef(mr.distribution.alpha, 0.25);
+    assert!(
+        scene.materials[0].approximation.is_none(),
+        "{:?}",
+        scene.materials[0].approximation
+    );
+}
+
+#[test]
+fn emissive_texture_scales_the_emission_and_the_light_power() {
+    // Emission (0.5, 1, 1) × 2 times a 2×1 sRGB texture: red, then grey 128.
+    let mut doc = quad_doc(json!({}), json!({ "material": 0 }));
+    let image = doc.png_image(2, 1, &[255, 0, 0, 128, 128, 128]);
+    doc.push("samplers", json!({ "magFilter": 9728, "wrapS": 33071 }));
+    doc.push("textures", json!({ "source": image, "sampler": 0 }));
+    let uv = doc.vec2s(&[[0.0, 0.0], [1.0, 0.0], [1.0, 1.0], [0.0, 1.0]]);
+    doc.json["meshes"][0]["primitives"][0]["attributes"]["TEXCOORD_0"] = json!(uv);
+    doc.material(json!({
+        "emissiveFactor": [0.5, 1.0, 1.0],
+        "emissiveTexture": { "index": 0 },
+        "extensions": { "KHR_materials_emissive_strength": { "emissiveStrength": 2.0 } }
+    }));
+    let scene = load(&doc);
+    let emission = Vec3::new(1.0, 2.0, 2.0);
+    assert_close(scene.materials[0].emission, emission);
+    let grey = Vec3::splat(srgb_to_linear(128.0 / 255.0));
+    let h = hit(&scene, Vec3::new(0.2, 0.5, 1.0), -Vec3::Z);
+    assert_close(scene.emitted(&h, Vec3::Z), emission * Vec3::X);
+    let h = hit(&scene, Vec3::new(0.8, 0.5, 1.0), -Vec3::Z);
+    assert_close(scene.emitted(&h, Vec3::Z), emission * grey);
+    assert_eq!(scene.emitted(&h, -Vec3::Z), Vec3::ZERO, "the back face");
+    // Power π · area · mean radiance; the mean of the two halves, to the
+    // midpoint rule's accuracy across the hard texel edge (nearest).
+    let power: Vec3 = scene.lights.iter().map(|l| l.power(1.0)).sum();
+    let expect = std::f32::consts::PI * emission * (Vec3::X + grey) * 0.5;
+    assert!(
+        (power - expect).abs().max_element() < 0.01 * expect.max_element(),
+        "{power} vs {expect}"
+    );
+    let note = scene.materials[0].approximation.clone().unwrap_or_default();
+    assert!(!note.contains("emissiveTexture"), "{note}");
+}
+
+#[test]
+fn occlusion_texture_is_ignored_with_a_note() {
+    let mut doc = quad_doc(json!({}), json!({ "material": 0 }));
+    let image = doc.png_image(1, 1, &[128, 128, 128]);
+    doc.push("textures", json!({ "source": image }));
+    let uv = doc.vec2s(&[[0.0, 0.0], [1.0, 0.0], [1.0, 1.0], [0.0, 1.0]]);
+    doc.json["meshes"][0]["primitives"][0]["attributes"]["TEXCOORD_0"] = json!(uv);
+    doc.material(json!({ "pbrMetallicRoughness": { "metallicFactor": 0.0 }, "occlusionTexture": { "index": 0 } }));
+    let scene = load(&doc);
+    assert!(scene.textures.is_empty(), "the occlusion texture is not decoded");
+    let note = scene.materials[0].approximation.as_deref().unwrap();
+    assert!(note.contains("occlusionTexture ignored"), "{note}");
 }

@@ -23,7 +23,7 @@ fn material_place(m: &gltf::Material) -> String {
 
 impl Importer<'_> {
     /// Our index of a primitive's material; the first use decodes its
-    /// texture and reports its approximation.
+    /// textures and reports its approximation.
     pub(super) fn material_index(&mut self, m: gltf::Material) -> Result<u32, String> {
         let i = match m.index() {
             Some(i) => i,
@@ -40,7 +40,7 @@ impl Importer<'_> {
         };
         if !self.used[i] {
             self.used[i] = true;
-            self.resolve_texture(i, &m)?;
+            self.resolve_textures(i, &m)?;
             let material = &self.builder.materials[i];
             if let Some(note) = &material.approximation {
                 self.builder
@@ -77,12 +77,25 @@ pub(super) fn convert_material(m: &gltf::Material) -> Result<Material, String> {
     let emission = Vec3::from(emissive_factor) * strength;
     let mut base_color = Vec3::new(bc[0], bc[1], bc[2]);
     let mut notes: Vec<String> = Vec::new();
-    let kind = bsdf_kind(
+    let mut kind = bsdf_kind(
         [metallic, roughness, transmission, ior],
         specular,
         &mut base_color,
         &mut notes,
     );
+    if pbr.metallic_roughness_texture().is_some() && transmission * (1.0 - metallic) < 0.5 {
+        // The texture varies metallic and roughness per hit, where
+        // `Material::bsdf_textured` applies the rule above to the textured
+        // values: the factors alone must not pick the Lambertian or mirror.
+        let (specular, specular_color) = specular.unwrap_or((1.0, Vec3::ONE));
+        kind = MaterialKind::MetallicRoughness {
+            metallic,
+            roughness,
+            ior,
+            specular,
+            specular_color,
+        };
+    }
     if transmission > 0.0 && metallic > 0.0 && !matches!(kind, MaterialKind::Dielectric { .. }) {
         notes.push(format!(
             "transmission {transmission} is masked by metallic {metallic} (metals are opaque)"
@@ -114,7 +127,9 @@ pub(super) fn convert_material(m: &gltf::Material) -> Result<Material, String> {
         kind,
         base_color,
         base_color_texture: None,
+        metallic_roughness_texture: None,
         emission,
+        emissive_texture: None,
         alpha,
         approximation: (!notes.is_empty()).then(|| notes.join("; ")),
     })
@@ -301,7 +316,6 @@ fn bsdf_kind(
 
 /// Notes for the parts of a material that are not rendered.
 fn ignored_features(m: &gltf::Material, notes: &mut Vec<String>) {
-    let pbr = m.pbr_metallic_roughness();
     if let Some(t) = m.transmission().and_then(|t| t.transmission_texture()) {
         notes.push(format!(
             "transmissionTexture (texture {}) ignored (factor only)",
@@ -321,11 +335,8 @@ fn ignored_features(m: &gltf::Material, notes: &mut Vec<String>) {
             v.attenuation_distance()
         ));
     }
-    if m.emissive_texture().is_some() {
-        notes.push("emissiveTexture ignored (emission = emissiveFactor × strength)".into());
-    }
-    if pbr.metallic_roughness_texture().is_some() {
-        notes.push("metallicRoughnessTexture ignored (factors only)".into());
+    if m.occlusion_texture().is_some() {
+        notes.push("occlusionTexture ignored (the renderer computes occlusion)".into());
     }
     if m.normal_texture().is_some() {
         notes.push("normalTexture ignored".into());

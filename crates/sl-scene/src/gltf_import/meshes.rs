@@ -10,9 +10,10 @@ use super::nodes::node_label;
 use glam::{Mat3, Mat4, Vec2, Vec3};
 use sl_geometry::TriangleMesh;
 
-/// Per-vertex shading attributes: normals, texture coordinates, colours
-/// (each empty when the primitive has none usable).
-type Shading = (Vec<Vec3>, Vec<Vec2>, Vec<Vec3>);
+/// Per-vertex shading attributes: normals, texture-coordinate sets
+/// (`[n]` is TEXCOORD_n), colours (each empty when the primitive has none
+/// usable).
+type Shading = (Vec<Vec3>, Vec<Vec<Vec2>>, Vec<Vec3>);
 
 impl Importer<'_> {
     pub(super) fn add_mesh(&mut self, mesh: &gltf::Mesh, world: Mat4, node: &gltf::Node) -> Result<(), String> {
@@ -72,9 +73,17 @@ impl Importer<'_> {
             ));
         }
         let n_vert = positions.len();
-        let (normals, texcoords, mut colors) = self.read_shading(prim, n_vert, normal_matrix, label)?;
+        let (normals, mut texcoords, mut colors) = self.read_shading(prim, n_vert, normal_matrix, label)?;
         let triangles = self.read_triangles(prim, mode, n_vert, flip, label)?;
         let material = self.material_index(prim.material())?;
+        self.check_texcoord_sets(material, &texcoords, label)?;
+        // TEXCOORD_0 goes with the hits; the further sets beside it.
+        let texcoord_sets = if texcoords.len() > 1 {
+            texcoords.split_off(1)
+        } else {
+            Vec::new()
+        };
+        let texcoord_0 = texcoords.pop().unwrap_or_default();
         let world_pos: Vec<Vec3> = positions
             .iter()
             .map(|p| world.transform_point3(Vec3::from(*p)))
@@ -89,7 +98,8 @@ impl Importer<'_> {
         let part = TriangleMesh {
             positions: world_pos,
             normals,
-            texcoords,
+            texcoords: texcoord_0,
+            texcoord_sets,
             indices: triangles,
             material_ids: vec![material; count],
         };
@@ -133,19 +143,36 @@ impl Importer<'_> {
                 ));
             }
         }
-        let mut texcoords: Vec<Vec2> = Vec::new();
-        if let Some(acc) = prim.get(&gltf::Semantic::TexCoords(0)) {
-            check_accessor(buffers, &acc, &format!("TEXCOORD_0 of {label}"), TEXCOORD_LAYOUTS, true)?;
+        let sets = prim
+            .attributes()
+            .filter_map(|(semantic, _)| match semantic {
+                gltf::Semantic::TexCoords(n) => Some(n as usize + 1),
+                _ => None,
+            })
+            .max()
+            .unwrap_or(0);
+        let mut texcoords: Vec<Vec<Vec2>> = vec![Vec::new(); sets];
+        for (n, set) in texcoords.iter_mut().enumerate() {
+            let Some(acc) = prim.get(&gltf::Semantic::TexCoords(n as u32)) else {
+                continue;
+            };
+            check_accessor(
+                buffers,
+                &acc,
+                &format!("TEXCOORD_{n} of {label}"),
+                TEXCOORD_LAYOUTS,
+                true,
+            )?;
             let uv: Vec<[f32; 2]> = reader
-                .read_tex_coords(0)
+                .read_tex_coords(n as u32)
                 .map(|r| r.into_f32().collect())
                 .unwrap_or_default();
             if uv.len() == n_vert {
-                texcoords = uv.into_iter().map(Vec2::from).collect();
+                *set = uv.into_iter().map(Vec2::from).collect();
             } else {
                 self.builder
                     .notes
-                    .push(format!("{label}: TEXCOORD_0 has the wrong count, ignored"));
+                    .push(format!("{label}: TEXCOORD_{n} has the wrong count, ignored"));
             }
         }
         let mut colors: Vec<Vec3> = Vec::new();
@@ -165,6 +192,32 @@ impl Importer<'_> {
             }
         }
         Ok((normals, texcoords, colors))
+    }
+
+    /// Every texture of our material `material` reads a texture-coordinate
+    /// set this primitive has (`texcoords[n]`, TEXCOORD_n).
+    fn check_texcoord_sets(&self, material: u32, texcoords: &[Vec<Vec2>], label: &str) -> Result<(), String> {
+        let m = &self.builder.materials[material as usize];
+        let textures = [
+            ("baseColorTexture", m.base_color_texture),
+            ("metallicRoughnessTexture", m.metallic_roughness_texture),
+            ("emissiveTexture", m.emissive_texture),
+            ("baseColorTexture (alpha)", m.alpha.texture),
+        ];
+        for (role, info) in textures {
+            let Some(info) = info else { continue };
+            let n = info.tex_coord as usize;
+            if texcoords.get(n).is_none_or(|set| set.is_empty()) {
+                return Err(format!(
+                    "material \"{}\" reads its {role} at TEXCOORD_{n} (texCoord {n}), but {label}, which \
+                     uses the material, has no usable TEXCOORD_{n} attribute (it has {}). Add the attribute or \
+                     fix the texCoord index.",
+                    m.name,
+                    present_sets(texcoords)
+                ));
+            }
+        }
+        Ok(())
     }
 
     /// The triangles of a primitive of `n_vert` vertices (lists, strips and
@@ -227,5 +280,18 @@ impl Importer<'_> {
             }
         }
         Ok(triangles)
+    }
+}
+
+/// "TEXCOORD_0, TEXCOORD_2" for the usable sets of `texcoords`, or "none".
+fn present_sets(texcoords: &[Vec<Vec2>]) -> String {
+    let sets: Vec<String> = (0..texcoords.len())
+        .filter(|&n| !texcoords[n].is_empty())
+        .map(|n| format!("TEXCOORD_{n}"))
+        .collect();
+    if sets.is_empty() {
+        "none".to_owned()
+    } else {
+        sets.join(", ")
     }
 }

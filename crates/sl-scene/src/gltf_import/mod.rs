@@ -37,12 +37,13 @@ use std::path::Path;
 
 /// Extensions this importer understands (others in `extensionsRequired`
 /// are refused; others merely used are ignored with a note).
-const SUPPORTED_EXTENSIONS: [&str; 5] = [
+const SUPPORTED_EXTENSIONS: [&str; 6] = [
     "KHR_lights_punctual",
     "KHR_materials_emissive_strength",
     "KHR_materials_transmission",
     "KHR_materials_ior",
     "KHR_materials_specular",
+    "KHR_texture_transform",
 ];
 
 /// Options of the import.
@@ -161,8 +162,9 @@ struct Importer<'a> {
     used: Vec<bool>,
     /// Our index of the glTF default material, once a primitive needs it.
     default_material: Option<u32>,
-    /// glTF texture index → ours (`None`: the texture has no image).
-    texture_map: HashMap<usize, Option<usize>>,
+    /// (glTF texture index, how it is decoded) → ours (`None`: the
+    /// texture has no image).
+    texture_map: HashMap<(usize, textures::Encoding), Option<usize>>,
     /// glTF texture index → our alpha texture (its alpha channel).
     alpha_map: HashMap<usize, Option<usize>>,
     vertex_colors_seen: bool,

@@ -1,52 +1,80 @@
 //! Textures: decoded on first use by a drawn material only, from a file
-//! beside the glTF, a bufferView or a data URI, into linear RGB texels
-//! (and, for a material whose alphaMode is not OPAQUE, the base-colour
-//! texture's alpha channel as a coverage texture).
+//! beside the glTF, a bufferView or a data URI — colour textures (base
+//! colour, emissive) from sRGB into linear RGB, data textures
+//! (metallic-roughness) as stored, and, for a material whose alphaMode is
+//! not OPAQUE, the base-colour texture's alpha channel as a coverage
+//! texture — each with its texture-coordinate set and
+//! `KHR_texture_transform`.
 
 use super::Importer;
 use super::buffers::{check_range, uri_file};
 use crate::alpha::AlphaMode;
 use crate::material::MaterialKind;
 use crate::spectrum::srgb_to_linear;
-use crate::texture::{Texture, Wrap};
-use glam::Vec3;
+use crate::texture::{Filter, Texture, TextureInfo, Wrap};
+use glam::{Vec2, Vec3};
+
+/// A decoder of an image's pixels into texels, with the sampler's modes.
+type Decode<T> = fn(&gltf::image::Data, gltf::texture::Sampler) -> Result<Texture<T>, String>;
+
+/// How a texture's 8- and 16-bit samples are decoded for its role.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
+pub(super) enum Encoding {
+    /// Colour (base colour, emissive): sRGB-encoded, as glTF specifies.
+    Srgb,
+    /// Data (metallic-roughness): linear.
+    Linear,
+}
 
 impl Importer<'_> {
-    /// Decodes the base-colour texture of our material `i` (glTF `m`).
-    pub(super) fn resolve_texture(&mut self, i: usize, m: &gltf::Material) -> Result<(), String> {
-        let Some(info) = m.pbr_metallic_roughness().base_color_texture() else {
-            return Ok(());
-        };
+    /// Decodes the textures of our material `i` (glTF `m`): base colour
+    /// (and its alpha), metallic-roughness and emissive, each where the
+    /// material's BSDF and emission use it.
+    pub(super) fn resolve_textures(&mut self, i: usize, m: &gltf::Material) -> Result<(), String> {
+        let pbr = m.pbr_metallic_roughness();
+        let name = self.builder.materials[i].name.clone();
+        let kind = self.builder.materials[i].kind;
         let mut notes = Vec::new();
-        let texture = if matches!(self.builder.materials[i].kind, MaterialKind::Dielectric { .. }) {
-            notes.push("baseColorTexture ignored (the dielectric is clear)".to_owned());
-            None
-        } else {
-            if info.tex_coord() != 0 {
+        let mut base = None;
+        let mut alpha = None;
+        if let Some(info) = pbr.base_color_texture() {
+            if matches!(kind, MaterialKind::Dielectric { .. }) {
+                notes.push("baseColorTexture ignored (the dielectric is clear)".to_owned());
+            } else {
+                base = self.texture_info(&info, &name, "base colour", Encoding::Srgb, &mut notes)?;
+            }
+            if self.builder.materials[i].alpha.mode != AlphaMode::Opaque {
+                check_transform(&info, &name, "base colour")?;
+                let coverage = self.alpha_texture_index(&info.texture(), &name)?;
+                alpha = coverage.map(|t| TextureInfo {
+                    texture: t,
+                    ..texture_mapping(&info)
+                });
+            }
+        }
+        let mut metallic_roughness = None;
+        if let Some(info) = pbr.metallic_roughness_texture() {
+            if matches!(kind, MaterialKind::MetallicRoughness { .. }) {
+                metallic_roughness =
+                    self.texture_info(&info, &name, "metallic-roughness", Encoding::Linear, &mut notes)?;
+            } else {
                 notes.push(format!(
-                    "base colour texture uses TEXCOORD_{}; TEXCOORD_0 used",
-                    info.tex_coord()
+                    "metallicRoughnessTexture ignored (the {} BSDF has no metallic or roughness parameter)",
+                    kind.name()
                 ));
             }
-            let name = self.builder.materials[i].name.clone();
-            let t = self.texture_index(&info.texture(), &name)?;
-            if t.is_none() {
-                notes.push(format!(
-                    "base colour texture {} has no image source, ignored",
-                    info.texture().index()
-                ));
-            }
-            t
-        };
-        let alpha_texture = if self.builder.materials[i].alpha.mode == AlphaMode::Opaque {
-            None
-        } else {
-            let name = self.builder.materials[i].name.clone();
-            self.alpha_texture_index(&info.texture(), &name)?
-        };
+        }
+        let mut emissive = None;
+        if let Some(info) = m.emissive_texture()
+            && self.builder.materials[i].is_emissive()
+        {
+            emissive = self.texture_info(&info, &name, "emissive", Encoding::Srgb, &mut notes)?;
+        }
         let material = &mut self.builder.materials[i];
-        material.base_color_texture = texture;
-        material.alpha.texture = alpha_texture;
+        material.base_color_texture = base;
+        material.alpha.texture = alpha;
+        material.metallic_roughness_texture = metallic_roughness;
+        material.emissive_texture = emissive;
         if !notes.is_empty() {
             let mut all: Vec<String> = material.approximation.take().into_iter().collect();
             all.extend(notes);
@@ -55,17 +83,53 @@ impl Importer<'_> {
         Ok(())
     }
 
+    /// A material's texture (its `role`, e.g. "emissive") decoded with
+    /// `encoding`, with its texture-coordinate set and transform; `None`
+    /// with a note for a texture without an image.
+    fn texture_info(
+        &mut self,
+        info: &gltf::texture::Info,
+        material: &str,
+        role: &str,
+        encoding: Encoding,
+        notes: &mut Vec<String>,
+    ) -> Result<Option<TextureInfo>, String> {
+        let mapping = texture_mapping(info);
+        check_transform(info, material, role)?;
+        let Some(texture) = self.texture_index(&info.texture(), material, role, encoding)? else {
+            notes.push(format!(
+                "{role} texture {} has no image source, ignored",
+                info.texture().index()
+            ));
+            return Ok(None);
+        };
+        Ok(Some(TextureInfo { texture, ..mapping }))
+    }
+
     /// Decodes a texture on first use only: textures no drawn material
-    /// refers to are never decoded. `None` for a texture without an image.
-    pub(super) fn texture_index(&mut self, tex: &gltf::Texture, material: &str) -> Result<Option<usize>, String> {
-        if let Some(&i) = self.texture_map.get(&tex.index()) {
+    /// refers to are never decoded (one decoding per encoding). `None` for
+    /// a texture without an image.
+    fn texture_index(
+        &mut self,
+        tex: &gltf::Texture,
+        material: &str,
+        role: &str,
+        encoding: Encoding,
+    ) -> Result<Option<usize>, String> {
+        if let Some(&i) = self.texture_map.get(&(tex.index(), encoding)) {
             return Ok(i);
         }
-        let i = self.load_texture(tex, material, decode_texture)?.map(|t| {
-            self.builder.textures.push(t);
-            self.builder.textures.len() - 1
-        });
-        self.texture_map.insert(tex.index(), i);
+        let decode: Decode<Vec3> = match encoding {
+            Encoding::Srgb => decode_srgb,
+            Encoding::Linear => decode_linear,
+        };
+        let i = self
+            .load_texture(tex, &format!("the {role} texture of material \"{material}\""), decode)?
+            .map(|t| {
+                self.builder.textures.push(t);
+                self.builder.textures.len() - 1
+            });
+        self.texture_map.insert((tex.index(), encoding), i);
         Ok(i)
     }
 
@@ -75,7 +139,8 @@ impl Importer<'_> {
         if let Some(&i) = self.alpha_map.get(&tex.index()) {
             return Ok(i);
         }
-        let i = self.load_texture(tex, material, decode_alpha)?.map(|t| {
+        let used_by = format!("the base colour texture of material \"{material}\"");
+        let i = self.load_texture(tex, &used_by, decode_alpha)?.map(|t| {
             self.builder.alpha_textures.push(t);
             self.builder.alpha_textures.len() - 1
         });
@@ -84,12 +149,12 @@ impl Importer<'_> {
     }
 
     /// Loads a texture's image and decodes it with `decode`; `None` for a
-    /// texture without an image.
+    /// texture without an image. `used_by` names its role and material.
     fn load_texture<T>(
         &self,
         tex: &gltf::Texture,
-        material: &str,
-        decode: fn(&gltf::image::Data, gltf::texture::Sampler) -> Result<Texture<T>, String>,
+        used_by: &str,
+        decode: Decode<T>,
     ) -> Result<Option<Texture<T>>, String> {
         let Some(image) = tex.source() else {
             return Ok(None);
@@ -106,8 +171,8 @@ impl Importer<'_> {
             }
             (None, None, _) => {
                 return Err(format!(
-                    "image {} has neither a `uri` nor a `bufferView`. Give it one, or remove the texture from \
-                     material \"{material}\".",
+                    "image {} ({used_by}) has neither a `uri` nor a `bufferView`. Give it one, or remove the \
+                     texture from the material.",
                     image.index()
                 ));
             }
@@ -127,13 +192,55 @@ impl Importer<'_> {
         };
         let data = gltf::image::Data::from_source(image.source(), Some(self.base), self.buffers).map_err(|e| {
             format!(
-                "cannot load {what}, the base colour texture of material \"{material}\": {e}. \
+                "cannot load {what}, {used_by}: {e}. \
                  Put the image file there, fix its uri, or remove the texture from the material."
             )
         })?;
         decode(&data, tex.sampler())
             .map(Some)
-            .map_err(|e| format!("{what}: {e}"))
+            .map_err(|e| format!("{what}, {used_by}: {e}"))
+    }
+}
+
+/// The texture-coordinate set and `KHR_texture_transform` of a texture
+/// reference (the extension's `texCoord` overrides the reference's), for
+/// texture 0 (the caller sets the index).
+fn texture_mapping(info: &gltf::texture::Info) -> TextureInfo {
+    let mut mapping = TextureInfo::new(0);
+    mapping.tex_coord = info.tex_coord();
+    if let Some(t) = info.texture_transform() {
+        mapping = mapping.with_transform(Vec2::from(t.offset()), t.rotation(), Vec2::from(t.scale()));
+        mapping.tex_coord = t.tex_coord().unwrap_or(mapping.tex_coord);
+    }
+    mapping
+}
+
+/// A `KHR_texture_transform` of finite numbers.
+fn check_transform(info: &gltf::texture::Info, material: &str, role: &str) -> Result<(), String> {
+    let Some(t) = info.texture_transform() else {
+        return Ok(());
+    };
+    let values = [t.offset()[0], t.offset()[1], t.rotation(), t.scale()[0], t.scale()[1]];
+    if values.iter().all(|v| v.is_finite()) {
+        return Ok(());
+    }
+    Err(format!(
+        "the {role} texture of material \"{material}\" has a KHR_texture_transform with a non-finite offset, \
+         rotation or scale ({values:?}). Fix the transform."
+    ))
+}
+
+/// The sampler's filter: `magFilter`, else the base filter of
+/// `minFilter` (there are no mip-maps), else bilinear.
+fn filter(sampler: &gltf::texture::Sampler) -> Filter {
+    use gltf::texture::{MagFilter, MinFilter};
+    match (sampler.mag_filter(), sampler.min_filter()) {
+        (Some(MagFilter::Nearest), _) => Filter::Nearest,
+        (Some(MagFilter::Linear), _) => Filter::Linear,
+        (None, Some(MinFilter::Nearest | MinFilter::NearestMipmapNearest | MinFilter::NearestMipmapLinear)) => {
+            Filter::Nearest
+        }
+        (None, _) => Filter::Linear,
     }
 }
 
@@ -197,25 +304,35 @@ impl<'a> Pixels<'a> {
         }
     }
 
-    /// The texture of `texels` with the sampler's wrap modes.
-    fn texture<T>(&self, texels: Vec<T>, sampler: &gltf::texture::Sampler) -> Texture<T> {
-        Texture {
-            width: self.data.width as usize,
-            height: self.data.height as usize,
-            texels,
-            wrap_u: wrap(sampler.wrap_s()),
-            wrap_v: wrap(sampler.wrap_t()),
-        }
+    /// The texture of `texels` with the sampler's wrap and filter modes.
+    fn texture<T: crate::texture::Texel>(&self, texels: Vec<T>, sampler: &gltf::texture::Sampler) -> Texture<T> {
+        Texture::new(self.data.width as usize, self.data.height as usize, texels)
+            .with_wrap(wrap(sampler.wrap_s()), wrap(sampler.wrap_t()))
+            .with_filter(filter(sampler))
     }
 }
 
-/// Pixels → linear RGB. 8- and 16-bit base-colour images are sRGB-encoded
-/// (glTF spec); float images are taken as linear.
-fn decode_texture(data: &gltf::image::Data, sampler: gltf::texture::Sampler) -> Result<Texture, String> {
+/// Pixels of a colour texture → linear RGB: 8- and 16-bit images are
+/// sRGB-encoded (glTF spec); float images are taken as linear.
+fn decode_srgb(data: &gltf::image::Data, sampler: gltf::texture::Sampler) -> Result<Texture, String> {
+    decode_rgb(data, sampler, Encoding::Srgb)
+}
+
+/// Pixels of a data texture → RGB as stored (scaled to [0, 1]).
+fn decode_linear(data: &gltf::image::Data, sampler: gltf::texture::Sampler) -> Result<Texture, String> {
+    decode_rgb(data, sampler, Encoding::Linear)
+}
+
+fn decode_rgb(
+    data: &gltf::image::Data,
+    sampler: gltf::texture::Sampler,
+    encoding: Encoding,
+) -> Result<Texture, String> {
     let px = Pixels::new(data)?;
+    let srgb = encoding == Encoding::Srgb && px.bytes_per != 4;
     let value = |i: usize| {
         let v = px.raw(i);
-        if px.bytes_per == 4 { v } else { srgb_to_linear(v) }
+        if srgb { srgb_to_linear(v) } else { v }
     };
     let texels = (0..px.len())
         .map(|p| {
