@@ -13,7 +13,7 @@ use std::path::Path;
 
 /// The square `[-s, s]²` of the plane y = `y`, facing −y, with texture
 /// coordinates `0..uv` across it.
-fn sheet(s: f32, y: f32, uv: f32, material: u32) -> TriangleMesh {
+pub(crate) fn sheet(s: f32, y: f32, uv: f32, material: u32) -> TriangleMesh {
     let mut m = TriangleMesh::from_triangles(
         vec![
             Vec3::new(-s, y, -s),

@@ -318,32 +318,40 @@ fn glossy_spotlight_room(width: u32, height: u32) -> Scene {
 /// by far more than the 2 % allowed here.
 #[test]
 fn photon_methods_agree_with_the_path_tracer_on_glossy_surfaces() {
+    check_photon_methods_agree_with_the_path_tracer("glossy spotlight room", 512, glossy_spotlight_room);
+}
+
+/// The photon method, split and unsplit (4 spp, 200 000 photons per map,
+/// 64 + 64 gather rays), renders `make(width, height)` at 32×24 with an
+/// image mean within 2 % of the path tracer's at `path_spp` (two seeds,
+/// whose difference must show the reference's noise below 0.5 %).
+pub(crate) fn check_photon_methods_agree_with_the_path_tracer(name: &str, path_spp: u32, make: fn(u32, u32) -> Scene) {
     let (w, h) = (32, 24);
     let render_with = |method: &str, extra: &str, seed: u64| {
         let text = format!(
             "scene = \"x.gltf\"\nseed = {seed}\n[integrator]\nmethod = \"{method}\"\n[image]\nwidth = {w}\nheight = {h}\n{extra}"
         );
         let cfg = LoadedConfig::from_text(&text, Path::new("/in-memory/c.toml"), &[]).unwrap();
-        let out = sl_render::render_loaded_scene(&cfg, glossy_spotlight_room(w, h)).unwrap();
-        assert_eq!(out.report["counts"]["nonfinite_samples"], 0);
-        mean(&out.film)
+        mean(&render(&cfg, make(w, h)))
     };
-    let path: Vec<f64> = (1..=2).map(|s| render_with("path", "spp = 512\n", s)).collect();
+    let path: Vec<f64> = (1..=2)
+        .map(|s| render_with("path", &format!("spp = {path_spp}\n"), s))
+        .collect();
     let reference = 0.5 * (path[0] + path[1]);
     // The two halves' difference bounds the reference's own noise.
     let noise = (path[0] - path[1]).abs() / 2.0;
-    assert!(noise < 0.005 * reference, "path tracer too noisy: {path:?}");
+    assert!(noise < 0.005 * reference, "{name}: path tracer too noisy: {path:?}");
     let photons = "spp = 4\n[photons]\nglobal = 200000\ncaustic = 200000\n[gather]\nstratified = 64\nexplicit = 64\n";
     for split in ["false", "true"] {
         let m = render_with("photon", &format!("{photons}[split]\nenabled = {split}\n"), 1);
         let rel = (m - reference) / reference;
         println!(
-            "glossy spotlight room: split {split}: photon mean {m:.5}, path {reference:.5} ± {noise:.5} ({:+.2} %)",
+            "{name}: split {split}: photon mean {m:.5}, path {reference:.5} ± {noise:.5} ({:+.2} %)",
             100.0 * rel
         );
         assert!(
             rel.abs() < 0.02,
-            "split {split}: photon mean {m} vs path {reference} ({:+.2} %)",
+            "{name}: split {split}: photon mean {m} vs path {reference} ({:+.2} %)",
             100.0 * rel
         );
     }

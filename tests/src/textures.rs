@@ -3,13 +3,12 @@
 //! values, and an emissive texture is a light whose power and photons
 //! follow the texture, agreeing between the path tracer and photon mapping.
 
-use crate::photon::render;
+use crate::alpha::sheet;
+use crate::photon::check_photon_methods_agree_with_the_path_tracer;
 use crate::*;
 use sl_photon::{MapKind, TraceSettings, trace_photons};
-use sl_render::LoadedConfig;
 use sl_scene::{Filter, MaterialKind, Texture, TextureInfo, Wrap};
 use std::f32::consts::PI;
-use std::path::Path;
 
 /// `floor(1, 0)` with texture coordinates `((x + 1)/2, (z + 1)/2)`.
 fn textured_floor() -> TriangleMesh {
@@ -103,17 +102,8 @@ const LAMP_HALF: f32 = 0.3;
 fn textured_lamp_room(aspect: f32) -> Scene {
     let mut mesh = box_inward(Vec3::new(-1.0, 0.0, -1.0), Vec3::new(1.0, 2.0, 1.0), 0);
     let (s, y) = (LAMP_HALF, 1.95);
-    let mut lamp = TriangleMesh::from_triangles(
-        vec![
-            Vec3::new(-s, y, -s),
-            Vec3::new(s, y, -s),
-            Vec3::new(s, y, s),
-            Vec3::new(-s, y, s),
-        ],
-        vec![[0, 1, 2], [0, 2, 3]],
-        vec![1, 1],
-    );
-    lamp.texcoords = vec![Vec2::ZERO, Vec2::X, Vec2::ONE, Vec2::Y];
+    // Facing down, its texture coordinates 0..1 across.
+    let lamp = sheet(s, y, 1.0, 1);
     mesh.append(&lamp);
     let mut lamp_material = Material::lambertian("lamp", Vec3::splat(0.2)).with_emission(Vec3::splat(LAMP_FACTOR));
     lamp_material.emissive_texture = Some(TextureInfo::new(0));
@@ -172,30 +162,7 @@ fn emissive_textured_quad_emits_the_texture_average_times_area_times_pi() {
 /// of the image mean, split and unsplit.
 #[test]
 fn photon_methods_agree_with_the_path_tracer_under_an_emissive_texture() {
-    let (w, h) = (32, 24);
-    let render_with = |method: &str, extra: &str, seed: u64| {
-        let text = format!(
-            "scene = \"x.gltf\"\nseed = {seed}\n[integrator]\nmethod = \"{method}\"\n[image]\nwidth = {w}\nheight = {h}\n{extra}"
-        );
-        let cfg = LoadedConfig::from_text(&text, Path::new("/in-memory/c.toml"), &[]).unwrap();
-        mean(&render(&cfg, textured_lamp_room(w as f32 / h as f32)))
-    };
-    let path: Vec<f64> = (1..=2).map(|s| render_with("path", "spp = 256\n", s)).collect();
-    let reference = 0.5 * (path[0] + path[1]);
-    let noise = (path[0] - path[1]).abs() / 2.0;
-    assert!(noise < 0.005 * reference, "path tracer too noisy: {path:?}");
-    let photons = "spp = 4\n[photons]\nglobal = 200000\n[gather]\nstratified = 64\nexplicit = 64\n";
-    for split in ["false", "true"] {
-        let m = render_with("photon", &format!("{photons}[split]\nenabled = {split}\n"), 1);
-        let rel = (m - reference) / reference;
-        println!(
-            "textured lamp room: split {split}: photon mean {m:.5}, path {reference:.5} ± {noise:.5} ({:+.2} %)",
-            100.0 * rel
-        );
-        assert!(
-            rel.abs() < 0.02,
-            "split {split}: photon {m} vs path {reference} ({:+.2} %)",
-            100.0 * rel
-        );
-    }
+    check_photon_methods_agree_with_the_path_tracer("textured lamp room", 256, |w, h| {
+        textured_lamp_room(w as f32 / h as f32)
+    });
 }
