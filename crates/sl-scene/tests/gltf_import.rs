@@ -1971,15 +1971,16 @@ fn bad_unsupported_required_extension() {
             &[ext, "extensionsRequired", "does not support"],
         );
     }
-    // Merely used, it is ignored with a note.
+    // Merely used, it is ignored with a note (a supported one is not).
     let mut doc = good_doc();
-    doc.json["extensionsUsed"] = json!(["KHR_texture_transform"]);
+    doc.json["extensionsUsed"] = json!(["KHR_materials_clearcoat", "KHR_texture_transform"]);
     let scene = load(&doc);
     assert!(
-        has_note(&scene, "ignored glTF extensions: KHR_texture_transform"),
+        has_note(&scene, "ignored glTF extensions: KHR_materials_clearcoat"),
         "{:?}",
         scene.notes
     );
+    assert!(!has_note(&scene, "KHR_texture_transform"), "{:?}", scene.notes);
 }
 
 #[test]
