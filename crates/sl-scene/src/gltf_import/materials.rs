@@ -23,7 +23,7 @@ fn material_place(m: &gltf::Material) -> String {
 
 impl Importer<'_> {
     /// Our index of a primitive's material; the first use decodes its
-    /// texture and reports its approximation.
+    /// textures and reports its approximation.
     pub(super) fn material_index(&mut self, m: gltf::Material) -> Result<u32, String> {
         let i = match m.index() {
             Some(i) => i,
@@ -40,7 +40,7 @@ impl Importer<'_> {
         };
         if !self.used[i] {
             self.used[i] = true;
-            self.resolve_texture(i, &m)?;
+            self.resolve_textures(i, &m)?;
             let material = &self.builder.materials[i];
             if let Some(note) = &material.approximation {
                 self.builder
@@ -79,13 +79,26 @@ pub(super) fn convert_material(m: &gltf::Material) -> Result<Material, String> {
     let mut notes: Vec<String> = Vec::new();
     // KHR_materials_volume: thicknessFactor 0 (its default) is thin-walled.
     let thin = m.volume().is_none_or(|v| v.thickness_factor() == 0.0);
-    let kind = bsdf_kind(
+    let mut kind = bsdf_kind(
         [metallic, roughness, transmission, ior],
         thin,
         specular,
         &mut base_color,
         &mut notes,
     );
+    if pbr.metallic_roughness_texture().is_some() && transmission * (1.0 - metallic) < 0.5 {
+        // The texture varies metallic and roughness per hit, where
+        // `Material::bsdf_textured` applies the rule above to the textured
+        // values: the factors alone must not pick the Lambertian or mirror.
+        let (specular, specular_color) = specular.unwrap_or((1.0, Vec3::ONE));
+        kind = MaterialKind::MetallicRoughness {
+            metallic,
+            roughness,
+            ior,
+            specular,
+            specular_color,
+        };
+    }
     let transmissive = matches!(
         kind,
         MaterialKind::Dielectric { .. } | MaterialKind::ThinDielectric { .. } | MaterialKind::RoughDielectric { .. }
@@ -133,7 +146,9 @@ pub(super) fn convert_material(m: &gltf::Material) -> Result<Material, String> {
         kind,
         base_color,
         base_color_texture: None,
+        metallic_roughness_texture: None,
         emission,
+        emissive_texture: None,
         alpha,
         attenuation: if solid { attenuation } else { Vec3::ZERO },
         approximation: (!notes.is_empty()).then(|| notes.join("; ")),
@@ -363,7 +378,6 @@ fn thin_wall(
 
 /// Notes for the parts of a material that are not rendered.
 fn ignored_features(m: &gltf::Material, notes: &mut Vec<String>) {
-    let pbr = m.pbr_metallic_roughness();
     if let Some(t) = m.transmission().and_then(|t| t.transmission_texture()) {
         notes.push(format!(
             "transmissionTexture (texture {}) ignored (factor only)",
@@ -375,11 +389,8 @@ fn ignored_features(m: &gltf::Material, notes: &mut Vec<String>) {
     {
         notes.push("KHR_materials_specular textures ignored (factors only)".into());
     }
-    if m.emissive_texture().is_some() {
-        notes.push("emissiveTexture ignored (emission = emissiveFactor × strength)".into());
-    }
-    if pbr.metallic_roughness_texture().is_some() {
-        notes.push("metallicRoughnessTexture ignored (factors only)".into());
+    if m.occlusion_texture().is_some() {
+        notes.push("occlusionTexture ignored (the renderer computes occlusion)".into());
     }
     if m.normal_texture().is_some() {
         notes.push("normalTexture ignored".into());
