@@ -124,6 +124,7 @@ fn main() {
         voxel_edge: sl_split::auto_voxel_edge(K as usize, global.len(), area).max(1e-6 * scene.radius()),
         pilot_fraction: 0.1,
         emax: EmaxRule::Factor(10.0),
+        eavg: None,
     };
     let split = split_photons(&global.photons, global.emitted, area, &settings);
     assert!(
@@ -167,6 +168,7 @@ fn main() {
             selection,
             target,
             near_distance: 2.0 * settings.voxel_edge,
+            visibility: None,
         }),
     };
     let fg = |explicit_rays| FinalGather {

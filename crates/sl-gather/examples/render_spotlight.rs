@@ -7,7 +7,10 @@
 
 use glam::{DVec3, Vec2, Vec3};
 use rayon::prelude::*;
-use sl_gather::{ExplicitTarget, FinalGather, GatherScratch, PhotonPass, PhotonSettings, RayCounts, VoxelSelection};
+use sl_gather::{
+    EavgRule, ExplicitTarget, FinalGather, GatherScratch, PhotonPass, PhotonSettings, RayCounts, SplitRule,
+    VoxelSelection,
+};
 use sl_geometry::sampling::RandomStream;
 use sl_scene::{ImportOptions, load_gltf};
 use std::path::Path;
@@ -23,13 +26,20 @@ const EXPLICIT: u32 = 230;
 pub fn render(scene: &Path, (width, height): (u32, u32), global: u64) -> Result<(Vec<Vec3>, usize), String> {
     let aspect = width as f32 / height as f32;
     let scene = load_gltf(scene, &ImportOptions { aspect }).map_err(|e| e.to_string())?;
-    // The config's defaults (the split on, Emax = 10 Eavg, 16 bounces, seed 1).
+    // The config's defaults (the split on, Emax = 10 Eavg with Eavg from
+    // what the camera sees at this aspect, 16 bounces, seed 1).
+    let defaults = PhotonSettings::default();
     let settings = PhotonSettings {
         global,
-        ..PhotonSettings::default()
+        split: defaults.split.map(|rule| SplitRule {
+            eavg: EavgRule::Importance { aspect },
+            ..rule
+        }),
+        ..defaults
     };
     let (pass, stats) = PhotonPass::build(&scene, &settings);
-    let maps = pass.maps(VoxelSelection::Contribution, ExplicitTarget::Photon);
+    // The config's `selection = "contribution"`: no visibility to learn.
+    let maps = pass.maps(VoxelSelection::Contribution, ExplicitTarget::Photon, None);
     let gather = FinalGather {
         max_depth: settings.max_depth,
         gather_rays: (STRATIFIED / SPP).max(1),

@@ -10,6 +10,7 @@
 
 use crate::IrradianceCache;
 use crate::path::{DirectMis, RayCounts, direct_light, emission_mis_weight};
+use crate::visibility::{DEFENSIVE_FRACTION, Region, VisibilityTable};
 use crate::walk::{DiffuseHit, WalkEnd, WalkEvent, WalkLimit, walk_to_diffuse};
 use glam::{Vec2, Vec3};
 use sl_geometry::sampling::{RandomStream, sample_cosine_hemisphere};
@@ -44,6 +45,9 @@ pub enum VoxelSelection {
     /// In proportion to an estimate of the voxel's contribution at the
     /// gather point: flux × bounds of both cosines / distance² (ours).
     Contribution,
+    /// The contribution times the visibility learned per region of gather
+    /// points, with a defensive floor (ours; `visibility`).
+    Visibility,
 }
 
 /// Where in the chosen voxel an explicit ray aims.
@@ -66,6 +70,7 @@ impl VoxelSelection {
             VoxelSelection::Count => "count",
             VoxelSelection::Fixed => "fixed",
             VoxelSelection::Contribution => "contribution",
+            VoxelSelection::Visibility => "visibility",
         }
     }
 }
@@ -99,13 +104,16 @@ pub struct HighEnergy<'a> {
     /// its boundary cancels (in as much as out), where a voxel's faces
     /// would lose the high photons' blur outside them.
     pub near_distance: f32,
+    /// What each region of gather points sees (`VoxelSelection::Visibility`;
+    /// `None`: not learned, the contribution alone).
+    pub visibility: Option<&'a VisibilityTable>,
 }
 
 impl HighEnergy<'_> {
     /// Whether surface point `y` is near the gather point `x`: gathered,
     /// not sampled explicitly.
     #[inline]
-    fn is_near(&self, x: Vec3, y: Vec3) -> bool {
+    pub(crate) fn is_near(&self, x: Vec3, y: Vec3) -> bool {
         x.distance_squared(y) < self.near_distance * self.near_distance
     }
 
@@ -120,7 +128,7 @@ impl HighEnergy<'_> {
     /// Unnormalised selection weight of voxel `v` seen from `x` (normal `n`).
     /// Zero only where the voxel cannot contribute (near, or wholly behind).
     #[inline]
-    fn weight(&self, x: Vec3, n: Vec3, v: &HighVoxel) -> f64 {
+    pub(crate) fn weight(&self, x: Vec3, n: Vec3, v: &HighVoxel) -> f64 {
         if self.is_wholly_near(x, v) {
             return 0.0;
         }
@@ -137,7 +145,7 @@ impl HighEnergy<'_> {
         match self.selection {
             VoxelSelection::Count => v.count as f64,
             VoxelSelection::Fixed => 1.0,
-            VoxelSelection::Contribution => {
+            VoxelSelection::Contribution | VoxelSelection::Visibility => {
                 let l2 = to.length_squared().max(grid.edge * grid.edge);
                 let l = l2.sqrt();
                 let cos_x = (reach / l).clamp(0.05, 1.0);
@@ -173,6 +181,95 @@ impl HighEnergy<'_> {
     }
 }
 
+/// How the explicit rays at one gather point pick voxels.
+#[derive(Clone, Copy, Debug)]
+pub(crate) enum VoxelSampler<'a> {
+    /// `p_v = w_v / Σ w` over every voxel; their cumulative weights are in
+    /// `GatherScratch::cdf`.
+    Weighted {
+        /// `Σ w`.
+        total: f64,
+    },
+    /// `VoxelSelection::Visibility` in a learned region (the `visibility`
+    /// module): `p_v = α q_R(v) + (1 − α) w_v(x) v̂_v / S(x)`, the
+    /// cumulative `w_u(x) v̂_u` over the region's seen voxels in
+    /// `GatherScratch::seen_cdf`; `S = 0`: `p_v = q_R(v)`.
+    Learned {
+        /// The region's table.
+        region: Region<'a>,
+        /// `S(x)`.
+        seen: f64,
+    },
+}
+
+impl HighEnergy<'_> {
+    /// The voxel sampler at `x` (normal `n`), its cumulative weights in
+    /// `scratch`; `None` when no voxel can contribute.
+    pub(crate) fn voxel_sampler(&self, x: Vec3, n: Vec3, scratch: &mut GatherScratch) -> Option<VoxelSampler<'_>> {
+        let voxels = &self.split.voxels;
+        if self.selection == VoxelSelection::Visibility
+            && let Some(region) = self.visibility.and_then(|t| t.region(x, n))
+        {
+            scratch.seen_cdf.clear();
+            let mut seen = 0.0f64;
+            for &i in region.seen {
+                seen += self.weight(x, n, &voxels[i as usize]) * region.visibility[i as usize] as f64;
+                scratch.seen_cdf.push(seen);
+            }
+            return Some(VoxelSampler::Learned { region, seen });
+        }
+        scratch.cdf.clear();
+        let mut total = 0.0f64;
+        for v in voxels {
+            total += self.weight(x, n, v);
+            scratch.cdf.push(total);
+        }
+        (total > 0.0).then_some(VoxelSampler::Weighted { total })
+    }
+
+    /// The voxel `u ∈ [0, 1)` draws from `sampler` at `x` (normal `n`) and
+    /// its probability `p_v` (see [`VoxelSampler`]); `None` when it drew a
+    /// voxel that cannot contribute at `x` (a defensive draw: no ray).
+    pub(crate) fn sample_voxel(
+        &self,
+        sampler: &VoxelSampler,
+        (x, n): (Vec3, Vec3),
+        u: f64,
+        scratch: &GatherScratch,
+    ) -> Option<(usize, f64)> {
+        let (region, seen) = match *sampler {
+            VoxelSampler::Weighted { total } => return Some(pick(&scratch.cdf, total, u)),
+            VoxelSampler::Learned { region, seen } => (region, seen),
+        };
+        let a = if seen > 0.0 { DEFENSIVE_FRACTION } else { 1.0 };
+        let i = if u < 1.0 - a {
+            region.seen[pick(&scratch.seen_cdf, seen, u / (1.0 - a)).0] as usize
+        } else {
+            pick(region.defensive, 1.0, (u - (1.0 - a)) / a).0
+        };
+        let w = self.weight(x, n, &self.split.voxels[i]);
+        if w <= 0.0 {
+            return None;
+        }
+        let q = region.defensive[i] - if i == 0 { 0.0 } else { region.defensive[i - 1] };
+        let chosen = if seen > 0.0 {
+            w * region.visibility[i] as f64 / seen
+        } else {
+            0.0
+        };
+        Some((i, a * q + (1.0 - a) * chosen))
+    }
+}
+
+/// Entry `i` drawn from the cumulative weights `cdf` (of sum `total > 0`)
+/// by `u ∈ [0, 1)`, and its probability.
+#[inline]
+pub(crate) fn pick(cdf: &[f64], total: f64, u: f64) -> (usize, f64) {
+    let i = cdf.partition_point(|&c| c <= u * total).min(cdf.len() - 1);
+    let lo = if i == 0 { 0.0 } else { cdf[i - 1] };
+    (i, (cdf[i] - lo) / total)
+}
+
 /// The final-gather integrator.
 #[derive(Clone, Copy, Debug)]
 pub struct FinalGather {
@@ -199,7 +296,10 @@ pub fn strata(n: u32) -> (u32, u32) {
 #[derive(Default)]
 pub struct GatherScratch {
     neighbours: Vec<Neighbour>,
-    cdf: Vec<f64>,
+    /// The voxels' cumulative selection weights (`VoxelSampler::Weighted`).
+    pub(crate) cdf: Vec<f64>,
+    /// The seen voxels' cumulative weights (`VoxelSampler::Learned`).
+    pub(crate) seen_cdf: Vec<f64>,
 }
 
 impl FinalGather {
@@ -443,7 +543,8 @@ impl FinalGather {
     /// high part is their sum over `explicit_rays` (rays with V = 0 pass
     /// nothing). The irradiance cache also takes their gradients.
     ///
-    /// One sample: voxel `v` with probability `p_v` (the selection), then
+    /// One sample: voxel `v` with probability `p_v` (the selection,
+    /// `HighEnergy::sample_voxel`), then
     /// - `Photon`: a uniformly chosen high photon `p` of `v`; V = 1 only
     ///   when the ray's first hit is `p`'s own surface point (an occluder
     ///   inside the cell does not receive its flux). The photon density
@@ -482,24 +583,18 @@ impl FinalGather {
         if voxels.is_empty() || self.explicit_rays == 0 {
             return;
         }
-        scratch.cdf.clear();
-        let mut total = 0.0f64;
-        for v in voxels {
-            total += high.weight(x.p, n, v);
-            scratch.cdf.push(total);
-        }
-        if total <= 0.0 {
+        let Some(sampler) = high.voxel_sampler(x.p, n, scratch) else {
             return;
-        }
+        };
         let sp = x.surface_point();
         let below = |w: Vec3| w.dot(x.n_geom) * n.dot(x.n_geom) <= 0.0;
         for _ in 0..self.explicit_rays {
+            let Some((i, p_v)) = high.sample_voxel(&sampler, (x.p, n), rng.uniform() as f64, scratch) else {
+                continue; // a voxel that cannot contribute here: no ray
+            };
             counts.explicit += 1;
-            let u = rng.uniform() as f64 * total;
-            let i = scratch.cdf.partition_point(|&c| c <= u).min(voxels.len() - 1);
             let v = &voxels[i];
-            let lo = if i == 0 { 0.0 } else { scratch.cdf[i - 1] };
-            let p_v = ((scratch.cdf[i] - lo) / total) as f32;
+            let p_v = p_v as f32;
             if p_v <= 0.0 {
                 counts.explicit_missed += 1;
                 continue;
@@ -550,7 +645,7 @@ const PHOTON_SURFACE_COS_MIN: f32 = 0.9;
 /// photons (eq. 4–5 as a virtual point light), `None` when V = 0: the ray's
 /// first hit is not `p`'s surface point (near it, on the side the photon
 /// arrived on), or either side faces away.
-fn photon_sample(
+pub(crate) fn photon_sample(
     scene: &Scene,
     sp: &sl_geometry::SurfacePoint,
     x: Vec3,

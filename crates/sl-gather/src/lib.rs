@@ -62,6 +62,8 @@ mod final_gather;
 mod irradiance_cache;
 mod path;
 mod photon_pass;
+mod pilot;
+mod visibility;
 mod walk;
 
 pub use aov::{SurfaceFeatures, surface_features};
@@ -71,7 +73,12 @@ pub use final_gather::{
 pub use irradiance_cache::{CacheRecord, CacheSettings, IrradianceCache};
 pub use path::{DirectMis, PathTracer, RayCounts, direct_light, power_heuristic, trace_shadow};
 pub use photon_pass::{
-    HighPass, Length, MapSkipped, MapStats, PassSeconds, PhotonPass, PhotonSettings, PhotonStats, SplitRule, SplitStats,
+    EavgRule, HighPass, Length, MapSkipped, MapStats, PassSeconds, PhotonPass, PhotonSettings, PhotonStats, SplitRule,
+    SplitStats,
 };
+pub use pilot::{Landing, PILOT_GATHER_RAYS, PILOT_WIDTH, Pilot, PilotSettings, importance_eavg};
 /// The `Emax` rule of [`SplitRule`], from sl-split.
 pub use sl_split::EmaxRule;
+pub use visibility::{
+    DEFENSIVE_FRACTION, REGION_EDGE_IN_VOXELS, VISIBILITY_PILOT_WIDTH, VisibilityStats, VisibilityTable,
+};

@@ -15,18 +15,23 @@
 //!   (sparse scenes must not blur across rooms);
 //! - the automatic voxel edge is `2r`, `r` that typical radius (eq. 1's
 //!   `A = π r²`), and no edge is below a millionth of the scene's size;
+//! - `Eavg` is weighted by camera importance by default: the mean photon
+//!   irradiance where a camera pilot's rays and their gather rays land
+//!   (`pilot`); the paper's eq. 2 over every surface is `EavgRule::Scene`,
+//!   and the default when the pilot reaches no diffuse surface;
 //! - when no voxel exceeds its threshold, the split leaves traditional
 //!   photon mapping (the global map unsplit);
 //! - near-voxel policy: voxels nearer than two edges to a gather point are
 //!   gathered there, not sampled explicitly (`1/l²` is unbounded).
 
-use crate::{ExplicitTarget, HighEnergy, PhotonMaps, VoxelSelection};
+use crate::pilot::{Pilot, PilotSettings, importance_eavg};
+use crate::{ExplicitTarget, HighEnergy, PhotonMaps, VisibilityTable, VoxelSelection};
 use sl_photon::{
     Estimate, MapKind, PhotonMap, PrecomputedIrradiance, TraceSettings, has_specular_paths, photon_depth_budget,
     trace_photons,
 };
 use sl_scene::Scene;
-use sl_split::{EmaxRule, Split, SplitSettings, split_photons};
+use sl_split::{EmaxRule, Split, SplitSettings, scene_eavg, split_photons};
 use std::time::Instant;
 
 /// A length that pass 1 may choose itself.
@@ -109,6 +114,7 @@ impl Default for PhotonSettings {
                 pilot_fraction: 0.1,
                 voxel_size: Length::Auto,
                 emax: EmaxRule::Factor(10.0),
+                eavg: EavgRule::Importance { aspect: 4.0 / 3.0 },
             }),
         }
     }
@@ -123,6 +129,22 @@ pub struct SplitRule {
     pub voxel_size: Length,
     /// The `Emax` rule.
     pub emax: EmaxRule,
+    /// Where `Eavg` comes from.
+    pub eavg: EavgRule,
+}
+
+/// Where the split's `Eavg` comes from.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum EavgRule {
+    /// The paper's eq. 2: the pilot photons' flux over every surface.
+    Scene,
+    /// Weighted by camera importance: the mean photon irradiance where
+    /// the scene camera's pilot rays (for an image of this aspect, width /
+    /// height) and their gather rays land (`pilot::importance_eavg`).
+    Importance {
+        /// The image's aspect.
+        aspect: f32,
+    },
 }
 
 /// Why a photon map was not traced.
@@ -175,8 +197,13 @@ impl MapStats {
 pub struct SplitStats {
     /// Voxel edge (m).
     pub voxel_edge: f32,
-    /// `Eavg` (W/m², eq. 2).
+    /// `Eavg` (W/m²) the split used.
     pub eavg: f64,
+    /// The paper's `Eavg` over every surface (eq. 2).
+    pub eavg_scene: f64,
+    /// `Eavg` weighted by camera importance, when asked for and the pilot
+    /// reached a diffuse surface.
+    pub eavg_importance: Option<f64>,
     /// `Emax` (W/m²).
     pub emax: f64,
     /// The flux threshold `Emax · A` (W).
@@ -260,7 +287,7 @@ impl PhotonPass {
         let t = Instant::now();
         let (mut high, mut split_stats) = (None, None);
         if let (Some(map), Some(rule)) = (&global, &s.split) {
-            let (h, stats) = split_map(scene, map, rule, typical);
+            let (h, stats) = split_map(scene, (map, &estimate), (rule, s), typical);
             split_stats = Some(stats);
             high = h;
         }
@@ -297,8 +324,14 @@ impl PhotonPass {
     }
 
     /// The maps pass 2 reads, borrowed from this pass, with explicit rays
-    /// spread by `selection` and aimed at `target`.
-    pub fn maps(&self, selection: VoxelSelection, target: ExplicitTarget) -> PhotonMaps<'_> {
+    /// spread by `selection` (over what `visibility` learned, with
+    /// `VoxelSelection::Visibility`) and aimed at `target`.
+    pub fn maps<'a>(
+        &'a self,
+        selection: VoxelSelection,
+        target: ExplicitTarget,
+        visibility: Option<&'a VisibilityTable>,
+    ) -> PhotonMaps<'a> {
         PhotonMaps {
             global: self.irradiance.as_ref(),
             caustic: self.caustic.as_ref().map(|m| (m, self.estimate)),
@@ -312,8 +345,24 @@ impl PhotonPass {
                     selection,
                     target,
                     near_distance: 2.0 * h.split.grid.map_or(0.0, |g| g.edge),
+                    visibility,
                 }),
         }
+    }
+
+    /// What the view of `pilot` sees of the high-energy voxels, learned for
+    /// `VoxelSelection::Visibility` (`None`: no high-energy voxels).
+    pub fn learn_visibility(&self, scene: &Scene, pilot: &PilotSettings) -> Option<VisibilityTable> {
+        let maps = self.maps(VoxelSelection::Visibility, ExplicitTarget::Photon, None);
+        let high = maps.high?;
+        let points = Pilot::trace(scene, pilot).gather_points;
+        Some(VisibilityTable::learn(
+            &high,
+            scene,
+            &points,
+            pilot.max_depth,
+            pilot.seed,
+        ))
     }
 }
 
@@ -358,20 +407,44 @@ fn trace_map(
 
 /// The split of the global map (paper §3): its figures, and — when some
 /// voxel is high — the high part (the photons stay in the global map).
-fn split_map(scene: &Scene, map: &PhotonMap, rule: &SplitRule, typical: f32) -> (Option<HighPass>, SplitStats) {
+/// `Eavg` is measured here, by the rule, over the map and its estimate.
+fn split_map(
+    scene: &Scene,
+    (map, estimate): (&PhotonMap, &Estimate),
+    (rule, s): (&SplitRule, &PhotonSettings),
+    typical: f32,
+) -> (Option<HighPass>, SplitStats) {
     let edge = match rule.voxel_size {
         Length::Metres(m) => m as f32,
         Length::Auto => 2.0 * typical,
+    };
+    let area = scene.mesh().total_area();
+    let eavg_scene = scene_eavg(&map.photons, map.emitted, area, rule.pilot_fraction);
+    let eavg_importance = match rule.eavg {
+        EavgRule::Scene => None,
+        EavgRule::Importance { aspect } => {
+            let pilot = PilotSettings {
+                camera: scene.camera_for_aspect(aspect),
+                aspect,
+                width: crate::PILOT_WIDTH,
+                max_depth: s.max_depth,
+                seed: s.seed,
+            };
+            importance_eavg(&Pilot::trace(scene, &pilot), map, estimate)
+        }
     };
     let settings = SplitSettings {
         voxel_edge: edge.max(1e-6 * scene.radius()),
         pilot_fraction: rule.pilot_fraction,
         emax: rule.emax,
+        eavg: Some(eavg_importance.unwrap_or(eavg_scene)),
     };
-    let split = split_photons(&map.photons, map.emitted, scene.mesh().total_area(), &settings);
+    let split = split_photons(&map.photons, map.emitted, area, &settings);
     let stats = SplitStats {
         voxel_edge: settings.voxel_edge,
         eavg: split.eavg,
+        eavg_scene,
+        eavg_importance,
         emax: split.emax,
         threshold: split.threshold,
         cmax: split.cmax,

@@ -185,8 +185,11 @@ pub struct SplitConfig {
     /// Split the global map into low- and high-energy maps (paper §3);
     /// `false` is traditional photon mapping.
     pub enabled: bool,
-    /// Fraction of photons that estimate `Eavg`.
+    /// Fraction of photons that estimate `Eavg` (the `"scene"` rule).
     pub pilot_fraction: f64,
+    /// How `Eavg` is measured: `"importance"` (weighted by what the camera
+    /// sees) or `"scene"` (the paper's eq. 2, over every surface).
+    pub eavg: EavgMode,
     /// `Emax = emax_factor · Eavg`.
     pub emax_factor: f64,
     /// An explicit `Emax` in W/m².
@@ -209,10 +212,32 @@ impl Default for SplitConfig {
         Self {
             enabled: true,
             pilot_fraction: d.pilot_fraction,
+            eavg: EavgMode::Importance,
             emax_factor,
             emax: None,
             voxel_size: d.voxel_size,
             debug_image: None,
+        }
+    }
+}
+
+/// `split.eavg`: how the split's `Eavg` is measured (`sl_gather::EavgRule`).
+#[derive(Clone, Copy, Debug, Deserialize, PartialEq, Eq)]
+#[serde(rename_all = "lowercase")]
+pub enum EavgMode {
+    /// The mean photon irradiance where a pilot of camera rays and their
+    /// gather rays land: an interior lit from outside is measured inside.
+    Importance,
+    /// The paper's eq. 2: the pilot photons' flux over every surface.
+    Scene,
+}
+
+impl EavgMode {
+    /// The rule's name in a config.
+    pub fn name(self) -> &'static str {
+        match self {
+            EavgMode::Importance => "importance",
+            EavgMode::Scene => "scene",
         }
     }
 }
@@ -250,8 +275,10 @@ pub struct GatherConfig {
     /// Explicit rays per pixel towards high-energy voxels (shared by its
     /// camera samples like `stratified`).
     pub explicit: u32,
-    /// How explicit rays are spread over voxels: `"contribution"` (ours),
-    /// `"count"` or `"fixed"` (the paper's).
+    /// How explicit rays are spread over voxels: `"visibility"` (the
+    /// contribution times the visibility learned per region of gather
+    /// points, ours), `"contribution"` (ours), `"count"` or `"fixed"` (the
+    /// paper's).
     pub selection: VoxelSelection,
     /// What explicit rays aim at: `"photon"` (a stored high-energy photon)
     /// or `"voxel"` (a random point of the voxel, the paper's).
@@ -264,7 +291,7 @@ impl Default for GatherConfig {
             mode: GatherMode::Final,
             stratified: 48,
             explicit: 230,
-            selection: VoxelSelection::Contribution,
+            selection: VoxelSelection::Visibility,
             target: ExplicitTarget::Photon,
         }
     }

@@ -325,6 +325,7 @@ mod tests {
             voxel_edge: 0.1,
             pilot_fraction: 1.0,
             emax: EmaxRule::Factor(5.0),
+            eavg: None,
         };
         let split = split_photons(&photons, 3000, 1.0, &settings);
         assert!(!split.voxels.is_empty());

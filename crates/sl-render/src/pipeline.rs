@@ -2,7 +2,7 @@
 //! integrator over the film, compare with a reference, write outputs and
 //! the report.
 
-use crate::config::{Config, GatherMode, LoadedConfig, Method, PhotonsConfig, SplitConfig};
+use crate::config::{Config, EavgMode, GatherMode, LoadedConfig, Method, PhotonsConfig, SplitConfig};
 use crate::film::{Film, render_rows};
 use crate::metrics::{ImageError, image_error};
 use crate::output::{read_exr, write_exr_layers, write_json, write_png};
@@ -11,8 +11,8 @@ use crate::tiles::Tile;
 use glam::Vec3;
 use serde_json::json;
 use sl_gather::{
-    FinalGather, GatherScratch, MapSkipped, MapStats, PathTracer, PhotonMaps, PhotonPass, PhotonSettings, PhotonStats,
-    RayCounts, SplitRule,
+    EavgRule, FinalGather, GatherScratch, MapSkipped, MapStats, PathTracer, PhotonMaps, PhotonPass, PhotonSettings,
+    PhotonStats, PilotSettings, RayCounts, SplitRule, VisibilityTable, VoxelSelection,
 };
 use sl_scene::{Camera, ImportOptions, Scene, load_gltf};
 use sl_split::EmaxRule;
@@ -63,6 +63,7 @@ pub(crate) fn photon_settings(cfg: &Config) -> PhotonSettings {
     let SplitConfig {
         enabled,
         pilot_fraction,
+        eavg,
         emax_factor,
         emax,
         voxel_size,
@@ -82,6 +83,13 @@ pub(crate) fn photon_settings(cfg: &Config) -> PhotonSettings {
             emax: match emax {
                 Some(e) => EmaxRule::Absolute(e),
                 None => EmaxRule::Factor(emax_factor),
+            },
+            eavg: match eavg {
+                // The pilot sees what this image's camera sees.
+                EavgMode::Importance => EavgRule::Importance {
+                    aspect: cfg.image.width as f32 / cfg.image.height as f32,
+                },
+                EavgMode::Scene => EavgRule::Scene,
             },
         }),
     }
@@ -122,13 +130,14 @@ fn pass1_report(cfg: &Config, pass: &PhotonPass, stats: &PhotonStats) -> (Vec<Pl
             s.emax, s.cmax
         ),
         (Some(s), Some(_)) => format!(
-            "{} high-energy voxels of {:.4} m hold {} of {} photons (Emax = {:.4} W/m², cmax = {:.1})",
+            "{} high-energy voxels of {:.4} m hold {} of {} photons (Emax = {:.4} W/m², cmax = {:.1}; {})",
             s.high_voxels,
             s.voxel_edge,
             s.high_photons,
             stats.global.stored(),
             s.emax,
-            s.cmax
+            s.cmax,
+            eavg_words(cfg, s)
         ),
     };
     let item = |part, built, reason| PlanItem { part, built, reason };
@@ -165,6 +174,9 @@ fn pass1_report(cfg: &Config, pass: &PhotonPass, stats: &PhotonStats) -> (Vec<Pl
             json!({
                 "voxel_size": s.voxel_edge,
                 "eavg": s.eavg,
+                "eavg_rule": cfg.split.eavg.name(),
+                "eavg_scene": s.eavg_scene,
+                "eavg_importance": s.eavg_importance,
                 "emax": s.emax,
                 "threshold_flux": s.threshold,
                 "cmax": if s.cmax.is_finite() { json!(s.cmax) } else { json!("inf") },
@@ -189,6 +201,22 @@ fn pass1_report(cfg: &Config, pass: &PhotonPass, stats: &PhotonStats) -> (Vec<Pl
     let seconds = [("photons", t.photons), ("split", t.split), ("precompute", t.precompute)];
     let seconds = seconds.into_iter().map(|(k, v)| (k.to_owned(), json!(v))).collect();
     (plan, counts, seconds)
+}
+
+/// Which `Eavg` the split used, with both measures (the plan's words).
+fn eavg_words(cfg: &Config, s: &sl_gather::SplitStats) -> String {
+    let importance = s
+        .eavg_importance
+        .map_or_else(|| "not measured".to_owned(), |e| format!("{e:.4} W/m²"));
+    let used = match (cfg.split.eavg, s.eavg_importance) {
+        (EavgMode::Importance, None) => "scene: the camera pilot reached no diffuse surface",
+        (EavgMode::Importance, Some(_)) => "importance",
+        (EavgMode::Scene, _) => "scene",
+    };
+    format!(
+        "Eavg = {:.4} W/m² by {used}; camera importance {importance}, all surfaces (eq. 2) {:.4} W/m²",
+        s.eavg, s.eavg_scene
+    )
 }
 
 /// The plan items of pass 2's gathering over `pass`.
@@ -340,8 +368,49 @@ fn irradiance_cache_pass(
 }
 
 /// The photon maps pass 2 reads, from pass 1 and `cfg`'s gather settings.
-fn photon_maps<'a>(cfg: &Config, pass1: &'a PhotonPass) -> PhotonMaps<'a> {
-    pass1.maps(cfg.gather.selection, cfg.gather.target)
+fn photon_maps<'a>(cfg: &Config, pass1: &'a PhotonPass, visibility: Option<&'a VisibilityTable>) -> PhotonMaps<'a> {
+    pass1.maps(cfg.gather.selection, cfg.gather.target, visibility)
+}
+
+/// The visibility table of `gather.selection = "visibility"`, learned from
+/// a pilot of `camera` (cfg's seed, so it is part of pass 2: the render
+/// identity and the cache key hold the selection, camera and seed), with
+/// its plan item, counts and seconds.
+fn learn_visibility(
+    cfg: &Config,
+    (scene, camera): (&Scene, &Camera),
+    pass1: &PhotonPass,
+    report: &mut ReportParts,
+) -> Option<VisibilityTable> {
+    if cfg.gather.selection != VoxelSelection::Visibility || pass1.high.is_none() {
+        return None;
+    }
+    let t = Instant::now();
+    let pilot = PilotSettings {
+        camera: *camera,
+        aspect: cfg.image.width as f32 / cfg.image.height as f32,
+        width: sl_gather::VISIBILITY_PILOT_WIDTH,
+        max_depth: cfg.integrator.max_depth,
+        seed: cfg.seed,
+    };
+    let table = pass1.learn_visibility(scene, &pilot)?;
+    let s = table.stats;
+    report
+        .seconds
+        .insert("visibility".into(), json!(t.elapsed().as_secs_f64()));
+    report.plan.push(PlanItem {
+        part: "visibility of high-energy voxels",
+        built: true,
+        reason: format!(
+            "learned in {} regions of gather points, {} rays per region and voxel ({} of {} reached their photon)",
+            s.regions, s.rays_per_voxel, s.hits, s.rays
+        ),
+    });
+    report.counts.insert(
+        "visibility".into(),
+        json!({ "regions": s.regions, "rays": s.rays, "hits": s.hits, "rays_per_voxel": s.rays_per_voxel }),
+    );
+    Some(table)
 }
 
 /// The `[irradiance_cache]` settings of `cfg` as sl-gather takes them.
@@ -595,7 +664,8 @@ pub fn write_cache_file(loaded: &LoadedConfig, out: &Path) -> Result<String, Str
     )?;
     crate::interrupt::check()?;
     let camera = job_camera(&scene.scene, &cfg);
-    let maps = photon_maps(&cfg, &pass1.pass);
+    let table = pool.install(|| learn_visibility(&cfg, (&scene.scene, &camera), &pass1.pass, &mut report));
+    let maps = photon_maps(&cfg, &pass1.pass, table.as_ref());
     let view = CacheView {
         cfg: &cfg,
         digest: Some(scene.digest),
@@ -782,7 +852,8 @@ fn render_scene(
             let pass1 = &shared.pass;
             gather_plan(cfg, pass1, &mut report.plan);
             crate::interrupt::check()?;
-            let maps = photon_maps(cfg, pass1);
+            let table = pool.install(|| learn_visibility(cfg, (scene, &camera), pass1, &mut report));
+            let maps = photon_maps(cfg, pass1, table.as_ref());
             let integrator = FinalGather {
                 max_depth: cfg.integrator.max_depth,
                 gather_rays: (cfg.gather.stratified / spp).max(1),

@@ -21,7 +21,7 @@
 
 use crate::config::{Config, GatherConfig, IrradianceCacheConfig};
 use crate::pipeline::{PlanItem, load_scene};
-use sl_gather::{EmaxRule, Length, PhotonPass, PhotonSettings, SplitRule};
+use sl_gather::{EavgRule, EmaxRule, Length, PhotonPass, PhotonSettings, SplitRule};
 use sl_scene::{Camera, EnvironmentMap, Scene};
 use std::collections::HashMap;
 use std::path::{Path, PathBuf};
@@ -122,11 +122,7 @@ fn environment_map_digest(path: &Path) -> String {
 /// The camera of a job: the file's, or the default one framed for the
 /// job's aspect (equal to what loading the scene for this job would give).
 pub fn job_camera(scene: &Scene, cfg: &Config) -> Camera {
-    if scene.camera_framed {
-        Camera::framing(&scene.bounds, cfg.image.width as f32 / cfg.image.height as f32)
-    } else {
-        scene.camera
-    }
+    scene.camera_for_aspect(cfg.image.width as f32 / cfg.image.height as f32)
 }
 
 /// A 64-bit digest (xxh3) of a scene file and every external file its glTF
@@ -219,6 +215,7 @@ impl Pass1Key {
             pilot_fraction,
             voxel_size,
             emax,
+            eavg,
         }) = split
         {
             lines.extend([
@@ -229,6 +226,15 @@ impl Pass1Key {
                     EmaxRule::Factor(f) => ("split.emax_factor", format!("{f:?}")),
                 },
             ]);
+            // The importance pilot sees through the camera: a function of
+            // the scene and the image's aspect.
+            match eavg {
+                EavgRule::Scene => lines.push(("split.eavg", "\"scene\"".to_owned())),
+                EavgRule::Importance { aspect } => lines.extend([
+                    ("split.eavg", "\"importance\"".to_owned()),
+                    ("split.eavg_aspect", format!("{aspect:?}")),
+                ]),
+            }
         }
         lines.push(("environment.radiance", format!("{environment:?}")));
         Self(lines.into_iter().map(|(k, v)| (k.to_owned(), v)).collect())
@@ -521,7 +527,12 @@ pub(crate) mod tests {
         let base = key(&[]);
         // Image, gather, output, pass-2 seed with a fixed photon seed: same pass 1.
         for same in [
-            &["image.width=64", "gather.explicit=8", "output.exr=x.exr"][..],
+            &[
+                "image.width=640",
+                "image.height=480",
+                "gather.explicit=8",
+                "output.exr=x.exr",
+            ][..],
             &["photons.seed=1", "seed=5"][..],
             &["split.emax_factor=10.0"][..],
         ] {
@@ -536,6 +547,9 @@ pub(crate) mod tests {
             ("seed=5", "photons.seed"),
             ("integrator.max_depth=3", "integrator.max_depth"),
             ("split.emax=2.0", "split.emax"),
+            ("split.eavg=\"scene\"", "split.eavg"),
+            // The importance pilot's camera frames this aspect.
+            ("image.width=64", "split.eavg_aspect"),
             ("environment.radiance=[1.0, 0.0, 0.0]", "environment.radiance"),
         ] {
             let other = key(&[differs]);

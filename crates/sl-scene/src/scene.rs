@@ -142,6 +142,17 @@ impl Scene {
         self.bounds.bounding_radius()
     }
 
+    /// The camera of an image of `aspect` (width / height): the file's, or
+    /// the default one re-framed for that aspect (what loading the scene
+    /// for such an image would give).
+    pub fn camera_for_aspect(&self, aspect: f32) -> Camera {
+        if self.camera_framed {
+            Camera::framing(&self.bounds, aspect)
+        } else {
+            self.camera
+        }
+    }
+
     /// Adds a constant environment of radiance `radiance` (the config's
     /// `[environment]`), replacing any earlier one.
     pub fn set_environment(&mut self, radiance: Vec3) {

@@ -56,6 +56,7 @@ fn main() {
         voxel_edge: auto_voxel_edge(K, photons.len(), area),
         pilot_fraction: 0.1,
         emax: EmaxRule::Factor(10.0),
+        eavg: None,
     };
     let s = split_photons(&photons, traced.emitted, area, &settings);
     eprintln!(

@@ -25,7 +25,7 @@
 //! photons.extend((0..1000u32).map(|i| Photon { position: Vec3::new(0.5, 0.0, 0.5), wi: Vec3::Y,
 //!     flux: Vec3::splat(1e-3), normal: Vec3::Y, index: 2 * i + 1, depth: 0 }));
 //! let s = split_photons(&photons, 2000, 1.0, &SplitSettings {
-//!     voxel_edge: 0.1, pilot_fraction: 1.0, emax: EmaxRule::Factor(10.0) });
+//!     voxel_edge: 0.1, pilot_fraction: 1.0, emax: EmaxRule::Factor(10.0), eavg: None });
 //! assert!(s.high.len() > 800 && s.voxels.len() == 1);       // the spot is a strong secondary light
 //! assert_eq!(s.low_count() + s.high.len(), photons.len());    // a partition
 //! ```
@@ -55,6 +55,9 @@ pub struct SplitSettings {
     pub pilot_fraction: f64,
     /// The `Emax` rule.
     pub emax: EmaxRule,
+    /// `Eavg` (W/m², luminance) as the caller measured it; `None`: eq. 2
+    /// from the pilot photons ([`scene_eavg`]).
+    pub eavg: Option<f64>,
 }
 
 /// A voxel: a grid cell and the side its surfaces face. Walls in glTF
@@ -219,22 +222,30 @@ impl Split {
     }
 }
 
-/// Splits `photons` (the global map, in photon-index order, from `emitted`
-/// emitted photons over scene area `total_area` m²) into low and high.
-pub fn split_photons(photons: &[Photon], emitted: u64, total_area: f64, s: &SplitSettings) -> Split {
-    let grid = VoxelGrid { edge: s.voxel_edge };
-    // eq. 2: Eavg from the pilot photons, normalised to the full budget.
-    let pilot_end = (s.pilot_fraction * emitted as f64).ceil() as u64;
+/// The paper's `Eavg` (eq. 2): the luminance flux of the photons of the
+/// first `pilot_fraction` of the `emitted` ones (by index) over
+/// `pilot_fraction · total_area`, i.e. normalised to the full budget.
+pub fn scene_eavg(photons: &[Photon], emitted: u64, total_area: f64, pilot_fraction: f64) -> f64 {
+    let pilot_end = (pilot_fraction * emitted as f64).ceil() as u64;
     let pilot_flux: f64 = photons
         .iter()
         .filter(|p| (p.index as u64) < pilot_end)
         .map(|p| luminance(p.flux) as f64)
         .sum();
-    let eavg = if total_area > 0.0 {
-        pilot_flux / (s.pilot_fraction * total_area)
+    if total_area > 0.0 {
+        pilot_flux / (pilot_fraction * total_area)
     } else {
         0.0
-    };
+    }
+}
+
+/// Splits `photons` (the global map, in photon-index order, from `emitted`
+/// emitted photons over scene area `total_area` m²) into low and high.
+pub fn split_photons(photons: &[Photon], emitted: u64, total_area: f64, s: &SplitSettings) -> Split {
+    let grid = VoxelGrid { edge: s.voxel_edge };
+    let eavg = s
+        .eavg
+        .unwrap_or_else(|| scene_eavg(photons, emitted, total_area, s.pilot_fraction));
     let emax = match s.emax {
         EmaxRule::Factor(f) => f * eavg,
         EmaxRule::Absolute(e) => e,
@@ -341,6 +352,7 @@ mod tests {
             voxel_edge: 0.2,
             pilot_fraction: 0.1,
             emax: EmaxRule::Absolute(0.0),
+            eavg: None,
         };
         // Emax = 0: everything is high.
         let all_high = split_photons(&photons, 500, 1.0, &base);
@@ -379,6 +391,7 @@ mod tests {
                 voxel_edge: 1.0,
                 pilot_fraction: 1.0,
                 emax: EmaxRule::Factor(1.0),
+                eavg: None,
             },
         );
         assert_eq!(
@@ -399,6 +412,7 @@ mod tests {
                 voxel_edge: 1e-6,
                 pilot_fraction: 1.0,
                 emax: EmaxRule::Absolute(0.0),
+                eavg: None,
             },
         );
         // Emax = 0: even a voxel's first photon is high.

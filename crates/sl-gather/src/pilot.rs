@@ -1,0 +1,153 @@
+//! The camera pilot: a low-resolution pass of camera rays (specular chains
+//! followed, as the final gather's) to their first diffuse hits — the
+//! gather points — and a few cosine gather rays from each to where they
+//! land. It tells pass 1 and the explicit rays' selection what the camera
+//! sees: the importance-weighted `Eavg` ([`importance_eavg`]) and the
+//! points the visibility table learns from (`visibility`).
+//!
+//! Deterministic: pilot ray `i` draws from the stream keyed by
+//! `(seed, PURPOSE_PILOT, i)` and the results are kept in ray order, so
+//! the pilot is the same at any thread count.
+
+use crate::final_gather::{GatherPoint, facing};
+use crate::walk::{WalkEnd, WalkLimit, walk_to_diffuse};
+use glam::{Vec2, Vec3};
+use rayon::prelude::*;
+use sl_geometry::sampling::{RandomStream, sample_cosine_hemisphere};
+use sl_geometry::{Frame, spawn_ray};
+use sl_photon::{Estimate, PhotonMap};
+use sl_scene::{Camera, Scene, luminance};
+
+/// Purpose of the pilot's random streams (see `RandomStream::keyed`).
+const PURPOSE_PILOT: u64 = 0x9170;
+
+/// Pilot camera rays across the image's width for `Eavg` (its height
+/// follows the aspect): 64 × 48 = 3,072 rays at 4:3, a few milliseconds.
+pub const PILOT_WIDTH: u32 = 64;
+
+/// Gather rays from each pilot gather point.
+pub const PILOT_GATHER_RAYS: u32 = 4;
+
+/// What the pilot traces: the view and the bounce budget.
+#[derive(Clone, Copy, Debug)]
+pub struct PilotSettings {
+    /// The camera.
+    pub camera: Camera,
+    /// The image's aspect (width / height).
+    pub aspect: f32,
+    /// Camera rays across the width (the height follows the aspect).
+    pub width: u32,
+    /// The integrator's `max_depth`.
+    pub max_depth: u32,
+    /// Seed of the streams.
+    pub seed: u64,
+}
+
+/// A diffuse surface point the pilot reached, with its geometric normal on
+/// the side the ray came from (where a density estimate is taken).
+#[derive(Clone, Copy, Debug)]
+pub struct Landing {
+    /// The point.
+    pub p: Vec3,
+    /// Geometric normal facing the ray.
+    pub n: Vec3,
+}
+
+/// What the pilot found.
+#[derive(Clone, Debug, Default)]
+pub struct Pilot {
+    /// The camera rays' first diffuse hits, in ray order.
+    pub gather_points: Vec<GatherPoint>,
+    /// Every diffuse point reached: the gather points and, after each, the
+    /// first diffuse hits of its gather rays.
+    pub landings: Vec<Landing>,
+}
+
+impl Pilot {
+    /// Traces the pilot of `s` through `scene` (in the current rayon pool).
+    pub fn trace(scene: &Scene, s: &PilotSettings) -> Pilot {
+        let aspect = if s.aspect.is_finite() && s.aspect > 0.0 {
+            s.aspect
+        } else {
+            1.0
+        };
+        let w = s.width.max(1);
+        let h = ((w as f32 / aspect).round() as u32).max(1);
+        let per_ray: Vec<(Option<GatherPoint>, Vec<Landing>)> = (0..w * h)
+            .into_par_iter()
+            .map(|i| {
+                let mut rng = RandomStream::keyed(s.seed, PURPOSE_PILOT, i as u64);
+                let film = Vec2::new((i % w) as f32, (i / w) as f32) + rng.uniform2();
+                pilot_ray(scene, s, s.camera.generate_ray(film, w, h), &mut rng)
+            })
+            .collect();
+        let mut pilot = Pilot::default();
+        for (point, landings) in per_ray {
+            pilot.gather_points.extend(point);
+            pilot.landings.extend(landings);
+        }
+        pilot
+    }
+}
+
+/// One pilot camera ray: its gather point and the landings of it and its
+/// gather rays (none when it reaches no diffuse surface).
+fn pilot_ray(
+    scene: &Scene,
+    s: &PilotSettings,
+    ray: sl_geometry::Ray,
+    rng: &mut RandomStream,
+) -> (Option<GatherPoint>, Vec<Landing>) {
+    let WalkEnd::Diffuse(d) = walk_to_diffuse(scene, ray, WalkLimit::Bounces(s.max_depth), rng, |_| {}).end else {
+        return (None, Vec::new());
+    };
+    let n = facing(d.hit.n_shading, d.wo);
+    let point = GatherPoint {
+        hit: d.hit,
+        n,
+        depth: d.depth,
+    };
+    let mut landings = vec![Landing {
+        p: d.hit.p,
+        n: facing(d.hit.n_geom, d.wo),
+    }];
+    // Gather rays only where the budget leaves the gather a bounce.
+    if let Some(last) = s.max_depth.checked_sub(d.depth + 2) {
+        let frame = Frame::from_z(n);
+        let sp = d.hit.surface_point();
+        for _ in 0..PILOT_GATHER_RAYS {
+            let dir = frame.to_world(sample_cosine_hemisphere(rng.uniform2()));
+            if dir.dot(d.hit.n_geom) * n.dot(d.hit.n_geom) <= 0.0 {
+                continue;
+            }
+            let walk = walk_to_diffuse(scene, spawn_ray(&sp, dir), WalkLimit::Vertices(last), rng, |_| {});
+            if let WalkEnd::Diffuse(y) = walk.end {
+                landings.push(Landing {
+                    p: y.hit.p,
+                    n: facing(y.hit.n_geom, y.wo),
+                });
+            }
+        }
+    }
+    (Some(point), landings)
+}
+
+/// `Eavg` weighted by camera importance: the mean luminance irradiance of
+/// `map` (estimated with `est`) over the pilot's landings — what the final
+/// gather sees, where the paper's eq. 2 averages over every surface of the
+/// scene (and so counts a sunlit roof above an interior). `None` when the
+/// pilot reached no diffuse surface. The estimates are independent and
+/// summed in landing order (f64): the same at any thread count.
+pub fn importance_eavg(pilot: &Pilot, map: &PhotonMap, est: &Estimate) -> Option<f64> {
+    if pilot.landings.is_empty() {
+        return None;
+    }
+    let irradiance: Vec<f64> = pilot
+        .landings
+        .par_iter()
+        .map_init(Vec::new, |scratch, l| {
+            luminance(map.irradiance(l.p, l.n, est, scratch)) as f64
+        })
+        .collect();
+    Some(irradiance.iter().sum::<f64>() / irradiance.len() as f64)
+}
