@@ -223,7 +223,9 @@ fn a_batch_shares_pass1_and_survives_a_failing_job() {
     // b: another size and gather, its own outputs.
     let text = std::fs::read_to_string(&a)
         .unwrap()
-        .replace("width = 40\nheight = 64", "width = 24\nheight = 20")
+        // Another size at the same aspect: the default importance Eavg
+        // looks through the camera, whose frame depends on the aspect.
+        .replace("width = 40\nheight = 64", "width = 20\nheight = 32")
         .replace("explicit = 16", "explicit = 4\nselection = \"count\"")
         .replace("out.", "b.");
     let b = jobs.join("b.toml");
@@ -377,8 +379,9 @@ fn tiles_loading_a_cache_file_assemble_to_the_full_render() {
     check(
         "cache.slc",
         None,
-        &["image.width=48"],
-        &["image.width = 40", "image.width = 48"],
+        // The aspect kept: it is part of pass 1 (split.eavg = "importance").
+        &["image.width=50", "image.height=80"],
+        &["image.width = 40", "image.width = 50"],
     );
     check(
         "cache.slc",

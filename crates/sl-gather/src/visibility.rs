@@ -323,8 +323,14 @@ mod tests {
     use sl_testkit::chi2::chi2_test;
 
     /// Hot spots of 100 floor photons (y = 0, facing up) each, spot `s`
-    /// at `centres[s]` with flux growing with `s`; every photon is high.
+    /// in the voxel column of `centres[s]` (around its centre, so a spot
+    /// is one voxel) with flux growing with `s`; every photon is high.
     fn hot_spots(centres: &[Vec3]) -> (Split, PrecomputedIrradiance) {
+        let grid = VoxelGrid { edge: 0.1 };
+        let centres: Vec<Vec3> = centres
+            .iter()
+            .map(|c| grid.center(grid.cell(*c)) * Vec3::new(1.0, 0.0, 1.0) - Vec3::new(0.018, 0.0, 0.018))
+            .collect();
         let n = 100 * centres.len() as u32;
         let photons: Vec<Photon> = (0..n)
             .map(|i| {

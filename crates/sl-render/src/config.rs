@@ -275,9 +275,9 @@ pub struct GatherConfig {
     /// Explicit rays per pixel towards high-energy voxels (shared by its
     /// camera samples like `stratified`).
     pub explicit: u32,
-    /// How explicit rays are spread over voxels: `"visibility"` (the
-    /// contribution times the visibility learned per region of gather
-    /// points, ours), `"contribution"` (ours), `"count"` or `"fixed"` (the
+    /// How explicit rays are spread over voxels: `"contribution"` (ours),
+    /// `"visibility"` (the contribution times the visibility learned per
+    /// region of gather points, ours), `"count"` or `"fixed"` (the
     /// paper's).
     pub selection: VoxelSelection,
     /// What explicit rays aim at: `"photon"` (a stored high-energy photon)
@@ -291,7 +291,10 @@ impl Default for GatherConfig {
             mode: GatherMode::Final,
             stratified: 48,
             explicit: 230,
-            selection: VoxelSelection::Visibility,
+            // "visibility" stays opt-in: its region-wide defensive part
+            // leaves a heavy tail (the glossy spotlight test's mean 1.5 %
+            // low at 32×24, 4 spp; issue 14's report).
+            selection: VoxelSelection::Contribution,
             target: ExplicitTarget::Photon,
         }
     }
