@@ -219,7 +219,9 @@ mod tests {
         for (set, name) in [
             ("irradiance_cache.accuracy=0.3", "irradiance_cache.accuracy"),
             ("gather.stratified=7", "gather.stratified"),
-            ("image.width=64", "image.width"),
+            // Another width is another aspect: the importance Eavg's pass 1
+            // (in the key first) looks through the camera.
+            ("image.width=64", "split.eavg_aspect"),
             ("seed=9", "photons.seed"),
             ("photons.global=7", "photons.global"),
         ] {
