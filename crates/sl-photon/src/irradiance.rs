@@ -392,6 +392,22 @@ mod tests {
         ))
     }
 
+    /// `n` photons of 1 mW from straight above, uniform at random on the
+    /// floor square `[0, side]²` (a Poisson process), stream `seed`.
+    fn poisson_floor(n: u32, side: f32, seed: u64) -> Vec<Photon> {
+        let mut rng = sl_geometry::sampling::RandomStream::keyed(seed, 0, 0);
+        (0..n)
+            .map(|i| Photon {
+                position: Vec3::new(rng.uniform() * side, 0.0, rng.uniform() * side),
+                wi: Vec3::Y,
+                flux: Vec3::splat(1e-3),
+                normal: Vec3::Y,
+                index: i,
+                depth: 0,
+            })
+            .collect()
+    }
+
     #[test]
     fn lookup_takes_the_nearest_record_with_an_agreeing_normal() {
         let mut photons = Vec::new();
@@ -469,17 +485,7 @@ mod tests {
         use sl_geometry::sampling::RandomStream;
         // 6400 photons of 1 mW at random on 8 × 8 m: E = 0.1 W/m², about 3
         // photons within the 0.1 m lookup radius, records at every 8th.
-        let mut rng = RandomStream::keyed(3, 0, 0);
-        let photons: Vec<Photon> = (0..6400u32)
-            .map(|i| Photon {
-                position: Vec3::new(rng.uniform() * 8.0, 0.0, rng.uniform() * 8.0),
-                wi: Vec3::Y,
-                flux: Vec3::splat(1e-3),
-                normal: Vec3::Y,
-                index: i,
-                depth: 0,
-            })
-            .collect();
+        let photons = poisson_floor(6400, 8.0, 3);
         let est = Estimate { k: 50, max_radius: 0.1 };
         let pre = PrecomputedIrradiance::build(PhotonMap::new(photons, 6400), 8, &est);
         let floor = sl_geometry::TriangleMesh::from_triangles(
@@ -520,18 +526,7 @@ mod tests {
     fn lookups_where_no_record_serves_are_not_biased_low() {
         use sl_geometry::sampling::RandomStream;
         let (side, n) = (10.0f32, 200_000u32);
-        let mut rng = RandomStream::keyed(5, 0, 0);
-        let photons: Vec<Photon> = (0..n)
-            .map(|i| Photon {
-                position: Vec3::new(rng.uniform() * side, 0.0, rng.uniform() * side),
-                wi: Vec3::Y,
-                flux: Vec3::splat(1e-3),
-                normal: Vec3::Y,
-                index: i,
-                depth: 0,
-            })
-            .collect();
-        let map = PhotonMap::new(photons, n as u64);
+        let map = PhotonMap::new(poisson_floor(n, side, 5), n as u64);
         let truth = (n as f64 * 1e-3) / (side * side) as f64;
         let density = n as f32 / (side * side);
         let bvh = far_away_bvh();

@@ -72,6 +72,28 @@ impl MaterialKind {
         }
     }
 
+    /// The opaque kind that glTF metallic-roughness factors stand for, the
+    /// one rule of the importer and of textured factors per hit: metallic 0
+    /// and roughness 1 without the specular extension's tint (specular 1,
+    /// white) is Lambertian, metallic 1 with `roughness² < ALPHA_MIN` the
+    /// mirror, anything else the GGX BSDF.
+    pub fn from_factors(metallic: f32, roughness: f32, ior: f32, specular: f32, specular_color: Vec3) -> Self {
+        let exact_specular = specular == 1.0 && specular_color == Vec3::ONE;
+        if metallic == 0.0 && roughness == 1.0 && exact_specular {
+            MaterialKind::Lambertian
+        } else if metallic == 1.0 && roughness * roughness < ALPHA_MIN {
+            MaterialKind::Mirror
+        } else {
+            MaterialKind::MetallicRoughness {
+                metallic,
+                roughness,
+                ior,
+                specular,
+                specular_color,
+            }
+        }
+    }
+
     /// The BSDF of this kind for a resolved base colour `color`.
     pub fn bsdf(&self, color: Vec3) -> Bsdf {
         match *self {
@@ -214,20 +236,6 @@ impl Material {
         };
         let metallic = (metallic * texel.z).clamp(0.0, 1.0);
         let roughness = (roughness * texel.y).clamp(0.0, 1.0);
-        let exact_specular = specular == 1.0 && specular_color == Vec3::ONE;
-        let kind = if metallic == 0.0 && roughness == 1.0 && exact_specular {
-            MaterialKind::Lambertian
-        } else if metallic == 1.0 && roughness * roughness < ALPHA_MIN {
-            MaterialKind::Mirror
-        } else {
-            MaterialKind::MetallicRoughness {
-                metallic,
-                roughness,
-                ior,
-                specular,
-                specular_color,
-            }
-        };
-        kind.bsdf(color)
+        MaterialKind::from_factors(metallic, roughness, ior, specular, specular_color).bsdf(color)
     }
 }

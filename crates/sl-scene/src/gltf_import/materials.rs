@@ -329,31 +329,21 @@ fn bsdf_kind(
         ));
     }
     let (specular, specular_color) = specular.unwrap_or((1.0, Vec3::ONE));
-    let exact_specular = specular == 1.0 && specular_color == Vec3::ONE;
-    if metallic == 0.0 && roughness == 1.0 && exact_specular {
-        return MaterialKind::Lambertian;
-    }
-    let smooth = roughness * roughness < ALPHA_MIN;
-    if metallic == 1.0 && smooth {
-        if roughness > 0.0 {
+    let kind = MaterialKind::from_factors(metallic, roughness, ior, specular, specular_color);
+    match kind {
+        MaterialKind::Mirror if roughness > 0.0 => {
             notes.push(format!("{} rendered as a perfect mirror", params()));
         }
-        return MaterialKind::Mirror;
+        MaterialKind::MetallicRoughness { .. } if roughness * roughness < ALPHA_MIN => {
+            notes.push(format!(
+                "{} rendered with roughness {} (a smooth coat over diffuse is not a delta lobe here)",
+                params(),
+                ALPHA_MIN.sqrt()
+            ));
+        }
+        _ => {}
     }
-    if smooth {
-        notes.push(format!(
-            "{} rendered with roughness {} (a smooth coat over diffuse is not a delta lobe here)",
-            params(),
-            ALPHA_MIN.sqrt()
-        ));
-    }
-    MaterialKind::MetallicRoughness {
-        metallic,
-        roughness,
-        ior,
-        specular,
-        specular_color,
-    }
+    kind
 }
 
 /// The thin wall of a transmissive material without a volume, with notes
