@@ -84,6 +84,31 @@ pub struct BsdfSample {
     pub pass_through: bool,
 }
 
+impl BsdfSample {
+    /// A sample of a lobe with a density (diffuse or glossy).
+    pub fn scattered(wi: Vec3, weight: Vec3, pdf: f32) -> Self {
+        Self {
+            wi,
+            weight,
+            pdf,
+            specular: false,
+            pass_through: false,
+        }
+    }
+
+    /// A sample of a delta lobe (mirror reflection, refraction) chosen with
+    /// probability `p`.
+    pub fn delta(wi: Vec3, weight: Vec3, p: f32) -> Self {
+        Self {
+            wi,
+            weight,
+            pdf: p,
+            specular: true,
+            pass_through: false,
+        }
+    }
+}
+
 /// Unpolarised Fresnel reflectance of a dielectric interface (pbrt-v4
 /// `FrDielectric`); `cos_i` is signed with respect to the outward normal.
 pub fn fresnel_dielectric(cos_i: f32, eta: f32) -> f32 {
@@ -236,13 +261,7 @@ impl Bsdf {
                 if pdf <= 0.0 || wo.dot(ng) * wi.dot(ng) <= 0.0 {
                     return None;
                 }
-                Some(BsdfSample {
-                    wi,
-                    weight: albedo,
-                    pdf,
-                    specular: false,
-                    pass_through: false,
-                })
+                Some(BsdfSample::scattered(wi, albedo, pdf))
             }
             Bsdf::MetallicRoughness(mr) => {
                 let frame = Frame::from_z(if wo.dot(n) < 0.0 { -n } else { n });
@@ -253,13 +272,11 @@ impl Bsdf {
                 if pdf <= 0.0 || wo.dot(ng) * wi.dot(ng) <= 0.0 {
                     return None;
                 }
-                Some(BsdfSample {
+                Some(BsdfSample::scattered(
                     wi,
-                    weight: mr.eval(wo_local, wi_local) * (wi_local.z / pdf),
+                    mr.eval(wo_local, wi_local) * (wi_local.z / pdf),
                     pdf,
-                    specular: false,
-                    pass_through: false,
-                })
+                ))
             }
             Bsdf::ThinDielectric(t) => sample_thin(&t, wo, n, ng, u, uc),
             Bsdf::RoughDielectric(r) => sample_rough(&r, wo, (n, ng), u, uc, mode),
@@ -268,26 +285,14 @@ impl Bsdf {
                 if wo.dot(ng) * wi.dot(ng) <= 0.0 {
                     return None;
                 }
-                Some(BsdfSample {
-                    wi,
-                    weight: reflectance,
-                    pdf: 1.0,
-                    specular: true,
-                    pass_through: false,
-                })
+                Some(BsdfSample::delta(wi, reflectance, 1.0))
             }
             Bsdf::Dielectric { ior } => {
                 let cos_o = wo.dot(n);
                 let r = fresnel_dielectric(cos_o, ior);
                 if uc < r {
                     let wi = reflect(wo, n).normalize();
-                    return Some(BsdfSample {
-                        wi,
-                        weight: Vec3::ONE,
-                        pdf: r,
-                        specular: true,
-                        pass_through: false,
-                    });
+                    return Some(BsdfSample::delta(wi, Vec3::ONE, r));
                 }
                 // Refraction (Snell): η is the relative ior across the interface.
                 let (eta, n_side, cos_i) = if cos_o > 0.0 {
@@ -305,13 +310,7 @@ impl Bsdf {
                     TransportMode::Radiance => 1.0 / (eta * eta),
                     TransportMode::Importance => 1.0,
                 };
-                Some(BsdfSample {
-                    wi,
-                    weight: Vec3::splat(scale),
-                    pdf: 1.0 - r,
-                    specular: true,
-                    pass_through: false,
-                })
+                Some(BsdfSample::delta(wi, Vec3::splat(scale), 1.0 - r))
             }
         }
     }
@@ -350,22 +349,21 @@ fn sample_rough(
     if pdf <= 0.0 || geometric != (wo_local.z * wi_local.z > 0.0) {
         return None;
     }
-    Some(BsdfSample {
+    Some(BsdfSample::scattered(
         wi,
-        weight: r.eval(wo_local, wi_local, mode) * (wi_local.z.abs() / pdf),
+        r.eval(wo_local, wi_local, mode) * (wi_local.z.abs() / pdf),
         pdf,
-        specular: false,
-        pass_through: false,
-    })
+    ))
 }
 
 #[cfg(test)]
-mod tests {
+pub(crate) mod tests {
     use super::*;
     use rand_pcg::Pcg32;
     use rand_pcg::rand_core::Rng;
 
-    fn uf(r: &mut Pcg32) -> f32 {
+    /// A uniform float in [0, 1) from `r` (24 bits), for the BSDF tests.
+    pub(crate) fn uf(r: &mut Pcg32) -> f32 {
         (r.next_u32() >> 8) as f32 / (1u32 << 24) as f32
     }
 

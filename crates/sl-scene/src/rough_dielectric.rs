@@ -138,13 +138,9 @@ impl RoughDielectric {
 mod tests {
     use super::*;
     use crate::bsdf::Bsdf;
+    use crate::bsdf::tests::uf;
     use rand_pcg::Pcg32;
-    use rand_pcg::rand_core::Rng;
     use sl_testkit::chi2::{DirectionBins, check_direction_sampler};
-
-    fn uf(r: &mut Pcg32) -> f32 {
-        (r.next_u32() >> 8) as f32 / (1u32 << 24) as f32
-    }
 
     fn rough(ior: f32, roughness: f32) -> RoughDielectric {
         RoughDielectric {

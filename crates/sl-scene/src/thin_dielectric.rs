@@ -98,13 +98,11 @@ impl ThinDielectric {
             });
         }
         let Some(tr) = self.distribution else {
-            return Some(BsdfSample {
-                wi: Vec3::new(-wo.x, -wo.y, wo.z),
-                weight: Vec3::splat(self.fresnel(wo.z) / (1.0 - p)),
-                pdf: 1.0 - p,
-                specular: true,
-                pass_through: false,
-            });
+            return Some(BsdfSample::delta(
+                Vec3::new(-wo.x, -wo.y, wo.z),
+                Vec3::splat(self.fresnel(wo.z) / (1.0 - p)),
+                1.0 - p,
+            ));
         };
         let wm = tr.sample_visible_normal(wo, u);
         let wi = -wo + wm * (2.0 * wo.dot(wm));
@@ -112,27 +110,17 @@ impl ThinDielectric {
         if wi.z <= 0.0 || pdf <= 0.0 {
             return None;
         }
-        Some(BsdfSample {
-            wi,
-            weight: self.eval(wo, wi) * (wi.z / pdf),
-            pdf,
-            specular: false,
-            pass_through: false,
-        })
+        Some(BsdfSample::scattered(wi, self.eval(wo, wi) * (wi.z / pdf), pdf))
     }
 }
 
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::bsdf::tests::uf;
     use crate::bsdf::{Bsdf, TransportMode};
     use rand_pcg::Pcg32;
-    use rand_pcg::rand_core::Rng;
     use sl_testkit::chi2::{DirectionBins, check_direction_sampler};
-
-    fn uf(r: &mut Pcg32) -> f32 {
-        (r.next_u32() >> 8) as f32 / (1u32 << 24) as f32
-    }
 
     fn wall(ior: f32, tint: Vec3, alpha: Option<f32>) -> Bsdf {
         Bsdf::ThinDielectric(ThinDielectric {
