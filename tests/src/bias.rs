@@ -13,7 +13,7 @@
 use crate::workspace_root;
 use sl_render::output::read_exr;
 use sl_render::{Film, LoadedConfig};
-use sl_testkit::bias::{self, BiasScene, ReferenceNoise, Row};
+use sl_testkit::bias::{self, BiasScene, HalvesNoise, Row};
 use sl_testkit::stability::MethodSpec;
 use std::path::Path;
 
@@ -22,7 +22,7 @@ pub struct Reference {
     /// The path-traced image.
     pub film: Film,
     /// Its own noise, from its halves.
-    pub noise: ReferenceNoise,
+    pub noise: HalvesNoise,
 }
 
 /// Reads `tests/references/bias/<scene>.exr` and its sidecar.
@@ -34,13 +34,14 @@ pub fn reference(root: &Path, scene: &BiasScene) -> Result<Reference, String> {
     let text = std::fs::read_to_string(&json).map_err(|e| format!("{}: {e} ({fix})", json.display()))?;
     let v: serde_json::Value =
         serde_json::from_str(&text).map_err(|e| format!("{}: not valid JSON: {e} ({fix})", json.display()))?;
-    let noise = ReferenceNoise::from_json(&v)
+    let noise = HalvesNoise::from_json(&v)
         .filter(|n| n.blocks.len() == bias::block_means(&film.pixels, film.width, film.height).len())
         .ok_or_else(|| format!("{}: no block noise for this image size ({fix})", json.display()))?;
     Ok(Reference { film, noise })
 }
 
-/// Renders one row and measures it.
+/// Renders one row — its two halves: as configured, and with `seed` and
+/// `photons.seed` one higher — and measures it.
 pub fn render_row(
     root: &Path,
     scene: &BiasScene,
@@ -50,32 +51,47 @@ pub fn render_row(
 ) -> Result<Row, String> {
     let config = root.join(scene.config());
     let base = LoadedConfig::load(&config, &[])?;
-    let photons = &base.config.photons;
+    let (seed, photons) = (base.config.seed, &base.config.photons);
+    let photon_seed = photons.seed.unwrap_or(seed);
     let mut sets: Vec<String> = method.overrides.iter().map(|s| s.to_string()).collect();
     sets.extend(bias::budget_overrides(photons.global, photons.caustic, factor));
-    let loaded = LoadedConfig::load(&config, &sets)?.without_outputs();
-    let out = sl_render::render(&loaded, None)?;
-    let film = &out.film;
-    if (film.width, film.height) != (r.film.width, r.film.height) {
-        return Err(format!(
-            "{}: renders {}×{} but its reference is {}×{} (re-render it with `cargo xtask bias --references {}`)",
-            config.display(),
-            film.width,
-            film.height,
-            r.film.width,
-            r.film.height,
-            scene.name
-        ));
+    let mut halves = Vec::new();
+    let (mut seconds, mut global) = (0.0, 0);
+    for half in 0..2 {
+        let mut sets = sets.clone();
+        sets.push(format!("seed={}", seed + half));
+        sets.push(format!("photons.seed={}", photon_seed + half));
+        let loaded = LoadedConfig::load(&config, &sets)?.without_outputs();
+        let out = sl_render::render(&loaded, None)?;
+        if (out.film.width, out.film.height) != (r.film.width, r.film.height) {
+            return Err(format!(
+                "{}: renders {}×{} but its reference is {}×{} (re-render it with `cargo xtask bias --references {}`)",
+                config.display(),
+                out.film.width,
+                out.film.height,
+                r.film.width,
+                r.film.height,
+                scene.name
+            ));
+        }
+        seconds += out.report["seconds"]["total"].as_f64().unwrap_or(f64::NAN);
+        global = loaded.config.photons.global;
+        halves.push(out.film);
     }
-    let measures = bias::measure(&film.pixels, &r.film.pixels, &r.noise, film.width, film.height);
+    let (a, b) = (&halves[0], &halves[1]);
+    let measures = bias::measure([&a.pixels, &b.pixels], &r.film.pixels, &r.noise, a.width, a.height);
+    let mut mean = a.clone();
+    for (m, p) in mean.pixels.iter_mut().zip(&b.pixels) {
+        *m = 0.5 * (*m + *p);
+    }
     Ok(Row {
         scene: scene.name.into(),
         method: method.name.into(),
         factor,
-        photons: loaded.config.photons.global,
+        photons: global,
         measures,
-        relmse: sl_render::image_error(film, &r.film).relmse,
-        seconds: out.report["seconds"]["total"].as_f64().unwrap_or(f64::NAN),
+        relmse: sl_render::image_error(&mean, &r.film).relmse,
+        seconds,
         outcome: bias::verdict(factor, &measures),
     })
 }

@@ -11,7 +11,7 @@
 
 use crate::{CliError, flag_value, workspace_root};
 use sl_measure::reference::{render_reference, write_reference};
-use sl_testkit::bias::{self, BiasScene, ReferenceLine, ReferenceNoise};
+use sl_testkit::bias::{self, BiasScene, HalvesNoise, ReferenceLine};
 use std::path::{Path, PathBuf};
 
 /// `bias [--references] [--spp N] [--out FILE] [SCENE...]`.
@@ -66,7 +66,7 @@ fn write_bias_reference(root: &Path, s: &BiasScene, spp: u32) -> Result<(), CliE
     std::env::set_current_dir(root).map_err(|e| CliError::Failed(format!("{}: {e}", root.display())))?;
     let mut r = render_reference(Path::new(&s.config()), &[], spp).map_err(CliError::Failed)?;
     let [a, b] = &r.halves;
-    let noise = ReferenceNoise::from_halves(&a.pixels, &b.pixels, a.width, a.height);
+    let noise = HalvesNoise::from_halves(&a.pixels, &b.pixels, a.width, a.height);
     if let (Some(p), serde_json::Value::Object(extra)) = (r.provenance.as_object_mut(), noise.to_json()) {
         p.extend(extra);
     }
@@ -93,7 +93,7 @@ fn reference_lines(root: &Path) -> Result<Vec<ReferenceLine>, String> {
             let v: serde_json::Value =
                 serde_json::from_str(&text).map_err(|e| format!("{}: {e} ({fix})", json.display()))?;
             let noise =
-                ReferenceNoise::from_json(&v).ok_or_else(|| format!("{}: no block noise ({fix})", json.display()))?;
+                HalvesNoise::from_json(&v).ok_or_else(|| format!("{}: no block noise ({fix})", json.display()))?;
             Ok(ReferenceLine {
                 scene: s.name.into(),
                 spp: v["spp"].as_u64().unwrap_or(0),

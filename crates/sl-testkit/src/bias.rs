@@ -13,13 +13,22 @@
 //! [`check_listed`] asserts the committed file lists each with the same
 //! result and figures.
 //!
-//! The contract ([`verdict`]): the image mean within ±2 % of the reference
-//! at the default photon count and ±1 % at 4×, and no 8×8 block whose mean
-//! is off by more than 10 % beyond [`BLOCK_Z`] × the reference's own noise
-//! in that block. The reference's noise comes from its two independent
-//! halves (`sl_measure::reference`): pixel by pixel, `((a − b)/2)²`
-//! estimates the variance of their mean, so a block's (or the image's)
-//! noise is the root of their sum over its pixels over the pixel count.
+//! Each row is two independent renders ("halves": the config's `seed` and
+//! `photons.seed`, and both plus one), so a row measures the method's bias
+//! with its own noise known, as the reference's is: photon noise is
+//! low-frequency (one photon map shifts a whole region), and one render's
+//! mean or block cannot tell it from bias.
+//!
+//! The contract ([`verdict`]): the mean of the two halves' image means
+//! within ±2 % of the reference at the default photon count and ±1 % at
+//! 4×, and no 8×8 block whose mean is off by more than 10 % beyond
+//! [`BLOCK_Z`] × the noise of the comparison in that block — the
+//! reference's and the halves' own, added in quadrature. Both noises come
+//! from two independent halves ([`HalvesNoise`]): pixel by pixel,
+//! `((a − b)/2)²` estimates the variance of their mean, so a block's (or
+//! the image's) noise is the root of their sum over its pixels over the
+//! pixel count. A method too noisy to test at 10 % gets a wider block
+//! bound, and the table shows its noise beside the reference's.
 
 use crate::stability::{METHODS, MethodSpec, Outcome};
 use glam::Vec3;
@@ -117,7 +126,8 @@ pub fn budget_overrides(global: u64, caustic: u64, factor: u32) -> Vec<String> {
 pub const BLOCK: u32 = 8;
 /// A block fails when its mean is off by more than this …
 pub const BLOCK_TOL: f64 = 0.10;
-/// … plus this many times the reference's noise in the block.
+/// … plus this many times the comparison's noise in the block (the
+/// reference's and the halves', in quadrature).
 pub const BLOCK_Z: f64 = 3.0;
 /// Blocks darker than this fraction of the reference's image mean are not
 /// tested (their ratio is noise over nearly nothing).
@@ -170,18 +180,19 @@ fn relative_noise(a: &[Vec3], b: &[Vec3], which: impl Iterator<Item = usize>) ->
     if sum > 0.0 { var.sqrt() / sum } else { 0.0 }
 }
 
-/// The reference's own noise: of its image mean and of every block mean,
-/// relative, from its two halves.
+/// The noise of an image that is the mean of two independent halves (a
+/// reference, or a row's two renders): of its image mean and of every block
+/// mean, relative.
 #[derive(Clone, Debug, PartialEq)]
-pub struct ReferenceNoise {
+pub struct HalvesNoise {
     /// Relative standard deviation of the image mean.
     pub mean: f64,
     /// Relative standard deviation of each block's mean, row by row.
     pub blocks: Vec<f64>,
 }
 
-impl ReferenceNoise {
-    /// From the halves of a reference of `width × height`.
+impl HalvesNoise {
+    /// From the halves of an image of `width × height`.
     pub fn from_halves(a: &[Vec3], b: &[Vec3], width: u32, height: u32) -> Self {
         assert_eq!(a.len(), b.len());
         Self {
@@ -221,41 +232,51 @@ impl ReferenceNoise {
     }
 }
 
-/// A render measured against its reference.
+/// A row's two halves measured against the reference.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Measures {
-    /// Image mean / the reference's.
+    /// The halves' mean image's mean / the reference's.
     pub mean_ratio: f64,
+    /// Each half's image mean / the reference's (their spread is the
+    /// render-to-render noise a single render of the row would show).
+    pub half_ratios: [f64; 2],
     /// The ratio of the block furthest beyond its tolerance.
     pub block_ratio: f64,
     /// That block's reference noise (relative).
     pub block_noise: f64,
-    /// `|block_ratio − 1| − BLOCK_Z · block_noise` (the block test fails
-    /// when it exceeds [`BLOCK_TOL`]).
+    /// That block's noise of the halves' mean (relative).
+    pub block_own_noise: f64,
+    /// `|block_ratio − 1| − BLOCK_Z · √(block_noise² + block_own_noise²)`
+    /// (the block test fails when it exceeds [`BLOCK_TOL`]).
     pub block_excess: f64,
 }
 
-/// Measures `ours` against `reference` (same size) with the reference's noise.
-pub fn measure(ours: &[Vec3], reference: &[Vec3], noise: &ReferenceNoise, width: u32, height: u32) -> Measures {
+/// Measures the mean of `halves` (two independent renders, the size of
+/// `reference`) against `reference`, with the reference's noise.
+pub fn measure(halves: [&[Vec3]; 2], reference: &[Vec3], noise: &HalvesNoise, width: u32, height: u32) -> Measures {
+    let [a, b] = halves;
+    let ours: Vec<Vec3> = a.iter().zip(b).map(|(x, y)| 0.5 * (*x + *y)).collect();
+    let own = HalvesNoise::from_halves(a, b, width, height);
     let ref_mean = image_mean(reference);
-    let mean_ratio = image_mean(ours) / ref_mean;
-    let (o, r) = (block_means(ours, width, height), block_means(reference, width, height));
-    let mut worst = (1.0, 0.0, f64::NEG_INFINITY);
-    for ((o, r), s) in o.iter().zip(&r).zip(&noise.blocks) {
+    let (o, r) = (block_means(&ours, width, height), block_means(reference, width, height));
+    let mut worst = (1.0, 0.0, 0.0, f64::NEG_INFINITY);
+    for (((o, r), s), t) in o.iter().zip(&r).zip(&noise.blocks).zip(&own.blocks) {
         if *r <= DARK_BLOCK * ref_mean {
             continue;
         }
         let ratio = o / r;
-        let excess = (ratio - 1.0).abs() - BLOCK_Z * s;
-        if excess > worst.2 {
-            worst = (ratio, *s, excess);
+        let excess = (ratio - 1.0).abs() - BLOCK_Z * s.hypot(*t);
+        if excess > worst.3 {
+            worst = (ratio, *s, *t, excess);
         }
     }
     Measures {
-        mean_ratio,
+        mean_ratio: image_mean(&ours) / ref_mean,
+        half_ratios: [image_mean(a) / ref_mean, image_mean(b) / ref_mean],
         block_ratio: worst.0,
         block_noise: worst.1,
-        block_excess: worst.2.max(0.0),
+        block_own_noise: worst.2,
+        block_excess: worst.3.max(0.0),
     }
 }
 
@@ -317,17 +338,20 @@ impl Row {
         }
     }
 
-    /// The mean-ratio column.
+    /// The mean-ratio column: the row's, then each half's.
     pub fn mean_text(&self) -> String {
-        format!("{:.4}", self.measures.mean_ratio)
+        let [a, b] = self.measures.half_ratios;
+        format!("{:.4} ({a:.4}, {b:.4})", self.measures.mean_ratio)
     }
 
-    /// The worst-block column: its ratio and the reference's noise there.
+    /// The worst-block column: its ratio, the reference's noise there and
+    /// the halves'.
     pub fn block_text(&self) -> String {
         format!(
-            "{:.3} (±{:.1} %)",
+            "{:.3} (±{:.1} %, ±{:.1} %)",
             self.measures.block_ratio,
-            100.0 * self.measures.block_noise
+            100.0 * self.measures.block_noise,
+            100.0 * self.measures.block_own_noise
         )
     }
 
@@ -336,8 +360,8 @@ impl Row {
         let m = &self.measures;
         json!({
             "scene": self.scene, "method": self.method, "factor": self.factor, "photons": self.photons,
-            "mean_ratio": m.mean_ratio, "block_ratio": m.block_ratio, "block_noise": m.block_noise,
-            "block_excess": m.block_excess, "relmse": self.relmse, "seconds": self.seconds,
+            "mean_ratio": m.mean_ratio, "half_ratios": m.half_ratios, "block_ratio": m.block_ratio,
+            "block_noise": m.block_noise, "block_own_noise": m.block_own_noise, "block_excess": m.block_excess, "relmse": self.relmse, "seconds": self.seconds,
             "result": self.result(),
         })
     }
@@ -358,8 +382,10 @@ impl Row {
             photons: v["photons"].as_u64()?,
             measures: Measures {
                 mean_ratio: f("mean_ratio")?,
+                half_ratios: [v["half_ratios"][0].as_f64()?, v["half_ratios"][1].as_f64()?],
                 block_ratio: f("block_ratio")?,
                 block_noise: f("block_noise")?,
+                block_own_noise: f("block_own_noise")?,
                 block_excess: f("block_excess")?,
             },
             relmse: f("relmse")?,
@@ -428,7 +454,7 @@ pub struct ReferenceLine {
     /// Samples per pixel.
     pub spp: u64,
     /// Its noise.
-    pub noise: ReferenceNoise,
+    pub noise: HalvesNoise,
     /// Seconds it took.
     pub seconds: f64,
 }
@@ -441,21 +467,27 @@ pub fn markdown(rows: &[Row], references: &[ReferenceLine], machine: &str) -> St
     let mut s = format!(
         "{HEADER}\n\n\
          Generated by `cargo xtask bias` (do not edit by hand). Each row renders `configs/bias/<scene>.toml`\n\
-         with a photon method's overrides (the stability suite's methods: `xtask/src/stability.rs`) at the\n\
-         config's photon counts (×1) and at 4× (`photons.global`, `photons.caustic`), and compares it with\n\
-         the committed path-traced reference `tests/references/bias/<scene>.exr` (the same size and\n\
-         `max_depth`; its provenance and noise in the `.json` beside it). To reproduce a row:\n\
-         `secondlight render configs/bias/<scene>.toml --set split.enabled=false --reference\n\
-         tests/references/bias/<scene>.exr` (traditional; `split.enabled=true` is the split,\n\
-         `--set gather.mode=\"cache\"` adds the cache; `--set photons.global=N` the 4× budget).\n\n\
+         with a photon method's overrides (the stability suite's methods: `crates/sl-testkit/src/stability.rs`)\n\
+         at the config's photon counts (×1) and at 4× (`photons.global`, `photons.caustic`), twice — as\n\
+         configured, and with `seed` and `photons.seed` one higher — and compares the mean of the two\n\
+         renders with the committed path-traced reference `tests/references/bias/<scene>.exr` (the same\n\
+         size and `max_depth`; its provenance and noise in the `.json` beside it). Two independent\n\
+         renders show the method's own noise: photon noise moves whole regions, and one render cannot\n\
+         tell it from bias. To reproduce a half: `secondlight render configs/bias/<scene>.toml --set\n\
+         split.enabled=false --reference tests/references/bias/<scene>.exr` (traditional;\n\
+         `split.enabled=true` is the split, `--set gather.mode=\"cache\"` adds the cache; `--set\n\
+         photons.global=N` the 4× budget; the second half adds `--set seed=2 --set photons.seed=2`).\n\n\
          The contract (DESIGN.md): the image mean within ±2 % of the reference at ×1 and ±1 % at 4×,\n\
-         and no {BLOCK}×{BLOCK} block's mean off by more than {:.0} % beyond {BLOCK_Z} × the reference's own\n\
-         noise in that block (from its two independent halves; blocks darker than {:.0} % of the image\n\
-         mean are not tested). `worst block` is the block furthest beyond that bound, with the\n\
-         reference's noise there. `cargo test` renders the quick rows (`QUICK` in `xtask/src/bias.rs`)\n\
-         again and fails unless each meets the contract and is listed here with the same figures.\n\
+         and no {BLOCK}×{BLOCK} block's mean off by more than {:.0} % beyond {BLOCK_Z} × the noise of the\n\
+         comparison in that block: the reference's and the two renders' own, each from two independent\n\
+         halves, added in quadrature (blocks darker than {:.0} % of the image mean are not tested).\n\
+         `mean ratio` is the two renders' mean, then each render's; `worst block` is the block furthest\n\
+         beyond its bound, with the reference's noise and the renders' there — a noisy method gets a\n\
+         wide block bound, and this column shows how wide. `cargo test` renders the quick rows (`QUICK`\n\
+         in `crates/sl-testkit/src/bias.rs`) again and fails unless each meets the contract and is\n\
+         listed here with the same figures.\n\
          {machine}\n\n\
-         | scene | method | photons | mean ratio | worst block (ref. noise) | relMSE | seconds | result |\n\
+         | scene | method | photons | mean ratio (each render) | worst block (noise: ref., ours) | relMSE | seconds | result |\n\
          |---|---|---|---|---|---|---|---|\n",
         100.0 * BLOCK_TOL,
         100.0 * DARK_BLOCK
@@ -543,8 +575,10 @@ mod tests {
             photons: 500_000,
             measures: Measures {
                 mean_ratio,
+                half_ratios: [mean_ratio - 0.01, mean_ratio + 0.01],
                 block_ratio: 1.02,
                 block_noise: 0.01,
+                block_own_noise: 0.03,
                 block_excess: 0.0,
             },
             relmse: 1e-3,
@@ -557,22 +591,22 @@ mod tests {
     fn a_five_percent_bias_fails_and_the_blocks_catch_a_local_one() {
         let (w, h) = (16, 16);
         let reference = film(w, h, 1.0);
-        let noise = ReferenceNoise::from_halves(&film(w, h, 0.99), &film(w, h, 1.01), w, h);
+        let noise = HalvesNoise::from_halves(&film(w, h, 0.99), &film(w, h, 1.01), w, h);
         assert!(
             (noise.mean - 0.01 / (16.0 * 16.0f64).sqrt()).abs() < 1e-6,
             "{}",
             noise.mean
         );
         assert_eq!(noise.blocks.len(), 4);
-        let ok = measure(&film(w, h, 1.005), &reference, &noise, w, h);
+        let quiet = |v: f32| {
+            let f = film(w, h, v);
+            measure([&f, &f], &reference, &noise, w, h)
+        };
+        let ok = quiet(1.005);
         assert_eq!(verdict(1, &ok), Outcome::Pass);
         assert!((ok.mean_ratio - 1.005).abs() < 1e-6);
-        let biased = measure(&film(w, h, 1.05), &reference, &noise, w, h);
-        assert!(matches!(verdict(1, &biased), Outcome::Fail(_)));
-        assert!(matches!(
-            verdict(4, &measure(&film(w, h, 1.015), &reference, &noise, w, h)),
-            Outcome::Fail(_)
-        ));
+        assert!(matches!(verdict(1, &quiet(1.05)), Outcome::Fail(_)));
+        assert!(matches!(verdict(4, &quiet(1.015)), Outcome::Fail(_)));
         // One block of four 30 % dark: the block test names it.
         let mut local = film(w, h, 1.0);
         for y in 0..8 {
@@ -580,12 +614,55 @@ mod tests {
                 local[y * 16 + x] = Vec3::splat(0.7);
             }
         }
-        let m = measure(&local, &reference, &noise, w, h);
+        let m = measure([&local, &local], &reference, &noise, w, h);
         assert!((m.block_ratio - 0.7).abs() < 1e-6);
         let Outcome::Fail(why) = verdict(1, &m) else {
             panic!("a 30 % dark block passed")
         };
         assert!(why.contains("block"), "{why}");
+    }
+
+    /// The halves' own noise widens a block's bound (a 30 % block whose
+    /// two renders disagree by ±20 % pixel to pixel is noise, not bias),
+    /// but not the mean's: two renders 5 % bright on average fail however
+    /// far apart they are.
+    #[test]
+    fn the_renders_own_noise_widens_the_block_bound_not_the_mean() {
+        let (w, h) = (16, 16);
+        let reference = film(w, h, 1.0);
+        let noise = HalvesNoise::from_halves(&reference, &reference, w, h);
+        // Pixel by pixel ±(1.6 · 0.2) apart: a block's own noise is
+        // 0.32 / 2 / √64 = 2 %; the dark block's bound becomes 10 % + 6 %.
+        let (mut a, mut b) = (film(w, h, 1.0), film(w, h, 1.0));
+        for i in 0..a.len() {
+            let d = if i % 2 == 0 { 0.16 } else { -0.16 };
+            a[i] = Vec3::splat(1.0 + d);
+            b[i] = Vec3::splat(1.0 - d);
+        }
+        let m = measure([&a, &b], &reference, &noise, w, h);
+        assert!((m.block_own_noise - 0.02).abs() < 1e-3, "{m:?}");
+        assert!(
+            (m.mean_ratio - 1.0).abs() < 1e-6 && m.half_ratios == [1.0, 1.0],
+            "{m:?}"
+        );
+        for i in 0..8 * 8 {
+            let (x, y) = (i % 8, i / 8);
+            a[y * 16 + x] *= 0.86;
+            b[y * 16 + x] *= 0.86;
+        }
+        let m = measure([&a, &b], &reference, &noise, w, h);
+        assert!((m.block_ratio - 0.86).abs() < 1e-6, "{m:?}");
+        assert!(m.block_excess <= BLOCK_TOL, "a 14 % block within 10 % + 3·2 %: {m:?}");
+        // The same mean image from two identical renders: no noise, so the
+        // 14 % block fails.
+        let mean: Vec<Vec3> = a.iter().zip(&b).map(|(x, y)| 0.5 * (*x + *y)).collect();
+        let m = measure([&mean, &mean], &reference, &noise, w, h);
+        assert!(m.block_excess > BLOCK_TOL, "{m:?}");
+        let (a, b) = (film(w, h, 1.20), film(w, h, 0.90));
+        let m = measure([&a, &b], &reference, &noise, w, h);
+        assert!((m.mean_ratio - 1.05).abs() < 1e-6 && (m.half_ratios[0] - 1.2).abs() < 1e-6);
+        assert!(m.block_excess <= BLOCK_TOL, "{m:?}");
+        assert!(matches!(verdict(1, &m), Outcome::Fail(_)), "a 5 % mean passed: {m:?}");
     }
 
     #[test]
@@ -621,10 +698,10 @@ mod tests {
             assert!(method(m).is_some(), "{m}");
             assert!(BUDGETS.contains(f));
         }
-        let noise = ReferenceNoise {
+        let noise = HalvesNoise {
             mean: 1e-3,
             blocks: vec![0.01, 0.02],
         };
-        assert_eq!(ReferenceNoise::from_json(&noise.to_json()), Some(noise));
+        assert_eq!(HalvesNoise::from_json(&noise.to_json()), Some(noise));
     }
 }

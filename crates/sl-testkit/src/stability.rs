@@ -209,8 +209,8 @@ pub fn markdown(rows: &[Row], machine: &str) -> String {
          same result, so this file stays true; long rows run only in `cargo xtask stress`.\n\n\
          Every render row asserts finite pixels and `counts.nonfinite_samples == 0`, the figure's\n\
          bound (error against an analytic value, or against a reference rendered in the same run),\n\
-         and its time: at most 60 × the method's baseline case of the same run + 30 s (times scaled\n\
-         by the case's stated work). `peak RSS` is the process's VmHWM over the row (reset before\n\
+         and its time: at most 60 × the method's baseline budget of the same run + 30 s (times scaled\n\
+         by the case's stated work; one baseline budget is the baseline case's time over its work). `peak RSS` is the process's VmHWM over the row (reset before\n\
          it through /proc/self/clear_refs; it includes heap the allocator kept from earlier rows,\n\
          so it is an upper bound). {machine}\n\n\
          | part | group | case | method | result | figure | seconds | peak RSS |\n\

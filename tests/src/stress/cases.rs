@@ -282,18 +282,44 @@ fn furnace_case(m: &MethodSpec, rho: f32, tol: f64) -> Result<String, String> {
 
 /// The spot room at 1 m, the case whose time bounds the others': its
 /// image mean agrees with the path tracer's (a quiet reference rendered
-/// once per run, [`baseline_reference`]).
+/// once per run, [`baseline_reference`]). At the cases' tiny budgets one
+/// render's mean is noisy by a few per cent (20,000 photons: the spot's
+/// patch is a few hundred photons, and it lights the whole room), so the
+/// method renders [`BASELINE_RENDERS`] times with independent seeds
+/// (camera and photons) and their mean is held to the bound, widened by
+/// its own noise as by the reference's.
 fn baseline(m: &MethodSpec) -> Result<String, String> {
-    let film = Settings::default().render(spot_room(1.0, 100.0), m)?;
-    let mu = mean(&film);
+    let films = (1..=BASELINE_RENDERS)
+        .map(|seed| Settings::default().seed(seed).render(spot_room(1.0, 100.0), m))
+        .collect::<Result<Vec<_>, _>>()?;
+    let halves: Vec<Vec<Vec3>> = films
+        .chunks(films.len() / 2)
+        .map(|c| {
+            (0..c[0].pixels.len())
+                .map(|i| c.iter().map(|f| f.pixels[i]).sum::<Vec3>() / c.len() as f32)
+                .collect()
+        })
+        .collect();
+    let (w, h) = (films[0].width, films[0].height);
+    let own = sl_testkit::bias::HalvesNoise::from_halves(&halves[0], &halves[1], w, h).mean;
+    let mu = films.iter().map(mean).sum::<f64>() / films.len() as f64;
     if mu.is_nan() || mu <= 0.0 {
         return Err("black image".into());
     }
     let &(reference, noise) = baseline_reference()?;
-    let tol = BASELINE_MEAN_TOL + 2.0 * noise;
+    let tol = BASELINE_MEAN_TOL + 2.0 * noise.hypot(own);
+    if tol >= 0.05 {
+        return Err(format!(
+            "too noisy to catch a 5 % bias: bound {:.1} % (own noise {:.1} %, reference's {:.1} %); raise BASELINE_RENDERS",
+            100.0 * tol,
+            100.0 * own,
+            100.0 * noise
+        ));
+    }
     within(
         &format!(
-            "mean {mu:.4} vs path-traced {reference:.4} (noise {:.1} %): rel. error",
+            "mean of {BASELINE_RENDERS} renders {mu:.4} (noise {:.1} %) vs path-traced {reference:.4} (noise {:.1} %): rel. error",
+            100.0 * own,
             100.0 * noise
         ),
         rel(mu, reference),
@@ -301,15 +327,22 @@ fn baseline(m: &MethodSpec) -> Result<String, String> {
     )
 }
 
+/// Independent renders the baseline averages (seeds 1 to this; even, for
+/// two halves). 16 brings the photon methods' own noise to about 0.9 %;
+/// with 4 it was 1.7 %, and seeds 1–4 alone read traditional final
+/// gathering 4.1 % bright where 16 read it 0.04 % off.
+const BASELINE_RENDERS: u64 = 16;
+
 /// Every method's image mean in the baseline room agrees with the path
-/// tracer's within this (+ 2 × the reference's noise): a 5 % bias fails
-/// (issue 12; the photon methods were 7–9 % bright here).
-const BASELINE_MEAN_TOL: f64 = 0.03;
+/// tracer's within this (+ 2 × the noise of the comparison, the whole
+/// bound kept below 5 %): a 5 % bias fails (issue 12; the photon methods
+/// were 7–9 % bright here).
+const BASELINE_MEAN_TOL: f64 = 0.025;
 
 /// The baseline room path-traced at 128 × the cases' samples in two
 /// halves (seeds 1001, 1002, independent of every case's), once per
 /// process: the mean of their image means and its relative noise (from
-/// the halves, pixel by pixel: `sl_testkit::bias::ReferenceNoise`).
+/// the halves, pixel by pixel: `sl_testkit::bias::HalvesNoise`).
 pub(crate) fn baseline_reference() -> Result<&'static (f64, f64), String> {
     static REFERENCE: std::sync::OnceLock<Result<(f64, f64), String>> = std::sync::OnceLock::new();
     REFERENCE
@@ -321,7 +354,7 @@ pub(crate) fn baseline_reference() -> Result<&'static (f64, f64), String> {
             };
             let a = set.seed(1001).render(spot_room(1.0, 100.0), path)?;
             let b = set.seed(1002).render(spot_room(1.0, 100.0), path)?;
-            let noise = sl_testkit::bias::ReferenceNoise::from_halves(&a.pixels, &b.pixels, a.width, a.height);
+            let noise = sl_testkit::bias::HalvesNoise::from_halves(&a.pixels, &b.pixels, a.width, a.height);
             Ok((0.5 * (mean(&a) + mean(&b)), noise.mean))
         })
         .as_ref()
@@ -804,7 +837,14 @@ macro_rules! case {
 
 /// Every render case. The first is the baseline whose time bounds the others'.
 pub static CASES: &[Case] = &[
-    case!("scale", "baseline: spot room at 1 m", Fast, 1.0, All, baseline),
+    case!(
+        "scale",
+        "baseline: spot room at 1 m",
+        Fast,
+        BASELINE_RENDERS as f64,
+        All,
+        baseline
+    ),
     case!("scale", "room at 1e-4 m", Fast, 2.0, All, |m| at_scale(m, 1e-4)),
     case!("scale", "room at 1e5 m", Fast, 2.0, All, |m| at_scale(m, 1e5)),
     case!("scale", "light 1e-6 W/sr → ×1e6 is linear", Fast, 2.0, All, |m| {

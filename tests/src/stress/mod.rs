@@ -64,8 +64,9 @@ impl Case {
 }
 
 /// Time bound of a case: `TIME_FACTOR × work × baseline + TIME_SLACK`
-/// seconds, the baseline being the first case's time on the same method in
-/// the same run (the machine is shared: only a blow-up should fail).
+/// seconds, the baseline being the first case's time per unit of its work
+/// on the same method in the same run (the machine is shared: only a
+/// blow-up should fail).
 pub const TIME_FACTOR: f64 = 60.0;
 /// See [`TIME_FACTOR`].
 pub const TIME_SLACK: f64 = 30.0;
@@ -85,7 +86,8 @@ pub fn run(include_long: bool) -> Vec<Row> {
             }
             let row = run_one(case, method, baseline);
             if baseline.is_none() {
-                baseline = Some(row.seconds.max(0.05));
+                // One baseline budget: the first case's time per unit of its work.
+                baseline = Some((row.seconds / case.work).max(0.05));
             }
             eprintln!(
                 "stress: {} × {}: {} — {} ({:.2} s)",
@@ -213,37 +215,6 @@ pub fn rel(a: f64, b: f64) -> f64 {
 mod stress_tests {
     use super::*;
 
-    /// Cases whose rows fail today because the photon methods are biased
-    /// (issue 12): they stay FAIL in `tests/STABILITY.md` (the file check
-    /// below still holds them to it) and are asserted to pass by
-    /// [`baseline_means_agree_with_the_path_tracer`], ignored until the
-    /// fixes land. Remove a case from here when its rows pass.
-    const KNOWN_BIAS: &[&str] = &["baseline: spot room at 1 m"];
-
-    /// The baseline room's image mean agrees with the path tracer's on
-    /// every method (a 5 % bias fails: see `baseline` in `cases.rs`).
-    #[test]
-    #[ignore = "traditional photon mapping is still 4.6 % bright in this room (split and split + cache pass since issue 12's joint split estimate and cache record rays): see the stop note"]
-    fn baseline_means_agree_with_the_path_tracer() {
-        let case = CASES
-            .iter()
-            .find(|c| c.name == KNOWN_BIAS[0])
-            .expect("the baseline case");
-        let failed: Vec<String> = stability::METHODS
-            .iter()
-            .map(|m| run_one(case, m, None))
-            .inspect(|r| {
-                eprintln!("stress: {} × {}: {}", r.case, r.method, r.result());
-                let _ = stability::record(r);
-            })
-            .filter_map(|r| match r.outcome {
-                Outcome::Fail(why) => Some(format!("{}: {why}", r.method)),
-                _ => None,
-            })
-            .collect();
-        assert!(failed.is_empty(), "baseline means off:\n{}", failed.join("\n"));
-    }
-
     /// The fast part of the suite: every fast case on every method passes,
     /// and `tests/STABILITY.md` lists each with the same result. With
     /// `SL_STRESS_LONG` set (`cargo xtask stress`) the long cases run too.
@@ -253,7 +224,6 @@ mod stress_tests {
         let rows = run(long);
         let failed: Vec<String> = rows
             .iter()
-            .filter(|r| !KNOWN_BIAS.contains(&r.case.as_str()))
             .filter_map(|r| match &r.outcome {
                 Outcome::Fail(why) => Some(format!("{} × {}: {why}", r.case, r.method)),
                 _ => None,
