@@ -73,15 +73,22 @@ def compare(scene, ours_dir, mitsuba_dir):
         ours_info = json.load(f)
     m0 = value(read_rgb(os.path.join(mitsuba_dir, f"{scene}_half0.exr")))
     m1 = value(read_rgb(os.path.join(mitsuba_dir, f"{scene}_half1.exr")))
-    mits = 0.5 * (m0 + m1)
     with open(os.path.join(mitsuba_dir, f"{scene}.json")) as f:
         mits_info = json.load(f)
+    h, w = ours.shape
+    o_blocks = np.array(ours_info["block_noise"]).reshape(-(-h // BLOCK), -(-w // BLOCK))
+    return measure(scene, (ours, ours_info["mean_noise"], o_blocks), (m0, m1), ours_info["spp"], mits_info["spp"])
+
+
+def measure(scene, ours, mitsuba, ours_spp, mitsuba_spp):
+    """The measures of one scene: `ours` = (pixel values, image-mean noise,
+    block noise), `mitsuba` = its two halves' pixel values."""
+    ours, o_noise, o_blocks = ours
+    m0, m1 = mitsuba
+    mits = 0.5 * (m0 + m1)
     if ours.shape != mits.shape:
         raise SystemExit(f"error: {scene}: ours is {ours.shape}, Mitsuba's {mits.shape}")
     m_noise, m_blocks = relative_noise(m0, m1)
-    h, w = ours.shape
-    o_blocks = np.array(ours_info["block_noise"]).reshape(-(-h // BLOCK), -(-w // BLOCK))
-    o_noise = ours_info["mean_noise"]
     so, count = block_sums(ours)
     sm, _ = block_sums(mits)
     ratio = np.where(sm > 0, so / np.where(sm > 0, sm, 1), np.nan)
@@ -93,8 +100,8 @@ def compare(scene, ours_dir, mitsuba_dir):
     worst = np.unravel_index(np.argmax(z), z.shape)
     return {
         "scene": scene,
-        "mitsuba_spp": mits_info["spp"],
-        "ours_spp": ours_info["spp"],
+        "mitsuba_spp": mitsuba_spp,
+        "ours_spp": ours_spp,
         "mean_ratio": ours.mean() / mits.mean(),
         "mean_sigma": math.hypot(o_noise, m_noise),
         "ours_noise": o_noise,
@@ -161,18 +168,9 @@ def check_one(stem, reference):
     return 0
 
 
-def main(argv):
-    ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
-    ap.add_argument("scenes", nargs="*", default=SCENES)
-    ap.add_argument("--ours", default=os.path.join(REPO, "tests", "references", "bias"))
-    ap.add_argument("--mitsuba", default=os.path.join(REPO, "tests", "references", "bias", "mitsuba"))
-    ap.add_argument("--grids", choices=["differ", "all"], default="differ")
-    ap.add_argument("--halves", metavar="STEM")
-    ap.add_argument("--reference", metavar="REF.exr")
-    opts = ap.parse_args(argv)
-    if opts.halves or opts.reference:
-        return check_one(opts.halves, opts.reference)
-    results = [compare(s, opts.ours, opts.mitsuba) for s in opts.scenes]
+def print_table(results, grids="differ"):
+    """The markdown table of `measure` results, and the grids of block ratios
+    of the scenes that differ (or of all with `grids` "all")."""
     print(
         "| scene | Mitsuba spp | ours spp | mean ratio ours/Mitsuba (±1σ: ours, Mitsuba) "
         "| worst block: ratio (±1σ), deviation/σ, where | blocks beyond 3σ + 1 % | verdict |"
@@ -187,10 +185,25 @@ def main(argv):
             f"| {r['beyond']} of {r['blocks']} | {verdict(r)} |"
         )
     for r in results:
-        if opts.grids == "all" or r["beyond"]:
+        if grids == "all" or r["beyond"]:
             print(f"\n#### {r['scene']}: block ratios ours/Mitsuba (8×8 blocks, row 0 at the top; ±1σ combined; "
                   f"bold: beyond 3σ + 1 %)\n")
             print(grid(r))
+
+
+def main(argv):
+    ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
+    ap.add_argument("scenes", nargs="*", default=SCENES)
+    ap.add_argument("--ours", default=os.path.join(REPO, "tests", "references", "bias"))
+    ap.add_argument("--mitsuba", default=os.path.join(REPO, "tests", "references", "bias", "mitsuba"))
+    ap.add_argument("--grids", choices=["differ", "all"], default="differ")
+    ap.add_argument("--halves", metavar="STEM")
+    ap.add_argument("--reference", metavar="REF.exr")
+    opts = ap.parse_args(argv)
+    if opts.halves or opts.reference:
+        return check_one(opts.halves, opts.reference)
+    results = [compare(s, opts.ours, opts.mitsuba) for s in opts.scenes]
+    print_table(results, opts.grids)
     return 0
 
 

@@ -8,13 +8,19 @@ independent reference renders rely on:
   as one binary PLY in world space (positions and the vertex normals, which
   are our shading normals; a node with a negative determinant flips the
   winding, as glTF says);
-- materials: mapped to our BSDFs exactly as `sl-scene`'s glTF importer does
-  (`bsdf_kind` in crates/sl-scene/src/gltf_import/materials.rs):
-  roughness >= 0.5 -> Lambertian, else transmission >= 0.5 -> smooth
-  dielectric (or a white mirror for ior 0), else metallic >= 0.5 -> perfect
-  mirror with the base colour as reflectance, else Lambertian. Lambertian and
-  mirror are two-sided in our renderer, so they are wrapped in Mitsuba's
-  `twosided`;
+- materials: mapped to our BSDFs by the rule of `sl-scene`'s glTF importer
+  (`bsdf_kind` in crates/sl-scene/src/gltf_import/materials.rs), for the
+  kinds Mitsuba renders exactly (`material_kind`): metallic 0 and roughness
+  1 -> Lambertian; metallic 1 and roughness² < 1e-3 -> perfect mirror of
+  the base colour; a white metal (metallic 1, base colour 1) -> GGX
+  `roughconductor` with Fresnel 1; transmission 1 with a volume -> smooth
+  `dielectric`, or GGX `roughdielectric` when roughness² >= 1e-3 (or a
+  white mirror for ior 0). The GGX ones are wrapped in `height_correlated`
+  (height_correlated.py), which swaps Mitsuba's separable masking for
+  glTF's height-correlated one; render.py registers it. Lambertian, mirror
+  and metal are two-sided in our renderer, so they are wrapped in Mitsuba's
+  `twosided`. The glTF dielectric coat over diffuse, coloured metals
+  (Schlick's Fresnel) and thin walls are errors;
 - emission: `emissiveFactor x emissiveStrength` = radiance of an `area`
   emitter, which (like ours) emits on the front face only;
 - KHR_lights_punctual: point -> `point` (intensity W/sr), directional ->
@@ -28,7 +34,7 @@ independent reference renders rely on:
   direct light), so Mitsuba's is ours + 1.
 
 Anything the converter cannot map exactly (textures, vertex colours, lines,
-an unknown light) is an error that names the file and the place: a reference
+an unknown light, a BSDF without an exact counterpart) is an error that names the file and the place: a reference
 from a silently simplified scene would be worse than none.
 
 Usage: gltf_to_mitsuba.py SCENE.gltf OUT_DIR [--width W] [--height H]
@@ -141,8 +147,15 @@ def walk(gltf):
 # ------------------------------------------------------------ materials
 
 
-def material_kind(m):
-    """Our BSDF for a glTF material (mirrors sl-scene's `bsdf_kind`)."""
+# Below this alpha = roughness² a lobe is a delta (sl-scene's ALPHA_MIN).
+ALPHA_MIN = 1e-3
+
+
+def material_kind(path, where, m):
+    """Our BSDF for a glTF material, by the rule of sl-scene's importer
+    (`bsdf_kind` in crates/sl-scene/src/gltf_import/materials.rs and
+    `MaterialKind::from_factors`), for the kinds Mitsuba can render exactly;
+    any other is an error naming the material."""
     pbr = m.get("pbrMetallicRoughness", {})
     ext = m.get("extensions", {})
     metallic = pbr.get("metallicFactor", 1.0)
@@ -150,15 +163,39 @@ def material_kind(m):
     transmission = ext.get("KHR_materials_transmission", {}).get("transmissionFactor", 0.0)
     ior = ext.get("KHR_materials_ior", {}).get("ior", 1.5)
     base = pbr.get("baseColorFactor", [1, 1, 1, 1])[:3]
-    if roughness >= 0.5:
-        return ("lambertian", base)
+    for name, v in (("metallicFactor", metallic), ("roughnessFactor", roughness)):
+        if not 0.0 <= v <= 1.0:
+            fail(path, where, f"{name} {v} is outside [0, 1]")
+    alpha = roughness * roughness
+    params = f"metallic {metallic}, roughness {roughness}, base colour {base}"
     if transmission * (1.0 - metallic) >= 0.5:
         if ior == 0.0:
             return ("mirror", [1.0, 1.0, 1.0])
+        # KHR_materials_volume's thicknessFactor defaults to 0: thin-walled.
+        if ext.get("KHR_materials_volume", {}).get("thicknessFactor", 0.0) == 0.0:
+            fail(path, where, "thin-walled transmission (no KHR_materials_volume) has no exact Mitsuba "
+                 "counterpart here (Mitsuba's thindielectric sums the pane's inner reflections)")
+        if transmission < 1.0 or metallic > 0.0:
+            fail(path, where, f"{params}, transmission {transmission}: our importer approximates it (see its "
+                 "note); only transmission 1, metallic 0 converts")
+        if alpha >= ALPHA_MIN:
+            return ("rough_dielectric", (ior, alpha))
         return ("dielectric", ior)
-    if metallic >= 0.5:
+    if transmission > 0.0 and metallic < 1.0:
+        fail(path, where, f"transmission {transmission} below 0.5 (ignored by our importer) is not converted")
+    if metallic == 0.0 and roughness == 1.0:
+        return ("lambertian", base)
+    if metallic == 1.0 and alpha < ALPHA_MIN:
+        if alpha > 0.0 and base != [1.0, 1.0, 1.0]:
+            fail(path, where, f"{params}: a coloured metal this smooth is our mirror without Schlick's rise")
         return ("mirror", base)
-    return ("lambertian", base)
+    if metallic == 1.0 and list(base) == [1.0, 1.0, 1.0]:
+        # Schlick with F0 = 1 is 1 at every angle: GGX alone, as Mitsuba's
+        # roughconductor with material "none" (Fresnel 1), masking swapped.
+        return ("white_metal", alpha)
+    fail(path, where, f"{params}: the glTF metallic-roughness BSDF has no exact Mitsuba counterpart but for a "
+         "white metal (metallic 1, base colour 1). A coloured metal's Schlick Fresnel is not Mitsuba's "
+         "conductor Fresnel, and the dielectric coat over diffuse is not its plastic/principled.")
 
 
 def check_material(path, i, m):
@@ -191,8 +228,30 @@ def rgb(v):
     return ", ".join(f"{float(x):.9g}" for x in v)
 
 
-def bsdf_xml(kind, ident):
+def microfacet_xml(plugin, alpha, nested, outer, attrs, indent):
+    """Mitsuba's GGX `plugin` (with the `nested` parameter lines) inside
+    `height_correlated` (the glTF masking, height_correlated.py; with the
+    `outer` lines and `attrs` on its tag), or alone for `outer` None."""
+    pad = " " * indent
+    if outer is None:  # Mitsuba's own masking: the plugin alone
+        lines = [f'<bsdf type="{plugin}"{attrs}>', '    <string name="distribution" value="ggx"/>',
+                 f'    <float name="alpha" value="{alpha:.9g}"/>']
+        lines += [f"    {e}" for e in nested] + ["</bsdf>"]
+        return "".join(f"{pad}{line}\n" for line in lines)
+    lines = [f'<bsdf type="height_correlated"{attrs}>', f'    <float name="alpha" value="{alpha:.9g}"/>']
+    lines += [f"    {e}" for e in outer]
+    lines += [f'    <bsdf type="{plugin}" name="nested">', '        <string name="distribution" value="ggx"/>',
+              f'        <float name="alpha" value="{alpha:.9g}"/>']
+    lines += [f"        {e}" for e in nested]
+    lines += ["    </bsdf>", "</bsdf>"]
+    return "".join(f"{pad}{line}\n" for line in lines)
+
+
+def bsdf_xml(kind, ident, masking="height-correlated"):
+    """Mitsuba's BSDF for one of `material_kind`'s kinds; `masking`
+    "separable" leaves the GGX ones with Mitsuba's own masking."""
     name, param = kind
+    separable = masking == "separable"
     if name == "lambertian":
         return (
             f'    <bsdf type="twosided" id="{ident}">\n'
@@ -208,6 +267,19 @@ def bsdf_xml(kind, ident):
             f"        </bsdf>\n"
             f"    </bsdf>\n"
         )
+    if name == "white_metal":
+        # Two-sided, as ours; material "none" is Fresnel 1.
+        nested = ['<string name="material" value="none"/>']
+        return (
+            f'    <bsdf type="twosided" id="{ident}">\n'
+            + microfacet_xml("roughconductor", param, nested, None if separable else [], "", 8)
+            + "    </bsdf>\n"
+        )
+    if name == "rough_dielectric":
+        ior, alpha = param
+        nested = [f'<float name="int_ior" value="{ior:.9g}"/>', '<float name="ext_ior" value="1"/>']
+        outer = [f'<float name="eta" value="{ior:.9g}"/>']
+        return microfacet_xml("roughdielectric", alpha, nested, None if separable else outer, f' id="{ident}"', 4)
     return (
         f'    <bsdf type="dielectric" id="{ident}">\n'
         f'        <float name="int_ior" value="{param:.9g}"/>\n'
@@ -427,7 +499,8 @@ def convert(path, out_dir, opts):
         "    </integrator>\n",
     ]
     for i, m in enumerate(materials):
-        parts.append(bsdf_xml(material_kind(m), f"mat{i}"))
+        where = f"materials[{i}] ({m.get('name', '')})"
+        parts.append(bsdf_xml(material_kind(path, where, m), f"mat{i}", getattr(opts, "masking", "height-correlated")))
     parts.append(bsdf_xml(("lambertian", [1.0, 1.0, 1.0]), "mat_default"))
 
     camera = None
@@ -476,6 +549,8 @@ def main(argv):
     ap.add_argument("--spp", type=int, default=64)
     ap.add_argument("--seed", type=int, default=0)
     ap.add_argument("--max-depth", type=int, default=16, help="our max_depth (bounces)")
+    ap.add_argument("--masking", choices=["height-correlated", "separable"], default="height-correlated",
+                    help="GGX masking: glTF's (default) or Mitsuba's own")
     opts = ap.parse_args(argv)
     try:
         print(convert(opts.scene, opts.out_dir, opts))

@@ -46,17 +46,22 @@ def render_half(mi, scene, spp, pass_spp, seed, half):
     return acc / passes, [pass_seed(seed, half, k) for k in range(passes)]
 
 
-def render_scene(scene_path, out, spp, width, height, max_depth, seed=1, variant="llvm_ad_rgb", pass_spp=256, command=None):
+def render_scene(scene_path, out, spp, width, height, max_depth, seed=1, variant="llvm_ad_rgb", pass_spp=256, command=None,
+                 masking="height-correlated"):
     """Renders `scene_path` to OUT.exr, OUT_half0.exr, OUT_half1.exr and the
-    provenance OUT.json; returns the provenance."""
+    provenance OUT.json; returns the provenance. `masking` "separable" keeps
+    the GGX BSDFs' own (Mitsuba's) masking instead of glTF's."""
     if spp % 2:
         raise SystemExit("error: --spp must be even (two halves)")
     import mitsuba as mi
 
     mi.set_variant(variant)
+    import height_correlated  # needs the variant set
+
+    height_correlated.register()
     t0 = time.time()
     with tempfile.TemporaryDirectory(prefix="sl-mitsuba-") as tmp:
-        conv = argparse.Namespace(width=width, height=height, spp=pass_spp, seed=0, max_depth=max_depth)
+        conv = argparse.Namespace(width=width, height=height, spp=pass_spp, seed=0, max_depth=max_depth, masking=masking)
         try:
             xml = gltf_to_mitsuba.convert(scene_path, tmp, conv)
         except gltf_to_mitsuba.SceneError as e:
@@ -76,6 +81,7 @@ def render_scene(scene_path, out, spp, width, height, max_depth, seed=1, variant
         "scene": os.path.relpath(os.path.abspath(scene_path), REPO),
         "renderer": f"Mitsuba {mi.__version__} ({variant}, path integrator, max_depth {max_depth + 1})",
         "our_max_depth": max_depth,
+        "masking": masking,
         "spp": spp,
         "halves_spp": spp // 2,
         "pass_spp": pass_spp,

@@ -4,7 +4,8 @@
 //! `--references [--spp N] [SCENE...]` first path-traces the references of
 //! the named scenes (all without names) with `sl_measure::reference` — two
 //! independent halves — and writes `tests/references/bias/<scene>.exr` with
-//! its provenance and per-block noise in the `.json` beside it. Then, as
+//! its provenance and per-block noise in the `.json` beside it (and stops
+//! there with `--no-table`, for a new scene's reference). Then, as
 //! `cargo xtask stress` does, it runs the test `bias_rows_meet_the_contract`
 //! of `secondlight-tests` with every row (`SL_BIAS_FULL`), one test thread,
 //! collects the recorded rows and writes `tests/BIAS.md`.
@@ -14,14 +15,16 @@ use sl_measure::reference::{render_reference, write_reference};
 use sl_testkit::bias::{self, BiasScene, ReferenceLine, ReferenceNoise};
 use std::path::{Path, PathBuf};
 
-/// `bias [--references] [--spp N] [--out FILE] [SCENE...]`.
+/// `bias [--references [--no-table]] [--spp N] [--out FILE] [SCENE...]`.
 pub fn cmd_bias(args: &[String]) -> Result<(), CliError> {
     let root = workspace_root();
-    let (mut references, mut spp, mut out, mut names) = (false, None, root.join("tests/BIAS.md"), Vec::new());
+    let (mut references, mut table, mut spp, mut out, mut names) =
+        (false, true, None, root.join("tests/BIAS.md"), Vec::new());
     let mut it = args.iter();
     while let Some(a) = it.next() {
         match a.as_str() {
             "--references" => references = true,
+            "--no-table" => table = false,
             "--spp" => {
                 spp = Some(
                     flag_value(&mut it, "--spp")?
@@ -34,9 +37,9 @@ pub fn cmd_bias(args: &[String]) -> Result<(), CliError> {
             n => names.push(scene(n)?),
         }
     }
-    if !references && (spp.is_some() || !names.is_empty()) {
+    if !references && (spp.is_some() || !names.is_empty() || !table) {
         return Err(CliError::Usage(
-            "bias: --spp and scene names only go with --references".into(),
+            "bias: --spp, --no-table and scene names only go with --references".into(),
         ));
     }
     if references {
@@ -49,7 +52,7 @@ pub fn cmd_bias(args: &[String]) -> Result<(), CliError> {
             write_bias_reference(&root, s, spp.unwrap_or(s.reference_spp))?;
         }
     }
-    run_table(&root, &out)
+    if table { run_table(&root, &out) } else { Ok(()) }
 }
 
 fn scene(name: &str) -> Result<&'static BiasScene, CliError> {

@@ -16,8 +16,8 @@
 //!   one-node Slurm and the Kubernetes manifests run locally (`farm.rs`).
 //! - `man [--out DIR]`: the man pages of the `secondlight` binary, which
 //!   renders them from its own clap description (`secondlight man`).
-//! - `bias [--references [--spp N] [SCENE...]] [--out FILE]`: the bias
-//!   table against path-traced references; writes `tests/BIAS.md`
+//! - `bias [--references [--no-table] [--spp N] [SCENE...]] [--out FILE]`:
+//!   the bias table against path-traced references; writes `tests/BIAS.md`
 //!   (`bias_cmd.rs`, see `sl_testkit::bias`).
 
 mod bench;
@@ -54,10 +54,11 @@ commands:
                        release binary unless --bin gives one
   man [--out DIR]      write the man pages of secondlight (secondlight.1 and one
                        per subcommand) into DIR (default: <workspace>/target/man)
-  bias [--references [--spp N] [SCENE...]] [--out FILE]
+  bias [--references [--no-table] [--spp N] [SCENE...]] [--out FILE]
                        every bias scene x photon method x photon budget
                        against its path-traced reference (tests/references/bias/;
-                       --references re-renders them first) -> tests/BIAS.md
+                       --references re-renders them first; --no-table stops
+                       after them) -> tests/BIAS.md
   help                 print this message
 ";
 

@@ -82,6 +82,10 @@ pub const SCENES: &[BiasScene] = &[
         name: "low-sofa",
         reference_spp: 4096,
     },
+    BiasScene {
+        name: "glossy-floor",
+        reference_spp: 4096,
+    },
 ];
 
 /// Photon budgets as multiples of the config's photon counts.

@@ -12,6 +12,10 @@
 //! - `low-sofa`: a closed room lit by a spot on the ceiling, a sofa raised
 //!   12 cm on legs, seen from low so the floor under it (lit only
 //!   indirectly, by few photons) fills part of the image.
+//! - `glossy-floor`: a closed room lit by a spot aimed at the ceiling, its
+//!   floor polished (glTF metallic 0, roughness 0.3: a GGX coat over a
+//!   diffuse base, issue 16), so the camera sees the ceiling's bright spot
+//!   and the walls in a glossy floor that stores no photons.
 //!
 //! Metres, +Y up, rooms are boxes with inward faces, objects outward.
 
@@ -360,6 +364,57 @@ pub fn low_sofa() -> GltfBuilder {
     b
 }
 
+// ---------------------------------------------------------- glossy floor
+
+/// Room of the glossy-floor scene: x ∈ [−2.5, 2.5], y ∈ [0, 2.6], z ∈ [−2, 2].
+pub const GLOSSY_ROOM: (Vec3, Vec3) = (Vec3::new(-2.5, 0.0, -2.0), Vec3::new(2.5, 2.6, 2.0));
+/// The floor's glTF factors: base colour, metallic, roughness.
+pub const GLOSSY_FLOOR: ([f64; 3], f64, f64) = ([0.5, 0.38, 0.26], 0.0, 0.3);
+/// The spot on the floor aimed at the ceiling: position, intensity (W/sr).
+pub const GLOSSY_SPOT: (DVec3, f64) = (DVec3::new(-1.4, 0.05, -1.2), 400.0);
+
+/// A closed room with a polished floor, lit by a spot aimed at the
+/// ceiling: the ceiling's bright patch lights the room and shows in the
+/// floor as a glossy reflection, which the photon methods reach only by
+/// sampling the floor's BSDF (a glossy surface stores no photons).
+pub fn glossy_floor() -> GltfBuilder {
+    let (base, metallic, roughness) = GLOSSY_FLOOR;
+    let (spot, intensity) = GLOSSY_SPOT;
+    let mut b = GltfBuilder::new(
+        "glossy-floor",
+        &format!(
+            "Closed room 5 x 2.6 x 4 m (x in [-2.5,2.5], y in [0,2.6], z in [-2,2]), white walls \
+             and ceiling (0.75); the floor is polished: glTF base colour {base:?}, metallic \
+             {metallic}, roughness {roughness} (GGX coat over a diffuse base). A blue-grey \
+             cabinet 0.8 x 1.0 x 0.5 m stands by the back wall. Lit ONLY by a spot ({intensity} \
+             W/sr, cone 0.3/0.4 rad) on the floor in the back-left corner aimed at the ceiling. \
+             The camera looks down at the floor, where the ceiling's bright patch and the walls \
+             show as glossy reflections. Intended 64x48 to 320x240."
+        ),
+    );
+    room(
+        &mut b,
+        "",
+        GLOSSY_ROOM,
+        &[],
+        Material::lambertian("wall_white", [0.75; 3]),
+        Material::glossy("floor_polished", base, metallic, roughness),
+    );
+    let cabinet = b.add_material(Material::lambertian("cabinet", [0.3, 0.35, 0.45]));
+    b.add_object(
+        "cabinet",
+        MeshData::cuboid(Vec3::new(0.8, 1.0, 0.5), Facing::Outward),
+        cabinet,
+        Transform::from_translation(DVec3::new(0.9, 0.5, -1.65)).rotated_y(degrees(-10.0)),
+    );
+    b.add_light(Light::spot("spot", intensity, 0.3, 0.4), Transform::aim(spot, DVec3::Y));
+    b.add_camera(
+        Camera::perspective("camera", degrees(60.0), 4.0 / 3.0),
+        Transform::look_at(DVec3::new(0.4, 1.6, 1.8), DVec3::new(-0.4, 0.0, -0.5), DVec3::Y),
+    );
+    b
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -422,7 +477,7 @@ mod tests {
 
     #[test]
     fn every_bias_scene_is_closed_from_its_camera() {
-        for build in [door_gap, glass_ball, narrow_spot, low_sofa] {
+        for build in [door_gap, glass_ball, narrow_spot, low_sofa, glossy_floor] {
             let b = build();
             let (_, cam) = b.cameras().next().unwrap();
             check_closed(&b, cam.translation);

@@ -157,6 +157,18 @@ impl Material {
         }
     }
 
+    /// A glTF metallic-roughness surface of base colour `base_color` (the
+    /// GGX BSDF; metallic 1 is a metal of F0 = `base_color`, metallic 0 a
+    /// dielectric coat over a diffuse base).
+    pub fn glossy(name: &str, base_color: [f64; 3], metallic: f64, roughness: f64) -> Self {
+        assert!((0.0..=1.0).contains(&metallic) && (0.0..=1.0).contains(&roughness));
+        Self {
+            metallic,
+            roughness,
+            ..Self::lambertian(name, base_color)
+        }
+    }
+
     /// Clear smooth glass of index `ior` (metallic 0, roughness 0,
     /// transmission 1), a solid whose volume is `thickness` metres thick
     /// (KHR_materials_volume's `thicknessFactor`, a hint for rasterisers).

@@ -1,7 +1,8 @@
 //! sl-testkit (`publish = false`): what secondlight's tests and `cargo
 //! xtask` share — the deterministic glTF writer ([`gltf_writer`], [`mesh`]),
 //! the generated scenes ([`scenes`], with the bias table's in
-//! [`bias_scenes`]), χ² tests of direction samplers ([`chi2`]), the numerical-stability report format ([`stability`])
+//! [`bias_scenes`] and the glossy BSDFs' Mitsuba comparison in
+//! [`glossy_scenes`]), χ² tests of direction samplers ([`chi2`]), the numerical-stability report format ([`stability`])
 //! and the bias table's rows, contract and report format ([`bias`]).
 //!
 //! It must depend on no secondlight crate (only glam and serde_json), so
@@ -12,6 +13,7 @@
 pub mod bias;
 pub mod bias_scenes;
 pub mod chi2;
+pub mod glossy_scenes;
 pub mod gltf_writer;
 pub mod mesh;
 pub mod scenes;

@@ -9,7 +9,7 @@ use std::f64::consts::PI;
 
 use glam::{DVec3, Vec3};
 
-use crate::gltf_writer::{Camera, GltfBuilder, Light, Material, Transform};
+use crate::gltf_writer::{Camera, GltfBuilder, Light, Material, MaterialId, Transform};
 use crate::mesh::{Face, Facing, MeshData};
 
 /// A named scene and the function that builds it.
@@ -51,6 +51,19 @@ pub const ALL: &[SceneSpec] = &[
         name: "low-sofa",
         build: crate::bias_scenes::low_sofa,
     },
+    SceneSpec {
+        name: "glossy-floor",
+        build: crate::bias_scenes::glossy_floor,
+    },
+    // The glossy BSDFs against Mitsuba 3 (issue 16): crate::glossy_scenes.
+    SceneSpec {
+        name: "glossy-metal",
+        build: crate::glossy_scenes::glossy_metal,
+    },
+    SceneSpec {
+        name: "rough-glass",
+        build: crate::glossy_scenes::rough_glass,
+    },
 ];
 
 fn degrees(d: f64) -> f64 {
@@ -69,23 +82,7 @@ fn cornell_box() -> GltfBuilder {
          under the ceiling facing down, radiance 15 W/sr/m^2. All Lambertian. Camera at \
          z = 1.9 m looking down -z. Intended 160x120. Same geometry as cornell-area.gltf.",
     );
-    let white = b.add_material(Material::lambertian("white", [0.725, 0.71, 0.68]));
-    let red = b.add_material(Material::lambertian("red", [0.63, 0.065, 0.05]));
-    let green = b.add_material(Material::lambertian("green", [0.14, 0.45, 0.091]));
-    let light = b.add_material(Material::emitter("light", [15.0; 3]));
-
-    let (min, max) = (Vec3::new(-0.5, 0.0, -0.5), Vec3::new(0.5, 1.0, 0.5));
-    let wall = |face| MeshData::aabb_faces(min, max, Facing::Inward, &[face]);
-    let here = Transform::IDENTITY;
-    b.add_object("wall_floor", wall(Face::NegY), white, here);
-    b.add_object("wall_ceiling", wall(Face::PosY), white, here);
-    b.add_object("wall_back", wall(Face::NegZ), white, here);
-    b.add_object("wall_left", wall(Face::NegX), red, here);
-    b.add_object("wall_right", wall(Face::PosX), green, here);
-    // u × v = X × Z = −Y: the quad emits downwards.
-    let quad = MeshData::rect(Vec3::new(0.0, 0.995, 0.0), 0.125 * Vec3::X, 0.1 * Vec3::Z);
-    b.add_object("light_quad", quad, light, here);
-
+    let white = cornell_shell(&mut b);
     let unit_cube = || MeshData::cuboid(Vec3::ONE, Facing::Outward);
     b.add_object(
         "tall_block",
@@ -103,12 +100,39 @@ fn cornell_box() -> GltfBuilder {
             .rotated_y(degrees(-17.0))
             .with_scale(DVec3::new(0.29, 0.3, 0.29)),
     );
+    cornell_camera(&mut b);
+    b
+}
 
+/// The Cornell box's shell: its five walls (x, z ∈ [−0.5, 0.5], y ∈ [0, 1],
+/// open at +z; white floor, ceiling and back, red left, green right) and
+/// its ceiling light. Returns the white material for what stands inside.
+pub(crate) fn cornell_shell(b: &mut GltfBuilder) -> MaterialId {
+    let white = b.add_material(Material::lambertian("white", [0.725, 0.71, 0.68]));
+    let red = b.add_material(Material::lambertian("red", [0.63, 0.065, 0.05]));
+    let green = b.add_material(Material::lambertian("green", [0.14, 0.45, 0.091]));
+    let light = b.add_material(Material::emitter("light", [15.0; 3]));
+
+    let (min, max) = (Vec3::new(-0.5, 0.0, -0.5), Vec3::new(0.5, 1.0, 0.5));
+    let wall = |face| MeshData::aabb_faces(min, max, Facing::Inward, &[face]);
+    let here = Transform::IDENTITY;
+    b.add_object("wall_floor", wall(Face::NegY), white, here);
+    b.add_object("wall_ceiling", wall(Face::PosY), white, here);
+    b.add_object("wall_back", wall(Face::NegZ), white, here);
+    b.add_object("wall_left", wall(Face::NegX), red, here);
+    b.add_object("wall_right", wall(Face::PosX), green, here);
+    // u × v = X × Z = −Y: the quad emits downwards.
+    let quad = MeshData::rect(Vec3::new(0.0, 0.995, 0.0), 0.125 * Vec3::X, 0.1 * Vec3::Z);
+    b.add_object("light_quad", quad, light, here);
+    white
+}
+
+/// The Cornell box's camera: at z = 1.9 m, 0.5 m up, looking down −z.
+pub(crate) fn cornell_camera(b: &mut GltfBuilder) {
     b.add_camera(
         Camera::perspective("camera", degrees(40.0), 4.0 / 3.0),
         Transform::from_translation(DVec3::new(0.0, 0.5, 1.9)),
     );
-    b
 }
 
 /// Room of the spotlight scene: x ∈ [−3, 3], y ∈ [0, 3], z ∈ [−2.5, 2.5].
