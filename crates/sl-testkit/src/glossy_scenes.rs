@@ -10,8 +10,8 @@
 //!   angle, so the BSDF is GGX with height-correlated masking alone —
 //!   Mitsuba's `roughconductor` with `material = "none"` but for its
 //!   masking term, which the converter swaps.
-//! - `rough-glass`: a solid rough glass sphere (roughness 0.2) and a rough
-//!   glass block (roughness 0.5) on the floor, ior 1.5
+//! - `rough-glass`: a solid rough glass sphere (roughness 0.2) on the floor
+//!   and a rough glass block (roughness 0.5) just above it, ior 1.5
 //!   (`KHR_materials_volume`: a solid): Walter et al.'s rough dielectric,
 //!   Mitsuba's `roughdielectric` but for its masking term.
 //!
@@ -62,8 +62,17 @@ pub fn glossy_metal() -> GltfBuilder {
 
 /// The rough glass sphere: centre, radius, roughness.
 pub const GLASS_SPHERE: (DVec3, f64, f64) = (DVec3::new(-0.2, 0.2, -0.05), 0.2, 0.2);
-/// The rough glass block: centre, edge lengths, roughness.
-pub const GLASS_BLOCK: (DVec3, DVec3, f64) = (DVec3::new(0.22, 0.15, -0.2), DVec3::new(0.3, 0.3, 0.1), 0.5);
+/// The rough glass block: centre, edge lengths, roughness. It stands
+/// [`BLOCK_GAP`] above the floor: a face coplanar with the floor would
+/// leave which of the two a ray meets to each renderer's tie-breaking (the
+/// first comparison, with the block on the floor, differed by 4 % there).
+pub const GLASS_BLOCK: (DVec3, DVec3, f64) = (
+    DVec3::new(0.22, 0.15 + BLOCK_GAP, -0.2),
+    DVec3::new(0.3, 0.3, 0.1),
+    0.5,
+);
+/// The air gap under the glass block, metres.
+pub const BLOCK_GAP: f64 = 0.01;
 
 /// The Cornell box with a rough glass sphere and a rough glass block.
 pub fn rough_glass() -> GltfBuilder {
@@ -73,7 +82,7 @@ pub fn rough_glass() -> GltfBuilder {
          green right wall, lit only by a 0.25 x 0.2 m emissive quad under the ceiling (radiance \
          15 W/sr/m^2). On the floor, solid rough glass of ior 1.5 (KHR_materials_volume): a \
          sphere of radius 0.2 m at roughness 0.2 (left) and a 0.3 x 0.3 x 0.1 m block at \
-         roughness 0.5 (right, turned 20 deg). Made to compare the rough dielectric with \
+         roughness 0.5 (right, turned 20 deg, 1 cm above the floor). Made to compare the rough dielectric with \
          Mitsuba 3. Intended 64x48.",
     );
     cornell_shell(&mut b);
@@ -105,7 +114,8 @@ pub fn rough_glass() -> GltfBuilder {
 mod tests {
     use super::*;
 
-    /// Every object stands inside the box on its floor, none overlapping.
+    /// Every object stands inside the box on its floor (the glass block
+    /// just above it), none overlapping.
     #[test]
     fn objects_rest_on_the_floor_inside_the_box() {
         let inside = |c: DVec3, r: f64| c.x.abs() + r < 0.5 && c.z.abs() + r < 0.5 && (c.y - r).abs() < 1e-9;
@@ -117,9 +127,10 @@ mod tests {
         let (c, r, _) = GLASS_SPHERE;
         assert!(inside(c, r));
         let (bc, size, _) = GLASS_BLOCK;
-        // The block's bounding circle in plan, and its bottom on the floor.
+        // The block's bounding circle in plan, and its bottom off the floor.
         let plan = 0.5 * DVec3::new(size.x, 0.0, size.z).length();
-        assert!(bc.x.abs() + plan < 0.5 && bc.z.abs() + plan < 0.5 && (bc.y - 0.5 * size.y).abs() < 1e-9);
+        assert!(bc.x.abs() + plan < 0.5 && bc.z.abs() + plan < 0.5);
+        assert!((bc.y - 0.5 * size.y - BLOCK_GAP).abs() < 1e-9 && BLOCK_GAP >= 0.005);
         assert!(DVec3::new(bc.x - c.x, 0.0, bc.z - c.z).length() > plan + r);
     }
 }
