@@ -66,11 +66,7 @@ pub const GLASS_SPHERE: (DVec3, f64, f64) = (DVec3::new(-0.2, 0.2, -0.05), 0.2, 
 /// [`BLOCK_GAP`] above the floor: a face coplanar with the floor would
 /// leave which of the two a ray meets to each renderer's tie-breaking (the
 /// first comparison, with the block on the floor, differed by 4 % there).
-pub const GLASS_BLOCK: (DVec3, DVec3, f64) = (
-    DVec3::new(0.22, 0.15 + BLOCK_GAP, -0.2),
-    DVec3::new(0.3, 0.3, 0.1),
-    0.5,
-);
+pub const GLASS_BLOCK: (DVec3, DVec3, f64) = (DVec3::new(0.22, 0.15 + BLOCK_GAP, -0.2), DVec3::new(0.3, 0.3, 0.1), 0.5);
 /// The air gap under the glass block, metres.
 pub const BLOCK_GAP: f64 = 0.01;
 
