@@ -10,7 +10,6 @@ Usage: bias_references.py [SCENE...] [--spp N] [--spp-of SCENE=N ...]
 import argparse
 import os
 import sys
-import tomllib
 
 HERE = os.path.dirname(os.path.abspath(__file__))
 sys.path.insert(0, HERE)
@@ -19,15 +18,8 @@ from compare import REPO, SCENES  # noqa: E402
 
 
 def scene_job(name):
-    cfg_path = os.path.join(REPO, "configs", "bias", f"{name}.toml")
-    with open(cfg_path, "rb") as f:
-        cfg = tomllib.load(f)
-    try:
-        scene = os.path.normpath(os.path.join(os.path.dirname(cfg_path), cfg["scene"]))
-        return scene, cfg["image"]["width"], cfg["image"]["height"], cfg["integrator"]["max_depth"]
-    except KeyError as e:
-        raise SystemExit(f"error: {cfg_path}: missing key {e} (scene, image.width, image.height, "
-                         "integrator.max_depth)") from None
+    scene, w, h, _, depth = render.config_job(os.path.join(REPO, "configs", "bias", f"{name}.toml"))
+    return scene, w, h, depth
 
 
 def main(argv):

@@ -26,7 +26,6 @@ import os
 import subprocess
 import sys
 import time
-import tomllib
 
 HERE = os.path.dirname(os.path.abspath(__file__))
 sys.path.insert(0, HERE)
@@ -44,15 +43,10 @@ BINARY = os.path.join(REPO, "target", "release", "secondlight")
 
 def config_of(name):
     path = os.path.join(REPO, "configs", "mitsuba", f"{name}.toml")
-    with open(path, "rb") as f:
-        cfg = tomllib.load(f)
-    try:
-        scene = os.path.normpath(os.path.join(os.path.dirname(path), cfg["scene"]))
-        return path, scene, cfg["image"]["width"], cfg["image"]["height"], cfg["image"]["spp"], cfg["integrator"][
-            "max_depth"
-        ]
-    except KeyError as e:
-        raise SystemExit(f"error: {path}: missing key {e} (scene, image.width/height/spp, integrator.max_depth)")
+    scene, w, h, spp, depth = render.config_job(path)
+    if spp is None:
+        raise SystemExit(f"error: {path}: missing key image.spp")
+    return path, scene, w, h, spp, depth
 
 
 def first_hits(origin, dirs, tris):

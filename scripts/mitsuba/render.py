@@ -20,6 +20,7 @@ import os
 import sys
 import tempfile
 import time
+import tomllib
 
 import numpy as np
 
@@ -28,6 +29,20 @@ REPO = os.path.abspath(os.path.join(HERE, "..", ".."))
 sys.path.insert(0, HERE)
 import gltf_to_mitsuba  # noqa: E402
 from exr import write_rgb  # noqa: E402
+
+
+def config_job(cfg_path):
+    """(scene, width, height, spp, max_depth) of one of our render configs,
+    the scene resolved against the config's folder."""
+    with open(cfg_path, "rb") as f:
+        cfg = tomllib.load(f)
+    try:
+        scene = os.path.normpath(os.path.join(os.path.dirname(cfg_path), cfg["scene"]))
+        image = cfg["image"]
+        return scene, image["width"], image["height"], image.get("spp"), cfg["integrator"]["max_depth"]
+    except KeyError as e:
+        raise SystemExit(f"error: {cfg_path}: missing key {e} (scene, image.width, image.height, "
+                         "integrator.max_depth)") from None
 
 
 def pass_seed(seed, half, index):
