@@ -20,6 +20,7 @@ import os
 import sys
 import tempfile
 import time
+import tomllib
 
 import numpy as np
 
@@ -28,6 +29,20 @@ REPO = os.path.abspath(os.path.join(HERE, "..", ".."))
 sys.path.insert(0, HERE)
 import gltf_to_mitsuba  # noqa: E402
 from exr import write_rgb  # noqa: E402
+
+
+def config_job(cfg_path):
+    """(scene, width, height, spp, max_depth) of one of our render configs,
+    the scene resolved against the config's folder."""
+    with open(cfg_path, "rb") as f:
+        cfg = tomllib.load(f)
+    try:
+        scene = os.path.normpath(os.path.join(os.path.dirname(cfg_path), cfg["scene"]))
+        image = cfg["image"]
+        return scene, image["width"], image["height"], image.get("spp"), cfg["integrator"]["max_depth"]
+    except KeyError as e:
+        raise SystemExit(f"error: {cfg_path}: missing key {e} (scene, image.width, image.height, "
+                         "integrator.max_depth)") from None
 
 
 def pass_seed(seed, half, index):
@@ -46,17 +61,22 @@ def render_half(mi, scene, spp, pass_spp, seed, half):
     return acc / passes, [pass_seed(seed, half, k) for k in range(passes)]
 
 
-def render_scene(scene_path, out, spp, width, height, max_depth, seed=1, variant="llvm_ad_rgb", pass_spp=256, command=None):
+def render_scene(scene_path, out, spp, width, height, max_depth, seed=1, variant="llvm_ad_rgb", pass_spp=256, command=None,
+                 masking="height-correlated"):
     """Renders `scene_path` to OUT.exr, OUT_half0.exr, OUT_half1.exr and the
-    provenance OUT.json; returns the provenance."""
+    provenance OUT.json; returns the provenance. `masking` "separable" keeps
+    the GGX BSDFs' own (Mitsuba's) masking instead of glTF's."""
     if spp % 2:
         raise SystemExit("error: --spp must be even (two halves)")
     import mitsuba as mi
 
     mi.set_variant(variant)
+    import height_correlated  # needs the variant set
+
+    height_correlated.register()
     t0 = time.time()
     with tempfile.TemporaryDirectory(prefix="sl-mitsuba-") as tmp:
-        conv = argparse.Namespace(width=width, height=height, spp=pass_spp, seed=0, max_depth=max_depth)
+        conv = argparse.Namespace(width=width, height=height, spp=pass_spp, seed=0, max_depth=max_depth, masking=masking)
         try:
             xml = gltf_to_mitsuba.convert(scene_path, tmp, conv)
         except gltf_to_mitsuba.SceneError as e:
@@ -76,6 +96,7 @@ def render_scene(scene_path, out, spp, width, height, max_depth, seed=1, variant
         "scene": os.path.relpath(os.path.abspath(scene_path), REPO),
         "renderer": f"Mitsuba {mi.__version__} ({variant}, path integrator, max_depth {max_depth + 1})",
         "our_max_depth": max_depth,
+        "masking": masking,
         "spp": spp,
         "halves_spp": spp // 2,
         "pass_spp": pass_spp,
