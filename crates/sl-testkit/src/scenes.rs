@@ -383,6 +383,10 @@ mod tests {
         }
     }
 
+    /// The scenes made for glossy materials (issue 16); every other scene
+    /// is Lambertian and smooth glass only.
+    const GLOSSY: [&str; 3] = ["glossy-floor", "glossy-metal", "rough-glass"];
+
     #[test]
     fn names_match_and_every_scene_builds() {
         for spec in ALL {
@@ -390,11 +394,14 @@ mod tests {
             assert_eq!(b.name(), spec.name);
             assert!(b.triangle_count() > 0);
             assert_eq!(b.cameras().count(), 1, "{}: one camera", spec.name);
-            for (_, _, m, _) in b.objects() {
-                if m.glass.is_none() {
-                    assert_eq!((m.metallic, m.roughness), (0.0, 1.0), "Lambertian or glass only");
-                }
-            }
+            let glossy = |m: &Material| m.roughness != if m.glass.is_some() { 0.0 } else { 1.0 } || m.metallic != 0.0;
+            let any_glossy = b.objects().any(|(_, _, m, _)| glossy(m));
+            assert_eq!(
+                any_glossy,
+                GLOSSY.contains(&spec.name),
+                "{}: glossy materials only in the glossy scenes, and there",
+                spec.name
+            );
         }
     }
 
