@@ -12,7 +12,7 @@
 //!
 //! - `gather_only`: 1 gather ray, 0 explicit rays (the baseline);
 //! - `explicit64_<selection>_<target>`: 1 gather ray and 64 explicit rays,
-//!   for `VoxelSelection::{Contribution, Count, Fixed}` with
+//!   for `VoxelSelection::{Contribution, Tree, Count, Fixed}` with
 //!   `ExplicitTarget::Photon`, and Contribution with `VoxelPoint`.
 //!
 //! Throughput of the explicit variants is in explicit rays (as `RayCounts`
@@ -32,7 +32,7 @@ use sl_photon::{
     Estimate, MapKind, PhotonMap, PrecomputedIrradiance, TraceSettings, has_specular_paths, trace_photons,
 };
 use sl_scene::{ImportOptions, Scene};
-use sl_split::{EmaxRule, SplitSettings, split_photons};
+use sl_split::{EmaxRule, LightTree, SplitSettings, split_photons};
 use std::collections::BTreeMap;
 use std::hint::black_box;
 use std::path::Path;
@@ -151,6 +151,7 @@ fn main() {
             )),
     );
 
+    let tree = LightTree::build(&split.voxels);
     let rays: Vec<Ray> = (0..HEIGHT)
         .flat_map(|y| (0..WIDTH).map(move |x| (x, y)))
         .map(|(x, y)| {
@@ -169,6 +170,7 @@ fn main() {
             target,
             near_distance: 2.0 * settings.voxel_edge,
             visibility: None,
+            tree: Some(&tree),
         }),
     };
     let fg = |explicit_rays| FinalGather {
@@ -188,6 +190,11 @@ fn main() {
             "explicit64_contribution_photon",
             fg(EXPLICIT),
             maps_with(VoxelSelection::Contribution, ExplicitTarget::Photon),
+        ),
+        (
+            "explicit64_tree_photon",
+            fg(EXPLICIT),
+            maps_with(VoxelSelection::Tree, ExplicitTarget::Photon),
         ),
         (
             "explicit64_count_photon",

@@ -18,7 +18,7 @@ use sl_geometry::sampling::{RandomStream, sample_cosine_hemisphere};
 use sl_geometry::{Frame, Ray, SurfaceInteraction, spawn_ray};
 use sl_photon::{Estimate, Neighbour, Part, PhotonMap, PrecomputedIrradiance};
 use sl_scene::{Scene, luminance};
-use sl_split::{HighVoxel, Split};
+use sl_split::{Cluster, HighVoxel, LightTree, Receiver, Split, TreeWalk};
 use std::f32::consts::FRAC_1_PI;
 
 /// The photon maps pass 2 reads.
@@ -49,6 +49,13 @@ pub enum VoxelSelection {
     /// The contribution times the visibility learned per region of gather
     /// points, with a defensive floor (ours; `visibility`).
     Visibility,
+    /// A stochastic walk down the light tree over the voxels
+    /// ([`sl_split::LightTree`], Conty Estevez & Kulla 2018): `p_v` is the
+    /// product of the branch probabilities, each child's importance (flux ×
+    /// cosine bounds / distance², the contribution's at a leaf) over its
+    /// pair's — `O(log n)` per ray instead of `O(n)` per gather point
+    /// (ours; `tree`).
+    Tree,
 }
 
 /// Where in the chosen voxel an explicit ray aims.
@@ -72,6 +79,7 @@ impl VoxelSelection {
             VoxelSelection::Fixed => "fixed",
             VoxelSelection::Contribution => "contribution",
             VoxelSelection::Visibility => "visibility",
+            VoxelSelection::Tree => "tree",
         }
     }
 }
@@ -108,6 +116,9 @@ pub struct HighEnergy<'a> {
     /// What each region of gather points sees (`VoxelSelection::Visibility`;
     /// `None`: not learned, the contribution alone).
     pub visibility: Option<&'a VisibilityTable>,
+    /// The light tree over the split's voxels (`VoxelSelection::Tree`;
+    /// `None`: not built, the contribution's `O(n)` table instead).
+    pub tree: Option<&'a LightTree>,
 }
 
 impl HighEnergy<'_> {
@@ -118,66 +129,31 @@ impl HighEnergy<'_> {
         x.distance_squared(y) < self.near_distance * self.near_distance
     }
 
-    /// Whether every photon of `v` is near `x` (the box around them lies
-    /// within the near sphere): nothing of it to sample explicitly.
+    /// What the selection's bounds see of gather point `x` (normal `n`).
     #[inline]
-    fn is_wholly_near(&self, x: Vec3, v: &HighVoxel) -> bool {
-        let far = (v.bounds.min - x).abs().max((v.bounds.max - x).abs());
-        far.length_squared() < self.near_distance * self.near_distance
+    fn receiver(&self, x: Vec3, n: Vec3) -> Receiver {
+        Receiver {
+            x,
+            n,
+            near_distance: self.near_distance,
+            edge: self.split.grid.expect("voxels imply a grid").edge,
+        }
     }
 
     /// Unnormalised selection weight of voxel `v` seen from `x` (normal `n`).
-    /// Zero only where the voxel cannot contribute (near, or wholly behind).
+    /// Zero only where the voxel cannot contribute: every photon near `x`,
+    /// below its tangent plane or (contribution) facing away
+    /// ([`sl_split::Cluster`] holds the bounds, shared with the tree).
     #[inline]
     pub(crate) fn weight(&self, x: Vec3, n: Vec3, v: &HighVoxel) -> f64 {
-        if self.is_wholly_near(x, v) {
+        let (r, c) = (self.receiver(x, n), Cluster::of_voxel(v));
+        let Some(reach) = c.reach(&r) else {
             return 0.0;
-        }
-        let grid = self.split.grid.expect("voxels imply a grid");
-        // The highest of the voxel's photons above x's tangent plane, from
-        // the box around them: coplanar voxels (the sun patch seen from the
-        // floor it lies on) cannot light x.
-        let (center, half) = (v.bounds.center(), v.bounds.diagonal() * 0.5);
-        let to = center - x;
-        let reach = n.dot(to) + n.abs().dot(half);
-        if reach <= 1e-4 * grid.edge {
-            return 0.0;
-        }
+        };
         match self.selection {
             VoxelSelection::Count => v.count as f64,
             VoxelSelection::Fixed => 1.0,
-            VoxelSelection::Contribution | VoxelSelection::Visibility => {
-                let l2 = to.length_squared().max(grid.edge * grid.edge);
-                let l = l2.sqrt();
-                let cos_x = (reach / l).clamp(0.05, 1.0);
-                // A bound on the photons' cosine towards x from the voxel's
-                // normal cone, widened by the angle the cube subtends: a
-                // voxel whose photons all face away from x (the outside of
-                // a wall, the roof above a ceiling) cannot light it.
-                let cos_v = if v.normal == Vec3::ZERO || v.cone_cos <= -1.0 {
-                    1.0
-                } else {
-                    // θ = angle(normal, voxel → x) − cone angle − the angle
-                    // the photons' box subtends, in cos/sin form (no trig):
-                    // cull when θ ≥ 90°, else weight by cos(max(θ, 0)).
-                    let d = to.length().max(1e-30);
-                    let (cos_n, se) = (-v.normal.dot(to) / d, (half.length() / d).min(1.0));
-                    let sin_n = (1.0 - cos_n * cos_n).max(0.0).sqrt();
-                    let ce = (1.0 - se * se).sqrt();
-                    // α = cone angle + box angle.
-                    let (cos_a, sin_a) = (v.cone_cos * ce - v.cone_sin * se, v.cone_sin * ce + v.cone_cos * se);
-                    if sin_a >= 0.0 && cos_a <= 0.0 {
-                        1.0 // α ≥ 90°: no useful bound
-                    } else if cos_n <= -sin_a {
-                        return 0.0; // θ_n ≥ 90° + α: every photon faces away
-                    } else {
-                        // cos(θ_n − α) when θ_n > α, else 1.
-                        let c = cos_n * cos_a + sin_n * sin_a;
-                        if cos_n >= cos_a { 1.0 } else { c.max(0.05) }
-                    }
-                };
-                luminance(v.flux) as f64 * (cos_x * cos_v / l2) as f64
-            }
+            VoxelSelection::Contribution | VoxelSelection::Visibility | VoxelSelection::Tree => c.importance(&r, reach),
         }
     }
 }
@@ -201,6 +177,23 @@ pub(crate) enum VoxelSampler<'a> {
         /// `S(x)`.
         seen: f64,
     },
+    /// `VoxelSelection::Tree`: `p_v` the product of the branch
+    /// probabilities of the walk down the tree, its node importances at `x`
+    /// kept in `GatherScratch::tree_walk`.
+    Tree(&'a LightTree),
+}
+
+impl VoxelSampler<'_> {
+    /// The uniform number one draw consumes: the tree's walk rescales it at
+    /// every branch, so it takes 48 random bits (two draws) where the
+    /// tables take one draw's 24.
+    #[inline]
+    pub(crate) fn uniform(&self, rng: &mut RandomStream) -> f64 {
+        match self {
+            VoxelSampler::Tree(_) => rng.uniform() as f64 + rng.uniform() as f64 / (1u64 << 24) as f64,
+            _ => rng.uniform() as f64,
+        }
+    }
 }
 
 impl HighEnergy<'_> {
@@ -208,6 +201,12 @@ impl HighEnergy<'_> {
     /// `scratch`; `None` when no voxel can contribute.
     pub(crate) fn voxel_sampler(&self, x: Vec3, n: Vec3, scratch: &mut GatherScratch) -> Option<VoxelSampler<'_>> {
         let voxels = &self.split.voxels;
+        if self.selection == VoxelSelection::Tree
+            && let Some(tree) = self.tree
+        {
+            let root = tree.begin(&self.receiver(x, n), &mut scratch.tree_walk);
+            return (root > 0.0).then_some(VoxelSampler::Tree(tree));
+        }
         if self.selection == VoxelSelection::Visibility
             && let Some(region) = self.visibility.and_then(|t| t.region(x, n))
         {
@@ -228,18 +227,21 @@ impl HighEnergy<'_> {
         (total > 0.0).then_some(VoxelSampler::Weighted { total })
     }
 
-    /// The voxel `u ∈ [0, 1)` draws from `sampler` at `x` (normal `n`) and
-    /// its probability `p_v` (see [`VoxelSampler`]); `None` when it drew a
-    /// voxel that cannot contribute at `x` (a defensive draw: no ray).
+    /// The voxel `u ∈ [0, 1)` (from [`VoxelSampler::uniform`]) draws from
+    /// `sampler` at `x` (normal `n`) and its probability `p_v` (see
+    /// [`VoxelSampler`]); `None` when it drew a voxel that cannot contribute
+    /// at `x` (a defensive draw, or a tree walk that ends at two culled
+    /// children: no ray).
     pub(crate) fn sample_voxel(
         &self,
         sampler: &VoxelSampler,
         (x, n): (Vec3, Vec3),
         u: f64,
-        scratch: &GatherScratch,
+        scratch: &mut GatherScratch,
     ) -> Option<(usize, f64)> {
         let (region, seen) = match *sampler {
             VoxelSampler::Weighted { total } => return Some(pick(&scratch.cdf, total, u)),
+            VoxelSampler::Tree(tree) => return tree.sample(u, &mut scratch.tree_walk),
             VoxelSampler::Learned { region, seen } => (region, seen),
         };
         let a = if seen > 0.0 { DEFENSIVE_FRACTION } else { 1.0 };
@@ -301,6 +303,8 @@ pub struct GatherScratch {
     pub(crate) cdf: Vec<f64>,
     /// The seen voxels' cumulative weights (`VoxelSampler::Learned`).
     pub(crate) seen_cdf: Vec<f64>,
+    /// The tree's node importances at the gather point (`VoxelSampler::Tree`).
+    pub(crate) tree_walk: TreeWalk,
 }
 
 /// What a camera sample carries through the estimators and writes to as
@@ -582,8 +586,8 @@ impl FinalGather {
         let sp = x.surface_point();
         let below = |w: Vec3| w.dot(x.n_geom) * n.dot(x.n_geom) <= 0.0;
         for _ in 0..self.explicit_rays {
-            let Some((i, p_v)) = high.sample_voxel(&sampler, (x.p, n), state.rng.uniform() as f64, state.scratch)
-            else {
+            let u = sampler.uniform(state.rng);
+            let Some((i, p_v)) = high.sample_voxel(&sampler, (x.p, n), u, state.scratch) else {
                 continue; // a voxel that cannot contribute here: no ray
             };
             state.counts.explicit += 1;

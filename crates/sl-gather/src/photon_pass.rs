@@ -31,7 +31,7 @@ use sl_photon::{
     trace_photons,
 };
 use sl_scene::Scene;
-use sl_split::{EmaxRule, Split, SplitSettings, scene_eavg, split_photons};
+use sl_split::{EmaxRule, LightTree, Split, SplitSettings, scene_eavg, split_photons};
 use std::time::Instant;
 
 /// A length that pass 1 may choose itself.
@@ -249,6 +249,17 @@ pub struct HighPass {
     /// The split: which photons are high, the high ones by voxel, the
     /// voxels, the grid.
     pub split: Split,
+    /// The light tree over its voxels (`VoxelSelection::Tree`), built from
+    /// them: a photon file need not hold it.
+    pub tree: LightTree,
+}
+
+impl HighPass {
+    /// The high-energy part of `split`, with its light tree.
+    pub fn new(split: Split) -> Self {
+        let tree = LightTree::build(&split.voxels);
+        HighPass { split, tree }
+    }
 }
 
 /// Pass 1 as pass 2 reads it (plain data: sl-render's photon file holds it).
@@ -346,6 +357,7 @@ impl PhotonPass {
                     target,
                     near_distance: 2.0 * h.split.grid.map_or(0.0, |g| g.edge),
                     visibility,
+                    tree: Some(&h.tree),
                 }),
         }
     }
@@ -455,7 +467,7 @@ fn split_map(
     if split.voxels.is_empty() {
         return (None, stats);
     }
-    (Some(HighPass { split }), stats)
+    (Some(HighPass::new(split)), stats)
 }
 
 /// The automatic estimate radius (see the module's rules).

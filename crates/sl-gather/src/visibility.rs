@@ -372,6 +372,7 @@ mod tests {
             target: ExplicitTarget::Photon,
             near_distance: 0.2,
             visibility,
+            tree: None,
         }
     }
 
@@ -407,7 +408,7 @@ mod tests {
         let mut observed = vec![0.0; centres.len()];
         for _ in 0..draws {
             let (i, p_v) = h
-                .sample_voxel(&sampler, (x, n), rng.uniform() as f64, &scratch)
+                .sample_voxel(&sampler, (x, n), rng.uniform() as f64, &mut scratch)
                 .unwrap();
             assert!(
                 (p_v - claimed[i]).abs() <= 1e-9,
@@ -437,7 +438,7 @@ mod tests {
             let mut below = 0.0;
             for (i, w) in w_y.iter().enumerate() {
                 let (j, p) = other
-                    .sample_voxel(&sampler, (y, n), (below + 0.5 * w) / total, &scratch)
+                    .sample_voxel(&sampler, (y, n), (below + 0.5 * w) / total, &mut scratch)
                     .unwrap();
                 assert!(j == i && (p - w / total).abs() < 1e-12, "{sel:?} voxel {i}");
                 below += w;

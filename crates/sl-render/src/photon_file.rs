@@ -367,7 +367,7 @@ fn decode(r: &mut Reader) -> Result<PhotonPass, Malformed> {
             threshold: r.f64()?,
             cmax: r.f64()?,
         };
-        Ok(HighPass { split })
+        Ok(HighPass::new(split))
     })?;
     Ok(PhotonPass {
         irradiance,
@@ -413,7 +413,7 @@ mod tests {
             irradiance: Some(irradiance),
             caustic: Some(PhotonMap::new(photons[..500].to_vec(), 900)),
             estimate,
-            high: Some(HighPass { split }),
+            high: Some(HighPass::new(split)),
         };
         Pass1 {
             pass,

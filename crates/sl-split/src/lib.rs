@@ -2,7 +2,8 @@
 //! splits the global photon map, in photon-index order, into a low-energy
 //! map and a high-energy map standing for the strong secondary lights
 //! (paper §3, eq. 1–2), and the high-energy voxels with what is needed to
-//! sample them explicitly.
+//! sample them explicitly: the [`LightTree`] over them (`light_tree`),
+//! which draws one in `O(log n)` with its exact probability.
 //!
 //! Decisions (DESIGN.md): the threshold is on accumulated flux, `Emax · A`
 //! with `A = π r²` for voxels of edge `2r` (eq. 1; `cmax` is reported from
@@ -29,6 +30,10 @@
 //! assert!(s.high.len() > 800 && s.voxels.len() == 1);       // the spot is a strong secondary light
 //! assert_eq!(s.low_count() + s.high.len(), photons.len());    // a partition
 //! ```
+
+mod light_tree;
+
+pub use light_tree::{Cluster, LightTree, Receiver, TreeWalk};
 
 use glam::{IVec3, Vec3};
 use rustc_hash::FxHashMap;

@@ -1,0 +1,690 @@
+//! A light tree over the high-energy voxels (Conty Estevez & Kulla 2018,
+//! "Importance sampling of many lights with adaptive tree splitting"): a
+//! binary BVH whose nodes hold the luminance flux, the photon bounds and a
+//! cone around the photon normals of the voxels under them, so a gather
+//! point picks one voxel in `O(log n)` by a stochastic walk from the root
+//! instead of weighing all `n` voxels.
+//!
+//! The importance of a cluster (a voxel or a node) seen from a gather
+//! point `x` with normal `n` is [`Cluster::importance`]: flux × a bound of
+//! `cos θ_x` from the box's highest point above `x`'s tangent plane × the
+//! paper's conservative emitter angle `cos(max(θ − θ_cone − θ_box, 0))` /
+//! distance², floored so that a cluster that may light `x` never weighs 0.
+//! It is zero only where nothing under the cluster can light `x`: every
+//! photon in the near sphere, below `x`'s tangent plane, or facing away.
+//! At a leaf it is the voxel's contribution weight exactly; at an interior
+//! node those three culls are taken with a margin and from bounds that hold
+//! every child's (the box, the ball and the cone), so a node is culled only
+//! when each voxel under it is — a voxel that can contribute keeps `p > 0`.
+//!
+//! The walk ([`LightTree::sample`]) chooses a child in proportion to its
+//! importance, and the voxel's probability is the product of the branch
+//! probabilities along its path — exact, so the explicit estimator (eq.
+//! 3–5) divides by the probability the voxel was drawn with. A gather point
+//! draws many rays from the same tree: [`TreeWalk`] keeps the importances
+//! it has computed for the gather point, so each node is weighed once.
+//!
+//! Deterministic: the build splits at the median voxel centre along the
+//! longest axis of the centres' box, ties broken by voxel index, so the
+//! tree depends on the voxels alone.
+
+use crate::HighVoxel;
+use glam::{DVec3, Vec3};
+use sl_geometry::Bounds3;
+use sl_scene::luminance;
+
+/// The gather point a cluster is seen from, and the rules that cull it.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Receiver {
+    /// The gather point `x`.
+    pub x: Vec3,
+    /// Its shading normal on the viewer's side.
+    pub n: Vec3,
+    /// Photons nearer than this are gathered there, not sampled explicitly.
+    pub near_distance: f32,
+    /// The voxel edge `2r` (the distance² floor and the tangent-plane margin).
+    pub edge: f32,
+}
+
+/// What a voxel or a node of voxels offers to the importance bound.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Cluster {
+    /// Bounds of the photons' positions.
+    pub bounds: Bounds3,
+    /// A ball around `bounds.center()` of this radius holds every photon
+    /// (at a node: every child's ball).
+    pub radius: f32,
+    /// Luminance of the summed flux (W).
+    pub flux: f32,
+    /// Axis of the cone holding every photon normal (zero: no bound).
+    pub normal: Vec3,
+    /// Cosine of the cone's half-angle (−1: no bound).
+    pub cone_cos: f32,
+    /// Its sine.
+    pub cone_sin: f32,
+}
+
+/// How much stricter than a voxel's a node's culling tests are: the
+/// node's bounds are computed from its children's in floating point, so a
+/// test at the boundary must not cull a node whose voxel is not culled.
+#[derive(Clone, Copy)]
+struct Slack {
+    /// On the tangent-plane test, relative to the coordinates' magnitude.
+    reach: f32,
+    /// On the facing-away test, in cosine.
+    cos: f32,
+}
+
+/// A voxel's (leaf's) tests: exactly the contribution weight's.
+const EXACT: Slack = Slack { reach: 0.0, cos: 0.0 };
+/// A node's.
+const NODE: Slack = Slack { reach: 1e-5, cos: 1e-3 };
+/// Added to a merged cone's half-angle (radians) and, relatively, to a
+/// merged ball's radius: the merge's rounding stays inside.
+const MERGE_MARGIN: f64 = 1e-5;
+
+impl Cluster {
+    /// The cluster of one voxel.
+    pub fn of_voxel(v: &HighVoxel) -> Self {
+        Cluster {
+            bounds: v.bounds,
+            radius: (v.bounds.diagonal() * 0.5).length(),
+            flux: luminance(v.flux),
+            normal: v.normal,
+            cone_cos: v.cone_cos,
+            cone_sin: v.cone_sin,
+        }
+    }
+
+    /// How far the cluster's highest photon (from its box) rises above the
+    /// tangent plane of `r.x`; `None` when nothing of it may light `r.x`:
+    /// every photon lies in the near sphere, or none rises above the plane
+    /// (coplanar voxels — the sun patch seen from the floor it lies on).
+    #[inline]
+    pub fn reach(&self, r: &Receiver) -> Option<f32> {
+        self.reach_with(r, EXACT)
+    }
+
+    #[inline]
+    fn reach_with(&self, r: &Receiver, slack: Slack) -> Option<f32> {
+        let far = (self.bounds.min - r.x).abs().max((self.bounds.max - r.x).abs());
+        if far.length_squared() < r.near_distance * r.near_distance {
+            return None;
+        }
+        let (center, half) = (self.bounds.center(), self.bounds.diagonal() * 0.5);
+        let reach = r.n.dot(center - r.x) + r.n.abs().dot(half);
+        let tolerance = if slack.reach > 0.0 {
+            slack.reach * (r.x.abs().max_element() + center.abs().max_element() + half.max_element())
+        } else {
+            0.0
+        };
+        (reach + tolerance > 1e-4 * r.edge).then_some(reach)
+    }
+
+    /// The importance of the cluster at `r` given its [`Cluster::reach`]:
+    /// flux × bounds of both cosines / distance² (module doc); zero when
+    /// every photon faces away from `r.x` (the outside of a wall, the roof
+    /// above a ceiling).
+    #[inline]
+    pub fn importance(&self, r: &Receiver, reach: f32) -> f64 {
+        self.importance_with(r, reach, EXACT)
+    }
+
+    #[inline]
+    fn importance_with(&self, r: &Receiver, reach: f32, slack: Slack) -> f64 {
+        let (center, half) = (self.bounds.center(), self.bounds.diagonal() * 0.5);
+        let to = center - r.x;
+        let l2 = to.length_squared().max(r.edge * r.edge);
+        let l = l2.sqrt();
+        let cos_x = (reach / l).clamp(0.05, 1.0);
+        let cos_v = if self.normal == Vec3::ZERO || self.cone_cos <= -1.0 {
+            1.0
+        } else {
+            // θ = angle(normal, cluster → x) − cone angle − the angle the
+            // photons' ball subtends, in cos/sin form (no trig): cull when
+            // θ ≥ 90°, else weight by cos(max(θ, 0)).
+            let d = to.length().max(1e-30);
+            let (cos_n, se) = (-self.normal.dot(to) / d, (self.radius / d).min(1.0));
+            let sin_n = (1.0 - cos_n * cos_n).max(0.0).sqrt();
+            let ce = (1.0 - se * se).sqrt();
+            // α = cone angle + ball angle (at most 270°).
+            let (cos_a, sin_a) = (
+                self.cone_cos * ce - self.cone_sin * se,
+                self.cone_sin * ce + self.cone_cos * se,
+            );
+            if cos_a <= 0.0 {
+                1.0 // α ≥ 90°: no useful bound
+            } else if cos_n <= -sin_a - slack.cos {
+                return 0.0; // θ_n ≥ 90° + α: every photon faces away
+            } else if cos_n >= cos_a {
+                1.0 // θ_n ≤ α
+            } else {
+                // cos(θ_n − α).
+                (cos_n * cos_a + sin_n * sin_a).max(0.05)
+            }
+        };
+        self.flux as f64 * (cos_x * cos_v / l2) as f64
+    }
+
+    /// The cluster holding both: the union of the boxes, a ball around the
+    /// union's centre holding both balls, the cone holding both cones
+    /// (pbrt-v4's `DirectionCone` union), the summed flux.
+    pub fn union(&self, o: &Cluster) -> Cluster {
+        let bounds = self.bounds.union(o.bounds);
+        let c = bounds.center();
+        let radius = (c.distance(self.bounds.center()) + self.radius).max(c.distance(o.bounds.center()) + o.radius);
+        let radius = (radius as f64 * (1.0 + MERGE_MARGIN)) as f32 + f32::MIN_POSITIVE;
+        let (normal, theta) = merge_cones(cone_of(self), cone_of(o));
+        let (normal, cone_cos, cone_sin) = if theta >= std::f64::consts::PI {
+            (Vec3::ZERO, -1.0, 0.0)
+        } else {
+            (normal.as_vec3(), theta.cos() as f32, theta.sin() as f32)
+        };
+        Cluster {
+            bounds,
+            radius,
+            flux: self.flux + o.flux,
+            normal,
+            cone_cos,
+            cone_sin,
+        }
+    }
+}
+
+/// A cluster's normal cone as (unit axis, half-angle), the half-angle π
+/// when it has no bound.
+fn cone_of(c: &Cluster) -> (DVec3, f64) {
+    let axis = c.normal.as_dvec3().normalize_or_zero();
+    if axis == DVec3::ZERO || c.cone_cos <= -1.0 {
+        (DVec3::ZERO, std::f64::consts::PI)
+    } else {
+        (axis, (c.cone_cos as f64).clamp(-1.0, 1.0).acos())
+    }
+}
+
+/// The cone holding cones `a` and `b` (half-angle ≥ π: no bound).
+fn merge_cones((a, ta): (DVec3, f64), (b, tb): (DVec3, f64)) -> (DVec3, f64) {
+    use std::f64::consts::PI;
+    if ta >= PI || tb >= PI {
+        return (DVec3::ZERO, PI);
+    }
+    let td = angle_between(a, b);
+    if (td + tb).min(PI) <= ta {
+        return (a, ta + MERGE_MARGIN);
+    }
+    if (td + ta).min(PI) <= tb {
+        return (b, tb + MERGE_MARGIN);
+    }
+    let to = 0.5 * (ta + td + tb);
+    if to >= PI {
+        return (DVec3::ZERO, PI);
+    }
+    // Rotate a towards b by to − ta in the plane they span.
+    let w = (b - a * a.dot(b))
+        .try_normalize()
+        .unwrap_or_else(|| a.any_orthonormal_vector());
+    let tr = to - ta;
+    ((a * tr.cos() + w * tr.sin()).normalize(), to + MERGE_MARGIN)
+}
+
+/// The angle between unit vectors, well conditioned near 0 and π.
+fn angle_between(a: DVec3, b: DVec3) -> f64 {
+    a.cross(b).length().atan2(a.dot(b))
+}
+
+/// A node of the tree.
+#[derive(Clone, Copy, Debug)]
+struct Node {
+    /// What the voxels under it offer.
+    cluster: Cluster,
+    /// A leaf's voxel index; an interior node's first child (the second
+    /// follows it).
+    child: u32,
+    /// Whether it is a leaf (one voxel).
+    leaf: bool,
+}
+
+/// The light tree over a split's high-energy voxels (module doc).
+#[derive(Clone, Debug, Default)]
+pub struct LightTree {
+    /// The root first; an interior node's children are adjacent.
+    nodes: Vec<Node>,
+    /// Each node's parent (the root's is itself).
+    parent: Vec<u32>,
+    /// Each voxel's leaf.
+    leaf_of: Vec<u32>,
+}
+
+impl LightTree {
+    /// The tree over `voxels` (deterministic: see the module doc).
+    pub fn build(voxels: &[HighVoxel]) -> Self {
+        let clusters: Vec<Cluster> = voxels.iter().map(Cluster::of_voxel).collect();
+        let mut tree = LightTree {
+            nodes: Vec::with_capacity(2 * voxels.len()),
+            parent: Vec::with_capacity(2 * voxels.len()),
+            leaf_of: vec![0; voxels.len()],
+        };
+        if voxels.is_empty() {
+            return tree;
+        }
+        let mut order: Vec<u32> = (0..voxels.len() as u32).collect();
+        tree.push(0);
+        tree.build_node(0, &mut order, &clusters);
+        tree
+    }
+
+    /// Appends a placeholder node under `parent`.
+    fn push(&mut self, parent: u32) {
+        self.nodes.push(Node {
+            cluster: Cluster {
+                bounds: Bounds3::EMPTY,
+                radius: 0.0,
+                flux: 0.0,
+                normal: Vec3::ZERO,
+                cone_cos: -1.0,
+                cone_sin: 0.0,
+            },
+            child: 0,
+            leaf: true,
+        });
+        self.parent.push(parent);
+    }
+
+    /// Fills node `at` with the subtree over `items` and returns its cluster.
+    fn build_node(&mut self, at: usize, items: &mut [u32], clusters: &[Cluster]) -> Cluster {
+        if let [voxel] = *items {
+            let cluster = clusters[voxel as usize];
+            self.nodes[at] = Node {
+                cluster,
+                child: voxel,
+                leaf: true,
+            };
+            self.leaf_of[voxel as usize] = at as u32;
+            return cluster;
+        }
+        let centre = |i: u32| clusters[i as usize].bounds.center();
+        let spread = Bounds3::from_points(items.iter().map(|&i| centre(i))).diagonal();
+        let axis = if spread.x >= spread.y && spread.x >= spread.z {
+            0
+        } else if spread.y >= spread.z {
+            1
+        } else {
+            2
+        };
+        let mid = items.len() / 2;
+        // A total order (ties by index): the same partition whatever the
+        // selection algorithm does inside.
+        items.select_nth_unstable_by(mid, |&a, &b| {
+            centre(a)[axis].total_cmp(&centre(b)[axis]).then(a.cmp(&b))
+        });
+        let first = self.nodes.len();
+        self.push(at as u32);
+        self.push(at as u32);
+        let (left, right) = items.split_at_mut(mid);
+        let cluster = self
+            .build_node(first, left, clusters)
+            .union(&self.build_node(first + 1, right, clusters));
+        self.nodes[at] = Node {
+            cluster,
+            child: first as u32,
+            leaf: false,
+        };
+        cluster
+    }
+
+    /// Number of nodes (`2n − 1` for `n` voxels).
+    pub fn len(&self) -> usize {
+        self.nodes.len()
+    }
+
+    /// True for the tree over no voxels.
+    pub fn is_empty(&self) -> bool {
+        self.nodes.is_empty()
+    }
+
+    /// Depth of the deepest leaf (the root's is 0).
+    pub fn depth(&self) -> usize {
+        (0..self.leaf_of.len())
+            .map(|v| {
+                let (mut node, mut d) = (self.leaf_of[v] as usize, 0);
+                while node != 0 {
+                    node = self.parent[node] as usize;
+                    d += 1;
+                }
+                d
+            })
+            .max()
+            .unwrap_or(0)
+    }
+
+    /// Starts the walks of gather point `r` in `walk`; returns the root's
+    /// importance (0: no voxel can light `r`, nothing to sample).
+    pub fn begin(&self, r: &Receiver, walk: &mut TreeWalk) -> f64 {
+        walk.begin(*r, self.nodes.len());
+        if self.nodes.is_empty() {
+            return 0.0;
+        }
+        self.importance(0, walk)
+    }
+
+    /// The voxel `u ∈ [0, 1)` draws for the gather point of `walk` (see
+    /// [`LightTree::begin`]) and its probability: the product of the
+    /// branch probabilities, each child's importance over the pair's.
+    /// `None` where the walk ends at two children of importance 0 (an
+    /// interior node's margins kept it, its voxels all cull): no ray.
+    pub fn sample(&self, mut u: f64, walk: &mut TreeWalk) -> Option<(usize, f64)> {
+        if self.nodes.is_empty() || self.importance(0, walk) <= 0.0 {
+            return None;
+        }
+        let (mut node, mut pdf) = (0usize, 1.0f64);
+        loop {
+            let Node { child, leaf, .. } = self.nodes[node];
+            if leaf {
+                return Some((child as usize, pdf));
+            }
+            let (left, right) = (child as usize, child as usize + 1);
+            let (il, ir) = (self.importance(left, walk), self.importance(right, walk));
+            let total = il + ir;
+            if total.partial_cmp(&0.0) != Some(std::cmp::Ordering::Greater) {
+                return None;
+            }
+            let (pl, pr) = (il / total, ir / total);
+            if u < pl {
+                (u, pdf, node) = (u / pl, pdf * pl, left);
+            } else {
+                (u, pdf, node) = ((u - pl) / pr, pdf * pr, right);
+            }
+            // Rounding must not push u out of [0, 1).
+            u = u.clamp(0.0, 1.0 - f64::EPSILON);
+        }
+    }
+
+    /// The probability that [`LightTree::sample`] draws `voxel` for the
+    /// gather point of `walk`.
+    pub fn pdf(&self, voxel: usize, walk: &mut TreeWalk) -> f64 {
+        if self.nodes.is_empty() || self.importance(0, walk) <= 0.0 {
+            return 0.0;
+        }
+        let mut node = self.leaf_of[voxel] as usize;
+        let mut pdf = 1.0;
+        while node != 0 {
+            let first = self.nodes[self.parent[node] as usize].child as usize;
+            let total = self.importance(first, walk) + self.importance(first + 1, walk);
+            if total <= 0.0 {
+                return 0.0;
+            }
+            pdf *= self.importance(node, walk) / total;
+            node = self.parent[node] as usize;
+        }
+        pdf
+    }
+
+    /// Node `i`'s importance at the walk's gather point, computed once.
+    #[inline]
+    fn importance(&self, i: usize, walk: &mut TreeWalk) -> f64 {
+        if walk.marks[i] == walk.stamp {
+            return walk.values[i];
+        }
+        let Node { cluster, leaf, .. } = &self.nodes[i];
+        let slack = if *leaf { EXACT } else { NODE };
+        let value = cluster
+            .reach_with(&walk.receiver, slack)
+            .map_or(0.0, |reach| cluster.importance_with(&walk.receiver, reach, slack));
+        walk.marks[i] = walk.stamp;
+        walk.values[i] = value;
+        value
+    }
+}
+
+/// One worker's memory of the node importances at the current gather
+/// point (stamped, so a new gather point costs no clearing).
+#[derive(Clone, Debug)]
+pub struct TreeWalk {
+    receiver: Receiver,
+    stamp: u32,
+    marks: Vec<u32>,
+    values: Vec<f64>,
+}
+
+impl Default for TreeWalk {
+    fn default() -> Self {
+        TreeWalk {
+            receiver: Receiver {
+                x: Vec3::ZERO,
+                n: Vec3::Z,
+                near_distance: 0.0,
+                edge: 0.0,
+            },
+            stamp: 0,
+            marks: Vec::new(),
+            values: Vec::new(),
+        }
+    }
+}
+
+impl TreeWalk {
+    /// Forgets the last gather point's importances: walks from `receiver`
+    /// in a tree of `nodes` nodes follow.
+    fn begin(&mut self, receiver: Receiver, nodes: usize) {
+        if self.marks.len() != nodes {
+            self.marks = vec![0; nodes];
+            self.values = vec![0.0; nodes];
+            self.stamp = 0;
+        }
+        self.stamp = self.stamp.wrapping_add(1);
+        if self.stamp == 0 {
+            self.marks.fill(0);
+            self.stamp = 1;
+        }
+        self.receiver = receiver;
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::VoxelKey;
+    use sl_geometry::sampling::{RandomStream, sample_uniform_sphere};
+    use sl_testkit::chi2::chi2_test;
+
+    /// `n` voxels of edge 0.1 scattered over a 4 m room's six faces (each
+    /// facing inwards, its photons' normals within a cone around the
+    /// face's), every 17th without a normal bound; fluxes over two decades.
+    pub(crate) fn room_voxels(n: usize, seed: u64) -> Vec<HighVoxel> {
+        let mut rng = RandomStream::keyed(seed, 1, 0);
+        let edge = 0.1;
+        (0..n)
+            .map(|i| {
+                let face = i % 6;
+                let (axis, sign) = (face / 2, if face % 2 == 0 { 1.0 } else { -1.0 });
+                let mut p = Vec3::new(rng.uniform(), rng.uniform(), rng.uniform()) * 4.0;
+                p[axis] = if sign > 0.0 { 0.0 } else { 4.0 };
+                let mut normal = Vec3::ZERO;
+                normal[axis] = sign;
+                let tilt = (sample_uniform_sphere(rng.uniform2()) * 0.3).reject_from(normal);
+                let normal = (normal + tilt).normalize();
+                let cone_cos = 0.6 + 0.4 * rng.uniform();
+                let size = Vec3::new(rng.uniform(), rng.uniform(), rng.uniform()) * edge;
+                let mut lo = p - size * 0.5;
+                lo[axis] = p[axis] - 0.01 * size[axis];
+                let hi = lo + size;
+                let no_bound = i % 17 == 3;
+                HighVoxel {
+                    key: VoxelKey {
+                        cell: [i as i32, 0, 0],
+                        side: face as u8,
+                    },
+                    first: 0,
+                    count: 1 + rng.below(50),
+                    flux: Vec3::new(1.0, 0.8, 0.5) * 10f32.powf(2.0 * rng.uniform() - 3.0),
+                    normal: if no_bound { Vec3::ZERO } else { normal },
+                    bounds: Bounds3::from_points([lo, hi]),
+                    cone_cos: if no_bound { -1.0 } else { cone_cos },
+                    cone_sin: if no_bound {
+                        0.0
+                    } else {
+                        (1.0 - cone_cos * cone_cos).sqrt()
+                    },
+                }
+            })
+            .collect()
+    }
+
+    fn receiver(x: Vec3, n: Vec3) -> Receiver {
+        Receiver {
+            x,
+            n,
+            near_distance: 0.2,
+            edge: 0.1,
+        }
+    }
+
+    /// The exact contribution weight of voxel `v` at `r` (what a leaf weighs).
+    fn weight(v: &HighVoxel, r: &Receiver) -> f64 {
+        let c = Cluster::of_voxel(v);
+        c.reach(r).map_or(0.0, |reach| c.importance(r, reach))
+    }
+
+    /// The build is a binary tree over every voxel once: each node's box,
+    /// ball and flux hold its children's; the same voxels give the same
+    /// tree; the depth is logarithmic (median splits).
+    #[test]
+    fn the_tree_holds_every_voxel_once() {
+        let voxels = room_voxels(1000, 1);
+        let tree = LightTree::build(&voxels);
+        assert_eq!(tree.len(), 2 * voxels.len() - 1);
+        assert_eq!(tree.depth(), 10, "⌈log₂ 1000⌉");
+        let mut seen = vec![0; voxels.len()];
+        for (i, node) in tree.nodes.iter().enumerate() {
+            if node.leaf {
+                seen[node.child as usize] += 1;
+                assert_eq!(tree.leaf_of[node.child as usize] as usize, i);
+                continue;
+            }
+            let c = &node.cluster;
+            let mut flux = 0.0;
+            for k in [node.child, node.child + 1] {
+                assert_eq!(tree.parent[k as usize] as usize, i);
+                let d = &tree.nodes[k as usize].cluster;
+                assert_eq!(c.bounds.union(d.bounds), c.bounds);
+                assert!(c.bounds.center().distance(d.bounds.center()) + d.radius <= c.radius);
+                flux += d.flux;
+            }
+            assert!((c.flux - flux).abs() <= 1e-5 * flux);
+        }
+        assert!(seen.iter().all(|&s| s == 1));
+        let again = LightTree::build(&voxels);
+        assert!(
+            tree.nodes
+                .iter()
+                .zip(&again.nodes)
+                .all(|(a, b)| a.cluster == b.cluster && a.child == b.child)
+        );
+        assert_eq!(LightTree::build(&[]).len(), 0);
+        assert_eq!(LightTree::build(&voxels[..1]).len(), 1);
+    }
+
+    /// A merged cone holds every direction of both cones.
+    #[test]
+    fn merged_cones_hold_both() {
+        let mut rng = RandomStream::keyed(3, 3, 3);
+        for _ in 0..2000 {
+            let cone = |rng: &mut RandomStream| {
+                let axis = sample_uniform_sphere(rng.uniform2()).as_dvec3().normalize();
+                (axis, rng.uniform() as f64 * 1.6)
+            };
+            let (a, b) = (cone(&mut rng), cone(&mut rng));
+            let (m, tm) = merge_cones(a, b);
+            if tm >= std::f64::consts::PI {
+                continue;
+            }
+            for (axis, t) in [a, b] {
+                // The farthest direction of a cone from m's axis.
+                let angle = angle_between(m, axis) + t;
+                assert!(angle <= tm, "{a:?} ∪ {b:?} = {m:?}, {tm}: {angle}");
+            }
+        }
+    }
+
+    /// issue 14 (3): the walk draws each voxel with the probability it
+    /// returns, and that is `LightTree::pdf` (χ² over 400,000 draws from
+    /// three gather points); a pdf off by one branch's factor fails.
+    #[test]
+    fn walk_frequencies_match_the_returned_pdf() {
+        let voxels = room_voxels(300, 2);
+        let tree = LightTree::build(&voxels);
+        let mut walk = TreeWalk::default();
+        let mut rng = RandomStream::keyed(5, 5, 5);
+        for (x, n) in [
+            (Vec3::new(2.0, 0.0, 2.0), Vec3::Y),
+            (Vec3::new(0.0, 1.0, 3.0), Vec3::X),
+            (Vec3::new(1.3, 4.0, 0.4), -Vec3::Y),
+        ] {
+            let r = receiver(x, n);
+            assert!(tree.begin(&r, &mut walk) > 0.0);
+            let pdf: Vec<f64> = (0..voxels.len()).map(|v| tree.pdf(v, &mut walk)).collect();
+            let total: f64 = pdf.iter().sum();
+            assert!(total > 0.9 && total <= 1.0 + 1e-9, "{total}");
+            let draws = 400_000;
+            let (mut observed, mut none) = (vec![0.0; voxels.len()], 0.0);
+            for _ in 0..draws {
+                let u = rng.uniform() as f64 + rng.uniform() as f64 / (1u64 << 24) as f64;
+                match tree.sample(u, &mut walk) {
+                    Some((v, p)) => {
+                        assert!((p - pdf[v]).abs() <= 1e-9 * pdf[v], "voxel {v}: {p} vs {}", pdf[v]);
+                        observed[v] += 1.0;
+                    }
+                    None => none += 1.0,
+                }
+            }
+            let mut expected: Vec<f64> = pdf.iter().map(|p| p * draws as f64).collect();
+            observed.push(none);
+            expected.push((1.0 - total).max(0.0) * draws as f64);
+            chi2_test(&observed, &expected).unwrap();
+            // The same draws judged against a pdf with one wrong branch
+            // factor (the root's left subtree doubled) must fail.
+            let left = tree.nodes[0].child as usize;
+            let mut wrong = expected.clone();
+            for (v, e) in wrong.iter_mut().enumerate().take(voxels.len()) {
+                let mut node = tree.leaf_of[v] as usize;
+                while tree.parent[node] != 0 {
+                    node = tree.parent[node] as usize;
+                }
+                if node == left {
+                    *e *= 1.2;
+                }
+            }
+            assert!(chi2_test(&observed, &wrong).is_err(), "the test can fail");
+        }
+    }
+
+    /// issue 14 (3): no voxel that can contribute gets probability 0 — at
+    /// gather points all over the room, on every face and in the air, with
+    /// any normal — and none that cannot is drawn (a leaf weighs exactly
+    /// the contribution weight).
+    #[test]
+    fn every_voxel_that_can_contribute_keeps_a_positive_pdf() {
+        let voxels = room_voxels(500, 4);
+        let tree = LightTree::build(&voxels);
+        let mut walk = TreeWalk::default();
+        let mut rng = RandomStream::keyed(6, 6, 6);
+        let (mut culled, mut kept) = (0, 0);
+        for _ in 0..400 {
+            let x = Vec3::new(rng.uniform(), rng.uniform(), rng.uniform()) * 4.4 - 0.2;
+            let n = sample_uniform_sphere(rng.uniform2());
+            let r = receiver(x, n);
+            tree.begin(&r, &mut walk);
+            for (i, v) in voxels.iter().enumerate() {
+                let (w, p) = (weight(v, &r), tree.pdf(i, &mut walk));
+                assert_eq!(w > 0.0, p > 0.0, "voxel {i} at {x} (n {n}): weight {w}, pdf {p}");
+                if w > 0.0 {
+                    kept += 1;
+                } else {
+                    culled += 1;
+                }
+            }
+        }
+        // Both cases occur (a third to two thirds of the voxels cull).
+        assert!(culled > 30_000 && kept > 30_000, "{culled} culled, {kept} kept");
+    }
+}
