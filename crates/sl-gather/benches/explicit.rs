@@ -21,9 +21,23 @@
 //! of the samples criterion measured, explicit rays/s = (explicit rays) /
 //! (time(b) − time(a)), which also charges the per-point selection CDF.
 //!
-//! Run: `cargo bench -p sl-gather --bench explicit`
+//! Then the scaling of the selection with the number of voxels (issue 14,
+//! item 3): the map's photons at a third of the automatic voxel edge fall
+//! in tens of thousands of cells; `scaling/<selection>_<n>` keeps the
+//! photons of `n` ∈ {200, 2,000, 20,000} of those cells (chosen by a hash
+//! of the cell, the same cells first for every `n`) as the global map,
+//! splits them with `Emax = 0` (every one high: exactly `n` voxels) and
+//! renders the same camera rays with 1 gather ray and 64 explicit rays per
+//! camera ray, for the contribution's `O(n)` table per gather point and
+//! the light tree's walk per ray. Its summary gives each time, the growth
+//! from 200 to 20,000 voxels per scheme and the tree's time over the
+//! table's.
+//!
+//! Run: `cargo bench -p sl-gather --bench explicit` (`-- scaling`: the
+//! scaling group alone).
 
-use criterion::{Criterion, SamplingMode, Throughput};
+use criterion::measurement::WallTime;
+use criterion::{BenchmarkGroup, Criterion, SamplingMode, Throughput};
 use glam::Vec2;
 use sl_gather::{ExplicitTarget, FinalGather, GatherScratch, HighEnergy, PhotonMaps, RayCounts, VoxelSelection};
 use sl_geometry::Ray;
@@ -32,7 +46,7 @@ use sl_photon::{
     Estimate, MapKind, PhotonMap, PrecomputedIrradiance, TraceSettings, has_specular_paths, trace_photons,
 };
 use sl_scene::{ImportOptions, Scene};
-use sl_split::{EmaxRule, LightTree, SplitSettings, split_photons};
+use sl_split::{EmaxRule, LightTree, Split, SplitSettings, VoxelGrid, VoxelKey, split_photons};
 use std::collections::BTreeMap;
 use std::hint::black_box;
 use std::path::Path;
@@ -92,6 +106,30 @@ fn trace(scene: &Scene, kind: MapKind) -> PhotonMap {
     };
     let traced = trace_photons(scene, &settings);
     PhotonMap::new(traced.photons, traced.emitted)
+}
+
+/// Benchmarks `run` as `group/name` in `g`, keeping each sample's seconds
+/// per iteration for the summaries.
+fn bench_timed(g: &mut BenchmarkGroup<WallTime>, group: &str, name: &str, mut run: impl FnMut()) {
+    g.sample_size(SAMPLES)
+        .sampling_mode(SamplingMode::Flat)
+        .warm_up_time(Duration::from_millis(500))
+        .measurement_time(Duration::from_secs(2));
+    g.bench_function(name, |b| {
+        b.iter_custom(|iters| {
+            let t = Instant::now();
+            for _ in 0..iters {
+                run();
+            }
+            let d = t.elapsed();
+            let mut calls = CALLS.lock().unwrap();
+            calls
+                .entry(format!("{group}/{name}"))
+                .or_default()
+                .push(d.as_secs_f64() / iters as f64);
+            d
+        })
+    });
 }
 
 /// Runs `li` over every camera ray once.
@@ -221,35 +259,24 @@ fn main() {
 
     let mut c = Criterion::default().configure_from_args();
     let mut g = c.benchmark_group("explicit");
-    g.sample_size(SAMPLES)
-        .sampling_mode(SamplingMode::Flat)
-        .warm_up_time(Duration::from_millis(500))
-        .measurement_time(Duration::from_secs(2));
     for ((name, f, maps), n) in variants.iter().zip(&counts) {
         let elements = if f.explicit_rays == 0 { n.camera } else { n.explicit };
         g.throughput(Throughput::Elements(elements));
-        g.bench_function(*name, |b| {
-            b.iter_custom(|iters| {
-                let t = Instant::now();
-                for _ in 0..iters {
-                    black_box(render(&scene, maps, f, &rays, &mut scratch));
-                }
-                let d = t.elapsed();
-                let full = format!("explicit/{name}");
-                CALLS
-                    .lock()
-                    .unwrap()
-                    .entry(full)
-                    .or_default()
-                    .push(d.as_secs_f64() / iters as f64);
-                d
-            })
+        bench_timed(&mut g, "explicit", name, || {
+            black_box(render(&scene, maps, f, &rays, &mut scratch));
         });
     }
     g.finish();
+    let scaled = scaling_passes(&global, &estimate, settings.voxel_edge / 3.0);
+    scaling(&mut c, (&scene, &rays), &scaled, &mut scratch);
     c.final_summary();
+    explicit_summary(&variants, &counts);
+    scaling_summary();
+}
 
-    // Summary from the medians of criterion's samples, this run.
+/// The explicit group's summary from the medians of criterion's samples,
+/// this run.
+fn explicit_summary(variants: &[(&str, FinalGather, PhotonMaps)], counts: &[RayCounts]) {
     let Some(base) = median_seconds("explicit/gather_only") else {
         return; // filtered out: nothing to derive
     };
@@ -259,7 +286,7 @@ fn main() {
         "variant", "time", "/base", "explicit", "missed", "shadow", "explicit/s"
     );
     let reference = median_seconds("explicit/explicit64_contribution_photon");
-    for ((name, _, _), n) in variants.iter().zip(&counts) {
+    for ((name, _, _), n) in variants.iter().zip(counts) {
         let Some(t) = median_seconds(&format!("explicit/{name}")) else {
             continue;
         };
@@ -288,6 +315,135 @@ fn main() {
             if let Some(t) = median_seconds(&format!("explicit/{name}")) {
                 eprintln!("  {name:<36} {:.3}", (t - base) / (r - base));
             }
+        }
+    }
+}
+
+/// The voxel counts of the scaling group.
+const SCALING_VOXELS: [usize; 3] = [200, 2_000, 20_000];
+
+/// One voxel count's pass 1: its split, the precomputed irradiance of its
+/// photons, the light tree.
+struct ScaledPass {
+    voxels: usize,
+    split: Split,
+    irradiance: PrecomputedIrradiance,
+    tree: LightTree,
+}
+
+/// A fixed shuffle of the cells: a SplitMix64-style hash of the key.
+fn cell_order(k: &VoxelKey) -> u64 {
+    let [x, y, z] = k.cell.map(|c| c as u32 as u64);
+    let mut h = x ^ (y << 21) ^ (z << 42) ^ ((k.side as u64) << 61);
+    h = (h ^ (h >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
+    h = (h ^ (h >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
+    h ^ (h >> 31)
+}
+
+/// The passes of the scaling group (module doc), at voxel edge `edge`.
+fn scaling_passes(global: &PhotonMap, estimate: &Estimate, edge: f32) -> Vec<ScaledPass> {
+    let grid = VoxelGrid { edge };
+    let keys: Vec<VoxelKey> = global.photons.iter().map(|p| grid.key(p.position, p.normal)).collect();
+    let mut cells = keys.clone();
+    cells.sort_unstable();
+    cells.dedup();
+    cells.sort_by_key(|k| (cell_order(k), *k));
+    let most = SCALING_VOXELS[SCALING_VOXELS.len() - 1];
+    assert!(
+        cells.len() >= most,
+        "{} cells at edge {edge}: fewer than {most}",
+        cells.len()
+    );
+    SCALING_VOXELS
+        .iter()
+        .map(|&n| {
+            let chosen: std::collections::HashSet<VoxelKey> = cells[..n].iter().copied().collect();
+            let photons: Vec<_> = global
+                .photons
+                .iter()
+                .zip(&keys)
+                .filter(|(_, k)| chosen.contains(k))
+                .map(|(p, _)| *p)
+                .collect();
+            let settings = SplitSettings {
+                voxel_edge: edge,
+                pilot_fraction: 1.0,
+                emax: EmaxRule::Absolute(0.0),
+                eavg: None,
+            };
+            let split = split_photons(&photons, global.emitted, 1.0, &settings);
+            assert_eq!(split.voxels.len(), n);
+            let map = PhotonMap::new(photons, global.emitted);
+            let irradiance = PrecomputedIrradiance::build_split(map, split.is_high.clone(), PRECOMPUTE_EVERY, estimate);
+            let tree = LightTree::build(&split.voxels);
+            ScaledPass {
+                voxels: n,
+                split,
+                irradiance,
+                tree,
+            }
+        })
+        .collect()
+}
+
+/// The scaling group: every pass under both schemes.
+fn scaling(c: &mut Criterion, (scene, rays): (&Scene, &[Ray]), passes: &[ScaledPass], scratch: &mut GatherScratch) {
+    let fg = FinalGather {
+        max_depth: MAX_DEPTH,
+        gather_rays: 1,
+        explicit_rays: EXPLICIT,
+    };
+    let mut g = c.benchmark_group("scaling");
+    for p in passes {
+        for selection in [VoxelSelection::Contribution, VoxelSelection::Tree] {
+            let maps = PhotonMaps {
+                global: Some(&p.irradiance),
+                caustic: None,
+                high: Some(HighEnergy {
+                    split: &p.split,
+                    irradiance: &p.irradiance,
+                    selection,
+                    target: ExplicitTarget::Photon,
+                    near_distance: 2.0 * p.split.grid.map_or(0.0, |g| g.edge),
+                    visibility: None,
+                    tree: Some(&p.tree),
+                }),
+            };
+            let n = render(scene, &maps, &fg, rays, scratch);
+            eprintln!(
+                "scaling/{}_{}: {} explicit rays, {:.1} % missed",
+                selection.name(),
+                p.voxels,
+                n.explicit,
+                100.0 * n.explicit_missed as f64 / n.explicit.max(1) as f64
+            );
+            g.throughput(Throughput::Elements(n.explicit));
+            bench_timed(&mut g, "scaling", &format!("{}_{}", selection.name(), p.voxels), || {
+                black_box(render(scene, &maps, &fg, rays, scratch));
+            });
+        }
+    }
+    g.finish();
+}
+
+/// The scaling group's summary from the medians of criterion's samples.
+fn scaling_summary() {
+    let time = |s: VoxelSelection, n: usize| median_seconds(&format!("scaling/{}_{n}", s.name()));
+    eprintln!("\n=== scaling: {WIDTH}×{HEIGHT} camera rays × (1 gather + {EXPLICIT} explicit), 1 thread ===");
+    for n in SCALING_VOXELS {
+        if let (Some(c), Some(t)) = (time(VoxelSelection::Contribution, n), time(VoxelSelection::Tree, n)) {
+            eprintln!(
+                "{n:>6} voxels: contribution {:>9.2} ms, tree {:>9.2} ms, tree / contribution {:.3}",
+                c * 1e3,
+                t * 1e3,
+                t / c
+            );
+        }
+    }
+    let (lo, hi) = (SCALING_VOXELS[0], SCALING_VOXELS[SCALING_VOXELS.len() - 1]);
+    for s in [VoxelSelection::Contribution, VoxelSelection::Tree] {
+        if let (Some(a), Some(b)) = (time(s, lo), time(s, hi)) {
+            eprintln!("{:<12} growth {lo} → {hi} voxels: {:.2}×", s.name(), b / a);
         }
     }
 }

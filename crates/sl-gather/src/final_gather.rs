@@ -17,7 +17,7 @@ use glam::{Vec2, Vec3};
 use sl_geometry::sampling::{RandomStream, sample_cosine_hemisphere};
 use sl_geometry::{Frame, Ray, SurfaceInteraction, spawn_ray};
 use sl_photon::{Estimate, Neighbour, Part, PhotonMap, PrecomputedIrradiance};
-use sl_scene::{Scene, luminance};
+use sl_scene::Scene;
 use sl_split::{Cluster, HighVoxel, LightTree, Receiver, Split, TreeWalk};
 use std::f32::consts::FRAC_1_PI;
 

@@ -64,21 +64,22 @@ pub struct Cluster {
     pub cone_sin: f32,
 }
 
-/// How much stricter than a voxel's a node's culling tests are: the
-/// node's bounds are computed from its children's in floating point, so a
+/// How much stricter than a voxel's a node's culling tests are: a node's
+/// reach and angles are computed in floating point like its voxels', so a
 /// test at the boundary must not cull a node whose voxel is not culled.
 #[derive(Clone, Copy)]
 struct Slack {
-    /// On the tangent-plane test, relative to the coordinates' magnitude.
-    reach: f32,
+    /// Whether the tangent-plane test allows for the rounding of its own
+    /// and a voxel's reach (see [`Cluster::reach_with`]).
+    reach: bool,
     /// On the facing-away test, in cosine.
     cos: f32,
 }
 
 /// A voxel's (leaf's) tests: exactly the contribution weight's.
-const EXACT: Slack = Slack { reach: 0.0, cos: 0.0 };
+const EXACT: Slack = Slack { reach: false, cos: 0.0 };
 /// A node's.
-const NODE: Slack = Slack { reach: 1e-5, cos: 1e-3 };
+const NODE: Slack = Slack { reach: true, cos: 1e-3 };
 /// Added to a merged cone's half-angle (radians) and, relatively, to a
 /// merged ball's radius: the merge's rounding stays inside.
 const MERGE_MARGIN: f64 = 1e-5;
@@ -113,8 +114,15 @@ impl Cluster {
         }
         let (center, half) = (self.bounds.center(), self.bounds.diagonal() * 0.5);
         let reach = r.n.dot(center - r.x) + r.n.abs().dot(half);
-        let tolerance = if slack.reach > 0.0 {
-            slack.reach * (r.x.abs().max_element() + center.abs().max_element() + half.max_element())
+        // The reach of a box inside this one is at most this one's, exactly;
+        // computed, each is off by the rounding of the centre (relative to
+        // |centre|), of `center − x` and `half` and of the sums (relative to
+        // the terms), weighted by |n|, with a voxel's terms bounded by the
+        // node's: a node culls only where each voxel under it does, and a
+        // floor's nodes still cull at a point on the floor.
+        let tolerance = if slack.reach {
+            let (e, an) = (f32::EPSILON, r.n.abs());
+            6.0 * e * an.dot((center - r.x).abs() + 2.0 * half) + 1.5 * e * an.dot(center.abs() + half)
         } else {
             0.0
         };
@@ -132,8 +140,7 @@ impl Cluster {
 
     #[inline]
     fn importance_with(&self, r: &Receiver, reach: f32, slack: Slack) -> f64 {
-        let (center, half) = (self.bounds.center(), self.bounds.diagonal() * 0.5);
-        let to = center - r.x;
+        let to = self.bounds.center() - r.x;
         let l2 = to.length_squared().max(r.edge * r.edge);
         let l = l2.sqrt();
         let cos_x = (reach / l).clamp(0.05, 1.0);
@@ -422,16 +429,16 @@ impl LightTree {
     /// Node `i`'s importance at the walk's gather point, computed once.
     #[inline]
     fn importance(&self, i: usize, walk: &mut TreeWalk) -> f64 {
-        if walk.marks[i] == walk.stamp {
-            return walk.values[i];
+        let (mark, memo) = walk.memo[i];
+        if mark == walk.stamp {
+            return memo;
         }
         let Node { cluster, leaf, .. } = &self.nodes[i];
         let slack = if *leaf { EXACT } else { NODE };
         let value = cluster
             .reach_with(&walk.receiver, slack)
             .map_or(0.0, |reach| cluster.importance_with(&walk.receiver, reach, slack));
-        walk.marks[i] = walk.stamp;
-        walk.values[i] = value;
+        walk.memo[i] = (walk.stamp, value);
         value
     }
 }
@@ -442,8 +449,9 @@ impl LightTree {
 pub struct TreeWalk {
     receiver: Receiver,
     stamp: u32,
-    marks: Vec<u32>,
-    values: Vec<f64>,
+    /// Per node: the stamp of the gather point it was weighed for, and
+    /// its importance there (side by side: one cache line for siblings).
+    memo: Vec<(u32, f64)>,
 }
 
 impl Default for TreeWalk {
@@ -456,8 +464,7 @@ impl Default for TreeWalk {
                 edge: 0.0,
             },
             stamp: 0,
-            marks: Vec::new(),
-            values: Vec::new(),
+            memo: Vec::new(),
         }
     }
 }
@@ -466,14 +473,13 @@ impl TreeWalk {
     /// Forgets the last gather point's importances: walks from `receiver`
     /// in a tree of `nodes` nodes follow.
     fn begin(&mut self, receiver: Receiver, nodes: usize) {
-        if self.marks.len() != nodes {
-            self.marks = vec![0; nodes];
-            self.values = vec![0.0; nodes];
+        if self.memo.len() != nodes {
+            self.memo = vec![(0, 0.0); nodes];
             self.stamp = 0;
         }
         self.stamp = self.stamp.wrapping_add(1);
         if self.stamp == 0 {
-            self.marks.fill(0);
+            self.memo.fill((0, 0.0));
             self.stamp = 1;
         }
         self.receiver = receiver;
