@@ -817,4 +817,62 @@ mod tests {
         assert_eq!(strata(7), (1, 7));
         assert_eq!(strata(0), (1, 1));
     }
+
+    /// issue 14 (3): the light tree's walk estimates the same high part as
+    /// the contribution's `O(n)` table — explicit means at three gather
+    /// points of a walled room with 24 hot spots on both sides of the wall
+    /// agree within 4σ (50 batches of 4,000 rays each) — and wastes few
+    /// draws on walks that end at culled children.
+    #[test]
+    fn tree_selection_is_unbiased() {
+        use crate::visibility::tests::{high, hot_spots, walled_room};
+        let centres: Vec<Vec3> = (0..24)
+            .map(|s| Vec3::new((s % 6) as f32 * 0.6 - 1.6, 0.0, (s / 6) as f32 * 0.45 - 0.7))
+            .collect();
+        let pass = hot_spots(&centres);
+        let tree = LightTree::build(&pass.0.voxels);
+        let (scene, points) = walled_room();
+        let fg = FinalGather {
+            max_depth: 16,
+            gather_rays: 1,
+            explicit_rays: 4000,
+        };
+        for x in [points[0], points[27], points[60]] {
+            let run = |selection| {
+                let h = HighEnergy {
+                    tree: Some(&tree),
+                    ..high(&pass, selection, None)
+                };
+                let (mut counts, mut scratch) = (RayCounts::default(), GatherScratch::default());
+                let means: Vec<f64> = (0..50)
+                    .map(|b| {
+                        let mut sum = 0.0f64;
+                        let mut rng = RandomStream::keyed(11, 11, b);
+                        let mut state = SampleState {
+                            rng: &mut rng,
+                            counts: &mut counts,
+                            scratch: &mut scratch,
+                        };
+                        fg.explicit_samples(&scene, &h, &x, &mut state, |s| sum += s.irradiance.x as f64);
+                        sum / fg.explicit_rays as f64
+                    })
+                    .collect();
+                let mean = means.iter().sum::<f64>() / means.len() as f64;
+                let var = means.iter().map(|m| (m - mean).powi(2)).sum::<f64>() / (means.len() - 1) as f64;
+                let traced = counts.explicit as f64 / (50 * fg.explicit_rays) as f64;
+                (mean, (var / means.len() as f64).sqrt(), traced)
+            };
+            let (m_c, s_c, _) = run(VoxelSelection::Contribution);
+            let (m_t, s_t, traced) = run(VoxelSelection::Tree);
+            assert!(
+                m_c > 0.0 && (m_c - m_t).abs() < 4.0 * (s_c * s_c + s_t * s_t).sqrt(),
+                "at {}: contribution {m_c} ± {s_c}, tree {m_t} ± {s_t}",
+                x.hit.p
+            );
+            // The spread of a 4,000-ray mean: a few per cent, so 4σ is a
+            // bound a lost voxel (a twenty-fourth of the light) breaks.
+            assert!(s_c < 0.01 * m_c && s_t < 0.01 * m_t, "{s_c} / {m_c}, {s_t} / {m_t}");
+            assert!(traced > 0.9, "walks that end at culled children: {}", 1.0 - traced);
+        }
+    }
 }

@@ -311,7 +311,7 @@ impl Learner<'_> {
 }
 
 #[cfg(test)]
-mod tests {
+pub(crate) mod tests {
     use super::*;
     use crate::final_gather::{FinalGather, GatherScratch, SampleState};
     use crate::{ExplicitTarget, RayCounts, VoxelSelection};
@@ -325,7 +325,7 @@ mod tests {
     /// Hot spots of 100 floor photons (y = 0, facing up) each, spot `s`
     /// in the voxel column of `centres[s]` (around its centre, so a spot
     /// is one voxel) with flux growing with `s`; every photon is high.
-    fn hot_spots(centres: &[Vec3]) -> (Split, PrecomputedIrradiance) {
+    pub(crate) fn hot_spots(centres: &[Vec3]) -> (Split, PrecomputedIrradiance) {
         let grid = VoxelGrid { edge: 0.1 };
         let centres: Vec<Vec3> = centres
             .iter()
@@ -360,7 +360,7 @@ mod tests {
         (split, irradiance)
     }
 
-    fn high<'a>(
+    pub(crate) fn high<'a>(
         (split, irradiance): &'a (Split, PrecomputedIrradiance),
         selection: VoxelSelection,
         visibility: Option<&'a VisibilityTable>,
@@ -449,7 +449,7 @@ mod tests {
     /// A box room split by a wall at x = 0 (floor y = 0, ceiling y = 2):
     /// two hot spots left of it, two right, gather points on the left
     /// half of the ceiling.
-    fn walled_room() -> (sl_scene::Scene, Vec<GatherPoint>) {
+    pub(crate) fn walled_room() -> (sl_scene::Scene, Vec<GatherPoint>) {
         let quad = |a: Vec3, b: Vec3, c: Vec3, d: Vec3| [a, b, c, d];
         let quads = [
             quad(
