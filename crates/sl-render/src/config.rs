@@ -281,8 +281,9 @@ pub struct GatherConfig {
     pub explicit: u32,
     /// How explicit rays are spread over voxels: `"contribution"` (ours),
     /// `"visibility"` (the contribution times the visibility learned per
-    /// region of gather points, ours), `"count"` or `"fixed"` (the
-    /// paper's).
+    /// region of gather points, ours), `"tree"` (the contribution's bounds
+    /// down a light tree over the voxels, ours), `"count"` or `"fixed"`
+    /// (the paper's).
     pub selection: VoxelSelection,
     /// What explicit rays aim at: `"photon"` (a stored high-energy photon)
     /// or `"voxel"` (a random point of the voxel, the paper's).
@@ -917,6 +918,10 @@ mod tests {
             (c.gather.selection, c.gather.target),
             (VoxelSelection::Count, ExplicitTarget::VoxelPoint)
         );
+        let c = LoadedConfig::load(&p, &["gather.selection=\"tree\"".into()])
+            .unwrap()
+            .config;
+        assert_eq!(c.gather.selection, VoxelSelection::Tree);
     }
 
     /// A value of the wrong type was reported by line and value only
