@@ -825,7 +825,7 @@ mod tests {
     /// draws on walks that end at culled children.
     #[test]
     fn tree_selection_is_unbiased() {
-        use crate::visibility::tests::{high, hot_spots, walled_room};
+        use crate::visibility::tests::{explicit_batches, high, hot_spots, walled_room};
         let centres: Vec<Vec3> = (0..24)
             .map(|s| Vec3::new((s % 6) as f32 * 0.6 - 1.6, 0.0, (s / 6) as f32 * 0.45 - 0.7))
             .collect();
@@ -843,24 +843,8 @@ mod tests {
                     tree: Some(&tree),
                     ..high(&pass, selection, None)
                 };
-                let (mut counts, mut scratch) = (RayCounts::default(), GatherScratch::default());
-                let means: Vec<f64> = (0..50)
-                    .map(|b| {
-                        let mut sum = 0.0f64;
-                        let mut rng = RandomStream::keyed(11, 11, b);
-                        let mut state = SampleState {
-                            rng: &mut rng,
-                            counts: &mut counts,
-                            scratch: &mut scratch,
-                        };
-                        fg.explicit_samples(&scene, &h, &x, &mut state, |s| sum += s.irradiance.x as f64);
-                        sum / fg.explicit_rays as f64
-                    })
-                    .collect();
-                let mean = means.iter().sum::<f64>() / means.len() as f64;
-                let var = means.iter().map(|m| (m - mean).powi(2)).sum::<f64>() / (means.len() - 1) as f64;
-                let traced = counts.explicit as f64 / (50 * fg.explicit_rays) as f64;
-                (mean, (var / means.len() as f64).sqrt(), traced)
+                let (mean, sigma, counts) = explicit_batches(&fg, (&scene, &x), &h, 11);
+                (mean, sigma, counts.explicit as f64 / (50 * fg.explicit_rays) as f64)
             };
             let (m_c, s_c, _) = run(VoxelSelection::Contribution);
             let (m_t, s_t, traced) = run(VoxelSelection::Tree);

@@ -446,6 +446,34 @@ pub(crate) mod tests {
         }
     }
 
+    /// The mean of 50 batches of `fg`'s explicit rays from `x` (red
+    /// channel), its standard error, and the rays' counts; batch `b` draws
+    /// from the stream `(seed, seed, b)`.
+    pub(crate) fn explicit_batches(
+        fg: &FinalGather,
+        (scene, x): (&sl_scene::Scene, &GatherPoint),
+        h: &HighEnergy,
+        seed: u64,
+    ) -> (f64, f64, RayCounts) {
+        let (mut counts, mut scratch) = (RayCounts::default(), GatherScratch::default());
+        let means: Vec<f64> = (0..50)
+            .map(|b| {
+                let mut sum = 0.0f64;
+                let mut rng = RandomStream::keyed(seed, seed, b);
+                let mut state = SampleState {
+                    rng: &mut rng,
+                    counts: &mut counts,
+                    scratch: &mut scratch,
+                };
+                fg.explicit_samples(scene, h, x, &mut state, |s| sum += s.irradiance.x as f64);
+                sum / fg.explicit_rays as f64
+            })
+            .collect();
+        let mean = means.iter().sum::<f64>() / means.len() as f64;
+        let var = means.iter().map(|m| (m - mean).powi(2)).sum::<f64>() / (means.len() - 1) as f64;
+        (mean, (var / means.len() as f64).sqrt(), counts)
+    }
+
     /// A box room split by a wall at x = 0 (floor y = 0, ceiling y = 2):
     /// two hot spots left of it, two right, gather points on the left
     /// half of the ceiling.
@@ -541,28 +569,8 @@ pub(crate) mod tests {
         };
         let x = points[27];
         let run = |selection| {
-            let h = high(&pass, selection, Some(&table));
-            let (mut counts, mut scratch) = (RayCounts::default(), GatherScratch::default());
-            let means: Vec<f64> = (0..50)
-                .map(|b| {
-                    let mut sum = 0.0f64;
-                    let mut rng = RandomStream::keyed(9, 9, b);
-                    let mut state = SampleState {
-                        rng: &mut rng,
-                        counts: &mut counts,
-                        scratch: &mut scratch,
-                    };
-                    fg.explicit_samples(&scene, &h, &x, &mut state, |s| sum += s.irradiance.x as f64);
-                    sum / fg.explicit_rays as f64
-                })
-                .collect();
-            let mean = means.iter().sum::<f64>() / means.len() as f64;
-            let var = means.iter().map(|m| (m - mean).powi(2)).sum::<f64>() / (means.len() - 1) as f64;
-            (
-                mean,
-                (var / means.len() as f64).sqrt(),
-                counts.explicit_missed as f64 / counts.explicit as f64,
-            )
+            let (mean, sigma, counts) = explicit_batches(&fg, (&scene, &x), &high(&pass, selection, Some(&table)), 9);
+            (mean, sigma, counts.explicit_missed as f64 / counts.explicit as f64)
         };
         let (m_c, s_c, miss_c) = run(VoxelSelection::Contribution);
         let (m_v, s_v, miss_v) = run(VoxelSelection::Visibility);

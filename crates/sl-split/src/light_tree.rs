@@ -24,9 +24,11 @@
 //! draws many rays from the same tree: [`TreeWalk`] keeps the importances
 //! it has computed for the gather point, so each node is weighed once.
 //!
-//! Deterministic: the build splits at the median voxel centre along the
-//! longest axis of the centres' box, ties broken by voxel index, so the
-//! tree depends on the voxels alone.
+//! Deterministic: the build first parts voxels of different sides
+//! ([`crate::VoxelKey::side`]: the dominant axis of their normals) at the
+//! side boundary nearest the middle, then splits at the median voxel
+//! centre along the longest axis of the centres' box, ties broken by voxel
+//! index, so the tree depends on the voxels alone.
 
 use crate::HighVoxel;
 use glam::{DVec3, Vec3};
@@ -276,7 +278,8 @@ impl LightTree {
         }
         let mut order: Vec<u32> = (0..voxels.len() as u32).collect();
         tree.push(0);
-        tree.build_node(0, &mut order, &clusters);
+        let sides: Vec<u8> = voxels.iter().map(|v| v.key.side).collect();
+        tree.build_node(0, &mut order, (&clusters, &sides));
         tree
     }
 
@@ -298,7 +301,7 @@ impl LightTree {
     }
 
     /// Fills node `at` with the subtree over `items` and returns its cluster.
-    fn build_node(&mut self, at: usize, items: &mut [u32], clusters: &[Cluster]) -> Cluster {
+    fn build_node(&mut self, at: usize, items: &mut [u32], (clusters, sides): (&[Cluster], &[u8])) -> Cluster {
         if let [voxel] = *items {
             let cluster = clusters[voxel as usize];
             self.nodes[at] = Node {
@@ -309,28 +312,45 @@ impl LightTree {
             self.leaf_of[voxel as usize] = at as u32;
             return cluster;
         }
-        let centre = |i: u32| clusters[i as usize].bounds.center();
-        let spread = Bounds3::from_points(items.iter().map(|&i| centre(i))).diagonal();
-        let axis = if spread.x >= spread.y && spread.x >= spread.z {
-            0
-        } else if spread.y >= spread.z {
-            1
+        let side = |i: u32| sides[i as usize];
+        let mid = if items.iter().any(|&i| side(i) != side(items[0])) {
+            // Voxels facing different ways apart first (the top of a roof
+            // and the ceiling under it share cells): a node's cone stays
+            // narrow, so a subtree facing away culls whole. At the side
+            // boundary nearest the middle.
+            items.sort_unstable_by_key(|&i| (side(i), i));
+            let half = items.len() / 2;
+            (1..items.len())
+                .filter(|&k| side(items[k]) != side(items[k - 1]))
+                .min_by_key(|&k| k.abs_diff(half))
+                .expect("two sides have a boundary")
         } else {
-            2
+            let centre = |i: u32| clusters[i as usize].bounds.center();
+            let spread = Bounds3::from_points(items.iter().map(|&i| centre(i))).diagonal();
+            let axis = if spread.x >= spread.y && spread.x >= spread.z {
+                0
+            } else if spread.y >= spread.z {
+                1
+            } else {
+                2
+            };
+            let mid = items.len() / 2;
+            // A total order (ties by index): the same partition whatever
+            // the selection algorithm does inside.
+            items.select_nth_unstable_by(mid, |&a, &b| {
+                centre(a)[axis].total_cmp(&centre(b)[axis]).then(a.cmp(&b))
+            });
+            mid
         };
-        let mid = items.len() / 2;
-        // A total order (ties by index): the same partition whatever the
-        // selection algorithm does inside.
-        items.select_nth_unstable_by(mid, |&a, &b| {
-            centre(a)[axis].total_cmp(&centre(b)[axis]).then(a.cmp(&b))
-        });
         let first = self.nodes.len();
         self.push(at as u32);
         self.push(at as u32);
         let (left, right) = items.split_at_mut(mid);
-        let cluster = self
-            .build_node(first, left, clusters)
-            .union(&self.build_node(first + 1, right, clusters));
+        let cluster = self.build_node(first, left, (clusters, sides)).union(&self.build_node(
+            first + 1,
+            right,
+            (clusters, sides),
+        ));
         self.nodes[at] = Node {
             cluster,
             child: first as u32,
@@ -553,13 +573,15 @@ mod tests {
 
     /// The build is a binary tree over every voxel once: each node's box,
     /// ball and flux hold its children's; the same voxels give the same
-    /// tree; the depth is logarithmic (median splits).
+    /// tree; the depth is logarithmic (median splits); no node below the
+    /// parting of the sides mixes two.
     #[test]
     fn the_tree_holds_every_voxel_once() {
         let voxels = room_voxels(1000, 1);
         let tree = LightTree::build(&voxels);
         assert_eq!(tree.len(), 2 * voxels.len() - 1);
-        assert_eq!(tree.depth(), 10, "⌈log₂ 1000⌉");
+        // ⌈log₂ 1000⌉ = 10, and at most 3 more to part the 6 sides.
+        assert!((10..=13).contains(&tree.depth()), "depth {}", tree.depth());
         let mut seen = vec![0; voxels.len()];
         for (i, node) in tree.nodes.iter().enumerate() {
             if node.leaf {
@@ -579,6 +601,40 @@ mod tests {
             assert!((c.flux - flux).abs() <= 1e-5 * flux);
         }
         assert!(seen.iter().all(|&s| s == 1));
+        // The six sides part in the top three levels: a node three below
+        // the root holds voxels of one side.
+        let under = |node: usize| -> Vec<u8> {
+            (0..voxels.len())
+                .filter(|&v| {
+                    let mut k = tree.leaf_of[v] as usize;
+                    while k != node && k != 0 {
+                        k = tree.parent[k] as usize;
+                    }
+                    k == node
+                })
+                .map(|v| voxels[v].key.side)
+                .collect()
+        };
+        let mut level = vec![0usize];
+        for _ in 0..3 {
+            level = level
+                .iter()
+                .flat_map(|&k| {
+                    let n = tree.nodes[k];
+                    if n.leaf {
+                        vec![k]
+                    } else {
+                        vec![n.child as usize, n.child as usize + 1]
+                    }
+                })
+                .collect();
+        }
+        for k in level {
+            let mut s = under(k);
+            s.sort_unstable();
+            s.dedup();
+            assert_eq!(s.len(), 1, "node {k} holds sides {s:?}");
+        }
         let again = LightTree::build(&voxels);
         assert!(
             tree.nodes
