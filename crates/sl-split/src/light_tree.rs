@@ -391,16 +391,17 @@ impl LightTree {
         if self.nodes.is_empty() {
             return 0.0;
         }
-        self.importance(0, walk)
+        self.kept(0, walk)
     }
 
     /// The voxel `u ∈ [0, 1)` draws for the gather point of `walk` (see
     /// [`LightTree::begin`]) and its probability: the product of the
     /// branch probabilities, each child's importance over the pair's.
     /// `None` where the walk ends at two children of importance 0 (an
-    /// interior node's margins kept it, its voxels all cull): no ray.
+    /// interior node's margins kept it and its children, the voxels under
+    /// them all cull): no ray.
     pub fn sample(&self, mut u: f64, walk: &mut TreeWalk) -> Option<(usize, f64)> {
-        if self.nodes.is_empty() || self.importance(0, walk) <= 0.0 {
+        if self.nodes.is_empty() || self.kept(0, walk) <= 0.0 {
             return None;
         }
         let (mut node, mut pdf) = (0usize, 1.0f64);
@@ -410,7 +411,7 @@ impl LightTree {
                 return Some((child as usize, pdf));
             }
             let (left, right) = (child as usize, child as usize + 1);
-            let (il, ir) = (self.importance(left, walk), self.importance(right, walk));
+            let (il, ir) = (self.kept(left, walk), self.kept(right, walk));
             let total = il + ir;
             if total.partial_cmp(&0.0) != Some(std::cmp::Ordering::Greater) {
                 return None;
@@ -429,21 +430,37 @@ impl LightTree {
     /// The probability that [`LightTree::sample`] draws `voxel` for the
     /// gather point of `walk`.
     pub fn pdf(&self, voxel: usize, walk: &mut TreeWalk) -> f64 {
-        if self.nodes.is_empty() || self.importance(0, walk) <= 0.0 {
+        if self.nodes.is_empty() || self.kept(0, walk) <= 0.0 {
             return 0.0;
         }
         let mut node = self.leaf_of[voxel] as usize;
         let mut pdf = 1.0;
         while node != 0 {
             let first = self.nodes[self.parent[node] as usize].child as usize;
-            let total = self.importance(first, walk) + self.importance(first + 1, walk);
+            let total = self.kept(first, walk) + self.kept(first + 1, walk);
             if total <= 0.0 {
                 return 0.0;
             }
-            pdf *= self.importance(node, walk) / total;
+            pdf *= self.kept(node, walk) / total;
             node = self.parent[node] as usize;
         }
         pdf
+    }
+
+    /// Node `i`'s importance as the walk weighs it: 0 also for an interior
+    /// node whose two children have importance 0 — one level of look-ahead,
+    /// so a walk does not enter a node only to find both its children
+    /// culled (a voxel that can contribute keeps every ancestor, and so
+    /// `p > 0`, since its ancestors' children on its path keep theirs).
+    #[inline]
+    fn kept(&self, i: usize, walk: &mut TreeWalk) -> f64 {
+        let value = self.importance(i, walk);
+        let Node { child, leaf, .. } = self.nodes[i];
+        if leaf || value <= 0.0 {
+            return value;
+        }
+        let children = self.importance(child as usize, walk) + self.importance(child as usize + 1, walk);
+        if children > 0.0 { value } else { 0.0 }
     }
 
     /// Node `i`'s importance at the walk's gather point, computed once.
