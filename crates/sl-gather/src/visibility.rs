@@ -311,7 +311,7 @@ impl Learner<'_> {
 }
 
 #[cfg(test)]
-mod tests {
+pub(crate) mod tests {
     use super::*;
     use crate::final_gather::{FinalGather, GatherScratch, SampleState};
     use crate::{ExplicitTarget, RayCounts, VoxelSelection};
@@ -325,7 +325,7 @@ mod tests {
     /// Hot spots of 100 floor photons (y = 0, facing up) each, spot `s`
     /// in the voxel column of `centres[s]` (around its centre, so a spot
     /// is one voxel) with flux growing with `s`; every photon is high.
-    fn hot_spots(centres: &[Vec3]) -> (Split, PrecomputedIrradiance) {
+    pub(crate) fn hot_spots(centres: &[Vec3]) -> (Split, PrecomputedIrradiance) {
         let grid = VoxelGrid { edge: 0.1 };
         let centres: Vec<Vec3> = centres
             .iter()
@@ -360,7 +360,7 @@ mod tests {
         (split, irradiance)
     }
 
-    fn high<'a>(
+    pub(crate) fn high<'a>(
         (split, irradiance): &'a (Split, PrecomputedIrradiance),
         selection: VoxelSelection,
         visibility: Option<&'a VisibilityTable>,
@@ -372,6 +372,7 @@ mod tests {
             target: ExplicitTarget::Photon,
             near_distance: 0.2,
             visibility,
+            tree: None,
         }
     }
 
@@ -407,7 +408,7 @@ mod tests {
         let mut observed = vec![0.0; centres.len()];
         for _ in 0..draws {
             let (i, p_v) = h
-                .sample_voxel(&sampler, (x, n), rng.uniform() as f64, &scratch)
+                .sample_voxel(&sampler, (x, n), rng.uniform() as f64, &mut scratch)
                 .unwrap();
             assert!(
                 (p_v - claimed[i]).abs() <= 1e-9,
@@ -437,7 +438,7 @@ mod tests {
             let mut below = 0.0;
             for (i, w) in w_y.iter().enumerate() {
                 let (j, p) = other
-                    .sample_voxel(&sampler, (y, n), (below + 0.5 * w) / total, &scratch)
+                    .sample_voxel(&sampler, (y, n), (below + 0.5 * w) / total, &mut scratch)
                     .unwrap();
                 assert!(j == i && (p - w / total).abs() < 1e-12, "{sel:?} voxel {i}");
                 below += w;
@@ -445,10 +446,38 @@ mod tests {
         }
     }
 
+    /// The mean of 50 batches of `fg`'s explicit rays from `x` (red
+    /// channel), its standard error, and the rays' counts; batch `b` draws
+    /// from the stream `(seed, seed, b)`.
+    pub(crate) fn explicit_batches(
+        fg: &FinalGather,
+        (scene, x): (&sl_scene::Scene, &GatherPoint),
+        h: &HighEnergy,
+        seed: u64,
+    ) -> (f64, f64, RayCounts) {
+        let (mut counts, mut scratch) = (RayCounts::default(), GatherScratch::default());
+        let means: Vec<f64> = (0..50)
+            .map(|b| {
+                let mut sum = 0.0f64;
+                let mut rng = RandomStream::keyed(seed, seed, b);
+                let mut state = SampleState {
+                    rng: &mut rng,
+                    counts: &mut counts,
+                    scratch: &mut scratch,
+                };
+                fg.explicit_samples(scene, h, x, &mut state, |s| sum += s.irradiance.x as f64);
+                sum / fg.explicit_rays as f64
+            })
+            .collect();
+        let mean = means.iter().sum::<f64>() / means.len() as f64;
+        let var = means.iter().map(|m| (m - mean).powi(2)).sum::<f64>() / (means.len() - 1) as f64;
+        (mean, (var / means.len() as f64).sqrt(), counts)
+    }
+
     /// A box room split by a wall at x = 0 (floor y = 0, ceiling y = 2):
     /// two hot spots left of it, two right, gather points on the left
     /// half of the ceiling.
-    fn walled_room() -> (sl_scene::Scene, Vec<GatherPoint>) {
+    pub(crate) fn walled_room() -> (sl_scene::Scene, Vec<GatherPoint>) {
         let quad = |a: Vec3, b: Vec3, c: Vec3, d: Vec3| [a, b, c, d];
         let quads = [
             quad(
@@ -540,28 +569,8 @@ mod tests {
         };
         let x = points[27];
         let run = |selection| {
-            let h = high(&pass, selection, Some(&table));
-            let (mut counts, mut scratch) = (RayCounts::default(), GatherScratch::default());
-            let means: Vec<f64> = (0..50)
-                .map(|b| {
-                    let mut sum = 0.0f64;
-                    let mut rng = RandomStream::keyed(9, 9, b);
-                    let mut state = SampleState {
-                        rng: &mut rng,
-                        counts: &mut counts,
-                        scratch: &mut scratch,
-                    };
-                    fg.explicit_samples(&scene, &h, &x, &mut state, |s| sum += s.irradiance.x as f64);
-                    sum / fg.explicit_rays as f64
-                })
-                .collect();
-            let mean = means.iter().sum::<f64>() / means.len() as f64;
-            let var = means.iter().map(|m| (m - mean).powi(2)).sum::<f64>() / (means.len() - 1) as f64;
-            (
-                mean,
-                (var / means.len() as f64).sqrt(),
-                counts.explicit_missed as f64 / counts.explicit as f64,
-            )
+            let (mean, sigma, counts) = explicit_batches(&fg, (&scene, &x), &high(&pass, selection, Some(&table)), 9);
+            (mean, sigma, counts.explicit_missed as f64 / counts.explicit as f64)
         };
         let (m_c, s_c, miss_c) = run(VoxelSelection::Contribution);
         let (m_v, s_v, miss_v) = run(VoxelSelection::Visibility);
