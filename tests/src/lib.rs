@@ -30,6 +30,8 @@ mod environment;
 #[cfg(test)]
 mod example;
 #[cfg(test)]
+mod normal_map;
+#[cfg(test)]
 mod photon;
 #[cfg(test)]
 mod reference;

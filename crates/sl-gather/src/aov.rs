@@ -35,7 +35,7 @@ pub fn surface_features(scene: &Scene, ray: &Ray, max_depth: u32, rng: &mut Rand
     let mut features = SurfaceFeatures::default();
     let (mut ray, mut throughput) = (*ray, Vec3::ONE);
     for bounce in 0..=max_depth {
-        let Some(hit) = scene.bvh.intersect(&ray, f32::INFINITY) else {
+        let Some(hit) = scene.intersect(&ray, f32::INFINITY) else {
             break;
         };
         if bounce == 0 {

@@ -656,7 +656,7 @@ pub(crate) fn photon_sample(
     let ray = spawn_ray(sp, p.position - x);
     // A little past the photon so its own surface is reached; the hit must
     // be that surface point (relative to the segment's length).
-    let y = scene.bvh.intersect(&ray, 1.0 + 1e-3)?;
+    let y = scene.intersect(&ray, 1.0 + 1e-3)?;
     let d = y.p - x;
     let l2 = d.length_squared();
     if y.p.distance_squared(p.position) > 1e-6 * l2 {
@@ -721,7 +721,7 @@ fn voxel_point_sample(
     let (t0, t1) = slab_interval(x, w, &aim.cube)?;
     let volume = (grid.edge as f64).powi(3);
     let p_omega = ((t1 as f64).powi(3) - (t0 as f64).powi(3)) / (3.0 * volume);
-    let y = scene.bvh.intersect(&spawn_ray(sp, w), f32::INFINITY)?;
+    let y = scene.intersect(&spawn_ray(sp, w), f32::INFINITY)?;
     let d = y.p - x;
     let n_y = facing(y.n_geom, -w);
     if grid.key(y.p, n_y) != v.key || high.is_near(x, y.p) {

@@ -92,7 +92,7 @@ pub fn shadow_transmittance(
     let mut transmittance = Vec3::ONE;
     for _ in 0..=MAX_PASS_THROUGH {
         let (ray, t_max) = segment(&sp);
-        let Some(hit) = scene.bvh.intersect(&ray, t_max) else {
+        let Some(hit) = scene.intersect(&ray, t_max) else {
             return transmittance;
         };
         transmittance *= scene.bsdf(&hit).pass_through_transmittance(ray.dir, hit.n_shading);
@@ -210,7 +210,7 @@ impl PathTracer {
         let mut roulette = Roulette::default();
         let mut passes = 0u32;
         loop {
-            let Some(hit) = scene.bvh.intersect(&ray, f32::INFINITY) else {
+            let Some(hit) = scene.intersect(&ray, f32::INFINITY) else {
                 if scene.environment_light().is_some() {
                     let from = (!specular_bounce).then_some((prev_p, prev_pdf));
                     radiance +=

@@ -130,7 +130,7 @@ pub(crate) fn walk_to_diffuse(
     let mut mis_from = None;
     loop {
         rays += 1;
-        let Some(hit) = scene.bvh.intersect(&ray, f32::INFINITY) else {
+        let Some(hit) = scene.intersect(&ray, f32::INFINITY) else {
             return Walk {
                 end: WalkEnd::Escaped {
                     beta,

@@ -46,6 +46,7 @@ mod frame;
 mod mesh;
 mod ray;
 pub mod sampling;
+mod tangent;
 mod triangle;
 
 pub use bounds::Bounds3;
@@ -54,6 +55,7 @@ pub use float::{gamma, next_float_down, next_float_up};
 pub use frame::Frame;
 pub use mesh::TriangleMesh;
 pub use ray::{Ray, SHADOW_EPSILON, SurfacePoint, offset_ray_origin, spawn_ray, spawn_ray_to, spawn_ray_to_point};
+pub use tangent::generate_tangents;
 pub use triangle::{SurfaceInteraction, TriangleHit, intersect_triangle};
 
 /// Re-exported so users of this crate name the same vector types.

@@ -4,7 +4,7 @@ use crate::Bounds3;
 use crate::ray::SurfacePoint;
 use crate::sampling::sample_uniform_triangle;
 use crate::triangle::interpolate_point;
-use glam::{Vec2, Vec3};
+use glam::{Vec2, Vec3, Vec4};
 
 /// All triangles of a scene in world space, as flat arrays: positions,
 /// optional per-vertex normals and texture-coordinate sets, index triples,
@@ -21,6 +21,11 @@ pub struct TriangleMesh {
     /// The further texture-coordinate sets: `texcoord_sets[n − 1]` is
     /// TEXCOORD_n, one per position or empty.
     pub texcoord_sets: Vec<Vec<Vec2>>,
+    /// Unit tangents with the bitangent's sign in `w` (glTF TANGENT:
+    /// bitangent = `w · normal × tangent`, the normal map's +y, towards
+    /// −v), one per position, or empty.
+    /// Only what a normal map needs: zero where a vertex has none.
+    pub tangents: Vec<Vec4>,
     /// Vertex indices of each triangle; winding gives the front side.
     pub indices: Vec<[u32; 3]>,
     /// The material id of each triangle (opaque to this crate).
@@ -36,6 +41,7 @@ impl TriangleMesh {
             normals: Vec::new(),
             texcoords: Vec::new(),
             texcoord_sets: Vec::new(),
+            tangents: Vec::new(),
             indices,
             material_ids,
         }
@@ -49,6 +55,7 @@ impl TriangleMesh {
         let (mine, theirs) = (self.positions.len(), other.positions.len());
         extend_attribute(&mut self.normals, &other.normals, mine, theirs);
         extend_attribute(&mut self.texcoords, &other.texcoords, mine, theirs);
+        extend_attribute(&mut self.tangents, &other.tangents, mine, theirs);
         let sets = self.texcoord_sets.len().max(other.texcoord_sets.len());
         self.texcoord_sets.resize(sets, Vec::new());
         for (n, set) in self.texcoord_sets.iter_mut().enumerate() {
@@ -149,6 +156,24 @@ impl TriangleMesh {
             }
             _ => Vec2::ZERO,
         }
+    }
+
+    /// The tangent frame at barycentrics `b` for a normal map: the
+    /// interpolated tangent made orthogonal to the shading normal `n`
+    /// (Gram–Schmidt) and the bitangent `w · n × t`, or `None` where the
+    /// mesh has no tangents or they vanish there.
+    #[inline]
+    pub fn tangent_frame(&self, i: u32, b: [f32; 3], n: Vec3) -> Option<(Vec3, Vec3)> {
+        if self.tangents.is_empty() {
+            return None;
+        }
+        let [a, c, d] = self.indices[i as usize];
+        let t = self.tangents[a as usize] * b[0] + self.tangents[c as usize] * b[1] + self.tangents[d as usize] * b[2];
+        let tangent = (t.truncate() - n * n.dot(t.truncate())).normalize_or_zero();
+        // The sign is the same at the three corners of a well-formed
+        // triangle; interpolated across a mirror seam it is the majority's.
+        let sign = if t.w < 0.0 { -1.0 } else { 1.0 };
+        (tangent != Vec3::ZERO).then(|| (tangent, n.cross(tangent) * sign))
     }
 
     /// A uniformly distributed point on triangle `i` from `u ∈ [0,1)²`

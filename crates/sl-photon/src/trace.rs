@@ -5,7 +5,7 @@ use glam::DVec3;
 use rayon::prelude::*;
 use sl_geometry::sampling::RandomStream;
 use sl_geometry::{Ray, spawn_ray};
-use sl_scene::{MAX_PASS_THROUGH, Scene, TransportMode, luminance};
+use sl_scene::{MAX_PASS_THROUGH, Scene, TransportMode, adjoint_correction, luminance, shading_cosine_ratio};
 
 /// Which photon map a tracing pass fills.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -116,7 +116,7 @@ fn trace_one(scene: &Scene, s: &TraceSettings, index: u64, out: &mut TraceResult
     // too): it keeps the depth and whether the path is a caustic one.
     let (mut depth, mut passes) = (0, 0);
     loop {
-        let Some(hit) = scene.bvh.intersect(&ray, f32::INFINITY) else {
+        let Some(hit) = scene.intersect(&ray, f32::INFINITY) else {
             if depth == 0 && passes == 0 {
                 out.escaped += 1;
             }
@@ -137,6 +137,9 @@ fn trace_one(scene: &Scene, s: &TraceSettings, index: u64, out: &mut TraceResult
                 } else {
                     hit.n_geom
                 };
+                // Stored per geometric area; what the surface reflects
+                // integrates the shading cosine (a normal map's tilt).
+                let flux = flux * shading_cosine_ratio(wi, hit.n_shading, hit.n_geom);
                 out.photons.push(Photon {
                     position: hit.p,
                     wi,
@@ -171,11 +174,14 @@ fn trace_one(scene: &Scene, s: &TraceSettings, index: u64, out: &mut TraceResult
         }
         // Russian roulette by the bounce's reflectance: survivors keep the
         // luminance of their flux, so it stays constant in expectation.
-        let survive = luminance(bs.weight).clamp(0.0, 1.0);
+        // Flux follows the adjoint BSDF (Veach §5.3): under a shading
+        // normal the sampled weight alone is radiance's, not importance's.
+        let weight = bs.weight * adjoint_correction(wi, bs.wi, hit.n_shading, hit.n_geom);
+        let survive = luminance(weight).clamp(0.0, 1.0);
         if survive <= 0.0 || rng.uniform() >= survive {
             return;
         }
-        flux *= bs.weight / survive;
+        flux *= weight / survive;
         if !flux.is_finite() {
             return;
         }

@@ -48,6 +48,7 @@ mod light;
 mod material;
 mod metallic_roughness;
 mod microfacet;
+mod normal_map;
 mod rough_dielectric;
 mod scene;
 mod spectrum;
@@ -64,6 +65,7 @@ pub use light::{EmissionSample, Light, LightSample, LightSampler, ShadowTarget, 
 pub use material::{Material, MaterialKind};
 pub use metallic_roughness::{MetallicRoughness, fresnel_schlick};
 pub use microfacet::{ALPHA_MIN, TrowbridgeReitz};
+pub use normal_map::{NormalTexture, adjoint_correction, keep_reflection_above, mapped_normal, shading_cosine_ratio};
 pub use rough_dielectric::RoughDielectric;
 pub use scene::{Scene, SceneBuilder, SceneSummary};
 pub use spectrum::{linear_to_srgb, luminance, srgb_to_linear};

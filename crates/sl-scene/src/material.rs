@@ -1,12 +1,13 @@
 //! Materials as imported: a BSDF kind, its base colour (factor, texture,
-//! vertex colours), metallic-roughness texture and emission (factor,
-//! texture). [`Scene::bsdf`](crate::Scene::bsdf) resolves one into a
+//! vertex colours), metallic-roughness and normal textures and emission
+//! (factor, texture). [`Scene::bsdf`](crate::Scene::bsdf) resolves one into a
 //! [`Bsdf`] at a hit.
 
 use crate::alpha::Alpha;
 use crate::bsdf::Bsdf;
 use crate::metallic_roughness::MetallicRoughness;
 use crate::microfacet::{ALPHA_MIN, TrowbridgeReitz};
+use crate::normal_map::NormalTexture;
 use crate::rough_dielectric::RoughDielectric;
 use crate::texture::TextureInfo;
 use crate::thin_dielectric::ThinDielectric;
@@ -155,6 +156,10 @@ pub struct Material {
     /// blue × `metallic`, green × `roughness` at each hit. Only a
     /// [`MaterialKind::MetallicRoughness`] material has one.
     pub metallic_roughness_texture: Option<TextureInfo>,
+    /// The normal map (linear, in the scene's textures) with its scale:
+    /// the shading normal at each hit, in the mesh's tangent frame
+    /// ([`Scene::intersect`](crate::Scene::intersect) applies it).
+    pub normal_texture: Option<NormalTexture>,
     /// Emitted radiance (W/sr/m²) from the front face: emissiveFactor ×
     /// strength, times the emissive texture where there is one.
     pub emission: Vec3,
@@ -181,6 +186,7 @@ impl Material {
             base_color: albedo,
             base_color_texture: None,
             metallic_roughness_texture: None,
+            normal_texture: None,
             emission: Vec3::ZERO,
             emissive_texture: None,
             alpha: Alpha::OPAQUE,

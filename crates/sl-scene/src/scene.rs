@@ -6,10 +6,11 @@ use crate::camera::Camera;
 use crate::environment::EnvironmentMap;
 use crate::light::{EmissiveTexture, Light, LightSampler};
 use crate::material::{Material, MaterialKind};
+use crate::normal_map::{NormalTexture, keep_reflection_above, mapped_normal};
 use crate::spectrum::luminance;
 use crate::texture::{Texture, TextureInfo};
 use glam::{Vec2, Vec3};
-use sl_geometry::{Bounds3, Bvh, SurfaceInteraction, TriangleMesh};
+use sl_geometry::{Bounds3, Bvh, Ray, SurfaceInteraction, TriangleMesh};
 use std::fmt;
 use std::sync::Arc;
 
@@ -226,6 +227,33 @@ impl Scene {
         self.lights.iter().position(|l| matches!(l, Light::Environment { .. }))
     }
 
+    /// The first hit of `ray` with `0 < t < t_max`, as every tracer sees
+    /// it: the BVH's hit with the material's normal map applied to its
+    /// shading normal (for `−ray.dir` as the direction it is seen from,
+    /// [`keep_reflection_above`]). Tracers ask this, not the BVH, so a
+    /// normal map shades camera paths, gather rays and photons alike; a
+    /// material without one gets the BVH's hit unchanged.
+    #[inline]
+    pub fn intersect(&self, ray: &Ray, t_max: f32) -> Option<SurfaceInteraction> {
+        let mut hit = self.bvh.intersect(ray, t_max)?;
+        if let Some(normal) = self.material(&hit).normal_texture {
+            hit.n_shading = self.mapped_shading_normal(&hit, normal, -ray.dir.normalize());
+        }
+        Some(hit)
+    }
+
+    /// The normal map's shading normal at a hit seen from `wo`: the texel
+    /// in the mesh's tangent frame around the interpolated normal (that
+    /// normal where the mesh has no tangents there).
+    fn mapped_shading_normal(&self, hit: &SurfaceInteraction, normal: NormalTexture, wo: Vec3) -> Vec3 {
+        let n = hit.n_shading;
+        let Some((tangent, bitangent)) = self.mesh().tangent_frame(hit.triangle, self.barycentrics(hit), n) else {
+            return n;
+        };
+        let mapped = mapped_normal(self.texture(hit, normal.info), normal.scale, [tangent, bitangent, n]);
+        keep_reflection_above(mapped, hit.n_geom, wo)
+    }
+
     /// The material at a hit.
     #[inline]
     pub fn material(&self, hit: &SurfaceInteraction) -> &Material {
@@ -299,7 +327,7 @@ impl Scene {
     /// it at every hit, so a path is attenuated along each segment it
     /// spends inside — internal reflections included.
     #[inline]
-    pub fn medium_transmittance(&self, hit: &SurfaceInteraction, ray: &sl_geometry::Ray) -> Vec3 {
+    pub fn medium_transmittance(&self, hit: &SurfaceInteraction, ray: &Ray) -> Vec3 {
         let sigma = self.material(hit).attenuation;
         if sigma == Vec3::ZERO || ray.dir.dot(hit.n_geom) <= 0.0 {
             return Vec3::ONE;

@@ -2451,3 +2451,194 @@ fn occlusion_texture_is_ignored_with_a_note() {
     let note = scene.materials[0].approximation.as_deref().unwrap();
     assert!(note.contains("occlusionTexture ignored"), "{note}");
 }
+
+// ---------------------------------------------------------------------------
+// Normal maps
+// ---------------------------------------------------------------------------
+
+/// The two texels of `normal_map_quad`'s map, 8-bit: red high (tilted
+/// about 30° towards the tangent, +u) and green high (towards the
+/// bitangent, the image's up) — less than 45°, so a head-on view's
+/// mirror direction stays above the surface and no bend applies.
+const NORMAL_TEXELS: [u8; 6] = [200, 128, 255, 128, 200, 255];
+
+/// The quad of `quad_doc` (node `node`) facing +Z with NORMAL +Z and
+/// glTF's usual texture coordinates (u = x, v = 1 − y: the image upright
+/// on the quad), its material "bumpy" reading a NEAREST 2×1 normal map
+/// through `normal_texture` (merged into `{ "index": 0 }`); TANGENT
+/// (1, 0, 0, 1), the upright image's frame, when `tangent`.
+fn normal_map_quad(node: Value, normal_texture: Value, tangent: bool) -> Doc {
+    let mut doc = quad_doc(node, json!({ "material": 0 }));
+    let image = doc.png_image(2, 1, &NORMAL_TEXELS);
+    doc.push("samplers", json!({ "magFilter": 9728, "minFilter": 9728 }));
+    doc.push("textures", json!({ "source": image, "sampler": 0 }));
+    let uv = doc.vec2s(&QUAD.map(|p| [p[0], 1.0 - p[1]]));
+    let normal = doc.vec3s(&[[0.0, 0.0, 1.0]; 4]);
+    let attributes = &mut doc.json["meshes"][0]["primitives"][0]["attributes"];
+    attributes["TEXCOORD_0"] = json!(uv);
+    attributes["NORMAL"] = json!(normal);
+    if tangent {
+        let t = doc.floats(&[1.0, 0.0, 0.0, 1.0].repeat(4), "VEC4");
+        doc.json["meshes"][0]["primitives"][0]["attributes"]["TANGENT"] = json!(t);
+    }
+    let mut info = json!({ "index": 0 });
+    merge(&mut info, normal_texture);
+    doc.material(json!({ "name": "bumpy", "pbrMetallicRoughness": { "metallicFactor": 0.0 }, "normalTexture": info }));
+    doc
+}
+
+/// The shading normal a ray straight down onto the quad sees at `(x, y)`
+/// (through `Scene::intersect`, which applies normal maps).
+fn mapped_normal_at(scene: &Scene, x: f32, y: f32) -> Vec3 {
+    let ray = Ray::new(Vec3::new(x, y, 1.0), Vec3::new(0.0, 0.0, -1.0) + Vec3::ZERO);
+    scene
+        .intersect(&ray, f32::INFINITY)
+        .expect("the ray misses the quad")
+        .n_shading
+}
+
+/// The world normal of 8-bit texel `rgb` at `scale` in the frame
+/// (tangent, bitangent, normal), as glTF defines it.
+fn texel_normal(rgb: &[u8], scale: f32, [t, b, n]: [Vec3; 3]) -> Vec3 {
+    let c = |i: usize| rgb[i] as f32 / 255.0 * 2.0 - 1.0;
+    (t * c(0) * scale + b * c(1) * scale + n * c(2)).normalize()
+}
+
+/// Tilts where the frame of TANGENT and MikkTSpace's agree: left of the
+/// quad the red texel tilts the normal towards +x (the tangent, +u),
+/// right of it the green one towards +y (the bitangent: the image's up,
+/// where glTF's v decreases); `scale` scales the tilt; a mirroring node
+/// transform mirrors the tangent and keeps the bitangent (the sign
+/// follows the determinant).
+#[test]
+fn normal_texture_tilts_the_shading_normal_in_the_file_or_generated_tangent_frame() {
+    let upright = [Vec3::X, Vec3::Y, Vec3::Z];
+    let mirrored = [-Vec3::X, Vec3::Y, Vec3::Z];
+    let mirror = json!({ "scale": [-1.0, 1.0, 1.0] });
+    for tangent in [true, false] {
+        for (node, frame, x) in [(json!({}), upright, 1.0), (mirror.clone(), mirrored, -1.0)] {
+            for scale in [1.0f32, 0.5] {
+                let doc = normal_map_quad(node.clone(), json!({ "scale": scale }), tangent);
+                let scene = load(&doc);
+                assert_eq!(scene.mesh().tangents.len(), 4);
+                let what = format!("TANGENT {tangent}, node {node}, scale {scale}");
+                let left = mapped_normal_at(&scene, x * 0.25, 0.5);
+                let right = mapped_normal_at(&scene, x * 0.75, 0.5);
+                assert!(
+                    close(left, texel_normal(&NORMAL_TEXELS[..3], scale, frame)),
+                    "{what}: {left}"
+                );
+                assert!(
+                    close(right, texel_normal(&NORMAL_TEXELS[3..], scale, frame)),
+                    "{what}: {right}"
+                );
+                assert!(
+                    left.x * x > 0.3 * scale && right.y > 0.3 * scale,
+                    "{what}: {left} {right}"
+                );
+                let note = scene.materials[0].approximation.clone().unwrap_or_default();
+                assert!(!note.contains("normalTexture"), "{note}");
+            }
+        }
+    }
+    // KHR_texture_transform on the normal texture: half a repeat along u
+    // swaps the texels.
+    let transform = json!({ "extensions": { "KHR_texture_transform": { "offset": [0.5, 0.0] } } });
+    let scene = load(&normal_map_quad(json!({}), transform, false));
+    assert!(close(
+        mapped_normal_at(&scene, 0.25, 0.5),
+        texel_normal(&NORMAL_TEXELS[3..], 1.0, upright)
+    ));
+    // Without a normal map the BVH's normal comes through unchanged.
+    let mut doc = normal_map_quad(json!({}), json!({}), false);
+    doc.json["materials"][0]
+        .as_object_mut()
+        .unwrap()
+        .remove("normalTexture");
+    let scene = load(&doc);
+    assert!(scene.mesh().tangents.is_empty(), "tangents only for normal maps");
+    assert_eq!(mapped_normal_at(&scene, 0.25, 0.5), Vec3::Z);
+}
+
+/// A quarter cylinder (radius 1 about +y, 8 segments × 2 rows) facing
+/// outwards, u along the arc and v down its height, with its analytic
+/// TANGENT (the arc's direction, `w = 1`) when `tangent`.
+fn normal_mapped_arc(tangent: bool) -> Doc {
+    let mut doc = normal_map_quad(json!({}), json!({}), false);
+    let (mut p, mut n, mut uv, mut t) = (Vec::new(), Vec::new(), Vec::new(), Vec::new());
+    for row in 0..3 {
+        for k in 0..=8 {
+            let a = FRAC_PI_2 * k as f32 / 8.0;
+            let y = row as f32 * 0.5;
+            p.push([a.sin(), y, a.cos()]);
+            n.push([a.sin(), 0.0, a.cos()]);
+            uv.push([k as f32 / 8.0, 1.0 - y]);
+            t.extend([a.cos(), 0.0, -a.sin(), 1.0]);
+        }
+    }
+    let mut idx = Vec::new();
+    for row in 0..2u32 {
+        for k in 0..8u32 {
+            let (a, b) = (row * 9 + k, row * 9 + k + 1);
+            idx.extend([a, b, b + 9, a, b + 9, a + 9]);
+        }
+    }
+    let mut prim = doc.primitive(&p, Some(&idx));
+    prim["attributes"]["NORMAL"] = json!(doc.vec3s(&n));
+    prim["attributes"]["TEXCOORD_0"] = json!(doc.vec2s(&uv));
+    if tangent {
+        prim["attributes"]["TANGENT"] = json!(doc.floats(&t, "VEC4"));
+    }
+    prim["material"] = json!(0);
+    doc.json["meshes"][0]["primitives"] = json!([prim]);
+    doc
+}
+
+/// MikkTSpace's tangents on a curved mesh agree with the analytic ones a
+/// file carries (the Khronos samples here carry no TANGENT, so the file
+/// is made here): the same frame at every vertex, with the same sign.
+#[test]
+fn generated_tangents_agree_with_the_files_tangent_on_a_curved_mesh() {
+    let file = load(&normal_mapped_arc(true));
+    let generated = load(&normal_mapped_arc(false));
+    let (a, b) = (&file.mesh().tangents, &generated.mesh().tangents);
+    assert_eq!(a.len(), 27);
+    assert_eq!(a.len(), b.len());
+    for (i, (f, g)) in a.iter().zip(b).enumerate() {
+        assert_eq!(f.w, g.w, "vertex {i}: sign");
+        let angle = f.truncate().angle_between(g.truncate()).to_degrees();
+        assert!(angle < 0.5, "vertex {i}: file {f}, MikkTSpace {g}: {angle}°");
+    }
+    // And the shading normals they give agree.
+    for (x, y) in [(0.3f32, 0.2f32), (0.7, 0.8), (0.1, 0.9)] {
+        let ray = Ray::new(Vec3::new(x, y, 3.0), Vec3::new(0.0, 0.0, -1.0) + Vec3::ZERO);
+        let (hf, hg) = (
+            file.intersect(&ray, f32::INFINITY),
+            generated.intersect(&ray, f32::INFINITY),
+        );
+        let (nf, ng) = (hf.unwrap().n_shading, hg.unwrap().n_shading);
+        assert!(nf.angle_between(ng) < 0.5f32.to_radians(), "{nf} vs {ng}");
+    }
+}
+
+#[test]
+fn bad_normal_textures_are_refused_naming_the_material() {
+    // A texture coordinate set the primitive lacks.
+    let doc = normal_map_quad(json!({}), json!({ "texCoord": 1 }), true);
+    load_err(&doc, &["material \"bumpy\"", "normalTexture", "TEXCOORD_1"]);
+    // An image file that is not there.
+    let mut doc = normal_map_quad(json!({}), json!({}), false);
+    doc.json["images"][0] = json!({ "uri": "missing-normals.png" });
+    load_err(&doc, &["normal texture of material \"bumpy\"", "missing-normals.png"]);
+    // A non-finite scale (1e39 overflows f32) or transform.
+    let doc = normal_map_quad(json!({}), json!({ "scale": 1e39 }), false);
+    load_err(&doc, &["normal texture of material \"bumpy\"", "scale"]);
+    let transform = json!({ "extensions": { "KHR_texture_transform": { "rotation": 1e39 } } });
+    let doc = normal_map_quad(json!({}), transform, false);
+    load_err(&doc, &["normal texture of material \"bumpy\"", "KHR_texture_transform"]);
+    // A TANGENT of the wrong type.
+    let mut doc = normal_map_quad(json!({}), json!({}), false);
+    let t = doc.vec3s(&[[1.0, 0.0, 0.0]; 4]);
+    doc.json["meshes"][0]["primitives"][0]["attributes"]["TANGENT"] = json!(t);
+    load_err(&doc, &["TANGENT", "Vec4"]);
+}

@@ -171,6 +171,7 @@ type Layouts = &'static [(DataType, Dimensions)];
 
 pub(super) const POSITION_LAYOUTS: Layouts = &[(DataType::F32, Dimensions::Vec3)];
 pub(super) const NORMAL_LAYOUTS: Layouts = &[(DataType::F32, Dimensions::Vec3)];
+pub(super) const TANGENT_LAYOUTS: Layouts = &[(DataType::F32, Dimensions::Vec4)];
 pub(super) const TEXCOORD_LAYOUTS: Layouts = &[
     (DataType::F32, Dimensions::Vec2),
     (DataType::U8, Dimensions::Vec2),

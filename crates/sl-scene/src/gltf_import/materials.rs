@@ -147,6 +147,7 @@ pub(super) fn convert_material(m: &gltf::Material) -> Result<Material, String> {
         base_color,
         base_color_texture: None,
         metallic_roughness_texture: None,
+        normal_texture: None,
         emission,
         emissive_texture: None,
         alpha,
@@ -381,9 +382,6 @@ fn ignored_features(m: &gltf::Material, notes: &mut Vec<String>) {
     }
     if m.occlusion_texture().is_some() {
         notes.push("occlusionTexture ignored (the renderer computes occlusion)".into());
-    }
-    if m.normal_texture().is_some() {
-        notes.push("normalTexture ignored".into());
     }
 }
 

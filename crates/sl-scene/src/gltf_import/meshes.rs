@@ -1,14 +1,16 @@
 //! Mesh primitives: attributes read (after their accessors are checked),
-//! triangles from lists, strips and fans, and world-space geometry
-//! appended to the scene's one triangle mesh.
+//! triangles from lists, strips and fans, tangents for normal maps (the
+//! file's TANGENT, else MikkTSpace), and world-space geometry appended to
+//! the scene's one triangle mesh.
 
 use super::Importer;
 use super::buffers::{
-    COLOR_LAYOUTS, INDEX_LAYOUTS, NORMAL_LAYOUTS, POSITION_LAYOUTS, TEXCOORD_LAYOUTS, check_accessor, finite3,
+    COLOR_LAYOUTS, INDEX_LAYOUTS, NORMAL_LAYOUTS, POSITION_LAYOUTS, TANGENT_LAYOUTS, TEXCOORD_LAYOUTS, check_accessor,
+    finite3,
 };
 use super::nodes::node_label;
-use glam::{Mat3, Mat4, Vec2, Vec3};
-use sl_geometry::TriangleMesh;
+use glam::{Mat3, Mat4, Vec2, Vec3, Vec4};
+use sl_geometry::{TriangleMesh, generate_tangents};
 
 /// Per-vertex shading attributes: normals, texture-coordinate sets
 /// (`[n]` is TEXCOORD_n), colours (each empty when the primitive has none
@@ -95,14 +97,18 @@ impl Importer<'_> {
             ));
         }
         let count = triangles.len();
-        let part = TriangleMesh {
+        let mut part = TriangleMesh {
             positions: world_pos,
             normals,
             texcoords: texcoord_0,
             texcoord_sets,
+            tangents: Vec::new(),
             indices: triangles,
             material_ids: vec![material; count],
         };
+        if let Some(normal) = self.builder.materials[material as usize].normal_texture {
+            part.tangents = self.tangents(prim, &part, normal.info.tex_coord, world, label)?;
+        }
         let had_colors = !self.builder.vertex_colors.is_empty() || !colors.is_empty();
         if had_colors {
             let before = self.builder.mesh.positions.len();
@@ -202,6 +208,7 @@ impl Importer<'_> {
             ("baseColorTexture", m.base_color_texture),
             ("metallicRoughnessTexture", m.metallic_roughness_texture),
             ("emissiveTexture", m.emissive_texture),
+            ("normalTexture", m.normal_texture.map(|n| n.info)),
             ("baseColorTexture (alpha)", m.alpha.texture),
         ];
         for (role, info) in textures {
@@ -218,6 +225,59 @@ impl Importer<'_> {
             }
         }
         Ok(())
+    }
+
+    /// World-space tangents of a primitive drawn with `world` whose
+    /// material has a normal map read at TEXCOORD_`set`: the file's
+    /// TANGENT (its xyz transformed as a direction in the surface, its `w`
+    /// re-signed where a mirroring transform turns the bitangent), else
+    /// MikkTSpace's from the world-space `part`; empty, with a note, when
+    /// neither gives any (the normal map is then not applied there).
+    fn tangents(
+        &mut self,
+        prim: &gltf::Primitive,
+        part: &TriangleMesh,
+        set: u32,
+        world: Mat4,
+        label: &str,
+    ) -> Result<Vec<Vec4>, String> {
+        let n_vert = part.positions.len();
+        if let Some(acc) = prim.get(&gltf::Semantic::Tangents) {
+            let buffers = self.buffers;
+            check_accessor(buffers, &acc, &format!("TANGENT of {label}"), TANGENT_LAYOUTS, false)?;
+            let reader = prim.reader(|b| buffers.get(b.index()).map(|d| &d[..]));
+            let file: Vec<[f32; 4]> = reader.read_tangents().map(|r| r.collect()).unwrap_or_default();
+            if file.len() == n_vert && file.iter().all(|t| t.iter().all(|x| x.is_finite())) {
+                let model = Mat3::from_mat4(world);
+                // det(M) < 0 turns n × t against M's image of the bitangent.
+                let flip = if model.determinant() < 0.0 { -1.0 } else { 1.0 };
+                return Ok(file
+                    .iter()
+                    .map(|t| {
+                        let sign = if t[3] < 0.0 { -flip } else { flip };
+                        (model * Vec3::new(t[0], t[1], t[2])).normalize_or_zero().extend(sign)
+                    })
+                    .collect());
+            }
+            self.builder.notes.push(format!(
+                "{label}: TANGENT is unusable (wrong count or non-finite), MikkTSpace tangents generated"
+            ));
+        }
+        let texcoords = if set == 0 {
+            &part.texcoords
+        } else {
+            &part.texcoord_sets[set as usize - 1]
+        };
+        match generate_tangents(&part.positions, &part.normals, texcoords, &part.indices) {
+            Some(t) => Ok(t),
+            None => {
+                self.builder.notes.push(format!(
+                    "{label}: no tangents could be generated (its TEXCOORD_{set} spans no area), so its normal \
+                     map is not applied"
+                ));
+                Ok(Vec::new())
+            }
+        }
     }
 
     /// The triangles of a primitive of `n_vert` vertices (lists, strips and

@@ -1,7 +1,7 @@
 //! Textures: decoded on first use by a drawn material only, from a file
 //! beside the glTF, a bufferView or a data URI — colour textures (base
 //! colour, emissive) from sRGB into linear RGB, data textures
-//! (metallic-roughness) as stored, and, for a material whose alphaMode is
+//! (metallic-roughness, normal) as stored, and, for a material whose alphaMode is
 //! not OPAQUE, the base-colour texture's alpha channel as a coverage
 //! texture — each with its texture-coordinate set and
 //! `KHR_texture_transform`.
@@ -10,6 +10,7 @@ use super::Importer;
 use super::buffers::{check_range, uri_file};
 use crate::alpha::AlphaMode;
 use crate::material::MaterialKind;
+use crate::normal_map::NormalTexture;
 use crate::spectrum::srgb_to_linear;
 use crate::texture::{Filter, Texture, TextureInfo, Wrap};
 use glam::{Vec2, Vec3};
@@ -22,14 +23,14 @@ type Decode<T> = fn(&gltf::image::Data, gltf::texture::Sampler) -> Result<Textur
 pub(super) enum Encoding {
     /// Colour (base colour, emissive): sRGB-encoded, as glTF specifies.
     Srgb,
-    /// Data (metallic-roughness): linear.
+    /// Data (metallic-roughness, normal): linear.
     Linear,
 }
 
 impl Importer<'_> {
     /// Decodes the textures of our material `i` (glTF `m`): base colour
-    /// (and its alpha), metallic-roughness and emissive, each where the
-    /// material's BSDF and emission use it.
+    /// (and its alpha), metallic-roughness, normal and emissive, each where
+    /// the material's BSDF and emission use it.
     pub(super) fn resolve_textures(&mut self, i: usize, m: &gltf::Material) -> Result<(), String> {
         let pbr = m.pbr_metallic_roughness();
         let name = self.builder.materials[i].name.clone();
@@ -70,7 +71,12 @@ impl Importer<'_> {
         {
             emissive = self.texture_info(&info, &name, "emissive", Encoding::Srgb, &mut notes)?;
         }
+        let normal = match m.normal_texture() {
+            Some(info) => self.normal_texture(&info, &name, &mut notes)?,
+            None => None,
+        };
         let material = &mut self.builder.materials[i];
+        material.normal_texture = normal;
         material.base_color_texture = base;
         material.alpha.texture = alpha;
         material.metallic_roughness_texture = metallic_roughness;
@@ -94,13 +100,44 @@ impl Importer<'_> {
         encoding: Encoding,
         notes: &mut Vec<String>,
     ) -> Result<Option<TextureInfo>, String> {
-        let mapping = texture_mapping(info);
         check_transform(info, material, role)?;
-        let Some(texture) = self.texture_index(&info.texture(), material, role, encoding)? else {
-            notes.push(format!(
-                "{role} texture {} has no image source, ignored",
-                info.texture().index()
+        self.mapped_texture(&info.texture(), texture_mapping(info), material, role, encoding, notes)
+    }
+
+    /// A material's normalTexture, decoded as data, with its scale,
+    /// texture-coordinate set and `KHR_texture_transform` (which the gltf
+    /// crate does not parse on a normal texture: read from the JSON).
+    fn normal_texture(
+        &mut self,
+        info: &gltf::material::NormalTexture,
+        material: &str,
+        notes: &mut Vec<String>,
+    ) -> Result<Option<NormalTexture>, String> {
+        let scale = info.scale();
+        if !scale.is_finite() {
+            return Err(format!(
+                "the normal texture of material \"{material}\" has a non-finite scale {scale}. Fix the scale \
+                 (1 is glTF's default)."
             ));
+        }
+        let mapping = normal_mapping(info, material)?;
+        let texture = self.mapped_texture(&info.texture(), mapping, material, "normal", Encoding::Linear, notes)?;
+        Ok(texture.map(|info| NormalTexture { info, scale }))
+    }
+
+    /// Texture `tex` read with `mapping`, decoded with `encoding` (see
+    /// [`Importer::texture_info`]).
+    fn mapped_texture(
+        &mut self,
+        tex: &gltf::Texture,
+        mapping: TextureInfo,
+        material: &str,
+        role: &str,
+        encoding: Encoding,
+        notes: &mut Vec<String>,
+    ) -> Result<Option<TextureInfo>, String> {
+        let Some(texture) = self.texture_index(tex, material, role, encoding)? else {
+            notes.push(format!("{role} texture {} has no image source, ignored", tex.index()));
             return Ok(None);
         };
         Ok(Some(TextureInfo { texture, ..mapping }))
@@ -213,6 +250,47 @@ fn texture_mapping(info: &gltf::texture::Info) -> TextureInfo {
         mapping.tex_coord = t.tex_coord().unwrap_or(mapping.tex_coord);
     }
     mapping
+}
+
+/// The texture-coordinate set and `KHR_texture_transform` of a
+/// normalTexture, the extension read from its JSON (numbers checked as
+/// [`check_transform`] does).
+fn normal_mapping(info: &gltf::material::NormalTexture, material: &str) -> Result<TextureInfo, String> {
+    let mut mapping = TextureInfo::new(0);
+    mapping.tex_coord = info.tex_coord();
+    let Some(t) = info.extension_value("KHR_texture_transform") else {
+        return Ok(mapping);
+    };
+    let number = |key: &str, i: Option<usize>, default: f64| {
+        let v = t.get(key);
+        let v = match i {
+            Some(i) => v.and_then(|a| a.get(i)),
+            None => v,
+        };
+        v.map_or(Some(default), |v| v.as_f64()).map(|x| x as f32)
+    };
+    let values = [
+        number("offset", Some(0), 0.0),
+        number("offset", Some(1), 0.0),
+        number("rotation", None, 0.0),
+        number("scale", Some(0), 1.0),
+        number("scale", Some(1), 1.0),
+    ];
+    let tex_coord = t
+        .get("texCoord")
+        .map(|v| v.as_u64().and_then(|n| u32::try_from(n).ok()));
+    let finite = values.iter().all(|v| v.is_some_and(f32::is_finite));
+    if !finite || matches!(tex_coord, Some(None)) {
+        return Err(format!(
+            "the normal texture of material \"{material}\" has a KHR_texture_transform that is not finite \
+             numbers (offset and scale two numbers each, rotation one, texCoord an index): {t}. Fix the \
+             transform."
+        ));
+    }
+    let [ox, oy, rotation, sx, sy] = values.map(Option::unwrap_or_default);
+    mapping = mapping.with_transform(Vec2::new(ox, oy), rotation, Vec2::new(sx, sy));
+    mapping.tex_coord = tex_coord.flatten().unwrap_or(mapping.tex_coord);
+    Ok(mapping)
 }
 
 /// A `KHR_texture_transform` of finite numbers.
