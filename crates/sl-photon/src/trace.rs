@@ -137,13 +137,10 @@ fn trace_one(scene: &Scene, s: &TraceSettings, index: u64, out: &mut TraceResult
                 } else {
                     hit.n_geom
                 };
-                // Stored per geometric area; what the surface reflects
-                // integrates the shading cosine (a normal map's tilt).
-                let flux = flux * shading_cosine_ratio(wi, hit.n_shading, hit.n_geom);
                 out.photons.push(Photon {
                     position: hit.p,
                     wi,
-                    flux,
+                    flux: flux * shading_cosine_ratio(wi, hit.n_shading, hit.n_geom), // per geometric area
                     normal,
                     index: index as u32,
                     depth: depth as u16,
@@ -172,10 +169,8 @@ fn trace_one(scene: &Scene, s: &TraceSettings, index: u64, out: &mut TraceResult
         if depth == s.max_depth && !bs.pass_through {
             return;
         }
-        // Russian roulette by the bounce's reflectance: survivors keep the
-        // luminance of their flux, so it stays constant in expectation.
-        // Flux follows the adjoint BSDF (Veach §5.3): under a shading
-        // normal the sampled weight alone is radiance's, not importance's.
+        // Russian roulette by the reflectance of the adjoint BSDF (Veach §5.3): survivors
+        // keep the luminance of their flux, so it stays constant in expectation.
         let weight = bs.weight * adjoint_correction(wi, bs.wi, hit.n_shading, hit.n_geom);
         let survive = luminance(weight).clamp(0.0, 1.0);
         if survive <= 0.0 || rng.uniform() >= survive {
