@@ -80,13 +80,19 @@ pub fn keep_reflection_above(ns: Vec3, ng: Vec3, wo: Vec3) -> Vec3 {
     if side > 0.0 { bent } else { -bent }
 }
 
+/// Normals closer than this in `|ns·ng|` (0.08°) are the same normal to
+/// the corrections below: a flat mesh whose file gives its face normals
+/// as vertex normals differs from the winding's only by rounding, and its
+/// photons then stay bit for bit what they were without corrections.
+const SAME_NORMAL_COS: f32 = 1.0 - 1e-6;
+
 /// `|w·ns| / |w·ng|`: a photon arriving along `w` (towards where it came
 /// from) was spread over geometric area (its density counts `|w·ng|`),
 /// while the radiance a surface reflects integrates `|w·ns|` (the path
 /// tracer's cosine), so the flux a density estimate reads is the stored
 /// flux times this. One where the normals agree; zero for a grazing `w`.
 pub fn shading_cosine_ratio(w: Vec3, ns: Vec3, ng: Vec3) -> f32 {
-    if ns == ng {
+    if ns.dot(ng).abs() >= SAME_NORMAL_COS {
         return 1.0;
     }
     let geometric = w.dot(ng).abs();
@@ -102,7 +108,7 @@ pub fn shading_cosine_ratio(w: Vec3, ns: Vec3, ng: Vec3) -> f32 {
 /// `wo` towards the light, `wi` the sampled direction on. One where the
 /// normals agree.
 pub fn adjoint_correction(wo: Vec3, wi: Vec3, ns: Vec3, ng: Vec3) -> f32 {
-    if ns == ng {
+    if ns.dot(ng).abs() >= SAME_NORMAL_COS {
         return 1.0;
     }
     let denominator = wo.dot(ng).abs() * wi.dot(ns).abs();
@@ -197,6 +203,10 @@ mod tests {
         );
         assert_eq!(adjoint_correction(wo, wi, ng, ng), 1.0);
         assert_eq!(shading_cosine_ratio(wo, ng, ng), 1.0);
+        // A normal that differs from the geometric one by rounding only.
+        let rounded = Vec3::new(1e-4, 0.0, 1.0).normalize();
+        assert_eq!(adjoint_correction(wo, wi, rounded, ng), 1.0);
+        assert_eq!(shading_cosine_ratio(wo, -rounded, ng), 1.0);
         let ns = Vec3::new(0.2, 0.0, 1.0).normalize();
         let c = adjoint_correction(wo, wi, ns, ng);
         let expect = (wo.dot(ns) * wi.dot(ng)) / (wo.dot(ng) * wi.dot(ns));
