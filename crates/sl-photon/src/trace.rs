@@ -5,7 +5,7 @@ use glam::DVec3;
 use rayon::prelude::*;
 use sl_geometry::sampling::RandomStream;
 use sl_geometry::{Ray, spawn_ray};
-use sl_scene::{MAX_PASS_THROUGH, Scene, TransportMode, luminance};
+use sl_scene::{MAX_PASS_THROUGH, Scene, TransportMode, adjoint_correction, luminance, shading_cosine_ratio};
 
 /// Which photon map a tracing pass fills.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -116,7 +116,7 @@ fn trace_one(scene: &Scene, s: &TraceSettings, index: u64, out: &mut TraceResult
     // too): it keeps the depth and whether the path is a caustic one.
     let (mut depth, mut passes) = (0, 0);
     loop {
-        let Some(hit) = scene.bvh.intersect(&ray, f32::INFINITY) else {
+        let Some(hit) = scene.intersect(&ray, f32::INFINITY) else {
             if depth == 0 && passes == 0 {
                 out.escaped += 1;
             }
@@ -140,7 +140,7 @@ fn trace_one(scene: &Scene, s: &TraceSettings, index: u64, out: &mut TraceResult
                 out.photons.push(Photon {
                     position: hit.p,
                     wi,
-                    flux,
+                    flux: flux * shading_cosine_ratio(wi, hit.n_shading, hit.n_geom), // per geometric area
                     normal,
                     index: index as u32,
                     depth: depth as u16,
@@ -169,13 +169,14 @@ fn trace_one(scene: &Scene, s: &TraceSettings, index: u64, out: &mut TraceResult
         if depth == s.max_depth && !bs.pass_through {
             return;
         }
-        // Russian roulette by the bounce's reflectance: survivors keep the
-        // luminance of their flux, so it stays constant in expectation.
-        let survive = luminance(bs.weight).clamp(0.0, 1.0);
+        // Russian roulette by the reflectance of the adjoint BSDF (Veach §5.3): survivors
+        // keep the luminance of their flux, so it stays constant in expectation.
+        let weight = bs.weight * adjoint_correction(wi, bs.wi, hit.n_shading, hit.n_geom);
+        let survive = luminance(weight).clamp(0.0, 1.0);
         if survive <= 0.0 || rng.uniform() >= survive {
             return;
         }
-        flux *= bs.weight / survive;
+        flux *= weight / survive;
         if !flux.is_finite() {
             return;
         }
