@@ -11,7 +11,7 @@ use glam::{Vec2, Vec3};
 use sl_gather::{PathTracer, RayCounts};
 use sl_geometry::TriangleMesh;
 use sl_render::Film;
-use sl_render::film::render_tiles;
+use sl_render::film::{PixelStreams, Sampler, render_tiles};
 use sl_scene::{Camera, Light, Material, Scene, SceneBuilder};
 use std::path::PathBuf;
 
@@ -121,7 +121,10 @@ pub fn path_trace(scene: &Scene, width: u32, height: u32, spp: u32, seed: u64, m
         width,
         height,
         spp,
-        seed,
+        PixelStreams {
+            seed,
+            sampler: Sampler::Independent,
+        },
         |p: Vec2, rng, counts| {
             let ray = scene.camera.generate_ray(p, width, height);
             tracer.li(scene, &ray, rng, counts)

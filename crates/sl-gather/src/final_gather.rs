@@ -9,6 +9,7 @@
 //! emitter or escapes adds nothing — direct sampling counted it).
 
 use crate::IrradianceCache;
+use crate::dimensions::{self, CAMERA_PATH, GATHER_WALK};
 use crate::passes::{Pass, RadiancePasses};
 use crate::path::{DirectMis, RayCounts, direct_light, emission_mis_weight};
 use crate::visibility::{DEFENSIVE_FRACTION, Region, VisibilityTable};
@@ -346,7 +347,7 @@ impl FinalGather {
         let mut radiance = RadiancePasses::default();
         let walk = walk_to_diffuse(
             scene,
-            *ray,
+            (*ray, CAMERA_PATH),
             WalkLimit::Bounces(self.max_depth),
             state.rng,
             // A glossy vertex is followed like a specular one, but it also
@@ -385,6 +386,7 @@ impl FinalGather {
             bsdf,
             depth,
             beta,
+            vertex,
             ..
         } = match walk.end {
             WalkEnd::Diffuse(d) => d,
@@ -401,6 +403,7 @@ impl FinalGather {
         if remaining >= 1 {
             // No MIS: gather rays never count emission, so light sampling
             // alone carries all direct light.
+            CAMERA_PATH.light(state.rng, vertex);
             let l = direct_light(scene, &hit, wo, &bsdf, state.rng, state.counts, DirectMis::None);
             radiance.add(Pass::Direct, beta * l);
         }
@@ -452,10 +455,18 @@ impl FinalGather {
         let mut sum = glam::DVec3::ZERO;
         for j in 0..ny {
             for i in 0..nx {
-                let u = Vec2::new(
-                    (i as f32 + state.rng.uniform()) / nx as f32,
-                    (j as f32 + state.rng.uniform()) / ny as f32,
-                );
+                // A Sobol sampler's sub-samples are stratified over this
+                // sample's rays and all the pixel's samples at once; an
+                // independent stream jitters the grid's cells.
+                let u = if state.rng.is_low_discrepancy() {
+                    dimensions::gather_ray(state.rng, j * nx + i, nx * ny);
+                    state.rng.uniform2()
+                } else {
+                    Vec2::new(
+                        (i as f32 + state.rng.uniform()) / nx as f32,
+                        (j as f32 + state.rng.uniform()) / ny as f32,
+                    )
+                };
                 let dir = frame.to_world(sample_cosine_hemisphere(u));
                 if dir.dot(x.n_geom) * n.dot(x.n_geom) <= 0.0 {
                     continue; // below the geometric surface: no light from there
@@ -464,6 +475,7 @@ impl FinalGather {
                 sum += l.as_dvec3();
             }
         }
+        state.rng.end_sub_samples();
         (sum / (nx * ny) as f64).as_vec3()
     }
 
@@ -491,14 +503,20 @@ impl FinalGather {
             return (Vec3::ZERO, first_distance);
         };
         let x = gp.hit.p;
-        let walk = walk_to_diffuse(scene, ray, WalkLimit::Vertices(last), state.rng, |event| {
-            // The first hit only (a thin wall passed is also at depth 0).
-            if let WalkEvent::Hit { depth: 0, hit, ray, .. } = event
-                && first_distance == f32::INFINITY
-            {
-                first_distance = hit.p.distance(ray.origin);
-            }
-        });
+        let walk = walk_to_diffuse(
+            scene,
+            (ray, GATHER_WALK),
+            WalkLimit::Vertices(last),
+            state.rng,
+            |event| {
+                // The first hit only (a thin wall passed is also at depth 0).
+                if let WalkEvent::Hit { depth: 0, hit, ray, .. } = event
+                    && first_distance == f32::INFINITY
+                {
+                    first_distance = hit.p.distance(ray.origin);
+                }
+            },
+        );
         state.counts.gather += u64::from(walk.rays);
         let WalkEnd::Diffuse(DiffuseHit {
             hit,
@@ -507,6 +525,7 @@ impl FinalGather {
             depth: bounce,
             beta,
             passed_wall,
+            ..
         }) = walk.end
         else {
             return (Vec3::ZERO, first_distance);
@@ -581,7 +600,8 @@ impl FinalGather {
         };
         let sp = x.surface_point();
         let below = |w: Vec3| w.dot(x.n_geom) * n.dot(x.n_geom) <= 0.0;
-        for _ in 0..self.explicit_rays {
+        for k in 0..self.explicit_rays {
+            dimensions::explicit_ray(state.rng, k, self.explicit_rays);
             let Some((i, p_v)) = high.sample_voxel(&sampler, (x.p, n), state.rng.uniform() as f64, state.scratch)
             else {
                 continue; // a voxel that cannot contribute here: no ray
@@ -620,6 +640,7 @@ impl FinalGather {
                 None => state.counts.explicit_missed += 1,
             }
         }
+        state.rng.end_sub_samples();
     }
 }
 

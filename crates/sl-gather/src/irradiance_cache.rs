@@ -22,6 +22,7 @@
 //! footprints) and decides the order; insertion is sequential, so the cache
 //! is deterministic whatever the thread count of the caller's record passes.
 
+use crate::dimensions::CAMERA_PATH;
 use crate::final_gather::{FinalGather, GatherPoint, PhotonMaps, SampleState, facing, strata};
 use crate::walk::{DiffuseHit, WalkEnd, WalkEvent, WalkLimit, walk_to_diffuse};
 use glam::{DVec3, I64Vec3, Vec3};
@@ -343,11 +344,17 @@ impl FinalGather {
     ) -> Option<(GatherPoint, f32)> {
         let mut length = 0.0;
         // Followed as `li_cached` follows it, Russian roulette included.
-        let walk = walk_to_diffuse(scene, *ray, WalkLimit::Bounces(self.max_depth), rng, |event| {
-            if let WalkEvent::Hit { hit, ray, .. } = event {
-                length += hit.p.distance(ray.origin);
-            }
-        });
+        let walk = walk_to_diffuse(
+            scene,
+            (*ray, CAMERA_PATH),
+            WalkLimit::Bounces(self.max_depth),
+            rng,
+            |event| {
+                if let WalkEvent::Hit { hit, ray, .. } = event {
+                    length += hit.p.distance(ray.origin);
+                }
+            },
+        );
         let WalkEnd::Diffuse(DiffuseHit { hit, wo, depth, .. }) = walk.end else {
             return None;
         };

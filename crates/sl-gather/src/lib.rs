@@ -61,6 +61,7 @@
 //! ```
 
 mod aov;
+mod dimensions;
 mod final_gather;
 mod irradiance_cache;
 mod passes;

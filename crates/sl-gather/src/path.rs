@@ -1,5 +1,6 @@
 //! The reference path tracer (pbrt-v4 `PathIntegrator`).
 
+use crate::dimensions::CAMERA_PATH;
 use glam::Vec3;
 use sl_geometry::sampling::RandomStream;
 use sl_geometry::{Ray, SHADOW_EPSILON, SurfaceInteraction, SurfacePoint, spawn_ray, spawn_ray_to, spawn_ray_to_point};
@@ -233,10 +234,15 @@ impl PathTracer {
             }
             let (n, ng) = (hit.n_shading, hit.n_geom);
 
+            // Every BSDF sample (a pass-through too) is a vertex of its own
+            // for the sampler's dimensions.
+            let vertex = depth + passes;
             if !bsdf.is_specular() && !at_limit {
+                CAMERA_PATH.light(rng, vertex);
                 radiance += beta * direct_light(scene, &hit, wo, &bsdf, rng, counts, DirectMis::PowerHeuristic);
             }
 
+            CAMERA_PATH.scatter(rng, vertex);
             let Some(bs) = bsdf.sample(wo, n, ng, rng.uniform2(), rng.uniform(), TransportMode::Radiance) else {
                 break;
             };

@@ -9,6 +9,7 @@
 //! `(seed, PURPOSE_PILOT, i)` and the results are kept in ray order, so
 //! the pilot is the same at any thread count.
 
+use crate::dimensions::{CAMERA_PATH, GATHER_WALK};
 use crate::final_gather::{GatherPoint, facing};
 use crate::walk::{WalkEnd, WalkLimit, walk_to_diffuse};
 use glam::{Vec2, Vec3};
@@ -98,7 +99,9 @@ fn pilot_ray(
     ray: sl_geometry::Ray,
     rng: &mut RandomStream,
 ) -> (Option<GatherPoint>, Vec<Landing>) {
-    let WalkEnd::Diffuse(d) = walk_to_diffuse(scene, ray, WalkLimit::Bounces(s.max_depth), rng, |_| {}).end else {
+    let WalkEnd::Diffuse(d) =
+        walk_to_diffuse(scene, (ray, CAMERA_PATH), WalkLimit::Bounces(s.max_depth), rng, |_| {}).end
+    else {
         return (None, Vec::new());
     };
     let n = facing(d.hit.n_shading, d.wo);
@@ -120,7 +123,13 @@ fn pilot_ray(
             if dir.dot(d.hit.n_geom) * n.dot(d.hit.n_geom) <= 0.0 {
                 continue;
             }
-            let walk = walk_to_diffuse(scene, spawn_ray(&sp, dir), WalkLimit::Vertices(last), rng, |_| {});
+            let walk = walk_to_diffuse(
+                scene,
+                (spawn_ray(&sp, dir), GATHER_WALK),
+                WalkLimit::Vertices(last),
+                rng,
+                |_| {},
+            );
             if let WalkEnd::Diffuse(y) = walk.end {
                 landings.push(Landing {
                     p: y.hit.p,

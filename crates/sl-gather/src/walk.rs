@@ -9,6 +9,7 @@
 //! ([`BsdfSample::pass_through`]) is no bounce: the walk goes on with the
 //! same vertex count and MIS origin, as shadow rays pass the wall.
 
+use crate::dimensions::VertexDimensions;
 use crate::path::Roulette;
 use glam::Vec3;
 use sl_geometry::sampling::RandomStream;
@@ -44,6 +45,9 @@ pub(crate) struct DiffuseHit {
     /// True when the walk passed a thin wall on the way (an explicit ray,
     /// which stops at the wall, cannot reach this hit).
     pub passed_wall: bool,
+    /// Its vertex for the sampler's dimensions (bounces and pass-throughs
+    /// before it): its light sample reads that vertex's.
+    pub vertex: u32,
 }
 
 /// Where a walk ended.
@@ -113,10 +117,11 @@ pub(crate) enum WalkEvent<'a> {
 /// Walks from `ray` to its first diffuse hit within `limit`; `visit` sees
 /// every hit before it is classified and every glossy vertex before it is
 /// sampled ([`WalkEvent`]) — e.g. to add emission, measure distance or
-/// take a light sample.
+/// take a light sample. Each vertex's decisions read the sampler's
+/// dimensions `dims` gives it (a camera path's or a gather ray's).
 pub(crate) fn walk_to_diffuse(
     scene: &Scene,
-    mut ray: Ray,
+    (mut ray, dims): (Ray, VertexDimensions),
     limit: WalkLimit,
     rng: &mut RandomStream,
     mut visit: impl FnMut(WalkEvent),
@@ -158,6 +163,7 @@ pub(crate) fn walk_to_diffuse(
                 depth,
                 beta,
                 passed_wall: passes > 0,
+                vertex: depth + passes,
             });
             return Walk { end, rays };
         }
@@ -171,7 +177,9 @@ pub(crate) fn walk_to_diffuse(
             return ended;
         }
         let glossy = !bsdf.is_specular();
+        let vertex = depth + passes;
         if glossy && !at_limit {
+            dims.light(rng, vertex);
             visit(WalkEvent::Glossy {
                 hit: &hit,
                 wo,
@@ -180,6 +188,7 @@ pub(crate) fn walk_to_diffuse(
                 rng,
             });
         }
+        dims.scatter(rng, vertex);
         let Some((next, bs)) = specular_step(&hit, &bsdf, wo, (&mut beta, &mut roulette), depth + 1, rng) else {
             return ended;
         };

@@ -17,6 +17,9 @@
 //! - Hit points carry an absolute error bound; [`spawn_ray`] and
 //!   [`spawn_ray_to`] offset origins by it (pbrt-v4 `OffsetRayOrigin`), so no
 //!   fixed epsilon appears anywhere.
+//! - Random numbers come from keyed streams, independent (PCG) or a pixel's
+//!   Owen-scrambled Sobol sampler (Burley 2020, padded as pbrt-v4 pads
+//!   it, written here: it needs only Sobol's first two dimensions).
 //!
 //! ```
 //! use glam::Vec3;
@@ -46,6 +49,7 @@ mod frame;
 mod mesh;
 mod ray;
 pub mod sampling;
+mod sobol;
 mod triangle;
 
 pub use bounds::Bounds3;

@@ -1,5 +1,6 @@
 //! Sampling warps from the unit square to shapes and directions (pbrt-v4
-//! §A.5), and a discrete distribution for choosing among weighted items.
+//! §A.5), a discrete distribution for choosing among weighted items, and
+//! the random streams that feed them (independent or Sobol).
 //! Every warp states its pdf; the tests check each by a χ² test.
 
 use glam::{Vec2, Vec3};
@@ -11,43 +12,209 @@ use std::f32::consts::{FRAC_1_PI, FRAC_PI_2, FRAC_PI_4, PI};
 /// the same numbers whatever thread draws them, which is what makes renders
 /// bit-identical at any thread count. `purpose` separates uses (camera
 /// samples, photons, …) so their streams never overlap.
+///
+/// A stream is either independent (PCG, [`RandomStream::keyed`]) or a
+/// pixel's Owen-scrambled Sobol sampler ([`RandomStream::sobol`], the
+/// `sobol` module): then its numbers are keyed by (seed, pixel, sample
+/// index, dimension) and the integrator says which dimensions each
+/// decision draws from ([`RandomStream::use_dimensions`], pbrt's
+/// `StartPixelSample` dimension argument), so a path's depth-d decision
+/// always reads the same dimensions. Draws beyond a use's dimensions come
+/// from a PCG stream hashed from (pixel, sample, use). On an independent
+/// stream the sampler calls do nothing and the numbers are what they were.
 #[derive(Clone, Debug)]
-pub struct RandomStream(Pcg32);
+pub struct RandomStream {
+    pcg: Pcg32,
+    sobol: Option<SobolState>,
+}
+
+/// Where a Sobol stream is in its pixel's samples and dimensions.
+#[derive(Clone, Copy, Debug)]
+struct SobolState {
+    /// Hash of (seed, purpose, pixel).
+    key: u64,
+    /// The pixel's first sample index (progressive passes go on from the
+    /// samples of the passes before).
+    first: u32,
+    /// The camera sample being drawn, in the pixel's sequence.
+    pixel_sample: u32,
+    /// The index the draws read: the camera sample, or one of its
+    /// sub-samples ([`RandomStream::use_sub_sample`]).
+    index: u32,
+    /// The next dimension to draw.
+    dimension: u32,
+    /// The end of the current use's dimensions.
+    end: u32,
+}
+
+/// The dimensions one use of a sample draws from: `len` of them from
+/// `start` (a 2-D draw takes two).
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct Dimensions {
+    /// The first.
+    pub start: u32,
+    /// How many.
+    pub len: u32,
+}
+
+impl Dimensions {
+    /// No Sobol dimensions: every draw from the hashed PCG fallback.
+    pub const NONE: Self = Self { start: 0, len: 0 };
+
+    /// One past the last.
+    pub const fn end(self) -> u32 {
+        self.start + self.len
+    }
+}
+
+/// The dimensions a camera sample's film position draws from; a sample's
+/// other uses start after them.
+pub const FILM_DIMENSIONS: Dimensions = Dimensions { start: 0, len: 2 };
 
 /// SplitMix64 finaliser: a bijective 64-bit mix.
 #[inline]
-fn splitmix64(mut z: u64) -> u64 {
+pub(crate) fn splitmix64(mut z: u64) -> u64 {
     z = z.wrapping_add(0x9E37_79B9_7F4A_7C15);
     z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
     z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
     z ^ (z >> 31)
 }
 
+/// The state of the stream keyed `(seed, purpose, index)`.
+#[inline]
+fn key(seed: u64, purpose: u64, index: u64) -> u64 {
+    splitmix64(splitmix64(splitmix64(seed) ^ purpose) ^ index)
+}
+
+/// A 0.32 fraction as a float in [0, 1) with its top 24 bits (never 1.0).
+#[inline]
+fn unit(bits: u32) -> f32 {
+    (bits >> 8) as f32 * (1.0 / (1u32 << 24) as f32)
+}
+
 impl RandomStream {
-    /// The stream for one `(seed, purpose, index)`.
+    /// The independent stream for one `(seed, purpose, index)`.
     #[inline]
     pub fn keyed(seed: u64, purpose: u64, index: u64) -> Self {
-        let state = splitmix64(splitmix64(splitmix64(seed) ^ purpose) ^ index);
-        Self(Pcg32::new(state, splitmix64(purpose ^ 0x5EC0_DA11)))
+        Self {
+            pcg: Pcg32::new(key(seed, purpose, index), splitmix64(purpose ^ 0x5EC0_DA11)),
+            sobol: None,
+        }
+    }
+
+    /// The Sobol sampler of pixel `pixel` (keyed with `seed` and `purpose`
+    /// as [`RandomStream::keyed`] is), whose samples are numbered from
+    /// `first_sample`. Call [`RandomStream::start_pixel_sample`] before
+    /// each sample.
+    pub fn sobol(seed: u64, purpose: u64, pixel: u64, first_sample: u32) -> Self {
+        let mut s = Self::keyed(seed, purpose, pixel);
+        s.sobol = Some(SobolState {
+            key: key(seed, purpose, pixel),
+            first: first_sample,
+            pixel_sample: first_sample,
+            index: first_sample,
+            dimension: 0,
+            end: 0,
+        });
+        s.start_pixel_sample(0);
+        s
+    }
+
+    /// True for a Sobol sampler, false for an independent stream.
+    #[inline]
+    pub fn is_low_discrepancy(&self) -> bool {
+        self.sobol.is_some()
+    }
+
+    /// Starts the pixel's `sample`-th sample (counted from the stream's
+    /// first), at the film position's dimensions ([`FILM_DIMENSIONS`]).
+    #[inline]
+    pub fn start_pixel_sample(&mut self, sample: u32) {
+        if let Some(s) = &mut self.sobol {
+            s.pixel_sample = s.first.wrapping_add(sample);
+            s.index = s.pixel_sample;
+        }
+        self.use_dimensions(FILM_DIMENSIONS);
+    }
+
+    /// The next draws of this sample read `dims` (a draw past their end
+    /// reads the fallback stream of this use).
+    #[inline]
+    pub fn use_dimensions(&mut self, dims: Dimensions) {
+        if let Some(s) = &mut self.sobol {
+            s.dimension = dims.start;
+            s.end = dims.end();
+            let use_key = splitmix64(s.key ^ splitmix64((u64::from(s.index) << 32) | u64::from(dims.start)));
+            self.pcg = Pcg32::new(use_key, 0x5EC0_DA11);
+        }
+    }
+
+    /// The next uses draw the `j`-th of `n` sub-samples of the current
+    /// camera sample (a gather ray of `n`, say): sample index `s·n + j`, so
+    /// the `n` sub-samples of every camera sample together form one
+    /// low-discrepancy sequence. Follow with [`RandomStream::use_dimensions`];
+    /// [`RandomStream::end_sub_samples`] returns to the camera sample.
+    #[inline]
+    pub fn use_sub_sample(&mut self, j: u32, n: u32) {
+        if let Some(s) = &mut self.sobol {
+            s.index = s.pixel_sample.wrapping_mul(n).wrapping_add(j);
+        }
+    }
+
+    /// Back to the camera sample's own index after [`RandomStream::use_sub_sample`].
+    #[inline]
+    pub fn end_sub_samples(&mut self) {
+        if let Some(s) = &mut self.sobol {
+            s.index = s.pixel_sample;
+        }
+    }
+
+    /// The hash of the next `width` Sobol dimensions, advancing past them;
+    /// `None` when they are not all in the current use (or the stream is
+    /// independent).
+    #[inline]
+    fn next_dimensions(&mut self, width: u32) -> Option<(u32, u64)> {
+        let s = self.sobol.as_mut()?;
+        if s.dimension + width > s.end {
+            return None;
+        }
+        let hash = splitmix64(s.key ^ splitmix64(u64::from(s.dimension) ^ 0xD1B5_4A32_D192_ED03));
+        s.dimension += width;
+        Some((s.index, hash))
+    }
+
+    /// 32 uniform bits: the next Sobol dimension, or the PCG stream.
+    #[inline]
+    fn bits(&mut self) -> u32 {
+        match self.next_dimensions(1) {
+            Some((index, hash)) => crate::sobol::sample_1d(index, hash),
+            None => self.pcg.next_u32(),
+        }
     }
 
     /// A uniform float in [0, 1) with 24 random bits (never 1.0).
     #[inline]
     pub fn uniform(&mut self) -> f32 {
-        (self.0.next_u32() >> 8) as f32 * (1.0 / (1u32 << 24) as f32)
+        unit(self.bits())
     }
 
-    /// Two uniform floats in [0, 1).
+    /// Two uniform floats in [0, 1) (on a Sobol stream, one 2-D point of
+    /// a (0,2)-sequence).
     #[inline]
     pub fn uniform2(&mut self) -> Vec2 {
+        if let Some((index, hash)) = self.next_dimensions(2) {
+            let [x, y] = crate::sobol::sample_2d(index, hash);
+            return Vec2::new(unit(x), unit(y));
+        }
         let x = self.uniform();
         Vec2::new(x, self.uniform())
     }
 
-    /// A uniform integer in `0..n` (n > 0), by Lemire's multiply-shift.
+    /// A uniform integer in `0..n` (n > 0), by Lemire's multiply-shift
+    /// (on a Sobol stream, stratified over the samples).
     #[inline]
     pub fn below(&mut self, n: u32) -> u32 {
-        ((self.0.next_u32() as u64 * n as u64) >> 32) as u32
+        ((self.bits() as u64 * n as u64) >> 32) as u32
     }
 }
 
@@ -299,6 +466,139 @@ mod tests {
         let mean: f64 = (0..100_000).map(|_| r.uniform() as f64).sum::<f64>() / 1e5;
         assert!((mean - 0.5).abs() < 0.005);
         assert!((0..1000).all(|_| r.below(7) < 7));
+    }
+
+    /// The first 2^m samples of one use's 2-D draw in pixel `pixel`.
+    fn pixel_points(pixel: u64, dims: Dimensions, m: u32) -> Vec<Vec2> {
+        let mut r = RandomStream::sobol(5, 1, pixel, 0);
+        (0..1u32 << m)
+            .map(|s| {
+                r.start_pixel_sample(s);
+                r.use_dimensions(dims);
+                r.uniform2()
+            })
+            .collect()
+    }
+
+    #[test]
+    fn a_pixels_sobol_samples_fill_every_elementary_interval_once() {
+        // (0,2)-sequence: for 2^m samples and each split of m into a + b,
+        // each of the 2^a × 2^b cells holds exactly one point.
+        for (pixel, dims) in [
+            (0, FILM_DIMENSIONS),
+            (77, Dimensions { start: 9, len: 2 }),
+            (1 << 40, Dimensions { start: 31, len: 4 }),
+        ] {
+            for m in 0..=8u32 {
+                let pts = pixel_points(pixel, dims, m);
+                for a in 0..=m {
+                    let (nx, ny) = ((1u32 << a) as f32, (1u32 << (m - a)) as f32);
+                    let mut cells: Vec<u32> = pts
+                        .iter()
+                        .map(|p| (p.x * nx) as u32 * (1 << (m - a)) + (p.y * ny) as u32)
+                        .collect();
+                    cells.sort_unstable();
+                    assert!(
+                        cells.iter().enumerate().all(|(i, &c)| c == i as u32),
+                        "pixel {pixel} m {m} a {a}"
+                    );
+                }
+            }
+        }
+        // Scrambled: another pixel's points are not the same.
+        assert_ne!(pixel_points(0, FILM_DIMENSIONS, 4), pixel_points(1, FILM_DIMENSIONS, 4));
+    }
+
+    /// χ² of the joint distribution of every pair of 1-D draws (the film's
+    /// two, then `uses` of `len` dimensions each, drawn one at a time) over
+    /// `pixels` × `spp` samples in 8 × 8 bins: pairs that alias or
+    /// correlate fail. z = 5 keeps thousands of pairs from failing by chance.
+    fn pairwise_uniform(uses: &[Dimensions], pixels: u64, spp: u32) -> Result<(), String> {
+        let mut draws: Vec<Vec<f32>> = Vec::new();
+        for p in 0..pixels {
+            let mut r = RandomStream::sobol(3, 1, p, 0);
+            for s in 0..spp {
+                r.start_pixel_sample(s);
+                let mut row = vec![r.uniform(), r.uniform()];
+                for &d in uses {
+                    r.use_dimensions(d);
+                    row.extend((0..d.len).map(|_| r.uniform()));
+                }
+                draws.push(row);
+            }
+        }
+        let k = draws[0].len();
+        let expected = vec![draws.len() as f64 / 64.0; 64];
+        for a in 0..k {
+            for b in a + 1..k {
+                let mut obs = vec![0.0; 64];
+                for row in &draws {
+                    obs[(row[a] * 8.0) as usize * 8 + (row[b] * 8.0) as usize] += 1.0;
+                }
+                sl_testkit::chi2::chi2_test_at(&obs, &expected, 5.0)
+                    .map_err(|e| format!("dimensions {a} and {b}: {e}"))?;
+            }
+        }
+        Ok(())
+    }
+
+    #[test]
+    fn sobol_dimensions_are_pairwise_uniform() {
+        // Eleven uses of up to 7 dimensions, as a path's vertices take them.
+        let uses: Vec<Dimensions> = (0..11)
+            .map(|v| Dimensions {
+                start: 2 + 7 * v,
+                len: 7,
+            })
+            .collect();
+        pairwise_uniform(&uses, 64, 16).unwrap();
+        // Two uses that overlap (a broken allocation) read one number twice.
+        let broken = [Dimensions { start: 2, len: 3 }, Dimensions { start: 4, len: 3 }];
+        assert!(pairwise_uniform(&broken, 64, 16).is_err());
+    }
+
+    #[test]
+    fn sobol_draws_past_a_use_and_sub_samples_are_their_own() {
+        let mut r = RandomStream::sobol(1, 1, 2, 0);
+        r.start_pixel_sample(3);
+        let d = Dimensions { start: 10, len: 1 };
+        r.use_dimensions(d);
+        let (a, past) = (r.uniform(), r.uniform());
+        r.use_dimensions(d);
+        assert_eq!(
+            (r.uniform(), r.uniform()),
+            (a, past),
+            "a use draws the same numbers again"
+        );
+        r.use_dimensions(Dimensions { start: 11, len: 1 });
+        assert_ne!(
+            r.uniform(),
+            past,
+            "past its end a use draws hashed PCG, not the next dimension"
+        );
+        r.use_sub_sample(1, 4);
+        r.use_dimensions(d);
+        let sub = r.uniform();
+        r.end_sub_samples();
+        r.use_dimensions(d);
+        assert_eq!(r.uniform(), a);
+        assert_ne!(sub, a);
+        // Progressive passes go on from their first sample.
+        let mut q = RandomStream::sobol(1, 1, 2, 2);
+        q.start_pixel_sample(1);
+        q.use_dimensions(d);
+        assert_eq!(q.uniform(), a);
+        // The sampler's calls leave an independent stream as it was.
+        let mut i = RandomStream::keyed(1, 1, 2);
+        let mut j = i.clone();
+        j.start_pixel_sample(3);
+        j.use_dimensions(d);
+        j.use_sub_sample(1, 4);
+        assert_eq!(
+            (i.uniform(), i.uniform2(), i.below(9)),
+            (j.uniform(), j.uniform2(), j.below(9))
+        );
+        assert!(!i.is_low_discrepancy() && r.is_low_discrepancy());
     }
 
     #[test]

@@ -75,6 +75,9 @@ pub struct ImageConfig {
     /// A time budget in seconds: render progressive passes of `spp`
     /// samples until it is spent (`render --time`; see `progressive`).
     pub time: Option<f64>,
+    /// Where the camera samples draw their numbers: `"sobol"` (default)
+    /// or `"independent"` (see `film::Sampler`).
+    pub sampler: crate::film::Sampler,
 }
 
 impl Default for ImageConfig {
@@ -84,6 +87,7 @@ impl Default for ImageConfig {
             height: 240,
             spp: 4,
             time: None,
+            sampler: crate::film::Sampler::default(),
         }
     }
 }

@@ -38,6 +38,51 @@ pub const TILE: u32 = 16;
 /// Random-stream purpose of camera samples (see [`RandomStream::keyed`]).
 pub const PURPOSE_CAMERA: u64 = 1;
 
+/// Where a pixel's samples draw their numbers (`image.sampler`).
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, serde::Deserialize, serde::Serialize)]
+#[serde(rename_all = "lowercase")]
+pub enum Sampler {
+    /// Owen-scrambled Sobol points keyed by (seed, pixel, sample,
+    /// dimension): stratified over a pixel's samples in every decision
+    /// the integrators lay out (`RandomStream::sobol`).
+    #[default]
+    Sobol,
+    /// Independent PCG streams, one per pixel.
+    Independent,
+}
+
+impl Sampler {
+    /// The config's name for it.
+    pub fn name(self) -> &'static str {
+        match self {
+            Sampler::Sobol => "sobol",
+            Sampler::Independent => "independent",
+        }
+    }
+}
+
+/// The random streams of a film's pixels: a seed and a sampler.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct PixelStreams {
+    /// The render's seed.
+    pub seed: u64,
+    /// The sampler.
+    pub sampler: Sampler,
+}
+
+impl PixelStreams {
+    /// The stream of pixel `index` (in the whole image) for `purpose`,
+    /// its samples numbered from `first_sample` (progressive passes go on
+    /// where the ones before stopped); an independent stream is keyed by
+    /// `stream_index` instead, as it always was.
+    pub fn stream(&self, purpose: u64, (index, stream_index): (u64, u64), first_sample: u32) -> RandomStream {
+        match self.sampler {
+            Sampler::Sobol => RandomStream::sobol(self.seed, purpose, index, first_sample),
+            Sampler::Independent => RandomStream::keyed(self.seed, purpose, stream_index),
+        }
+    }
+}
+
 /// What sampling one pixel returns: the sum of finite samples and the
 /// number of non-finite ones discarded.
 #[derive(Clone, Copy, Debug, Default)]
@@ -50,7 +95,8 @@ pub struct PixelSum {
 
 /// Renders every pixel with `spp` samples of `sample(film_position, rng,
 /// stats)`, tile by tile in parallel. Each pixel has its own random stream
-/// keyed by `(seed, PURPOSE_CAMERA, pixel index)` and statistics are merged in
+/// keyed by `(seed, PURPOSE_CAMERA, pixel index)` (a Sobol sampler or an
+/// independent stream, as `streams` says) and statistics are merged in
 /// tile order, so the image and the statistics are bit-identical at any
 /// thread count. `on_tile` is called after each tile (for progress).
 /// A non-finite sample counts as zero and is reported in the returned count.
@@ -60,7 +106,7 @@ pub fn render_tiles<S, F>(
     width: u32,
     height: u32,
     spp: u32,
-    seed: u64,
+    streams: PixelStreams,
     sample: F,
     on_tile: &(dyn Fn() + Sync),
 ) -> (Film, S, u64)
@@ -68,7 +114,7 @@ where
     S: Default + Send + MergeStats,
     F: Fn(Vec2, &mut RandomStream, &mut S) -> Vec3 + Sync,
 {
-    let (sums, stats, nonfinite) = render_rows(width, height, 0..height, spp, seed, sample, on_tile);
+    let (sums, stats, nonfinite) = render_rows(width, height, 0..height, spp, streams, sample, on_tile);
     (sums.beauty::<Vec3>(spp as f64), stats, nonfinite)
 }
 
@@ -85,7 +131,7 @@ pub fn render_rows<S, V, F>(
     height: u32,
     rows: std::ops::Range<u32>,
     spp: u32,
-    seed: u64,
+    streams: PixelStreams,
     sample: F,
     on_tile: &(dyn Fn() + Sync),
 ) -> (SampleSums<V::Sum>, S, u64)
@@ -94,7 +140,7 @@ where
     V: FilmSample,
     F: Fn(Vec2, &mut RandomStream, &mut S) -> V + Sync,
 {
-    let stream = |index| RandomStream::keyed(seed, PURPOSE_CAMERA, index);
+    let stream = |index| streams.stream(PURPOSE_CAMERA, (index, index), 0);
     sample_rows(width, height, rows, spp, stream, sample, on_tile)
 }
 
@@ -164,7 +210,8 @@ impl<T> SampleSums<T> {
 /// The tile loop of [`render_rows`], returning each pixel's *sum* of `spp`
 /// samples, with pixel `index` (in the whole image) drawing from the stream
 /// `stream(index)`: progressive passes (`progressive`) key their streams
-/// by pass as well.
+/// by pass as well. Each sample starts with
+/// [`RandomStream::start_pixel_sample`] and its film position.
 pub fn sample_rows<S, V, F>(
     width: u32,
     height: u32,
@@ -200,7 +247,8 @@ where
                     let index = y * width + x;
                     let mut rng = stream(index as u64);
                     let mut sum = V::Sum::default();
-                    for _ in 0..spp {
+                    for s in 0..spp {
+                        rng.start_pixel_sample(s);
                         let film = Vec2::new(x as f32, y as f32) + rng.uniform2();
                         let l = sample(film, &mut rng, &mut stats);
                         if l.beauty().is_finite() {
@@ -275,7 +323,10 @@ mod tests {
             37,
             19,
             3,
-            1,
+            PixelStreams {
+                seed: 1,
+                sampler: Sampler::Sobol,
+            },
             |p, _rng, c| {
                 c.0 += 1;
                 if p.x < 1.0 && p.y < 1.0 {
@@ -295,13 +346,36 @@ mod tests {
     #[test]
     fn a_band_of_rows_equals_those_rows_of_the_whole_image() {
         let sample = |p: Vec2, rng: &mut RandomStream, _: &mut Count| Vec3::new(p.x, p.y, rng.uniform());
-        let (whole, _, _) = render_tiles::<Count, _>(37, 40, 2, 9, sample, &|| {});
-        for rows in [0..16, 16..40, 5..23, 39..40] {
-            let (band, _, _) = render_rows::<Count, Vec3, _>(37, 40, rows.clone(), 2, 9, sample, &|| {});
-            let band = band.beauty::<Vec3>(2.0);
-            assert_eq!(band.height, rows.end - rows.start);
-            let start = (rows.start * 37) as usize;
-            assert_eq!(band.pixels[..], whole.pixels[start..start + band.pixels.len()]);
+        for sampler in [Sampler::Sobol, Sampler::Independent] {
+            let streams = PixelStreams { seed: 9, sampler };
+            let (whole, _, _) = render_tiles::<Count, _>(37, 40, 2, streams, sample, &|| {});
+            for rows in [0..16, 16..40, 5..23, 39..40] {
+                let (band, _, _) = render_rows::<Count, Vec3, _>(37, 40, rows.clone(), 2, streams, sample, &|| {});
+                let band = band.beauty::<Vec3>(2.0);
+                assert_eq!(band.height, rows.end - rows.start);
+                let start = (rows.start * 37) as usize;
+                assert_eq!(band.pixels[..], whole.pixels[start..start + band.pixels.len()]);
+            }
+        }
+    }
+
+    #[test]
+    fn the_same_image_at_any_thread_count() {
+        // Each sample's numbers depend on its pixel and index alone, not on
+        // which worker drew it or in what order.
+        let sample = |p: Vec2, rng: &mut RandomStream, _: &mut Count| {
+            rng.use_dimensions(sl_geometry::sampling::Dimensions { start: 2, len: 3 });
+            Vec3::new(p.x + rng.uniform(), p.y, rng.uniform() + rng.uniform() + rng.uniform())
+        };
+        for sampler in [Sampler::Sobol, Sampler::Independent] {
+            let streams = PixelStreams { seed: 4, sampler };
+            let films: Vec<Film> = [1, 2, 3]
+                .map(|threads| {
+                    let pool = rayon::ThreadPoolBuilder::new().num_threads(threads).build().unwrap();
+                    pool.install(|| render_tiles::<Count, _>(41, 35, 5, streams, sample, &|| {}).0)
+                })
+                .into();
+            assert!(films.iter().all(|f| f.pixels == films[0].pixels), "{sampler:?}");
         }
     }
 }

@@ -12,13 +12,14 @@
 //! [`progress::Observer`] that the caller installs.
 //!
 //! ```
-//! use sl_render::film::render_tiles;
+//! use sl_render::film::{PixelStreams, Sampler, render_tiles};
 //! use sl_gather::RayCounts;
 //! use glam::Vec3;
 //!
 //! // Any per-sample function renders deterministically over tiles.
+//! let streams = PixelStreams { seed: 1, sampler: Sampler::Sobol };
 //! let (film, _counts, nonfinite) =
-//!     render_tiles::<RayCounts, _>(8, 4, 2, 1, |p, _rng, _c| Vec3::splat(p.y.floor()), &|| {});
+//!     render_tiles::<RayCounts, _>(8, 4, 2, streams, |p, _rng, _c| Vec3::splat(p.y.floor()), &|| {});
 //! assert_eq!(film.get(3, 2), Vec3::splat(2.0));
 //! assert_eq!(nonfinite, 0);
 //! ```

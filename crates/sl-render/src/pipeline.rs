@@ -578,7 +578,7 @@ fn render_camera_rays<V: PassSample>(
         None => {
             let bar = crate::progress::stage(label, "tiles", (w.div_ceil(crate::film::TILE) * tile_rows) as u64);
             let spp = cfg.image.spp;
-            let (sums, counts, nonfinite) = render_rows(w, h, rows, spp, cfg.seed, sample, &|| bar.advance());
+            let (sums, counts, nonfinite) = render_rows(w, h, rows, spp, pixel_streams(cfg), sample, &|| bar.advance());
             bar.finish();
             let passes = V::pass_images(&sums, spp as f64, &cfg.output.passes);
             Ok((sums.beauty::<V>(spp as f64), counts, nonfinite, None, passes))
@@ -586,6 +586,14 @@ fn render_camera_rays<V: PassSample>(
     });
     seconds.insert("render".into(), json!(t_render.elapsed().as_secs_f64()));
     r
+}
+
+/// The camera samples' random streams: the config's seed and sampler.
+fn pixel_streams(cfg: &Config) -> crate::film::PixelStreams {
+    crate::film::PixelStreams {
+        seed: cfg.seed,
+        sampler: cfg.image.sampler,
+    }
 }
 
 /// A progressive render's settings and setup.
@@ -902,7 +910,7 @@ fn render_scene(
         size: (cfg.image.width, cfg.image.height),
         rows: rows.clone(),
         spp: cfg.image.spp,
-        seed: cfg.seed,
+        streams: pixel_streams(cfg),
         identity: crate::tiles::render_identity(cfg, digest.unwrap_or(0)),
         started: t_total,
         label: job.label.to_owned(),

@@ -113,8 +113,8 @@ pub struct PassSetup {
     pub rows: std::ops::Range<u32>,
     /// Samples per pixel per pass.
     pub spp: u32,
-    /// The render's seed.
-    pub seed: u64,
+    /// The render's seed and sampler.
+    pub streams: crate::film::PixelStreams,
     /// The render's identity ([`crate::tiles::render_identity`]).
     pub identity: String,
     /// When the render started (the time budget counts from here).
@@ -171,7 +171,9 @@ where
         }
         let t = Instant::now();
         let k = state.passes as u64;
-        let stream = |i: u64| RandomStream::keyed(setup.seed, PURPOSE_PASS, (k << 32) | i);
+        // A Sobol pixel goes on with the samples after the last pass's.
+        let first = (k as u32).wrapping_mul(setup.spp);
+        let stream = |i: u64| setup.streams.stream(PURPOSE_PASS, (i, (k << 32) | i), first);
         let (sums, s, nonfinite) = sample_rows(w, h, setup.rows.clone(), setup.spp, stream, &sample, &|| {});
         if crate::interrupt::requested() {
             progress.finish();
@@ -333,7 +335,10 @@ mod tests {
             size: (19, 21),
             rows: 0..21,
             spp: 2,
-            seed: 5,
+            streams: crate::film::PixelStreams {
+                seed: 5,
+                sampler: crate::film::Sampler::Sobol,
+            },
             identity: "r".into(),
             started: Instant::now(),
             label: "render".into(),

@@ -129,6 +129,7 @@ pub fn render_identity(cfg: &Config, scene_digest: u64) -> String {
         height,
         spp,
         time,
+        sampler,
     } = image;
     let IntegratorConfig {
         method,
@@ -153,10 +154,11 @@ pub fn render_identity(cfg: &Config, scene_digest: u64) -> String {
         load,
     } = irradiance_cache;
     let text = format!(
-        "{} {pass1} seed={seed} image={width}x{height} spp={spp} time={time:?} method={method:?} \
+        "{} {pass1} seed={seed} image={width}x{height} spp={spp} time={time:?} sampler={} method={method:?} \
          gather={},{stratified},{explicit},{},{} cache={accuracy:?},{min_spacing:?},{max_spacing:?},{gradients},\
          {record_stratified},{record_explicit},{load:?}",
         env!("CARGO_PKG_VERSION"),
+        sampler.name(),
         mode.name(),
         selection.name(),
         target.name(),

@@ -111,6 +111,14 @@ pub fn sphere_integral(axis: Vec3, f: impl Fn(Vec3) -> f64, rings: usize, sector
 /// more than 5 samples, below the 0.999 quantile for that many degrees of
 /// freedom less one (Wilson–Hilferty); `Err` names the statistic and bound.
 pub fn chi2_test(observed: &[f64], expected: &[f64]) -> Result<(), String> {
+    chi2_test_at(observed, expected, 3.09) // 0.999 one-sided
+}
+
+/// [`chi2_test`] below the quantile of the standard normal's `z` instead
+/// of 0.999's (3.09): one of many tests run together takes a larger `z`
+/// so that the family's false-failure rate stays small (z = 5: 3·10⁻⁷
+/// each).
+pub fn chi2_test_at(observed: &[f64], expected: &[f64], z: f64) -> Result<(), String> {
     let mut chi2 = 0.0;
     let mut dof = 0i32;
     for (o, e) in observed.iter().zip(expected) {
@@ -123,7 +131,6 @@ pub fn chi2_test(observed: &[f64], expected: &[f64]) -> Result<(), String> {
         return Err(format!("only {dof} bins expect more than 5 samples: widen the bins"));
     }
     let k = (dof - 1) as f64;
-    let z = 3.09; // 0.999 one-sided
     let bound = k * (1.0 - 2.0 / (9.0 * k) + z * (2.0 / (9.0 * k)).sqrt()).powi(3);
     if chi2 < bound {
         Ok(())

@@ -1,0 +1,151 @@
+//! Owen-scrambled Sobol points (Burley 2020, "Practical Hash-based Owen
+//! Scrambling"), padded as pbrt-v4's `PaddedSobolSampler` pads them: every
+//! 1-D or 2-D draw takes Sobol's first one or two dimensions at a sample
+//! index shuffled by a hash of its own dimension, and scrambles the values
+//! by another. Each draw is then a (0,2)-sequence over the samples of a
+//! pixel (the first 2^m samples fill every elementary interval of area
+//! 2^-m exactly once), and draws of different dimensions are independent
+//! of each other. No direction-number table is needed, so the number of
+//! dimensions has no limit of its own.
+
+/// Generator-matrix columns of Sobol's second dimension (primitive
+/// polynomial x + 1, m₁ = 1): v₀ = ½ and vₖ = vₖ₋₁ ⊕ vₖ₋₁/2, the Pascal
+/// triangle mod 2. The first dimension is the van der Corput sequence.
+const SOBOL_1: [u32; 32] = {
+    let mut v = [0u32; 32];
+    v[0] = 1 << 31;
+    let mut k = 1;
+    while k < 32 {
+        v[k] = v[k - 1] ^ (v[k - 1] >> 1);
+        k += 1;
+    }
+    v
+};
+
+/// Sobol's first dimension at `index`, as a 0.32 fixed-point fraction.
+#[inline]
+fn sobol_0(index: u32) -> u32 {
+    index.reverse_bits()
+}
+
+/// Sobol's second dimension at `index`, as a 0.32 fixed-point fraction.
+#[inline]
+fn sobol_1(index: u32) -> u32 {
+    let (mut x, mut i, mut k) = (0u32, index, 0usize);
+    while i != 0 {
+        if i & 1 != 0 {
+            x ^= SOBOL_1[k];
+        }
+        i >>= 1;
+        k += 1;
+    }
+    x
+}
+
+/// A nested uniform (Owen) scramble of the 0.32 fraction `x` keyed by
+/// `seed`: Burley's hash on the bit-reversed value, so every bit is flipped
+/// by a hash of the bits above it only and each dyadic interval maps onto
+/// one of the same size. Applied to a sample index it shuffles the index
+/// within aligned blocks of every power-of-two size, which keeps the first
+/// 2^m indices an aligned block and so a net.
+#[inline]
+fn owen_scramble(x: u32, seed: u32) -> u32 {
+    let mut v = x.reverse_bits();
+    v = v.wrapping_add(seed);
+    // Products with even constants: bit k depends on bits below k only.
+    v ^= v.wrapping_mul(0x6c50_b47c);
+    v ^= v.wrapping_mul(0xb82f_1e52);
+    v ^= v.wrapping_mul(0xc7af_e638);
+    v ^= v.wrapping_mul(0x8d22_f6e6);
+    v.reverse_bits()
+}
+
+/// The three 32-bit scramble seeds of one draw: the index shuffle and the
+/// two values' scrambles.
+#[inline]
+fn seeds(hash: u64) -> [u32; 3] {
+    let h2 = crate::sampling::splitmix64(hash);
+    [hash as u32, (hash >> 32) as u32, h2 as u32]
+}
+
+/// The 1-D draw of sample `index` whose dimension hashes to `hash`, as a
+/// 0.32 fraction.
+#[inline]
+pub(crate) fn sample_1d(index: u32, hash: u64) -> u32 {
+    let [shuffle, sx, _] = seeds(hash);
+    owen_scramble(sobol_0(owen_scramble(index, shuffle)), sx)
+}
+
+/// The 2-D draw of sample `index` whose dimension pair hashes to `hash`,
+/// as 0.32 fractions.
+#[inline]
+pub(crate) fn sample_2d(index: u32, hash: u64) -> [u32; 2] {
+    let [shuffle, sx, sy] = seeds(hash);
+    let i = owen_scramble(index, shuffle);
+    [owen_scramble(sobol_0(i), sx), owen_scramble(sobol_1(i), sy)]
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// Counts the points of each elementary interval of area 2^-m with
+    /// 2^a × 2^(m−a) cells, for every a in 0..=m: a (0,m,2)-net has one in each.
+    fn is_net(points: &[[u32; 2]], m: u32) -> bool {
+        (0..=m).all(|a| {
+            let mut seen = vec![false; 1 << m];
+            points.iter().all(|p| {
+                let (cx, cy) = (
+                    p[0].checked_shr(32 - a).unwrap_or(0),
+                    p[1].checked_shr(32 - (m - a)).unwrap_or(0),
+                );
+                let cell = ((cx << (m - a)) | cy) as usize;
+                !std::mem::replace(&mut seen[cell], true)
+            })
+        })
+    }
+
+    #[test]
+    fn unscrambled_sobol_is_a_0_2_sequence() {
+        // Every aligned block of 2^m points is a net, for each m.
+        for m in 0..=10u32 {
+            for block in 0..4u32 {
+                let pts: Vec<[u32; 2]> = (0..1u32 << m)
+                    .map(|i| (block << m) + i)
+                    .map(|i| [sobol_0(i), sobol_1(i)])
+                    .collect();
+                assert!(is_net(&pts, m), "m = {m}, block {block}");
+            }
+        }
+        assert_eq!((1..4).map(sobol_1).collect::<Vec<_>>(), [1 << 31, 3 << 30, 1 << 30]);
+    }
+
+    #[test]
+    fn owen_scrambling_maps_dyadic_intervals_onto_dyadic_intervals() {
+        for seed in [0u32, 1, 0xdead_beef, 0x1234_5678] {
+            for m in 1..=8u32 {
+                // The first 2^m values of a dyadic interval of size 2^-m... all
+                // scramble to one interval of that size (their top m bits agree).
+                let top = |x: u32| x >> (32 - m);
+                let lows: Vec<u32> = (0..64u32).map(|i| owen_scramble((5 << (32 - m)) | i, seed)).collect();
+                assert!(lows.iter().all(|&x| top(x) == top(lows[0])));
+                // And it permutes the intervals.
+                let mut tops: Vec<u32> = (0..1u32 << m)
+                    .map(|c| top(owen_scramble(c << (32 - m), seed)))
+                    .collect();
+                tops.sort_unstable();
+                assert!(tops.iter().enumerate().all(|(i, &t)| t == i as u32));
+            }
+        }
+    }
+
+    #[test]
+    fn scrambled_shuffled_prefixes_are_nets() {
+        for hash in [1u64, 0x0123_4567_89ab_cdef, u64::MAX] {
+            for m in 0..=10u32 {
+                let pts: Vec<[u32; 2]> = (0..1u32 << m).map(|i| sample_2d(i, hash)).collect();
+                assert!(is_net(&pts, m), "m = {m}");
+            }
+        }
+    }
+}
