@@ -45,6 +45,9 @@ struct SobolState {
     dimension: u32,
     /// The end of the current use's dimensions.
     end: u32,
+    /// The use whose fallback stream is yet to be keyed (keyed at its
+    /// first fallback draw: most uses never draw past their dimensions).
+    unkeyed_use: Option<u32>,
 }
 
 /// The dimensions one use of a sample draws from: `len` of them from
@@ -115,6 +118,7 @@ impl RandomStream {
             index: first_sample,
             dimension: 0,
             end: 0,
+            unkeyed_use: None,
         });
         s.start_pixel_sample(0);
         s
@@ -138,15 +142,32 @@ impl RandomStream {
     }
 
     /// The next draws of this sample read `dims` (a draw past their end
-    /// reads the fallback stream of this use).
+    /// reads the fallback stream of this use). With no dimensions
+    /// ([`Dimensions::NONE`]) the draws go on along the fallback stream
+    /// of the use before: re-keying it would give every such use (each
+    /// vertex past the laid-out ones) the same numbers.
     #[inline]
     pub fn use_dimensions(&mut self, dims: Dimensions) {
         if let Some(s) = &mut self.sobol {
             s.dimension = dims.start;
             s.end = dims.end();
-            let use_key = splitmix64(s.key ^ splitmix64((u64::from(s.index) << 32) | u64::from(dims.start)));
+            if dims.len > 0 {
+                s.unkeyed_use = Some(dims.start);
+            }
+        }
+    }
+
+    /// The fallback stream, keyed by (pixel, sample, use) at the use's
+    /// first draw from it.
+    #[inline]
+    fn fallback(&mut self) -> &mut Pcg32 {
+        if let Some(s) = &mut self.sobol
+            && let Some(start) = s.unkeyed_use.take()
+        {
+            let use_key = splitmix64(s.key ^ splitmix64((u64::from(s.index) << 32) | u64::from(start)));
             self.pcg = Pcg32::new(use_key, 0x5EC0_DA11);
         }
+        &mut self.pcg
     }
 
     /// The next uses draw the `j`-th of `n` sub-samples of the current
@@ -188,7 +209,7 @@ impl RandomStream {
     fn bits(&mut self) -> u32 {
         match self.next_dimensions(1) {
             Some((index, hash)) => crate::sobol::sample_1d(index, hash),
-            None => self.pcg.next_u32(),
+            None => self.fallback().next_u32(),
         }
     }
 
@@ -513,16 +534,16 @@ mod tests {
     /// two, then `uses` of `len` dimensions each, drawn one at a time) over
     /// `pixels` × `spp` samples in 8 × 8 bins: pairs that alias or
     /// correlate fail. z = 5 keeps thousands of pairs from failing by chance.
-    fn pairwise_uniform(uses: &[Dimensions], pixels: u64, spp: u32) -> Result<(), String> {
+    fn pairwise_uniform(uses: &[(Dimensions, u32)], pixels: u64, spp: u32) -> Result<(), String> {
         let mut draws: Vec<Vec<f32>> = Vec::new();
         for p in 0..pixels {
             let mut r = RandomStream::sobol(3, 1, p, 0);
             for s in 0..spp {
                 r.start_pixel_sample(s);
                 let mut row = vec![r.uniform(), r.uniform()];
-                for &d in uses {
+                for &(d, n) in uses {
                     r.use_dimensions(d);
-                    row.extend((0..d.len).map(|_| r.uniform()));
+                    row.extend((0..n).map(|_| r.uniform()));
                 }
                 draws.push(row);
             }
@@ -544,17 +565,25 @@ mod tests {
 
     #[test]
     fn sobol_dimensions_are_pairwise_uniform() {
-        // Eleven uses of up to 7 dimensions, as a path's vertices take them.
-        let uses: Vec<Dimensions> = (0..11)
-            .map(|v| Dimensions {
-                start: 2 + 7 * v,
-                len: 7,
+        // Ten uses of 7 dimensions, as a path's vertices take them, one
+        // drawing past its end, then three vertices past the layout.
+        let mut uses: Vec<(Dimensions, u32)> = (0..10)
+            .map(|v| {
+                (
+                    Dimensions {
+                        start: 2 + 7 * v,
+                        len: 7,
+                    },
+                    7,
+                )
             })
             .collect();
+        uses[3].1 = 9;
+        uses.extend([(Dimensions::NONE, 3); 3]);
         pairwise_uniform(&uses, 64, 16).unwrap();
         // Two uses that overlap (a broken allocation) read one number twice.
-        let broken = [Dimensions { start: 2, len: 3 }, Dimensions { start: 4, len: 3 }];
-        assert!(pairwise_uniform(&broken, 64, 16).is_err());
+        let d = |start| (Dimensions { start, len: 3 }, 3);
+        assert!(pairwise_uniform(&[d(2), d(4)], 64, 16).is_err());
     }
 
     #[test]

@@ -28,18 +28,39 @@ fn sobol_0(index: u32) -> u32 {
     index.reverse_bits()
 }
 
+/// The product of Sobol's second generator matrix with every byte value
+/// at each of the index's four bytes: a shuffled index has random high
+/// bits, and a bit-by-bit product took a quarter of a path's time.
+const SOBOL_1_BYTES: [[u32; 256]; 4] = {
+    let mut t = [[0u32; 256]; 4];
+    let mut byte = 0;
+    while byte < 4 {
+        let mut value = 0;
+        while value < 256 {
+            let mut x = 0u32;
+            let mut bit = 0;
+            while bit < 8 {
+                if value & (1 << bit) != 0 {
+                    x ^= SOBOL_1[byte * 8 + bit];
+                }
+                bit += 1;
+            }
+            t[byte][value] = x;
+            value += 1;
+        }
+        byte += 1;
+    }
+    t
+};
+
 /// Sobol's second dimension at `index`, as a 0.32 fixed-point fraction.
 #[inline]
 fn sobol_1(index: u32) -> u32 {
-    let (mut x, mut i, mut k) = (0u32, index, 0usize);
-    while i != 0 {
-        if i & 1 != 0 {
-            x ^= SOBOL_1[k];
-        }
-        i >>= 1;
-        k += 1;
-    }
-    x
+    let [b0, b1, b2, b3] = index.to_le_bytes();
+    SOBOL_1_BYTES[0][b0 as usize]
+        ^ SOBOL_1_BYTES[1][b1 as usize]
+        ^ SOBOL_1_BYTES[2][b2 as usize]
+        ^ SOBOL_1_BYTES[3][b3 as usize]
 }
 
 /// A nested uniform (Owen) scramble of the 0.32 fraction `x` keyed by
@@ -118,6 +139,14 @@ mod tests {
             }
         }
         assert_eq!((1..4).map(sobol_1).collect::<Vec<_>>(), [1 << 31, 3 << 30, 1 << 30]);
+    }
+
+    #[test]
+    fn the_byte_tables_are_the_generator_matrix() {
+        let bitwise = |i: u32| (0..32).filter(|k| i >> k & 1 != 0).fold(0, |x, k| x ^ SOBOL_1[k]);
+        for i in (0..4096u32).chain([u32::MAX, 0x8000_0001, 0x1234_5678]) {
+            assert_eq!(sobol_1(i), bitwise(i), "{i:#x}");
+        }
     }
 
     #[test]
