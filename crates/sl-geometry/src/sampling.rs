@@ -33,14 +33,16 @@ pub struct RandomStream {
 struct SobolState {
     /// Hash of (seed, purpose, pixel).
     key: u64,
-    /// The pixel's first sample index (progressive passes go on from the
+    /// The pixel's first sample index (a progressive pass goes on from the
     /// samples of the passes before).
     first: u32,
-    /// The camera sample being drawn, in the pixel's sequence.
+    /// The pixel's samples from `first` (one pass's).
+    samples: u32,
+    /// The camera sample being drawn, counted from `first`.
     pixel_sample: u32,
-    /// The index the draws read: the camera sample, or one of its
-    /// sub-samples ([`RandomStream::use_sub_sample`]).
-    index: u32,
+    /// The Sobol points the draws read: the camera sample's, or one of its
+    /// sub-samples' ([`RandomStream::use_sub_sample`]).
+    index: crate::sobol::SampleIndex,
     /// The next dimension to draw.
     dimension: u32,
     /// The end of the current use's dimensions.
@@ -48,6 +50,17 @@ struct SobolState {
     /// The use whose fallback stream is yet to be keyed (keyed at its
     /// first fallback draw: most uses never draw past their dimensions).
     unkeyed_use: Option<u32>,
+}
+
+impl SobolState {
+    /// The camera sample's own Sobol points.
+    fn camera_index(&self) -> crate::sobol::SampleIndex {
+        crate::sobol::SampleIndex {
+            base: self.first,
+            local: self.pixel_sample,
+            count: self.samples,
+        }
+    }
 }
 
 /// The dimensions one use of a sample draws from: `len` of them from
@@ -106,16 +119,23 @@ impl RandomStream {
     }
 
     /// The Sobol sampler of pixel `pixel` (keyed with `seed` and `purpose`
-    /// as [`RandomStream::keyed`] is), whose samples are numbered from
-    /// `first_sample`. Call [`RandomStream::start_pixel_sample`] before
-    /// each sample.
-    pub fn sobol(seed: u64, purpose: u64, pixel: u64, first_sample: u32) -> Self {
+    /// as [`RandomStream::keyed`] is) for its `samples` samples from
+    /// `first_sample` (a pass's: a multiple of `samples`, so that with a
+    /// power of two they are a net). Call
+    /// [`RandomStream::start_pixel_sample`] before each sample.
+    pub fn sobol(seed: u64, purpose: u64, pixel: u64, (first_sample, samples): (u32, u32)) -> Self {
         let mut s = Self::keyed(seed, purpose, pixel);
+        let index = crate::sobol::SampleIndex {
+            base: first_sample,
+            local: 0,
+            count: samples.max(1),
+        };
         s.sobol = Some(SobolState {
             key: key(seed, purpose, pixel),
             first: first_sample,
-            pixel_sample: first_sample,
-            index: first_sample,
+            samples: samples.max(1),
+            pixel_sample: 0,
+            index,
             dimension: 0,
             end: 0,
             unkeyed_use: None,
@@ -135,8 +155,8 @@ impl RandomStream {
     #[inline]
     pub fn start_pixel_sample(&mut self, sample: u32) {
         if let Some(s) = &mut self.sobol {
-            s.pixel_sample = s.first.wrapping_add(sample);
-            s.index = s.pixel_sample;
+            s.pixel_sample = sample;
+            s.index = s.camera_index();
         }
         self.use_dimensions(FILM_DIMENSIONS);
     }
@@ -164,21 +184,27 @@ impl RandomStream {
         if let Some(s) = &mut self.sobol
             && let Some(start) = s.unkeyed_use.take()
         {
-            let use_key = splitmix64(s.key ^ splitmix64((u64::from(s.index) << 32) | u64::from(start)));
+            let index = s.index.base.wrapping_add(s.index.local);
+            let use_key = splitmix64(s.key ^ splitmix64((u64::from(index) << 32) | u64::from(start)));
             self.pcg = Pcg32::new(use_key, 0x5EC0_DA11);
         }
         &mut self.pcg
     }
 
     /// The next uses draw the `j`-th of `n` sub-samples of the current
-    /// camera sample (a gather ray of `n`, say): sample index `s·n + j`, so
-    /// the `n` sub-samples of every camera sample together form one
-    /// low-discrepancy sequence. Follow with [`RandomStream::use_dimensions`];
-    /// [`RandomStream::end_sub_samples`] returns to the camera sample.
+    /// camera sample (a gather ray of `n`, say): sub-sample `s·n + j` of
+    /// the pixel's `samples · n`, so the sub-samples of all the pixel's
+    /// camera samples together are one low-discrepancy set. Follow with
+    /// [`RandomStream::use_dimensions`]; [`RandomStream::end_sub_samples`]
+    /// returns to the camera sample.
     #[inline]
     pub fn use_sub_sample(&mut self, j: u32, n: u32) {
         if let Some(s) = &mut self.sobol {
-            s.index = s.pixel_sample.wrapping_mul(n).wrapping_add(j);
+            s.index = crate::sobol::SampleIndex {
+                base: s.first.wrapping_mul(n),
+                local: s.pixel_sample.wrapping_mul(n).wrapping_add(j),
+                count: s.samples.wrapping_mul(n).max(1),
+            };
         }
     }
 
@@ -186,7 +212,7 @@ impl RandomStream {
     #[inline]
     pub fn end_sub_samples(&mut self) {
         if let Some(s) = &mut self.sobol {
-            s.index = s.pixel_sample;
+            s.index = s.camera_index();
         }
     }
 
@@ -194,7 +220,7 @@ impl RandomStream {
     /// `None` when they are not all in the current use (or the stream is
     /// independent).
     #[inline]
-    fn next_dimensions(&mut self, width: u32) -> Option<(u32, u64)> {
+    fn next_dimensions(&mut self, width: u32) -> Option<(crate::sobol::SampleIndex, u64)> {
         let s = self.sobol.as_mut()?;
         if s.dimension + width > s.end {
             return None;
@@ -489,9 +515,9 @@ mod tests {
         assert!((0..1000).all(|_| r.below(7) < 7));
     }
 
-    /// The first 2^m samples of one use's 2-D draw in pixel `pixel`.
+    /// The 2-D draws of one use over the 2^m samples of pixel `pixel`.
     fn pixel_points(pixel: u64, dims: Dimensions, m: u32) -> Vec<Vec2> {
-        let mut r = RandomStream::sobol(5, 1, pixel, 0);
+        let mut r = RandomStream::sobol(5, 1, pixel, (0, 1 << m));
         (0..1u32 << m)
             .map(|s| {
                 r.start_pixel_sample(s);
@@ -537,7 +563,7 @@ mod tests {
     fn pairwise_uniform(uses: &[(Dimensions, u32)], pixels: u64, spp: u32) -> Result<(), String> {
         let mut draws: Vec<Vec<f32>> = Vec::new();
         for p in 0..pixels {
-            let mut r = RandomStream::sobol(3, 1, p, 0);
+            let mut r = RandomStream::sobol(3, 1, p, (0, spp));
             for s in 0..spp {
                 r.start_pixel_sample(s);
                 let mut row = vec![r.uniform(), r.uniform()];
@@ -587,8 +613,38 @@ mod tests {
     }
 
     #[test]
+    fn a_pixels_draws_of_two_uses_are_paired_at_random() {
+        // Per pixel, not pooled over pixels: a structured pairing (as an
+        // Owen-scrambled index gives) correlates two uses in some pixels.
+        let dims = |start| Dimensions { start, len: 2 };
+        let expected = vec![16.0; 16];
+        for pixel in 0..64 {
+            let mut r = RandomStream::sobol(8, 1, pixel, (0, 256));
+            let draws: Vec<[Vec2; 4]> = (0..256)
+                .map(|s| {
+                    r.start_pixel_sample(s);
+                    [2, 9, 12, 40].map(|d| {
+                        r.use_dimensions(dims(d));
+                        r.uniform2()
+                    })
+                })
+                .collect();
+            for (a, b) in [(0, 1), (0, 2), (1, 2), (2, 3), (0, 3), (1, 3)] {
+                for (ca, cb) in [(0, 0), (1, 1), (0, 1)] {
+                    let mut obs = vec![0.0; 16];
+                    for d in &draws {
+                        obs[(d[a][ca] * 4.0) as usize * 4 + (d[b][cb] * 4.0) as usize] += 1.0;
+                    }
+                    sl_testkit::chi2::chi2_test_at(&obs, &expected, 5.0)
+                        .unwrap_or_else(|e| panic!("pixel {pixel}, uses {a} and {b}: {e}"));
+                }
+            }
+        }
+    }
+
+    #[test]
     fn sobol_draws_past_a_use_and_sub_samples_are_their_own() {
-        let mut r = RandomStream::sobol(1, 1, 2, 0);
+        let mut r = RandomStream::sobol(1, 1, 2, (0, 4));
         r.start_pixel_sample(3);
         let d = Dimensions { start: 10, len: 1 };
         r.use_dimensions(d);
@@ -613,10 +669,10 @@ mod tests {
         assert_eq!(r.uniform(), a);
         assert_ne!(sub, a);
         // Progressive passes go on from their first sample.
-        let mut q = RandomStream::sobol(1, 1, 2, 2);
-        q.start_pixel_sample(1);
+        let mut q = RandomStream::sobol(1, 1, 2, (4, 4));
+        q.start_pixel_sample(3);
         q.use_dimensions(d);
-        assert_eq!(q.uniform(), a);
+        assert_ne!(q.uniform(), a, "the next pass draws other points");
         // The sampler's calls leave an independent stream as it was.
         let mut i = RandomStream::keyed(1, 1, 2);
         let mut j = i.clone();

@@ -1,12 +1,19 @@
-//! Owen-scrambled Sobol points (Burley 2020, "Practical Hash-based Owen
-//! Scrambling"), padded as pbrt-v4's `PaddedSobolSampler` pads them: every
-//! 1-D or 2-D draw takes Sobol's first one or two dimensions at a sample
-//! index shuffled by a hash of its own dimension, and scrambles the values
-//! by another. Each draw is then a (0,2)-sequence over the samples of a
-//! pixel (the first 2^m samples fill every elementary interval of area
-//! 2^-m exactly once), and draws of different dimensions are independent
-//! of each other. No direction-number table is needed, so the number of
-//! dimensions has no limit of its own.
+//! Owen-scrambled Sobol points, padded as pbrt-v4's `PaddedSobolSampler`
+//! pads them: every 1-D or 2-D draw takes Sobol's first one or two
+//! dimensions at the pixel's sample index permuted by a hash of its own
+//! dimension (Kensler's hashed permutation), and scrambles the values by
+//! another (Burley 2020's hash-based Owen scrambling). Each draw is then
+//! a (0,2)-sequence over the samples of a pixel (its 2^m samples fill
+//! every elementary interval of area 2^-m exactly once), and draws of
+//! different dimensions are paired by independent random permutations.
+//! No direction-number table is needed, so the number of dimensions has
+//! no limit of its own.
+//!
+//! Why a permutation and not Burley's Owen-scrambled index: that shuffle
+//! is a nested permutation, and two of them pair a pixel's samples of two
+//! dimensions far from randomly — a χ² of the pair's 4 × 4 histogram over
+//! 256 samples went past 30 in 4 % of pixels (a random pairing: never),
+//! and the glass ball's caustic fireflies doubled its relMSE.
 
 /// Generator-matrix columns of Sobol's second dimension (primitive
 /// polynomial x + 1, m₁ = 1): v₀ = ½ and vₖ = vₖ₋₁ ⊕ vₖ₋₁/2, the Pascal
@@ -66,9 +73,7 @@ fn sobol_1(index: u32) -> u32 {
 /// A nested uniform (Owen) scramble of the 0.32 fraction `x` keyed by
 /// `seed`: Burley's hash on the bit-reversed value, so every bit is flipped
 /// by a hash of the bits above it only and each dyadic interval maps onto
-/// one of the same size. Applied to a sample index it shuffles the index
-/// within aligned blocks of every power-of-two size, which keeps the first
-/// 2^m indices an aligned block and so a net.
+/// one of the same size: a net stays a net.
 #[inline]
 fn owen_scramble(x: u32, seed: u32) -> u32 {
     let mut v = x.reverse_bits();
@@ -81,7 +86,70 @@ fn owen_scramble(x: u32, seed: u32) -> u32 {
     v.reverse_bits()
 }
 
-/// The three 32-bit scramble seeds of one draw: the index shuffle and the
+/// Element `index` (< `n`) of the random permutation of `0..n` that `seed`
+/// picks (Kensler 2013, "Correlated Multi-Jittered Sampling"): a hashed
+/// bijection on the smallest power-of-two range holding `n`, each step
+/// invertible on the low bits (xor, odd product, xor-shift of the masked
+/// value), walked again until it lands below `n`.
+fn permutation_element(index: u32, n: u32, seed: u32) -> u32 {
+    if n <= 1 {
+        return 0;
+    }
+    let w = u32::MAX >> (n - 1).leading_zeros();
+    let mut i = index;
+    loop {
+        i ^= seed;
+        i = i.wrapping_mul(0xe170_893d);
+        i ^= seed >> 16;
+        i ^= (i & w) >> 4;
+        i ^= seed >> 8;
+        i = i.wrapping_mul(0x0929_eb3f);
+        i ^= seed >> 23;
+        i ^= (i & w) >> 1;
+        i = i.wrapping_mul(1 | seed >> 27);
+        i = i.wrapping_mul(0x6935_fa69);
+        i ^= (i & w) >> 11;
+        i = i.wrapping_mul(0x74dc_b303);
+        i ^= (i & w) >> 2;
+        i = i.wrapping_mul(0x9e50_1cc3);
+        i ^= (i & w) >> 2;
+        i = i.wrapping_mul(0xc860_a3df);
+        i &= w;
+        i ^= i >> 5;
+        if i < n {
+            return ((u64::from(i) + u64::from(seed)) % u64::from(n)) as u32;
+        }
+    }
+}
+
+/// Which Sobol point a draw reads: element `local` of the block of `count`
+/// indices from `base` (a pixel's samples of one pass, or their
+/// sub-samples), permuted per dimension. With `base` a multiple of
+/// `count`, a power of two, the block is an aligned one and so a net.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub(crate) struct SampleIndex {
+    /// The block's first index.
+    pub base: u32,
+    /// The draw's place in the block.
+    pub local: u32,
+    /// The block's size.
+    pub count: u32,
+}
+
+impl SampleIndex {
+    /// The Sobol index for the permutation `seed` picks.
+    #[inline]
+    fn permuted(self, seed: u32) -> u32 {
+        let local = if self.local < self.count {
+            self.local
+        } else {
+            self.local % self.count.max(1)
+        };
+        self.base.wrapping_add(permutation_element(local, self.count, seed))
+    }
+}
+
+/// The three 32-bit seeds of one draw: the index permutation and the
 /// two values' scrambles.
 #[inline]
 fn seeds(hash: u64) -> [u32; 3] {
@@ -92,17 +160,17 @@ fn seeds(hash: u64) -> [u32; 3] {
 /// The 1-D draw of sample `index` whose dimension hashes to `hash`, as a
 /// 0.32 fraction.
 #[inline]
-pub(crate) fn sample_1d(index: u32, hash: u64) -> u32 {
+pub(crate) fn sample_1d(index: SampleIndex, hash: u64) -> u32 {
     let [shuffle, sx, _] = seeds(hash);
-    owen_scramble(sobol_0(owen_scramble(index, shuffle)), sx)
+    owen_scramble(sobol_0(index.permuted(shuffle)), sx)
 }
 
 /// The 2-D draw of sample `index` whose dimension pair hashes to `hash`,
 /// as 0.32 fractions.
 #[inline]
-pub(crate) fn sample_2d(index: u32, hash: u64) -> [u32; 2] {
+pub(crate) fn sample_2d(index: SampleIndex, hash: u64) -> [u32; 2] {
     let [shuffle, sx, sy] = seeds(hash);
-    let i = owen_scramble(index, shuffle);
+    let i = index.permuted(shuffle);
     [owen_scramble(sobol_0(i), sx), owen_scramble(sobol_1(i), sy)]
 }
 
@@ -153,7 +221,7 @@ mod tests {
     fn owen_scrambling_maps_dyadic_intervals_onto_dyadic_intervals() {
         for seed in [0u32, 1, 0xdead_beef, 0x1234_5678] {
             for m in 1..=8u32 {
-                // The first 2^m values of a dyadic interval of size 2^-m... all
+                // The values of a dyadic interval of size 2^-m all
                 // scramble to one interval of that size (their top m bits agree).
                 let top = |x: u32| x >> (32 - m);
                 let lows: Vec<u32> = (0..64u32).map(|i| owen_scramble((5 << (32 - m)) | i, seed)).collect();
@@ -169,11 +237,43 @@ mod tests {
     }
 
     #[test]
-    fn scrambled_shuffled_prefixes_are_nets() {
+    fn permutations_are_bijections() {
+        for n in [1u32, 2, 3, 7, 16, 48, 100, 256, 1000] {
+            for seed in [0u32, 1, 0xdead_beef, u32::MAX] {
+                let mut seen = vec![false; n as usize];
+                for i in 0..n {
+                    let p = permutation_element(i, n, seed);
+                    assert!(
+                        p < n && !std::mem::replace(&mut seen[p as usize], true),
+                        "n {n} seed {seed}"
+                    );
+                }
+            }
+        }
+        let order = |seed| (0..16).map(|i| permutation_element(i, 16, seed)).collect::<Vec<_>>();
+        assert_ne!(order(1), order(2));
+    }
+
+    #[test]
+    fn a_block_of_scrambled_permuted_points_is_a_net() {
         for hash in [1u64, 0x0123_4567_89ab_cdef, u64::MAX] {
             for m in 0..=10u32 {
-                let pts: Vec<[u32; 2]> = (0..1u32 << m).map(|i| sample_2d(i, hash)).collect();
-                assert!(is_net(&pts, m), "m = {m}");
+                for pass in [0u32, 3] {
+                    let count = 1 << m;
+                    let pts: Vec<[u32; 2]> = (0..count)
+                        .map(|local| {
+                            sample_2d(
+                                SampleIndex {
+                                    base: pass * count,
+                                    local,
+                                    count,
+                                },
+                                hash,
+                            )
+                        })
+                        .collect();
+                    assert!(is_net(&pts, m), "m = {m}, pass {pass}");
+                }
             }
         }
     }

@@ -71,13 +71,13 @@ pub struct PixelStreams {
 }
 
 impl PixelStreams {
-    /// The stream of pixel `index` (in the whole image) for `purpose`,
-    /// its samples numbered from `first_sample` (progressive passes go on
+    /// The stream of pixel `index` (in the whole image) for `purpose`, for
+    /// its `samples` samples from `first_sample` (progressive passes go on
     /// where the ones before stopped); an independent stream is keyed by
     /// `stream_index` instead, as it always was.
-    pub fn stream(&self, purpose: u64, (index, stream_index): (u64, u64), first_sample: u32) -> RandomStream {
+    pub fn stream(&self, purpose: u64, (index, stream_index): (u64, u64), samples: (u32, u32)) -> RandomStream {
         match self.sampler {
-            Sampler::Sobol => RandomStream::sobol(self.seed, purpose, index, first_sample),
+            Sampler::Sobol => RandomStream::sobol(self.seed, purpose, index, samples),
             Sampler::Independent => RandomStream::keyed(self.seed, purpose, stream_index),
         }
     }
@@ -140,7 +140,7 @@ where
     V: FilmSample,
     F: Fn(Vec2, &mut RandomStream, &mut S) -> V + Sync,
 {
-    let stream = |index| streams.stream(PURPOSE_CAMERA, (index, index), 0);
+    let stream = |index| streams.stream(PURPOSE_CAMERA, (index, index), (0, spp));
     sample_rows(width, height, rows, spp, stream, sample, on_tile)
 }
 

@@ -173,7 +173,11 @@ where
         let k = state.passes as u64;
         // A Sobol pixel goes on with the samples after the last pass's.
         let first = (k as u32).wrapping_mul(setup.spp);
-        let stream = |i: u64| setup.streams.stream(PURPOSE_PASS, (i, (k << 32) | i), first);
+        let stream = |i: u64| {
+            setup
+                .streams
+                .stream(PURPOSE_PASS, (i, (k << 32) | i), (first, setup.spp))
+        };
         let (sums, s, nonfinite) = sample_rows(w, h, setup.rows.clone(), setup.spp, stream, &sample, &|| {});
         if crate::interrupt::requested() {
             progress.finish();
