@@ -75,8 +75,8 @@ pub struct ImageConfig {
     /// A time budget in seconds: render progressive passes of `spp`
     /// samples until it is spent (`render --time`; see `progressive`).
     pub time: Option<f64>,
-    /// Where the camera samples draw their numbers: `"sobol"` (default)
-    /// or `"independent"` (see `film::Sampler`).
+    /// Where the camera samples draw their numbers: `"independent"`
+    /// (default) or `"sobol"` (see `film::Sampler`).
     pub sampler: crate::film::Sampler,
 }
 

@@ -39,15 +39,18 @@ pub const TILE: u32 = 16;
 pub const PURPOSE_CAMERA: u64 = 1;
 
 /// Where a pixel's samples draw their numbers (`image.sampler`).
+/// Independent is the default: the Sobol sampler lowers relMSE by 11–68 %
+/// on the bias scenes but renders the photon furnace (ρ = 0.5) 10 % too
+/// bright, a bias not yet found (see tests/src/photon.rs).
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq, serde::Deserialize, serde::Serialize)]
 #[serde(rename_all = "lowercase")]
 pub enum Sampler {
     /// Owen-scrambled Sobol points keyed by (seed, pixel, sample,
     /// dimension): stratified over a pixel's samples in every decision
     /// the integrators lay out (`RandomStream::sobol`).
-    #[default]
     Sobol,
     /// Independent PCG streams, one per pixel.
+    #[default]
     Independent,
 }
 
