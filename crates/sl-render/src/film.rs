@@ -40,8 +40,9 @@ pub const PURPOSE_CAMERA: u64 = 1;
 
 /// Where a pixel's samples draw their numbers (`image.sampler`).
 /// Independent is the default: the Sobol sampler lowers relMSE by 11–68 %
-/// on the bias scenes but renders the photon furnace (ρ = 0.5) 10 % too
-/// bright, a bias not yet found (see tests/src/photon.rs).
+/// on the bias scenes, but the tests' photon furnace (ρ = 0.5, seed 1,
+/// tests/src/photon.rs) renders 10 % bright with it — not yet explained
+/// (another closed-box furnace shows no bias with either sampler).
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq, serde::Deserialize, serde::Serialize)]
 #[serde(rename_all = "lowercase")]
 pub enum Sampler {
