@@ -356,3 +356,48 @@ pub(crate) fn check_photon_methods_agree_with_the_path_tracer(name: &str, path_s
         );
     }
 }
+
+/// Issue 14 item 4 (sun photons where they matter): in the sun room, sun
+/// photons emitted over the disc covering the scene mostly land on the
+/// outside of the shell (a few per cent inside); importance-driven
+/// emission sends at least half of the stored global photons inside.
+/// Inside: the photon, moved 1 cm along the normal of the side it arrived
+/// from, lies within the room's box (the shell's faces have no thickness).
+#[test]
+fn importance_emission_puts_most_sun_photons_inside_the_sun_room() {
+    use sl_gather::{EmissionRule, PhotonPass, PhotonSettings};
+    let scene = sl_render::load_scene(&workspace_root().join("scenes/sun-room.gltf"), 64, 48).unwrap();
+    let (min, max) = (Vec3::new(-2.5, 0.0, -2.0), Vec3::new(2.5, 3.0, 2.0));
+    let inside_share = |emission| {
+        let settings = PhotonSettings {
+            global: 100_000,
+            split: None,
+            emission,
+            ..PhotonSettings::default()
+        };
+        let (pass, stats) = PhotonPass::build(&scene, &settings);
+        let photons = &pass.irradiance.as_ref().unwrap().map().photons;
+        let inside = photons
+            .iter()
+            .filter(|p| {
+                let q = p.position + 0.01 * p.normal;
+                q.cmpgt(min).all() && q.cmplt(max).all()
+            })
+            .count();
+        let share = inside as f64 / photons.len() as f64;
+        eprintln!(
+            "sun room, {emission:?}: {inside} of {} stored global photons inside ({:.1} %); {:?}",
+            photons.len(),
+            100.0 * share,
+            stats.emission
+        );
+        share
+    };
+    let uniform = inside_share(EmissionRule::Uniform);
+    let guided = inside_share(EmissionRule::Importance { aspect: 4.0 / 3.0 });
+    assert!(
+        uniform < 0.1,
+        "uniform emission: {uniform} inside (expected a few per cent)"
+    );
+    assert!(guided >= 0.5, "importance emission: only {guided} inside");
+}

@@ -79,8 +79,8 @@ pub use irradiance_cache::{CacheRecord, CacheSettings, IrradianceCache};
 pub use passes::{Pass, RadiancePasses};
 pub use path::{DirectMis, PathTracer, RayCounts, direct_light, power_heuristic, shadow_transmittance};
 pub use photon_pass::{
-    EavgRule, HighPass, Length, MapSkipped, MapStats, PassSeconds, PhotonPass, PhotonSettings, PhotonStats, SplitRule,
-    SplitStats,
+    EavgRule, EmissionRule, EmissionStats, HighPass, Length, MapSkipped, MapStats, PassSeconds, PhotonPass,
+    PhotonSettings, PhotonStats, RECEPTION_RADIUS, SplitRule, SplitStats, emission_pilot_photons,
 };
 pub use pilot::{Landing, PILOT_GATHER_RAYS, PILOT_WIDTH, Pilot, PilotSettings, importance_eavg};
 /// The `Emax` rule of [`SplitRule`], from sl-split.

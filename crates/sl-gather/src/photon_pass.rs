@@ -15,6 +15,13 @@
 //!   (sparse scenes must not blur across rooms);
 //! - the automatic voxel edge is `2r`, `r` that typical radius (eq. 1's
 //!   `A = π r²`), and no edge is below a millionth of the scene's size;
+//! - with `EmissionRule::Importance` the global map's photons leave each
+//!   light where they reach what the camera receives (importance-driven
+//!   emission, `sl_photon::EmissionGuide`): pilot photons scored at the
+//!   camera pilot's landings (within [`RECEPTION_RADIUS`] of the scene's
+//!   size, facing the same way) teach each light a pdf over its emission
+//!   samples, with a defensive floor; photons carry the light's power over
+//!   that pdf, so the map is unbiased. The caustic map is emitted by power;
 //! - `Eavg` is weighted by camera importance by default: the mean photon
 //!   irradiance where a camera pilot's rays and their gather rays land
 //!   (`pilot`); the paper's eq. 2 over every surface is `EavgRule::Scene`,
@@ -27,8 +34,8 @@
 use crate::pilot::{Pilot, PilotSettings, importance_eavg};
 use crate::{ExplicitTarget, HighEnergy, PhotonMaps, VisibilityTable, VoxelSelection};
 use sl_photon::{
-    Estimate, MapKind, PhotonMap, PrecomputedIrradiance, TraceSettings, has_specular_paths, photon_depth_budget,
-    trace_photons,
+    EmissionGuide, Estimate, GuideSettings, ImportancePoints, MapKind, PhotonMap, PrecomputedIrradiance, TraceSettings,
+    has_specular_paths, photon_depth_budget, trace_photons, trace_photons_guided,
 };
 use sl_scene::Scene;
 use sl_split::{EmaxRule, Split, SplitSettings, scene_eavg, split_photons};
@@ -94,6 +101,34 @@ pub struct PhotonSettings {
     pub max_depth: u32,
     /// The low/high split (paper §3); `None`: traditional photon mapping.
     pub split: Option<SplitRule>,
+    /// Where the global map's photons leave the lights.
+    pub emission: EmissionRule,
+}
+
+/// Where the global map's photons leave the lights.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum EmissionRule {
+    /// By power alone: every photon carries an equal share of the flux.
+    Uniform,
+    /// Importance-driven: each light's emission learned from where pilot
+    /// photons reach what the scene camera (for an image of this aspect,
+    /// width / height) receives (see the module's rules).
+    Importance {
+        /// The image's aspect.
+        aspect: f32,
+    },
+}
+
+/// Reception radius of the camera pilot's landings for the emission
+/// guide, as a fraction of the scene's bounding radius: a pilot photon
+/// stored this near a landing (facing the same way) counts as received.
+pub const RECEPTION_RADIUS: f32 = 0.03;
+
+/// Pilot photons the emission guide learns from for `global` photons: a
+/// quarter of them, at least 2¹⁵ (so a fine grid gets a few per cell) and
+/// at most 2¹⁸.
+pub fn emission_pilot_photons(global: u64) -> u64 {
+    (global / 4).clamp(1 << 15, 1 << 18)
 }
 
 impl Default for PhotonSettings {
@@ -116,6 +151,7 @@ impl Default for PhotonSettings {
                 emax: EmaxRule::Factor(10.0),
                 eavg: EavgRule::Importance { aspect: 4.0 / 3.0 },
             }),
+            emission: EmissionRule::Importance { aspect: 4.0 / 3.0 },
         }
     }
 }
@@ -229,6 +265,20 @@ pub struct PassSeconds {
     pub precompute: f64,
 }
 
+/// What importance-driven emission learned and reached.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct EmissionStats {
+    /// The camera pilot's landings (importance points).
+    pub importance_points: usize,
+    /// Their reception radius (m).
+    pub reception_radius: f32,
+    /// What learning found (pilot photons, guided lights, and the share
+    /// of the uniformly emitted pilot photons' hits the camera receives).
+    pub guide: sl_photon::GuideStats,
+    /// The share of the global map's stored photons the camera receives.
+    pub received_share: f64,
+}
+
 /// What pass 1 built, left out and measured.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct PhotonStats {
@@ -238,6 +288,8 @@ pub struct PhotonStats {
     pub caustic: MapStats,
     /// The split's figures, when it ran (asked for, over a global map).
     pub split: Option<SplitStats>,
+    /// Importance-driven emission's figures, when it ran.
+    pub emission: Option<EmissionStats>,
     /// Records of precomputed irradiance of the global map.
     pub precomputed_records: usize,
     /// Stage times.
@@ -270,9 +322,29 @@ impl PhotonPass {
     pub fn build(scene: &Scene, s: &PhotonSettings) -> (PhotonPass, PhotonStats) {
         let t = Instant::now();
         let has_lights = scene.light_sampler.sample(0.5).is_some();
-        let global = trace_map(scene, s, MapKind::Global, s.global, || has_lights);
-        let caustic = trace_map(scene, s, MapKind::Caustic, s.caustic, || has_specular_paths(scene));
+        // One camera pilot serves the emission guide and the importance Eavg
+        // when both look through the same aspect.
+        let mut pilot = None;
+        let mut emission = None;
+        let guide = match s.emission {
+            EmissionRule::Importance { aspect } if has_lights && s.global > 0 && s.max_depth >= 2 => {
+                let p = camera_pilot(scene, s, aspect);
+                let (guide, importance, stats) = learn_emission(scene, s, &p);
+                pilot = Some((aspect, p));
+                emission = Some((importance, stats));
+                Some(guide)
+            }
+            _ => None,
+        };
+        let global = trace_map(scene, s, MapKind::Global, s.global, guide.as_ref(), || has_lights);
+        let caustic = trace_map(scene, s, MapKind::Caustic, s.caustic, None, || {
+            has_specular_paths(scene)
+        });
         let (global, global_stats) = global;
+        let emission = emission.map(|(importance, stats)| EmissionStats {
+            received_share: global.as_ref().map_or(0.0, |m| importance.received_share(&m.photons)),
+            ..stats
+        });
         let (caustic, caustic_stats) = caustic;
         let typical = global.as_ref().map_or(0.0, |m| m.typical_radius(s.k as usize));
         let estimate = Estimate {
@@ -287,7 +359,7 @@ impl PhotonPass {
         let t = Instant::now();
         let (mut high, mut split_stats) = (None, None);
         if let (Some(map), Some(rule)) = (&global, &s.split) {
-            let (h, stats) = split_map(scene, (map, &estimate), (rule, s), typical);
+            let (h, stats) = split_map(scene, (map, &estimate), (rule, s, pilot.as_ref()), typical);
             split_stats = Some(stats);
             high = h;
         }
@@ -307,6 +379,7 @@ impl PhotonPass {
             global: global_stats,
             caustic: caustic_stats,
             split: split_stats,
+            emission,
             precomputed_records: irradiance.as_ref().map_or(0, |p| p.len()),
             seconds: PassSeconds {
                 photons,
@@ -366,13 +439,52 @@ impl PhotonPass {
     }
 }
 
-/// One photon map of `kind` from `emitted` photons, or why not: `reachable`
-/// says whether light can reach where the map stores.
+/// The camera pilot of pass 1 for an image of `aspect`.
+fn camera_pilot(scene: &Scene, s: &PhotonSettings, aspect: f32) -> Pilot {
+    let pilot = PilotSettings {
+        camera: scene.camera_for_aspect(aspect),
+        aspect,
+        width: crate::PILOT_WIDTH,
+        max_depth: s.max_depth,
+        seed: s.seed,
+    };
+    Pilot::trace(scene, &pilot)
+}
+
+/// The emission guide learned from where `pilot` landed, with those
+/// landings as importance points and what learning found (the share the
+/// map's photons reach is filled in once it is traced).
+fn learn_emission(
+    scene: &Scene,
+    s: &PhotonSettings,
+    pilot: &Pilot,
+) -> (EmissionGuide, ImportancePoints, EmissionStats) {
+    let radius = RECEPTION_RADIUS * scene.radius();
+    let importance = ImportancePoints::new(pilot.landings.iter().map(|l| (l.p, l.n)), radius);
+    let settings = GuideSettings {
+        photons: emission_pilot_photons(s.global),
+        seed: s.seed,
+        max_depth: photon_depth_budget(MapKind::Global, s.max_depth).unwrap_or(0),
+    };
+    let (guide, stats) = EmissionGuide::learn(scene, &importance, &settings);
+    let stats = EmissionStats {
+        importance_points: importance.len(),
+        reception_radius: importance.radius(),
+        guide: stats,
+        received_share: 0.0,
+    };
+    (guide, importance, stats)
+}
+
+/// One photon map of `kind` from `emitted` photons (emitted as `guide`
+/// learned, if given), or why not: `reachable` says whether light can
+/// reach where the map stores.
 fn trace_map(
     scene: &Scene,
     s: &PhotonSettings,
     kind: MapKind,
     emitted: u64,
+    guide: Option<&EmissionGuide>,
     reachable: impl FnOnce() -> bool,
 ) -> (Option<PhotonMap>, MapStats) {
     let skipped = if s.max_depth < 2 {
@@ -390,16 +502,17 @@ fn trace_map(
     if let Some(why) = skipped {
         return (None, MapStats::Skipped(why));
     }
-    let traced = trace_photons(
-        scene,
-        &TraceSettings {
-            emitted,
-            seed: s.seed,
-            // Paths of at most max_depth bounces, as the path tracer's.
-            max_depth: photon_depth_budget(kind, s.max_depth).unwrap_or(0),
-            kind,
-        },
-    );
+    let settings = TraceSettings {
+        emitted,
+        seed: s.seed,
+        // Paths of at most max_depth bounces, as the path tracer's.
+        max_depth: photon_depth_budget(kind, s.max_depth).unwrap_or(0),
+        kind,
+    };
+    let traced = match guide {
+        Some(g) => trace_photons_guided(scene, &settings, g),
+        None => trace_photons(scene, &settings),
+    };
     let map = PhotonMap::new(traced.photons, traced.emitted);
     let stored = map.len();
     (Some(map), MapStats::Traced { emitted, stored })
@@ -407,11 +520,12 @@ fn trace_map(
 
 /// The split of the global map (paper §3): its figures, and — when some
 /// voxel is high — the high part (the photons stay in the global map).
-/// `Eavg` is measured here, by the rule, over the map and its estimate.
+/// `Eavg` is measured here, by the rule, over the map and its estimate
+/// (with `pilot`, the camera pilot already traced for an aspect).
 fn split_map(
     scene: &Scene,
     (map, estimate): (&PhotonMap, &Estimate),
-    (rule, s): (&SplitRule, &PhotonSettings),
+    (rule, s, pilot): (&SplitRule, &PhotonSettings, Option<&(f32, Pilot)>),
     typical: f32,
 ) -> (Option<HighPass>, SplitStats) {
     let edge = match rule.voxel_size {
@@ -422,16 +536,10 @@ fn split_map(
     let eavg_scene = scene_eavg(&map.photons, map.emitted, area, rule.pilot_fraction);
     let eavg_importance = match rule.eavg {
         EavgRule::Scene => None,
-        EavgRule::Importance { aspect } => {
-            let pilot = PilotSettings {
-                camera: scene.camera_for_aspect(aspect),
-                aspect,
-                width: crate::PILOT_WIDTH,
-                max_depth: s.max_depth,
-                seed: s.seed,
-            };
-            importance_eavg(&Pilot::trace(scene, &pilot), map, estimate)
-        }
+        EavgRule::Importance { aspect } => match pilot {
+            Some((a, p)) if a.to_bits() == aspect.to_bits() => importance_eavg(p, map, estimate),
+            _ => importance_eavg(&camera_pilot(scene, s, aspect), map, estimate),
+        },
     };
     let settings = SplitSettings {
         voxel_edge: edge.max(1e-6 * scene.radius()),

@@ -1,5 +1,7 @@
 //! sl-photon: pass 1 of photon mapping — photons emitted from the lights in
-//! proportion to power (equal flux), traced through the scene with Russian
+//! proportion to power (equal flux), or where a pilot found the camera
+//! receives them (importance-driven emission, `EmissionGuide`: flux over
+//! the learned pdf, still unbiased), traced through the scene with Russian
 //! roulette, stored at diffuse hits in the global and caustic photon maps;
 //! k-nearest-neighbour search in a balanced kd-tree, density estimation
 //! with a disc kernel and a normal test, and precomputed irradiance
@@ -39,14 +41,17 @@
 //! assert!((e.x - 10.0).abs() < 1.0, "{e}");
 //! ```
 
+mod emission;
 mod irradiance;
 mod kdtree;
 mod photon;
 mod trace;
 
+pub use emission::{DEFENSIVE_FLOOR, EmissionGuide, GuideSettings, GuideStats, ImportancePoints, LightGuide};
 pub use irradiance::{IrradianceRecord, Part, PrecomputedIrradiance};
 pub use kdtree::{KdTree, Neighbour};
 pub use photon::{Estimate, Parts, Photon, PhotonMap};
 pub use trace::{
     MapKind, TraceResult, TraceSettings, has_specular_paths, photon_depth_budget, radius_for_density, trace_photons,
+    trace_photons_guided,
 };

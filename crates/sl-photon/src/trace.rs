@@ -1,7 +1,8 @@
 //! Photon emission and tracing (Jensen's pass 1).
 
+use crate::emission::EmissionGuide;
 use crate::photon::Photon;
-use glam::DVec3;
+use glam::{DVec3, Vec2, Vec3};
 use rayon::prelude::*;
 use sl_geometry::sampling::RandomStream;
 use sl_geometry::{Ray, spawn_ray};
@@ -58,11 +59,24 @@ pub struct TraceResult {
 
 /// Photons per parallel work item: results are concatenated in block
 /// order, so the map does not depend on the thread count.
-const BLOCK: u64 = 4096;
+pub(crate) const BLOCK: u64 = 4096;
 
 /// Emits `settings.emitted` photons from the scene's lights (chosen by
 /// power, so all photons carry equal flux) and traces them.
 pub fn trace_photons(scene: &Scene, settings: &TraceSettings) -> TraceResult {
+    trace_guided(scene, settings, None)
+}
+
+/// [`trace_photons`] with each light's emission drawn from what `guide`
+/// learned (importance-driven emission): photons carry their light's
+/// power over `N · p`, `p` the guide's density of their emission sample
+/// relative to the light's own ([`EmissionGuide`]), so each map stays an
+/// unbiased record of the light's flux.
+pub fn trace_photons_guided(scene: &Scene, settings: &TraceSettings, guide: &EmissionGuide) -> TraceResult {
+    trace_guided(scene, settings, Some(guide))
+}
+
+fn trace_guided(scene: &Scene, settings: &TraceSettings, guide: Option<&EmissionGuide>) -> TraceResult {
     let n = settings.emitted;
     if n == 0 || scene.light_sampler.sample(0.5).is_none() {
         return TraceResult {
@@ -76,7 +90,10 @@ pub fn trace_photons(scene: &Scene, settings: &TraceSettings) -> TraceResult {
         .map(|&b| {
             let mut part = TraceResult::default();
             for i in b * BLOCK..((b + 1) * BLOCK).min(n) {
-                trace_one(scene, settings, i, &mut part);
+                let mut rng = RandomStream::keyed(settings.seed, settings.kind.purpose(), i);
+                if let Some(e) = emit(scene, n, guide, &mut rng) {
+                    trace_path(scene, settings, e, i, &mut rng, &mut part);
+                }
             }
             part
         })
@@ -94,23 +111,67 @@ pub fn trace_photons(scene: &Scene, settings: &TraceSettings) -> TraceResult {
     out
 }
 
-fn trace_one(scene: &Scene, s: &TraceSettings, index: u64, out: &mut TraceResult) {
-    let mut rng = RandomStream::keyed(s.seed, s.kind.purpose(), index);
-    let Some((li, pmf)) = scene.light_sampler.sample(rng.uniform()) else {
-        return;
-    };
+/// A photon leaving a light: which light, the light's primary sample
+/// (`u1`, `u2` of [`sl_scene::Light::sample_le`], after any guide moved
+/// it), the first ray and the flux it carries.
+pub(crate) struct Emitted {
+    pub light: usize,
+    pub u1: Vec2,
+    pub u2: Vec2,
+    pub ray: Ray,
+    pub flux: Vec3,
+}
+
+/// Emits one of `emitted` photons: a light by power, its primary sample
+/// (moved by `guide` when it guides that light) and the ray it gives.
+pub(crate) fn emit(
+    scene: &Scene,
+    emitted: u64,
+    guide: Option<&EmissionGuide>,
+    rng: &mut RandomStream,
+) -> Option<Emitted> {
+    let (li, pmf) = scene.light_sampler.sample(rng.uniform())?;
     let light = &scene.lights[li];
-    let (u1, u2) = (rng.uniform2(), rng.uniform2());
-    let Some(e) = light.sample_le(u1, u2, &scene.bounds) else {
-        return;
+    let (mut u1, mut u2) = (rng.uniform2(), rng.uniform2());
+    // The guide's density of the moved sample relative to the light's own
+    // (1 without a guide: no extra random number, so unguided maps stay
+    // bit-identical to tracing without guides).
+    let density = match guide.and_then(|g| g.light(li)) {
+        Some(g) => g.warp(rng.uniform(), &mut u1, &mut u2),
+        None => 1.0,
     };
-    // Equal flux: P_light / (pmf · N), whose luminance is the same for all.
-    let mut flux = light.power(scene.radius()) / (pmf * s.emitted as f32) * e.weight;
-    let mut ray = if e.on_surface {
+    let e = light.sample_le(u1, u2, &scene.bounds)?;
+    // Equal flux: P_light / (pmf · N), whose luminance is the same for all;
+    // a guided photon carries that over the guide's density.
+    let mut flux = light.power(scene.radius()) / (pmf * emitted as f32) * e.weight;
+    if density != 1.0 {
+        flux /= density;
+    }
+    let ray = if e.on_surface {
         spawn_ray(&e.origin, e.dir)
     } else {
         Ray::new(e.origin.p, e.dir)
     };
+    Some(Emitted {
+        light: li,
+        u1,
+        u2,
+        ray,
+        flux,
+    })
+}
+
+/// Traces emitted photon `index` (drawing from `rng`) and stores its
+/// diffuse hits in `out`.
+pub(crate) fn trace_path(
+    scene: &Scene,
+    s: &TraceSettings,
+    emitted: Emitted,
+    index: u64,
+    rng: &mut RandomStream,
+    out: &mut TraceResult,
+) {
+    let (mut ray, mut flux) = (emitted.ray, emitted.flux);
     let mut specular_path = false;
     // A thin wall's pass-through is no bounce (shadow rays pass the wall
     // too): it keeps the depth and whether the path is a caustic one.

@@ -161,6 +161,10 @@ pub struct PhotonsConfig {
     /// Seed of the photon streams; defaults to the config's `seed`. Fixing
     /// it while varying `seed` re-renders pass 2 over the same photons.
     pub seed: Option<u64>,
+    /// Where the global map's photons leave the lights: `"importance"`
+    /// (where a pilot found the camera receives them) or `"uniform"` (by
+    /// power alone).
+    pub emission: EmissionMode,
     /// A photon file (`secondlight photons CONFIG --out FILE`) to read pass 1
     /// from instead of tracing it; its header must match this config's
     /// pass-1 settings and scene.
@@ -177,6 +181,10 @@ impl Default for PhotonsConfig {
             radius: d.radius,
             precompute_every: d.precompute_every,
             seed: None,
+            emission: match d.emission {
+                sl_gather::EmissionRule::Uniform => EmissionMode::Uniform,
+                sl_gather::EmissionRule::Importance { .. } => EmissionMode::Importance,
+            },
             load: None,
         }
     }
@@ -221,6 +229,28 @@ impl Default for SplitConfig {
             emax: None,
             voxel_size: d.voxel_size,
             debug_image: None,
+        }
+    }
+}
+
+/// `photons.emission`: where the global map's photons leave the lights
+/// (`sl_gather::EmissionRule`).
+#[derive(Clone, Copy, Debug, Deserialize, PartialEq, Eq)]
+#[serde(rename_all = "lowercase")]
+pub enum EmissionMode {
+    /// Importance-driven: each light's emission learned from pilot photons
+    /// scored where the camera pilot lands.
+    Importance,
+    /// By power alone (equal flux per photon).
+    Uniform,
+}
+
+impl EmissionMode {
+    /// The rule's name in a config.
+    pub fn name(self) -> &'static str {
+        match self {
+            EmissionMode::Importance => "importance",
+            EmissionMode::Uniform => "uniform",
         }
     }
 }

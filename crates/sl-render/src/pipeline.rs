@@ -2,7 +2,7 @@
 //! integrator over the film, compare with a reference, write outputs and
 //! the report.
 
-use crate::config::{Config, EavgMode, GatherMode, LoadedConfig, Method, PhotonsConfig, SplitConfig};
+use crate::config::{Config, EavgMode, EmissionMode, GatherMode, LoadedConfig, Method, PhotonsConfig, SplitConfig};
 use crate::film::{Film, render_rows};
 use crate::metrics::{ImageError, image_error};
 use crate::output::{ExrLayer, read_exr, write_exr_layers, write_json, write_png};
@@ -11,8 +11,8 @@ use crate::stages::{CacheSource, Pass1, Pass1Source, Stages, job_camera, prepare
 use crate::tiles::Tile;
 use serde_json::json;
 use sl_gather::{
-    EavgRule, FinalGather, GatherScratch, MapSkipped, MapStats, PathTracer, PhotonMaps, PhotonPass, PhotonSettings,
-    PhotonStats, PilotSettings, RayCounts, SampleState, SplitRule, VisibilityTable, VoxelSelection,
+    EavgRule, EmissionRule, FinalGather, GatherScratch, MapSkipped, MapStats, PathTracer, PhotonMaps, PhotonPass,
+    PhotonSettings, PhotonStats, PilotSettings, RayCounts, SampleState, SplitRule, VisibilityTable, VoxelSelection,
 };
 use sl_scene::{Camera, ImportOptions, Scene, load_gltf};
 use sl_split::EmaxRule;
@@ -126,8 +126,11 @@ pub(crate) fn photon_settings(cfg: &Config) -> PhotonSettings {
         radius,
         precompute_every,
         seed,
+        emission,
         load: _, // where pass 1 is read from, not what it is
     } = cfg.photons;
+    // The pilots see what this image's camera sees.
+    let aspect = cfg.image.width as f32 / cfg.image.height as f32;
     let SplitConfig {
         enabled,
         pilot_fraction,
@@ -153,13 +156,14 @@ pub(crate) fn photon_settings(cfg: &Config) -> PhotonSettings {
                 None => EmaxRule::Factor(emax_factor),
             },
             eavg: match eavg {
-                // The pilot sees what this image's camera sees.
-                EavgMode::Importance => EavgRule::Importance {
-                    aspect: cfg.image.width as f32 / cfg.image.height as f32,
-                },
+                EavgMode::Importance => EavgRule::Importance { aspect },
                 EavgMode::Scene => EavgRule::Scene,
             },
         }),
+        emission: match emission {
+            EmissionMode::Importance => EmissionRule::Importance { aspect },
+            EmissionMode::Uniform => EmissionRule::Uniform,
+        },
     }
 }
 
@@ -251,6 +255,20 @@ fn pass1_report(cfg: &Config, pass: &PhotonPass, stats: &PhotonStats) -> (Vec<Pl
                 "high_voxels": s.high_voxels,
                 "high_photons": s.high_photons,
                 "low_photons": s.low_photons,
+            }),
+        );
+    }
+    if let Some(e) = &stats.emission {
+        counts.insert(
+            "emission".into(),
+            json!({
+                "rule": cfg.photons.emission.name(),
+                "importance_points": e.importance_points,
+                "reception_radius": e.reception_radius,
+                "pilot_photons": e.guide.pilot_photons,
+                "guided_lights": e.guide.guided_lights,
+                "received_share_uniform": e.guide.received_share_uniform,
+                "received_share": e.received_share,
             }),
         );
     }

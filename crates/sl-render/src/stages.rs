@@ -21,7 +21,7 @@
 
 use crate::config::{Config, GatherConfig, IrradianceCacheConfig};
 use crate::pipeline::{PlanItem, load_scene};
-use sl_gather::{EavgRule, EmaxRule, Length, PhotonPass, PhotonSettings, SplitRule};
+use sl_gather::{EavgRule, EmaxRule, EmissionRule, Length, PhotonPass, PhotonSettings, SplitRule};
 use sl_scene::{Camera, EnvironmentMap, Scene};
 use std::collections::HashMap;
 use std::path::{Path, PathBuf};
@@ -214,6 +214,7 @@ impl Pass1Key {
             seed,
             max_depth,
             split,
+            emission,
         } = *settings;
         let mut lines = vec![
             ("scene", format!("{scene_digest:016x}")),
@@ -250,6 +251,27 @@ impl Pass1Key {
                     ("split.eavg_aspect", format!("{aspect:?}")),
                 ]),
             }
+        }
+        // Only when guided, so the keys of existing (uniform) photon files
+        // stay as they were. The guide learns from the camera pilot (the
+        // aspect, its resolution and gather rays) and from pilot photons
+        // (their count, the reception radius, the defensive floor).
+        if let EmissionRule::Importance { aspect } = emission {
+            lines.extend([
+                ("photons.emission", "\"importance\"".to_owned()),
+                ("photons.emission_aspect", format!("{aspect:?}")),
+                (
+                    "photons.emission_pilot",
+                    format!(
+                        "\"{}-wide camera pilot, {} gather rays, {} photons, reception radius {:?}, floor {:?}\"",
+                        sl_gather::PILOT_WIDTH,
+                        sl_gather::PILOT_GATHER_RAYS,
+                        sl_gather::emission_pilot_photons(global),
+                        sl_gather::RECEPTION_RADIUS,
+                        sl_photon::DEFENSIVE_FLOOR,
+                    ),
+                ),
+            ]);
         }
         lines.push(("environment.radiance", format!("{environment:?}")));
         Self(lines.into_iter().map(|(k, v)| (k.to_owned(), v)).collect())
