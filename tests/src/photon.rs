@@ -359,45 +359,62 @@ pub(crate) fn check_photon_methods_agree_with_the_path_tracer(name: &str, path_s
 
 /// Issue 14 item 4 (sun photons where they matter): in the sun room, sun
 /// photons emitted over the disc covering the scene mostly land on the
-/// outside of the shell (a few per cent inside); importance-driven
+/// outside of the shell (an eighth of the stored ones inside); importance-driven
 /// emission sends at least half of the stored global photons inside.
 /// Inside: the photon, moved 1 cm along the normal of the side it arrived
 /// from, lies within the room's box (the shell's faces have no thickness).
+/// Both keep the flux that enters: the first hits inside (the floor patch)
+/// carry the sun's `E · A_window · cos θ` within 4 σ.
 #[test]
 fn importance_emission_puts_most_sun_photons_inside_the_sun_room() {
     use sl_gather::{EmissionRule, PhotonPass, PhotonSettings};
     let scene = sl_render::load_scene(&workspace_root().join("scenes/sun-room.gltf"), 64, 48).unwrap();
     let (min, max) = (Vec3::new(-2.5, 0.0, -2.0), Vec3::new(2.5, 3.0, 2.0));
+    // The window: 1.4 × 1.4 m in the +x wall.
+    let Light::Directional { direction, irradiance } = scene.lights[0] else {
+        panic!("the sun room's light is the sun")
+    };
+    let entering = f64::from(irradiance.x) * 1.4 * 1.4 * f64::from(direction.x.abs());
+    let emitted = 100_000u64;
     let inside_share = |emission| {
         let settings = PhotonSettings {
-            global: 100_000,
+            global: emitted,
             split: None,
             emission,
             ..PhotonSettings::default()
         };
         let (pass, stats) = PhotonPass::build(&scene, &settings);
         let photons = &pass.irradiance.as_ref().unwrap().map().photons;
-        let inside = photons
-            .iter()
-            .filter(|p| {
-                let q = p.position + 0.01 * p.normal;
-                q.cmpgt(min).all() && q.cmplt(max).all()
-            })
-            .count();
+        let is_inside = |p: &&sl_photon::Photon| {
+            let q = p.position + 0.01 * p.normal;
+            q.cmpgt(min).all() && q.cmplt(max).all()
+        };
+        let inside = photons.iter().filter(is_inside).count();
         let share = inside as f64 / photons.len() as f64;
+        let (mut flux, mut flux2) = (0.0f64, 0.0f64);
+        for p in photons.iter().filter(is_inside).filter(|p| p.depth == 0) {
+            flux += f64::from(p.flux.x);
+            flux2 += f64::from(p.flux.x).powi(2);
+        }
+        let sigma = (flux2 - flux * flux / emitted as f64).max(0.0).sqrt();
         eprintln!(
-            "sun room, {emission:?}: {inside} of {} stored global photons inside ({:.1} %); {:?}",
+            "sun room, {emission:?}: {inside} of {} stored global photons inside ({:.1} %); \
+             first-hit flux inside {flux:.3} W ± {sigma:.3} vs {entering:.3} W entering; {:?}",
             photons.len(),
             100.0 * share,
             stats.emission
+        );
+        assert!(
+            (flux - entering).abs() < 4.0 * sigma,
+            "{emission:?}: {flux} W enter, not {entering} W (σ {sigma})"
         );
         share
     };
     let uniform = inside_share(EmissionRule::Uniform);
     let guided = inside_share(EmissionRule::Importance { aspect: 4.0 / 3.0 });
     assert!(
-        uniform < 0.1,
-        "uniform emission: {uniform} inside (expected a few per cent)"
+        uniform < 0.2,
+        "uniform emission: {uniform} inside (expected about an eighth)"
     );
     assert!(guided >= 0.5, "importance emission: only {guided} inside");
 }

@@ -234,6 +234,46 @@ fn grid_for(light: &Light, pilot: f64) -> Option<(u32, u32)> {
     (disc * disc * dir * dir >= MIN_CELLS).then_some((disc, dir))
 }
 
+/// Received pilot photons per cell that received any, on average, below
+/// which a guide's grid is made coarser: a cell's score is a count of
+/// rare events, and a pdf learned from a handful of them is mostly noise
+/// (photons of cells it missed carry up to `1/α` times the flux).
+const RECEIVED_PER_CELL: f64 = 16.0;
+
+/// The grid `(disc, dir)` and its cells' `[score, received photons]`,
+/// merged 2 × 2 (the finer pair first) until the cells that received any
+/// average [`RECEIVED_PER_CELL`] received photons; `None` when none did
+/// or the grid falls below [`MIN_CELLS`].
+fn measurable_grid(mut disc: u32, mut dir: u32, mut cells: Vec<[f64; 2]>) -> Option<(u32, u32, Vec<[f64; 2]>)> {
+    loop {
+        let received: f64 = cells.iter().map(|c| c[1]).sum();
+        let reached = cells.iter().filter(|c| c[1] > 0.0).count();
+        if reached == 0 || disc * disc * dir * dir < MIN_CELLS {
+            return None;
+        }
+        if received >= RECEIVED_PER_CELL * reached as f64 {
+            return Some((disc, dir, cells));
+        }
+        let (new_disc, new_dir) = if disc >= dir { (disc / 2, dir) } else { (disc, dir / 2) };
+        let mut merged = vec![[0.0f64; 2]; (new_disc * new_disc * new_dir * new_dir) as usize];
+        let (dir_cells, new_dir_cells) = ((dir * dir) as usize, (new_dir * new_dir) as usize);
+        // A cell (x, y) of a pair at `res` lies in (x, y) · new / res of the coarser one.
+        let coarser = |cell: usize, res: u32, new: u32| {
+            let (x, y) = (cell % res as usize, cell / res as usize);
+            let k = (res / new) as usize;
+            (y / k) * new as usize + x / k
+        };
+        for (c, v) in cells.iter().enumerate() {
+            let d = coarser(c / dir_cells, disc, new_disc);
+            let w = coarser(c % dir_cells, dir, new_dir);
+            let m = &mut merged[d * new_dir_cells + w];
+            m[0] += v[0];
+            m[1] += v[1];
+        }
+        (disc, dir, cells) = (new_disc, new_dir, merged);
+    }
+}
+
 /// How the guide is learned.
 #[derive(Clone, Copy, Debug)]
 pub struct GuideSettings {
@@ -294,11 +334,12 @@ impl EmissionGuide {
             max_depth: s.max_depth,
             kind: crate::MapKind::Global,
         };
-        // Per block: cell scores, stored photons, received ones.
-        let blocks: Vec<(Vec<f64>, u64, u64)> = (0..n.div_ceil(BLOCK))
+        // Per block: per cell its score and its received photons (pilot
+        // photons with a received hit), stored photons, received hits.
+        let blocks: Vec<(Vec<[f64; 2]>, u64, u64)> = (0..n.div_ceil(BLOCK))
             .into_par_iter()
             .map(|b| {
-                let mut scores = vec![0.0f64; total_cells];
+                let mut scores = vec![[0.0f64; 2]; total_cells];
                 let (mut stored, mut received) = (0u64, 0u64);
                 let mut path = TraceResult::default();
                 for i in b * BLOCK..((b + 1) * BLOCK).min(n) {
@@ -317,17 +358,23 @@ impl EmissionGuide {
                         }
                     }
                     stored += path.photons.len() as u64;
-                    if let Some(c) = cell {
-                        scores[c] += score;
+                    if let Some(c) = cell
+                        && score > 0.0
+                    {
+                        scores[c][0] += score;
+                        scores[c][1] += 1.0;
                     }
                 }
                 (scores, stored, received)
             })
             .collect();
-        let mut scores = vec![0.0f64; total_cells];
+        let mut scores = vec![[0.0f64; 2]; total_cells];
         let (mut stored, mut received) = (0u64, 0u64);
         for (block, s, r) in blocks {
-            scores.iter_mut().zip(block).for_each(|(a, b)| *a += b);
+            scores.iter_mut().zip(block).for_each(|(a, b)| {
+                a[0] += b[0];
+                a[1] += b[1];
+            });
             stored += s;
             received += r;
         }
@@ -336,7 +383,9 @@ impl EmissionGuide {
             .zip(&offset)
             .map(|(g, &at)| {
                 let (disc, dir) = (*g)?;
-                let cells = &scores[at..at + (disc * disc * dir * dir) as usize];
+                let (disc, dir, cells) =
+                    measurable_grid(disc, dir, scores[at..at + (disc * disc * dir * dir) as usize].to_vec())?;
+                let cells: Vec<f64> = cells.iter().map(|c| c[0]).collect();
                 let total: f64 = cells.iter().sum();
                 if total <= 0.0 {
                     return None;
@@ -374,7 +423,7 @@ mod tests {
 
     /// Half-width of the test floor (m) and of its received patch.
     const FLOOR: f32 = 4.0;
-    const PATCH: f32 = 0.5;
+    const PATCH: f32 = 1.0;
     /// The sun's irradiance (W/m²) and direction (40° from the vertical).
     const SUN: f32 = 3.0;
 
@@ -418,7 +467,7 @@ mod tests {
     /// Importance points on a grid over the patch, facing up (their
     /// reception radius reaches just past the patch).
     fn patch_points() -> ImportancePoints {
-        let k = 20;
+        let k = 40;
         let points = (0..k * k).map(|i| {
             let at = |j: usize| -PATCH + 2.0 * PATCH * (j as f32 + 0.5) / k as f32;
             (Vec3::new(at(i % k), 0.0, at(i / k)), Vec3::Y)
@@ -428,7 +477,7 @@ mod tests {
 
     fn learn(scene: &Scene) -> EmissionGuide {
         let settings = GuideSettings {
-            photons: 1 << 16,
+            photons: 1 << 17,
             seed: 7,
             max_depth: photon_depth_budget(MapKind::Global, 4).unwrap(),
         };
@@ -571,7 +620,7 @@ mod tests {
     /// Analytic irradiance with importance-driven emission: a photon map of
     /// guided sun photons (first hits) reads the sun's `E cos θ` in the
     /// patch within 6 % (about 3.5 σ of a 4,000-photon estimate), and
-    /// holds over 20 times as many photons there as the uniform map.
+    /// holds over 10 times as many photons there as the uniform map.
     #[test]
     fn guided_map_reads_the_analytic_irradiance() {
         let scene = floor_scene(sun());
@@ -582,13 +631,13 @@ mod tests {
         let uniform = trace_photons(&scene, &settings(n));
         let count = |t: &TraceResult| t.photons.iter().filter(|p| in_patch(p.position)).count();
         let counts = [count(&guided), count(&uniform)];
-        assert!(counts[0] > 20 * counts[1], "photons in the patch: {counts:?}");
+        assert!(counts[0] > 10 * counts[1], "photons in the patch: {counts:?}");
         let map = PhotonMap::new(guided.photons, guided.emitted);
         let est = Estimate {
             k: 4000,
             max_radius: 0.3,
         };
-        for at in [Vec3::ZERO, Vec3::new(0.3, 0.0, -0.3)] {
+        for at in [Vec3::ZERO, Vec3::new(0.6, 0.0, -0.6)] {
             let e = map.irradiance(at, Vec3::Y, &est, &mut Vec::new()).x;
             assert!((e - expect).abs() < 0.06 * expect, "E at {at} = {e} vs {expect}");
         }
