@@ -26,7 +26,13 @@
 //! pilot reached, facing the same way: [`ImportancePoints`]). Then
 //! `P(c) = (1 − α) · score(c) / Σ score + α / cells` with the defensive
 //! floor `α` ([`DEFENSIVE_FLOOR`]), so a cell the pilot missed keeps a
-//! share. Blocks of pilot photons are summed in block order (f64): the
+//! share. Cells are merged 2 × 2 until they hold enough received pilot
+//! photons to be measured, and a light is guided only when its learned pdf
+//! would at least double the share of its photons the camera receives
+//! ([`MIN_GAIN`]): photons of unequal flux cost variance, which a small
+//! gain does not repay (a lamp whose light reaches the camera only after
+//! bounces in another room is such a case), and a light the guide leaves
+//! alone emits exactly as without one. Blocks of pilot photons are summed in block order (f64): the
 //! guide is the same at any thread count.
 
 use crate::trace::{BLOCK, TraceResult, TraceSettings, emit, trace_path};
@@ -234,20 +240,45 @@ fn grid_for(light: &Light, pilot: f64) -> Option<(u32, u32)> {
     (disc * disc * dir * dir >= MIN_CELLS).then_some((disc, dir))
 }
 
+/// What a cell of a guide's grid learned from the pilot photons.
+#[derive(Clone, Copy, Debug, Default)]
+struct Tally {
+    /// Luminance flux its photons stored where the camera receives it.
+    score: f64,
+    /// Its photons with at least one received hit.
+    received: f64,
+    /// Its photons.
+    photons: f64,
+}
+
+impl Tally {
+    fn add(&mut self, o: &Tally) {
+        self.score += o.score;
+        self.received += o.received;
+        self.photons += o.photons;
+    }
+}
+
+/// The least factor by which a learned guide must raise the share of a
+/// light's photons that reach what the camera receives (predicted from
+/// the pilot) for the light to be guided; below it the light emits by
+/// power alone (equal flux, bit-identical to uniform emission).
+pub const MIN_GAIN: f64 = 2.0;
+
 /// Received pilot photons per cell that received any, on average, below
 /// which a guide's grid is made coarser: a cell's score is a count of
 /// rare events, and a pdf learned from a handful of them is mostly noise
 /// (photons of cells it missed carry up to `1/α` times the flux).
 const RECEIVED_PER_CELL: f64 = 16.0;
 
-/// The grid `(disc, dir)` and its cells' `[score, received photons]`,
+/// The grid `(disc, dir)` and its cells' tallies,
 /// merged 2 × 2 (the finer pair first) until the cells that received any
 /// average [`RECEIVED_PER_CELL`] received photons; `None` when none did
 /// or the grid falls below [`MIN_CELLS`].
-fn measurable_grid(mut disc: u32, mut dir: u32, mut cells: Vec<[f64; 2]>) -> Option<(u32, u32, Vec<[f64; 2]>)> {
+fn measurable_grid(mut disc: u32, mut dir: u32, mut cells: Vec<Tally>) -> Option<(u32, u32, Vec<Tally>)> {
     loop {
-        let received: f64 = cells.iter().map(|c| c[1]).sum();
-        let reached = cells.iter().filter(|c| c[1] > 0.0).count();
+        let received: f64 = cells.iter().map(|c| c.received).sum();
+        let reached = cells.iter().filter(|c| c.received > 0.0).count();
         if reached == 0 || disc * disc * dir * dir < MIN_CELLS {
             return None;
         }
@@ -255,7 +286,7 @@ fn measurable_grid(mut disc: u32, mut dir: u32, mut cells: Vec<[f64; 2]>) -> Opt
             return Some((disc, dir, cells));
         }
         let (new_disc, new_dir) = if disc >= dir { (disc / 2, dir) } else { (disc, dir / 2) };
-        let mut merged = vec![[0.0f64; 2]; (new_disc * new_disc * new_dir * new_dir) as usize];
+        let mut merged = vec![Tally::default(); (new_disc * new_disc * new_dir * new_dir) as usize];
         let (dir_cells, new_dir_cells) = ((dir * dir) as usize, (new_dir * new_dir) as usize);
         // A cell (x, y) of a pair at `res` lies in (x, y) · new / res of the coarser one.
         let coarser = |cell: usize, res: u32, new: u32| {
@@ -266,9 +297,7 @@ fn measurable_grid(mut disc: u32, mut dir: u32, mut cells: Vec<[f64; 2]>) -> Opt
         for (c, v) in cells.iter().enumerate() {
             let d = coarser(c / dir_cells, disc, new_disc);
             let w = coarser(c % dir_cells, dir, new_dir);
-            let m = &mut merged[d * new_dir_cells + w];
-            m[0] += v[0];
-            m[1] += v[1];
+            merged[d * new_dir_cells + w].add(v);
         }
         (disc, dir, cells) = (new_disc, new_dir, merged);
     }
@@ -334,12 +363,13 @@ impl EmissionGuide {
             max_depth: s.max_depth,
             kind: crate::MapKind::Global,
         };
-        // Per block: per cell its score and its received photons (pilot
-        // photons with a received hit), stored photons, received hits.
-        let blocks: Vec<(Vec<[f64; 2]>, u64, u64)> = (0..n.div_ceil(BLOCK))
+        // Per block: per cell its score, its received photons (pilot
+        // photons with a received hit) and its pilot photons; stored
+        // photons, received hits.
+        let blocks: Vec<(Vec<Tally>, u64, u64)> = (0..n.div_ceil(BLOCK))
             .into_par_iter()
             .map(|b| {
-                let mut scores = vec![[0.0f64; 2]; total_cells];
+                let mut scores = vec![Tally::default(); total_cells];
                 let (mut stored, mut received) = (0u64, 0u64);
                 let mut path = TraceResult::default();
                 for i in b * BLOCK..((b + 1) * BLOCK).min(n) {
@@ -358,23 +388,21 @@ impl EmissionGuide {
                         }
                     }
                     stored += path.photons.len() as u64;
-                    if let Some(c) = cell
-                        && score > 0.0
-                    {
-                        scores[c][0] += score;
-                        scores[c][1] += 1.0;
+                    if let Some(c) = cell {
+                        scores[c].add(&Tally {
+                            score,
+                            received: if score > 0.0 { 1.0 } else { 0.0 },
+                            photons: 1.0,
+                        });
                     }
                 }
                 (scores, stored, received)
             })
             .collect();
-        let mut scores = vec![[0.0f64; 2]; total_cells];
+        let mut scores = vec![Tally::default(); total_cells];
         let (mut stored, mut received) = (0u64, 0u64);
         for (block, s, r) in blocks {
-            scores.iter_mut().zip(block).for_each(|(a, b)| {
-                a[0] += b[0];
-                a[1] += b[1];
-            });
+            scores.iter_mut().zip(&block).for_each(|(a, b)| a.add(b));
             stored += s;
             received += r;
         }
@@ -383,16 +411,29 @@ impl EmissionGuide {
             .zip(&offset)
             .map(|(g, &at)| {
                 let (disc, dir) = (*g)?;
-                let (disc, dir, cells) =
+                let (disc, dir, tallies) =
                     measurable_grid(disc, dir, scores[at..at + (disc * disc * dir * dir) as usize].to_vec())?;
-                let cells: Vec<f64> = cells.iter().map(|c| c[0]).collect();
-                let total: f64 = cells.iter().sum();
+                let total: f64 = tallies.iter().map(|t| t.score).sum();
                 if total <= 0.0 {
                     return None;
                 }
                 // P(c) = (1 − α) score / Σ score + α / cells.
-                let floor = DEFENSIVE_FLOOR / cells.len() as f64;
-                let pmf = cells.iter().map(|&c| (1.0 - DEFENSIVE_FLOOR) * c / total + floor);
+                let floor = DEFENSIVE_FLOOR / tallies.len() as f64;
+                let pmf: Vec<f64> = tallies
+                    .iter()
+                    .map(|t| (1.0 - DEFENSIVE_FLOOR) * t.score / total + floor)
+                    .collect();
+                // Guiding pays only where it raises the share of photons the
+                // camera receives well beyond uniform emission's (photons of
+                // unequal flux cost variance): the pilot's received rate per
+                // cell, weighed by P against uniform.
+                let rate = |t: &Tally| if t.photons > 0.0 { t.received / t.photons } else { 0.0 };
+                let uniform: f64 = tallies.iter().map(|t| t.received).sum::<f64>()
+                    / tallies.iter().map(|t| t.photons).sum::<f64>().max(1.0);
+                let guided: f64 = tallies.iter().zip(&pmf).map(|(t, p)| p * rate(t)).sum();
+                if guided < MIN_GAIN * uniform {
+                    return None;
+                }
                 Some(LightGuide {
                     disc,
                     dir,
@@ -433,17 +474,8 @@ mod tests {
 
     /// An 8 × 8 m floor of albedo 0.5 under a sun, or under a point light.
     fn floor_scene(light: Light) -> Scene {
-        let s = FLOOR;
-        let mesh = TriangleMesh::from_triangles(
-            vec![
-                Vec3::new(-s, 0.0, -s),
-                Vec3::new(s, 0.0, -s),
-                Vec3::new(s, 0.0, s),
-                Vec3::new(-s, 0.0, s),
-            ],
-            vec![[0, 2, 1], [0, 3, 2]],
-            vec![0, 0],
-        );
+        let corners = [(-1.0, -1.0), (1.0, -1.0), (1.0, 1.0), (-1.0, 1.0)].map(|(x, z)| Vec3::new(x, 0.0, z) * FLOOR);
+        let mesh = TriangleMesh::from_triangles(corners.to_vec(), vec![[0, 2, 1], [0, 3, 2]], vec![0, 0]);
         SceneBuilder {
             mesh,
             materials: vec![Material::lambertian("floor", Vec3::splat(0.5))],

@@ -47,7 +47,7 @@ mod kdtree;
 mod photon;
 mod trace;
 
-pub use emission::{DEFENSIVE_FLOOR, EmissionGuide, GuideSettings, GuideStats, ImportancePoints, LightGuide};
+pub use emission::{DEFENSIVE_FLOOR, EmissionGuide, GuideSettings, GuideStats, ImportancePoints, LightGuide, MIN_GAIN};
 pub use irradiance::{IrradianceRecord, Part, PrecomputedIrradiance};
 pub use kdtree::{KdTree, Neighbour};
 pub use photon::{Estimate, Parts, Photon, PhotonMap};

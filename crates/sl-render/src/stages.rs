@@ -255,7 +255,8 @@ impl Pass1Key {
         // Only when guided, so the keys of existing (uniform) photon files
         // stay as they were. The guide learns from the camera pilot (the
         // aspect, its resolution and gather rays) and from pilot photons
-        // (their count, the reception radius, the defensive floor).
+        // (their count, the reception radius, the defensive floor, the
+        // least gain for which a light is guided).
         if let EmissionRule::Importance { aspect } = emission {
             lines.extend([
                 ("photons.emission", "\"importance\"".to_owned()),
@@ -263,12 +264,14 @@ impl Pass1Key {
                 (
                     "photons.emission_pilot",
                     format!(
-                        "\"{}-wide camera pilot, {} gather rays, {} photons, reception radius {:?}, floor {:?}\"",
+                        "\"{}-wide camera pilot, {} gather rays, {} photons, reception radius {:?}, floor {:?}, \
+                         gain {:?}\"",
                         sl_gather::PILOT_WIDTH,
                         sl_gather::PILOT_GATHER_RAYS,
                         sl_gather::emission_pilot_photons(global),
                         sl_gather::RECEPTION_RADIUS,
                         sl_photon::DEFENSIVE_FLOOR,
+                        sl_photon::MIN_GAIN,
                     ),
                 ),
             ]);
