@@ -675,6 +675,33 @@ mod tests {
         }
     }
 
+    /// A light whose learned pdf would not double the share of its photons
+    /// the camera receives is left alone (emits by power): a point light
+    /// 10 cm over a floor the camera sees everywhere — nearly half its
+    /// photons land on it already, so guiding cannot double that.
+    #[test]
+    fn a_guide_that_would_not_pay_is_left_out() {
+        let scene = floor_scene(Light::Point {
+            position: Vec3::new(0.0, 0.1, 0.0),
+            intensity: Vec3::splat(5.0),
+        });
+        let k = 80;
+        let at = |j: usize| -FLOOR + 2.0 * FLOOR * (j as f32 + 0.5) / k as f32;
+        let everywhere =
+            ImportancePoints::new((0..k * k).map(|i| (Vec3::new(at(i % k), 0.0, at(i / k)), Vec3::Y)), 0.1);
+        let settings = GuideSettings {
+            photons: 1 << 16,
+            seed: 7,
+            max_depth: 0,
+        };
+        let (guide, stats) = EmissionGuide::learn(&scene, &everywhere, &settings);
+        assert!(guide.light(0).is_none() && stats.guided_lights == 0, "{stats:?}");
+        assert!(stats.received_share_uniform > 0.95, "{stats:?}");
+        // The sun over the same floor seen only in the patch pays.
+        let (guide, _) = EmissionGuide::learn(&floor_scene(sun()), &patch_points(), &settings);
+        assert!(guide.light(0).is_some());
+    }
+
     /// The guide and the guided map are the same at any thread count.
     #[test]
     fn guided_emission_is_deterministic_across_threads() {
