@@ -184,18 +184,21 @@ fn environment_map_from_the_config_and_its_errors() {
     ] {
         let err = match sl_render::render_loaded_scene(&load(env).unwrap(), scene()) {
             Ok(_) => panic!("{env} rendered"),
-            Err(e) => e,
+            Err(e) => e.to_string(),
         };
         for w in words {
             assert!(err.contains(w), "{err:?} lacks {w:?}");
         }
     }
-    let err = load("map = \"sky.exr\"\nradiance = [1.0, 1.0, 1.0]\n").err().unwrap();
+    let err = load("map = \"sky.exr\"\nradiance = [1.0, 1.0, 1.0]\n")
+        .err()
+        .unwrap()
+        .to_string();
     assert!(
         err.contains("environment.radiance") && err.contains("environment.map"),
         "{err}"
     );
-    let err = load("map = \"sky.exr\"\nintensity = -1.0\n").err().unwrap();
+    let err = load("map = \"sky.exr\"\nintensity = -1.0\n").err().unwrap().to_string();
     assert!(err.contains("environment.intensity"), "{err}");
     std::fs::remove_dir_all(&dir).ok();
 }

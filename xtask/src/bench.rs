@@ -137,9 +137,9 @@ pub fn cmd_bench(args: &[String]) -> Result<(), CliError> {
         md += &micro_table(&root)?;
     }
     sl_render::output::write_atomically(&o.out, |tmp| {
-        std::fs::write(tmp, &md).map_err(|e| format!("{}: cannot write: {e}", o.out.display()))
+        std::fs::write(tmp, &md).map_err(|e| sl_render::RenderError::io(&o.out, "cannot write", e))
     })
-    .map_err(CliError::Failed)?;
+    .map_err(|e| CliError::Failed(e.into()))?;
     print!("{md}");
     eprintln!("wrote {}", o.out.display());
     Ok(())
@@ -171,9 +171,9 @@ fn equal_time_table(root: &Path, o: &Options) -> Result<String, CliError> {
             root.join("configs").join(path_cfg),
             root.join("configs").join(photon_cfg),
         );
-        let reference = render_reference(&path_cfg, &size, o.ref_spp).map_err(CliError::Failed)?;
+        let reference = render_reference(&path_cfg, &size, o.ref_spp).map_err(|e| CliError::Failed(e.into()))?;
         let ref_path = root.join("out/bench").join(format!("{scene}-reference.exr"));
-        write_reference(&reference, &ref_path).map_err(CliError::Failed)?;
+        write_reference(&reference, &ref_path).map_err(|e| CliError::Failed(e.into()))?;
         let with = |extra: &[&str]| -> Vec<String> {
             size.iter()
                 .cloned()
@@ -213,7 +213,7 @@ fn equal_time_table(root: &Path, o: &Options) -> Result<String, CliError> {
                     run.label, p.seconds["total"], p.error.relmse
                 )
             })
-            .map_err(CliError::Failed)?;
+            .map_err(|e| CliError::Failed(e.into()))?;
             curves.append(&mut c);
         }
         let pts: Vec<Vec<(f64, f64)>> = curves.iter().map(|c| c.relmse_against_time()).collect();

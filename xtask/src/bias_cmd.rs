@@ -64,14 +64,14 @@ fn write_bias_reference(root: &Path, s: &BiasScene, spp: u32) -> Result<(), CliE
     println!("bias: path-tracing the reference of {} at {spp} spp", s.name);
     // Run from the workspace root so the sidecar names relative paths.
     std::env::set_current_dir(root).map_err(|e| CliError::Failed(format!("{}: {e}", root.display())))?;
-    let mut r = render_reference(Path::new(&s.config()), &[], spp).map_err(CliError::Failed)?;
+    let mut r = render_reference(Path::new(&s.config()), &[], spp).map_err(|e| CliError::Failed(e.into()))?;
     let [a, b] = &r.halves;
     let noise = ReferenceNoise::from_halves(&a.pixels, &b.pixels, a.width, a.height);
     if let (Some(p), serde_json::Value::Object(extra)) = (r.provenance.as_object_mut(), noise.to_json()) {
         p.extend(extra);
     }
     let exr = root.join(s.reference());
-    write_reference(&r, &exr).map_err(CliError::Failed)?;
+    write_reference(&r, &exr).map_err(|e| CliError::Failed(e.into()))?;
     println!(
         "wrote {} (image-mean noise {:.3} %, largest block noise {:.2} %, {:.0} s)",
         exr.display(),

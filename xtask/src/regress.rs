@@ -30,8 +30,8 @@ pub fn cmd_reference(args: &[String]) -> Result<(), CliError> {
         let stem = config.file_stem().unwrap_or_default().to_string_lossy().into_owned();
         workspace_root().join("out/references").join(format!("{stem}.exr"))
     });
-    let r = render_reference(&config, &sets, spp).map_err(CliError::Failed)?;
-    write_reference(&r, &out).map_err(CliError::Failed)?;
+    let r = render_reference(&config, &sets, spp).map_err(|e| CliError::Failed(e.into()))?;
+    write_reference(&r, &out).map_err(|e| CliError::Failed(e.into()))?;
     println!(
         "wrote {} ({} spp in two halves; halves relMSE {:.4e}, estimated own relMSE {:.4e}) and {}",
         out.display(),
@@ -61,7 +61,7 @@ pub fn cmd_regress(args: &[String]) -> Result<(), CliError> {
             n => names.push(n.to_owned()),
         }
     }
-    let mut cases = regress::cases(&root).map_err(CliError::Failed)?;
+    let mut cases = regress::cases(&root).map_err(|e| CliError::Failed(e.into()))?;
     if !names.is_empty() {
         cases.retain(|c| names.contains(&c.name));
     }
@@ -72,7 +72,7 @@ pub fn cmd_regress(args: &[String]) -> Result<(), CliError> {
         } else {
             regress::run_case(case)
         }
-        .map_err(CliError::Failed)?;
+        .map_err(|e| CliError::Failed(e.into()))?;
         println!(
             "{:<20} relMSE {:.3e} threshold {:.3e} {}",
             case.name,
@@ -82,7 +82,7 @@ pub fn cmd_regress(args: &[String]) -> Result<(), CliError> {
         );
         results.push(r);
     }
-    let report = regress::write_report(&results, &out).map_err(CliError::Failed)?;
+    let report = regress::write_report(&results, &out).map_err(|e| CliError::Failed(e.into()))?;
     println!("wrote {}", report.display());
     let failed: Vec<_> = results
         .iter()

@@ -3,6 +3,7 @@
 //! pages (so they cannot drift from what the binary accepts).
 
 use clap::{Parser, Subcommand, ValueEnum};
+use sl_render::RenderError;
 use std::path::PathBuf;
 
 #[derive(Parser)]
@@ -235,8 +236,8 @@ impl From<ViewArg> for sl_render::display::View {
 }
 
 /// Writes the man pages of `cmd` and its visible subcommands into `dir`.
-pub fn write_man_pages(cmd: clap::Command, dir: &std::path::Path) -> Result<Vec<PathBuf>, String> {
-    std::fs::create_dir_all(dir).map_err(|e| format!("{}: cannot create the directory: {e}", dir.display()))?;
+pub fn write_man_pages(cmd: clap::Command, dir: &std::path::Path) -> Result<Vec<PathBuf>, RenderError> {
+    std::fs::create_dir_all(dir).map_err(|e| RenderError::io(dir, "cannot create the directory", e))?;
     let mut cmd = cmd;
     cmd.build(); // display names: `secondlight-render` and so on
     let mut pages = vec![cmd.clone()];
@@ -247,9 +248,9 @@ pub fn write_man_pages(cmd: clap::Command, dir: &std::path::Path) -> Result<Vec<
         let path = dir.join(man.get_filename());
         let mut roff = Vec::new();
         man.render(&mut roff)
-            .map_err(|e| format!("{}: cannot render: {e}", path.display()))?;
+            .map_err(|e| RenderError::io(&path, "cannot render", e))?;
         sl_render::output::write_atomically(&path, |tmp| {
-            std::fs::write(tmp, &roff).map_err(|e| format!("{}: cannot write: {e}", path.display()))
+            std::fs::write(tmp, &roff).map_err(|e| RenderError::io(&path, "cannot write", e))
         })?;
         written.push(path);
     }

@@ -14,10 +14,40 @@ mod log;
 
 use clap::{CommandFactory, Parser};
 use cli::{Cli, Command};
+use sl_measure::MeasureError;
+use sl_render::RenderError;
 use std::path::{Path, PathBuf};
 use std::process::ExitCode;
 
-fn run(cli: Cli) -> Result<(), String> {
+/// Why a command failed: a library's error as it is, or a batch's tally.
+#[derive(Debug, thiserror::Error)]
+enum Failure {
+    #[error(transparent)]
+    Render(#[from] RenderError),
+    #[error(transparent)]
+    Measure(#[from] MeasureError),
+    #[error("{failed} of {jobs} jobs failed (see the table)")]
+    Jobs { failed: usize, jobs: usize },
+}
+
+impl Failure {
+    /// 130 for Ctrl-C/SIGTERM (the shell's code for "ended by SIGINT"; the
+    /// farm recipes re-queue on it), 1 otherwise.
+    fn exit_code(&self) -> ExitCode {
+        let interrupted = match self {
+            Failure::Render(e) => e.is_interrupted(),
+            Failure::Measure(e) => e.is_interrupted(),
+            Failure::Jobs { .. } => false,
+        };
+        if interrupted {
+            ExitCode::from(130)
+        } else {
+            ExitCode::FAILURE
+        }
+    }
+}
+
+fn run(cli: Cli) -> Result<(), Failure> {
     match cli.command {
         Command::Render(args) => render(args),
         Command::Photons { config, set, out } => {
@@ -117,7 +147,7 @@ fn run(cli: Cli) -> Result<(), String> {
 
 /// `secondlight render`: one config or scene (or one tile of it),
 /// progressive when a time, pass count or checkpoint asks; a line on stderr.
-fn render(args: cli::RenderArgs) -> Result<(), String> {
+fn render(args: cli::RenderArgs) -> Result<(), Failure> {
     let mut progressive = sl_render::progressive::Progressive {
         time: args.time,
         passes: args.passes,
@@ -169,7 +199,7 @@ fn render(args: cli::RenderArgs) -> Result<(), String> {
 }
 
 /// `secondlight batch`: progress on stderr, the summary table on stdout.
-fn batch(inputs: &[PathBuf], set: &[String]) -> Result<(), String> {
+fn batch(inputs: &[PathBuf], set: &[String]) -> Result<(), Failure> {
     use sl_render::batch::BatchEvent;
     let t = std::time::Instant::now();
     let summaries = sl_render::batch::run_batch(inputs, set, |event| match event {
@@ -197,14 +227,17 @@ fn batch(inputs: &[PathBuf], set: &[String]) -> Result<(), String> {
     );
     let failed = summaries.iter().filter(|s| s.error.is_some()).count();
     if failed > 0 {
-        return Err(format!("{failed} of {} jobs failed (see the table)", summaries.len()));
+        return Err(Failure::Jobs {
+            failed,
+            jobs: summaries.len(),
+        });
     }
     Ok(())
 }
 
 /// `secondlight converge`: a line per point on stderr, the outputs in
 /// `out`, the Markdown summary on stdout.
-fn converge(settings: &sl_measure::converge::ConvergeSettings, out: &Path) -> Result<(), String> {
+fn converge(settings: &sl_measure::converge::ConvergeSettings, out: &Path) -> Result<(), Failure> {
     use sl_measure::converge::{converge, summary_markdown, write_outputs};
     let curves = converge(settings, |run, p| {
         eprintln!(
@@ -240,11 +273,7 @@ fn main() -> ExitCode {
         Ok(()) => ExitCode::SUCCESS,
         Err(e) => {
             eprintln!("error: {e}");
-            if sl_render::interrupt::requested() {
-                ExitCode::from(130) // the shell's code for "ended by SIGINT"
-            } else {
-                ExitCode::FAILURE
-            }
+            e.exit_code()
         }
     }
 }

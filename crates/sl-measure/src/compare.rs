@@ -7,6 +7,8 @@
 //! black where they agree, full colour at |d| ≥ 1 on a square-root scale so
 //! that small differences show.
 
+use crate::MeasureError;
+use sl_render::RenderError;
 use sl_render::film::Film;
 use sl_render::metrics::{ImageError, image_error};
 use sl_render::output::{read_exr, write_atomically};
@@ -33,28 +35,30 @@ pub fn difference_image(image: &Film, reference: &Film) -> image::RgbImage {
 }
 
 /// Writes [`difference_image`] as a PNG.
-pub fn write_difference_png(path: &Path, image: &Film, reference: &Film) -> Result<(), String> {
+pub fn write_difference_png(path: &Path, image: &Film, reference: &Film) -> Result<(), RenderError> {
     let img = difference_image(image, reference);
     write_atomically(path, |tmp| {
         img.save_with_format(tmp, image::ImageFormat::Png)
-            .map_err(|e| format!("{}: cannot write the PNG: {e}", path.display()))
+            .map_err(|e| RenderError::file(path, format!("cannot write the PNG: {e}")))
     })
 }
 
 /// Reads two EXRs and returns the error of `a` against the reference `b`;
 /// writes the difference image to `diff` when given.
-pub fn compare_files(a: &Path, b: &Path, diff: Option<&Path>) -> Result<ImageError, String> {
+pub fn compare_files(a: &Path, b: &Path, diff: Option<&Path>) -> Result<ImageError, MeasureError> {
     let image = read_exr(a)?;
     let reference = read_exr(b)?;
     if (image.width, image.height) != (reference.width, reference.height) {
-        return Err(format!(
-            "{}: the image is {}×{} but the reference {} is {}×{}. Compare images of one size.",
-            a.display(),
-            image.width,
-            image.height,
-            b.display(),
-            reference.width,
-            reference.height
+        return Err(MeasureError::file(
+            a,
+            format!(
+                "the image is {}×{} but the reference {} is {}×{}. Compare images of one size.",
+                image.width,
+                image.height,
+                b.display(),
+                reference.width,
+                reference.height
+            ),
         ));
     }
     if let Some(p) = diff {

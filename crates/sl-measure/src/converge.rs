@@ -18,7 +18,9 @@
 //! time is measured once and added to every point's total (a user pays it
 //! once per render), and reported as the `load` stage.
 
+use crate::MeasureError;
 use crate::plot::{Curve, LogLogPlot, write_plot};
+use sl_render::RenderError;
 use sl_render::config::LoadedConfig;
 use sl_render::metrics::ImageError;
 use sl_render::pipeline::{load_scene, read_reference, render_prepared};
@@ -163,16 +165,16 @@ pub fn loglog_slope(points: &[(f64, f64)]) -> Option<f64> {
 }
 
 /// The overrides of each budget of `run` (see the module doc).
-fn budgets(settings: &ConvergeSettings, base: &LoadedConfig) -> Result<Vec<Vec<String>>, String> {
+fn budgets(settings: &ConvergeSettings, base: &LoadedConfig) -> Result<Vec<Vec<String>>, MeasureError> {
     if let Some(first) = settings.sweeps.first() {
         let n = first.values.len();
         if let Some(s) = settings.sweeps.iter().find(|s| s.values.len() != n) {
-            return Err(format!(
+            return Err(MeasureError::invalid(format!(
                 "--sweep {} has {} values but --sweep {} has {n}: zipped sweeps need one length",
                 s.key,
                 s.values.len(),
                 first.key
-            ));
+            )));
         }
         return Ok((0..n)
             .map(|i| {
@@ -200,7 +202,7 @@ fn budgets(settings: &ConvergeSettings, base: &LoadedConfig) -> Result<Vec<Vec<S
 /// A config with the budget applied and its output files switched off
 /// (a sweep must not overwrite the config's images; the reference is the
 /// sweep's).
-fn load_point(run: &ConvergeRun, overrides: &[String]) -> Result<LoadedConfig, String> {
+fn load_point(run: &ConvergeRun, overrides: &[String]) -> Result<LoadedConfig, RenderError> {
     let sets: Vec<String> = run.sets.iter().chain(overrides).cloned().collect();
     Ok(LoadedConfig::load(&run.config, &sets)?.without_outputs())
 }
@@ -210,9 +212,9 @@ fn load_point(run: &ConvergeRun, overrides: &[String]) -> Result<LoadedConfig, S
 pub fn converge(
     settings: &ConvergeSettings,
     mut progress: impl FnMut(&ConvergeRun, &ConvergePoint),
-) -> Result<Vec<ConvergeCurve>, String> {
+) -> Result<Vec<ConvergeCurve>, MeasureError> {
     if settings.runs.is_empty() {
-        return Err("converge needs at least one config".into());
+        return Err(MeasureError::invalid("converge needs at least one config"));
     }
     let mut curves = Vec::new();
     // Check every config and the reference before any render.
@@ -348,11 +350,11 @@ pub fn summary_markdown(curves: &[ConvergeCurve], reference: &Path) -> String {
 
 /// Writes `converge.csv`, `converge.svg`, `converge.png` and `converge.md`
 /// into `dir`.
-pub fn write_outputs(curves: &[ConvergeCurve], reference: &Path, dir: &Path, title: &str) -> Result<(), String> {
+pub fn write_outputs(curves: &[ConvergeCurve], reference: &Path, dir: &Path, title: &str) -> Result<(), MeasureError> {
     let text = |name: &str, body: String| {
         let p = dir.join(name);
         sl_render::output::write_atomically(&p, |tmp| {
-            std::fs::write(tmp, &body).map_err(|e| format!("{}: cannot write: {e}", p.display()))
+            std::fs::write(tmp, &body).map_err(|e| RenderError::io(&p, "cannot write", e))
         })
     };
     text("converge.csv", to_csv(curves))?;

@@ -13,8 +13,10 @@
 
 pub mod compare;
 pub mod converge;
+pub mod error;
 pub mod plot;
 pub mod reference;
 pub mod regress;
 
+pub use error::MeasureError;
 pub use sl_render::metrics::{self, ImageError, image_error};

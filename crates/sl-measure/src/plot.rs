@@ -6,6 +6,7 @@
 //! pre-rasterised Noto Sans Mono glyphs of the `noto-sans-mono-bitmap`
 //! crate, so a fresh machine with only Rust builds and draws it.
 
+use crate::MeasureError;
 use noto_sans_mono_bitmap::{FontWeight, RasterHeight, get_raster, get_raster_width};
 use plotters::coord::Shift;
 use plotters::prelude::*;
@@ -13,6 +14,7 @@ use plotters_backend::{
     BackendColor, BackendCoord, BackendStyle, BackendTextStyle, DrawingErrorKind,
     text_anchor::{HPos, VPos},
 };
+use sl_render::RenderError;
 use sl_render::output::write_atomically;
 use std::path::Path;
 
@@ -182,11 +184,11 @@ fn log_range(values: impl Iterator<Item = f64>) -> std::ops::Range<f64> {
     (lo / 1.3)..(hi * 1.3)
 }
 
-fn draw<DB: DrawingBackend>(root: DrawingArea<DB, Shift>, plot: &LogLogPlot) -> Result<(), String>
+fn draw<DB: DrawingBackend>(root: DrawingArea<DB, Shift>, plot: &LogLogPlot) -> Result<(), MeasureError>
 where
     DB::ErrorType: 'static,
 {
-    let e = |e: DrawingAreaErrorKind<DB::ErrorType>| format!("cannot draw the plot: {e}");
+    let e = |e: DrawingAreaErrorKind<DB::ErrorType>| MeasureError::Plot { message: e.to_string() };
     root.fill(&WHITE).map_err(e)?;
     let points = || plot.curves.iter().flat_map(|c| c.points.iter());
     let xs = log_range(points().map(|p| p.0));
@@ -234,12 +236,12 @@ where
 }
 
 /// Writes the plot as SVG to `svg` and as PNG to `png` (either optional).
-pub fn write_plot(plot: &LogLogPlot, svg: Option<&Path>, png: Option<&Path>) -> Result<(), String> {
+pub fn write_plot(plot: &LogLogPlot, svg: Option<&Path>, png: Option<&Path>) -> Result<(), MeasureError> {
     if let Some(path) = svg {
         let mut text = String::new();
         draw(SVGBackend::with_string(&mut text, SIZE).into_drawing_area(), plot)?;
         write_atomically(path, |tmp| {
-            std::fs::write(tmp, &text).map_err(|e| format!("{}: cannot write: {e}", path.display()))
+            std::fs::write(tmp, &text).map_err(|e| RenderError::io(path, "cannot write", e))
         })?;
     }
     if let Some(path) = png {
@@ -248,10 +250,12 @@ pub fn write_plot(plot: &LogLogPlot, svg: Option<&Path>, png: Option<&Path>) -> 
             GlyphBackend(BitMapBackend::with_buffer(&mut buf, SIZE)).into_drawing_area(),
             plot,
         )?;
-        let img = image::RgbImage::from_raw(SIZE.0, SIZE.1, buf).ok_or("plot buffer of the wrong size")?;
+        let img = image::RgbImage::from_raw(SIZE.0, SIZE.1, buf).ok_or_else(|| MeasureError::Plot {
+            message: "plot buffer of the wrong size".into(),
+        })?;
         write_atomically(path, |tmp| {
             img.save_with_format(tmp, image::ImageFormat::Png)
-                .map_err(|e| format!("{}: cannot write the PNG: {e}", path.display()))
+                .map_err(|e| RenderError::file(path, format!("cannot write the PNG: {e}")))
         })?;
     }
     Ok(())

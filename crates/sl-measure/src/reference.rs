@@ -10,6 +10,7 @@
 //! it (`estimated_relmse`).
 
 use serde_json::json;
+use sl_render::RenderError;
 use sl_render::config::LoadedConfig;
 use sl_render::film::Film;
 use sl_render::metrics::image_error;
@@ -41,10 +42,10 @@ impl Reference {
 
 /// Path-traces `config` (with `sets`) at `spp` samples per pixel in two
 /// halves. The config's output files are not written.
-pub fn render_reference(config: &Path, sets: &[String], spp: u32) -> Result<Reference, String> {
+pub fn render_reference(config: &Path, sets: &[String], spp: u32) -> Result<Reference, RenderError> {
     let t = Instant::now();
     let half = (spp / 2).max(1);
-    let load = |seed: Option<u64>| -> Result<LoadedConfig, String> {
+    let load = |seed: Option<u64>| -> Result<LoadedConfig, RenderError> {
         let mut s = sets.to_vec();
         s.push("integrator.method=path".into());
         s.push(format!("image.spp={half}"));
@@ -94,7 +95,7 @@ pub fn render_reference(config: &Path, sets: &[String], spp: u32) -> Result<Refe
     });
     let halves: [Film; 2] = halves
         .try_into()
-        .map_err(|_| "a reference has two halves".to_string())?;
+        .map_err(|_| RenderError::bug("a reference has two halves"))?;
     Ok(Reference {
         film,
         halves_relmse,
@@ -104,7 +105,7 @@ pub fn render_reference(config: &Path, sets: &[String], spp: u32) -> Result<Refe
 }
 
 /// Writes the reference EXR and its provenance (`<stem>.json`) beside it.
-pub fn write_reference(reference: &Reference, exr: &Path) -> Result<(), String> {
+pub fn write_reference(reference: &Reference, exr: &Path) -> Result<(), RenderError> {
     write_exr(exr, &reference.film)?;
     write_json(&exr.with_extension("json"), &reference.provenance)
 }

@@ -13,8 +13,10 @@
 //! side: ours, the reference, and the false-colour difference
 //! ([`crate::compare::difference_image`]).
 
+use crate::MeasureError;
 use crate::compare::write_difference_png;
 use crate::reference::{render_reference, write_reference};
+use sl_render::RenderError;
 use sl_render::config::LoadedConfig;
 use sl_render::display::{Preview, auto_exposure};
 use sl_render::film::Film;
@@ -46,10 +48,10 @@ impl RegressCase {
 }
 
 /// The cases of the workspace at `root`, sorted by name.
-pub fn cases(root: &Path) -> Result<Vec<RegressCase>, String> {
+pub fn cases(root: &Path) -> Result<Vec<RegressCase>, RenderError> {
     let dir = root.join("configs/regress");
     let entries =
-        std::fs::read_dir(&dir).map_err(|e| format!("{}: cannot list the regression configs: {e}", dir.display()))?;
+        std::fs::read_dir(&dir).map_err(|e| RenderError::io(&dir, "cannot list the regression configs", e))?;
     let mut cases: Vec<RegressCase> = entries
         .flatten()
         .map(|e| e.path())
@@ -104,7 +106,7 @@ pub struct CaseRender {
 }
 
 /// Renders a case.
-pub fn render_case(case: &RegressCase) -> Result<CaseRender, String> {
+pub fn render_case(case: &RegressCase) -> Result<CaseRender, RenderError> {
     let loaded = LoadedConfig::load(&case.config, &[])?.without_outputs();
     let out = render(&loaded, None)?;
     Ok(CaseRender {
@@ -115,34 +117,36 @@ pub fn render_case(case: &RegressCase) -> Result<CaseRender, String> {
 }
 
 /// The committed threshold of a case.
-pub fn threshold(case: &RegressCase) -> Result<f64, String> {
+pub fn threshold(case: &RegressCase) -> Result<f64, MeasureError> {
     let p = case.sidecar();
     let text = std::fs::read_to_string(&p).map_err(|e| {
-        format!(
-            "{}: cannot read the reference's threshold: {e}. Run `cargo xtask regress --bless` to write it.",
-            p.display()
+        MeasureError::file(
+            &p,
+            format!("cannot read the reference's threshold: {e}. Run `cargo xtask regress --bless` to write it."),
         )
     })?;
     let v: serde_json::Value =
-        serde_json::from_str(&text).map_err(|e| format!("{}: not valid JSON: {e}", p.display()))?;
+        serde_json::from_str(&text).map_err(|e| MeasureError::file(&p, format!("not valid JSON: {e}")))?;
     v["threshold"]
         .as_f64()
         .filter(|t| t.is_finite() && *t >= 0.0)
-        .ok_or_else(|| format!("{}: needs a number `threshold` ≥ 0 (relMSE)", p.display()))
+        .ok_or_else(|| MeasureError::file(&p, "needs a number `threshold` ≥ 0 (relMSE)".into()))
 }
 
 /// Compares a render of `case` with its committed reference and threshold.
-pub fn check(case: &RegressCase, rendered: CaseRender) -> Result<CaseResult, String> {
-    let reference = read_exr(&case.reference).map_err(|e| format!("{e} (run `cargo xtask regress --bless`)"))?;
+pub fn check(case: &RegressCase, rendered: CaseRender) -> Result<CaseResult, MeasureError> {
+    let reference = read_exr(&case.reference).map_err(MeasureError::Unblessed)?;
     if (reference.width, reference.height) != (rendered.film.width, rendered.film.height) {
-        return Err(format!(
-            "{}: the reference is {}×{} but {} renders {}×{}. Run `cargo xtask regress --bless`.",
-            case.reference.display(),
-            reference.width,
-            reference.height,
-            case.config.display(),
-            rendered.film.width,
-            rendered.film.height
+        return Err(MeasureError::file(
+            &case.reference,
+            format!(
+                "the reference is {}×{} but {} renders {}×{}. Run `cargo xtask regress --bless`.",
+                reference.width,
+                reference.height,
+                case.config.display(),
+                rendered.film.width,
+                rendered.film.height
+            ),
         ));
     }
     Ok(CaseResult {
@@ -157,13 +161,13 @@ pub fn check(case: &RegressCase, rendered: CaseRender) -> Result<CaseResult, Str
 }
 
 /// Renders and checks a case.
-pub fn run_case(case: &RegressCase) -> Result<CaseResult, String> {
+pub fn run_case(case: &RegressCase) -> Result<CaseResult, MeasureError> {
     check(case, render_case(case)?)
 }
 
 /// Re-renders a case's reference (path-traced at `spp`, at the case's
 /// size) and sets its threshold from the case's render.
-pub fn bless_case(case: &RegressCase, spp: u32) -> Result<CaseResult, String> {
+pub fn bless_case(case: &RegressCase, spp: u32) -> Result<CaseResult, MeasureError> {
     let mut reference = render_reference(&case.config, &[], spp)?;
     let rendered = render_case(case)?;
     let error = image_error(&rendered.film, &reference.film);
@@ -180,7 +184,7 @@ pub fn bless_case(case: &RegressCase, spp: u32) -> Result<CaseResult, String> {
 /// Writes `report.md` with the table and, per case, `<name>-ours.png`,
 /// `<name>-reference.png` and `<name>-difference.png` into `dir`; returns
 /// the report's path.
-pub fn write_report(results: &[CaseResult], dir: &Path) -> Result<PathBuf, String> {
+pub fn write_report(results: &[CaseResult], dir: &Path) -> Result<PathBuf, RenderError> {
     let mut md = String::from(
         "# Regression renders\n\nEach config of `configs/regress/` against its path-traced reference \
          `tests/references/regress/<name>.exr`; a case fails when relMSE exceeds the threshold stored beside \
@@ -219,7 +223,7 @@ pub fn write_report(results: &[CaseResult], dir: &Path) -> Result<PathBuf, Strin
     }
     let path = dir.join("report.md");
     write_atomically(&path, |tmp| {
-        std::fs::write(tmp, &md).map_err(|e| format!("{}: cannot write: {e}", path.display()))
+        std::fs::write(tmp, &md).map_err(|e| RenderError::io(&path, "cannot write", e))
     })?;
     Ok(path)
 }

@@ -8,6 +8,7 @@
 //! Everything is read and checked before anything is written, so a refused
 //! assembly leaves old outputs untouched; each output is written atomically.
 
+use crate::error::RenderError;
 use crate::film::Film;
 use crate::output::{write_exr, write_json, write_png};
 use crate::tiles::assemble_tiles;
@@ -38,7 +39,7 @@ const SUMMED_COUNTS: &[&[&str]] = &[
 
 /// `secondlight assemble TILE.exr... --out FULL.exr [--png P] [--report R]`:
 /// returns the full image.
-pub fn assemble_frame(tiles: &[PathBuf], out: &FrameOutputs) -> Result<Film, String> {
+pub fn assemble_frame(tiles: &[PathBuf], out: &FrameOutputs) -> Result<Film, RenderError> {
     let film = assemble_tiles(tiles)?;
     let report = out.report.as_ref().map(|_| merge_reports(tiles)).transpose()?;
     write_exr(&out.exr, &film)?;
@@ -56,22 +57,24 @@ fn report_of(tile: &Path) -> PathBuf {
     tile.with_extension("json")
 }
 
-fn read_report(tile: &Path) -> Result<Value, String> {
+fn read_report(tile: &Path) -> Result<Value, RenderError> {
     let path = report_of(tile);
     let text = std::fs::read_to_string(&path).map_err(|e| {
-        format!(
-            "{}: cannot read the tile's report ({e}); assemble --report merges the reports that tiles write \
-             beside their EXRs when output.report is set. Render the tile with --set output.report=… or \
-             assemble without --report.",
-            path.display()
+        RenderError::file(
+            &path,
+            format!(
+                "cannot read the tile's report ({e}); assemble --report merges the reports that tiles write \
+                 beside their EXRs when output.report is set. Render the tile with --set output.report=… or \
+                 assemble without --report."
+            ),
         )
     })?;
     let report: Value = serde_json::from_str(&text)
-        .map_err(|e| format!("{}: not a JSON report ({e}); render the tile again", path.display()))?;
+        .map_err(|e| RenderError::file(&path, format!("not a JSON report ({e}); render the tile again")))?;
     if !report["tile"].is_object() {
-        return Err(format!(
-            "{}: not a tile's report (it has no `tile` entry); give the EXRs of `render --tile I/N`",
-            path.display()
+        return Err(RenderError::file(
+            &path,
+            "not a tile's report (it has no `tile` entry); give the EXRs of `render --tile I/N`".into(),
         ));
     }
     Ok(report)
@@ -79,7 +82,7 @@ fn read_report(tile: &Path) -> Result<Value, String> {
 
 /// One report for the frame from the reports of `tiles` (their EXRs'
 /// paths; `assemble_tiles` has checked that they form one render).
-pub fn merge_reports(tiles: &[PathBuf]) -> Result<Value, String> {
+pub fn merge_reports(tiles: &[PathBuf]) -> Result<Value, RenderError> {
     let mut reports = tiles.iter().map(|t| read_report(t)).collect::<Result<Vec<_>, _>>()?;
     reports.sort_by_key(|r| r["tile"]["index"].as_u64());
     let first = reports[0].clone();
@@ -121,7 +124,9 @@ pub fn merge_reports(tiles: &[PathBuf]) -> Result<Value, String> {
         .filter_map(|t| t["seconds"].as_f64())
         .fold(0.0, f64::max);
     let mut merged = first;
-    let obj = merged.as_object_mut().ok_or("a tile's report is not a JSON object")?;
+    let obj = merged
+        .as_object_mut()
+        .ok_or_else(|| RenderError::invalid("a tile's report is not a JSON object"))?;
     obj.remove("tile");
     obj.remove("threads");
     obj.insert("seconds".into(), Value::Object(seconds));
@@ -182,7 +187,9 @@ mod tests {
 
     #[test]
     fn a_missing_tile_report_names_the_file_and_the_fix() {
-        let e = merge_reports(&[PathBuf::from("/nonexistent/f.tile-0-of-2.exr")]).unwrap_err();
+        let e = merge_reports(&[PathBuf::from("/nonexistent/f.tile-0-of-2.exr")])
+            .unwrap_err()
+            .to_string();
         assert!(e.contains("f.tile-0-of-2.json") && e.contains("output.report"), "{e}");
     }
 }

@@ -7,10 +7,14 @@
 //! Jobs run in the order given (a directory contributes its `*.toml` files
 //! in name order); a stage is dropped as soon as no later job needs it, so
 //! memory holds one pass 1 at a time when jobs sharing one are adjacent.
+//! An interrupt (Ctrl-C) is no job's failure: it ends the batch with
+//! [`RenderError::Interrupted`].
 
 use crate::config::LoadedConfig;
+use crate::error::RenderError;
 use crate::pipeline::{Job, RenderOutcome, render_job};
 use crate::stages::{Pass1Source, Stages};
+use std::collections::VecDeque;
 use std::path::{Component, Path, PathBuf};
 use std::time::Instant;
 
@@ -27,7 +31,7 @@ pub struct JobSummary {
     /// The files written.
     pub outputs: Vec<PathBuf>,
     /// The error, for a failed job.
-    pub error: Option<String>,
+    pub error: Option<RenderError>,
 }
 
 /// What a batch reports while it runs (the binary words and prints them).
@@ -56,19 +60,19 @@ pub enum BatchEvent<'a> {
 
 /// The configs named by `inputs`: files as given, directories as their
 /// `*.toml` files in name order.
-pub fn collect_configs(inputs: &[PathBuf]) -> Result<Vec<PathBuf>, String> {
+pub fn collect_configs(inputs: &[PathBuf]) -> Result<Vec<PathBuf>, RenderError> {
     let mut configs = Vec::new();
     for input in inputs {
         if input.is_dir() {
             let entries =
-                std::fs::read_dir(input).map_err(|e| format!("{}: cannot list the directory: {e}", input.display()))?;
+                std::fs::read_dir(input).map_err(|e| RenderError::io(input, "cannot list the directory", e))?;
             let mut found: Vec<PathBuf> = entries
                 .filter_map(|e| e.ok().map(|e| e.path()))
                 .filter(|p| p.extension().is_some_and(|x| x == "toml") && p.is_file())
                 .collect();
             found.sort();
             if found.is_empty() {
-                return Err(format!("{}: the directory holds no .toml config", input.display()));
+                return Err(RenderError::file(input, "the directory holds no .toml config".into()));
             }
             configs.extend(found);
         } else {
@@ -95,7 +99,7 @@ fn outputs(loaded: &LoadedConfig) -> Vec<PathBuf> {
 /// Warns once per file that several jobs write: the last one wins.
 fn warn_shared_outputs(
     configs: &[PathBuf],
-    loaded: &[Result<LoadedConfig, String>],
+    loaded: &[Result<LoadedConfig, RenderError>],
     on_event: &mut impl FnMut(BatchEvent),
 ) {
     let mut writers: Vec<(PathBuf, Vec<String>)> = Vec::new();
@@ -115,23 +119,27 @@ fn warn_shared_outputs(
 /// Runs every config of `inputs` with the overrides `sets`, sharing stages.
 /// `on_event` sees the warnings and each job as it ends (and each job's
 /// tiles go to the installed [`crate::progress::Observer`]); returns one
-/// summary per config, failed ones included.
+/// summary per config, failed ones included; an interrupt ends it with
+/// that error.
 pub fn run_batch(
     inputs: &[PathBuf],
     sets: &[String],
     mut on_event: impl FnMut(BatchEvent),
-) -> Result<Vec<JobSummary>, String> {
+) -> Result<Vec<JobSummary>, RenderError> {
     let configs = collect_configs(inputs)?;
-    let loaded: Vec<Result<LoadedConfig, String>> = configs.iter().map(|c| LoadedConfig::load(c, sets)).collect();
-    warn_shared_outputs(&configs, &loaded, &mut on_event);
+    // Jobs still to run, front first.
+    let mut pending: VecDeque<Result<LoadedConfig, RenderError>> =
+        configs.iter().map(|c| LoadedConfig::load(c, sets)).collect();
+    warn_shared_outputs(&configs, pending.make_contiguous(), &mut on_event);
     let n = configs.len();
     let t_batch = Instant::now();
     let mut stages = Stages::default();
     let mut summaries = Vec::with_capacity(n);
-    for (i, (path, cfg)) in configs.iter().zip(&loaded).enumerate() {
+    for (i, path) in configs.iter().enumerate() {
+        let Some(cfg) = pending.pop_front() else { break };
         let label = format!("[{}/{n}] {}", i + 1, path.display());
         let t = Instant::now();
-        let result: Result<(RenderOutcome, Vec<PathBuf>), String> = cfg.clone().and_then(|cfg| {
+        let result: Result<(RenderOutcome, Vec<PathBuf>), RenderError> = cfg.and_then(|cfg| {
             let job = Job {
                 loaded: &cfg,
                 reference: None,
@@ -140,10 +148,11 @@ pub fn run_batch(
                 progressive: None,
             };
             let run = std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| render_job(&mut stages, &job)));
-            let outcome = run.unwrap_or_else(|_| Err("the render panicked (a bug: please report it)".into()))?;
+            let outcome =
+                run.unwrap_or_else(|_| Err(RenderError::bug("the render panicked (a bug: please report it)")))?;
             Ok((outcome, outputs(&cfg)))
         });
-        stages.retain_for(loaded[i + 1..].iter().flatten().map(|l| &l.config));
+        stages.retain_for(pending.iter().flatten().map(|l| &l.config));
         let seconds = t.elapsed().as_secs_f64();
         let summary = match result {
             Ok((outcome, outputs)) => JobSummary {
@@ -154,6 +163,7 @@ pub fn run_batch(
                 outputs,
                 error: None,
             },
+            Err(e) if e.is_interrupted() => return Err(e),
             Err(e) => JobSummary {
                 config: path.clone(),
                 seconds,

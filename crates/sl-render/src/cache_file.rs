@@ -20,6 +20,7 @@
 //! names the file, what differs and the fix.
 
 use crate::cache_pass::CachePassStats;
+use crate::error::RenderError;
 use crate::keyed_file::{Kind, Malformed, Reader, put_f32, put_u64, put_vec3};
 use crate::stages::{CacheKey, SharedCache};
 use sl_gather::{CacheRecord, CacheSettings, IrradianceCache};
@@ -42,7 +43,7 @@ const RECORD_BYTES: usize = 11 * 12 + 3 * 4 + 16 * 4;
 
 /// Writes the cache of `shared` (built under `key`) to `path`, atomically.
 /// Returns the file's size in bytes.
-pub fn write(path: &Path, key: &CacheKey, shared: &SharedCache) -> Result<u64, String> {
+pub fn write(path: &Path, key: &CacheKey, shared: &SharedCache) -> Result<u64, RenderError> {
     let stats = &shared.stats;
     let mut payload = Vec::with_capacity(stats.computed.len() * RECORD_BYTES + 64);
     put_u64(&mut payload, stats.records_per_pass.len() as u64);
@@ -58,7 +59,7 @@ pub fn write(path: &Path, key: &CacheKey, shared: &SharedCache) -> Result<u64, S
 
 /// Reads the cache file at `path`, accepting it only when its key equals
 /// `wanted` (the config's), and rebuilds the cache under `settings`.
-pub fn read(path: &Path, wanted: &CacheKey, settings: CacheSettings) -> Result<SharedCache, String> {
+pub fn read(path: &Path, wanted: &CacheKey, settings: CacheSettings) -> Result<SharedCache, RenderError> {
     let fail = |why: String| KIND.fail(path, &why);
     let checked = crate::keyed_file::read(path, &KIND)?;
     let key = checked
@@ -228,7 +229,7 @@ mod tests {
             ("seed=9", "photons.seed"),
             ("photons.global=7", "photons.global"),
         ] {
-            let e = read(&path, &key(&[set]), settings).err().unwrap();
+            let e = read(&path, &key(&[set]), settings).err().unwrap().to_string();
             assert!(e.contains(&format!("made with {name} = ")), "{set}: {e}");
             assert!(e.contains("secondlight cache CONFIG --out FILE"), "{e}");
         }

@@ -3,6 +3,7 @@
 //! overrides, validation of values, and paths resolved against the config
 //! file's directory.
 
+use crate::error::RenderError;
 use serde::Deserialize;
 pub use sl_gather::{ExplicitTarget, Length, VoxelSelection};
 use std::path::{Path, PathBuf};
@@ -400,9 +401,10 @@ fn line_col(text: &str, offset: usize) -> (usize, usize) {
     (line, col)
 }
 
-fn describe_toml_error(file: &Path, text: &str, e: &toml::de::Error) -> String {
+fn describe_toml_error(file: &Path, text: &str, e: &toml::de::Error) -> RenderError {
     let msg = e.message().trim().replace('\n', " ");
-    match e.span() {
+    let key = e.span().and_then(|span| key_of_line(text, span.start));
+    let message = match e.span() {
         Some(span) => {
             let (line, col) = line_col(text, span.start);
             let key = text.get(span.clone()).unwrap_or("").trim();
@@ -418,6 +420,11 @@ fn describe_toml_error(file: &Path, text: &str, e: &toml::de::Error) -> String {
             )
         }
         None => format!("{}: {msg}. Fix the config.", file.display()),
+    };
+    RenderError::Config {
+        file: Some(file.to_path_buf()),
+        key,
+        message,
     }
 }
 
@@ -445,16 +452,21 @@ fn key_of_line(text: &str, offset: usize) -> Option<String> {
 
 /// Sets `key` (dotted path) in `table` to `value` (TOML syntax; a bare word
 /// is taken as a string).
-fn apply_override(table: &mut toml::Table, key: &str, value: &str) -> Result<(), String> {
+fn apply_override(table: &mut toml::Table, key: &str, value: &str) -> Result<(), RenderError> {
+    let bad = |message: String| RenderError::Config {
+        file: None,
+        key: Some(key.to_owned()),
+        message,
+    };
     let parsed: toml::Value = match toml::from_str::<toml::Table>(&format!("v = {value}")) {
         Ok(mut t) => t.remove("v").unwrap_or(toml::Value::String(value.into())),
         Err(_) => toml::Value::String(value.into()),
     };
     let parts: Vec<&str> = key.split('.').collect();
     if parts.iter().any(|p| p.is_empty()) {
-        return Err(format!(
+        return Err(bad(format!(
             "--set {key}={value}: `{key}` is not a dotted key like image.width"
-        ));
+        )));
     }
     let mut t = table;
     for p in &parts[..parts.len() - 1] {
@@ -463,7 +475,7 @@ fn apply_override(table: &mut toml::Table, key: &str, value: &str) -> Result<(),
             .or_insert_with(|| toml::Value::Table(toml::Table::new()));
         t = entry
             .as_table_mut()
-            .ok_or_else(|| format!("--set {key}={value}: `{p}` is a value, not a section"))?;
+            .ok_or_else(|| bad(format!("--set {key}={value}: `{p}` is a value, not a section")))?;
     }
     t.insert(parts[parts.len() - 1].to_string(), parsed);
     Ok(())
@@ -482,36 +494,43 @@ impl LoadedConfig {
     }
 
     /// Reads, overrides (`key=value` pairs), validates and resolves a config.
-    pub fn load(path: &Path, overrides: &[String]) -> Result<Self, String> {
-        let text = std::fs::read_to_string(path)
-            .map_err(|e| format!("{}: cannot read the config: {e}. Check the path.", path.display()))?;
+    pub fn load(path: &Path, overrides: &[String]) -> Result<Self, RenderError> {
+        let text = std::fs::read_to_string(path).map_err(|e| {
+            RenderError::config(
+                path,
+                format!("{}: cannot read the config: {e}. Check the path.", path.display()),
+            )
+        })?;
         Self::from_text(&text, path, overrides)
     }
 
     /// Parses config `text` as if read from `path` (relative paths resolve
     /// against `path`'s directory).
-    pub fn from_text(text: &str, path: &Path, overrides: &[String]) -> Result<Self, String> {
+    pub fn from_text(text: &str, path: &Path, overrides: &[String]) -> Result<Self, RenderError> {
         let text = text.to_owned();
         // First pass on the text itself, so errors carry line numbers.
         let mut config: Config = toml::from_str(&text).map_err(|e| describe_toml_error(path, &text, &e))?;
         if !overrides.is_empty() {
             let mut table: toml::Table = toml::from_str(&text).map_err(|e| describe_toml_error(path, &text, &e))?;
             for o in overrides {
-                let (k, v) = o
-                    .split_once('=')
-                    .ok_or_else(|| format!("--set {o}: expected key=value, e.g. --set image.width=64"))?;
+                let (k, v) = o.split_once('=').ok_or_else(|| {
+                    RenderError::flag(format!("--set {o}: expected key=value, e.g. --set image.width=64"))
+                })?;
                 apply_override(&mut table, k.trim(), v.trim())?;
             }
             config = Config::deserialize(table).map_err(|e| {
-                format!(
-                    "{}: after --set {}: {}. Fix the override.",
-                    path.display(),
-                    overrides.join(" --set "),
-                    e.message().trim()
+                RenderError::config(
+                    path,
+                    format!(
+                        "{}: after --set {}: {}. Fix the override.",
+                        path.display(),
+                        overrides.join(" --set "),
+                        e.message().trim()
+                    ),
                 )
             })?;
         }
-        config.validate().map_err(|e| format!("{}: {e}", path.display()))?;
+        config.validate().map_err(|e| e.in_file(path))?;
         let dir = path.parent().unwrap_or(Path::new("."));
         let resolve = |p: &mut PathBuf| {
             if p.is_relative() {
@@ -572,13 +591,14 @@ impl LoadedConfig {
     /// with the config defaults — as if from a config `scene = INPUT` in the
     /// working directory, writing `STEM.exr` and its preview `STEM.png`
     /// there — then `cli` applied.
-    pub fn load_input(input: &Path, cli: &CommandLine) -> Result<Self, String> {
-        let cwd = std::env::current_dir().map_err(|e| format!("cannot read the working directory: {e}"))?;
+    pub fn load_input(input: &Path, cli: &CommandLine) -> Result<Self, RenderError> {
+        let cwd = std::env::current_dir()
+            .map_err(|e| RenderError::invalid(format!("cannot read the working directory: {e}")))?;
         let mut loaded = if is_scene_file(input) {
             if !input.is_file() {
-                return Err(format!(
-                    "{}: the scene file does not exist. Check the path.",
-                    input.display()
+                return Err(RenderError::scene(
+                    input,
+                    "the scene file does not exist. Check the path.".into(),
                 ));
             }
             let stem = input
@@ -594,8 +614,14 @@ impl LoadedConfig {
             // The errors name the scene, not the config it stands in for.
             let virtual_config = cwd.join(format!("{stem}.toml"));
             let named = format!("{} (with the config defaults)", input.display());
-            Self::from_text(&text, &virtual_config, &cli.set)
-                .map_err(|e| e.replacen(&virtual_config.display().to_string(), &named, 1))?
+            Self::from_text(&text, &virtual_config, &cli.set).map_err(|e| match e {
+                RenderError::Config { key, message, .. } => RenderError::Config {
+                    file: Some(input.to_path_buf()),
+                    key,
+                    message: message.replacen(&virtual_config.display().to_string(), &named, 1),
+                },
+                e => e,
+            })?
         } else {
             Self::load(input, &cli.set)?
         };
@@ -610,16 +636,43 @@ impl LoadedConfig {
         c.image.spp = cli.spp.unwrap_or(c.image.spp);
         c.integrator.method = cli.method.unwrap_or(c.integrator.method);
         c.threads = cli.threads.unwrap_or(c.threads);
-        c.validate().map_err(|e| format!("{}: {e}", input.display()))?;
+        c.validate().map_err(|e| e.in_file(input))?;
         Ok(loaded)
     }
 }
 
+/// A setting out of its range ([`Config::validate`]).
+#[derive(Clone, Debug, PartialEq, thiserror::Error)]
+#[error("`{key}` {problem}")]
+pub struct InvalidSetting {
+    /// The dotted key (`image.width`).
+    pub key: String,
+    /// What is wrong with its value, and the fix.
+    pub problem: String,
+}
+
+impl InvalidSetting {
+    /// The error of loading `file` (a config, or the scene it stands in
+    /// for): the message names the file.
+    pub fn in_file(self, file: &Path) -> RenderError {
+        RenderError::Config {
+            file: Some(file.to_path_buf()),
+            message: format!("{}: {self}", file.display()),
+            key: Some(self.key),
+        }
+    }
+}
+
 impl Config {
-    /// Checks value ranges; the message names the key and the fix.
-    pub fn validate(&self) -> Result<(), String> {
+    /// Checks value ranges; the error names the key and the fix.
+    pub fn validate(&self) -> Result<(), InvalidSetting> {
         let img = &self.image;
-        let bad = |key: &str, why: &str| Err(format!("`{key}` {why}"));
+        let bad = |key: &str, why: &str| {
+            Err(InvalidSetting {
+                key: key.to_owned(),
+                problem: why.to_owned(),
+            })
+        };
         if img.width == 0 || img.width > 1 << 16 {
             return bad(
                 "image.width",
@@ -783,7 +836,7 @@ mod tests {
         let id = xxhash_rust::xxh3::xxh3_64(format!("{text}{overrides:?}").as_bytes());
         let p = write(&format!("c{id:016x}.toml"), text);
         let o: Vec<String> = overrides.iter().map(|s| s.to_string()).collect();
-        let e = LoadedConfig::load(&p, &o).unwrap_err();
+        let e = LoadedConfig::load(&p, &o).unwrap_err().to_string();
         for x in expect {
             assert!(e.contains(x), "error {e:?} lacks {x:?}");
         }

@@ -10,7 +10,12 @@ use std::path::Path;
 
 /// Writes the debug PNG: `film` as a grey background, high photons seen by
 /// the camera (unoccluded) in red.
-pub fn write_high_photons(path: &Path, film: &Film, scene: &Scene, high: &[Photon]) -> Result<(), String> {
+pub fn write_high_photons(
+    path: &Path,
+    film: &Film,
+    scene: &Scene,
+    high: &[Photon],
+) -> Result<(), crate::error::RenderError> {
     let (w, h) = (film.width, film.height);
     // Grey background normalised to the image's mean brightness.
     let mean = film.pixels.iter().map(|p| luminance(*p) as f64).sum::<f64>() / film.pixels.len().max(1) as f64;
@@ -53,6 +58,6 @@ pub fn write_high_photons(path: &Path, film: &Film, scene: &Scene, high: &[Photo
     }
     write_atomically(path, |tmp| {
         img.save_with_format(tmp, image::ImageFormat::Png)
-            .map_err(|e| format!("{}: cannot write the debug image: {e}", path.display()))
+            .map_err(|e| crate::error::RenderError::file(path, format!("cannot write the debug image: {e}")))
     })
 }

@@ -1,12 +1,15 @@
-//! Ctrl-C (SIGINT, SIGTERM): a process-wide flag that the tile loop and the
-//! pipeline check, so an interrupted render stops between tiles and returns
-//! an error *before* any output is written — an existing output is never
-//! replaced by a partial image, and no temporary file is left behind.
+//! Ctrl-C (SIGINT, SIGTERM): a process-wide flag that the tile loop, the
+//! cache passes and the pipeline check, so an interrupted render stops
+//! between tiles and returns [`RenderError::Interrupted`] *before* any
+//! output is written — an existing output is never replaced by a partial
+//! image, and no temporary file is left behind. Callers branch on that
+//! variant (the binary exits with 130), not on the flag.
 //!
 //! Only the `secondlight` binary installs a signal handler (one that calls
 //! [`request`]); a library user keeps the default signal behaviour and may
 //! call [`request`] to cancel a render from another thread.
 
+use crate::error::{Partial, RenderError};
 use std::sync::atomic::{AtomicBool, Ordering};
 
 static REQUESTED: AtomicBool = AtomicBool::new(false);
@@ -22,10 +25,12 @@ pub fn requested() -> bool {
     REQUESTED.load(Ordering::Relaxed)
 }
 
-/// `Err` naming the interruption once a stop was asked for.
-pub fn check() -> Result<(), String> {
+/// [`RenderError::Interrupted`] once a stop was asked for.
+pub fn check() -> Result<(), RenderError> {
     if requested() {
-        Err("interrupted (Ctrl-C): the render stopped before writing any output; existing outputs are unchanged".into())
+        Err(RenderError::Interrupted {
+            partial: Partial::Nothing,
+        })
     } else {
         Ok(())
     }

@@ -10,6 +10,7 @@
 //! and the payload; the caller compares the key with its config's. Every
 //! failure is an error naming the file, what is wrong and the fix.
 
+use crate::error::RenderError;
 use crate::output::write_atomically;
 use glam::Vec3;
 use std::path::Path;
@@ -28,14 +29,14 @@ pub(crate) struct Kind {
 
 impl Kind {
     /// An error about the file at `path`: its name, `why`, and the fix.
-    pub fn fail(&self, path: &Path, why: &str) -> String {
-        format!("{}: {why}. {}.", path.display(), self.fix)
+    pub fn fail(&self, path: &Path, why: &str) -> RenderError {
+        RenderError::file(path, format!("{why}. {}.", self.fix))
     }
 }
 
 /// Writes a `kind` file of `key` and `payload` to `path` (atomically).
 /// Returns the file's size in bytes.
-pub(crate) fn write(path: &Path, kind: &Kind, key: &str, payload: &[u8]) -> Result<u64, String> {
+pub(crate) fn write(path: &Path, kind: &Kind, key: &str, payload: &[u8]) -> Result<u64, RenderError> {
     let mut file = Vec::with_capacity(payload.len() + key.len() + 32);
     file.extend_from_slice(kind.magic);
     file.extend_from_slice(&kind.version.to_le_bytes());
@@ -46,7 +47,7 @@ pub(crate) fn write(path: &Path, kind: &Kind, key: &str, payload: &[u8]) -> Resu
     let checksum = xxhash_rust::xxh3::xxh3_64(&file);
     file.extend_from_slice(&checksum.to_le_bytes());
     write_atomically(path, |tmp| {
-        std::fs::write(tmp, &file).map_err(|e| format!("{}: cannot write the {}: {e}", path.display(), kind.name))
+        std::fs::write(tmp, &file).map_err(|e| RenderError::io(path, format!("cannot write the {}", kind.name), e))
     })?;
     Ok(file.len() as u64)
 }
@@ -75,7 +76,7 @@ impl Checked {
 
 /// Reads the `kind` file at `path` and checks its magic, version, length
 /// and checksum.
-pub(crate) fn read(path: &Path, kind: &Kind) -> Result<Checked, String> {
+pub(crate) fn read(path: &Path, kind: &Kind) -> Result<Checked, RenderError> {
     let fail = |why: String| kind.fail(path, &why);
     let bytes = std::fs::read(path).map_err(|e| fail(format!("cannot read the {}: {e}", kind.name)))?;
     if bytes.len() < 12 || &bytes[..8] != kind.magic {

@@ -31,6 +31,7 @@ pub mod cache_pass;
 pub mod config;
 pub mod debug_image;
 pub mod display;
+pub mod error;
 pub mod film;
 pub mod interrupt;
 pub mod keyed_file;
@@ -46,6 +47,7 @@ pub mod stages;
 pub mod tiles;
 
 pub use config::{CommandLine, Config, LoadedConfig, Method};
+pub use error::{Partial, RenderError};
 pub use film::Film;
 pub use metrics::{ImageError, image_error};
 pub use pipeline::{

@@ -3,6 +3,7 @@
 //! written (a failed or interrupted render keeps the old file).
 
 use crate::display::{Preview, display_image};
+use crate::error::RenderError;
 use crate::film::Film;
 use exr::meta::header::{ImageAttributes, LayerAttributes};
 use glam::Vec3;
@@ -17,17 +18,15 @@ fn temp_path(path: &Path) -> PathBuf {
 }
 
 /// Writes a file by `write(temp)` then renames it over `path`.
-pub fn write_atomically(path: &Path, write: impl FnOnce(&Path) -> Result<(), String>) -> Result<(), String> {
+pub fn write_atomically(path: &Path, write: impl FnOnce(&Path) -> Result<(), RenderError>) -> Result<(), RenderError> {
     if let Some(dir) = path.parent()
         && !dir.as_os_str().is_empty()
     {
-        std::fs::create_dir_all(dir)
-            .map_err(|e| format!("{}: cannot create the output directory: {e}", dir.display()))?;
+        std::fs::create_dir_all(dir).map_err(|e| RenderError::io(dir, "cannot create the output directory", e))?;
     }
     let tmp = temp_path(path);
     let result = write(&tmp).and_then(|()| {
-        std::fs::rename(&tmp, path)
-            .map_err(|e| format!("{}: cannot move the finished file into place: {e}", path.display()))
+        std::fs::rename(&tmp, path).map_err(|e| RenderError::io(path, "cannot move the finished file into place", e))
     });
     if result.is_err() {
         let _ = std::fs::remove_file(&tmp);
@@ -36,7 +35,7 @@ pub fn write_atomically(path: &Path, write: impl FnOnce(&Path) -> Result<(), Str
 }
 
 /// Writes linear float32 RGB OpenEXR (the same pixels give the same bytes).
-pub fn write_exr(path: &Path, film: &Film) -> Result<(), String> {
+pub fn write_exr(path: &Path, film: &Film) -> Result<(), RenderError> {
     write_exr_with(path, film, |_, _| {})
 }
 
@@ -49,7 +48,7 @@ pub(crate) fn write_exr_with(
     path: &Path,
     film: &Film,
     edit: impl FnOnce(&mut ImageAttributes, &mut LayerAttributes),
-) -> Result<(), String> {
+) -> Result<(), RenderError> {
     use exr::prelude::{Encoding, Image, LineOrder, SpecificChannels, Vec2, WritableImage};
     let w = film.width as usize;
     let channels = SpecificChannels::rgb(|Vec2(x, y): Vec2<usize>| {
@@ -66,17 +65,17 @@ pub(crate) fn write_exr_with(
         image
             .write()
             .to_file(tmp)
-            .map_err(|e| format!("{}: cannot write the EXR: {e}", path.display()))
+            .map_err(|e| RenderError::file(path, format!("cannot write the EXR: {e}")))
     })
 }
 
 /// Writes the 8-bit sRGB PNG preview under `preview`'s exposure and view
 /// (see `display`).
-pub fn write_png(path: &Path, film: &Film, preview: &Preview) -> Result<(), String> {
+pub fn write_png(path: &Path, film: &Film, preview: &Preview) -> Result<(), RenderError> {
     let img = display_image(film, preview);
     write_atomically(path, |tmp| {
         img.save_with_format(tmp, image::ImageFormat::Png)
-            .map_err(|e| format!("{}: cannot write the PNG: {e}", path.display()))
+            .map_err(|e| RenderError::file(path, format!("cannot write the PNG: {e}")))
     })
 }
 
@@ -92,7 +91,7 @@ pub struct ExrLayer<'a> {
 /// Writes the beauty image with extra layers (the AOVs of `aovs`, the
 /// method's passes of `passes`) as float32 or, with `half`, 16-bit half
 /// floats. With no layers and float32 this is [`write_exr`], byte for byte.
-pub fn write_exr_layers(path: &Path, film: &Film, layers: &[ExrLayer], half: bool) -> Result<(), String> {
+pub fn write_exr_layers(path: &Path, film: &Film, layers: &[ExrLayer], half: bool) -> Result<(), RenderError> {
     use exr::prelude::{
         AnyChannel, AnyChannels, Encoding, FlatSamples, Image, Layer, LayerAttributes, LineOrder, SmallVec,
         WritableImage, f16,
@@ -128,15 +127,16 @@ pub fn write_exr_layers(path: &Path, film: &Film, layers: &[ExrLayer], half: boo
         image
             .write()
             .to_file(tmp)
-            .map_err(|e| format!("{}: cannot write the EXR: {e}", path.display()))
+            .map_err(|e| RenderError::file(path, format!("cannot write the EXR: {e}")))
     })
 }
 
-/// Writes a JSON value, pretty-printed.
-pub fn write_json(path: &Path, value: &serde_json::Value) -> Result<(), String> {
-    let text = serde_json::to_string_pretty(value).map_err(|e| e.to_string())?;
+/// Writes a value (a report) as JSON, pretty-printed.
+pub fn write_json(path: &Path, value: &impl serde::Serialize) -> Result<(), RenderError> {
+    let text = serde_json::to_string_pretty(value)
+        .map_err(|e| RenderError::file(path, format!("cannot encode the JSON: {e}")))?;
     write_atomically(path, |tmp| {
-        std::fs::write(tmp, text + "\n").map_err(|e| format!("{}: cannot write: {e}", path.display()))
+        std::fs::write(tmp, text + "\n").map_err(|e| RenderError::io(path, "cannot write", e))
     })
 }
 
@@ -157,23 +157,28 @@ pub(crate) fn read_exr_layer(
 
 /// Reads the RGB channels of the first layer of an EXR. Rejects files with
 /// non-finite pixels (a reference must be a finished image).
-pub fn read_exr(path: &Path) -> Result<Film, String> {
+pub fn read_exr(path: &Path) -> Result<Film, RenderError> {
     if !path.exists() {
-        return Err(format!("{}: the EXR does not exist. Check the path.", path.display()));
+        return Err(RenderError::file(
+            path,
+            "the EXR does not exist. Check the path.".into(),
+        ));
     }
     let image = read_exr_layer(path).map_err(|e| {
-        format!(
-            "{}: cannot read the EXR: {e}. It must be an OpenEXR image with R, G, B channels.",
-            path.display()
+        RenderError::file(
+            path,
+            format!("cannot read the EXR: {e}. It must be an OpenEXR image with R, G, B channels."),
         )
     })?;
     let film = image.layer_data.channel_data.pixels;
     if let Some(i) = film.pixels.iter().position(|p| !p.is_finite()) {
-        return Err(format!(
-            "{}: pixel ({}, {}) is not finite (NaN or Inf); a reference must be a finished, finite image",
-            path.display(),
-            i as u32 % film.width,
-            i as u32 / film.width
+        return Err(RenderError::file(
+            path,
+            format!(
+                "pixel ({}, {}) is not finite (NaN or Inf); a reference must be a finished, finite image",
+                i as u32 % film.width,
+                i as u32 / film.width
+            ),
         ));
     }
     Ok(film)
@@ -236,7 +241,9 @@ mod tests {
         std::fs::write(&p, "old").unwrap();
         let r = write_atomically(&p, |tmp| {
             std::fs::write(tmp, "half").unwrap();
-            Err("interrupted".into())
+            Err(RenderError::Interrupted {
+                partial: crate::error::Partial::Nothing,
+            })
         });
         assert!(r.is_err());
         assert_eq!(std::fs::read_to_string(&p).unwrap(), "old");

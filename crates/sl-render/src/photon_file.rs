@@ -23,6 +23,7 @@
 //! key against the config's (a different scene or setting): any failure is
 //! an error naming the file and the fix, never a wrong image.
 
+use crate::error::RenderError;
 use crate::keyed_file::{
     Kind, Malformed, Reader, put_bytes, put_f32, put_option, put_u32, put_u64, put_varint, put_vec3,
 };
@@ -48,18 +49,19 @@ const KIND: Kind = Kind {
 
 /// Writes `pass1`, built under `key`, to `path` (atomically). Returns the
 /// file's size in bytes.
-pub fn write(path: &Path, key: &Pass1Key, pass1: &Pass1) -> Result<u64, String> {
+pub fn write(path: &Path, key: &Pass1Key, pass1: &Pass1) -> Result<u64, RenderError> {
     let mut payload = Vec::new();
     let report = json!({ "plan": pass1.plan, "counts": pass1.counts, "seconds": pass1.seconds });
     put_bytes(&mut payload, report.to_string().as_bytes());
-    encode(&mut payload, &pass1.pass).map_err(|e| format!("{}: cannot write the photon file: {e}", path.display()))?;
+    encode(&mut payload, &pass1.pass)
+        .map_err(|e| RenderError::bug(format!("{}: cannot write the photon file: {e}", path.display())))?;
 
     crate::keyed_file::write(path, &KIND, &key.text(), &payload)
 }
 
 /// Reads the photon file at `path`, accepting it only when its key equals
 /// `wanted` (the config's pass-1 key).
-pub fn read(path: &Path, wanted: &Pass1Key) -> Result<Pass1, String> {
+pub fn read(path: &Path, wanted: &Pass1Key) -> Result<Pass1, RenderError> {
     let fail = |why: String| KIND.fail(path, &why);
     let checked = crate::keyed_file::read(path, &KIND)?;
     let key = checked
@@ -181,7 +183,7 @@ fn put_classes(out: &mut Vec<u8>, high: &[bool]) {
 /// The split's high-energy photons as their places in the global map (they
 /// are copies of its photons, grouped by voxel): a map's photons are in
 /// order of (photon index, bounce), and no path stores twice at one bounce.
-fn put_high_places(out: &mut Vec<u8>, high: &[Photon], global: &PhotonMap) -> Result<(), String> {
+fn put_high_places(out: &mut Vec<u8>, high: &[Photon], global: &PhotonMap) -> Result<(), &'static str> {
     put_u64(out, high.len() as u64);
     let mut previous = 0i64;
     for h in high {
@@ -197,7 +199,7 @@ fn put_high_places(out: &mut Vec<u8>, high: &[Photon], global: &PhotonMap) -> Re
     Ok(())
 }
 
-fn encode(out: &mut Vec<u8>, pass: &PhotonPass) -> Result<(), String> {
+fn encode(out: &mut Vec<u8>, pass: &PhotonPass) -> Result<(), &'static str> {
     put_u64(out, pass.estimate.k as u64);
     put_f32(out, pass.estimate.max_radius);
     // The records are not stored: they are estimated from the map at
@@ -219,7 +221,7 @@ fn encode(out: &mut Vec<u8>, pass: &PhotonPass) -> Result<(), String> {
         // Which photons are high is written with the global map above.
         high_places = match &pass.irradiance {
             Some(pre) => put_high_places(out, &s.high, pre.map()),
-            None => Err("a split without a global map (a bug in pass 1)".into()),
+            None => Err("a split without a global map (a bug in pass 1)"),
         };
         put_u64(out, s.voxels.len() as u64);
         for v in &s.voxels {
@@ -470,7 +472,7 @@ mod tests {
         }
         assert_eq!(back.plan[0].part, PlanPart::GlobalMap);
         assert_eq!(back.counts, original.counts);
-        let e = read(&path, &key(&["photons.k=7"])).err().unwrap();
+        let e = read(&path, &key(&["photons.k=7"])).err().unwrap().to_string();
         assert!(e.contains("photons.k = 50, but the config has photons.k = 7"), "{e}");
     }
 
@@ -490,7 +492,7 @@ mod tests {
         let mut bytes = std::fs::read(&path).unwrap();
         bytes[8..12].copy_from_slice(&4u32.to_le_bytes());
         std::fs::write(&path, &bytes).unwrap();
-        let e = read(&path, &key(&[])).err().unwrap();
+        let e = read(&path, &key(&[])).err().unwrap().to_string();
         assert!(
             e.contains("photon file format version 4, but this secondlight reads version 5")
                 && e.contains("Re-create it"),

@@ -3,6 +3,7 @@
 //! the report.
 
 use crate::config::{Config, EavgMode, GatherMode, LoadedConfig, Method, PhotonsConfig, SplitConfig};
+use crate::error::RenderError;
 use crate::film::{Film, render_rows};
 use crate::metrics::{ImageError, image_error};
 use crate::output::{ExrLayer, read_exr, write_exr_layers, write_json, write_png};
@@ -347,7 +348,7 @@ fn irradiance_cache_pass(
     (pool, stages): (&rayon::ThreadPool, &mut Stages),
     view: &CacheView,
     report: &mut ReportParts,
-) -> Result<Option<Arc<crate::stages::SharedCache>>, String> {
+) -> Result<Option<Arc<crate::stages::SharedCache>>, RenderError> {
     let CacheView {
         cfg,
         digest,
@@ -512,7 +513,7 @@ fn write_frame(
     (film, passes): (&Film, &[PassImage]),
     pass: &crate::aovs::AovPass,
     pool: &rayon::ThreadPool,
-) -> Result<(), String> {
+) -> Result<(), RenderError> {
     if let Some(p) = &cfg.output.exr {
         let aovs = pool.install(|| crate::aovs::render_aovs(pass, &cfg.output.aovs));
         crate::interrupt::check()?;
@@ -534,22 +535,22 @@ fn write_frame(
 }
 
 /// Loads a scene file (.gltf/.glb) for an image of `width × height`.
-pub fn load_scene(path: &Path, width: u32, height: u32) -> Result<Scene, String> {
+pub fn load_scene(path: &Path, width: u32, height: u32) -> Result<Scene, RenderError> {
     let ext = path
         .extension()
         .and_then(|e| e.to_str())
         .unwrap_or("")
         .to_ascii_lowercase();
     if ext != "gltf" && ext != "glb" {
-        return Err(format!(
-            "{}: the scene must be a glTF 2.0 file (.gltf or .glb); this one has extension \"{ext}\"",
-            path.display()
+        return Err(RenderError::scene(
+            path,
+            format!("the scene must be a glTF 2.0 file (.gltf or .glb); this one has extension \"{ext}\""),
         ));
     }
     let options = ImportOptions {
         aspect: width as f32 / height as f32,
     };
-    load_gltf(path, &options).map_err(|e| e.to_string())
+    Ok(load_gltf(path, &options)?)
 }
 
 /// Pass 2: `li` along every camera ray of the film's pixel rows `rows`
@@ -565,7 +566,7 @@ fn render_camera_rays<V: PassSample>(
     (camera, rows, label, progressive): (&Camera, std::ops::Range<u32>, &str, Option<Passes>),
     seconds: &mut serde_json::Map<String, serde_json::Value>,
     li: impl Fn(&sl_geometry::Ray, &mut sl_geometry::sampling::RandomStream, &mut RayCounts) -> V + Sync,
-) -> Result<CameraRays, String> {
+) -> Result<CameraRays, RenderError> {
     let (w, h) = (cfg.image.width, cfg.image.height);
     let tile_rows = rows.end.div_ceil(crate::film::TILE) - rows.start / crate::film::TILE;
     let t_render = Instant::now();
@@ -594,7 +595,7 @@ type Passes<'a> = (&'a crate::progressive::Progressive, &'a crate::progressive::
 type CameraRays = (Film, RayCounts, u64, Option<(u32, u32)>, Vec<PassImage>);
 
 /// The worker pool: `threads` workers, or one per core for 0.
-pub(crate) fn thread_pool(threads: usize) -> Result<rayon::ThreadPool, String> {
+pub(crate) fn thread_pool(threads: usize) -> Result<rayon::ThreadPool, RenderError> {
     let threads = if threads == 0 {
         std::thread::available_parallelism().map_or(1, |n| n.get())
     } else {
@@ -603,7 +604,7 @@ pub(crate) fn thread_pool(threads: usize) -> Result<rayon::ThreadPool, String> {
     rayon::ThreadPoolBuilder::new()
         .num_threads(threads)
         .build()
-        .map_err(|e| format!("cannot start {threads} worker threads: {e}"))
+        .map_err(|source| RenderError::Threads { threads, source })
 }
 
 /// One render: a config, a reference that overrides `[reference] exr`, and
@@ -624,7 +625,7 @@ pub struct Job<'a> {
 
 /// Renders one loaded config: returns the image and the report, and writes
 /// the outputs the config names. `reference` overrides `[reference] exr`.
-pub fn render(loaded: &LoadedConfig, reference: Option<&Path>) -> Result<RenderOutcome, String> {
+pub fn render(loaded: &LoadedConfig, reference: Option<&Path>) -> Result<RenderOutcome, RenderError> {
     let job = Job {
         loaded,
         reference,
@@ -637,7 +638,7 @@ pub fn render(loaded: &LoadedConfig, reference: Option<&Path>) -> Result<RenderO
 
 /// Renders `job`, taking the scene and pass 1 from `stages` when an earlier
 /// job left them there (and leaving its own there for later jobs).
-pub fn render_job(stages: &mut Stages, job: &Job) -> Result<RenderOutcome, String> {
+pub fn render_job(stages: &mut Stages, job: &Job) -> Result<RenderOutcome, RenderError> {
     let t_total = Instant::now();
     let cfg = &job.loaded.config;
     let pool = thread_pool(cfg.threads)?;
@@ -661,7 +662,7 @@ pub fn render_job(stages: &mut Stages, job: &Job) -> Result<RenderOutcome, Strin
 
 /// The reference image of a job (`reference`, else `[reference] exr`),
 /// checked against the render's size.
-fn job_reference(cfg: &Config, reference: Option<&Path>) -> Result<Option<(Film, std::path::PathBuf)>, String> {
+fn job_reference(cfg: &Config, reference: Option<&Path>) -> Result<Option<(Film, std::path::PathBuf)>, RenderError> {
     let Some(p) = reference.map(Path::to_path_buf).or_else(|| cfg.reference.exr.clone()) else {
         return Ok(None);
     };
@@ -670,15 +671,16 @@ fn job_reference(cfg: &Config, reference: Option<&Path>) -> Result<Option<(Film,
 
 /// Reads a reference EXR for a render of `width × height`: the error names
 /// the file and the fix (missing file, non-finite pixels, another size).
-pub fn read_reference(path: &Path, width: u32, height: u32) -> Result<Film, String> {
+pub fn read_reference(path: &Path, width: u32, height: u32) -> Result<Film, RenderError> {
     let r = read_exr(path)?;
     if (r.width, r.height) != (width, height) {
-        return Err(format!(
-            "{}: the reference is {}×{} but the render is {width}×{height}. Render at the reference's size \
-             (--set image.width=… --set image.height=…) or give a reference of this size.",
-            path.display(),
-            r.width,
-            r.height,
+        return Err(RenderError::file(
+            path,
+            format!(
+                "the reference is {}×{} but the render is {width}×{height}. Render at the reference's size \
+                 (--set image.width=… --set image.height=…) or give a reference of this size.",
+                r.width, r.height,
+            ),
         ));
     }
     Ok(r)
@@ -691,7 +693,7 @@ pub fn render_prepared(
     loaded: &LoadedConfig,
     scene: &mut Scene,
     reference: Option<(&Film, &Path)>,
-) -> Result<RenderOutcome, String> {
+) -> Result<RenderOutcome, RenderError> {
     let pool = thread_pool(loaded.config.threads)?;
     prepare_scene(scene, &loaded.config)?;
     let job = Job {
@@ -708,13 +710,17 @@ pub fn render_prepared(
 
 /// `secondlight photons CONFIG --out FILE`: traces pass 1 of a config and
 /// writes it to a photon file for `photons.load`; returns a summary line.
-pub fn write_photon_file(loaded: &LoadedConfig, out: &Path) -> Result<String, String> {
+pub fn write_photon_file(loaded: &LoadedConfig, out: &Path) -> Result<String, RenderError> {
     let cfg = &loaded.config;
     if cfg.integrator.method == Method::Path {
-        return Err(format!(
-            "{}: integrator.method = \"path\" traces no photons; use a photon-mapping config",
-            loaded.path.display()
-        ));
+        return Err(RenderError::Config {
+            file: Some(loaded.path.clone()),
+            key: Some("integrator.method".into()),
+            message: format!(
+                "{}: integrator.method = \"path\" traces no photons; use a photon-mapping config",
+                loaded.path.display()
+            ),
+        });
     }
     let pool = thread_pool(cfg.threads)?;
     let t = Instant::now();
@@ -734,19 +740,22 @@ pub fn write_photon_file(loaded: &LoadedConfig, out: &Path) -> Result<String, St
 /// `gather.mode = "cache"` config over the whole image (pass 1 traced, or
 /// read from `photons.load`) and writes it to a cache file for
 /// `irradiance_cache.load`; returns a summary line.
-pub fn write_cache_file(loaded: &LoadedConfig, out: &Path) -> Result<String, String> {
+pub fn write_cache_file(loaded: &LoadedConfig, out: &Path) -> Result<String, RenderError> {
     let mut cfg = loaded.config.clone();
     if cfg.integrator.method != Method::Photon || cfg.gather.mode != GatherMode::Cache {
-        return Err(format!(
-            "{}: `secondlight cache` builds the irradiance cache of gather.mode = \"cache\", but this config has \
+        return Err(RenderError::config(
+            &loaded.path,
+            format!(
+                "{}: `secondlight cache` builds the irradiance cache of gather.mode = \"cache\", but this config has \
              integrator.method = \"{}\", gather.mode = \"{}\". Use a cache config, or add --set gather.mode=cache",
-            loaded.path.display(),
-            if cfg.integrator.method == Method::Path {
-                "path"
-            } else {
-                "photon"
-            },
-            cfg.gather.mode.name()
+                loaded.path.display(),
+                if cfg.integrator.method == Method::Path {
+                    "path"
+                } else {
+                    "photon"
+                },
+                cfg.gather.mode.name()
+            ),
         ));
     }
     cfg.irradiance_cache.load = None; // built here, never read
@@ -774,10 +783,10 @@ pub fn write_cache_file(loaded: &LoadedConfig, out: &Path) -> Result<String, Str
         maps: &maps,
     };
     let shared = irradiance_cache_pass((&pool, &mut stages), &view, &mut report)?.ok_or_else(|| {
-        format!(
+        RenderError::invalid(format!(
             "{}: the scene has no global photon map (no indirect light): there is no irradiance cache to write",
             loaded.path.display()
-        )
+        ))
     })?;
     // An interrupted build is incomplete: write nothing.
     crate::interrupt::check()?;
@@ -796,7 +805,7 @@ pub fn write_cache_file(loaded: &LoadedConfig, out: &Path) -> Result<String, Str
 
 /// Renders an already loaded scene with a config (the config's `scene`
 /// path is not read): for tests and tools that build scenes in code.
-pub fn render_loaded_scene(loaded: &LoadedConfig, mut scene: Scene) -> Result<RenderOutcome, String> {
+pub fn render_loaded_scene(loaded: &LoadedConfig, mut scene: Scene) -> Result<RenderOutcome, RenderError> {
     let cfg = &loaded.config;
     let pool = thread_pool(cfg.threads)?;
     prepare_scene(&mut scene, cfg)?;
@@ -825,7 +834,7 @@ struct ReportParts {
 
 /// Runs `work` as a progress stage of one step named `what` (so a log
 /// shows where a render is between the tile stages).
-fn one_step_stage<T>(what: &str, work: impl FnOnce() -> Result<T, String>) -> Result<T, String> {
+fn one_step_stage<T>(what: &str, work: impl FnOnce() -> Result<T, RenderError>) -> Result<T, RenderError> {
     let stage = crate::progress::stage(what, "step", 1);
     let result = work();
     if result.is_ok() {
@@ -843,7 +852,7 @@ fn shared_pass1(
     (scene, digest): (&Scene, Option<u64>),
     pool: &rayon::ThreadPool,
     report: &mut ReportParts,
-) -> Result<Arc<Pass1>, String> {
+) -> Result<Arc<Pass1>, RenderError> {
     let ReportParts {
         plan,
         counts,
@@ -885,7 +894,7 @@ fn render_scene(
     pool: &rayon::ThreadPool,
     stages: &mut Stages,
     (load_seconds, t_total): (f64, Instant),
-) -> Result<RenderOutcome, String> {
+) -> Result<RenderOutcome, RenderError> {
     let (loaded, cfg) = (job.loaded, &job.loaded.config);
     let threads = pool.current_num_threads();
     let (reference_film, reference_path) = match reference {
@@ -931,12 +940,14 @@ fn render_scene(
     report.seconds.insert("load".into(), json!(load_seconds));
 
     if progressive.is_some() && !cfg.output.passes.is_empty() {
-        return Err(
-            "output.passes: the method's passes are written for one-shot renders only; a progressive \
-                    render (--time, --passes, [image] time) keeps the beauty image's sums alone. Remove them with \
-                    --set output.passes=[]"
+        return Err(RenderError::Config {
+            file: Some(loaded.path.clone()),
+            key: Some("output.passes".into()),
+            message: "output.passes: the method's passes are written for one-shot renders only; a progressive \
+                      render (--time, --passes, [image] time) keeps the beauty image's sums alone. Remove them \
+                      with --set output.passes=[]"
                 .into(),
-        );
+        });
     }
     let (film, rays, nonfinite, passes, pass_images): CameraRays = match cfg.integrator.method {
         Method::Path => {

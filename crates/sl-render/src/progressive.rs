@@ -18,6 +18,7 @@
 //! written to a temporary and renamed, so a kill mid-write keeps the last
 //! good one.
 
+use crate::error::{Partial, RenderError};
 use crate::film::{Film, MergeStats, SampleSums, sample_rows};
 use crate::output::write_atomically;
 use glam::{DVec3, Vec2, Vec3};
@@ -64,17 +65,21 @@ impl Progressive {
     }
 
     /// Checks the settings: `Err` names the flag and the fix.
-    pub fn check(&self) -> Result<(), String> {
+    pub fn check(&self) -> Result<(), RenderError> {
         if let Some(t) = self.time
             && !(t.is_finite() && t > 0.0)
         {
-            return Err(format!("--time {t}: give a time budget in seconds > 0"));
+            return Err(RenderError::flag(format!(
+                "--time {t}: give a time budget in seconds > 0"
+            )));
         }
         if self.passes == Some(0) {
-            return Err("--passes 0: give at least 1 pass".into());
+            return Err(RenderError::flag("--passes 0: give at least 1 pass".into()));
         }
         if self.time.is_none() && self.passes.is_none() && (self.checkpoint.is_some() || self.resume.is_some()) {
-            return Err("--checkpoint/--resume: say when to stop with --time SECONDS or --passes N".into());
+            return Err(RenderError::flag(
+                "--checkpoint/--resume: say when to stop with --time SECONDS or --passes N".into(),
+            ));
         }
         Ok(())
     }
@@ -133,7 +138,7 @@ impl PassSetup {
 }
 
 /// Renders passes of `sample` as `settings` say; see the module doc.
-pub fn render<S, F>(settings: &Progressive, setup: &PassSetup, sample: F) -> Result<ProgressiveOutcome<S>, String>
+pub fn render<S, F>(settings: &Progressive, setup: &PassSetup, sample: F) -> Result<ProgressiveOutcome<S>, RenderError>
 where
     S: Default + Send + MergeStats,
     F: Fn(Vec2, &mut RandomStream, &mut S) -> Vec3 + Sync,
@@ -212,27 +217,23 @@ where
 
 /// The error of an interrupted progressive render, after saving its
 /// checkpoint when one was asked for.
-fn interrupted(settings: &Progressive, state: &Checkpoint) -> String {
-    let Some(file) = &settings.checkpoint else {
-        return "interrupted (Ctrl-C/SIGTERM): the render stopped before writing any output; existing outputs \
-                are unchanged (give --checkpoint FILE to keep the finished passes)"
-            .into();
+fn interrupted(settings: &Progressive, state: &Checkpoint) -> RenderError {
+    let partial = match &settings.checkpoint {
+        None => Partial::PassesLost,
+        Some(file) => match state.write(file) {
+            Ok(()) => Partial::Checkpoint {
+                passes: state.passes,
+                file: file.clone(),
+            },
+            Err(e) => Partial::CheckpointFailed(Box::new(e)),
+        },
     };
-    match state.write(file) {
-        Ok(()) => format!(
-            "interrupted (Ctrl-C/SIGTERM) after {} passes: they are saved in {}; continue with the same command \
-             and --resume {}",
-            state.passes,
-            file.display(),
-            file.display()
-        ),
-        Err(e) => format!("interrupted, and the checkpoint could not be saved: {e}"),
-    }
+    RenderError::Interrupted { partial }
 }
 
 impl Checkpoint {
     /// Writes the checkpoint atomically.
-    pub fn write(&self, path: &Path) -> Result<(), String> {
+    pub fn write(&self, path: &Path) -> Result<(), RenderError> {
         let mut b = Vec::with_capacity(self.sums.pixels.len() * 24 + self.key.len() + 64);
         b.extend_from_slice(MAGIC);
         b.extend_from_slice(&VERSION.to_le_bytes());
@@ -250,13 +251,13 @@ impl Checkpoint {
         let checksum = xxhash_rust::xxh3::xxh3_64(&b);
         b.extend_from_slice(&checksum.to_le_bytes());
         write_atomically(path, |tmp| {
-            std::fs::write(tmp, &b).map_err(|e| format!("{}: cannot write the checkpoint: {e}", path.display()))
+            std::fs::write(tmp, &b).map_err(|e| RenderError::io(path, "cannot write the checkpoint", e))
         })
     }
 
     /// Reads a checkpoint and checks that it belongs to the render `key`.
-    pub fn read(path: &Path, key: &str) -> Result<Self, String> {
-        let bad = |why: &str| format!("{}: {why}", path.display());
+    pub fn read(path: &Path, key: &str) -> Result<Self, RenderError> {
+        let bad = |why: &str| RenderError::file(path, why.to_owned());
         let b = std::fs::read(path).map_err(|e| bad(&format!("cannot read the checkpoint ({e}); check --resume")))?;
         let corrupt = || bad("not a complete secondlight checkpoint (truncated or damaged); render without --resume");
         if b.len() < 8 + 4 + 4 + 8 || &b[..8] != MAGIC {
@@ -364,7 +365,7 @@ mod tests {
         let resumed = run(5, None, Some(&ck));
         assert_eq!(resumed.passes, (5, 2));
         assert_eq!(resumed.film, whole.film);
-        let e = Checkpoint::read(&ck, "other").unwrap_err();
+        let e = Checkpoint::read(&ck, "other").unwrap_err().to_string();
         assert!(e.contains("another render"), "{e}");
         let mut bytes = std::fs::read(&ck).unwrap();
         bytes[40] ^= 1;
@@ -372,6 +373,7 @@ mod tests {
         assert!(
             Checkpoint::read(&ck, &setup().key())
                 .unwrap_err()
+                .to_string()
                 .contains("truncated or damaged")
         );
         let _ = std::fs::remove_dir_all(&dir);

@@ -10,6 +10,7 @@
 //! or missing file pass as the same scene, and a photon file or tile made
 //! for the old one would be accepted.
 
+use crate::error::RenderError;
 use sl_scene::percent_decode;
 use std::path::{Path, PathBuf};
 
@@ -40,7 +41,7 @@ fn gltf_json(bytes: &[u8]) -> Option<serde_json::Value> {
 
 /// The external files that the scene `path` (whose bytes are `bytes`)
 /// names, in the order the JSON lists them.
-pub fn external_files(path: &Path, bytes: &[u8]) -> Result<Vec<SceneFile>, String> {
+pub fn external_files(path: &Path, bytes: &[u8]) -> Result<Vec<SceneFile>, RenderError> {
     let Some(json) = gltf_json(bytes) else {
         return Ok(Vec::new());
     };
@@ -56,10 +57,12 @@ pub fn external_files(path: &Path, bytes: &[u8]) -> Result<Vec<SceneFile>, Strin
                 PathBuf::from(rest)
             } else {
                 let decoded = percent_decode(uri).ok_or_else(|| {
-                    format!(
-                        "{}: {what} {i} has the uri \"{uri}\", whose percent-escapes do not decode to UTF-8 \
-                         text. Fix the uri.",
-                        path.display()
+                    RenderError::scene(
+                        path,
+                        format!(
+                            "{what} {i} has the uri \"{uri}\", whose percent-escapes do not decode to UTF-8 \
+                             text. Fix the uri."
+                        ),
                     )
                 })?;
                 dir.join(decoded)
@@ -76,15 +79,17 @@ pub fn external_files(path: &Path, bytes: &[u8]) -> Result<Vec<SceneFile>, Strin
 
 /// Reads a file the scene names; the error names the scene, the URI,
 /// where it was looked for and the fix.
-pub fn read_external(scene: &Path, file: &SceneFile) -> Result<Vec<u8>, String> {
+pub fn read_external(scene: &Path, file: &SceneFile) -> Result<Vec<u8>, RenderError> {
     std::fs::read(&file.path).map_err(|e| {
-        format!(
-            "{}: {} names the file \"{}\", looked up at {}, which cannot be read ({e}). Put the file there or \
-             fix the uri in the scene.",
-            scene.display(),
-            file.what,
-            file.uri,
-            file.path.display()
+        RenderError::scene(
+            scene,
+            format!(
+                "{} names the file \"{}\", looked up at {}, which cannot be read ({e}). Put the file there or \
+                 fix the uri in the scene.",
+                file.what,
+                file.uri,
+                file.path.display()
+            ),
         )
     })
 }

@@ -20,6 +20,7 @@
 //! A batch drops a stage as soon as no later job needs it.
 
 use crate::config::{Config, GatherConfig, IrradianceCacheConfig};
+use crate::error::RenderError;
 use crate::pipeline::{PlanItem, load_scene};
 use sl_gather::{EavgRule, EmaxRule, Length, PhotonPass, PhotonSettings, SplitRule};
 use sl_scene::{Camera, EnvironmentMap, Scene};
@@ -64,7 +65,7 @@ pub struct LoadedScene {
 
 /// Applies the parts of a config that change the scene itself: the
 /// environment, whose map is read here.
-pub fn prepare_scene(scene: &mut Scene, cfg: &Config) -> Result<(), String> {
+pub fn prepare_scene(scene: &mut Scene, cfg: &Config) -> Result<(), RenderError> {
     if let Some(env) = &cfg.environment {
         match &env.map {
             None => scene.set_environment(glam::Vec3::from(env.radiance)),
@@ -76,8 +77,8 @@ pub fn prepare_scene(scene: &mut Scene, cfg: &Config) -> Result<(), String> {
 
 /// The `environment.map` — an OpenEXR (.exr) or Radiance (.hdr) image,
 /// linear — as an importance-sampled map.
-fn read_environment_map(path: &Path, intensity: f32, rotation: f32) -> Result<EnvironmentMap, String> {
-    let fail = |why: String| format!("{}: `environment.map` {why}", path.display());
+fn read_environment_map(path: &Path, intensity: f32, rotation: f32) -> Result<EnvironmentMap, RenderError> {
+    let fail = |why: String| RenderError::file(path, format!("`environment.map` {why}"));
     let extension = path.extension().map(|e| e.to_ascii_lowercase());
     let is = |ext: &str| extension.as_deref() == Some(std::ffi::OsStr::new(ext));
     if !is("exr") && !is("hdr") {
@@ -115,12 +116,10 @@ fn read_environment_map(path: &Path, intensity: f32, rotation: f32) -> Result<En
 }
 
 /// A Radiance .hdr image: width, height and texels, row 0 at the top.
-fn read_radiance_hdr(path: &Path) -> Result<(usize, usize, Vec<glam::Vec3>), String> {
-    let file = std::fs::File::open(path).map_err(|e| e.to_string())?;
-    let decoder = image::codecs::hdr::HdrDecoder::new(std::io::BufReader::new(file)).map_err(|e| e.to_string())?;
-    let image = image::DynamicImage::from_decoder(decoder)
-        .map_err(|e| e.to_string())?
-        .into_rgb32f();
+fn read_radiance_hdr(path: &Path) -> Result<(usize, usize, Vec<glam::Vec3>), image::ImageError> {
+    let file = std::fs::File::open(path).map_err(image::ImageError::IoError)?;
+    let decoder = image::codecs::hdr::HdrDecoder::new(std::io::BufReader::new(file))?;
+    let image = image::DynamicImage::from_decoder(decoder)?.into_rgb32f();
     let (w, h) = (image.width() as usize, image.height() as usize);
     Ok((w, h, image.pixels().map(|p| glam::Vec3::from(p.0)).collect()))
 }
@@ -145,11 +144,11 @@ pub fn job_camera(scene: &Scene, cfg: &Config) -> Camera {
 /// resolved as the importer reads them: `scene_files`), so an edited `.bin`
 /// or texture is a different scene too. A named file that cannot be read
 /// is an error that names the scene, the URI and the fix.
-pub fn scene_digest(path: &Path) -> Result<u64, String> {
+pub fn scene_digest(path: &Path) -> Result<u64, RenderError> {
     let bytes = std::fs::read(path).map_err(|e| {
-        format!(
-            "{}: cannot read the scene: {e}. Check the config's `scene` path.",
-            path.display()
+        RenderError::scene(
+            path,
+            format!("cannot read the scene: {e}. Check the config's `scene` path."),
         )
     })?;
     let mut h = xxhash_rust::xxh3::Xxh3::new();
@@ -423,7 +422,7 @@ pub struct Stages {
 impl Stages {
     /// The scene of `cfg` (loaded on `pool`, or the one already loaded) and
     /// whether this call loaded it.
-    pub fn scene(&mut self, cfg: &Config, pool: &rayon::ThreadPool) -> Result<(Arc<LoadedScene>, bool), String> {
+    pub fn scene(&mut self, cfg: &Config, pool: &rayon::ThreadPool) -> Result<(Arc<LoadedScene>, bool), RenderError> {
         let key = SceneKey::of(cfg);
         if let Some(s) = self.scenes.get(&key) {
             return Ok((s.clone(), false));
@@ -449,13 +448,13 @@ impl Stages {
         cfg: &Config,
         digest: Option<u64>,
         build: impl FnOnce() -> Pass1,
-    ) -> Result<(Arc<Pass1>, Pass1Source), String> {
+    ) -> Result<(Arc<Pass1>, Pass1Source), RenderError> {
         let Some(digest) = digest else {
             if let Some(file) = &cfg.photons.load {
-                return Err(format!(
+                return Err(RenderError::invalid(format!(
                     "{}: photons.load needs a scene read from a file (its header names the scene's digest)",
                     file.display()
-                ));
+                )));
             }
             return Ok((Arc::new(build()), Pass1Source::Traced));
         };
@@ -480,17 +479,17 @@ impl Stages {
         cfg: &Config,
         key: Option<CacheKey>,
         build: impl FnOnce() -> SharedCache,
-    ) -> Result<(Arc<SharedCache>, CacheSource), String> {
+    ) -> Result<(Arc<SharedCache>, CacheSource), RenderError> {
         let load = cfg.irradiance_cache.load.as_ref();
         if let Some(c) = key.as_ref().and_then(|k| self.caches.get(k)) {
             return Ok((c.clone(), CacheSource::Reused));
         }
         let (cache, source) = match (load, &key) {
             (Some(file), None) => {
-                return Err(format!(
+                return Err(RenderError::invalid(format!(
                     "{}: irradiance_cache.load needs a scene read from a file (its header names the scene's digest)",
                     file.display()
-                ));
+                )));
             }
             (Some(file), Some(key)) => (
                 crate::cache_file::read(file, key, crate::pipeline::cache_settings(cfg))?,

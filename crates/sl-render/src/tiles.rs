@@ -17,6 +17,7 @@
 //! threads, the scene's digest, the program version).
 
 use crate::config::{Config, GatherConfig, ImageConfig, IntegratorConfig, IrradianceCacheConfig};
+use crate::error::RenderError;
 use crate::film::{Film, TILE};
 use crate::output::{write_exr, write_exr_with};
 use exr::meta::attribute::{AttributeValue, IntegerBounds, Text};
@@ -38,8 +39,12 @@ pub struct Tile {
 
 impl Tile {
     /// Parses `I/N` (`--tile 0/4`).
-    pub fn parse(text: &str) -> Result<Self, String> {
-        let bad = || format!("--tile {text}: expected I/N with 0 ≤ I < N, e.g. --tile 0/4 for the first of 4 tiles");
+    pub fn parse(text: &str) -> Result<Self, RenderError> {
+        let bad = || {
+            RenderError::flag(format!(
+                "--tile {text}: expected I/N with 0 ≤ I < N, e.g. --tile 0/4 for the first of 4 tiles"
+            ))
+        };
         let (i, n) = text.split_once('/').ok_or_else(bad)?;
         let (index, count) = (
             i.trim().parse::<u32>().map_err(|_| bad())?,
@@ -52,36 +57,36 @@ impl Tile {
     }
 
     /// The pixel rows of this tile in an image `height` pixels high.
-    pub fn rows(&self, height: u32) -> Result<Range<u32>, String> {
+    pub fn rows(&self, height: u32) -> Result<Range<u32>, RenderError> {
         let t = height.div_ceil(TILE) as u64;
         if self.count as u64 > t {
-            return Err(format!(
+            return Err(RenderError::invalid(format!(
                 "--tile {}/{}: an image {height} pixels high has only {t} rows of {TILE}-pixel tiles; \
                  split it into at most {t} tiles",
                 self.index, self.count
-            ));
+            )));
         }
         let row = |i: u32| ((i as u64 * t / self.count as u64) as u32 * TILE).min(height);
         Ok(row(self.index)..row(self.index + 1))
     }
 
     /// Checks that `cfg` can be rendered as this tile.
-    pub fn check(&self, cfg: &Config) -> Result<(), String> {
+    pub fn check(&self, cfg: &Config) -> Result<(), RenderError> {
         self.rows(cfg.image.height)?;
         if cfg.output.exr.is_none() {
-            return Err(format!(
+            return Err(RenderError::invalid(format!(
                 "--tile {}/{}: the config sets no output.exr; a tile is written beside it as NAME.tile-I-of-N.exr \
                  (set it with --set output.exr=…)",
                 self.index, self.count
-            ));
+            )));
         }
         if !cfg.output.aovs.is_empty() || !cfg.output.passes.is_empty() || cfg.output.half {
-            return Err(format!(
+            return Err(RenderError::invalid(format!(
                 "--tile {}/{}: output.aovs, output.passes and output.half are written for whole frames only \
                  (assemble merges R, G, B float32 tiles); render the AOVs in one process, or remove them with \
                  --set output.aovs=[] --set output.passes=[] --set output.half=false",
                 self.index, self.count
-            ));
+            )));
         }
         Ok(())
     }
@@ -172,7 +177,7 @@ pub fn write_tile_exr(
     tile: Tile,
     (height, y0): (u32, u32),
     identity: &str,
-) -> Result<(), String> {
+) -> Result<(), RenderError> {
     write_exr_with(path, band, |image, layer| {
         layer.layer_position = Vec2(0, y0 as i32);
         image.display_window = IntegerBounds::new((0, 0), (band.width as usize, height as usize));
@@ -198,11 +203,11 @@ struct TileImage {
     identity: String,
 }
 
-fn read_tile_exr(path: &Path) -> Result<TileImage, String> {
+fn read_tile_exr(path: &Path) -> Result<TileImage, RenderError> {
     let not_a_tile = |why: &str| {
-        format!(
-            "{}: not a secondlight tile ({why}). Give the EXRs that `secondlight render CONFIG --tile I/N` wrote.",
-            path.display()
+        RenderError::file(
+            path,
+            format!("not a secondlight tile ({why}). Give the EXRs that `secondlight render CONFIG --tile I/N` wrote."),
         )
     };
     let image =
@@ -218,7 +223,7 @@ fn read_tile_exr(path: &Path) -> Result<TileImage, String> {
         Some(AttributeValue::Text(t)) => Ok(t.to_string()),
         _ => Err(not_a_tile(&format!("its header has no `{name}` attribute"))),
     };
-    let tile = Tile::parse(&text(TILE_ATTRIBUTE)?).map_err(|e| not_a_tile(&e))?;
+    let tile = Tile::parse(&text(TILE_ATTRIBUTE)?).map_err(|e| not_a_tile(&e.to_string()))?;
     let identity = text(RENDER_ATTRIBUTE)?;
     let display = image.attributes.display_window;
     let pos = image.layer_data.attributes.layer_position;
@@ -236,17 +241,19 @@ fn read_tile_exr(path: &Path) -> Result<TileImage, String> {
 /// Reads tile EXRs, checks that they are all the tiles of one render (same
 /// render digest, tile count and image size; each index once; each band
 /// where the partition puts it) and returns the full image.
-pub fn assemble_tiles(paths: &[PathBuf]) -> Result<Film, String> {
+pub fn assemble_tiles(paths: &[PathBuf]) -> Result<Film, RenderError> {
     let tiles = paths.iter().map(|p| read_tile_exr(p)).collect::<Result<Vec<_>, _>>()?;
     let Some(first) = tiles.first() else {
-        return Err("assemble: no tiles given. Pass every TILE.exr of the render.".into());
+        return Err(RenderError::invalid(
+            "assemble: no tiles given. Pass every TILE.exr of the render.",
+        ));
     };
     let (w, h) = first.size;
     let mut film = Film::new(w, h);
     let mut seen: Vec<Option<&Path>> = vec![None; first.tile.count as usize];
     for t in &tiles {
         if (t.identity.as_str(), t.tile.count, t.size) != (first.identity.as_str(), first.tile.count, first.size) {
-            return Err(format!(
+            return Err(RenderError::invalid(format!(
                 "{} and {} are not tiles of the same render (render digest {} vs {}, {} vs {} tiles, {}×{} vs {}×{}): \
                  the config, seed, scene or program version differ. Re-render the odd tiles with the same config.",
                 first.path.display(),
@@ -259,31 +266,27 @@ pub fn assemble_tiles(paths: &[PathBuf]) -> Result<Film, String> {
                 h,
                 t.size.0,
                 t.size.1
-            ));
+            )));
         }
         if let Some(other) = seen[t.tile.index as usize] {
-            return Err(format!(
+            return Err(RenderError::invalid(format!(
                 "{} and {} are both tile {}/{}: give each tile once",
                 other.display(),
                 t.path.display(),
                 t.tile.index,
                 t.tile.count
-            ));
+            )));
         }
         seen[t.tile.index as usize] = Some(&t.path);
         let rows = t.tile.rows(h)?;
         if t.y0 != rows.start || t.band.height != rows.end - rows.start || t.band.width != w {
-            return Err(format!(
-                "{}: tile {}/{} should hold rows {}..{} of a {w}×{h} image but holds {}×{} pixels from row {}: \
-                 the file is damaged or was edited; re-render it",
-                t.path.display(),
-                t.tile.index,
-                t.tile.count,
-                rows.start,
-                rows.end,
-                t.band.width,
-                t.band.height,
-                t.y0
+            return Err(RenderError::file(
+                &t.path,
+                format!(
+                    "tile {}/{} should hold rows {}..{} of a {w}×{h} image but holds {}×{} pixels from row {}: \
+                     the file is damaged or was edited; re-render it",
+                    t.tile.index, t.tile.count, rows.start, rows.end, t.band.width, t.band.height, t.y0
+                ),
             ));
         }
         let start = (rows.start * w) as usize;
@@ -294,18 +297,18 @@ pub fn assemble_tiles(paths: &[PathBuf]) -> Result<Film, String> {
         .map(|i| format!("{i}/{}", first.tile.count))
         .collect();
     if !missing.is_empty() {
-        return Err(format!(
+        return Err(RenderError::invalid(format!(
             "assemble: tile(s) {} missing: render them with `secondlight render CONFIG --tile I/N` and pass \
              all {} tiles",
             missing.join(", "),
             first.tile.count
-        ));
+        )));
     }
     Ok(film)
 }
 
 /// `secondlight assemble TILE.exr... --out FULL.exr`.
-pub fn assemble(paths: &[PathBuf], out: &Path) -> Result<Film, String> {
+pub fn assemble(paths: &[PathBuf], out: &Path) -> Result<Film, RenderError> {
     let film = assemble_tiles(paths)?;
     write_exr(out, &film)?;
     Ok(film)
@@ -327,14 +330,20 @@ mod tests {
             }
             assert_eq!(next, height);
         }
-        assert!(Tile { index: 0, count: 8 }.rows(100).unwrap_err().contains("at most 7"));
+        assert!(
+            Tile { index: 0, count: 8 }
+                .rows(100)
+                .unwrap_err()
+                .to_string()
+                .contains("at most 7")
+        );
     }
 
     #[test]
     fn tile_names_parse_and_map_to_paths() {
-        assert_eq!(Tile::parse("2/4"), Ok(Tile { index: 2, count: 4 }));
+        assert_eq!(Tile::parse("2/4").unwrap(), Tile { index: 2, count: 4 });
         for bad in ["4/4", "x/2", "1", "-1/2"] {
-            assert!(Tile::parse(bad).unwrap_err().contains("I/N"), "{bad}");
+            assert!(Tile::parse(bad).unwrap_err().to_string().contains("I/N"), "{bad}");
         }
         let t = Tile { index: 1, count: 3 };
         assert_eq!(t.path(Path::new("out/a.exr")), PathBuf::from("out/a.tile-1-of-3.exr"));
