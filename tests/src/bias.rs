@@ -75,7 +75,7 @@ pub fn render_row(
         photons: loaded.config.photons.global,
         measures,
         relmse: sl_render::image_error(film, &r.film).relmse,
-        seconds: out.report["seconds"]["total"].as_f64().unwrap_or(f64::NAN),
+        seconds: out.report.seconds.total,
         outcome: bias::verdict(factor, &measures),
     })
 }

@@ -11,9 +11,9 @@ fn config(extra: &str) -> LoadedConfig {
     LoadedConfig::from_text(&text, Path::new("/in-memory/config.toml"), &[]).unwrap()
 }
 
-fn render(cfg: &LoadedConfig, scene: Scene) -> (Film, serde_json::Value) {
+fn render(cfg: &LoadedConfig, scene: Scene) -> (Film, sl_render::Report) {
     let out = sl_render::render_loaded_scene(cfg, scene).unwrap();
-    assert_eq!(out.report["counts"]["nonfinite_samples"], 0);
+    assert_eq!(out.report.counts.nonfinite_samples, 0);
     (out.film, out.report)
 }
 
@@ -43,10 +43,10 @@ fn the_cache_agrees_with_final_gathering_at_every_pixel() {
         )),
         spotlight_room(w, h),
     );
-    let ic = &report["counts"]["irradiance_cache"];
-    let records = ic["records"].as_u64().unwrap();
-    assert!(records > 20 && records < (w * h / 3) as u64, "{records} records");
-    assert!(ic["fallbacks"].as_u64().unwrap() < ic["lookups"].as_u64().unwrap() / 20);
+    let ic = report.counts.irradiance_cache.as_ref().unwrap();
+    let records = ic.records;
+    assert!(records > 20 && records < (w * h / 3) as usize, "{records} records");
+    assert!(ic.fallbacks.unwrap() < ic.lookups.unwrap() / 20);
     let noise = image_error(&final2, &final1).relmse;
     let e = image_error(&cached, &final1).relmse;
     // relMSE(final₂, final₁) = 2σ²_final, relMSE(cache, final₁) = σ²_final +

@@ -24,7 +24,7 @@ fn example_renders_the_spotlight_config_bit_for_bit() {
     ];
     let loaded = LoadedConfig::load(&root.join("configs/spotlight-room.toml"), &sets).unwrap();
     let out = sl_render::render(&loaded.without_outputs(), None).unwrap();
-    assert_eq!(out.report["counts"]["split"]["high_voxels"], voxels);
+    assert_eq!(out.report.counts.split().map(|s| s.high_voxels), Some(voxels));
     assert!(
         voxels > 0,
         "the spotlight's patch on the ceiling is high-energy: the split is on"

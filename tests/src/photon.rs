@@ -14,7 +14,7 @@ fn photon_config(extra: &str) -> LoadedConfig {
 
 pub(crate) fn render(cfg: &LoadedConfig, scene: Scene) -> Film {
     let out = sl_render::render_loaded_scene(cfg, scene).unwrap();
-    assert_eq!(out.report["counts"]["nonfinite_samples"], 0);
+    assert_eq!(out.report.counts.nonfinite_samples, 0);
     out.film
 }
 
@@ -216,7 +216,7 @@ fn split_and_unsplit_renders_agree_with_the_same_photons() {
     let (split, report) = render_with(1, "enabled = true");
     let (split2, _) = render_with(2, "enabled = true");
     assert!(
-        report["counts"]["split"]["high_voxels"].as_u64().unwrap() > 0,
+        report.counts.split().unwrap().high_voxels > 0,
         "the spot must make high voxels"
     );
     let noise = sl_render::image_error(&split, &split2).relmse;
@@ -237,7 +237,7 @@ fn split_and_unsplit_renders_agree_with_the_same_photons() {
     );
     // Emax → 0: everything is high; the estimate is still the same image.
     let (all_high, r0) = render_with(1, "enabled = true\nemax = 0.0");
-    assert_eq!(r0["counts"]["split"]["low_photons"], 0);
+    assert_eq!(r0.counts.split().unwrap().low_photons, 0);
     let e0 = sl_render::image_error(&traditional, &all_high).relmse;
     assert!(e0 < 3.0 * noise, "Emax = 0: relMSE {e0}, noise {noise}");
     let m0 = mean(&all_high);
@@ -248,10 +248,13 @@ fn split_and_unsplit_renders_agree_with_the_same_photons() {
     // Emax → ∞: nothing is high; the plan leaves the split out and the
     // image is traditional photon mapping, bit for bit.
     let (all_low, rinf) = render_with(1, "enabled = true\nemax = inf");
-    let plan = rinf["plan"].as_array().unwrap();
-    let split_item = plan.iter().find(|p| p["part"] == "low/high-energy split").unwrap();
-    assert_eq!(split_item["built"], false);
-    assert!(split_item["reason"].as_str().unwrap().contains("no voxel exceeds"));
+    let split_item = rinf
+        .plan
+        .iter()
+        .find(|p| p.part == sl_render::pipeline::PlanPart::Split)
+        .unwrap();
+    assert!(!split_item.built);
+    assert!(split_item.reason.contains("no voxel exceeds"));
     assert_eq!(all_low, traditional);
 }
 

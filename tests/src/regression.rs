@@ -21,8 +21,8 @@ fn photon_methods() -> impl Iterator<Item = &'static sl_testkit::stability::Meth
 fn mirror_chains_in_final_gathering_end_by_russian_roulette() {
     for m in photon_methods() {
         let out = crate::stress::render(mirror_box_scene(), m, &mirror_box_settings_toml()).unwrap();
-        let rays = &out.report["counts"]["rays"];
-        let (camera, bounce) = (rays["camera"].as_f64().unwrap(), rays["bounce"].as_f64().unwrap());
+        let rays = &out.report.counts.rays;
+        let (camera, bounce) = (rays.camera as f64, rays.bounce as f64);
         // Σ 0.9ⁿ: about 10 bounces per camera ray, not 100 000.
         assert!(
             bounce < 30.0 * camera,
@@ -54,7 +54,7 @@ fn unlit_huge_geometry_does_not_inflate_the_automatic_radius() {
     for m in photon_methods() {
         let radius = |scene: Scene| {
             let out = crate::stress::render(scene, m, &default_settings_toml()).unwrap();
-            out.report["counts"]["photons"]["max_radius"].as_f64().unwrap()
+            out.report.counts.pass1.unwrap().photons.max_radius
         };
         let clean = radius(spot_room(1.0, 100.0));
         let huge = radius(spot_room_plus(huge_and_tiny()));

@@ -177,7 +177,7 @@ fn render(args: cli::RenderArgs) -> Result<(), Failure> {
         progressive: progressive.requested().then_some(&progressive),
     };
     let outcome = sl_render::render_job(&mut sl_render::Stages::default(), &job)?;
-    let secs = outcome.report["seconds"]["total"].as_f64().unwrap_or(0.0);
+    let secs = outcome.report.seconds.total;
     let mut line = format!("rendered {} in {secs:.2} s", input.display());
     if let Some(t) = tile {
         line = format!(
@@ -190,7 +190,7 @@ fn render(args: cli::RenderArgs) -> Result<(), Failure> {
     if let Some(e) = outcome.error {
         line += &format!(", relMSE {:.4e}, RMSE {:.4e}, SSIM {:.4}", e.relmse, e.rmse, e.ssim);
     }
-    let n = outcome.report["counts"]["nonfinite_samples"].as_u64().unwrap_or(0);
+    let n = outcome.report.counts.nonfinite_samples;
     if n > 0 {
         line += &format!(" ({n} non-finite samples discarded)");
     }

@@ -247,10 +247,7 @@ pub fn converge(
             }
             let scene = scene.as_mut().expect("loaded above");
             let outcome = render_prepared(&loaded, scene, Some((&reference, &settings.reference)))?;
-            let mut seconds: BTreeMap<String, f64> = outcome.report["seconds"]
-                .as_object()
-                .map(|m| m.iter().filter_map(|(k, v)| Some((k.clone(), v.as_f64()?))).collect())
-                .unwrap_or_default();
+            let mut seconds: BTreeMap<String, f64> = outcome.report.seconds.by_stage();
             seconds.insert("load".into(), load_seconds);
             *seconds.entry("total".into()).or_default() += load_seconds;
             let point = ConvergePoint {

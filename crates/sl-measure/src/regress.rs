@@ -111,7 +111,7 @@ pub fn render_case(case: &RegressCase) -> Result<CaseRender, RenderError> {
     let out = render(&loaded, None)?;
     Ok(CaseRender {
         film: out.film,
-        seconds: out.report["seconds"]["total"].as_f64().unwrap_or(0.0),
+        seconds: out.report.seconds.total,
         preview: loaded.config.output.preview(),
     })
 }

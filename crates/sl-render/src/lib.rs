@@ -42,6 +42,7 @@ pub mod photon_file;
 pub mod pipeline;
 pub mod progress;
 pub mod progressive;
+pub mod report;
 pub mod scene_files;
 pub mod stages;
 pub mod tiles;
@@ -54,5 +55,6 @@ pub use pipeline::{
     Job, RenderOutcome, load_scene, read_reference, render, render_job, render_loaded_scene, render_prepared,
     write_cache_file, write_photon_file,
 };
+pub use report::Report;
 pub use stages::{Pass1Key, Stages};
 pub use tiles::{Tile, assemble};

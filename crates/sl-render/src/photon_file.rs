@@ -28,6 +28,7 @@ use crate::keyed_file::{
     Kind, Malformed, Reader, put_bytes, put_f32, put_option, put_u32, put_u64, put_varint, put_vec3,
 };
 use crate::pipeline::{PlanItem, PlanPart};
+use crate::report::{Pass1Counts, Pass1Seconds};
 use crate::stages::{Pass1, Pass1Key};
 use glam::Vec3;
 use serde_json::json;
@@ -92,28 +93,21 @@ pub fn read(path: &Path, wanted: &Pass1Key) -> Result<Pass1, RenderError> {
     })
 }
 
-type JsonMap = serde_json::Map<String, serde_json::Value>;
+/// Pass 1's part of the report as a photon file holds it.
+#[derive(serde::Deserialize)]
+struct Pass1Report {
+    plan: Vec<PlanItem>,
+    counts: Pass1Counts,
+    seconds: Pass1Seconds,
+}
 
-fn decode_report(bytes: &[u8]) -> Option<(Vec<PlanItem>, JsonMap, JsonMap)> {
-    let v: serde_json::Value = serde_json::from_slice(bytes).ok()?;
-    let plan = v["plan"]
-        .as_array()?
+fn decode_report(bytes: &[u8]) -> Option<(Vec<PlanItem>, Pass1Counts, Pass1Seconds)> {
+    let r: Pass1Report = serde_json::from_slice(bytes).ok()?;
+    // Only pass 1's parts: anything else is not a file this program wrote.
+    r.plan
         .iter()
-        .map(|item| {
-            Some(PlanItem {
-                part: PlanPart::PASS1
-                    .into_iter()
-                    .find(|p| Some(p.name()) == item["part"].as_str())?,
-                built: item["built"].as_bool()?,
-                reason: item["reason"].as_str()?.to_owned(),
-            })
-        })
-        .collect::<Option<Vec<_>>>()?;
-    Some((
-        plan,
-        v["counts"].as_object()?.clone(),
-        v["seconds"].as_object()?.clone(),
-    ))
+        .all(|item| PlanPart::PASS1.contains(&item.part))
+        .then_some((r.plan, r.counts, r.seconds))
 }
 
 // ---- encoding ----
@@ -424,11 +418,27 @@ mod tests {
                 built: true,
                 reason: "3000 photons".into(),
             }],
-            counts: json!({ "photons": { "k": 20 } })
-                .as_object()
-                .cloned()
-                .unwrap_or_default(),
-            seconds: JsonMap::new(),
+            counts: Pass1Counts {
+                photons: crate::report::PhotonCounts {
+                    global: crate::report::MapCounts {
+                        emitted: 3000,
+                        stored: 3000,
+                    },
+                    caustic: crate::report::MapCounts {
+                        emitted: 900,
+                        stored: 500,
+                    },
+                    k: 20,
+                    max_radius: 0.5,
+                    precomputed_records: 1500,
+                },
+                split: None,
+            },
+            seconds: Pass1Seconds {
+                photons: 0.25,
+                split: 0.125,
+                precompute: 0.0,
+            },
         }
     }
 
@@ -472,6 +482,7 @@ mod tests {
         }
         assert_eq!(back.plan[0].part, PlanPart::GlobalMap);
         assert_eq!(back.counts, original.counts);
+        assert_eq!(back.seconds, original.seconds);
         let e = read(&path, &key(&["photons.k=7"])).err().unwrap().to_string();
         assert!(e.contains("photons.k = 50, but the config has photons.k = 7"), "{e}");
     }

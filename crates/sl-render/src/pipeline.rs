@@ -8,9 +8,12 @@ use crate::film::{Film, render_rows};
 use crate::metrics::{ImageError, image_error};
 use crate::output::{ExrLayer, read_exr, write_exr_layers, write_json, write_png};
 use crate::passes::{PassImage, PassSample};
+use crate::report::{
+    CacheCounts, Counts, ErrorReport, ImageReport, MapCounts, Pass1Counts, Pass1Seconds, PassCounts, PhotonCounts,
+    RayReport, Report, Seconds, SplitCounts, TileReport, VisibilityCounts,
+};
 use crate::stages::{CacheSource, Pass1, Pass1Source, Stages, job_camera, prepare_scene};
 use crate::tiles::Tile;
-use serde_json::json;
 use sl_gather::{
     EavgRule, FinalGather, GatherScratch, MapSkipped, MapStats, PathTracer, PhotonMaps, PhotonPass, PhotonSettings,
     PhotonStats, PilotSettings, RayCounts, SampleState, SplitRule, VisibilityTable, VoxelSelection,
@@ -22,7 +25,7 @@ use std::sync::Arc;
 use std::time::Instant;
 
 /// A part of the pipeline the plan decides about.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, serde::Serialize)]
+#[derive(Clone, Copy, Debug, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
 pub enum PlanPart {
     /// Decoding the textures drawn materials use.
     #[serde(rename = "texture decoding")]
@@ -88,7 +91,7 @@ impl PlanPart {
 }
 
 /// One part of the pipeline, built or left out, and why (the report's `plan`).
-#[derive(Clone, Debug, serde::Serialize)]
+#[derive(Clone, Debug, serde::Serialize, serde::Deserialize)]
 pub struct PlanItem {
     /// What the part is.
     pub part: PlanPart,
@@ -103,7 +106,7 @@ pub struct RenderOutcome {
     /// The image.
     pub film: Film,
     /// The report (also written to `output.report` when set).
-    pub report: serde_json::Value,
+    pub report: Report,
     /// Error against the reference, when one was given.
     pub error: Option<ImageError>,
     /// Where pass 1 came from (`None`: the path tracer needs none).
@@ -178,7 +181,7 @@ fn photon_pass(cfg: &Config, scene: &Scene) -> Pass1 {
 }
 
 /// Pass 1's plan items, counts and seconds, in the report's words.
-fn pass1_report(cfg: &Config, pass: &PhotonPass, stats: &PhotonStats) -> (Vec<PlanItem>, JsonMap, JsonMap) {
+fn pass1_report(cfg: &Config, pass: &PhotonPass, stats: &PhotonStats) -> (Vec<PlanItem>, Pass1Counts, Pass1Seconds) {
     let depth = cfg.integrator.max_depth;
     let map_reason = |m: &MapStats, bounce: &str, key: &str| match *m {
         MapStats::Traced { emitted, stored } => format!("{emitted} photons emitted, {stored} stored"),
@@ -236,39 +239,38 @@ fn pass1_report(cfg: &Config, pass: &PhotonPass, stats: &PhotonStats) -> (Vec<Pl
         ),
         item(PlanPart::Split, pass.high.is_some(), split_reason),
     ];
-    let mut counts = JsonMap::new();
-    if let Some(s) = &stats.split {
-        counts.insert(
-            "split".into(),
-            json!({
-                "voxel_size": s.voxel_edge,
-                "eavg": s.eavg,
-                "eavg_rule": cfg.split.eavg.name(),
-                "eavg_scene": s.eavg_scene,
-                "eavg_importance": s.eavg_importance,
-                "emax": s.emax,
-                "threshold_flux": s.threshold,
-                "cmax": if s.cmax.is_finite() { json!(s.cmax) } else { json!("inf") },
-                "high_voxels": s.high_voxels,
-                "high_photons": s.high_photons,
-                "low_photons": s.low_photons,
-            }),
-        );
-    }
-    let (g, c) = (&stats.global, &stats.caustic);
-    counts.insert(
-        "photons".into(),
-        json!({
-            "global": { "emitted": g.emitted(), "stored": g.stored() },
-            "caustic": { "emitted": c.emitted(), "stored": c.stored() },
-            "k": pass.estimate.k,
-            "max_radius": pass.estimate.max_radius,
-            "precomputed_records": stats.precomputed_records,
+    let map = |m: &MapStats| MapCounts {
+        emitted: m.emitted(),
+        stored: m.stored(),
+    };
+    let counts = Pass1Counts {
+        photons: PhotonCounts {
+            global: map(&stats.global),
+            caustic: map(&stats.caustic),
+            k: pass.estimate.k,
+            max_radius: pass.estimate.max_radius as f64,
+            precomputed_records: stats.precomputed_records,
+        },
+        split: stats.split.as_ref().map(|s| SplitCounts {
+            voxel_size: s.voxel_edge as f64,
+            eavg: s.eavg,
+            eavg_rule: cfg.split.eavg.name().to_owned(),
+            eavg_scene: s.eavg_scene,
+            eavg_importance: s.eavg_importance,
+            emax: s.emax,
+            threshold_flux: s.threshold,
+            cmax: s.cmax,
+            high_voxels: s.high_voxels,
+            high_photons: s.high_photons,
+            low_photons: s.low_photons,
         }),
-    );
+    };
     let t = &stats.seconds;
-    let seconds = [("photons", t.photons), ("split", t.split), ("precompute", t.precompute)];
-    let seconds = seconds.into_iter().map(|(k, v)| (k.to_owned(), json!(v))).collect();
+    let seconds = Pass1Seconds {
+        photons: t.photons,
+        split: t.split,
+        precompute: t.precompute,
+    };
     (plan, counts, seconds)
 }
 
@@ -276,10 +278,8 @@ fn pass1_report(cfg: &Config, pass: &PhotonPass, stats: &PhotonStats) -> (Vec<Pl
 /// `counts.records_estimated` says how many of them this process needed —
 /// work, not a pass-1 figure: tiles sum it, and with a pass 1 shared in a
 /// batch earlier jobs' lookups count too.
-fn count_estimated_records(pass: &PhotonPass, counts: &mut JsonMap) {
-    if let Some(pre) = &pass.irradiance {
-        counts.insert("records_estimated".into(), json!(pre.estimated()));
-    }
+fn count_estimated_records(pass: &PhotonPass, counts: &mut Counts) {
+    counts.records_estimated = pass.irradiance.as_ref().map(|pre| pre.estimated());
 }
 
 /// Which `Eavg` the split used, with both measures (the plan's words).
@@ -406,12 +406,9 @@ fn irradiance_cache_pass(
     })?;
     bar.finish();
     let built = source == CacheSource::Built;
-    seconds.insert(
-        "cache".into(),
-        json!(if built { t.elapsed().as_secs_f64() } else { 0.0 }),
-    );
+    seconds.cache = Some(if built { t.elapsed().as_secs_f64() } else { 0.0 });
     if let CacheSource::Loaded(_) = source {
-        seconds.insert("cache_load".into(), json!(t.elapsed().as_secs_f64()));
+        seconds.cache_load = Some(t.elapsed().as_secs_f64());
     }
     let (cache, stats) = (&shared.cache, &shared.stats);
     plan.push(PlanItem {
@@ -437,14 +434,12 @@ fn irradiance_cache_pass(
             if ic.gradients { "on" } else { "off" }
         ),
     });
-    counts.insert(
-        "irradiance_cache".into(),
-        json!({
-            "records": cache.len(),
-            "records_per_pass": stats.records_per_pass,
-            "record_rays": stats.rays.gather + stats.rays.explicit,
-        }),
-    );
+    counts.irradiance_cache = Some(CacheCounts {
+        records: cache.len(),
+        records_per_pass: stats.records_per_pass.clone(),
+        record_rays: stats.rays.gather + stats.rays.explicit,
+        ..Default::default()
+    });
     Ok(Some(shared))
 }
 
@@ -476,9 +471,7 @@ fn learn_visibility(
     };
     let table = pass1.learn_visibility(scene, &pilot)?;
     let s = table.stats;
-    report
-        .seconds
-        .insert("visibility".into(), json!(t.elapsed().as_secs_f64()));
+    report.seconds.visibility = Some(t.elapsed().as_secs_f64());
     report.plan.push(PlanItem {
         part: PlanPart::Visibility,
         built: true,
@@ -487,10 +480,12 @@ fn learn_visibility(
             s.regions, s.rays_per_voxel, s.hits, s.rays
         ),
     });
-    report.counts.insert(
-        "visibility".into(),
-        json!({ "regions": s.regions, "rays": s.rays, "hits": s.hits, "rays_per_voxel": s.rays_per_voxel }),
-    );
+    report.counts.visibility = Some(VisibilityCounts {
+        regions: s.regions,
+        rays: s.rays,
+        hits: s.hits,
+        rays_per_voxel: s.rays_per_voxel,
+    });
     Some(table)
 }
 
@@ -564,7 +559,7 @@ fn render_camera_rays<V: PassSample>(
     pool: &rayon::ThreadPool,
     cfg: &Config,
     (camera, rows, label, progressive): (&Camera, std::ops::Range<u32>, &str, Option<Passes>),
-    seconds: &mut serde_json::Map<String, serde_json::Value>,
+    seconds: &mut Seconds,
     li: impl Fn(&sl_geometry::Ray, &mut sl_geometry::sampling::RandomStream, &mut RayCounts) -> V + Sync,
 ) -> Result<CameraRays, RenderError> {
     let (w, h) = (cfg.image.width, cfg.image.height);
@@ -585,7 +580,7 @@ fn render_camera_rays<V: PassSample>(
             Ok((sums.beauty::<V>(spp as f64), counts, nonfinite, None, passes))
         }
     });
-    seconds.insert("render".into(), json!(t_render.elapsed().as_secs_f64()));
+    seconds.render = t_render.elapsed().as_secs_f64();
     r
 }
 
@@ -792,7 +787,7 @@ pub fn write_cache_file(loaded: &LoadedConfig, out: &Path) -> Result<String, Ren
     crate::interrupt::check()?;
     let key = crate::stages::CacheKey::of(&cfg, scene.digest, &camera);
     let bytes = crate::cache_file::write(out, &key, &shared)?;
-    let cache_seconds = report.seconds.get("cache").and_then(|v| v.as_f64()).unwrap_or(0.0);
+    let cache_seconds = report.seconds.cache.unwrap_or(0.0);
     Ok(format!(
         "wrote {} ({} records, {:.2} MB) in {:.2} s (cache {:.2} s)",
         out.display(),
@@ -820,14 +815,12 @@ pub fn render_loaded_scene(loaded: &LoadedConfig, mut scene: Scene) -> Result<Re
     render_scene(&job, &scene, None, None, &pool, &mut Stages::default(), timing)
 }
 
-type JsonMap = serde_json::Map<String, serde_json::Value>;
-
 /// The report's plan, counts and seconds, as a render's stages add to them.
 #[derive(Default)]
 struct ReportParts {
     plan: Vec<PlanItem>,
-    counts: JsonMap,
-    seconds: JsonMap,
+    counts: Counts,
+    seconds: Seconds,
     /// Where pass 1 came from (`None`: no photons, the path tracer).
     pass1: Option<Pass1Source>,
 }
@@ -864,14 +857,12 @@ fn shared_pass1(
         stages.pass1(cfg, digest, || pool.install(|| photon_pass(cfg, scene)))
     })?;
     plan.extend(pass1.plan.iter().cloned());
-    counts.extend(pass1.counts.clone());
+    counts.pass1 = Some(pass1.counts.clone());
     if source == Pass1Source::Traced {
-        seconds.extend(pass1.seconds.clone());
+        seconds.pass1 = Some(pass1.seconds);
     } else {
-        for stage in ["photons", "split", "precompute"] {
-            seconds.insert(stage.into(), json!(0.0));
-        }
-        seconds.insert("pass1_load".into(), json!(t.elapsed().as_secs_f64()));
+        seconds.pass1 = Some(Pass1Seconds::default());
+        seconds.pass1_load = Some(t.elapsed().as_secs_f64());
     }
     plan.push(PlanItem {
         part: PlanPart::Pass1,
@@ -937,7 +928,7 @@ fn render_scene(
         });
     }
     let (w, h, spp) = (cfg.image.width, cfg.image.height, cfg.image.spp);
-    report.seconds.insert("load".into(), json!(load_seconds));
+    report.seconds.load = load_seconds;
 
     if progressive.is_some() && !cfg.output.passes.is_empty() {
         return Err(RenderError::Config {
@@ -1015,10 +1006,10 @@ fn render_scene(
             if let Some(c) = &cache_rays {
                 let gathered = c.gather + c.explicit + r.1.gather + r.1.explicit;
                 let pixels = cfg.image.width as f64 * rows.len() as f64;
-                if let Some(ic) = report.counts.get_mut("irradiance_cache") {
-                    ic["lookups"] = json!(r.1.cache_lookups);
-                    ic["fallbacks"] = json!(r.1.cache_fallbacks);
-                    ic["gather_rays_per_pixel"] = json!(gathered as f64 / pixels);
+                if let Some(ic) = report.counts.irradiance_cache.as_mut() {
+                    ic.lookups = Some(r.1.cache_lookups);
+                    ic.fallbacks = Some(r.1.cache_fallbacks);
+                    ic.gather_rays_per_pixel = Some(gathered as f64 / pixels);
                 }
                 r.1.add(c);
             }
@@ -1058,53 +1049,39 @@ fn render_scene(
             write_frame(cfg, (&film, &pass_images), &pass, pool)?;
         }
     }
-    report
-        .seconds
-        .insert("output".into(), json!(t_out.elapsed().as_secs_f64()));
-    report
-        .seconds
-        .insert("total".into(), json!(t_total.elapsed().as_secs_f64()));
-    let summary = scene.summary();
-    report.counts.insert("triangles".into(), json!(summary.triangles));
-    report.counts.insert("lights".into(), json!(scene.lights.len()));
-    report.counts.insert(
-        "rays".into(),
-        json!({
-            "camera": rays.camera,
-            "bounce": rays.bounce,
-            "shadow": rays.shadow,
-            "gather": rays.gather,
-            "explicit": rays.explicit,
-            "explicit_missed": rays.explicit_missed,
-            "total": rays.total(),
-        }),
-    );
-    report.counts.insert("nonfinite_samples".into(), json!(nonfinite));
-    if let Some((n, resumed)) = passes {
-        report.counts.insert(
-            "passes".into(),
-            json!({ "total": n, "resumed": resumed, "spp_total": n as u64 * spp as u64 }),
-        );
-    }
-    let pass1_source = report.pass1.take();
-    let mut report = json!({
-        "config": loaded.path,
-        "scene": cfg.scene,
-        "method": cfg.integrator.method,
-        "image": { "width": w, "height": h, "spp": spp },
-        "seed": cfg.seed,
-        "threads": threads,
-        "seconds": report.seconds,
-        "plan": report.plan,
-        "counts": report.counts,
-        "notes": scene.notes,
+    report.seconds.output = t_out.elapsed().as_secs_f64();
+    report.seconds.total = t_total.elapsed().as_secs_f64();
+    let counts = &mut report.counts;
+    (counts.triangles, counts.lights) = (scene.summary().triangles, scene.lights.len());
+    (counts.rays, counts.nonfinite_samples) = (RayReport::from(&rays), nonfinite);
+    counts.passes = passes.map(|(total, resumed)| PassCounts {
+        total,
+        resumed,
+        spp_total: total as u64 * spp as u64,
     });
-    if let Some(e) = &error {
-        report["error"] = json!({ "relmse": e.relmse, "rmse": e.rmse, "ssim": e.ssim, "reference": reference_path });
-    }
-    if let Some(tile) = job.tile {
-        report["tile"] = json!({ "index": tile.index, "count": tile.count, "rows": [rows.start, rows.end] });
-    }
+    let pass1_source = report.pass1.take();
+    let report = Report {
+        config: loaded.path.clone(),
+        scene: cfg.scene.clone(),
+        method: cfg.integrator.method,
+        image: ImageReport {
+            width: w,
+            height: h,
+            spp,
+        },
+        seed: cfg.seed,
+        threads,
+        seconds: report.seconds,
+        plan: report.plan,
+        counts: report.counts,
+        notes: scene.notes.clone(),
+        error: error.as_ref().map(|e| ErrorReport::of(e, reference_path)),
+        tile: job.tile.map(|tile| TileReport {
+            index: tile.index,
+            count: tile.count,
+            rows: [rows.start, rows.end],
+        }),
+    };
     if let Some(p) = &report_path {
         write_json(p, &report)?;
     }

@@ -295,9 +295,9 @@ pub struct Pass1 {
     /// Its plan items (each part of pass 1, built or left out, and why).
     pub plan: Vec<PlanItem>,
     /// Its counts (`photons`, `split`).
-    pub counts: serde_json::Map<String, serde_json::Value>,
+    pub counts: crate::report::Pass1Counts,
     /// Seconds of its stages when it was built (`photons`, `split`, `precompute`).
-    pub seconds: serde_json::Map<String, serde_json::Value>,
+    pub seconds: crate::report::Pass1Seconds,
 }
 
 /// Where a job's irradiance cache came from.

@@ -580,7 +580,7 @@ fn one_voxel_spot(m: &MethodSpec) -> Result<String, String> {
         ..Settings::default()
     };
     let out = render(laser_room(), m, &set.toml())?;
-    let voxels = &out.report["counts"]["split"]["high_voxels"];
+    let voxels = out.report.counts.split().map_or(0, |s| s.high_voxels);
     let wide = mean(&set.render(patch_room_overview(), unsplit(m))?);
     let spot = mean(&out.film);
     within(

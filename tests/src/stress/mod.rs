@@ -168,7 +168,7 @@ pub fn config(method: &MethodSpec, toml: &str) -> LoadedConfig {
 /// is finite and no non-finite sample was discarded.
 pub fn render(scene: Scene, method: &MethodSpec, toml: &str) -> Result<RenderOutcome, String> {
     let out = sl_render::render_loaded_scene(&config(method, toml), scene)?;
-    let nonfinite = out.report["counts"]["nonfinite_samples"].as_u64().unwrap_or(u64::MAX);
+    let nonfinite = out.report.counts.nonfinite_samples;
     if nonfinite != 0 {
         return Err(format!("{nonfinite} non-finite samples"));
     }

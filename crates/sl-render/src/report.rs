@@ -1,0 +1,414 @@
+//! The render report (`output.report`; README "The report"): what a render
+//! built and left out, its counts and its seconds, as types serialised to
+//! the JSON the README documents — counts as integers, seconds as numbers,
+//! a part absent where the render had none of it (no `split` without a
+//! split, no `tile` for a whole frame). A new figure is a field here, so
+//! every place that fills the report must decide about it.
+//!
+//! Pass 1's part ([`Pass1Counts`], [`Pass1Seconds`] and its plan items)
+//! also travels in photon files, so it reads back too.
+
+use crate::config::Method;
+use crate::metrics::ImageError;
+use crate::pipeline::PlanItem;
+use serde::{Deserialize, Serialize};
+use sl_gather::RayCounts;
+use std::collections::BTreeMap;
+use std::path::PathBuf;
+
+/// One render's report.
+#[derive(Clone, Debug, Serialize)]
+pub struct Report {
+    /// The config file.
+    pub config: PathBuf,
+    /// The scene file.
+    pub scene: PathBuf,
+    /// The pass-2 integrator.
+    pub method: Method,
+    /// Image size and samples per pixel.
+    pub image: ImageReport,
+    /// The render's seed.
+    pub seed: u64,
+    /// Worker threads.
+    pub threads: usize,
+    /// Wall seconds per stage.
+    pub seconds: Seconds,
+    /// Each part of the pipeline, built or left out, and why.
+    pub plan: Vec<PlanItem>,
+    /// Photons, voxels, records, rays.
+    pub counts: Counts,
+    /// The importer's notes on the scene.
+    pub notes: Vec<String>,
+    /// Error against the reference, when one was given.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub error: Option<ErrorReport>,
+    /// The tile, for `render --tile I/N`.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub tile: Option<TileReport>,
+}
+
+/// `image`: the film rendered.
+#[derive(Clone, Copy, Debug, Serialize)]
+pub struct ImageReport {
+    /// Pixels across.
+    pub width: u32,
+    /// Pixels down.
+    pub height: u32,
+    /// Camera rays per pixel.
+    pub spp: u32,
+}
+
+/// `error`: the image against the reference.
+#[derive(Clone, Debug, Serialize)]
+pub struct ErrorReport {
+    /// Relative mean squared error.
+    pub relmse: f64,
+    /// Root mean squared error.
+    pub rmse: f64,
+    /// Structural similarity of the tone-mapped luminance.
+    pub ssim: f64,
+    /// The reference EXR.
+    pub reference: Option<PathBuf>,
+}
+
+impl ErrorReport {
+    /// The report of `e` against the reference `reference`.
+    pub fn of(e: &ImageError, reference: Option<PathBuf>) -> Self {
+        let ImageError { relmse, rmse, ssim } = *e;
+        Self {
+            relmse,
+            rmse,
+            ssim,
+            reference,
+        }
+    }
+}
+
+/// `tile`: which band of the image this render holds.
+#[derive(Clone, Copy, Debug, Serialize)]
+pub struct TileReport {
+    /// Which tile, `0..count`.
+    pub index: u32,
+    /// How many tiles the image is split into.
+    pub count: u32,
+    /// Its pixel rows, `[start, end)`.
+    pub rows: [u32; 2],
+}
+
+/// `seconds`: wall seconds of each stage that ran, and `total`.
+#[derive(Clone, Debug, Default, Serialize)]
+pub struct Seconds {
+    /// Loading the scene (0 when a batch's earlier job loaded it).
+    pub load: f64,
+    /// Pass 1's stages (photon mapping only; 0 when pass 1 was reused or read).
+    #[serde(flatten)]
+    pub pass1: Option<Pass1Seconds>,
+    /// Reading or reusing pass 1 (`photons.load`, a batch).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub pass1_load: Option<f64>,
+    /// Learning the visibility table (`gather.selection = "visibility"`).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub visibility: Option<f64>,
+    /// Building the irradiance cache (0 when reused or read).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub cache: Option<f64>,
+    /// Reading the irradiance cache (`irradiance_cache.load`).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub cache_load: Option<f64>,
+    /// Pass 2 over the film.
+    pub render: f64,
+    /// Writing the outputs (and rendering the AOVs).
+    pub output: f64,
+    /// The whole render.
+    pub total: f64,
+}
+
+impl Seconds {
+    /// Every stage's seconds by its name in the report.
+    pub fn by_stage(&self) -> BTreeMap<String, f64> {
+        let value = serde_json::to_value(self).unwrap_or_default();
+        let stages = value.as_object().into_iter().flatten();
+        stages.filter_map(|(k, v)| Some((k.clone(), v.as_f64()?))).collect()
+    }
+}
+
+/// Pass 1's seconds, as traced.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Serialize, Deserialize)]
+pub struct Pass1Seconds {
+    /// Tracing photons.
+    pub photons: f64,
+    /// The low/high-energy split.
+    pub split: f64,
+    /// Placing the precomputed-irradiance records.
+    pub precompute: f64,
+}
+
+/// `counts`: what the render traced, stored and built.
+#[derive(Clone, Debug, Default, Serialize)]
+pub struct Counts {
+    /// Triangles in the scene.
+    pub triangles: usize,
+    /// Lights in the scene.
+    pub lights: usize,
+    /// Rays traced in pass 2 (and by the cache's records).
+    pub rays: RayReport,
+    /// Samples dropped because they were not finite.
+    pub nonfinite_samples: u64,
+    /// A progressive render's passes.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub passes: Option<PassCounts>,
+    /// Pass 1's photons and split (photon mapping only).
+    #[serde(flatten)]
+    pub pass1: Option<Pass1Counts>,
+    /// Precomputed-irradiance records this process estimated (at their
+    /// first lookup): work, summed over tiles.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub records_estimated: Option<usize>,
+    /// The irradiance cache (`gather.mode = "cache"`).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub irradiance_cache: Option<CacheCounts>,
+    /// The visibility table (`gather.selection = "visibility"`).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub visibility: Option<VisibilityCounts>,
+}
+
+impl Counts {
+    /// Pass 1's split figures, when a split was made.
+    pub fn split(&self) -> Option<&SplitCounts> {
+        self.pass1.as_ref()?.split.as_ref()
+    }
+}
+
+/// `counts.rays`.
+#[derive(Clone, Copy, Debug, Default, Serialize)]
+pub struct RayReport {
+    /// Camera rays.
+    pub camera: u64,
+    /// Path-tracer and specular-walk bounces.
+    pub bounce: u64,
+    /// Shadow rays.
+    pub shadow: u64,
+    /// Gather rays.
+    pub gather: u64,
+    /// Explicit rays towards high-energy voxels.
+    pub explicit: u64,
+    /// Explicit rays that missed their target.
+    pub explicit_missed: u64,
+    /// All of them.
+    pub total: u64,
+}
+
+impl From<&RayCounts> for RayReport {
+    fn from(r: &RayCounts) -> Self {
+        Self {
+            camera: r.camera,
+            bounce: r.bounce,
+            shadow: r.shadow,
+            gather: r.gather,
+            explicit: r.explicit,
+            explicit_missed: r.explicit_missed,
+            total: r.total(),
+        }
+    }
+}
+
+/// `counts.passes`: a progressive render's passes.
+#[derive(Clone, Copy, Debug, Serialize)]
+pub struct PassCounts {
+    /// Passes in the image.
+    pub total: u32,
+    /// Of those, passes read from the checkpoint.
+    pub resumed: u32,
+    /// Samples per pixel in all.
+    pub spp_total: u64,
+}
+
+/// Pass 1's counts: `counts.photons` and `counts.split`.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct Pass1Counts {
+    /// The photon maps.
+    pub photons: PhotonCounts,
+    /// The split, when one was made.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub split: Option<SplitCounts>,
+}
+
+/// `counts.photons`.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct PhotonCounts {
+    /// The global map.
+    pub global: MapCounts,
+    /// The caustic map.
+    pub caustic: MapCounts,
+    /// Photons per density estimate.
+    pub k: usize,
+    /// The estimate's largest radius (m).
+    pub max_radius: f64,
+    /// Precomputed-irradiance records placed.
+    pub precomputed_records: usize,
+}
+
+/// One photon map's photons.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+pub struct MapCounts {
+    /// Photons emitted.
+    pub emitted: u64,
+    /// Photons stored.
+    pub stored: usize,
+}
+
+/// `counts.split`: the paper's figures of the low/high-energy split.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct SplitCounts {
+    /// Voxel edge (m).
+    pub voxel_size: f64,
+    /// The `Eavg` used (W/m²).
+    pub eavg: f64,
+    /// `split.eavg`: "importance" or "scene".
+    pub eavg_rule: String,
+    /// Eq. 2's `Eavg` over all surfaces.
+    pub eavg_scene: f64,
+    /// The camera-importance `Eavg` (`null`: not measured).
+    pub eavg_importance: Option<f64>,
+    /// `Emax` (W/m²).
+    pub emax: f64,
+    /// A voxel's flux threshold, `Emax · A`.
+    pub threshold_flux: f64,
+    /// Eq. 1's `cmax` from the mean photon flux; `"inf"` when infinite.
+    #[serde(with = "number_or_inf")]
+    pub cmax: f64,
+    /// High-energy voxels.
+    pub high_voxels: usize,
+    /// Photons in the high-energy map.
+    pub high_photons: usize,
+    /// Photons in the low-energy map.
+    pub low_photons: usize,
+}
+
+/// A number that JSON cannot hold when infinite: `"inf"` then.
+mod number_or_inf {
+    use serde::{Deserialize, Deserializer, Serializer};
+
+    pub fn serialize<S: Serializer>(v: &f64, s: S) -> Result<S::Ok, S::Error> {
+        if v.is_finite() {
+            s.serialize_f64(*v)
+        } else {
+            s.serialize_str("inf")
+        }
+    }
+
+    #[derive(Deserialize)]
+    #[serde(untagged)]
+    enum NumberOrWord {
+        Number(f64),
+        Word(String),
+    }
+
+    pub fn deserialize<'de, D: Deserializer<'de>>(d: D) -> Result<f64, D::Error> {
+        match NumberOrWord::deserialize(d)? {
+            NumberOrWord::Number(v) => Ok(v),
+            NumberOrWord::Word(w) if w == "inf" => Ok(f64::INFINITY),
+            NumberOrWord::Word(w) => Err(serde::de::Error::custom(format!("`{w}` is not a number or \"inf\""))),
+        }
+    }
+}
+
+/// `counts.irradiance_cache`.
+#[derive(Clone, Debug, Default, Serialize)]
+pub struct CacheCounts {
+    /// Records in the cache.
+    pub records: usize,
+    /// Records placed by each coarse-to-fine pass.
+    pub records_per_pass: Vec<usize>,
+    /// Rays the records traced.
+    pub record_rays: u64,
+    /// Lookups by camera samples (after the render).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub lookups: Option<u64>,
+    /// Lookups no record could serve (gathered at the pixel).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub fallbacks: Option<u64>,
+    /// Gather and explicit rays per pixel, records' and fallbacks' together.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub gather_rays_per_pixel: Option<f64>,
+}
+
+/// `counts.visibility`: the visibility table.
+#[derive(Clone, Copy, Debug, Serialize)]
+pub struct VisibilityCounts {
+    /// Regions of gather points.
+    pub regions: usize,
+    /// Pilot explicit rays traced.
+    pub rays: u64,
+    /// Of those, rays that reached their photon.
+    pub hits: u64,
+    /// Rays per region and voxel.
+    pub rays_per_voxel: u32,
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn an_infinite_cmax_reads_back_from_its_word() {
+        let split = SplitCounts {
+            voxel_size: 0.5,
+            eavg: 1.0,
+            eavg_rule: "scene".into(),
+            eavg_scene: 1.0,
+            eavg_importance: None,
+            emax: f64::INFINITY,
+            threshold_flux: 2.0,
+            cmax: f64::INFINITY,
+            high_voxels: 0,
+            high_photons: 0,
+            low_photons: 9,
+        };
+        let text = serde_json::to_string(&split).unwrap();
+        assert!(
+            text.contains("\"cmax\":\"inf\"") && text.contains("\"eavg_importance\":null"),
+            "{text}"
+        );
+        // Pass 1's part of a photon file reads back as written.
+        let counts = Pass1Counts {
+            photons: PhotonCounts {
+                global: MapCounts { emitted: 10, stored: 9 },
+                caustic: MapCounts { emitted: 0, stored: 0 },
+                k: 50,
+                max_radius: 0.25,
+                precomputed_records: 3,
+            },
+            split: Some(SplitCounts { emax: 3.0, ..split }),
+        };
+        let back: Pass1Counts = serde_json::from_str(&serde_json::to_string(&counts).unwrap()).unwrap();
+        assert_eq!(back, counts);
+    }
+
+    #[test]
+    fn absent_parts_are_left_out_and_stages_listed_by_name() {
+        let seconds = Seconds {
+            load: 1.0,
+            render: 2.0,
+            output: 0.5,
+            total: 3.5,
+            ..Default::default()
+        };
+        let v = serde_json::to_value(&seconds).unwrap();
+        let keys: Vec<&str> = v.as_object().unwrap().keys().map(String::as_str).collect();
+        assert_eq!(keys, ["load", "output", "render", "total"]);
+        assert_eq!(seconds.by_stage()["total"], 3.5);
+        let with_pass1 = Seconds {
+            pass1: Some(Pass1Seconds {
+                photons: 0.25,
+                split: 0.0,
+                precompute: 0.125,
+            }),
+            ..seconds
+        };
+        assert_eq!(with_pass1.by_stage()["photons"], 0.25);
+        let v = serde_json::to_value(Counts::default()).unwrap();
+        let keys: Vec<&str> = v.as_object().unwrap().keys().map(String::as_str).collect();
+        assert_eq!(keys, ["lights", "nonfinite_samples", "rays", "triangles"]);
+    }
+}
