@@ -97,6 +97,109 @@ fn a_good_config_writes_exr_png_and_report() {
     assert!(report.contains("\"relmse\"") && report.contains("\"rmse\""));
 }
 
+/// Every value of a JSON report as `path: kind`, arrays by their first
+/// element (`plan[].part: string`): the report's shape, values aside.
+fn shape(v: &serde_json::Value, path: &str, out: &mut std::collections::BTreeSet<String>) {
+    use serde_json::Value;
+    let kind = match v {
+        Value::Object(m) => {
+            m.iter().for_each(|(k, x)| shape(x, &format!("{path}.{k}"), out));
+            return;
+        }
+        Value::Array(a) => {
+            a.iter().take(1).for_each(|x| shape(x, &format!("{path}[]"), out));
+            "array"
+        }
+        Value::Number(n) if n.is_u64() => "integer",
+        Value::Number(_) => "number",
+        Value::String(_) => "string",
+        Value::Bool(_) => "bool",
+        Value::Null => "null",
+    };
+    out.insert(format!("{path}: {kind}"));
+}
+
+/// Regression: the report was JSON built by hand, so a count could be
+/// written as a float, a key misspelt or dropped without a compile error.
+/// A real render of the spotlight room with the split and the irradiance
+/// cache writes the keys README documents, counts as integers and seconds
+/// as numbers — nothing more, nothing less.
+#[test]
+fn a_cache_render_reports_the_documented_keys_counts_as_integers_seconds_as_numbers() {
+    let dir = temp_dir("report-shape");
+    let config = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../configs/regress/spotlight-cache.toml");
+    let report = dir.join("r.json");
+    let out = bin()
+        .arg("render")
+        .arg(&config)
+        .args([
+            "--set",
+            "image.width=32",
+            "--set",
+            "image.height=24",
+            "--set",
+            "photons.global=20000",
+        ])
+        .args([
+            "--set",
+            "irradiance_cache.stratified=16",
+            "--set",
+            "irradiance_cache.explicit=8",
+        ])
+        .arg("--set")
+        .arg(format!("output.report={}", report.display()))
+        .arg("-o")
+        .arg(dir.join("r.exr"))
+        .output()
+        .unwrap();
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    let value: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(&report).unwrap()).unwrap();
+    let mut found = std::collections::BTreeSet::new();
+    shape(&value, "", &mut found);
+    let integers = [
+        "image.width image.height image.spp seed threads",
+        "counts.triangles counts.lights counts.nonfinite_samples counts.records_estimated",
+        "counts.rays.camera counts.rays.bounce counts.rays.shadow counts.rays.gather counts.rays.explicit",
+        "counts.rays.explicit_missed counts.rays.total",
+        "counts.photons.global.emitted counts.photons.global.stored counts.photons.caustic.emitted",
+        "counts.photons.caustic.stored counts.photons.k counts.photons.precomputed_records",
+        "counts.split.high_voxels counts.split.high_photons counts.split.low_photons",
+        "counts.irradiance_cache.records counts.irradiance_cache.records_per_pass[]",
+        "counts.irradiance_cache.record_rays counts.irradiance_cache.lookups counts.irradiance_cache.fallbacks",
+    ];
+    let numbers = [
+        "seconds.load seconds.photons seconds.split seconds.precompute seconds.cache seconds.render",
+        "seconds.output seconds.total counts.photons.max_radius counts.split.voxel_size counts.split.eavg",
+        "counts.split.eavg_scene counts.split.eavg_importance counts.split.emax counts.split.threshold_flux",
+        "counts.split.cmax counts.irradiance_cache.gather_rays_per_pixel",
+    ];
+    let words = ["config scene method plan[].part plan[].reason counts.split.eavg_rule"];
+    let mut expected = std::collections::BTreeSet::new();
+    for (lines, kind) in [
+        (&integers[..], "integer"),
+        (&numbers[..], "number"),
+        (&words[..], "string"),
+    ] {
+        for key in lines.iter().flat_map(|l| l.split_whitespace()) {
+            expected.insert(format!(".{key}: {kind}"));
+        }
+    }
+    for extra in [
+        ".plan[].built: bool",
+        ".plan: array",
+        ".notes: array",
+        ".counts.irradiance_cache.records_per_pass: array",
+    ] {
+        expected.insert(extra.to_owned());
+    }
+    let missing: Vec<_> = expected.difference(&found).collect();
+    let unexpected: Vec<_> = found.difference(&expected).collect();
+    assert!(
+        missing.is_empty() && unexpected.is_empty(),
+        "missing {missing:?}, unexpected {unexpected:?}"
+    );
+}
+
 #[test]
 fn info_prints_triangles_lights_and_bounds() {
     let dir = floor_dir("info");
