@@ -132,20 +132,12 @@ fn a_cache_render_reports_the_documented_keys_counts_as_integers_seconds_as_numb
     let out = bin()
         .arg("render")
         .arg(&config)
-        .args([
-            "--set",
-            "image.width=32",
-            "--set",
-            "image.height=24",
-            "--set",
-            "photons.global=20000",
-        ])
-        .args([
-            "--set",
-            "irradiance_cache.stratified=16",
-            "--set",
-            "irradiance_cache.explicit=8",
-        ])
+        .args(
+            "image.width=32 image.height=24 photons.global=20000 irradiance_cache.stratified=16 \
+             irradiance_cache.explicit=8"
+                .split_whitespace()
+                .flat_map(|s| ["--set", s]),
+        )
         .arg("--set")
         .arg(format!("output.report={}", report.display()))
         .arg("-o")

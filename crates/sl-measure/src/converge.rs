@@ -64,20 +64,21 @@ pub struct Sweep {
 }
 
 impl std::str::FromStr for Sweep {
-    type Err = String;
-    fn from_str(s: &str) -> Result<Self, String> {
-        let (k, v) = s
-            .split_once('=')
-            .ok_or_else(|| format!("--sweep {s}: expected key=v1,v2,…, e.g. --sweep image.spp=4,8,16"))?;
+    type Err = MeasureError;
+    fn from_str(s: &str) -> Result<Self, MeasureError> {
+        let bad = || {
+            MeasureError::invalid(format!(
+                "--sweep {s}: expected key=v1,v2,…, e.g. --sweep image.spp=4,8,16"
+            ))
+        };
+        let (k, v) = s.split_once('=').ok_or_else(bad)?;
         let values: Vec<String> = v
             .split(',')
             .map(|x| x.trim().to_owned())
             .filter(|x| !x.is_empty())
             .collect();
         if k.trim().is_empty() || values.is_empty() {
-            return Err(format!(
-                "--sweep {s}: expected key=v1,v2,…, e.g. --sweep image.spp=4,8,16"
-            ));
+            return Err(bad());
         }
         Ok(Self {
             key: k.trim().to_owned(),
@@ -386,7 +387,13 @@ mod tests {
     fn sweeps_parse_and_must_zip() {
         let s: Sweep = "image.spp=4, 8,16".parse().unwrap();
         assert_eq!(s.values, ["4", "8", "16"]);
-        assert!("image.spp".parse::<Sweep>().unwrap_err().contains("key=v1,v2"));
+        assert!(
+            "image.spp"
+                .parse::<Sweep>()
+                .unwrap_err()
+                .to_string()
+                .contains("key=v1,v2")
+        );
         assert!("=1".parse::<Sweep>().is_err());
     }
 

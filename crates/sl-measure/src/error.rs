@@ -1,29 +1,21 @@
-//! The measuring tools' errors: a render's own ([`RenderError`], an
-//! interrupt among them) kept as it is, and what measuring adds — an
-//! unblessed reference, a sidecar or settings that do not fit, a plot that
-//! cannot be drawn. Messages name the file and the fix.
+//! The measuring tools' errors: sl-render's own ([`RenderError`]: a
+//! render, a config, an unfit file, an interrupt) kept as it is, and what
+//! measuring adds — an unblessed reference, settings that do not go
+//! together, a plot that cannot be drawn. Messages name the file and the
+//! fix.
 
 use sl_render::RenderError;
-use std::path::{Path, PathBuf};
+use std::path::Path;
 
 /// Why a measurement did not finish.
 #[derive(Debug, thiserror::Error)]
 pub enum MeasureError {
-    /// A render, a config or an image file failed (or Ctrl-C stopped it).
+    /// A render, a config or a file failed (or Ctrl-C stopped the render).
     #[error(transparent)]
     Render(#[from] RenderError),
     /// A regression case's reference is missing or unreadable: bless it.
     #[error("{0} (run `cargo xtask regress --bless`)")]
     Unblessed(#[source] RenderError),
-    /// A file the measurement reads is unfit (a reference's sidecar, a
-    /// reference of another size).
-    #[error("{}: {message}", path.display())]
-    File {
-        /// The file.
-        path: PathBuf,
-        /// What is wrong with it and the fix.
-        message: String,
-    },
     /// The measurement's settings do not go together.
     #[error("{message}")]
     Invalid {
@@ -39,12 +31,10 @@ pub enum MeasureError {
 }
 
 impl MeasureError {
-    /// The file at `path` is unfit: `message` says why and the fix.
+    /// The file at `path` (a reference's sidecar, a reference of another
+    /// size) is unfit: `message` says why and the fix.
     pub fn file(path: &Path, message: String) -> Self {
-        MeasureError::File {
-            path: path.to_path_buf(),
-            message,
-        }
+        MeasureError::Render(RenderError::file(path, message))
     }
 
     /// Settings that do not go together.

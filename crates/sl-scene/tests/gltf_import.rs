@@ -16,6 +16,7 @@ use glam::{Mat4, Quat, Vec3};
 use serde_json::{Value, json};
 use sl_geometry::Ray;
 use sl_scene::{ImportOptions, Light, MaterialKind, Scene, SceneError, load_gltf, srgb_to_linear};
+use sl_testkit::gltf_writer::{base64, glb_chunks};
 use std::f32::consts::{FRAC_PI_2, FRAC_PI_4};
 use std::path::{Path, PathBuf};
 use std::sync::atomic::{AtomicUsize, Ordering};
@@ -49,48 +50,6 @@ impl Drop for TempDir {
     fn drop(&mut self) {
         let _ = std::fs::remove_dir_all(&self.0);
     }
-}
-
-/// Standard base64 with padding (RFC 4648), as glTF data URIs use.
-fn base64(bytes: &[u8]) -> String {
-    const ALPHABET: &[u8; 64] = b"ABCDEFGHIJKLMNOPQRSTUVWXYZabcdefghijklmnopqrstuvwxyz0123456789+/";
-    let mut out = String::with_capacity(bytes.len().div_ceil(3) * 4);
-    for chunk in bytes.chunks(3) {
-        let b = [chunk[0], *chunk.get(1).unwrap_or(&0), *chunk.get(2).unwrap_or(&0)];
-        let n = (b[0] as u32) << 16 | (b[1] as u32) << 8 | b[2] as u32;
-        for k in 0..4 {
-            if k <= chunk.len() {
-                out.push(ALPHABET[(n >> (18 - 6 * k) & 63) as usize] as char);
-            } else {
-                out.push('=');
-            }
-        }
-    }
-    out
-}
-
-/// A binary glTF: 12-byte header, JSON chunk padded with spaces, optional
-/// BIN chunk padded with zeros.
-fn glb(json: &[u8], bin: Option<&[u8]>) -> Vec<u8> {
-    let mut json = json.to_vec();
-    json.resize(json.len().next_multiple_of(4), b' ');
-    let mut chunks = Vec::new();
-    chunks.extend((json.len() as u32).to_le_bytes());
-    chunks.extend(b"JSON");
-    chunks.extend(&json);
-    if let Some(bin) = bin {
-        let mut bin = bin.to_vec();
-        bin.resize(bin.len().next_multiple_of(4), 0);
-        chunks.extend((bin.len() as u32).to_le_bytes());
-        chunks.extend(b"BIN\0");
-        chunks.extend(&bin);
-    }
-    let mut out = Vec::new();
-    out.extend(b"glTF");
-    out.extend(2u32.to_le_bytes());
-    out.extend((12 + chunks.len() as u32).to_le_bytes());
-    out.extend(chunks);
-    out
 }
 
 /// The three ways a glTF file holds its binary data.
@@ -299,7 +258,11 @@ impl Doc {
             }
             Container::Glb => {
                 let path = dir.path(&format!("{name}.glb"));
-                std::fs::write(&path, glb(&json, (!self.bin.is_empty()).then_some(&self.bin[..]))).unwrap();
+                std::fs::write(
+                    &path,
+                    glb_chunks(&json, (!self.bin.is_empty()).then_some(&self.bin[..])),
+                )
+                .unwrap();
                 path
             }
         };
@@ -1762,7 +1725,7 @@ fn bad_truncated_glb() {
     let doc = good_doc();
     let json = doc.json_for(Container::Glb, "");
     let p = dir.path("no-bin.glb");
-    std::fs::write(&p, glb(&json, None)).unwrap();
+    std::fs::write(&p, glb_chunks(&json, None)).unwrap();
     check_message(
         &p,
         load_gltf(&p, &ImportOptions::default()),
@@ -2115,7 +2078,7 @@ fn bad_json() {
     }
     // A .glb with a broken JSON chunk.
     let p = dir.path("bad-json.glb");
-    std::fs::write(&p, glb(b"{ \"asset\": ", None)).unwrap();
+    std::fs::write(&p, glb_chunks(b"{ \"asset\": ", None)).unwrap();
     check_message(
         &p,
         load_gltf(&p, &ImportOptions::default()),

@@ -703,25 +703,47 @@ impl GltfBuilder {
 /// (zero-padded) in the GLB 2 container. `json` must not name a buffer URI
 /// for buffer 0 (the BIN chunk is that buffer).
 pub fn glb(json: &str, bin: &[u8]) -> Vec<u8> {
-    let mut j = json.as_bytes().to_vec();
-    while !j.len().is_multiple_of(4) {
-        j.push(b' ');
+    glb_chunks(json.as_bytes(), Some(bin))
+}
+
+/// [`glb`] of raw JSON bytes — which an importer's tests may break on
+/// purpose — with the BIN chunk left out when `bin` is `None`.
+pub fn glb_chunks(json: &[u8], bin: Option<&[u8]>) -> Vec<u8> {
+    let mut chunks = Vec::new();
+    let mut chunk = |kind: &[u8; 4], data: &[u8], pad: u8| {
+        let mut data = data.to_vec();
+        data.resize(data.len().next_multiple_of(4), pad);
+        chunks.extend((data.len() as u32).to_le_bytes());
+        chunks.extend(kind);
+        chunks.extend(data);
+    };
+    chunk(b"JSON", json, b' ');
+    if let Some(bin) = bin {
+        chunk(b"BIN\0", bin, 0);
     }
-    let mut b = bin.to_vec();
-    while !b.len().is_multiple_of(4) {
-        b.push(0);
-    }
-    let total = 12 + 8 + j.len() + 8 + b.len();
-    let mut out = Vec::with_capacity(total);
+    let mut out = Vec::with_capacity(12 + chunks.len());
     out.extend(b"glTF");
     out.extend(2u32.to_le_bytes());
-    out.extend((total as u32).to_le_bytes());
-    out.extend((j.len() as u32).to_le_bytes());
-    out.extend(b"JSON");
-    out.extend(j);
-    out.extend((b.len() as u32).to_le_bytes());
-    out.extend(b"BIN\0");
-    out.extend(b);
+    out.extend((12 + chunks.len() as u32).to_le_bytes());
+    out.extend(chunks);
+    out
+}
+
+/// Standard base64 with padding (RFC 4648), as glTF `data:` URIs use.
+pub fn base64(bytes: &[u8]) -> String {
+    const ALPHABET: &[u8; 64] = b"ABCDEFGHIJKLMNOPQRSTUVWXYZabcdefghijklmnopqrstuvwxyz0123456789+/";
+    let mut out = String::with_capacity(bytes.len().div_ceil(3) * 4);
+    for chunk in bytes.chunks(3) {
+        let b = [chunk[0], *chunk.get(1).unwrap_or(&0), *chunk.get(2).unwrap_or(&0)];
+        let n = (b[0] as u32) << 16 | (b[1] as u32) << 8 | b[2] as u32;
+        for k in 0..4 {
+            if k <= chunk.len() {
+                out.push(ALPHABET[(n >> (18 - 6 * k) & 63) as usize] as char);
+            } else {
+                out.push('=');
+            }
+        }
+    }
     out
 }
 
