@@ -22,7 +22,7 @@ fn mirror_chains_in_final_gathering_end_by_russian_roulette() {
     for m in photon_methods() {
         let out = crate::stress::render(mirror_box_scene(), m, &mirror_box_settings_toml()).unwrap();
         let rays = &out.report.counts.rays;
-        let (camera, bounce) = (rays.camera as f64, rays.bounce as f64);
+        let (camera, bounce) = (rays.by_kind.camera as f64, rays.by_kind.bounce as f64);
         // Σ 0.9ⁿ: about 10 bounces per camera ray, not 100 000.
         assert!(
             bounce < 30.0 * camera,

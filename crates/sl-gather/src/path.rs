@@ -8,6 +8,7 @@ use sl_scene::{BsdfSample, Light, LightSample, MAX_PASS_THROUGH, Scene, ShadowTa
 /// Rays traced, by kind; summed over pixels in a fixed order so reports
 /// are deterministic.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize))]
 pub struct RayCounts {
     /// Primary rays from the camera.
     pub camera: u64,
@@ -21,9 +22,12 @@ pub struct RayCounts {
     pub explicit: u64,
     /// Explicit rays whose first hit was not in the chosen voxel (V = 0).
     pub explicit_missed: u64,
-    /// Irradiance-cache lookups at camera-ray hits.
+    /// Irradiance-cache lookups at camera-ray hits (no rays: serialised
+    /// with the cache's figures, not here).
+    #[cfg_attr(feature = "serde", serde(skip))]
     pub cache_lookups: u64,
     /// Lookups no record covered, gathered at the pixel instead.
+    #[cfg_attr(feature = "serde", serde(skip))]
     pub cache_fallbacks: u64,
 }
 

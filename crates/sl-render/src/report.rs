@@ -179,21 +179,13 @@ impl Counts {
     }
 }
 
-/// `counts.rays`.
+/// `counts.rays`: rays by kind (camera, bounce, shadow, gather, explicit,
+/// explicit_missed) and their `total`.
 #[derive(Clone, Copy, Debug, Default, Serialize)]
 pub struct RayReport {
-    /// Camera rays.
-    pub camera: u64,
-    /// Path-tracer and specular-walk bounces.
-    pub bounce: u64,
-    /// Shadow rays.
-    pub shadow: u64,
-    /// Gather rays.
-    pub gather: u64,
-    /// Explicit rays towards high-energy voxels.
-    pub explicit: u64,
-    /// Explicit rays that missed their target.
-    pub explicit_missed: u64,
+    /// Rays by kind.
+    #[serde(flatten)]
+    pub by_kind: RayCounts,
     /// All of them.
     pub total: u64,
 }
@@ -201,12 +193,7 @@ pub struct RayReport {
 impl From<&RayCounts> for RayReport {
     fn from(r: &RayCounts) -> Self {
         Self {
-            camera: r.camera,
-            bounce: r.bounce,
-            shadow: r.shadow,
-            gather: r.gather,
-            explicit: r.explicit,
-            explicit_missed: r.explicit_missed,
+            by_kind: *r,
             total: r.total(),
         }
     }
