@@ -74,7 +74,7 @@ pub fn render_row(
                 scene.name
             ));
         }
-        seconds += out.report["seconds"]["total"].as_f64().unwrap_or(f64::NAN);
+        seconds += out.report.seconds.total;
         global = loaded.config.photons.global;
         halves.push(out.film);
     }

@@ -18,7 +18,9 @@
 //! time is measured once and added to every point's total (a user pays it
 //! once per render), and reported as the `load` stage.
 
+use crate::MeasureError;
 use crate::plot::{Curve, LogLogPlot, write_plot};
+use sl_render::RenderError;
 use sl_render::config::LoadedConfig;
 use sl_render::metrics::ImageError;
 use sl_render::pipeline::{load_scene, read_reference, render_prepared};
@@ -62,20 +64,21 @@ pub struct Sweep {
 }
 
 impl std::str::FromStr for Sweep {
-    type Err = String;
-    fn from_str(s: &str) -> Result<Self, String> {
-        let (k, v) = s
-            .split_once('=')
-            .ok_or_else(|| format!("--sweep {s}: expected key=v1,v2,…, e.g. --sweep image.spp=4,8,16"))?;
+    type Err = MeasureError;
+    fn from_str(s: &str) -> Result<Self, MeasureError> {
+        let bad = || {
+            MeasureError::invalid(format!(
+                "--sweep {s}: expected key=v1,v2,…, e.g. --sweep image.spp=4,8,16"
+            ))
+        };
+        let (k, v) = s.split_once('=').ok_or_else(bad)?;
         let values: Vec<String> = v
             .split(',')
             .map(|x| x.trim().to_owned())
             .filter(|x| !x.is_empty())
             .collect();
         if k.trim().is_empty() || values.is_empty() {
-            return Err(format!(
-                "--sweep {s}: expected key=v1,v2,…, e.g. --sweep image.spp=4,8,16"
-            ));
+            return Err(bad());
         }
         Ok(Self {
             key: k.trim().to_owned(),
@@ -163,16 +166,16 @@ pub fn loglog_slope(points: &[(f64, f64)]) -> Option<f64> {
 }
 
 /// The overrides of each budget of `run` (see the module doc).
-fn budgets(settings: &ConvergeSettings, base: &LoadedConfig) -> Result<Vec<Vec<String>>, String> {
+fn budgets(settings: &ConvergeSettings, base: &LoadedConfig) -> Result<Vec<Vec<String>>, MeasureError> {
     if let Some(first) = settings.sweeps.first() {
         let n = first.values.len();
         if let Some(s) = settings.sweeps.iter().find(|s| s.values.len() != n) {
-            return Err(format!(
+            return Err(MeasureError::invalid(format!(
                 "--sweep {} has {} values but --sweep {} has {n}: zipped sweeps need one length",
                 s.key,
                 s.values.len(),
                 first.key
-            ));
+            )));
         }
         return Ok((0..n)
             .map(|i| {
@@ -200,7 +203,7 @@ fn budgets(settings: &ConvergeSettings, base: &LoadedConfig) -> Result<Vec<Vec<S
 /// A config with the budget applied and its output files switched off
 /// (a sweep must not overwrite the config's images; the reference is the
 /// sweep's).
-fn load_point(run: &ConvergeRun, overrides: &[String]) -> Result<LoadedConfig, String> {
+fn load_point(run: &ConvergeRun, overrides: &[String]) -> Result<LoadedConfig, RenderError> {
     let sets: Vec<String> = run.sets.iter().chain(overrides).cloned().collect();
     Ok(LoadedConfig::load(&run.config, &sets)?.without_outputs())
 }
@@ -210,9 +213,9 @@ fn load_point(run: &ConvergeRun, overrides: &[String]) -> Result<LoadedConfig, S
 pub fn converge(
     settings: &ConvergeSettings,
     mut progress: impl FnMut(&ConvergeRun, &ConvergePoint),
-) -> Result<Vec<ConvergeCurve>, String> {
+) -> Result<Vec<ConvergeCurve>, MeasureError> {
     if settings.runs.is_empty() {
-        return Err("converge needs at least one config".into());
+        return Err(MeasureError::invalid("converge needs at least one config"));
     }
     let mut curves = Vec::new();
     // Check every config and the reference before any render.
@@ -245,10 +248,7 @@ pub fn converge(
             }
             let scene = scene.as_mut().expect("loaded above");
             let outcome = render_prepared(&loaded, scene, Some((&reference, &settings.reference)))?;
-            let mut seconds: BTreeMap<String, f64> = outcome.report["seconds"]
-                .as_object()
-                .map(|m| m.iter().filter_map(|(k, v)| Some((k.clone(), v.as_f64()?))).collect())
-                .unwrap_or_default();
+            let mut seconds: BTreeMap<String, f64> = outcome.report.seconds.by_stage();
             seconds.insert("load".into(), load_seconds);
             *seconds.entry("total".into()).or_default() += load_seconds;
             let point = ConvergePoint {
@@ -348,11 +348,11 @@ pub fn summary_markdown(curves: &[ConvergeCurve], reference: &Path) -> String {
 
 /// Writes `converge.csv`, `converge.svg`, `converge.png` and `converge.md`
 /// into `dir`.
-pub fn write_outputs(curves: &[ConvergeCurve], reference: &Path, dir: &Path, title: &str) -> Result<(), String> {
+pub fn write_outputs(curves: &[ConvergeCurve], reference: &Path, dir: &Path, title: &str) -> Result<(), MeasureError> {
     let text = |name: &str, body: String| {
         let p = dir.join(name);
         sl_render::output::write_atomically(&p, |tmp| {
-            std::fs::write(tmp, &body).map_err(|e| format!("{}: cannot write: {e}", p.display()))
+            std::fs::write(tmp, &body).map_err(|e| RenderError::io(&p, "cannot write", e))
         })
     };
     text("converge.csv", to_csv(curves))?;
@@ -387,7 +387,13 @@ mod tests {
     fn sweeps_parse_and_must_zip() {
         let s: Sweep = "image.spp=4, 8,16".parse().unwrap();
         assert_eq!(s.values, ["4", "8", "16"]);
-        assert!("image.spp".parse::<Sweep>().unwrap_err().contains("key=v1,v2"));
+        assert!(
+            "image.spp"
+                .parse::<Sweep>()
+                .unwrap_err()
+                .to_string()
+                .contains("key=v1,v2")
+        );
         assert!("=1".parse::<Sweep>().is_err());
     }
 

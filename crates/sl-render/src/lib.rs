@@ -32,6 +32,7 @@ pub mod cache_pass;
 pub mod config;
 pub mod debug_image;
 pub mod display;
+pub mod error;
 pub mod film;
 pub mod interrupt;
 pub mod keyed_file;
@@ -42,16 +43,19 @@ pub mod photon_file;
 pub mod pipeline;
 pub mod progress;
 pub mod progressive;
+pub mod report;
 pub mod scene_files;
 pub mod stages;
 pub mod tiles;
 
 pub use config::{CommandLine, Config, LoadedConfig, Method};
+pub use error::{Partial, RenderError};
 pub use film::Film;
 pub use metrics::{ImageError, image_error};
 pub use pipeline::{
     Job, RenderOutcome, load_scene, read_reference, render, render_job, render_loaded_scene, render_prepared,
     write_cache_file, write_photon_file,
 };
+pub use report::Report;
 pub use stages::{Pass1Key, Stages};
 pub use tiles::{Tile, assemble};

@@ -23,10 +23,12 @@
 //! key against the config's (a different scene or setting): any failure is
 //! an error naming the file and the fix, never a wrong image.
 
+use crate::error::RenderError;
 use crate::keyed_file::{
     Kind, Malformed, Reader, put_bytes, put_f32, put_option, put_u32, put_u64, put_varint, put_vec3,
 };
 use crate::pipeline::{PlanItem, PlanPart};
+use crate::report::{Pass1Counts, Pass1Seconds};
 use crate::stages::{Pass1, Pass1Key};
 use glam::Vec3;
 use serde_json::json;
@@ -48,18 +50,19 @@ const KIND: Kind = Kind {
 
 /// Writes `pass1`, built under `key`, to `path` (atomically). Returns the
 /// file's size in bytes.
-pub fn write(path: &Path, key: &Pass1Key, pass1: &Pass1) -> Result<u64, String> {
+pub fn write(path: &Path, key: &Pass1Key, pass1: &Pass1) -> Result<u64, RenderError> {
     let mut payload = Vec::new();
     let report = json!({ "plan": pass1.plan, "counts": pass1.counts, "seconds": pass1.seconds });
     put_bytes(&mut payload, report.to_string().as_bytes());
-    encode(&mut payload, &pass1.pass).map_err(|e| format!("{}: cannot write the photon file: {e}", path.display()))?;
+    encode(&mut payload, &pass1.pass)
+        .map_err(|e| RenderError::bug(format!("{}: cannot write the photon file: {e}", path.display())))?;
 
     crate::keyed_file::write(path, &KIND, &key.text(), &payload)
 }
 
 /// Reads the photon file at `path`, accepting it only when its key equals
 /// `wanted` (the config's pass-1 key).
-pub fn read(path: &Path, wanted: &Pass1Key) -> Result<Pass1, String> {
+pub fn read(path: &Path, wanted: &Pass1Key) -> Result<Pass1, RenderError> {
     let fail = |why: String| KIND.fail(path, &why);
     let checked = crate::keyed_file::read(path, &KIND)?;
     let key = checked
@@ -90,28 +93,21 @@ pub fn read(path: &Path, wanted: &Pass1Key) -> Result<Pass1, String> {
     })
 }
 
-type JsonMap = serde_json::Map<String, serde_json::Value>;
+/// Pass 1's part of the report as a photon file holds it.
+#[derive(serde::Deserialize)]
+struct Pass1Report {
+    plan: Vec<PlanItem>,
+    counts: Pass1Counts,
+    seconds: Pass1Seconds,
+}
 
-fn decode_report(bytes: &[u8]) -> Option<(Vec<PlanItem>, JsonMap, JsonMap)> {
-    let v: serde_json::Value = serde_json::from_slice(bytes).ok()?;
-    let plan = v["plan"]
-        .as_array()?
+fn decode_report(bytes: &[u8]) -> Option<(Vec<PlanItem>, Pass1Counts, Pass1Seconds)> {
+    let r: Pass1Report = serde_json::from_slice(bytes).ok()?;
+    // Only pass 1's parts: anything else is not a file this program wrote.
+    r.plan
         .iter()
-        .map(|item| {
-            Some(PlanItem {
-                part: PlanPart::PASS1
-                    .into_iter()
-                    .find(|p| Some(p.name()) == item["part"].as_str())?,
-                built: item["built"].as_bool()?,
-                reason: item["reason"].as_str()?.to_owned(),
-            })
-        })
-        .collect::<Option<Vec<_>>>()?;
-    Some((
-        plan,
-        v["counts"].as_object()?.clone(),
-        v["seconds"].as_object()?.clone(),
-    ))
+        .all(|item| PlanPart::PASS1.contains(&item.part))
+        .then_some((r.plan, r.counts, r.seconds))
 }
 
 // ---- encoding ----
@@ -181,7 +177,7 @@ fn put_classes(out: &mut Vec<u8>, high: &[bool]) {
 /// The split's high-energy photons as their places in the global map (they
 /// are copies of its photons, grouped by voxel): a map's photons are in
 /// order of (photon index, bounce), and no path stores twice at one bounce.
-fn put_high_places(out: &mut Vec<u8>, high: &[Photon], global: &PhotonMap) -> Result<(), String> {
+fn put_high_places(out: &mut Vec<u8>, high: &[Photon], global: &PhotonMap) -> Result<(), &'static str> {
     put_u64(out, high.len() as u64);
     let mut previous = 0i64;
     for h in high {
@@ -197,7 +193,7 @@ fn put_high_places(out: &mut Vec<u8>, high: &[Photon], global: &PhotonMap) -> Re
     Ok(())
 }
 
-fn encode(out: &mut Vec<u8>, pass: &PhotonPass) -> Result<(), String> {
+fn encode(out: &mut Vec<u8>, pass: &PhotonPass) -> Result<(), &'static str> {
     put_u64(out, pass.estimate.k as u64);
     put_f32(out, pass.estimate.max_radius);
     // The records are not stored: they are estimated from the map at
@@ -219,7 +215,7 @@ fn encode(out: &mut Vec<u8>, pass: &PhotonPass) -> Result<(), String> {
         // Which photons are high is written with the global map above.
         high_places = match &pass.irradiance {
             Some(pre) => put_high_places(out, &s.high, pre.map()),
-            None => Err("a split without a global map (a bug in pass 1)".into()),
+            None => Err("a split without a global map (a bug in pass 1)"),
         };
         put_u64(out, s.voxels.len() as u64);
         for v in &s.voxels {
@@ -422,11 +418,27 @@ mod tests {
                 built: true,
                 reason: "3000 photons".into(),
             }],
-            counts: json!({ "photons": { "k": 20 } })
-                .as_object()
-                .cloned()
-                .unwrap_or_default(),
-            seconds: JsonMap::new(),
+            counts: Pass1Counts {
+                photons: crate::report::PhotonCounts {
+                    global: crate::report::MapCounts {
+                        emitted: 3000,
+                        stored: 3000,
+                    },
+                    caustic: crate::report::MapCounts {
+                        emitted: 900,
+                        stored: 500,
+                    },
+                    k: 20,
+                    max_radius: 0.5,
+                    precomputed_records: 1500,
+                },
+                split: None,
+            },
+            seconds: Pass1Seconds {
+                photons: 0.25,
+                split: 0.125,
+                precompute: 0.0,
+            },
         }
     }
 
@@ -470,7 +482,8 @@ mod tests {
         }
         assert_eq!(back.plan[0].part, PlanPart::GlobalMap);
         assert_eq!(back.counts, original.counts);
-        let e = read(&path, &key(&["photons.k=7"])).err().unwrap();
+        assert_eq!(back.seconds, original.seconds);
+        let e = read(&path, &key(&["photons.k=7"])).err().unwrap().to_string();
         assert!(e.contains("photons.k = 50, but the config has photons.k = 7"), "{e}");
     }
 
@@ -490,7 +503,7 @@ mod tests {
         let mut bytes = std::fs::read(&path).unwrap();
         bytes[8..12].copy_from_slice(&4u32.to_le_bytes());
         std::fs::write(&path, &bytes).unwrap();
-        let e = read(&path, &key(&[])).err().unwrap();
+        let e = read(&path, &key(&[])).err().unwrap().to_string();
         assert!(
             e.contains("photon file format version 4, but this secondlight reads version 5")
                 && e.contains("Re-create it"),

@@ -3,13 +3,17 @@
 //! the report.
 
 use crate::config::{Config, EavgMode, EmissionMode, GatherMode, LoadedConfig, Method, PhotonsConfig, SplitConfig};
+use crate::error::RenderError;
 use crate::film::{Film, render_rows};
 use crate::metrics::{ImageError, image_error};
 use crate::output::{ExrLayer, read_exr, write_exr_layers, write_json, write_png};
 use crate::passes::{PassImage, PassSample};
+use crate::report::{
+    CacheCounts, Counts, EmissionCounts, ErrorReport, ImageReport, MapCounts, Pass1Counts, Pass1Seconds, PassCounts, PhotonCounts,
+    RayReport, Report, Seconds, SplitCounts, TileReport, VisibilityCounts,
+};
 use crate::stages::{CacheSource, Pass1, Pass1Source, Stages, job_camera, prepare_scene};
 use crate::tiles::Tile;
-use serde_json::json;
 use sl_gather::{
     EavgRule, EmissionRule, FinalGather, GatherScratch, MapSkipped, MapStats, PathTracer, PhotonMaps, PhotonPass,
     PhotonSettings, PhotonStats, PilotSettings, RayCounts, SampleState, SplitRule, VisibilityTable, VoxelSelection,
@@ -21,7 +25,7 @@ use std::sync::Arc;
 use std::time::Instant;
 
 /// A part of the pipeline the plan decides about.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, serde::Serialize)]
+#[derive(Clone, Copy, Debug, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
 pub enum PlanPart {
     /// Decoding the textures drawn materials use.
     #[serde(rename = "texture decoding")]
@@ -87,7 +91,7 @@ impl PlanPart {
 }
 
 /// One part of the pipeline, built or left out, and why (the report's `plan`).
-#[derive(Clone, Debug, serde::Serialize)]
+#[derive(Clone, Debug, serde::Serialize, serde::Deserialize)]
 pub struct PlanItem {
     /// What the part is.
     pub part: PlanPart,
@@ -102,7 +106,7 @@ pub struct RenderOutcome {
     /// The image.
     pub film: Film,
     /// The report (also written to `output.report` when set).
-    pub report: serde_json::Value,
+    pub report: Report,
     /// Error against the reference, when one was given.
     pub error: Option<ImageError>,
     /// Where pass 1 came from (`None`: the path tracer needs none).
@@ -181,7 +185,7 @@ fn photon_pass(cfg: &Config, scene: &Scene) -> Pass1 {
 }
 
 /// Pass 1's plan items, counts and seconds, in the report's words.
-fn pass1_report(cfg: &Config, pass: &PhotonPass, stats: &PhotonStats) -> (Vec<PlanItem>, JsonMap, JsonMap) {
+fn pass1_report(cfg: &Config, pass: &PhotonPass, stats: &PhotonStats) -> (Vec<PlanItem>, Pass1Counts, Pass1Seconds) {
     let depth = cfg.integrator.max_depth;
     let map_reason = |m: &MapStats, bounce: &str, key: &str| match *m {
         MapStats::Traced { emitted, stored } => format!("{emitted} photons emitted, {stored} stored"),
@@ -239,53 +243,47 @@ fn pass1_report(cfg: &Config, pass: &PhotonPass, stats: &PhotonStats) -> (Vec<Pl
         ),
         item(PlanPart::Split, pass.high.is_some(), split_reason),
     ];
-    let mut counts = JsonMap::new();
-    if let Some(s) = &stats.split {
-        counts.insert(
-            "split".into(),
-            json!({
-                "voxel_size": s.voxel_edge,
-                "eavg": s.eavg,
-                "eavg_rule": cfg.split.eavg.name(),
-                "eavg_scene": s.eavg_scene,
-                "eavg_importance": s.eavg_importance,
-                "emax": s.emax,
-                "threshold_flux": s.threshold,
-                "cmax": if s.cmax.is_finite() { json!(s.cmax) } else { json!("inf") },
-                "high_voxels": s.high_voxels,
-                "high_photons": s.high_photons,
-                "low_photons": s.low_photons,
-            }),
-        );
-    }
-    if let Some(e) = &stats.emission {
-        counts.insert(
-            "emission".into(),
-            json!({
-                "rule": cfg.photons.emission.name(),
-                "importance_points": e.importance_points,
-                "reception_radius": e.reception_radius,
-                "pilot_photons": e.guide.pilot_photons,
-                "guided_lights": e.guide.guided_lights,
-                "received_share_uniform": e.guide.received_share_uniform,
-                "received_share": e.received_share,
-            }),
-        );
-    }
-    let (g, c) = (&stats.global, &stats.caustic);
-    counts.insert(
-        "photons".into(),
-        json!({
-            "global": { "emitted": g.emitted(), "stored": g.stored() },
-            "caustic": { "emitted": c.emitted(), "stored": c.stored() },
-            "k": pass.estimate.k,
-            "max_radius": pass.estimate.max_radius,
-            "precomputed_records": stats.precomputed_records,
+    let map = |m: &MapStats| MapCounts {
+        emitted: m.emitted(),
+        stored: m.stored(),
+    };
+    let counts = Pass1Counts {
+        photons: PhotonCounts {
+            global: map(&stats.global),
+            caustic: map(&stats.caustic),
+            k: pass.estimate.k,
+            max_radius: pass.estimate.max_radius as f64,
+            precomputed_records: stats.precomputed_records,
+        },
+        emission: stats.emission.as_ref().map(|e| EmissionCounts {
+            rule: cfg.photons.emission.name().to_owned(),
+            importance_points: e.importance_points,
+            reception_radius: f64::from(e.reception_radius),
+            pilot_photons: e.guide.pilot_photons,
+            guided_lights: e.guide.guided_lights,
+            received_share_uniform: e.guide.received_share_uniform,
+            received_share: e.received_share,
         }),
-    );
+        split: stats.split.as_ref().map(|s| SplitCounts {
+            voxel_size: s.voxel_edge as f64,
+            eavg: s.eavg,
+            eavg_rule: cfg.split.eavg.name().to_owned(),
+            eavg_scene: s.eavg_scene,
+            eavg_importance: s.eavg_importance,
+            emax: s.emax,
+            threshold_flux: s.threshold,
+            cmax: s.cmax,
+            high_voxels: s.high_voxels,
+            high_photons: s.high_photons,
+            low_photons: s.low_photons,
+        }),
+    };
     let t = &stats.seconds;
-    let seconds = [("photons", t.photons), ("split", t.split), ("precompute", t.precompute)];
-    let seconds = seconds.into_iter().map(|(k, v)| (k.to_owned(), json!(v))).collect();
+    let seconds = Pass1Seconds {
+        photons: t.photons,
+        split: t.split,
+        precompute: t.precompute,
+    };
     (plan, counts, seconds)
 }
 
@@ -293,10 +291,8 @@ fn pass1_report(cfg: &Config, pass: &PhotonPass, stats: &PhotonStats) -> (Vec<Pl
 /// `counts.records_estimated` says how many of them this process needed —
 /// work, not a pass-1 figure: tiles sum it, and with a pass 1 shared in a
 /// batch earlier jobs' lookups count too.
-fn count_estimated_records(pass: &PhotonPass, counts: &mut JsonMap) {
-    if let Some(pre) = &pass.irradiance {
-        counts.insert("records_estimated".into(), json!(pre.estimated()));
-    }
+fn count_estimated_records(pass: &PhotonPass, counts: &mut Counts) {
+    counts.records_estimated = pass.irradiance.as_ref().map(|pre| pre.estimated());
 }
 
 /// Which `Eavg` the split used, with both measures (the plan's words).
@@ -365,7 +361,7 @@ fn irradiance_cache_pass(
     (pool, stages): (&rayon::ThreadPool, &mut Stages),
     view: &CacheView,
     report: &mut ReportParts,
-) -> Result<Option<Arc<crate::stages::SharedCache>>, String> {
+) -> Result<Option<Arc<crate::stages::SharedCache>>, RenderError> {
     let CacheView {
         cfg,
         digest,
@@ -423,12 +419,9 @@ fn irradiance_cache_pass(
     })?;
     bar.finish();
     let built = source == CacheSource::Built;
-    seconds.insert(
-        "cache".into(),
-        json!(if built { t.elapsed().as_secs_f64() } else { 0.0 }),
-    );
+    seconds.cache = Some(if built { t.elapsed().as_secs_f64() } else { 0.0 });
     if let CacheSource::Loaded(_) = source {
-        seconds.insert("cache_load".into(), json!(t.elapsed().as_secs_f64()));
+        seconds.cache_load = Some(t.elapsed().as_secs_f64());
     }
     let (cache, stats) = (&shared.cache, &shared.stats);
     plan.push(PlanItem {
@@ -454,14 +447,12 @@ fn irradiance_cache_pass(
             if ic.gradients { "on" } else { "off" }
         ),
     });
-    counts.insert(
-        "irradiance_cache".into(),
-        json!({
-            "records": cache.len(),
-            "records_per_pass": stats.records_per_pass,
-            "record_rays": stats.rays.gather + stats.rays.explicit,
-        }),
-    );
+    counts.irradiance_cache = Some(CacheCounts {
+        records: cache.len(),
+        records_per_pass: stats.records_per_pass.clone(),
+        record_rays: stats.rays.gather + stats.rays.explicit,
+        ..Default::default()
+    });
     Ok(Some(shared))
 }
 
@@ -493,9 +484,7 @@ fn learn_visibility(
     };
     let table = pass1.learn_visibility(scene, &pilot)?;
     let s = table.stats;
-    report
-        .seconds
-        .insert("visibility".into(), json!(t.elapsed().as_secs_f64()));
+    report.seconds.visibility = Some(t.elapsed().as_secs_f64());
     report.plan.push(PlanItem {
         part: PlanPart::Visibility,
         built: true,
@@ -504,10 +493,12 @@ fn learn_visibility(
             s.regions, s.rays_per_voxel, s.hits, s.rays
         ),
     });
-    report.counts.insert(
-        "visibility".into(),
-        json!({ "regions": s.regions, "rays": s.rays, "hits": s.hits, "rays_per_voxel": s.rays_per_voxel }),
-    );
+    report.counts.visibility = Some(VisibilityCounts {
+        regions: s.regions,
+        rays: s.rays,
+        hits: s.hits,
+        rays_per_voxel: s.rays_per_voxel,
+    });
     Some(table)
 }
 
@@ -530,7 +521,7 @@ fn write_frame(
     (film, passes): (&Film, &[PassImage]),
     pass: &crate::aovs::AovPass,
     pool: &rayon::ThreadPool,
-) -> Result<(), String> {
+) -> Result<(), RenderError> {
     if let Some(p) = &cfg.output.exr {
         let aovs = pool.install(|| crate::aovs::render_aovs(pass, &cfg.output.aovs));
         crate::interrupt::check()?;
@@ -552,22 +543,22 @@ fn write_frame(
 }
 
 /// Loads a scene file (.gltf/.glb) for an image of `width × height`.
-pub fn load_scene(path: &Path, width: u32, height: u32) -> Result<Scene, String> {
+pub fn load_scene(path: &Path, width: u32, height: u32) -> Result<Scene, RenderError> {
     let ext = path
         .extension()
         .and_then(|e| e.to_str())
         .unwrap_or("")
         .to_ascii_lowercase();
     if ext != "gltf" && ext != "glb" {
-        return Err(format!(
-            "{}: the scene must be a glTF 2.0 file (.gltf or .glb); this one has extension \"{ext}\"",
-            path.display()
+        return Err(RenderError::scene(
+            path,
+            format!("the scene must be a glTF 2.0 file (.gltf or .glb); this one has extension \"{ext}\""),
         ));
     }
     let options = ImportOptions {
         aspect: width as f32 / height as f32,
     };
-    load_gltf(path, &options).map_err(|e| e.to_string())
+    Ok(load_gltf(path, &options)?)
 }
 
 /// Pass 2: `li` along every camera ray of the film's pixel rows `rows`
@@ -581,9 +572,9 @@ fn render_camera_rays<V: PassSample>(
     pool: &rayon::ThreadPool,
     cfg: &Config,
     (camera, rows, label, progressive): (&Camera, std::ops::Range<u32>, &str, Option<Passes>),
-    seconds: &mut serde_json::Map<String, serde_json::Value>,
+    seconds: &mut Seconds,
     li: impl Fn(&sl_geometry::Ray, &mut sl_geometry::sampling::RandomStream, &mut RayCounts) -> V + Sync,
-) -> Result<CameraRays, String> {
+) -> Result<CameraRays, RenderError> {
     let (w, h) = (cfg.image.width, cfg.image.height);
     let tile_rows = rows.end.div_ceil(crate::film::TILE) - rows.start / crate::film::TILE;
     let t_render = Instant::now();
@@ -602,7 +593,7 @@ fn render_camera_rays<V: PassSample>(
             Ok((sums.beauty::<V>(spp as f64), counts, nonfinite, None, passes))
         }
     });
-    seconds.insert("render".into(), json!(t_render.elapsed().as_secs_f64()));
+    seconds.render = t_render.elapsed().as_secs_f64();
     r
 }
 
@@ -620,7 +611,7 @@ type Passes<'a> = (&'a crate::progressive::Progressive, &'a crate::progressive::
 type CameraRays = (Film, RayCounts, u64, Option<(u32, u32)>, Vec<PassImage>);
 
 /// The worker pool: `threads` workers, or one per core for 0.
-pub(crate) fn thread_pool(threads: usize) -> Result<rayon::ThreadPool, String> {
+pub(crate) fn thread_pool(threads: usize) -> Result<rayon::ThreadPool, RenderError> {
     let threads = if threads == 0 {
         std::thread::available_parallelism().map_or(1, |n| n.get())
     } else {
@@ -629,7 +620,7 @@ pub(crate) fn thread_pool(threads: usize) -> Result<rayon::ThreadPool, String> {
     rayon::ThreadPoolBuilder::new()
         .num_threads(threads)
         .build()
-        .map_err(|e| format!("cannot start {threads} worker threads: {e}"))
+        .map_err(|source| RenderError::Threads { threads, source })
 }
 
 /// One render: a config, a reference that overrides `[reference] exr`, and
@@ -650,7 +641,7 @@ pub struct Job<'a> {
 
 /// Renders one loaded config: returns the image and the report, and writes
 /// the outputs the config names. `reference` overrides `[reference] exr`.
-pub fn render(loaded: &LoadedConfig, reference: Option<&Path>) -> Result<RenderOutcome, String> {
+pub fn render(loaded: &LoadedConfig, reference: Option<&Path>) -> Result<RenderOutcome, RenderError> {
     let job = Job {
         loaded,
         reference,
@@ -663,7 +654,7 @@ pub fn render(loaded: &LoadedConfig, reference: Option<&Path>) -> Result<RenderO
 
 /// Renders `job`, taking the scene and pass 1 from `stages` when an earlier
 /// job left them there (and leaving its own there for later jobs).
-pub fn render_job(stages: &mut Stages, job: &Job) -> Result<RenderOutcome, String> {
+pub fn render_job(stages: &mut Stages, job: &Job) -> Result<RenderOutcome, RenderError> {
     let t_total = Instant::now();
     let cfg = &job.loaded.config;
     let pool = thread_pool(cfg.threads)?;
@@ -687,7 +678,7 @@ pub fn render_job(stages: &mut Stages, job: &Job) -> Result<RenderOutcome, Strin
 
 /// The reference image of a job (`reference`, else `[reference] exr`),
 /// checked against the render's size.
-fn job_reference(cfg: &Config, reference: Option<&Path>) -> Result<Option<(Film, std::path::PathBuf)>, String> {
+fn job_reference(cfg: &Config, reference: Option<&Path>) -> Result<Option<(Film, std::path::PathBuf)>, RenderError> {
     let Some(p) = reference.map(Path::to_path_buf).or_else(|| cfg.reference.exr.clone()) else {
         return Ok(None);
     };
@@ -696,15 +687,16 @@ fn job_reference(cfg: &Config, reference: Option<&Path>) -> Result<Option<(Film,
 
 /// Reads a reference EXR for a render of `width × height`: the error names
 /// the file and the fix (missing file, non-finite pixels, another size).
-pub fn read_reference(path: &Path, width: u32, height: u32) -> Result<Film, String> {
+pub fn read_reference(path: &Path, width: u32, height: u32) -> Result<Film, RenderError> {
     let r = read_exr(path)?;
     if (r.width, r.height) != (width, height) {
-        return Err(format!(
-            "{}: the reference is {}×{} but the render is {width}×{height}. Render at the reference's size \
-             (--set image.width=… --set image.height=…) or give a reference of this size.",
-            path.display(),
-            r.width,
-            r.height,
+        return Err(RenderError::file(
+            path,
+            format!(
+                "the reference is {}×{} but the render is {width}×{height}. Render at the reference's size \
+                 (--set image.width=… --set image.height=…) or give a reference of this size.",
+                r.width, r.height,
+            ),
         ));
     }
     Ok(r)
@@ -717,7 +709,7 @@ pub fn render_prepared(
     loaded: &LoadedConfig,
     scene: &mut Scene,
     reference: Option<(&Film, &Path)>,
-) -> Result<RenderOutcome, String> {
+) -> Result<RenderOutcome, RenderError> {
     let pool = thread_pool(loaded.config.threads)?;
     prepare_scene(scene, &loaded.config)?;
     let job = Job {
@@ -734,13 +726,17 @@ pub fn render_prepared(
 
 /// `secondlight photons CONFIG --out FILE`: traces pass 1 of a config and
 /// writes it to a photon file for `photons.load`; returns a summary line.
-pub fn write_photon_file(loaded: &LoadedConfig, out: &Path) -> Result<String, String> {
+pub fn write_photon_file(loaded: &LoadedConfig, out: &Path) -> Result<String, RenderError> {
     let cfg = &loaded.config;
     if cfg.integrator.method == Method::Path {
-        return Err(format!(
-            "{}: integrator.method = \"path\" traces no photons; use a photon-mapping config",
-            loaded.path.display()
-        ));
+        return Err(RenderError::Config {
+            file: Some(loaded.path.clone()),
+            key: Some("integrator.method".into()),
+            message: format!(
+                "{}: integrator.method = \"path\" traces no photons; use a photon-mapping config",
+                loaded.path.display()
+            ),
+        });
     }
     let pool = thread_pool(cfg.threads)?;
     let t = Instant::now();
@@ -760,19 +756,22 @@ pub fn write_photon_file(loaded: &LoadedConfig, out: &Path) -> Result<String, St
 /// `gather.mode = "cache"` config over the whole image (pass 1 traced, or
 /// read from `photons.load`) and writes it to a cache file for
 /// `irradiance_cache.load`; returns a summary line.
-pub fn write_cache_file(loaded: &LoadedConfig, out: &Path) -> Result<String, String> {
+pub fn write_cache_file(loaded: &LoadedConfig, out: &Path) -> Result<String, RenderError> {
     let mut cfg = loaded.config.clone();
     if cfg.integrator.method != Method::Photon || cfg.gather.mode != GatherMode::Cache {
-        return Err(format!(
-            "{}: `secondlight cache` builds the irradiance cache of gather.mode = \"cache\", but this config has \
+        return Err(RenderError::config(
+            &loaded.path,
+            format!(
+                "{}: `secondlight cache` builds the irradiance cache of gather.mode = \"cache\", but this config has \
              integrator.method = \"{}\", gather.mode = \"{}\". Use a cache config, or add --set gather.mode=cache",
-            loaded.path.display(),
-            if cfg.integrator.method == Method::Path {
-                "path"
-            } else {
-                "photon"
-            },
-            cfg.gather.mode.name()
+                loaded.path.display(),
+                if cfg.integrator.method == Method::Path {
+                    "path"
+                } else {
+                    "photon"
+                },
+                cfg.gather.mode.name()
+            ),
         ));
     }
     cfg.irradiance_cache.load = None; // built here, never read
@@ -800,16 +799,16 @@ pub fn write_cache_file(loaded: &LoadedConfig, out: &Path) -> Result<String, Str
         maps: &maps,
     };
     let shared = irradiance_cache_pass((&pool, &mut stages), &view, &mut report)?.ok_or_else(|| {
-        format!(
+        RenderError::invalid(format!(
             "{}: the scene has no global photon map (no indirect light): there is no irradiance cache to write",
             loaded.path.display()
-        )
+        ))
     })?;
     // An interrupted build is incomplete: write nothing.
     crate::interrupt::check()?;
     let key = crate::stages::CacheKey::of(&cfg, scene.digest, &camera);
     let bytes = crate::cache_file::write(out, &key, &shared)?;
-    let cache_seconds = report.seconds.get("cache").and_then(|v| v.as_f64()).unwrap_or(0.0);
+    let cache_seconds = report.seconds.cache.unwrap_or(0.0);
     Ok(format!(
         "wrote {} ({} records, {:.2} MB) in {:.2} s (cache {:.2} s)",
         out.display(),
@@ -822,7 +821,7 @@ pub fn write_cache_file(loaded: &LoadedConfig, out: &Path) -> Result<String, Str
 
 /// Renders an already loaded scene with a config (the config's `scene`
 /// path is not read): for tests and tools that build scenes in code.
-pub fn render_loaded_scene(loaded: &LoadedConfig, mut scene: Scene) -> Result<RenderOutcome, String> {
+pub fn render_loaded_scene(loaded: &LoadedConfig, mut scene: Scene) -> Result<RenderOutcome, RenderError> {
     let cfg = &loaded.config;
     let pool = thread_pool(cfg.threads)?;
     prepare_scene(&mut scene, cfg)?;
@@ -837,21 +836,19 @@ pub fn render_loaded_scene(loaded: &LoadedConfig, mut scene: Scene) -> Result<Re
     render_scene(&job, &scene, None, None, &pool, &mut Stages::default(), timing)
 }
 
-type JsonMap = serde_json::Map<String, serde_json::Value>;
-
 /// The report's plan, counts and seconds, as a render's stages add to them.
 #[derive(Default)]
 struct ReportParts {
     plan: Vec<PlanItem>,
-    counts: JsonMap,
-    seconds: JsonMap,
+    counts: Counts,
+    seconds: Seconds,
     /// Where pass 1 came from (`None`: no photons, the path tracer).
     pass1: Option<Pass1Source>,
 }
 
 /// Runs `work` as a progress stage of one step named `what` (so a log
 /// shows where a render is between the tile stages).
-fn one_step_stage<T>(what: &str, work: impl FnOnce() -> Result<T, String>) -> Result<T, String> {
+fn one_step_stage<T>(what: &str, work: impl FnOnce() -> Result<T, RenderError>) -> Result<T, RenderError> {
     let stage = crate::progress::stage(what, "step", 1);
     let result = work();
     if result.is_ok() {
@@ -869,7 +866,7 @@ fn shared_pass1(
     (scene, digest): (&Scene, Option<u64>),
     pool: &rayon::ThreadPool,
     report: &mut ReportParts,
-) -> Result<Arc<Pass1>, String> {
+) -> Result<Arc<Pass1>, RenderError> {
     let ReportParts {
         plan,
         counts,
@@ -881,14 +878,12 @@ fn shared_pass1(
         stages.pass1(cfg, digest, || pool.install(|| photon_pass(cfg, scene)))
     })?;
     plan.extend(pass1.plan.iter().cloned());
-    counts.extend(pass1.counts.clone());
+    counts.pass1 = Some(pass1.counts.clone());
     if source == Pass1Source::Traced {
-        seconds.extend(pass1.seconds.clone());
+        seconds.pass1 = Some(pass1.seconds);
     } else {
-        for stage in ["photons", "split", "precompute"] {
-            seconds.insert(stage.into(), json!(0.0));
-        }
-        seconds.insert("pass1_load".into(), json!(t.elapsed().as_secs_f64()));
+        seconds.pass1 = Some(Pass1Seconds::default());
+        seconds.pass1_load = Some(t.elapsed().as_secs_f64());
     }
     plan.push(PlanItem {
         part: PlanPart::Pass1,
@@ -911,7 +906,7 @@ fn render_scene(
     pool: &rayon::ThreadPool,
     stages: &mut Stages,
     (load_seconds, t_total): (f64, Instant),
-) -> Result<RenderOutcome, String> {
+) -> Result<RenderOutcome, RenderError> {
     let (loaded, cfg) = (job.loaded, &job.loaded.config);
     let threads = pool.current_num_threads();
     let (reference_film, reference_path) = match reference {
@@ -954,15 +949,17 @@ fn render_scene(
         });
     }
     let (w, h, spp) = (cfg.image.width, cfg.image.height, cfg.image.spp);
-    report.seconds.insert("load".into(), json!(load_seconds));
+    report.seconds.load = load_seconds;
 
     if progressive.is_some() && !cfg.output.passes.is_empty() {
-        return Err(
-            "output.passes: the method's passes are written for one-shot renders only; a progressive \
-                    render (--time, --passes, [image] time) keeps the beauty image's sums alone. Remove them with \
-                    --set output.passes=[]"
+        return Err(RenderError::Config {
+            file: Some(loaded.path.clone()),
+            key: Some("output.passes".into()),
+            message: "output.passes: the method's passes are written for one-shot renders only; a progressive \
+                      render (--time, --passes, [image] time) keeps the beauty image's sums alone. Remove them \
+                      with --set output.passes=[]"
                 .into(),
-        );
+        });
     }
     let (film, rays, nonfinite, passes, pass_images): CameraRays = match cfg.integrator.method {
         Method::Path => {
@@ -1030,10 +1027,10 @@ fn render_scene(
             if let Some(c) = &cache_rays {
                 let gathered = c.gather + c.explicit + r.1.gather + r.1.explicit;
                 let pixels = cfg.image.width as f64 * rows.len() as f64;
-                if let Some(ic) = report.counts.get_mut("irradiance_cache") {
-                    ic["lookups"] = json!(r.1.cache_lookups);
-                    ic["fallbacks"] = json!(r.1.cache_fallbacks);
-                    ic["gather_rays_per_pixel"] = json!(gathered as f64 / pixels);
+                if let Some(ic) = report.counts.irradiance_cache.as_mut() {
+                    ic.lookups = Some(r.1.cache_lookups);
+                    ic.fallbacks = Some(r.1.cache_fallbacks);
+                    ic.gather_rays_per_pixel = Some(gathered as f64 / pixels);
                 }
                 r.1.add(c);
             }
@@ -1073,53 +1070,39 @@ fn render_scene(
             write_frame(cfg, (&film, &pass_images), &pass, pool)?;
         }
     }
-    report
-        .seconds
-        .insert("output".into(), json!(t_out.elapsed().as_secs_f64()));
-    report
-        .seconds
-        .insert("total".into(), json!(t_total.elapsed().as_secs_f64()));
-    let summary = scene.summary();
-    report.counts.insert("triangles".into(), json!(summary.triangles));
-    report.counts.insert("lights".into(), json!(scene.lights.len()));
-    report.counts.insert(
-        "rays".into(),
-        json!({
-            "camera": rays.camera,
-            "bounce": rays.bounce,
-            "shadow": rays.shadow,
-            "gather": rays.gather,
-            "explicit": rays.explicit,
-            "explicit_missed": rays.explicit_missed,
-            "total": rays.total(),
-        }),
-    );
-    report.counts.insert("nonfinite_samples".into(), json!(nonfinite));
-    if let Some((n, resumed)) = passes {
-        report.counts.insert(
-            "passes".into(),
-            json!({ "total": n, "resumed": resumed, "spp_total": n as u64 * spp as u64 }),
-        );
-    }
-    let pass1_source = report.pass1.take();
-    let mut report = json!({
-        "config": loaded.path,
-        "scene": cfg.scene,
-        "method": cfg.integrator.method,
-        "image": { "width": w, "height": h, "spp": spp },
-        "seed": cfg.seed,
-        "threads": threads,
-        "seconds": report.seconds,
-        "plan": report.plan,
-        "counts": report.counts,
-        "notes": scene.notes,
+    report.seconds.output = t_out.elapsed().as_secs_f64();
+    report.seconds.total = t_total.elapsed().as_secs_f64();
+    let counts = &mut report.counts;
+    (counts.triangles, counts.lights) = (scene.summary().triangles, scene.lights.len());
+    (counts.rays, counts.nonfinite_samples) = (RayReport::from(&rays), nonfinite);
+    counts.passes = passes.map(|(total, resumed)| PassCounts {
+        total,
+        resumed,
+        spp_total: total as u64 * spp as u64,
     });
-    if let Some(e) = &error {
-        report["error"] = json!({ "relmse": e.relmse, "rmse": e.rmse, "ssim": e.ssim, "reference": reference_path });
-    }
-    if let Some(tile) = job.tile {
-        report["tile"] = json!({ "index": tile.index, "count": tile.count, "rows": [rows.start, rows.end] });
-    }
+    let pass1_source = report.pass1.take();
+    let report = Report {
+        config: loaded.path.clone(),
+        scene: cfg.scene.clone(),
+        method: cfg.integrator.method,
+        image: ImageReport {
+            width: w,
+            height: h,
+            spp,
+        },
+        seed: cfg.seed,
+        threads,
+        seconds: report.seconds,
+        plan: report.plan,
+        counts: report.counts,
+        notes: scene.notes.clone(),
+        error: error.as_ref().map(|e| ErrorReport::of(e, reference_path)),
+        tile: job.tile.map(|tile| TileReport {
+            index: tile.index,
+            count: tile.count,
+            rows: [rows.start, rows.end],
+        }),
+    };
     if let Some(p) = &report_path {
         write_json(p, &report)?;
     }
