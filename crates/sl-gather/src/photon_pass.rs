@@ -151,7 +151,7 @@ impl Default for PhotonSettings {
                 emax: EmaxRule::Factor(10.0),
                 eavg: EavgRule::Importance { aspect: 4.0 / 3.0 },
             }),
-            emission: EmissionRule::Importance { aspect: 4.0 / 3.0 },
+            emission: EmissionRule::Uniform,
         }
     }
 }

@@ -303,6 +303,40 @@ fn measurable_grid(mut disc: u32, mut dir: u32, mut cells: Vec<Tally>) -> Option
     }
 }
 
+/// The learned emission of one light from its cells' tallies on the grid
+/// `(disc, dir)`: measurable cells, `P(c) = (1 − α) score / Σ score + α /
+/// cells`, and `None` where nothing was received or guiding would not pay
+/// ([`MIN_GAIN`]).
+fn light_guide(disc: u32, dir: u32, tallies: Vec<Tally>) -> Option<LightGuide> {
+    let (disc, dir, tallies) = measurable_grid(disc, dir, tallies)?;
+    let total: f64 = tallies.iter().map(|t| t.score).sum();
+    if total <= 0.0 {
+        return None;
+    }
+    // P(c) = (1 − α) score / Σ score + α / cells.
+    let floor = DEFENSIVE_FLOOR / tallies.len() as f64;
+    let pmf: Vec<f64> = tallies
+        .iter()
+        .map(|t| (1.0 - DEFENSIVE_FLOOR) * t.score / total + floor)
+        .collect();
+    // Guiding pays only where it raises the share of photons the
+    // camera receives well beyond uniform emission's (photons of
+    // unequal flux cost variance): the pilot's received rate per
+    // cell, weighed by P against uniform.
+    let rate = |t: &Tally| if t.photons > 0.0 { t.received / t.photons } else { 0.0 };
+    let uniform: f64 =
+        tallies.iter().map(|t| t.received).sum::<f64>() / tallies.iter().map(|t| t.photons).sum::<f64>().max(1.0);
+    let guided: f64 = tallies.iter().zip(&pmf).map(|(t, p)| p * rate(t)).sum();
+    if guided < MIN_GAIN * uniform {
+        return None;
+    }
+    Some(LightGuide {
+        disc,
+        dir,
+        cells: Distribution1d::new(pmf)?,
+    })
+}
+
 /// How the guide is learned.
 #[derive(Clone, Copy, Debug)]
 pub struct GuideSettings {
@@ -411,34 +445,7 @@ impl EmissionGuide {
             .zip(&offset)
             .map(|(g, &at)| {
                 let (disc, dir) = (*g)?;
-                let (disc, dir, tallies) =
-                    measurable_grid(disc, dir, scores[at..at + (disc * disc * dir * dir) as usize].to_vec())?;
-                let total: f64 = tallies.iter().map(|t| t.score).sum();
-                if total <= 0.0 {
-                    return None;
-                }
-                // P(c) = (1 − α) score / Σ score + α / cells.
-                let floor = DEFENSIVE_FLOOR / tallies.len() as f64;
-                let pmf: Vec<f64> = tallies
-                    .iter()
-                    .map(|t| (1.0 - DEFENSIVE_FLOOR) * t.score / total + floor)
-                    .collect();
-                // Guiding pays only where it raises the share of photons the
-                // camera receives well beyond uniform emission's (photons of
-                // unequal flux cost variance): the pilot's received rate per
-                // cell, weighed by P against uniform.
-                let rate = |t: &Tally| if t.photons > 0.0 { t.received / t.photons } else { 0.0 };
-                let uniform: f64 = tallies.iter().map(|t| t.received).sum::<f64>()
-                    / tallies.iter().map(|t| t.photons).sum::<f64>().max(1.0);
-                let guided: f64 = tallies.iter().zip(&pmf).map(|(t, p)| p * rate(t)).sum();
-                if guided < MIN_GAIN * uniform {
-                    return None;
-                }
-                Some(LightGuide {
-                    disc,
-                    dir,
-                    cells: Distribution1d::new(pmf)?,
-                })
+                light_guide(disc, dir, scores[at..at + (disc * disc * dir * dir) as usize].to_vec())
             })
             .collect();
         let stats = GuideStats {

@@ -259,18 +259,7 @@ fn pass1_report(cfg: &Config, pass: &PhotonPass, stats: &PhotonStats) -> (Vec<Pl
         );
     }
     if let Some(e) = &stats.emission {
-        counts.insert(
-            "emission".into(),
-            json!({
-                "rule": cfg.photons.emission.name(),
-                "importance_points": e.importance_points,
-                "reception_radius": e.reception_radius,
-                "pilot_photons": e.guide.pilot_photons,
-                "guided_lights": e.guide.guided_lights,
-                "received_share_uniform": e.guide.received_share_uniform,
-                "received_share": e.received_share,
-            }),
-        );
+        counts.insert("emission".into(), emission_counts(cfg, e));
     }
     let (g, c) = (&stats.global, &stats.caustic);
     counts.insert(
@@ -287,6 +276,19 @@ fn pass1_report(cfg: &Config, pass: &PhotonPass, stats: &PhotonStats) -> (Vec<Pl
     let seconds = [("photons", t.photons), ("split", t.split), ("precompute", t.precompute)];
     let seconds = seconds.into_iter().map(|(k, v)| (k.to_owned(), json!(v))).collect();
     (plan, counts, seconds)
+}
+
+/// Importance-driven emission's part of the counts.
+fn emission_counts(cfg: &Config, e: &sl_gather::EmissionStats) -> serde_json::Value {
+    json!({
+        "rule": cfg.photons.emission.name(),
+        "importance_points": e.importance_points,
+        "reception_radius": e.reception_radius,
+        "pilot_photons": e.guide.pilot_photons,
+        "guided_lights": e.guide.guided_lights,
+        "received_share_uniform": e.guide.received_share_uniform,
+        "received_share": e.received_share,
+    })
 }
 
 /// Records of precomputed irradiance are estimated at their first lookup:
