@@ -432,6 +432,7 @@ mod tests {
                     max_radius: 0.5,
                     precomputed_records: 1500,
                 },
+                emission: None,
                 split: None,
             },
             seconds: Pass1Seconds {

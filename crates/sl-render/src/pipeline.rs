@@ -9,8 +9,8 @@ use crate::metrics::{ImageError, image_error};
 use crate::output::{ExrLayer, read_exr, write_exr_layers, write_json, write_png};
 use crate::passes::{PassImage, PassSample};
 use crate::report::{
-    CacheCounts, Counts, EmissionCounts, ErrorReport, ImageReport, MapCounts, Pass1Counts, Pass1Seconds, PassCounts, PhotonCounts,
-    RayReport, Report, Seconds, SplitCounts, TileReport, VisibilityCounts,
+    CacheCounts, Counts, EmissionCounts, ErrorReport, ImageReport, MapCounts, Pass1Counts, Pass1Seconds, PassCounts,
+    PhotonCounts, RayReport, Report, Seconds, SplitCounts, TileReport, VisibilityCounts,
 };
 use crate::stages::{CacheSource, Pass1, Pass1Source, Stages, job_camera, prepare_scene};
 use crate::tiles::Tile;
@@ -255,15 +255,7 @@ fn pass1_report(cfg: &Config, pass: &PhotonPass, stats: &PhotonStats) -> (Vec<Pl
             max_radius: pass.estimate.max_radius as f64,
             precomputed_records: stats.precomputed_records,
         },
-        emission: stats.emission.as_ref().map(|e| EmissionCounts {
-            rule: cfg.photons.emission.name().to_owned(),
-            importance_points: e.importance_points,
-            reception_radius: f64::from(e.reception_radius),
-            pilot_photons: e.guide.pilot_photons,
-            guided_lights: e.guide.guided_lights,
-            received_share_uniform: e.guide.received_share_uniform,
-            received_share: e.received_share,
-        }),
+        emission: stats.emission.as_ref().map(|e| emission_counts(cfg, e)),
         split: stats.split.as_ref().map(|s| SplitCounts {
             voxel_size: s.voxel_edge as f64,
             eavg: s.eavg,
@@ -285,6 +277,19 @@ fn pass1_report(cfg: &Config, pass: &PhotonPass, stats: &PhotonStats) -> (Vec<Pl
         precompute: t.precompute,
     };
     (plan, counts, seconds)
+}
+
+/// Importance-driven emission's part of the counts.
+fn emission_counts(cfg: &Config, e: &sl_gather::EmissionStats) -> EmissionCounts {
+    EmissionCounts {
+        rule: cfg.photons.emission.name().to_owned(),
+        importance_points: e.importance_points,
+        reception_radius: f64::from(e.reception_radius),
+        pilot_photons: e.guide.pilot_photons,
+        guided_lights: e.guide.guided_lights,
+        received_share_uniform: e.guide.received_share_uniform,
+        received_share: e.received_share,
+    }
 }
 
 /// Records of precomputed irradiance are estimated at their first lookup:

@@ -388,6 +388,7 @@ mod tests {
                 max_radius: 0.25,
                 precomputed_records: 3,
             },
+            emission: None,
             split: Some(SplitCounts { emax: 3.0, ..split }),
         };
         let back: Pass1Counts = serde_json::from_str(&serde_json::to_string(&counts).unwrap()).unwrap();
