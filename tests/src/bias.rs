@@ -80,10 +80,11 @@ pub fn render_row(
     }
     let (a, b) = (&halves[0], &halves[1]);
     let measures = bias::measure([&a.pixels, &b.pixels], &r.film.pixels, &r.noise, a.width, a.height);
-    let mut mean = a.clone();
-    for (m, p) in mean.pixels.iter_mut().zip(&b.pixels) {
-        *m = 0.5 * (*m + *p);
-    }
+    let mean = Film {
+        width: a.width,
+        height: a.height,
+        pixels: bias::mean_image(&[&a.pixels, &b.pixels]),
+    };
     Ok(Row {
         scene: scene.name.into(),
         method: method.name.into(),

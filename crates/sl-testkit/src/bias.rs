@@ -236,6 +236,14 @@ impl HalvesNoise {
     }
 }
 
+/// The pixel-by-pixel mean of `images` (the same size, at least one).
+pub fn mean_image(images: &[&[Vec3]]) -> Vec<Vec3> {
+    let n = images.len() as f32;
+    (0..images[0].len())
+        .map(|i| images.iter().map(|im| im[i]).sum::<Vec3>() / n)
+        .collect()
+}
+
 /// A row's two halves measured against the reference.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Measures {
@@ -259,7 +267,7 @@ pub struct Measures {
 /// `reference`) against `reference`, with the reference's noise.
 pub fn measure(halves: [&[Vec3]; 2], reference: &[Vec3], noise: &HalvesNoise, width: u32, height: u32) -> Measures {
     let [a, b] = halves;
-    let ours: Vec<Vec3> = a.iter().zip(b).map(|(x, y)| 0.5 * (*x + *y)).collect();
+    let ours = mean_image(&[a, b]);
     let own = HalvesNoise::from_halves(a, b, width, height);
     let ref_mean = image_mean(reference);
     let (o, r) = (block_means(&ours, width, height), block_means(reference, width, height));
@@ -659,7 +667,7 @@ mod tests {
         assert!(m.block_excess <= BLOCK_TOL, "a 14 % block within 10 % + 3·2 %: {m:?}");
         // The same mean image from two identical renders: no noise, so the
         // 14 % block fails.
-        let mean: Vec<Vec3> = a.iter().zip(&b).map(|(x, y)| 0.5 * (*x + *y)).collect();
+        let mean = mean_image(&[&a, &b]);
         let m = measure([&mean, &mean], &reference, &noise, w, h);
         assert!(m.block_excess > BLOCK_TOL, "{m:?}");
         let (a, b) = (film(w, h, 1.20), film(w, h, 0.90));

@@ -294,11 +294,7 @@ fn baseline(m: &MethodSpec) -> Result<String, String> {
         .collect::<Result<Vec<_>, _>>()?;
     let halves: Vec<Vec<Vec3>> = films
         .chunks(films.len() / 2)
-        .map(|c| {
-            (0..c[0].pixels.len())
-                .map(|i| c.iter().map(|f| f.pixels[i]).sum::<Vec3>() / c.len() as f32)
-                .collect()
-        })
+        .map(|c| sl_testkit::bias::mean_image(&c.iter().map(|f| f.pixels.as_slice()).collect::<Vec<_>>()))
         .collect();
     let (w, h) = (films[0].width, films[0].height);
     let own = sl_testkit::bias::HalvesNoise::from_halves(&halves[0], &halves[1], w, h).mean;
