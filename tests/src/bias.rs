@@ -11,6 +11,7 @@
 //! `tests/BIAS.md` lists it with the same figures.
 
 use crate::workspace_root;
+use glam::Vec3;
 use sl_render::output::read_exr;
 use sl_render::{Film, LoadedConfig};
 use sl_testkit::bias::{self, BiasScene, HalvesNoise, Row};
@@ -40,8 +41,9 @@ pub fn reference(root: &Path, scene: &BiasScene) -> Result<Reference, String> {
     Ok(Reference { film, noise })
 }
 
-/// Renders one row — its two halves: as configured, and with `seed` and
-/// `photons.seed` one higher — and measures it.
+/// Renders one row — as configured, then with `seed` and `photons.seed`
+/// one higher each time, in pairs until [`bias::renders_suffice`] — and
+/// measures the mean of the even renders and of the odd ones as its halves.
 pub fn render_row(
     root: &Path,
     scene: &BiasScene,
@@ -55,12 +57,16 @@ pub fn render_row(
     let photon_seed = photons.seed.unwrap_or(seed);
     let mut sets: Vec<String> = method.overrides.iter().map(|s| s.to_string()).collect();
     sets.extend(bias::budget_overrides(photons.global, photons.caustic, factor));
-    let mut halves = Vec::new();
+    let ref_mean = bias::image_mean(&r.film.pixels);
+    let mut renders: Vec<Film> = Vec::new();
+    let mut ratios = Vec::new();
     let (mut seconds, mut global) = (0.0, 0);
-    for half in 0..2 {
+    // In pairs, so the two halves have as many renders each.
+    while ratios.len() % 2 == 1 || !bias::renders_suffice(factor, &ratios) {
+        let k = renders.len() as u64;
         let mut sets = sets.clone();
-        sets.push(format!("seed={}", seed + half));
-        sets.push(format!("photons.seed={}", photon_seed + half));
+        sets.push(format!("seed={}", seed + k));
+        sets.push(format!("photons.seed={}", photon_seed + k));
         let loaded = LoadedConfig::load(&config, &sets)?.without_outputs();
         let out = sl_render::render(&loaded, None)?;
         if (out.film.width, out.film.height) != (r.film.width, r.film.height) {
@@ -76,14 +82,20 @@ pub fn render_row(
         }
         seconds += out.report.seconds.total;
         global = loaded.config.photons.global;
-        halves.push(out.film);
+        ratios.push(bias::image_mean(&out.film.pixels) / ref_mean);
+        renders.push(out.film);
     }
-    let (a, b) = (&halves[0], &halves[1]);
-    let measures = bias::measure([&a.pixels, &b.pixels], &r.film.pixels, &r.noise, a.width, a.height);
+    let half = |parity: usize| {
+        let images: Vec<&[Vec3]> = renders.iter().skip(parity).step_by(2).map(|f| &f.pixels[..]).collect();
+        bias::mean_image(&images)
+    };
+    let (a, b) = (half(0), half(1));
+    let (width, height) = (r.film.width, r.film.height);
+    let measures = bias::measure([&a, &b], &r.film.pixels, &r.noise, width, height);
     let mean = Film {
-        width: a.width,
-        height: a.height,
-        pixels: bias::mean_image(&[&a.pixels, &b.pixels]),
+        width,
+        height,
+        pixels: bias::mean_image(&[&a, &b]),
     };
     Ok(Row {
         scene: scene.name.into(),
@@ -91,6 +103,7 @@ pub fn render_row(
         factor,
         photons: global,
         measures,
+        render_ratios: ratios,
         relmse: sl_render::image_error(&mean, &r.film).relmse,
         seconds,
         outcome: bias::verdict(factor, &measures),

@@ -1,9 +1,11 @@
 //! `cargo xtask bias`: the bias table against path-traced references
 //! (issue 12; the rows, contract and Markdown are `sl_testkit::bias`).
 //!
-//! `--references [--spp N] [SCENE...]` first path-traces the references of
-//! the named scenes (all without names) with `sl_measure::reference` — two
-//! independent halves — and writes `tests/references/bias/<scene>.exr` with
+//! `--references [--spp N] [--set KEY=VALUE]... [SCENE...]` first
+//! path-traces the references of the named scenes (all without names) with
+//! `sl_measure::reference` — two independent halves, their seeds from the
+//! config's `seed` (`--set seed=N` for others, e.g. to check a reference
+//! against an independent one) — and writes `tests/references/bias/<scene>.exr` with
 //! its provenance and per-block noise in the `.json` beside it (and stops
 //! there with `--no-table`, for a new scene's reference). Then, as
 //! `cargo xtask stress` does, it runs the test `bias_rows_meet_the_contract`
@@ -15,11 +17,11 @@ use sl_measure::reference::{render_reference, write_reference};
 use sl_testkit::bias::{self, BiasScene, HalvesNoise, ReferenceLine};
 use std::path::{Path, PathBuf};
 
-/// `bias [--references [--no-table]] [--spp N] [--out FILE] [SCENE...]`.
+/// `bias [--references [--no-table]] [--spp N] [--set KEY=VALUE]... [--out FILE] [SCENE...]`.
 pub fn cmd_bias(args: &[String]) -> Result<(), CliError> {
     let root = workspace_root();
-    let (mut references, mut table, mut spp, mut out, mut names) =
-        (false, true, None, root.join("tests/BIAS.md"), Vec::new());
+    let (mut references, mut table, mut spp, mut out, mut names, mut sets) =
+        (false, true, None, root.join("tests/BIAS.md"), Vec::new(), Vec::new());
     let mut it = args.iter();
     while let Some(a) = it.next() {
         match a.as_str() {
@@ -33,13 +35,14 @@ pub fn cmd_bias(args: &[String]) -> Result<(), CliError> {
                 )
             }
             "--out" => out = PathBuf::from(flag_value(&mut it, "--out")?),
+            "--set" => sets.push(flag_value(&mut it, "--set")?),
             f if f.starts_with('-') => return Err(CliError::Usage(format!("bias: unknown option `{f}`"))),
             n => names.push(scene(n)?),
         }
     }
-    if !references && (spp.is_some() || !names.is_empty() || !table) {
+    if !references && (spp.is_some() || !names.is_empty() || !table || !sets.is_empty()) {
         return Err(CliError::Usage(
-            "bias: --spp, --no-table and scene names only go with --references".into(),
+            "bias: --spp, --set, --no-table and scene names only go with --references".into(),
         ));
     }
     if references {
@@ -49,7 +52,7 @@ pub fn cmd_bias(args: &[String]) -> Result<(), CliError> {
             names
         };
         for s in chosen {
-            write_bias_reference(&root, s, spp.unwrap_or(s.reference_spp))?;
+            write_bias_reference(&root, s, spp.unwrap_or(s.reference_spp), &sets)?;
         }
     }
     if table { run_table(&root, &out) } else { Ok(()) }
@@ -63,11 +66,11 @@ fn scene(name: &str) -> Result<&'static BiasScene, CliError> {
 }
 
 /// Path-traces one scene's reference and writes it with its noise.
-fn write_bias_reference(root: &Path, s: &BiasScene, spp: u32) -> Result<(), CliError> {
+fn write_bias_reference(root: &Path, s: &BiasScene, spp: u32, sets: &[String]) -> Result<(), CliError> {
     println!("bias: path-tracing the reference of {} at {spp} spp", s.name);
     // Run from the workspace root so the sidecar names relative paths.
     std::env::set_current_dir(root).map_err(|e| CliError::Failed(format!("{}: {e}", root.display())))?;
-    let mut r = render_reference(Path::new(&s.config()), &[], spp).map_err(|e| CliError::Failed(e.into()))?;
+    let mut r = render_reference(Path::new(&s.config()), sets, spp).map_err(|e| CliError::Failed(e.into()))?;
     let [a, b] = &r.halves;
     let noise = HalvesNoise::from_halves(&a.pixels, &b.pixels, a.width, a.height);
     if let (Some(p), serde_json::Value::Object(extra)) = (r.provenance.as_object_mut(), noise.to_json()) {

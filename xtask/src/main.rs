@@ -16,7 +16,7 @@
 //!   one-node Slurm and the Kubernetes manifests run locally (`farm.rs`).
 //! - `man [--out DIR]`: the man pages of the `secondlight` binary, which
 //!   renders them from its own clap description (`secondlight man`).
-//! - `bias [--references [--no-table] [--spp N] [SCENE...]] [--out FILE]`:
+//! - `bias [--references [--no-table] [--spp N] [--set K=V]... [SCENE...]] [--out FILE]`:
 //!   the bias table against path-traced references; writes `tests/BIAS.md`
 //!   (`bias_cmd.rs`, see `sl_testkit::bias`).
 
@@ -54,7 +54,7 @@ commands:
                        release binary unless --bin gives one
   man [--out DIR]      write the man pages of secondlight (secondlight.1 and one
                        per subcommand) into DIR (default: <workspace>/target/man)
-  bias [--references [--no-table] [--spp N] [SCENE...]] [--out FILE]
+  bias [--references [--no-table] [--spp N] [--set K=V]... [SCENE...]] [--out FILE]
                        every bias scene x photon method x photon budget
                        against its path-traced reference (tests/references/bias/;
                        --references re-renders them first; --no-table stops

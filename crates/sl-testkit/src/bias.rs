@@ -13,11 +13,15 @@
 //! [`check_listed`] asserts the committed file lists each with the same
 //! result and figures.
 //!
-//! Each row is two independent renders ("halves": the config's `seed` and
-//! `photons.seed`, and both plus one), so a row measures the method's bias
-//! with its own noise known, as the reference's is: photon noise is
-//! low-frequency (one photon map shifts a whole region), and one render's
-//! mean or block cannot tell it from bias.
+//! Each row is at least two independent renders (the config's `seed` and
+//! `photons.seed`, then both plus one, plus two, …), so a row measures the
+//! method's bias with its own noise known, as the reference's is: photon
+//! noise is low-frequency (one photon map shifts a whole region), and one
+//! render's mean or block cannot tell it from bias. Noisy rows take more
+//! renders, in pairs, while the standard error of their mean is above a
+//! quarter of the bound ([`renders_suffice`], up to [`MAX_RENDERS`]): a
+//! bias is an expectation, and the test must be able to see a method off
+//! by its bound. The renders form two halves, the even and the odd ones.
 //!
 //! The contract ([`verdict`]): the mean of the two halves' image means
 //! within ±2 % of the reference at the default photon count and ±1 % at
@@ -185,7 +189,7 @@ fn relative_noise(a: &[Vec3], b: &[Vec3], which: impl Iterator<Item = usize>) ->
 }
 
 /// The noise of an image that is the mean of two independent halves (a
-/// reference, or a row's two renders): of its image mean and of every block
+/// reference, or a row's renders): of its image mean and of every block
 /// mean, relative.
 #[derive(Clone, Debug, PartialEq)]
 pub struct HalvesNoise {
@@ -236,6 +240,37 @@ impl HalvesNoise {
     }
 }
 
+/// Renders a row takes at least: two independent ones (`seed` and
+/// `photons.seed` as configured, then one higher), because photon noise
+/// moves whole regions and one render cannot tell it from bias.
+pub const MIN_RENDERS: usize = 2;
+/// Renders a row takes at most; more pairs are added while the image mean
+/// is still noisier than a quarter of the row's bound ([`renders_suffice`]).
+pub const MAX_RENDERS: usize = 6;
+
+/// The standard error of the mean of `ratios` (each render's image-mean
+/// ratio): their sample standard deviation over √n (0 for fewer than two).
+pub fn standard_error(ratios: &[f64]) -> f64 {
+    let n = ratios.len() as f64;
+    if ratios.len() < 2 {
+        return 0.0;
+    }
+    let mean = ratios.iter().sum::<f64>() / n;
+    let var = ratios.iter().map(|r| (r - mean) * (r - mean)).sum::<f64>() / (n - 1.0);
+    (var / n).sqrt()
+}
+
+/// Whether a row's renders so far, `ratios` (each one's image-mean ratio),
+/// suffice at budget `factor`: the standard error of their mean is at
+/// most a quarter of the mean bound — so a method exactly unbiased passes
+/// and one off by the bound fails, each but rarely by noise — or
+/// [`MAX_RENDERS`] are done. Only the renders' spread decides, never their
+/// mean, so rendering more cannot steer a row towards passing.
+pub fn renders_suffice(factor: u32, ratios: &[f64]) -> bool {
+    ratios.len() >= MAX_RENDERS
+        || (ratios.len() >= MIN_RENDERS && standard_error(ratios) <= 0.25 * mean_tolerance(factor))
+}
+
 /// The pixel-by-pixel mean of `images` (the same size, at least one).
 pub fn mean_image(images: &[&[Vec3]]) -> Vec<Vec3> {
     let n = images.len() as f32;
@@ -244,13 +279,13 @@ pub fn mean_image(images: &[&[Vec3]]) -> Vec<Vec3> {
         .collect()
 }
 
-/// A row's two halves measured against the reference.
+/// A row's two halves measured against the reference: each half is one
+/// render, or the mean of as many renders as the other half has.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Measures {
     /// The halves' mean image's mean / the reference's.
     pub mean_ratio: f64,
-    /// Each half's image mean / the reference's (their spread is the
-    /// render-to-render noise a single render of the row would show).
+    /// Each half's image mean / the reference's.
     pub half_ratios: [f64; 2],
     /// The ratio of the block furthest beyond its tolerance.
     pub block_ratio: f64,
@@ -263,7 +298,7 @@ pub struct Measures {
     pub block_excess: f64,
 }
 
-/// Measures the mean of `halves` (two independent renders, the size of
+/// Measures the mean of `halves` (two independent renders, or means of as many renders each, the size of
 /// `reference`) against `reference`, with the reference's noise.
 pub fn measure(halves: [&[Vec3]; 2], reference: &[Vec3], noise: &HalvesNoise, width: u32, height: u32) -> Measures {
     let [a, b] = halves;
@@ -332,6 +367,9 @@ pub struct Row {
     pub photons: u64,
     /// The figures.
     pub measures: Measures,
+    /// Each render's image mean / the reference's, in seed order (their
+    /// spread is the render-to-render noise a single render shows).
+    pub render_ratios: Vec<f64>,
     /// relMSE against the reference (DESIGN.md).
     pub relmse: f64,
     /// Wall seconds of the render.
@@ -350,10 +388,16 @@ impl Row {
         }
     }
 
-    /// The mean-ratio column: the row's, then each half's.
+    /// The mean-ratio column: the row's with its standard error, then
+    /// each render's.
     pub fn mean_text(&self) -> String {
-        let [a, b] = self.measures.half_ratios;
-        format!("{:.4} ({a:.4}, {b:.4})", self.measures.mean_ratio)
+        let each: Vec<String> = self.render_ratios.iter().map(|r| format!("{r:.4}")).collect();
+        format!(
+            "{:.4} ± {:.4} ({})",
+            self.measures.mean_ratio,
+            standard_error(&self.render_ratios),
+            each.join(", ")
+        )
     }
 
     /// The worst-block column: its ratio, the reference's noise there and
@@ -372,7 +416,7 @@ impl Row {
         let m = &self.measures;
         json!({
             "scene": self.scene, "method": self.method, "factor": self.factor, "photons": self.photons,
-            "mean_ratio": m.mean_ratio, "half_ratios": m.half_ratios, "block_ratio": m.block_ratio,
+            "mean_ratio": m.mean_ratio, "half_ratios": m.half_ratios, "render_ratios": self.render_ratios, "block_ratio": m.block_ratio,
             "block_noise": m.block_noise, "block_own_noise": m.block_own_noise, "block_excess": m.block_excess, "relmse": self.relmse, "seconds": self.seconds,
             "result": self.result(),
         })
@@ -400,6 +444,11 @@ impl Row {
                 block_own_noise: f("block_own_noise")?,
                 block_excess: f("block_excess")?,
             },
+            render_ratios: v["render_ratios"]
+                .as_array()?
+                .iter()
+                .map(Value::as_f64)
+                .collect::<Option<Vec<_>>>()?,
             relmse: f("relmse")?,
             seconds: f("seconds")?,
             outcome,
@@ -480,20 +529,24 @@ pub fn markdown(rows: &[Row], references: &[ReferenceLine], machine: &str) -> St
         "{HEADER}\n\n\
          Generated by `cargo xtask bias` (do not edit by hand). Each row renders `configs/bias/<scene>.toml`\n\
          with a photon method's overrides (the stability suite's methods: `crates/sl-testkit/src/stability.rs`)\n\
-         at the config's photon counts (×1) and at 4× (`photons.global`, `photons.caustic`), twice — as\n\
-         configured, and with `seed` and `photons.seed` one higher — and compares the mean of the two\n\
-         renders with the committed path-traced reference `tests/references/bias/<scene>.exr` (the same\n\
-         size and `max_depth`; its provenance and noise in the `.json` beside it). Two independent\n\
-         renders show the method's own noise: photon noise moves whole regions, and one render cannot\n\
-         tell it from bias. To reproduce a half: `secondlight render configs/bias/<scene>.toml --set\n\
-         split.enabled=false --reference tests/references/bias/<scene>.exr` (traditional;\n\
-         `split.enabled=true` is the split, `--set gather.mode=\"cache\"` adds the cache; `--set\n\
-         photons.global=N` the 4× budget; the second half adds `--set seed=2 --set photons.seed=2`).\n\n\
+         at the config's photon counts (×1) and at 4× (`photons.global`, `photons.caustic`) several\n\
+         times — as configured, then with `seed` and `photons.seed` one higher each time — and compares\n\
+         the mean of the renders with the committed path-traced reference\n\
+         `tests/references/bias/<scene>.exr` (the same size and `max_depth`; its provenance and noise in\n\
+         the `.json` beside it). Independent renders show the method's own noise: photon noise moves\n\
+         whole regions, and one render cannot tell it from bias. A row takes {MIN_RENDERS} renders, and\n\
+         pairs more while the standard error of their mean exceeds a quarter of its bound, up to\n\
+         {MAX_RENDERS}: only the spread decides, never the mean. To reproduce a render: `secondlight render\n\
+         configs/bias/<scene>.toml --set split.enabled=false --reference tests/references/bias/<scene>.exr`\n\
+         (traditional; `split.enabled=true` is the split, `--set gather.mode=\"cache\"` adds the cache;\n\
+         `--set photons.global=N` the 4× budget; the k-th render adds `--set seed=1+k --set\n\
+         photons.seed=1+k`).\n\n\
          The contract (DESIGN.md): the image mean within ±2 % of the reference at ×1 and ±1 % at 4×,\n\
          and no {BLOCK}×{BLOCK} block's mean off by more than {:.0} % beyond {BLOCK_Z} × the noise of the\n\
-         comparison in that block: the reference's and the two renders' own, each from two independent\n\
-         halves, added in quadrature (blocks darker than {:.0} % of the image mean are not tested).\n\
-         `mean ratio` is the two renders' mean, then each render's; `worst block` is the block furthest\n\
+         comparison in that block: the reference's and the renders' own, each from two independent\n\
+         halves (the renders' halves: the even and the odd ones), added in quadrature (blocks darker\n\
+         than {:.0} % of the image mean are not tested). `mean ratio` is the renders' mean ± its standard\n\
+         error, then each render's; `worst block` is the block furthest\n\
          beyond its bound, with the reference's noise and the renders' there — a noisy method gets a\n\
          wide block bound, and this column shows how wide. `cargo test` renders the quick rows (`QUICK`\n\
          in `crates/sl-testkit/src/bias.rs`) again and fails unless each meets the contract and is\n\
@@ -593,6 +646,7 @@ mod tests {
                 block_own_noise: 0.03,
                 block_excess: 0.0,
             },
+            render_ratios: vec![mean_ratio - 0.01, mean_ratio + 0.01],
             relmse: 1e-3,
             seconds: 1.5,
             outcome,
@@ -675,6 +729,24 @@ mod tests {
         assert!((m.mean_ratio - 1.05).abs() < 1e-6 && (m.half_ratios[0] - 1.2).abs() < 1e-6);
         assert!(m.block_excess <= BLOCK_TOL, "{m:?}");
         assert!(matches!(verdict(1, &m), Outcome::Fail(_)), "a 5 % mean passed: {m:?}");
+    }
+
+    /// More renders are taken while the image mean is noisier than a
+    /// quarter of the bound, whatever the mean; never fewer than two or
+    /// more than the cap.
+    #[test]
+    fn noisy_rows_take_more_renders_and_the_mean_does_not_decide() {
+        assert!((standard_error(&[0.99, 1.01]) - 0.01).abs() < 1e-12);
+        assert!(!renders_suffice(1, &[1.0]), "one render never suffices");
+        assert!(renders_suffice(1, &[1.001, 0.999]), "quiet at ×1");
+        // 5 % apart: a 2.5 % standard error, above a quarter of 2 %.
+        assert!(!renders_suffice(1, &[1.025, 0.975]));
+        // The same spread around a mean 30 % off: the same answer.
+        assert!(!renders_suffice(1, &[1.325, 1.275]));
+        assert!(renders_suffice(1, &[1.025, 0.975, 1.0, 1.0, 1.0, 1.0]), "the cap");
+        // The bound at 4× is half as wide: what suffices at ×1 may not.
+        let r = [1.006, 0.994, 1.006, 0.994];
+        assert!(renders_suffice(1, &r) && !renders_suffice(4, &r));
     }
 
     #[test]
