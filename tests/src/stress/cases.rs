@@ -289,19 +289,7 @@ fn furnace_case(m: &MethodSpec, rho: f32, tol: f64) -> Result<String, String> {
 /// (camera and photons) and their mean is held to the bound, widened by
 /// its own noise as by the reference's.
 fn baseline(m: &MethodSpec) -> Result<String, String> {
-    let films = (1..=BASELINE_RENDERS)
-        .map(|seed| Settings::default().seed(seed).render(spot_room(1.0, 100.0), m))
-        .collect::<Result<Vec<_>, _>>()?;
-    let halves: Vec<Vec<Vec3>> = films
-        .chunks(films.len() / 2)
-        .map(|c| sl_testkit::bias::mean_image(&c.iter().map(|f| f.pixels.as_slice()).collect::<Vec<_>>()))
-        .collect();
-    let (w, h) = (films[0].width, films[0].height);
-    let own = sl_testkit::bias::HalvesNoise::from_halves(&halves[0], &halves[1], w, h).mean;
-    let mu = films.iter().map(mean).sum::<f64>() / films.len() as f64;
-    if mu.is_nan() || mu <= 0.0 {
-        return Err("black image".into());
-    }
+    let (mu, own, _) = mean_of_renders(&Settings::default(), || spot_room(1.0, 100.0), m, BASELINE_RENDERS)?;
     let &(reference, noise) = baseline_reference()?;
     let tol = BASELINE_MEAN_TOL + 2.0 * noise.hypot(own);
     if tol >= 0.05 {
@@ -321,6 +309,32 @@ fn baseline(m: &MethodSpec) -> Result<String, String> {
         rel(mu, reference),
         tol,
     )
+}
+
+/// `scene` rendered `renders` times (even) with independent seeds 1, 2, …
+/// (camera and photons): the mean of their image means, its relative noise
+/// (from the first and the second half of the renders, pixel by pixel:
+/// `sl_testkit::bias::HalvesNoise`), and the renders. A black mean fails.
+fn mean_of_renders(
+    s: &Settings,
+    scene: impl Fn() -> Scene,
+    m: &MethodSpec,
+    renders: u64,
+) -> Result<(f64, f64, Vec<Film>), String> {
+    let films = (1..=renders)
+        .map(|seed| s.seed(seed).render(scene(), m))
+        .collect::<Result<Vec<_>, _>>()?;
+    let halves: Vec<Vec<Vec3>> = films
+        .chunks(films.len() / 2)
+        .map(|c| sl_testkit::bias::mean_image(&c.iter().map(|f| f.pixels.as_slice()).collect::<Vec<_>>()))
+        .collect();
+    let (w, h) = (films[0].width, films[0].height);
+    let own = sl_testkit::bias::HalvesNoise::from_halves(&halves[0], &halves[1], w, h).mean;
+    let mu = films.iter().map(mean).sum::<f64>() / films.len() as f64;
+    if mu.is_nan() || mu <= 0.0 {
+        return Err("black image".into());
+    }
+    Ok((mu, own, films))
 }
 
 /// Independent renders the baseline averages (seeds 1 to this; even, for
@@ -455,16 +469,44 @@ fn with_glass(ior: f32) -> Scene {
 }
 
 /// Glass of ior 1 bends nothing and reflects nothing: the image is the
-/// room's without it. (Photon methods come out 3.5 ± 2 % darker over three
-/// seeds — within the 8 % bound, not resolved: see tests/STABILITY.md.)
+/// room's without it. One render of each read the photon methods 3.5 ± 2 %
+/// darker (issue 12: noise at these budgets, within 0.5 % at 400k
+/// photons), so the image means are those of [`IOR_ONE_RENDERS`]
+/// independent renders each, held to 2 % + 2σ of their noise (a bound that
+/// must stay below 5 %); the relMSE test compares the first renders.
 fn glass_ior_one(m: &MethodSpec) -> Result<String, String> {
     let set = Settings {
         global: 40_000,
         caustic: 100_000,
         ..Settings::default()
     };
-    like_clean(m, &set, || spot_room(1.0, 100.0), with_glass(1.0), 3.0, 2e-3, 0.08)
+    let (clean, clean_noise, clean_films) = mean_of_renders(&set, || spot_room(1.0, 100.0), m, IOR_ONE_RENDERS)?;
+    let (test, test_noise, test_films) = mean_of_renders(&set, || with_glass(1.0), m, IOR_ONE_RENDERS)?;
+    let tol = 0.02 + 2.0 * clean_noise.hypot(test_noise);
+    if tol >= 0.05 {
+        return Err(format!(
+            "too noisy to catch a 5 % bias: bound {:.1} %; raise IOR_ONE_RENDERS",
+            100.0 * tol
+        ));
+    }
+    let noise = sl_render::image_error(&clean_films[1], &clean_films[0]).relmse;
+    let e = sl_render::image_error(&test_films[0], &clean_films[0]).relmse;
+    all(&[
+        within(&format!("relMSE vs clean (noise {noise:.2e})"), e, 3.0 * noise + 2e-3),
+        within(
+            &format!(
+                "mean of {IOR_ONE_RENDERS} renders {test:.4} vs clean {clean:.4} (noise {:.1} %, {:.1} %): rel. error",
+                100.0 * test_noise,
+                100.0 * clean_noise
+            ),
+            rel(test, clean),
+            tol,
+        ),
+    ])
 }
+
+/// Independent renders each of the ior-1 case's two scenes (even).
+const IOR_ONE_RENDERS: u64 = 16;
 
 /// A point light inside a closed one-sided box standing in a dark room:
 /// nothing gets out.
@@ -885,7 +927,7 @@ pub static CASES: &[Case] = &[
         "stiff transport",
         "glass of ior 1 vanishes",
         Fast,
-        4.0,
+        4.0 * IOR_ONE_RENDERS as f64,
         All,
         glass_ior_one
     ),
