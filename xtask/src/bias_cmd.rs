@@ -113,25 +113,20 @@ fn run_table(root: &Path, out: &Path) -> Result<(), CliError> {
     let rows_dir = std::env::temp_dir().join(format!("sl-bias-{}", std::process::id()));
     let _ = std::fs::remove_dir_all(&rows_dir);
     let cargo = std::env::var_os("CARGO").unwrap_or_else(|| "cargo".into());
-    println!("bias: cargo test -p secondlight-tests --lib bias_rows (every row)");
+    // `--workspace` with a test filter, not `-p secondlight-tests`: one
+    // package alone resolves other features and rebuilds the dependencies;
+    // the workspace's test build is what `cargo test --workspace` left.
+    println!("bias: cargo test --workspace --lib bias_rows_meet_the_contract (every row)");
     let t = std::time::Instant::now();
     let status = std::process::Command::new(&cargo)
         .current_dir(root)
-        .args([
-            "test",
-            "-p",
-            "secondlight-tests",
-            "--lib",
-            "--",
-            "--test-threads=1",
-            "--nocapture",
-        ])
+        .args(["test", "--workspace", "--lib", "--", "--test-threads=1", "--nocapture"])
         .arg("bias_rows_meet_the_contract")
         .env(bias::OUT_ENV, &rows_dir)
         .env(bias::FULL_ENV, "1")
         .status()
         .map_err(|e| CliError::Failed(format!("cannot run cargo: {e}")))?;
-    let rows = bias::read_rows(&rows_dir).map_err(CliError::Failed)?;
+    let rows = bias::read_rows(&rows_dir).map_err(|e| CliError::Failed(e.to_string()))?;
     let _ = std::fs::remove_dir_all(&rows_dir);
     let cores = std::thread::available_parallelism().map_or(1, |n| n.get());
     let machine = format!(

@@ -226,23 +226,31 @@ fn cmd_stress(args: &[String]) -> Result<(), CliError> {
     let _ = std::fs::remove_dir_all(&rows_dir);
     let cargo = std::env::var_os("CARGO").unwrap_or_else(|| "cargo".into());
     let mut ok = true;
-    for (package, target) in [("secondlight-tests", "--lib"), ("secondlight", "--test=stability_cli")] {
-        println!("stress: cargo test -p {package} {target} (long cases included)");
+    // `--workspace` with a target and a test filter each, not `-p`: one
+    // package alone resolves other features and rebuilds the dependencies.
+    for (target, filter) in [
+        ("--lib", "stress_cases_pass_on_every_method"),
+        ("--test=stability_cli", "fail_cleanly"),
+    ] {
+        println!("stress: cargo test --workspace {target} {filter} (long cases included)");
         let status = std::process::Command::new(&cargo)
             .current_dir(&root)
-            .args(["test", "-p", package, target, "--", "--test-threads=1", "--nocapture"])
-            .arg(if package == "secondlight" {
-                "fail_cleanly"
-            } else {
-                "stress"
-            })
+            .args([
+                "test",
+                "--workspace",
+                target,
+                "--",
+                "--test-threads=1",
+                "--nocapture",
+                filter,
+            ])
             .env(stability::OUT_ENV, &rows_dir)
             .env(stability::LONG_ENV, "1")
             .status()
             .map_err(|e| CliError::Failed(format!("cannot run cargo: {e}")))?;
         ok &= status.success();
     }
-    let mut rows = stability::read_rows(&rows_dir).map_err(CliError::Failed)?;
+    let mut rows = stability::read_rows(&rows_dir).map_err(|e| CliError::Failed(e.to_string()))?;
     // Group by case (in the order cases first ran), methods in table order.
     let case_order: Vec<String> = rows.iter().fold(Vec::new(), |mut v, r| {
         if !v.contains(&r.case) {

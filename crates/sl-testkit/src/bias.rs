@@ -30,10 +30,10 @@
 //! pixel count. A method too noisy to test at 10 % gets a wider block
 //! bound, and the table shows its noise beside the reference's.
 
+use crate::report::{ReportError, ReportRow, listed_or_out_of_date, markdown_table};
 use crate::stability::{METHODS, MethodSpec, Outcome};
 use glam::Vec3;
 use serde_json::{Value, json};
-use std::io::Write;
 use std::path::Path;
 
 /// One scene of the table: its config (relative to the workspace root)
@@ -343,11 +343,7 @@ pub struct Row {
 impl Row {
     /// The result column: "pass" or "FAIL: …".
     pub fn result(&self) -> String {
-        match &self.outcome {
-            Outcome::Pass => "pass".into(),
-            Outcome::NotApplicable => "n/a".into(),
-            Outcome::Fail(why) => format!("FAIL: {why}"),
-        }
+        self.outcome.text()
     }
 
     /// The mean-ratio column: the row's, then each half's.
@@ -367,8 +363,25 @@ impl Row {
         )
     }
 
-    /// As one JSON object (a line of `rows.jsonl`).
-    pub fn to_json(&self) -> Value {
+    /// The row's cells in the table.
+    fn cells(&self) -> Vec<String> {
+        vec![
+            self.scene.clone(),
+            self.method.clone(),
+            format!("{} (×{})", self.photons, self.factor),
+            self.mean_text(),
+            self.block_text(),
+            format!("{:.3e}", self.relmse),
+            format!("{:.2}", self.seconds),
+            self.result(),
+        ]
+    }
+}
+
+impl ReportRow for Row {
+    const KIND: &'static str = "bias";
+
+    fn to_json(&self) -> Value {
         let m = &self.measures;
         json!({
             "scene": self.scene, "method": self.method, "factor": self.factor, "photons": self.photons,
@@ -378,15 +391,9 @@ impl Row {
         })
     }
 
-    /// Parses [`Row::to_json`]'s output.
-    pub fn from_json(v: &Value) -> Option<Row> {
+    fn from_json(v: &Value) -> Option<Row> {
         let f = |k: &str| v[k].as_f64();
-        let result = v["result"].as_str()?;
-        let outcome = match result {
-            "pass" => Outcome::Pass,
-            "n/a" => Outcome::NotApplicable,
-            other => Outcome::Fail(other.trim_start_matches("FAIL: ").to_owned()),
-        };
+        let outcome = Outcome::parse(v["result"].as_str()?);
         Some(Row {
             scene: v["scene"].as_str()?.to_owned(),
             method: v["method"].as_str()?.to_owned(),
@@ -419,35 +426,13 @@ pub fn full_run() -> bool {
 
 /// Appends `row` to `$SL_BIAS_OUT/rows.jsonl` when that is set.
 pub fn record(row: &Row) -> std::io::Result<()> {
-    let Some(dir) = std::env::var_os(OUT_ENV) else {
-        return Ok(());
-    };
-    let dir = Path::new(&dir);
-    std::fs::create_dir_all(dir)?;
-    let mut f = std::fs::OpenOptions::new()
-        .create(true)
-        .append(true)
-        .open(dir.join("rows.jsonl"))?;
-    writeln!(f, "{}", row.to_json())
+    crate::report::record(OUT_ENV, row)
 }
 
 /// Reads the rows a run recorded, in table order (scenes, then methods,
 /// then budgets).
-pub fn read_rows(dir: &Path) -> Result<Vec<Row>, String> {
-    let path = dir.join("rows.jsonl");
-    let text = std::fs::read_to_string(&path).map_err(|e| format!("{}: {e}", path.display()))?;
-    let mut rows = text
-        .lines()
-        .filter(|l| !l.trim().is_empty())
-        .enumerate()
-        .map(|(i, l)| {
-            serde_json::from_str::<Value>(l)
-                .ok()
-                .as_ref()
-                .and_then(Row::from_json)
-                .ok_or_else(|| format!("{}:{}: not a bias row", path.display(), i + 1))
-        })
-        .collect::<Result<Vec<_>, _>>()?;
+pub fn read_rows(dir: &Path) -> Result<Vec<Row>, ReportError> {
+    let mut rows: Vec<Row> = crate::report::read_rows(dir)?;
     rows.sort_by_key(|r| {
         (
             SCENES.iter().position(|s| s.name == r.scene),
@@ -498,56 +483,60 @@ pub fn markdown(rows: &[Row], references: &[ReferenceLine], machine: &str) -> St
          wide block bound, and this column shows how wide. `cargo test` renders the quick rows (`QUICK`\n\
          in `crates/sl-testkit/src/bias.rs`) again and fails unless each meets the contract and is\n\
          listed here with the same figures.\n\
-         {machine}\n\n\
-         | scene | method | photons | mean ratio (each render) | worst block (noise: ref., ours) | relMSE | seconds | result |\n\
-         |---|---|---|---|---|---|---|---|\n",
+         {machine}\n\n",
         100.0 * BLOCK_TOL,
         100.0 * DARK_BLOCK
     );
-    for r in rows {
-        s += &format!(
-            "| {} | {} | {} (×{}) | {} | {} | {:.3e} | {:.2} | {} |\n",
-            r.scene,
-            r.method,
-            r.photons,
-            r.factor,
-            r.mean_text(),
-            r.block_text(),
-            r.relmse,
-            r.seconds,
-            r.result()
-        );
-    }
+    let columns = [
+        "scene",
+        "method",
+        "photons",
+        "mean ratio (each render)",
+        "worst block (noise: ref., ours)",
+        "relMSE",
+        "seconds",
+        "result",
+    ];
+    s += &markdown_table(&columns, rows.iter().map(Row::cells));
     let failed = rows.iter().filter(|r| matches!(r.outcome, Outcome::Fail(_))).count();
     s += &format!(
         "\n{} rows: {} passed, {failed} failed.\n",
         rows.len(),
         rows.len() - failed
     );
-    s += "\n## References\n\n| scene | spp | image-mean noise | median block noise | largest block noise | seconds |\n\
-          |---|---|---|---|---|---|\n";
-    for r in references {
-        let mut b = r.noise.blocks.clone();
-        b.sort_by(f64::total_cmp);
-        let median = b.get(b.len() / 2).copied().unwrap_or(0.0);
-        let max = b.last().copied().unwrap_or(0.0);
-        s += &format!(
-            "| {} | {} | {:.3} % | {:.2} % | {:.2} % | {:.0} |\n",
-            r.scene,
-            r.spp,
-            100.0 * r.noise.mean,
-            100.0 * median,
-            100.0 * max,
-            r.seconds
-        );
-    }
+    s += "\n## References\n\n";
+    let columns = [
+        "scene",
+        "spp",
+        "image-mean noise",
+        "median block noise",
+        "largest block noise",
+        "seconds",
+    ];
+    s += &markdown_table(
+        &columns,
+        references.iter().map(|r| {
+            let mut b = r.noise.blocks.clone();
+            b.sort_by(f64::total_cmp);
+            let median = b.get(b.len() / 2).copied().unwrap_or(0.0);
+            let max = b.last().copied().unwrap_or(0.0);
+            vec![
+                r.scene.clone(),
+                r.spp.to_string(),
+                format!("{:.3} %", 100.0 * r.noise.mean),
+                format!("{:.2} %", 100.0 * median),
+                format!("{:.2} %", 100.0 * max),
+                format!("{:.0}", r.seconds),
+            ]
+        }),
+    );
     s
 }
 
 /// Checks that the committed file lists every row of `rows` with the same
 /// mean ratio, worst block and result. The error names each row that
 /// differs and the fix (`cargo xtask bias`).
-pub fn check_listed(rows: &[Row], md: &str) -> Result<(), String> {
+pub fn check_listed(rows: &[Row], md: &str) -> Result<(), ReportError> {
     let mut wrong = Vec::new();
     for r in rows {
         let key = format!("| {} | {} | {} (×{}) |", r.scene, r.method, r.photons, r.factor);
@@ -561,14 +550,7 @@ pub fn check_listed(rows: &[Row], md: &str) -> Result<(), String> {
             None => wrong.push(format!("{key}: not in the file")),
         }
     }
-    if wrong.is_empty() {
-        Ok(())
-    } else {
-        Err(format!(
-            "tests/BIAS.md is out of date ({}); regenerate it with `cargo xtask bias`",
-            wrong.join("; ")
-        ))
-    }
+    listed_or_out_of_date(wrong, "tests/BIAS.md", "cargo xtask bias")
 }
 
 #[cfg(test)]
@@ -696,7 +678,11 @@ mod tests {
         check_listed(&rows, &md).unwrap();
         let moved = row(Outcome::Pass, 1.010);
         let e = check_listed(&[moved], &md).unwrap_err();
-        assert!(e.contains("door-gap") && e.contains("cargo xtask bias"), "{e}");
+        let ReportError::OutOfDate { differences, .. } = &e else {
+            panic!("{e}")
+        };
+        assert!(differences.len() == 1 && differences[0].contains("door-gap"), "{e}");
+        assert!(e.to_string().contains("cargo xtask bias"), "{e}");
         let mut other = row(Outcome::Pass, 1.004);
         other.scene = "glass-ball".into();
         assert!(check_listed(&[other], &md).is_err());

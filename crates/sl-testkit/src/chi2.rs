@@ -107,10 +107,55 @@ pub fn sphere_integral(axis: Vec3, f: impl Fn(Vec3) -> f64, rings: usize, sector
     sum
 }
 
+/// Why samples failed a χ² test.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum Chi2Failure {
+    /// Too few bins expect more than 5 samples for a test: the bins are
+    /// too narrow for the sample count.
+    TooFewBins {
+        /// Bins that do.
+        bins: i32,
+    },
+    /// The statistic reaches the bound: the samples do not follow the pdf.
+    Rejected {
+        /// Pearson's χ².
+        chi2: f64,
+        /// Bins tested.
+        bins: i32,
+        /// The quantile it had to stay below.
+        bound: f64,
+    },
+    /// A sampler returned a direction that is not of unit length.
+    NotUnit {
+        /// Which sample.
+        sample: usize,
+        /// What it returned.
+        direction: Vec3,
+    },
+}
+
+impl std::fmt::Display for Chi2Failure {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match *self {
+            Chi2Failure::TooFewBins { bins } => {
+                write!(f, "only {bins} bins expect more than 5 samples: widen the bins")
+            }
+            Chi2Failure::Rejected { chi2, bins, bound } => {
+                write!(f, "χ² = {chi2:.1} over {bins} bins, bound {bound:.1}")
+            }
+            Chi2Failure::NotUnit { sample, direction } => {
+                write!(f, "sample {sample} is not a unit vector: {direction}")
+            }
+        }
+    }
+}
+
+impl std::error::Error for Chi2Failure {}
+
 /// Pearson's χ² of `observed` against `expected` over the bins expecting
 /// more than 5 samples, below the 0.999 quantile for that many degrees of
 /// freedom less one (Wilson–Hilferty); `Err` names the statistic and bound.
-pub fn chi2_test(observed: &[f64], expected: &[f64]) -> Result<(), String> {
+pub fn chi2_test(observed: &[f64], expected: &[f64]) -> Result<(), Chi2Failure> {
     chi2_test_at(observed, expected, 3.09) // 0.999 one-sided
 }
 
@@ -118,7 +163,7 @@ pub fn chi2_test(observed: &[f64], expected: &[f64]) -> Result<(), String> {
 /// of 0.999's (3.09): one of many tests run together takes a larger `z`
 /// so that the family's false-failure rate stays small (z = 5: 3·10⁻⁷
 /// each).
-pub fn chi2_test_at(observed: &[f64], expected: &[f64], z: f64) -> Result<(), String> {
+pub fn chi2_test_at(observed: &[f64], expected: &[f64], z: f64) -> Result<(), Chi2Failure> {
     let mut chi2 = 0.0;
     let mut dof = 0i32;
     for (o, e) in observed.iter().zip(expected) {
@@ -128,14 +173,14 @@ pub fn chi2_test_at(observed: &[f64], expected: &[f64], z: f64) -> Result<(), St
         }
     }
     if dof < 2 {
-        return Err(format!("only {dof} bins expect more than 5 samples: widen the bins"));
+        return Err(Chi2Failure::TooFewBins { bins: dof });
     }
     let k = (dof - 1) as f64;
     let bound = k * (1.0 - 2.0 / (9.0 * k) + z * (2.0 / (9.0 * k)).sqrt()).powi(3);
     if chi2 < bound {
         Ok(())
     } else {
-        Err(format!("χ² = {chi2:.1} over {dof} bins, bound {bound:.1}"))
+        Err(Chi2Failure::Rejected { chi2, bins: dof, bound })
     }
 }
 
@@ -147,12 +192,15 @@ pub fn check_direction_sampler(
     mut sample: impl FnMut(usize) -> Option<Vec3>,
     pdf: impl Fn(Vec3) -> f32,
     n: usize,
-) -> Result<(), String> {
+) -> Result<(), Chi2Failure> {
     let mut observed = vec![0.0; bins.len()];
     for i in 0..n {
         if let Some(d) = sample(i) {
             if (d.length() - 1.0).abs() > 1e-4 {
-                return Err(format!("sample {i} is not a unit vector: {d}"));
+                return Err(Chi2Failure::NotUnit {
+                    sample: i,
+                    direction: d,
+                });
             }
             if let Some(b) = bins.index(d) {
                 observed[b] += 1.0;
@@ -191,7 +239,8 @@ mod tests {
         // 10 % more density towards +z than the sampler produces.
         let mut u = uniforms(4);
         let wrong = |d: Vec3| 0.25 / PI * (1.0 + 0.1 * d.z);
-        assert!(check_direction_sampler(&bins, |_| Some(uniform_sphere(&mut u)), wrong, 200_000).is_err());
+        let r = check_direction_sampler(&bins, |_| Some(uniform_sphere(&mut u)), wrong, 200_000);
+        assert!(matches!(r, Err(Chi2Failure::Rejected { .. })), "{r:?}");
     }
 
     #[test]

@@ -2,8 +2,10 @@
 //! xtask` share — the deterministic glTF writer ([`gltf_writer`], [`mesh`]),
 //! the generated scenes ([`scenes`], with the bias table's in
 //! [`bias_scenes`] and the glossy BSDFs' Mitsuba comparison in
-//! [`glossy_scenes`]), χ² tests of direction samplers ([`chi2`]), the numerical-stability report format ([`stability`])
-//! and the bias table's rows, contract and report format ([`bias`]).
+//! [`glossy_scenes`]), χ² tests of direction samplers ([`chi2`]), the numerical-stability report format ([`stability`]),
+//! the bias table's rows, contract and report format ([`bias`]), and what
+//! those two reports share ([`report`]: rows as JSON lines, Markdown tables,
+//! the typed `ReportError`).
 //!
 //! It must depend on no secondlight crate (only glam and serde_json), so
 //! every crate's tests can dev-depend on it without a cycle: tests build
@@ -16,6 +18,7 @@ pub mod chi2;
 pub mod glossy_scenes;
 pub mod gltf_writer;
 pub mod mesh;
+pub mod report;
 pub mod scenes;
 pub mod stability;
 

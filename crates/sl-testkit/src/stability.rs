@@ -11,8 +11,8 @@
 //! normal test command the fast cases run and [`check_listed`] asserts that
 //! the committed file lists each of them as passing, so the file stays true.
 
+use crate::report::{ReportError, ReportRow, listed_or_out_of_date, markdown_table};
 use serde_json::{Value, json};
-use std::io::Write;
 use std::path::Path;
 
 /// One way of rendering: a name and the config overrides (`--set` syntax)
@@ -85,6 +85,26 @@ pub enum Outcome {
     Fail(String),
 }
 
+impl Outcome {
+    /// The result column: "pass", "n/a" or "FAIL: …".
+    pub fn text(&self) -> String {
+        match self {
+            Outcome::Pass => "pass".into(),
+            Outcome::NotApplicable => "n/a".into(),
+            Outcome::Fail(why) => format!("FAIL: {why}"),
+        }
+    }
+
+    /// Parses [`Outcome::text`]'s output.
+    pub fn parse(text: &str) -> Outcome {
+        match text {
+            "pass" => Outcome::Pass,
+            "n/a" => Outcome::NotApplicable,
+            other => Outcome::Fail(other.trim_start_matches("FAIL: ").to_owned()),
+        }
+    }
+}
+
 /// One case on one method.
 #[derive(Clone, Debug, PartialEq)]
 pub struct Row {
@@ -110,15 +130,14 @@ pub struct Row {
 impl Row {
     /// The result column: "pass", "n/a" or "FAIL: …".
     pub fn result(&self) -> String {
-        match &self.outcome {
-            Outcome::Pass => "pass".into(),
-            Outcome::NotApplicable => "n/a".into(),
-            Outcome::Fail(why) => format!("FAIL: {why}"),
-        }
+        self.outcome.text()
     }
+}
 
-    /// As one JSON object (a line of `rows.jsonl`).
-    pub fn to_json(&self) -> Value {
+impl ReportRow for Row {
+    const KIND: &'static str = "stability";
+
+    fn to_json(&self) -> Value {
         json!({
             "part": self.part.name(),
             "group": self.group,
@@ -131,15 +150,9 @@ impl Row {
         })
     }
 
-    /// Parses [`Row::to_json`]'s output.
-    pub fn from_json(v: &Value) -> Option<Row> {
+    fn from_json(v: &Value) -> Option<Row> {
         let s = |k: &str| v[k].as_str().map(str::to_owned);
-        let result = s("result")?;
-        let outcome = match result.as_str() {
-            "pass" => Outcome::Pass,
-            "n/a" => Outcome::NotApplicable,
-            other => Outcome::Fail(other.trim_start_matches("FAIL: ").to_owned()),
-        };
+        let outcome = Outcome::parse(&s("result")?);
         Some(Row {
             part: if s("part")? == "long" { Part::Long } else { Part::Fast },
             group: s("group")?,
@@ -165,33 +178,12 @@ pub fn long_run() -> bool {
 
 /// Appends `row` to `$SL_STABILITY_OUT/rows.jsonl` when that is set.
 pub fn record(row: &Row) -> std::io::Result<()> {
-    let Some(dir) = std::env::var_os(OUT_ENV) else {
-        return Ok(());
-    };
-    let dir = Path::new(&dir);
-    std::fs::create_dir_all(dir)?;
-    let mut f = std::fs::OpenOptions::new()
-        .create(true)
-        .append(true)
-        .open(dir.join("rows.jsonl"))?;
-    writeln!(f, "{}", row.to_json())
+    crate::report::record(OUT_ENV, row)
 }
 
 /// Reads the rows a run recorded.
-pub fn read_rows(dir: &Path) -> Result<Vec<Row>, String> {
-    let path = dir.join("rows.jsonl");
-    let text = std::fs::read_to_string(&path).map_err(|e| format!("{}: {e}", path.display()))?;
-    text.lines()
-        .filter(|l| !l.trim().is_empty())
-        .enumerate()
-        .map(|(i, l)| {
-            serde_json::from_str::<Value>(l)
-                .ok()
-                .as_ref()
-                .and_then(Row::from_json)
-                .ok_or_else(|| format!("{}:{}: not a stability row", path.display(), i + 1))
-        })
-        .collect()
+pub fn read_rows(dir: &Path) -> Result<Vec<Row>, ReportError> {
+    crate::report::read_rows(dir)
 }
 
 /// The first line of the file's header (how it was made and what checks it).
@@ -212,26 +204,29 @@ pub fn markdown(rows: &[Row], machine: &str) -> String {
          and its time: at most 60 × the method's baseline budget of the same run + 30 s (times scaled\n\
          by the case's stated work; one baseline budget is the baseline case's time over its work). `peak RSS` is the process's VmHWM over the row (reset before\n\
          it through /proc/self/clear_refs; it includes heap the allocator kept from earlier rows,\n\
-         so it is an upper bound). {machine}\n\n\
-         | part | group | case | method | result | figure | seconds | peak RSS |\n\
-         |---|---|---|---|---|---|---|---|\n"
+         so it is an upper bound). {machine}\n\n"
     );
-    for r in rows {
-        let rss = r
-            .peak_rss
-            .map_or_else(|| "—".to_owned(), |b| format!("{:.0} MB", b as f64 / 1e6));
-        s += &format!(
-            "| {} | {} | {} | {} | {} | {} | {:.2} | {} |\n",
-            r.part.name(),
-            r.group,
-            r.case,
-            r.method,
-            r.result(),
-            r.figure.replace('|', "/"),
-            r.seconds,
-            rss
-        );
-    }
+    let columns = [
+        "part", "group", "case", "method", "result", "figure", "seconds", "peak RSS",
+    ];
+    s += &markdown_table(
+        &columns,
+        rows.iter().map(|r| {
+            let rss = r
+                .peak_rss
+                .map_or_else(|| "—".to_owned(), |b| format!("{:.0} MB", b as f64 / 1e6));
+            vec![
+                r.part.name().into(),
+                r.group.clone(),
+                r.case.clone(),
+                r.method.clone(),
+                r.result(),
+                r.figure.replace('|', "/"),
+                format!("{:.2}", r.seconds),
+                rss,
+            ]
+        }),
+    );
     let failed = rows.iter().filter(|r| matches!(r.outcome, Outcome::Fail(_))).count();
     let na = rows.iter().filter(|r| r.outcome == Outcome::NotApplicable).count();
     s += &format!(
@@ -257,7 +252,7 @@ fn listed(md: &str) -> Vec<(String, String, String)> {
 /// Checks that the committed report lists every row of `rows` with the
 /// same result ("pass" or "n/a"). The error names each row that differs
 /// and the fix (`cargo xtask stress`).
-pub fn check_listed(rows: &[Row], md: &str) -> Result<(), String> {
+pub fn check_listed(rows: &[Row], md: &str) -> Result<(), ReportError> {
     let table = listed(md);
     let mut wrong = Vec::new();
     for r in rows {
@@ -271,14 +266,7 @@ pub fn check_listed(rows: &[Row], md: &str) -> Result<(), String> {
             None => wrong.push(format!("{} × {}: not in the file", r.case, r.method)),
         }
     }
-    if wrong.is_empty() {
-        Ok(())
-    } else {
-        Err(format!(
-            "tests/STABILITY.md is out of date ({}); regenerate it with `cargo xtask stress`",
-            wrong.join("; ")
-        ))
-    }
+    listed_or_out_of_date(wrong, "tests/STABILITY.md", "cargo xtask stress")
 }
 
 /// Resets the process's peak resident set (Linux: `5` into
@@ -327,7 +315,11 @@ mod tests {
         assert!(md.starts_with(HEADER));
         check_listed(&rows, &md).unwrap();
         let e = check_listed(&[row("b", "path", Outcome::Pass)], &md).unwrap_err();
-        assert!(e.contains("b × path") && e.contains("cargo xtask stress"), "{e}");
+        let ReportError::OutOfDate { differences, .. } = &e else {
+            panic!("{e}")
+        };
+        assert!(differences.len() == 1 && differences[0].starts_with("b × path"), "{e}");
+        assert!(e.to_string().contains("cargo xtask stress"), "{e}");
         assert!(check_listed(&[row("c", "path", Outcome::Pass)], &md).is_err());
     }
 
