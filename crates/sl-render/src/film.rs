@@ -201,6 +201,17 @@ impl<T> SampleSums<T> {
         self.film(|s| V::beauty_sum(s) / n)
     }
 
+    /// Adds `other`'s sums pixel by pixel (a later progressive pass over
+    /// the same band).
+    pub fn add(&mut self, other: &Self)
+    where
+        T: Copy + std::ops::AddAssign,
+    {
+        for (a, b) in self.pixels.iter_mut().zip(&other.pixels) {
+            *a += *b;
+        }
+    }
+
     /// An image of one value per pixel, `value(sum)` as f32.
     pub fn film(&self, value: impl Fn(&T) -> glam::DVec3) -> Film {
         Film {
@@ -310,11 +321,12 @@ impl MergeStats for sl_gather::RayCounts {
 }
 
 #[cfg(test)]
-mod tests {
+pub(crate) mod tests {
     use super::*;
 
+    /// Statistics of a test render: the samples drawn.
     #[derive(Default)]
-    struct Count(u64);
+    pub(crate) struct Count(pub u64);
     impl MergeStats for Count {
         fn merge(&mut self, o: Self) {
             self.0 += o.0;

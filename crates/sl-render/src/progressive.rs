@@ -190,9 +190,7 @@ where
             return Err(interrupted(settings, &state));
         }
         progress.advance();
-        for (a, b) in state.sums.pixels.iter_mut().zip(&sums.pixels) {
-            *a += *b;
-        }
+        state.sums.add(&sums);
         state.passes += 1;
         state.nonfinite += nonfinite;
         stats.merge(s);
@@ -209,12 +207,8 @@ where
         state.write(file)?;
     }
     let n = (state.passes as f64) * setup.spp as f64;
-    let mut film = Film::new(w, band);
-    for (p, s) in film.pixels.iter_mut().zip(&state.sums.pixels) {
-        *p = (*s / n).as_vec3();
-    }
     Ok(ProgressiveOutcome {
-        film,
+        film: state.sums.beauty::<Vec3>(n),
         stats,
         nonfinite: state.nonfinite,
         passes: (state.passes, resumed),
@@ -326,14 +320,7 @@ impl<'a> Reader<'a> {
 #[cfg(test)]
 mod tests {
     use super::*;
-
-    #[derive(Default)]
-    struct Count(u64);
-    impl MergeStats for Count {
-        fn merge(&mut self, o: Self) {
-            self.0 += o.0;
-        }
-    }
+    use crate::film::tests::Count;
 
     fn setup() -> PassSetup {
         PassSetup {
