@@ -84,6 +84,9 @@ pub use photon_pass::{
     PhotonSettings, PhotonStats, RECEPTION_RADIUS, SplitRule, SplitStats, emission_pilot_photons,
 };
 pub use pilot::{Landing, PILOT_GATHER_RAYS, PILOT_WIDTH, Pilot, PilotSettings, importance_eavg};
+/// The stop flag of [`PhotonPass::build_until`] and what it returns when
+/// raised, from sl-photon.
+pub use sl_photon::{Cancel, Cancelled};
 /// The `Emax` rule of [`SplitRule`], from sl-split.
 pub use sl_split::EmaxRule;
 pub use visibility::{

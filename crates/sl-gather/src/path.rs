@@ -9,7 +9,7 @@ use sl_scene::{BsdfSample, Light, LightSample, MAX_PASS_THROUGH, Scene, ShadowTa
 /// Rays traced, by kind; summed over pixels in a fixed order so reports
 /// are deterministic.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
-#[cfg_attr(feature = "serde", derive(serde::Serialize))]
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
 pub struct RayCounts {
     /// Primary rays from the camera.
     pub camera: u64,

@@ -34,8 +34,8 @@
 use crate::pilot::{Pilot, PilotSettings, importance_eavg};
 use crate::{ExplicitTarget, HighEnergy, PhotonMaps, VisibilityTable, VoxelSelection};
 use sl_photon::{
-    EmissionGuide, Estimate, GuideSettings, ImportancePoints, MapKind, PhotonMap, PrecomputedIrradiance, TraceSettings,
-    has_specular_paths, photon_depth_budget, trace_photons, trace_photons_guided,
+    Cancel, Cancelled, EmissionGuide, Estimate, GuideSettings, ImportancePoints, MapKind, PhotonMap,
+    PrecomputedIrradiance, TraceSettings, has_specular_paths, photon_depth_budget, trace_photons_until,
 };
 use sl_scene::Scene;
 use sl_split::{EmaxRule, LightTree, Split, SplitSettings, scene_eavg, split_photons};
@@ -331,6 +331,20 @@ impl PhotonPass {
     /// Traces and builds pass 1 of `scene` (in the current rayon pool).
     /// The stats describe this build; a pass read back from a file has none.
     pub fn build(scene: &Scene, s: &PhotonSettings) -> (PhotonPass, PhotonStats) {
+        Self::build_until(scene, s, Cancel::NEVER)
+            .unwrap_or_else(|Cancelled| unreachable!("Cancel::NEVER is never raised"))
+    }
+
+    /// [`build`](Self::build) that stops once `cancel` is raised: photon
+    /// tracing checks it per block of photons, and every later stage (the
+    /// camera pilot, the split, the precomputed irradiance) before it
+    /// starts, so a stop is noticed within one stage's step rather than
+    /// after the pass. Uncancelled, the pass is the same bit for bit.
+    pub fn build_until(
+        scene: &Scene,
+        s: &PhotonSettings,
+        cancel: Cancel,
+    ) -> Result<(PhotonPass, PhotonStats), Cancelled> {
         let t = Instant::now();
         let has_lights = scene.light_sampler.sample(0.5).is_some();
         // One camera pilot serves the emission guide and the importance Eavg
@@ -341,16 +355,19 @@ impl PhotonPass {
             EmissionRule::Importance { aspect } if has_lights && s.global > 0 && s.max_depth >= 2 => {
                 let p = camera_pilot(scene, s, aspect);
                 let (guide, importance, stats) = learn_emission(scene, s, &p);
+                cancel.check()?;
                 pilot = Some((aspect, p));
                 emission = Some((importance, stats));
                 Some(guide)
             }
             _ => None,
         };
-        let global = trace_map(scene, s, MapKind::Global, s.global, guide.as_ref(), || has_lights);
-        let caustic = trace_map(scene, s, MapKind::Caustic, s.caustic, None, || {
+        let global = trace_map(scene, s, (MapKind::Global, s.global), (guide.as_ref(), cancel), || {
+            has_lights
+        })?;
+        let caustic = trace_map(scene, s, (MapKind::Caustic, s.caustic), (None, cancel), || {
             has_specular_paths(scene)
-        });
+        })?;
         let (global, global_stats) = global;
         let emission = emission.map(|(importance, stats)| EmissionStats {
             received_share: global.as_ref().map_or(0.0, |m| importance.received_share(&m.photons)),
@@ -370,11 +387,13 @@ impl PhotonPass {
         let t = Instant::now();
         let (mut high, mut split_stats) = (None, None);
         if let (Some(map), Some(rule)) = (&global, &s.split) {
+            cancel.check()?;
             let (h, stats) = split_map(scene, (map, &estimate), (rule, s, pilot.as_ref()), typical);
             split_stats = Some(stats);
             high = h;
         }
         let split = t.elapsed().as_secs_f64();
+        cancel.check()?;
 
         let t = Instant::now();
         let every = s.precompute_every as usize;
@@ -386,6 +405,7 @@ impl PhotonPass {
                 .map_or_else(Vec::new, |h: &HighPass| h.split.is_high.clone());
             PrecomputedIrradiance::build_split(m, classes, every, &estimate)
         });
+        cancel.check()?;
         let stats = PhotonStats {
             global: global_stats,
             caustic: caustic_stats,
@@ -404,7 +424,7 @@ impl PhotonPass {
             estimate,
             high,
         };
-        (pass, stats)
+        Ok((pass, stats))
     }
 
     /// The maps pass 2 reads, borrowed from this pass, with explicit rays
@@ -489,16 +509,15 @@ fn learn_emission(
 }
 
 /// One photon map of `kind` from `emitted` photons (emitted as `guide`
-/// learned, if given), or why not: `reachable` says whether light can
-/// reach where the map stores.
+/// learned, if given, until `cancel` is raised), or why not: `reachable`
+/// says whether light can reach where the map stores.
 fn trace_map(
     scene: &Scene,
     s: &PhotonSettings,
-    kind: MapKind,
-    emitted: u64,
-    guide: Option<&EmissionGuide>,
+    (kind, emitted): (MapKind, u64),
+    (guide, cancel): (Option<&EmissionGuide>, Cancel),
     reachable: impl FnOnce() -> bool,
-) -> (Option<PhotonMap>, MapStats) {
+) -> Result<(Option<PhotonMap>, MapStats), Cancelled> {
     let skipped = if s.max_depth < 2 {
         Some(MapSkipped::TooShallow)
     } else if !reachable() {
@@ -512,7 +531,7 @@ fn trace_map(
         None
     };
     if let Some(why) = skipped {
-        return (None, MapStats::Skipped(why));
+        return Ok((None, MapStats::Skipped(why)));
     }
     let settings = TraceSettings {
         emitted,
@@ -521,13 +540,10 @@ fn trace_map(
         max_depth: photon_depth_budget(kind, s.max_depth).unwrap_or(0),
         kind,
     };
-    let traced = match guide {
-        Some(g) => trace_photons_guided(scene, &settings, g),
-        None => trace_photons(scene, &settings),
-    };
+    let traced = trace_photons_until(scene, &settings, guide, cancel)?;
     let map = PhotonMap::new(traced.photons, traced.emitted);
     let stored = map.len();
-    (Some(map), MapStats::Traced { emitted, stored })
+    Ok((Some(map), MapStats::Traced { emitted, stored }))
 }
 
 /// The split of the global map (paper §3): its figures, and — when some

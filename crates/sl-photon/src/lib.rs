@@ -12,7 +12,9 @@
 //! sl-geometry and sl-scene only; it knows nothing of the split, gathering,
 //! images or configs. Every photon's random stream is keyed by its index,
 //! and maps are ordered by photon index, so they do not depend on the
-//! thread count.
+//! thread count. A caller may stop tracing from another thread through a
+//! [`Cancel`] flag it owns (`trace_photons_until`); the flag never touches
+//! a random stream, so an uncancelled map is the same bit for bit.
 //!
 //! ```
 //! use glam::Vec3;
@@ -41,17 +43,19 @@
 //! assert!((e.x - 10.0).abs() < 1.0, "{e}");
 //! ```
 
+mod cancel;
 mod emission;
 mod irradiance;
 mod kdtree;
 mod photon;
 mod trace;
 
+pub use cancel::{Cancel, Cancelled};
 pub use emission::{DEFENSIVE_FLOOR, EmissionGuide, GuideSettings, GuideStats, ImportancePoints, LightGuide, MIN_GAIN};
 pub use irradiance::{IrradianceRecord, Part, PrecomputedIrradiance};
 pub use kdtree::{KdTree, Neighbour};
 pub use photon::{Estimate, Parts, Photon, PhotonMap};
 pub use trace::{
     MapKind, TraceResult, TraceSettings, has_specular_paths, photon_depth_budget, radius_for_density, trace_photons,
-    trace_photons_guided,
+    trace_photons_guided, trace_photons_until,
 };

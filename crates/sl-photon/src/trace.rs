@@ -1,5 +1,6 @@
 //! Photon emission and tracing (Jensen's pass 1).
 
+use crate::cancel::{Cancel, Cancelled};
 use crate::emission::EmissionGuide;
 use crate::photon::Photon;
 use glam::{DVec3, Vec2, Vec3};
@@ -64,7 +65,7 @@ pub(crate) const BLOCK: u64 = 4096;
 /// Emits `settings.emitted` photons from the scene's lights (chosen by
 /// power, so all photons carry equal flux) and traces them.
 pub fn trace_photons(scene: &Scene, settings: &TraceSettings) -> TraceResult {
-    trace_guided(scene, settings, None)
+    never_cancelled(trace_photons_until(scene, settings, None, Cancel::NEVER))
 }
 
 /// [`trace_photons`] with each light's emission drawn from what `guide`
@@ -73,22 +74,34 @@ pub fn trace_photons(scene: &Scene, settings: &TraceSettings) -> TraceResult {
 /// relative to the light's own ([`EmissionGuide`]), so each map stays an
 /// unbiased record of the light's flux.
 pub fn trace_photons_guided(scene: &Scene, settings: &TraceSettings, guide: &EmissionGuide) -> TraceResult {
-    trace_guided(scene, settings, Some(guide))
+    never_cancelled(trace_photons_until(scene, settings, Some(guide), Cancel::NEVER))
 }
 
-fn trace_guided(scene: &Scene, settings: &TraceSettings, guide: Option<&EmissionGuide>) -> TraceResult {
+/// [`trace_photons`] (emitted as `guide` learned, if given) that stops
+/// once `cancel` is raised: blocks not yet started are skipped, so the
+/// stop comes within one block of photons per thread. Uncancelled, the
+/// map is the same bit for bit.
+pub fn trace_photons_until(
+    scene: &Scene,
+    settings: &TraceSettings,
+    guide: Option<&EmissionGuide>,
+    cancel: Cancel,
+) -> Result<TraceResult, Cancelled> {
     let n = settings.emitted;
     if n == 0 || scene.light_sampler.sample(0.5).is_none() {
-        return TraceResult {
+        return Ok(TraceResult {
             emitted: n,
             ..Default::default()
-        };
+        });
     }
     let blocks: Vec<u64> = (0..n.div_ceil(BLOCK)).collect();
     let parts: Vec<TraceResult> = blocks
         .par_iter()
         .map(|&b| {
             let mut part = TraceResult::default();
+            if cancel.requested() {
+                return part; // dropped below
+            }
             for i in b * BLOCK..((b + 1) * BLOCK).min(n) {
                 let mut rng = RandomStream::keyed(settings.seed, settings.kind.purpose(), i);
                 if let Some(e) = emit(scene, n, guide, &mut rng) {
@@ -98,6 +111,7 @@ fn trace_guided(scene: &Scene, settings: &TraceSettings, guide: Option<&Emission
             part
         })
         .collect();
+    cancel.check()?;
     let mut out = TraceResult {
         emitted: n,
         ..Default::default()
@@ -108,7 +122,12 @@ fn trace_guided(scene: &Scene, settings: &TraceSettings, guide: Option<&Emission
         out.first_hit_flux += p.first_hit_flux;
         out.escaped += p.escaped;
     }
-    out
+    Ok(out)
+}
+
+/// The result of a pass given [`Cancel::NEVER`], which cannot be cancelled.
+fn never_cancelled(traced: Result<TraceResult, Cancelled>) -> TraceResult {
+    traced.unwrap_or_else(|Cancelled| unreachable!("Cancel::NEVER is never raised"))
 }
 
 /// A photon leaving a light: which light, the light's primary sample

@@ -60,21 +60,8 @@ pub fn write(path: &Path, key: &CacheKey, shared: &SharedCache) -> Result<u64, R
 /// Reads the cache file at `path`, accepting it only when its key equals
 /// `wanted` (the config's), and rebuilds the cache under `settings`.
 pub fn read(path: &Path, wanted: &CacheKey, settings: CacheSettings) -> Result<SharedCache, RenderError> {
-    let fail = |why: String| KIND.fail(path, &why);
-    let checked = crate::keyed_file::read(path, &KIND)?;
-    let key = checked
-        .key()
-        .and_then(CacheKey::parse)
-        .ok_or_else(|| fail("corrupt: its header is not a cache key".into()))?;
-    if let Some((name, file, config)) = key.first_difference(wanted) {
-        let what = if name == "scene" {
-            format!("it was made from a different scene (scene digest {file}; the config's scene has {config})")
-        } else {
-            format!("it was made with {name} = {file}, but the config has {name} = {config}")
-        };
-        return Err(fail(what));
-    }
-    let corrupt = || fail("corrupt: its payload does not decode (a bug, or a file edited by hand)".into());
+    let checked = crate::keyed_file::read_matching(path, &KIND, wanted)?;
+    let corrupt = || KIND.corrupt(path);
     let mut r = checked.payload();
     let (records_per_pass, computed) = decode(&mut r).map_err(|_| corrupt())?;
     if !r.at_end() || records_per_pass.iter().sum::<usize>() != computed.len() {

@@ -5,11 +5,18 @@
 //! image, and no temporary file is left behind. Callers branch on that
 //! variant (the binary exits with 130), not on the flag.
 //!
+//! Pass 1 lives in the library crates, which know no driver: the pipeline
+//! lends them this flag as an `sl_photon::Cancel` ([`cancel`]), which photon
+//! tracing reads per block of photons and `PhotonPass::build_until` before
+//! each later stage, so a stop during pass 1 is noticed there, not after
+//! it.
+//!
 //! Only the `secondlight` binary installs a signal handler (one that calls
 //! [`request`]); a library user keeps the default signal behaviour and may
 //! call [`request`] to cancel a render from another thread.
 
 use crate::error::{Partial, RenderError};
+use sl_photon::{Cancel, Cancelled};
 use std::sync::atomic::{AtomicBool, Ordering};
 
 static REQUESTED: AtomicBool = AtomicBool::new(false);
@@ -33,5 +40,19 @@ pub fn check() -> Result<(), RenderError> {
         })
     } else {
         Ok(())
+    }
+}
+
+/// The flag as pass 1's stop ([`sl_photon::Cancel`]).
+pub fn cancel() -> Cancel<'static> {
+    Cancel::on(&REQUESTED)
+}
+
+/// Pass 1 stopped by [`cancel`] is an interrupt that kept nothing.
+impl From<Cancelled> for RenderError {
+    fn from(_: Cancelled) -> Self {
+        RenderError::Interrupted {
+            partial: Partial::Nothing,
+        }
     }
 }

@@ -7,8 +7,9 @@
 //! on) · payload length (u64) · payload · xxh3-64 checksum of everything
 //! before it. [`read`] checks, in order, the magic, the version, the length
 //! (truncation) and the checksum (corruption), and hands back the key text
-//! and the payload; the caller compares the key with its config's. Every
-//! failure is an error naming the file, what is wrong and the fix.
+//! and the payload; [`read_matching`] also parses the key and accepts the
+//! file only when it equals the config's ([`FileKey`]). Every failure is an
+//! error naming the file, what is wrong and the fix.
 
 use crate::error::RenderError;
 use crate::output::write_atomically;
@@ -32,6 +33,46 @@ impl Kind {
     pub fn fail(&self, path: &Path, why: &str) -> RenderError {
         RenderError::file(path, format!("{why}. {}.", self.fix))
     }
+
+    /// The error of a file at `path` whose payload does not decode.
+    pub fn corrupt(&self, path: &Path) -> RenderError {
+        self.fail(
+            path,
+            "corrupt: its payload does not decode (a bug, or a file edited by hand)",
+        )
+    }
+}
+
+/// The key a keyed file's header holds: `key = value` lines of what its
+/// contents depend on.
+pub trait FileKey: Sized {
+    /// What a header that does not parse is not ("a pass-1 key").
+    const WHAT: &'static str;
+    /// The key of a header's text (`None`: not such a key).
+    fn parse(text: &str) -> Option<Self>;
+    /// The first setting in which `self` (the file's) and `wanted` (the
+    /// config's) differ: its name, the file's value and the config's.
+    fn first_difference(&self, wanted: &Self) -> Option<(String, String, String)>;
+}
+
+/// [`read`] that also accepts the file only when its key equals `wanted`:
+/// a header that is not a key, or a key that differs, is an error naming
+/// the first setting that differs (or the other scene) and the fix.
+pub(crate) fn read_matching<K: FileKey>(path: &Path, kind: &Kind, wanted: &K) -> Result<Checked, RenderError> {
+    let checked = read(path, kind)?;
+    let key = checked
+        .key()
+        .and_then(K::parse)
+        .ok_or_else(|| kind.fail(path, &format!("corrupt: its header is not {}", K::WHAT)))?;
+    if let Some((name, file, config)) = key.first_difference(wanted) {
+        let what = if name == "scene" {
+            format!("it was made from a different scene (scene digest {file}; the config's scene has {config})")
+        } else {
+            format!("it was made with {name} = {file}, but the config has {name} = {config}")
+        };
+        return Err(kind.fail(path, &what));
+    }
+    Ok(checked)
 }
 
 /// Writes a `kind` file of `key` and `payload` to `path` (atomically).

@@ -63,21 +63,8 @@ pub fn write(path: &Path, key: &Pass1Key, pass1: &Pass1) -> Result<u64, RenderEr
 /// Reads the photon file at `path`, accepting it only when its key equals
 /// `wanted` (the config's pass-1 key).
 pub fn read(path: &Path, wanted: &Pass1Key) -> Result<Pass1, RenderError> {
-    let fail = |why: String| KIND.fail(path, &why);
-    let checked = crate::keyed_file::read(path, &KIND)?;
-    let key = checked
-        .key()
-        .and_then(Pass1Key::parse)
-        .ok_or_else(|| fail("corrupt: its header is not a pass-1 key".into()))?;
-    if let Some((name, file, config)) = key.first_difference(wanted) {
-        let what = if name == "scene" {
-            format!("it was made from a different scene (scene digest {file}; the config's scene has {config})")
-        } else {
-            format!("it was made with {name} = {file}, but the config has {name} = {config}")
-        };
-        return Err(fail(what));
-    }
-    let corrupt = || fail("corrupt: its payload does not decode (a bug, or a file edited by hand)".into());
+    let checked = crate::keyed_file::read_matching(path, &KIND, wanted)?;
+    let corrupt = || KIND.corrupt(path);
     let mut p = checked.payload();
     let report = p.bytes().map_err(|_| corrupt())?;
     let (plan, counts, seconds) = decode_report(report).ok_or_else(corrupt)?;

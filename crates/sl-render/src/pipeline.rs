@@ -171,17 +171,19 @@ pub(crate) fn photon_settings(cfg: &Config) -> PhotonSettings {
     }
 }
 
-/// Pass 1 of photon mapping ([`PhotonPass::build`]) with its part of the
-/// report.
-fn photon_pass(cfg: &Config, scene: &Scene) -> Pass1 {
-    let (pass, stats) = PhotonPass::build(scene, &photon_settings(cfg));
+/// Pass 1 of photon mapping ([`PhotonPass::build_until`]) with its part of
+/// the report; [`RenderError::Interrupted`] when Ctrl-C came during the
+/// scene's loading (checked here, before pass 1 starts) or during pass 1.
+fn photon_pass(cfg: &Config, scene: &Scene) -> Result<Pass1, RenderError> {
+    crate::interrupt::check()?;
+    let (pass, stats) = PhotonPass::build_until(scene, &photon_settings(cfg), crate::interrupt::cancel())?;
     let (plan, counts, seconds) = pass1_report(cfg, &pass, &stats);
-    Pass1 {
+    Ok(Pass1 {
         pass,
         plan,
         counts,
         seconds,
-    }
+    })
 }
 
 /// Pass 1's plan items, counts and seconds, in the report's words.
@@ -746,7 +748,7 @@ pub fn write_photon_file(loaded: &LoadedConfig, out: &Path) -> Result<String, Re
     let pool = thread_pool(cfg.threads)?;
     let t = Instant::now();
     let (scene, _) = Stages::default().scene(cfg, &pool)?;
-    let pass1 = pool.install(|| photon_pass(cfg, &scene.scene));
+    let pass1 = pool.install(|| photon_pass(cfg, &scene.scene))?;
     let key = crate::stages::Pass1Key::of(cfg, scene.digest);
     let bytes = crate::photon_file::write(out, &key, &pass1)?;
     Ok(format!(
@@ -1096,7 +1098,7 @@ fn render_scene(
             spp,
         },
         seed: cfg.seed,
-        threads,
+        threads: Some(threads),
         seconds: report.seconds,
         plan: report.plan,
         counts: report.counts,
@@ -1107,6 +1109,7 @@ fn render_scene(
             count: tile.count,
             rows: [rows.start, rows.end],
         }),
+        tiles: None,
     };
     if let Some(p) = &report_path {
         write_json(p, &report)?;

@@ -5,8 +5,10 @@
 //! split, no `tile` for a whole frame). A new figure is a field here, so
 //! every place that fills the report must decide about it.
 //!
-//! Pass 1's part ([`Pass1Counts`], [`Pass1Seconds`] and its plan items)
-//! also travels in photon files, so it reads back too.
+//! Every part also reads back (`Deserialize`): pass 1's part
+//! ([`Pass1Counts`], [`Pass1Seconds`] and its plan items) travels in photon
+//! files, and `assemble` merges the tiles' reports into the frame's as
+//! reports ([`Report::merge_tiles`]), not as JSON trees.
 
 use crate::config::Method;
 use crate::metrics::ImageError;
@@ -16,8 +18,8 @@ use sl_gather::RayCounts;
 use std::collections::BTreeMap;
 use std::path::PathBuf;
 
-/// One render's report.
-#[derive(Clone, Debug, Serialize)]
+/// One render's report, or a frame's assembled from its tiles' reports.
+#[derive(Clone, Debug, Serialize, Deserialize)]
 pub struct Report {
     /// The config file.
     pub config: PathBuf,
@@ -29,8 +31,10 @@ pub struct Report {
     pub image: ImageReport,
     /// The render's seed.
     pub seed: u64,
-    /// Worker threads.
-    pub threads: usize,
+    /// Worker threads (`None`: a frame assembled from tiles, whose
+    /// threads are each tile's, in `tiles`).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub threads: Option<usize>,
     /// Wall seconds per stage.
     pub seconds: Seconds,
     /// Each part of the pipeline, built or left out, and why.
@@ -43,12 +47,85 @@ pub struct Report {
     #[serde(skip_serializing_if = "Option::is_none")]
     pub error: Option<ErrorReport>,
     /// The tile, for `render --tile I/N`.
-    #[serde(skip_serializing_if = "Option::is_none")]
+    #[serde(default, skip_serializing_if = "Option::is_none")]
     pub tile: Option<TileReport>,
+    /// The tiles a frame was assembled from (`secondlight assemble`).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub tiles: Option<TilesReport>,
+}
+
+impl Report {
+    /// The frame's report from its tiles' (each with its `tile`, one
+    /// render's bands — `tiles::assemble_tiles` checks that): the first
+    /// tile's, with the seconds summed per stage and the counts of work
+    /// summed ([`Counts::add_work`]; the other counts are pass 1's and the
+    /// cache's, the same in every tile), a line per tile, and no `tile`
+    /// or `threads` of its own. `None` for no tiles.
+    pub fn merge_tiles(mut tiles: Vec<Report>) -> Option<Report> {
+        tiles.sort_by_key(|r| r.tile.map(|t| t.index));
+        let each: Vec<TileLine> = tiles
+            .iter()
+            .map(|r| TileLine {
+                index: r.tile.map_or(0, |t| t.index),
+                rows: r.tile.map_or([0, 0], |t| t.rows),
+                threads: r.threads,
+                seconds: r.seconds.total,
+            })
+            .collect();
+        let mut rest = tiles.into_iter();
+        let mut frame = rest.next()?;
+        for r in rest {
+            frame.seconds.add(&r.seconds);
+            frame.counts.add_work(&r.counts);
+        }
+        if let Some(cache) = &mut frame.counts.irradiance_cache {
+            // A per-pixel ratio of one tile is not the frame's; the sums are.
+            cache.gather_rays_per_pixel = None;
+        }
+        (frame.tile, frame.threads) = (None, None);
+        frame.tiles = Some(TilesReport {
+            count: each.len(),
+            seconds_slowest: each.iter().map(|t| t.seconds).fold(0.0, f64::max),
+            note: TILES_NOTE.into(),
+            each,
+        });
+        Some(frame)
+    }
+}
+
+/// What [`TilesReport::note`] says.
+const TILES_NOTE: &str = "seconds and the counts of rays, cache lookups, non-finite samples and irradiance records \
+                          estimated are summed over the tiles; the other counts are pass 1's and the cache's, the \
+                          same in every tile";
+
+/// `tiles`: the tiles an assembled frame was made of.
+#[derive(Clone, Debug, Serialize, Deserialize)]
+pub struct TilesReport {
+    /// How many.
+    pub count: usize,
+    /// Wall seconds of the slowest tile (the frame's time on a farm).
+    pub seconds_slowest: f64,
+    /// What was summed and what kept.
+    pub note: String,
+    /// Each tile, by index.
+    pub each: Vec<TileLine>,
+}
+
+/// `tiles.each`: one tile's render.
+#[derive(Clone, Copy, Debug, Serialize, Deserialize)]
+pub struct TileLine {
+    /// Which tile.
+    pub index: u32,
+    /// Its pixel rows, `[start, end)`.
+    pub rows: [u32; 2],
+    /// Its worker threads.
+    pub threads: Option<usize>,
+    /// Its wall seconds.
+    pub seconds: f64,
 }
 
 /// `image`: the film rendered.
-#[derive(Clone, Copy, Debug, Serialize)]
+#[derive(Clone, Copy, Debug, Serialize, Deserialize)]
 pub struct ImageReport {
     /// Pixels across.
     pub width: u32,
@@ -59,7 +136,7 @@ pub struct ImageReport {
 }
 
 /// `error`: the image against the reference.
-#[derive(Clone, Debug, Serialize)]
+#[derive(Clone, Debug, Serialize, Deserialize)]
 pub struct ErrorReport {
     /// Relative mean squared error.
     pub relmse: f64,
@@ -85,7 +162,7 @@ impl ErrorReport {
 }
 
 /// `tile`: which band of the image this render holds.
-#[derive(Clone, Copy, Debug, Serialize)]
+#[derive(Clone, Copy, Debug, Serialize, Deserialize)]
 pub struct TileReport {
     /// Which tile, `0..count`.
     pub index: u32,
@@ -96,7 +173,7 @@ pub struct TileReport {
 }
 
 /// `seconds`: wall seconds of each stage that ran, and `total`.
-#[derive(Clone, Debug, Default, Serialize)]
+#[derive(Clone, Debug, Default, Serialize, Deserialize)]
 pub struct Seconds {
     /// Loading the scene (0 when a batch's earlier job loaded it).
     pub load: f64,
@@ -124,6 +201,47 @@ pub struct Seconds {
 }
 
 impl Seconds {
+    /// Adds `other`'s seconds stage by stage (a stage either ran has the
+    /// sum of both); every field is named, so a new stage must say how it
+    /// adds.
+    pub fn add(&mut self, other: &Seconds) {
+        let Seconds {
+            load,
+            pass1,
+            pass1_load,
+            visibility,
+            cache,
+            cache_load,
+            render,
+            output,
+            total,
+        } = other;
+        for (a, b) in [
+            (&mut self.load, load),
+            (&mut self.render, render),
+            (&mut self.output, output),
+            (&mut self.total, total),
+        ] {
+            *a += b;
+        }
+        for (a, b) in [
+            (&mut self.pass1_load, pass1_load),
+            (&mut self.visibility, visibility),
+            (&mut self.cache, cache),
+            (&mut self.cache_load, cache_load),
+        ] {
+            add_present(a, *b, |a, b| *a += b);
+        }
+        add_present(&mut self.pass1, *pass1, |a, b| {
+            let Pass1Seconds {
+                photons,
+                split,
+                precompute,
+            } = b;
+            (a.photons, a.split, a.precompute) = (a.photons + photons, a.split + split, a.precompute + precompute);
+        });
+    }
+
     /// Every stage's seconds by its name in the report.
     pub fn by_stage(&self) -> BTreeMap<String, f64> {
         let value = serde_json::to_value(self).unwrap_or_default();
@@ -144,7 +262,7 @@ pub struct Pass1Seconds {
 }
 
 /// `counts`: what the render traced, stored and built.
-#[derive(Clone, Debug, Default, Serialize)]
+#[derive(Clone, Debug, Default, Serialize, Deserialize)]
 pub struct Counts {
     /// Triangles in the scene.
     pub triangles: usize,
@@ -173,6 +291,38 @@ pub struct Counts {
 }
 
 impl Counts {
+    /// Adds the work `other` (another tile of the same render) did: rays,
+    /// non-finite samples, irradiance records estimated, cache lookups and
+    /// fallbacks. The other counts describe the scene, pass 1 and the cache,
+    /// the same in every tile, and stay; every field is named, so a new
+    /// count must say which it is.
+    pub fn add_work(&mut self, other: &Counts) {
+        let Counts {
+            triangles: _,
+            lights: _,
+            rays,
+            nonfinite_samples,
+            passes: _,
+            pass1: _,
+            records_estimated,
+            irradiance_cache,
+            visibility: _,
+        } = other;
+        self.rays.by_kind.add(&rays.by_kind);
+        self.rays.total += rays.total;
+        self.nonfinite_samples += nonfinite_samples;
+        if let (Some(a), Some(b)) = (&mut self.records_estimated, records_estimated) {
+            *a += b;
+        }
+        if let (Some(a), Some(b)) = (&mut self.irradiance_cache, irradiance_cache) {
+            for (a, b) in [(&mut a.lookups, b.lookups), (&mut a.fallbacks, b.fallbacks)] {
+                if let (Some(a), Some(b)) = (a, b) {
+                    *a += b;
+                }
+            }
+        }
+    }
+
     /// Pass 1's split figures, when a split was made.
     pub fn split(&self) -> Option<&SplitCounts> {
         self.pass1.as_ref()?.split.as_ref()
@@ -181,7 +331,7 @@ impl Counts {
 
 /// `counts.rays`: rays by kind (camera, bounce, shadow, gather, explicit,
 /// explicit_missed) and their `total`.
-#[derive(Clone, Copy, Debug, Default, Serialize)]
+#[derive(Clone, Copy, Debug, Default, Serialize, Deserialize)]
 pub struct RayReport {
     /// Rays by kind.
     #[serde(flatten)]
@@ -200,7 +350,7 @@ impl From<&RayCounts> for RayReport {
 }
 
 /// `counts.passes`: a progressive render's passes.
-#[derive(Clone, Copy, Debug, Serialize)]
+#[derive(Clone, Copy, Debug, Serialize, Deserialize)]
 pub struct PassCounts {
     /// Passes in the image.
     pub total: u32,
@@ -294,6 +444,16 @@ pub struct SplitCounts {
     pub low_photons: usize,
 }
 
+/// Adds `b` into `a` with `add` where both are present; `a` takes `b` where
+/// only `b` is (a stage one tile ran and another did not).
+fn add_present<T>(a: &mut Option<T>, b: Option<T>, add: impl FnOnce(&mut T, T)) {
+    match (a.as_mut(), b) {
+        (Some(a), Some(b)) => add(a, b),
+        (None, Some(b)) => *a = Some(b),
+        (_, None) => {}
+    }
+}
+
 /// A number that JSON cannot hold when infinite: `"inf"` then.
 mod number_or_inf {
     use serde::{Deserialize, Deserializer, Serializer};
@@ -323,7 +483,7 @@ mod number_or_inf {
 }
 
 /// `counts.irradiance_cache`.
-#[derive(Clone, Debug, Default, Serialize)]
+#[derive(Clone, Debug, Default, Serialize, Deserialize)]
 pub struct CacheCounts {
     /// Records in the cache.
     pub records: usize,
@@ -343,7 +503,7 @@ pub struct CacheCounts {
 }
 
 /// `counts.visibility`: the visibility table.
-#[derive(Clone, Copy, Debug, Serialize)]
+#[derive(Clone, Copy, Debug, Serialize, Deserialize)]
 pub struct VisibilityCounts {
     /// Regions of gather points.
     pub regions: usize,
@@ -393,6 +553,92 @@ mod tests {
         };
         let back: Pass1Counts = serde_json::from_str(&serde_json::to_string(&counts).unwrap()).unwrap();
         assert_eq!(back, counts);
+    }
+
+    /// Tile `index` of 2: `rows` rays of each kind, its own seconds, a
+    /// cache with `lookups`, and `records` irradiance records estimated.
+    fn tile(index: u32, rays: u64, lookups: u64, records: usize) -> Report {
+        let by_kind = RayCounts {
+            camera: rays,
+            shadow: 2 * rays,
+            ..Default::default()
+        };
+        Report {
+            config: "c.toml".into(),
+            scene: "s.gltf".into(),
+            method: Method::Photon,
+            image: ImageReport {
+                width: 4,
+                height: 32,
+                spp: 1,
+            },
+            seed: 1,
+            threads: Some(2 + index as usize),
+            seconds: Seconds {
+                load: 0.5,
+                pass1_load: Some(0.25),
+                cache: (index == 1).then_some(1.0),
+                render: 1.0 + index as f64,
+                total: 2.0 + index as f64,
+                ..Default::default()
+            },
+            plan: Vec::new(),
+            counts: Counts {
+                triangles: 12,
+                lights: 1,
+                rays: RayReport::from(&by_kind),
+                nonfinite_samples: index as u64,
+                records_estimated: Some(records),
+                irradiance_cache: Some(CacheCounts {
+                    records: 40,
+                    lookups: Some(lookups),
+                    fallbacks: Some(1),
+                    gather_rays_per_pixel: Some(3.5),
+                    ..Default::default()
+                }),
+                ..Default::default()
+            },
+            notes: Vec::new(),
+            error: None,
+            tile: Some(TileReport {
+                index,
+                count: 2,
+                rows: [16 * index, 16 * index + 16],
+            }),
+            tiles: None,
+        }
+    }
+
+    #[test]
+    fn tiles_merge_into_a_frame_with_work_summed_and_the_rest_kept() {
+        let frame = Report::merge_tiles(vec![tile(1, 30, 7, 5), tile(0, 10, 3, 4)]).unwrap();
+        let c = &frame.counts;
+        assert_eq!(
+            (c.rays.by_kind.camera, c.rays.by_kind.shadow, c.rays.total),
+            (40, 80, 120)
+        );
+        assert_eq!((c.nonfinite_samples, c.records_estimated), (1, Some(9)));
+        let cache = c.irradiance_cache.as_ref().unwrap();
+        assert_eq!((cache.records, cache.lookups, cache.fallbacks), (40, Some(10), Some(2)));
+        assert_eq!(
+            cache.gather_rays_per_pixel, None,
+            "a tile's per-pixel ratio is not the frame's"
+        );
+        assert_eq!(c.triangles, 12);
+        let s = &frame.seconds;
+        assert_eq!((s.load, s.render, s.total, s.pass1_load), (1.0, 3.0, 5.0, Some(0.5)));
+        assert_eq!(s.cache, Some(1.0), "a stage one tile ran is in the frame's");
+        let tiles = frame.tiles.as_ref().unwrap();
+        assert_eq!((tiles.count, tiles.seconds_slowest), (2, 3.0));
+        let order: Vec<_> = tiles.each.iter().map(|t| (t.index, t.rows, t.threads)).collect();
+        assert_eq!(order, [(0, [0, 16], Some(2)), (1, [16, 32], Some(3))]);
+        // As JSON: no tile or threads of its own, and it reads back.
+        let v = serde_json::to_value(&frame).unwrap();
+        assert!(v.get("tile").is_none() && v.get("threads").is_none(), "{v}");
+        assert_eq!(v["counts"]["rays"]["total"], 120);
+        let back: Report = serde_json::from_value(v).unwrap();
+        assert_eq!(back.tiles.unwrap().each.len(), 2);
+        assert!(Report::merge_tiles(Vec::new()).is_none());
     }
 
     #[test]

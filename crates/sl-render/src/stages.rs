@@ -21,6 +21,7 @@
 
 use crate::config::{Config, GatherConfig, IrradianceCacheConfig};
 use crate::error::RenderError;
+use crate::keyed_file::FileKey;
 use crate::pipeline::{PlanItem, load_scene};
 use sl_gather::{EavgRule, EmaxRule, EmissionRule, Length, PhotonPass, PhotonSettings, SplitRule};
 use sl_scene::{Camera, EnvironmentMap, Scene};
@@ -283,9 +284,14 @@ impl Pass1Key {
     pub fn text(&self) -> String {
         self.0.iter().map(|(k, v)| format!("{k} = {v}\n")).collect()
     }
+}
+
+/// A photon file's header.
+impl FileKey for Pass1Key {
+    const WHAT: &'static str = "a pass-1 key";
 
     /// Parses [`Pass1Key::text`]; `None` when a line is not `key = value`.
-    pub fn parse(text: &str) -> Option<Self> {
+    fn parse(text: &str) -> Option<Self> {
         let lines = text.lines().map(|l| {
             let (k, v) = l.split_once(" = ")?;
             Some((k.to_owned(), v.to_owned()))
@@ -295,7 +301,7 @@ impl Pass1Key {
 
     /// The first setting where `self` (a file's) and `wanted` (a config's)
     /// differ: `(key, self's value, wanted's value)`.
-    pub fn first_difference(&self, wanted: &Pass1Key) -> Option<(String, String, String)> {
+    fn first_difference(&self, wanted: &Pass1Key) -> Option<(String, String, String)> {
         let value = |key: &Pass1Key, k: &str| {
             key.0
                 .iter()
@@ -413,15 +419,17 @@ impl CacheKey {
     pub fn text(&self) -> String {
         self.0.text()
     }
+}
 
-    /// Parses [`CacheKey::text`].
-    pub fn parse(text: &str) -> Option<Self> {
+/// A cache file's header: pass 1's key lines, then the cache's.
+impl FileKey for CacheKey {
+    const WHAT: &'static str = "a cache key";
+
+    fn parse(text: &str) -> Option<Self> {
         Pass1Key::parse(text).map(Self)
     }
 
-    /// The first setting where `self` (a file's) and `wanted` differ:
-    /// `(key, self's value, wanted's value)`.
-    pub fn first_difference(&self, wanted: &CacheKey) -> Option<(String, String, String)> {
+    fn first_difference(&self, wanted: &CacheKey) -> Option<(String, String, String)> {
         self.0.first_difference(&wanted.0)
     }
 }
@@ -472,7 +480,7 @@ impl Stages {
         &mut self,
         cfg: &Config,
         digest: Option<u64>,
-        build: impl FnOnce() -> Pass1,
+        build: impl FnOnce() -> Result<Pass1, RenderError>,
     ) -> Result<(Arc<Pass1>, Pass1Source), RenderError> {
         let Some(digest) = digest else {
             if let Some(file) = &cfg.photons.load {
@@ -481,7 +489,7 @@ impl Stages {
                     file.display()
                 )));
             }
-            return Ok((Arc::new(build()), Pass1Source::Traced));
+            return Ok((Arc::new(build()?), Pass1Source::Traced));
         };
         let key = Pass1Key::of(cfg, digest);
         if let Some(p) = self.pass1.get(&key) {
@@ -489,7 +497,7 @@ impl Stages {
         }
         let (pass1, source) = match &cfg.photons.load {
             Some(file) => (crate::photon_file::read(file, &key)?, Pass1Source::Loaded(file.clone())),
-            None => (build(), Pass1Source::Traced),
+            None => (build()?, Pass1Source::Traced),
         };
         let pass1 = Arc::new(pass1);
         self.pass1.insert(key, pass1.clone());
