@@ -321,6 +321,7 @@ impl Bvh {
             uv: m.texcoord(tri, b),
             triangle: tri,
             material_id,
+            footprint: 0.0,
         }
     }
 

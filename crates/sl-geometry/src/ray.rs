@@ -22,13 +22,30 @@ pub struct Ray {
     pub origin: Vec3,
     /// Its direction (any non-zero length).
     pub dir: Vec3,
+    /// The spread of the ray's cone (radians): the width of what it stands
+    /// for grows by `spread` per metre travelled (a camera ray: one pixel;
+    /// Akenine-Möller et al. 2019's ray cones, the isotropic form of
+    /// pbrt's ray differentials). Zero for a ray that stands for a point
+    /// sample only — every ray but a camera ray.
+    pub spread: f32,
 }
 
 impl Ray {
-    /// A ray from `origin` along `dir`.
+    /// A ray from `origin` along `dir`, of no spread.
     #[inline]
     pub fn new(origin: Vec3, dir: Vec3) -> Self {
-        Self { origin, dir }
+        Self {
+            origin,
+            dir,
+            spread: 0.0,
+        }
+    }
+
+    /// This ray with cone spread `spread` (radians).
+    #[inline]
+    pub fn with_spread(mut self, spread: f32) -> Self {
+        self.spread = spread;
+        self
     }
 
     /// The point at parameter `t`.

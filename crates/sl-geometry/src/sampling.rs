@@ -334,7 +334,7 @@ pub fn sample_uniform_cone(u: Vec2, cos_max: f32) -> Vec3 {
 /// A discrete distribution over items with non-negative weights, sampled
 /// by inverting its CDF. Weights sum in f64 so millions of small items
 /// (emissive triangles, photons) keep their share.
-#[derive(Clone, Debug, Default)]
+#[derive(Clone, Debug, Default, PartialEq)]
 pub struct Distribution1d {
     cdf: Vec<f64>,
     total: f64,
@@ -389,6 +389,19 @@ impl Distribution1d {
             i -= 1;
         }
         (i, self.pmf(i))
+    }
+
+    /// [`Distribution1d::sample`], and where `u` fell inside the item's
+    /// share of [0, 1), rescaled to [0, 1): a fresh uniform number, so one
+    /// number chooses the item and places the sample inside it (pbrt's
+    /// `SampleDiscrete` with `uRemapped`) and a stratified `u` stays
+    /// stratified within each item.
+    pub fn sample_remapped(&self, u: f32) -> (usize, f64, f32) {
+        let (i, pmf) = self.sample(u);
+        let lo = if i == 0 { 0.0 } else { self.cdf[i - 1] };
+        let rest = (u as f64 * self.total - lo) / (self.cdf[i] - lo);
+        // Below 1 so the caller's warp never sees its open end.
+        (i, pmf, (rest as f32).clamp(0.0, 1.0 - f32::EPSILON / 2.0))
     }
 }
 
@@ -705,5 +718,40 @@ mod tests {
         assert_eq!(d.sample(0.999_999_9).0, 3);
         assert!(Distribution1d::new([0.0, 0.0]).is_none());
         assert!(Distribution1d::new([1.0, f64::NAN]).is_none());
+    }
+
+    /// The remapped number is where `u` fell inside the chosen item's
+    /// share, rescaled: known values at the shares' ends and middle, and
+    /// uniform within each item (its histogram over 10 bins per item
+    /// passes χ²); it never reaches 1.
+    #[test]
+    fn remapped_number_is_uniform_inside_each_item() {
+        let d = Distribution1d::new([1.0, 0.0, 3.0]).unwrap();
+        let check = |u: f32, item: usize, rest: f32| {
+            let (i, _, r) = d.sample_remapped(u);
+            assert!(
+                i == item && (r - rest).abs() < 1e-6,
+                "u = {u}: ({i}, {r}), expected ({item}, {rest})"
+            );
+        };
+        check(0.0, 0, 0.0);
+        check(0.125, 0, 0.5);
+        check(0.25, 2, 0.0);
+        check(0.625, 2, 0.5);
+        assert!(d.sample_remapped(1.0 - f32::EPSILON / 2.0).2 < 1.0);
+        let mut rng = Pcg32::new(3, 4);
+        let mut obs = [[0.0f64; 10]; 3];
+        let n = 60_000;
+        for _ in 0..n {
+            let (i, _, r) = d.sample_remapped(u2(&mut rng).x);
+            obs[i][(r * 10.0) as usize] += 1.0;
+        }
+        for (i, w) in [(0, 0.25), (2, 0.75)] {
+            assert!(
+                chi2_passes(&obs[i], &[w * n as f64 / 10.0; 10]),
+                "item {i}: {:?}",
+                obs[i]
+            );
+        }
     }
 }

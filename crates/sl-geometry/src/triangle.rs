@@ -203,6 +203,11 @@ pub struct SurfaceInteraction {
     pub triangle: u32,
     /// The triangle's opaque material id.
     pub material_id: u32,
+    /// Width (metres) on the surface of the cone of the ray that found
+    /// the hit ([`crate::Ray::spread`] × distance / |cos θ|, the cone's
+    /// footprint along its longer axis); zero — a point — from the BVH,
+    /// which knows no cones; the caller that does fills it in.
+    pub footprint: f32,
 }
 
 impl SurfaceInteraction {

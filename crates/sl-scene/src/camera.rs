@@ -62,8 +62,9 @@ impl Camera {
     }
 
     /// The primary ray through film position `film` (in pixels, origin at the
-    /// top-left corner, y down) of a `width × height` image. The direction is
-    /// not normalised.
+    /// top-left corner, y down) of a `width × height` image, of unit
+    /// direction, its cone spread one pixel's angle at the image centre
+    /// (`2 tan(yfov/2) / height`: texture filtering's footprint).
     #[inline]
     pub fn generate_ray(&self, film: Vec2, width: u32, height: u32) -> Ray {
         let aspect = width as f32 / height as f32;
@@ -71,7 +72,7 @@ impl Camera {
         let ndc_x = 2.0 * film.x / width as f32 - 1.0;
         let ndc_y = 1.0 - 2.0 * film.y / height as f32;
         let dir = self.forward + self.right * (ndc_x * tan_half * aspect) + self.up * (ndc_y * tan_half);
-        Ray::new(self.position, dir.normalize())
+        Ray::new(self.position, dir.normalize()).with_spread(2.0 * tan_half / height as f32)
     }
 }
 

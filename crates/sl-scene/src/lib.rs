@@ -69,7 +69,7 @@ pub use normal_map::{NormalTexture, adjoint_correction, keep_reflection_above, m
 pub use rough_dielectric::RoughDielectric;
 pub use scene::{Scene, SceneBuilder, SceneSummary};
 pub use spectrum::{linear_to_srgb, luminance, srgb_to_linear};
-pub use texture::{Filter, Texel, Texture, TextureInfo, Wrap};
+pub use texture::{Filter, MipFilter, Texel, Texture, TextureInfo, Wrap};
 pub use thin_dielectric::ThinDielectric;
 
 /// A scene that cannot be loaded: which file, and what is wrong with it

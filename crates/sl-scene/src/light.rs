@@ -8,7 +8,7 @@
 use crate::environment::EnvironmentMap;
 use crate::spectrum::luminance;
 use crate::texture::Texture;
-use glam::{Vec2, Vec3};
+use glam::{DVec3, Vec2, Vec3};
 use sl_geometry::sampling::{
     Distribution1d, UNIFORM_SPHERE_PDF, sample_cosine_hemisphere, sample_uniform_disk_concentric,
     sample_uniform_sphere, sample_uniform_triangle,
@@ -79,7 +79,20 @@ pub enum Light {
 /// The radiance of a textured emissive triangle: `scale × texture(uv)`,
 /// with `uv` interpolated from the lookup coordinates at its vertices
 /// (the `KHR_texture_transform` is affine, so transforming the vertices'
-/// coordinates and interpolating is transforming the interpolated ones).
+/// coordinates and interpolating is transforming the interpolated ones);
+/// its mean over the triangle (for the power), and points on it sampled
+/// by the texture's luminance.
+///
+/// Both come from one grid of `k²` congruent sub-triangles in barycentric
+/// space (`cells`, a row of texels per row of cells, `k` at most 64), each
+/// split into `m²` finer ones whose centroids are the midpoint rule's
+/// nodes (eight per texel, `k·m` at most 256): the mean is the nodes'
+/// average, and a cell's sampling weight is its nodes' luminance — the
+/// texture integrated over the cell's footprint, not a point value — plus
+/// a defensive share ([`DEFENSIVE_SHARE`]) of uniform-area sampling, so
+/// every point where the texture is not black has a positive pdf however
+/// the nodes fell. Inside a cell points are uniform in area: the area pdf
+/// is `P(cell) · k² / area`, exact for MIS and photon weights.
 #[derive(Clone, Debug, PartialEq)]
 pub struct EmissiveTexture {
     /// The texture (linear RGB).
@@ -88,9 +101,126 @@ pub struct EmissiveTexture {
     pub uv: [Vec2; 3],
     /// emissiveFactor × strength.
     pub scale: Vec3,
+    /// The mean radiance over the triangle (midpoint rule, f64 sums).
+    mean: Vec3,
+    /// Cells along an edge of the sampling grid.
+    cells: u32,
+    /// The cells' probabilities; `None` samples uniformly in area.
+    distribution: Option<Distribution1d>,
+}
+
+/// The share of a textured emissive triangle's samples spread uniformly
+/// over its area: it bounds the pdf below by a tenth of the uniform one
+/// (so no cell the midpoint nodes saw as black is left out) and costs at
+/// most 10 % of the samples where the texture is bright.
+pub const DEFENSIVE_SHARE: f64 = 0.1;
+
+/// One cell of a triangle's sub-triangle grid with `k` cells per edge, in
+/// units of `1/k` of the barycentrics `(b1, b2)`: `(i, j)` its corner, and
+/// `upright` for corners `(i, j), (i+1, j), (i, j+1)`, otherwise
+/// `(i+1, j), (i+1, j+1), (i, j+1)`. Cells are numbered row by row in
+/// `i` (row `i` holds `2(k − i) − 1`, so it starts at `i(2k − i)`), in
+/// `j` inside a row, upright before inverted: `i(2k − i) + 2j + inverted`.
+#[derive(Clone, Copy, Debug, PartialEq)]
+struct Cell {
+    i: u32,
+    j: u32,
+    upright: bool,
+}
+
+impl Cell {
+    /// The cell holding barycentrics `(b1, b2)` in a grid of `k` per edge.
+    fn containing(b1: f32, b2: f32, k: u32) -> Self {
+        let kf = k as f32;
+        let (x, y) = ((b1 * kf).max(0.0), (b2 * kf).max(0.0));
+        let i = (x as u32).min(k - 1);
+        let j = (y as u32).min(k - 1 - i);
+        let upright = i + j + 1 == k || (x - i as f32) + (y - j as f32) < 1.0;
+        Cell { i, j, upright }
+    }
+
+    /// Its number (see [`Cell`]).
+    fn index(self, k: u32) -> usize {
+        (self.i * (2 * k - self.i) + 2 * self.j + u32::from(!self.upright)) as usize
+    }
+
+    /// The cell numbered `n`.
+    fn from_index(n: usize, k: u32) -> Self {
+        let n = n as u32;
+        // Rows start at i(2k − i): invert the quadratic, then step over rounding.
+        let mut i = (k as f64 - ((k as f64) * (k as f64) - n as f64).max(0.0).sqrt()) as u32;
+        while i > 0 && i * (2 * k - i) > n {
+            i -= 1;
+        }
+        while i + 1 < k && (i + 1) * (2 * k - i - 1) <= n {
+            i += 1;
+        }
+        let r = n - i * (2 * k - i);
+        Cell {
+            i,
+            j: r / 2,
+            upright: r.is_multiple_of(2),
+        }
+    }
+
+    /// Barycentrics `(b1, b2)` of the point at `(s1, s2)` of the unit
+    /// triangle (`s1 + s2 ≤ 1`) mapped affinely onto this cell.
+    fn point(self, s1: f32, s2: f32, k: u32) -> (f32, f32) {
+        let (i, j, kf) = (self.i as f32, self.j as f32, k as f32);
+        if self.upright {
+            ((i + s1) / kf, (j + s2) / kf)
+        } else {
+            ((i + 1.0 - s1) / kf, (j + 1.0 - s2) / kf)
+        }
+    }
 }
 
 impl EmissiveTexture {
+    /// The emissive texture `texture` at lookup coordinates `uv` of the
+    /// three vertices, scaled by `scale`, with its mean and its sampling
+    /// distribution built (deterministically: a fixed grid, f64 sums).
+    pub fn new(texture: Arc<Texture>, uv: [Vec2; 3], scale: Vec3) -> Self {
+        let texels = Vec2::new(texture.width as f32, texture.height as f32);
+        let [a, b, c] = uv.map(|uv| uv * texels);
+        let longest = (b - a).length().max((c - b).length()).max((a - c).length());
+        let longest = if longest.is_finite() { longest } else { 0.0 };
+        let cells = longest.ceil().clamp(1.0, 64.0) as u32;
+        let fine = cells * (256 / cells).min(8);
+        let mut light = EmissiveTexture {
+            texture,
+            uv,
+            scale,
+            mean: Vec3::ZERO,
+            cells,
+            distribution: None,
+        };
+        let mut sum = DVec3::ZERO;
+        let mut weights = vec![0.0f64; (cells * cells) as usize];
+        let nodes = fine * fine;
+        for n in 0..nodes as usize {
+            // The fine cell's centroid: inside one coarse cell, since the
+            // fine grid refines the coarse one.
+            let (b1, b2) = Cell::from_index(n, fine).point(1.0 / 3.0, 1.0 / 3.0, fine);
+            let l = light.radiance([1.0 - b1 - b2, b1, b2]);
+            sum += l.as_dvec3();
+            weights[Cell::containing(b1, b2, cells).index(cells)] += luminance(l).max(0.0) as f64;
+        }
+        light.mean = (sum / nodes as f64).as_vec3();
+        let total: f64 = weights.iter().sum();
+        // Uniform with probability DEFENSIVE_SHARE: each cell gains that
+        // share of the total spread evenly, scaled to the rest.
+        let floor = total * DEFENSIVE_SHARE / (1.0 - DEFENSIVE_SHARE) / weights.len() as f64;
+        light.distribution = Distribution1d::new(weights.iter().map(|w| w + floor));
+        light
+    }
+
+    /// This texture sampled uniformly in area (the baseline that
+    /// luminance sampling is measured against).
+    pub fn sampled_uniformly(mut self) -> Self {
+        self.distribution = None;
+        self
+    }
+
     /// The radiance at barycentrics `b`.
     #[inline]
     pub fn radiance(&self, b: [f32; 3]) -> Vec3 {
@@ -98,39 +228,34 @@ impl EmissiveTexture {
         self.scale * self.texture.eval(uv)
     }
 
-    /// The mean radiance over the triangle by the midpoint rule on a
-    /// grid of `k²` congruent sub-triangles, `k` eight per texel along the
-    /// longest edge (at most 256), summed in f64: second-order accurate
-    /// for bilinear filtering; under nearest filtering the texel edges
-    /// cost first-order accuracy (≈ 1/k of the contrast).
+    /// The mean radiance over the triangle by the midpoint rule on a grid
+    /// of sub-triangles about eight per texel along the longest edge (at
+    /// most 256 per edge), summed in f64: second-order accurate for
+    /// bilinear filtering; under nearest filtering the texel edges cost
+    /// first-order accuracy (≈ 1/8 of the contrast per texel crossed).
     pub fn mean_radiance(&self) -> Vec3 {
-        let texels = Vec2::new(self.texture.width as f32, self.texture.height as f32);
-        let [a, b, c] = self.uv.map(|uv| uv * texels);
-        let longest = (b - a).length().max((c - b).length()).max((a - c).length());
-        let k = if longest.is_finite() {
-            (8.0 * longest).ceil().clamp(1.0, 256.0) as usize
-        } else {
-            1
+        self.mean
+    }
+
+    /// A point on the triangle for `u`, as barycentrics, with its area
+    /// pdf relative to uniform (`pdf_A · area`).
+    pub fn sample_point(&self, u: Vec2) -> ([f32; 3], f32) {
+        let Some(d) = &self.distribution else {
+            return (sample_uniform_triangle(u), 1.0);
         };
-        let kf = k as f32;
-        let mut sum = glam::DVec3::ZERO;
-        // Sub-triangle (i, j) upright: corners (i, j), (i+1, j), (i, j+1)
-        // in units of 1/k of the barycentrics (b1, b2); inverted: (i+1, j),
-        // (i+1, j+1), (i, j+1). Their centroids carry equal area.
-        for i in 0..k {
-            for j in 0..k - i {
-                let mut at = |b1: f32, b2: f32| {
-                    let (b1, b2) = (b1 / kf, b2 / kf);
-                    sum += self.radiance([1.0 - b1 - b2, b1, b2]).as_dvec3();
-                };
-                let (fi, fj) = (i as f32, j as f32);
-                at(fi + 1.0 / 3.0, fj + 1.0 / 3.0);
-                if i + j + 1 < k {
-                    at(fi + 2.0 / 3.0, fj + 2.0 / 3.0);
-                }
-            }
-        }
-        (sum / (k * k) as f64).as_vec3()
+        let (n, pmf, rest) = d.sample_remapped(u.x);
+        let s = sample_uniform_triangle(Vec2::new(rest, u.y));
+        let (b1, b2) = Cell::from_index(n, self.cells).point(s[0], s[1], self.cells);
+        ([1.0 - b1 - b2, b1, b2], (pmf * (self.cells * self.cells) as f64) as f32)
+    }
+
+    /// The area pdf relative to uniform (`pdf_A · area`) with which
+    /// [`EmissiveTexture::sample_point`] gives barycentrics `(b1, b2)`.
+    pub fn relative_pdf(&self, b1: f32, b2: f32) -> f32 {
+        self.distribution.as_ref().map_or(1.0, |d| {
+            let n = Cell::containing(b1, b2, self.cells).index(self.cells);
+            (d.pmf(n) * (self.cells * self.cells) as f64) as f32
+        })
     }
 }
 
@@ -362,7 +487,15 @@ impl Light {
                 ref texture,
                 ..
             } => {
-                let b = sample_uniform_triangle(u);
+                // Uniform in area, or by the texture's luminance; `relative`
+                // is the area pdf over the uniform one.
+                let (b, relative) = match texture {
+                    None => (sample_uniform_triangle(u), None),
+                    Some(t) => {
+                        let (b, relative) = t.sample_point(u);
+                        (b, Some(relative))
+                    }
+                };
                 let (a, c, e) = (vertices[0] * b[0], vertices[1] * b[1], vertices[2] * b[2]);
                 let y = a + c + e;
                 let y_err = (a.abs() + c.abs() + e.abs()) * gamma(6);
@@ -376,10 +509,14 @@ impl Light {
                 if cos_l <= 0.0 {
                     return None; // p is behind the emitting face
                 }
+                let pdf = match relative {
+                    None => d2 / (cos_l * area),
+                    Some(r) => d2 * r / (cos_l * area),
+                };
                 Some(LightSample {
                     wi,
                     li: texture.as_ref().map_or(radiance, |t| t.radiance(b)),
-                    pdf: d2 / (cos_l * area),
+                    pdf,
                     is_delta: false,
                     target: ShadowTarget::Surface(SurfacePoint {
                         p: y,
@@ -473,17 +610,22 @@ impl Light {
                 if area <= 0.0 {
                     return None;
                 }
-                let b = sample_uniform_triangle(u1);
+                let (b, weight) = match texture {
+                    None => (sample_uniform_triangle(u1), Vec3::ONE),
+                    Some(t) => {
+                        // A photon from y carries π L(y) / (pdf_A(y) · N · pmf):
+                        // the power share π · area · mean / (N · pmf) times
+                        // L(y) / (mean · relative pdf), so the flux leaving is
+                        // π ∫ L dA exactly, however the mean was estimated.
+                        let (b, relative) = t.sample_point(u1);
+                        let l = t.radiance(b);
+                        let share = |l: f32, mean: f32| if mean > 0.0 { l / (mean * relative) } else { 0.0 };
+                        let weight = Vec3::new(share(l.x, radiance.x), share(l.y, radiance.y), share(l.z, radiance.z));
+                        (b, weight)
+                    }
+                };
                 let (a, c, e) = (vertices[0] * b[0], vertices[1] * b[1], vertices[2] * b[2]);
                 let dir = Frame::from_z(normal).to_world(sample_cosine_hemisphere(u2));
-                // Uniform in area: a photon from a textured triangle carries
-                // the power share times L(y) / mean L, so the flux leaving is
-                // π ∫ L dA exactly, however the mean was estimated.
-                let share = |l: f32, mean: f32| if mean > 0.0 { l / mean } else { 0.0 };
-                let weight = texture.as_ref().map_or(Vec3::ONE, |t| {
-                    let l = t.radiance(b);
-                    Vec3::new(share(l.x, radiance.x), share(l.y, radiance.y), share(l.z, radiance.z))
-                });
                 Some(EmissionSample {
                     origin: SurfacePoint {
                         p: a + c + e,
@@ -502,13 +644,24 @@ impl Light {
     /// point `y` on this light (area lights) or direction `wi` (environment).
     pub fn pdf_li(&self, p: Vec3, y: Vec3, wi: Vec3) -> f32 {
         match *self {
-            Light::Area { normal, area, .. } => {
+            Light::Area {
+                vertices,
+                normal,
+                area,
+                ref texture,
+                ..
+            } => {
                 let d2 = (y - p).length_squared();
                 let cos_l = -wi.dot(normal);
                 if cos_l <= 0.0 || area <= 0.0 {
-                    0.0
-                } else {
-                    d2 / (cos_l * area)
+                    return 0.0;
+                }
+                match texture {
+                    None => d2 / (cos_l * area),
+                    Some(t) => {
+                        let [_, b1, b2] = barycentrics(vertices, y);
+                        d2 * t.relative_pdf(b1, b2) / (cos_l * area)
+                    }
                 }
             }
             Light::Environment { map: None, .. } => UNIFORM_SPHERE_PDF,
@@ -516,6 +669,19 @@ impl Light {
             _ => 0.0,
         }
     }
+}
+
+/// Barycentrics of the point `y` in the plane of triangle `v` (a third
+/// each for a degenerate triangle).
+pub(crate) fn barycentrics(v: [Vec3; 3], y: Vec3) -> [f32; 3] {
+    let n = (v[1] - v[0]).cross(v[2] - v[0]);
+    let d = n.length_squared();
+    if d <= 0.0 {
+        return [1.0 / 3.0; 3];
+    }
+    let b1 = (y - v[0]).cross(v[2] - v[0]).dot(n) / d;
+    let b2 = (v[1] - v[0]).cross(y - v[0]).dot(n) / d;
+    [1.0 - b1 - b2, b1, b2]
 }
 
 /// A photon origin on the disc of the bounding sphere facing `dir`, one
@@ -695,11 +861,7 @@ mod tests {
         let texels = vec![Vec3::new(2.0, 0.0, 1.0), Vec3::new(0.0, 1.0, 1.0)];
         let texture = Arc::new(Texture::new(2, 1, texels));
         let scale = Vec3::new(3.0, 2.0, 1.0);
-        let emissive = EmissiveTexture {
-            texture: texture.clone(),
-            uv: [Vec2::ZERO, Vec2::X, Vec2::Y],
-            scale,
-        };
+        let emissive = EmissiveTexture::new(texture.clone(), [Vec2::ZERO, Vec2::X, Vec2::Y], scale);
         // Over the triangle u has density 2(1 − u) and the texture depends
         // on u only.
         let n = 200_000;
@@ -739,6 +901,130 @@ mod tests {
                 "channel {c}: mean weight {mean} ± {sigma}"
             );
         }
+    }
+
+    /// Every number in `0..k²` of grids of 1, 2, 5 and 64 per edge names
+    /// a cell of the grid whose number it is (so the `k²` cells are
+    /// numbered once each), found again from its centroid and from
+    /// points near its corners.
+    #[test]
+    fn cells_are_numbered_once_and_found_from_their_points() {
+        for k in [1u32, 2, 5, 64] {
+            for n in 0..(k * k) as usize {
+                // A number maps to a cell of the grid that maps back to it:
+                // no two numbers share a cell.
+                let cell = Cell::from_index(n, k);
+                assert!(
+                    cell.i + cell.j < k && (cell.upright || cell.i + cell.j + 1 < k),
+                    "k = {k}, {cell:?}"
+                );
+                assert_eq!(cell.index(k), n, "k = {k}");
+                for (s1, s2) in [(1.0 / 3.0, 1.0 / 3.0), (0.01, 0.01), (0.98, 0.01), (0.01, 0.98)] {
+                    let (b1, b2) = cell.point(s1, s2, k);
+                    assert_eq!(Cell::containing(b1, b2, k), cell, "k = {k}, n = {n}, ({s1}, {s2})");
+                }
+            }
+        }
+    }
+
+    /// A hot spot: an 8 × 8 nearest-filtered texture, dim (0.1) but for one
+    /// texel of 100, on the triangle (0, 0), (1, 0), (0, 1) of uv.
+    fn hot_spot() -> EmissiveTexture {
+        let mut texels = vec![Vec3::splat(0.1); 64];
+        texels[2 * 8 + 2] = Vec3::new(100.0, 80.0, 60.0);
+        let texture = Texture::new(8, 8, texels).with_filter(crate::texture::Filter::Nearest);
+        EmissiveTexture::new(Arc::new(texture), [Vec2::ZERO, Vec2::X, Vec2::Y], Vec3::ONE)
+    }
+
+    /// χ² of the luminance sampler against its pdf: bins are the cells of
+    /// a grid twice as fine as the sampler's (so its pdf is constant on
+    /// each and the expected count exact), 200 000 samples; the pdf
+    /// integrates to 1; the hot texel gets most samples; the defensive
+    /// share keeps every cell's pdf at least a tenth of uniform.
+    #[test]
+    fn luminance_sampling_matches_its_pdf() {
+        let t = hot_spot();
+        let k = 2 * t.cells;
+        let bins = (k * k) as usize;
+        let bin_pdf: Vec<f64> = (0..bins)
+            .map(|n| {
+                let (b1, b2) = Cell::from_index(n, k).point(1.0 / 3.0, 1.0 / 3.0, k);
+                t.relative_pdf(b1, b2) as f64
+            })
+            .collect();
+        let integral = bin_pdf.iter().sum::<f64>() / bins as f64;
+        assert!((integral - 1.0).abs() < 1e-5, "∫ pdf = {integral}");
+        let least = bin_pdf.iter().cloned().fold(f64::INFINITY, f64::min);
+        assert!(least >= DEFENSIVE_SHARE * (1.0 - 1e-5), "least pdf {least}");
+        let n = 200_000;
+        let mut observed = vec![0.0f64; bins];
+        let mut r = sl_geometry::sampling::RandomStream::keyed(8, 9, 10);
+        let mut hot = 0usize;
+        for _ in 0..n {
+            let (b, relative) = t.sample_point(r.uniform2());
+            assert!(b.iter().all(|&x| (-1e-6..=1.0 + 1e-6).contains(&x)), "{b:?}");
+            assert_eq!(relative, t.relative_pdf(b[1], b[2]), "{b:?}");
+            observed[Cell::containing(b[1], b[2], k).index(k)] += 1.0;
+            // The hot texel covers u, v ∈ [2/8, 3/8).
+            hot += usize::from((0.25..0.375).contains(&b[1]) && (0.25..0.375).contains(&b[2]));
+        }
+        let expected: Vec<f64> = bin_pdf.iter().map(|p| p * n as f64 / bins as f64).collect();
+        let chi2 = sl_testkit::chi2::chi2_test(&observed, &expected);
+        assert!(chi2.is_ok(), "{chi2:?}");
+        // 1/32 of the area and ≈ 96 % of the luminance: under uniform
+        // sampling 3 % of the samples; here the sampler's cells (12 per
+        // edge) cut through the texel's edges, so some land beside it.
+        assert!(hot as f64 > 0.5 * n as f64, "{hot} of {n} samples on the hot texel");
+    }
+
+    /// With the hot spot on a triangle facing down, light samples' pdf is
+    /// what `pdf_li` says for their point (MIS reads the latter; points
+    /// within rounding of a cell's edge may find the neighbour, at most
+    /// 1 in 10 000), and the irradiance estimate at a point under it has
+    /// the same mean as with uniform sampling (within 4σ) at a variance at
+    /// least 20× lower.
+    #[test]
+    fn luminance_sampling_lowers_the_variance_of_direct_light() {
+        let v = [
+            Vec3::new(0.0, 1.0, 0.0),
+            Vec3::new(1.0, 1.0, 0.0),
+            Vec3::new(0.0, 1.0, 1.0),
+        ];
+        let luminance_sampled = Light::textured_area(0, v, hot_spot());
+        let Light::Area { texture: Some(t), .. } = &luminance_sampled else {
+            unreachable!()
+        };
+        let mut uniform = luminance_sampled.clone();
+        if let Light::Area { texture, .. } = &mut uniform {
+            *texture = Some(Arc::new(t.as_ref().clone().sampled_uniformly()));
+        }
+        assert_eq!(luminance_sampled.power(1.0), uniform.power(1.0));
+        let p = Vec3::new(0.4, 0.2, 0.3);
+        let estimate = |l: &Light, seed: u64| {
+            let (n, mut sum, mut sum2, mut mismatches) = (100_000, 0.0f64, 0.0f64, 0);
+            let mut r = sl_geometry::sampling::RandomStream::keyed(seed, 1, 2);
+            for _ in 0..n {
+                let s = l.sample_li(p, r.uniform2()).expect("p is under the light");
+                let ShadowTarget::Surface(y) = s.target else { panic!() };
+                let pdf = l.pdf_li(p, y.p, s.wi);
+                mismatches += usize::from((pdf - s.pdf).abs() > 1e-3 * s.pdf);
+                let e = (luminance(s.li) * s.wi.y.abs() / s.pdf) as f64;
+                sum += e;
+                sum2 += e * e;
+            }
+            assert!(mismatches <= n / 10_000, "{mismatches} samples whose pdf_li differs");
+            let mean = sum / n as f64;
+            (mean, (sum2 / n as f64 - mean * mean).max(0.0), n as f64)
+        };
+        let (m_l, var_l, n) = estimate(&luminance_sampled, 3);
+        let (m_u, var_u, _) = estimate(&uniform, 4);
+        let sigma = ((var_l + var_u) / n).sqrt();
+        assert!((m_l - m_u).abs() < 4.0 * sigma, "means {m_l} vs {m_u} ± {sigma}");
+        eprintln!(
+            "hot spot: irradiance {m_l:.4} vs {m_u:.4} ± {sigma:.4}, variance ratio {:.1}",
+            var_u / var_l
+        );
+        assert!(var_u > 20.0 * var_l, "variance: uniform {var_u}, by luminance {var_l}");
     }
 
     #[test]

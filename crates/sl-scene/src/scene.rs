@@ -4,7 +4,7 @@ use crate::alpha::AlphaFilter;
 use crate::bsdf::Bsdf;
 use crate::camera::Camera;
 use crate::environment::EnvironmentMap;
-use crate::light::{EmissiveTexture, Light, LightSampler};
+use crate::light::{EmissiveTexture, Light, LightSampler, barycentrics};
 use crate::material::{Material, MaterialKind};
 use crate::normal_map::{NormalTexture, keep_reflection_above, mapped_normal};
 use crate::spectrum::luminance;
@@ -91,15 +91,12 @@ impl SceneBuilder {
                         None => Light::area(t as u32, v, mat.emission),
                         Some(info) => {
                             let corner = |b| info.uv(self.mesh.texcoord_in(info.tex_coord, t as u32, b));
-                            let texture = EmissiveTexture {
-                                texture: textures[info.texture].clone(),
-                                uv: [
-                                    corner([1.0, 0.0, 0.0]),
-                                    corner([0.0, 1.0, 0.0]),
-                                    corner([0.0, 0.0, 1.0]),
-                                ],
-                                scale: mat.emission,
-                            };
+                            let uv = [
+                                corner([1.0, 0.0, 0.0]),
+                                corner([0.0, 1.0, 0.0]),
+                                corner([0.0, 0.0, 1.0]),
+                            ];
+                            let texture = EmissiveTexture::new(textures[info.texture].clone(), uv, mat.emission);
                             Light::textured_area(t as u32, v, texture)
                         }
                     };
@@ -232,12 +229,22 @@ impl Scene {
     /// shading normal (for `−ray.dir` as the direction it is seen from,
     /// [`keep_reflection_above`]). Tracers ask this, not the BVH, so a
     /// normal map shades camera paths, gather rays and photons alike; a
-    /// material without one gets the BVH's hit unchanged.
+    /// material without one gets the BVH's hit unchanged. A ray with a
+    /// cone (a camera ray) gives the hit its footprint, which the
+    /// texture lookups at it filter over; the normal map is read
+    /// unfiltered (averaged normals would flatten the bumps' shading).
     #[inline]
     pub fn intersect(&self, ray: &Ray, t_max: f32) -> Option<SurfaceInteraction> {
         let mut hit = self.bvh.intersect(ray, t_max)?;
         if let Some(normal) = self.material(&hit).normal_texture {
             hit.n_shading = self.mapped_shading_normal(&hit, normal, -ray.dir.normalize());
+        }
+        if ray.spread > 0.0 {
+            let length = ray.dir.length();
+            // The cone's cross-section stretched over the surface; at
+            // grazing angles capped (1/|cos| ≤ 1000) so it stays finite.
+            let cos = (ray.dir.dot(hit.n_geom) / length).abs().max(1e-3);
+            hit.footprint = ray.spread * hit.t * length / cos;
         }
         Some(hit)
     }
@@ -246,6 +253,7 @@ impl Scene {
     /// in the mesh's tangent frame around the interpolated normal (that
     /// normal where the mesh has no tangents there).
     fn mapped_shading_normal(&self, hit: &SurfaceInteraction, normal: NormalTexture, wo: Vec3) -> Vec3 {
+        debug_assert_eq!(hit.footprint, 0.0, "normal maps are read unfiltered");
         let n = hit.n_shading;
         let Some((tangent, bitangent)) = self.mesh().tangent_frame(hit.triangle, self.barycentrics(hit), n) else {
             return n;
@@ -270,10 +278,37 @@ impl Scene {
         }
     }
 
-    /// The value a material's texture `info` gives at a hit.
+    /// The value a material's texture `info` gives at a hit, filtered
+    /// over the hit's footprint (a point — level 0 — without one).
     #[inline]
     pub fn texture(&self, hit: &SurfaceInteraction, info: TextureInfo) -> Vec3 {
-        self.textures[info.texture].eval(info.uv(self.texcoord(hit, info.tex_coord)))
+        let texture = &self.textures[info.texture];
+        let uv = info.uv(self.texcoord(hit, info.tex_coord));
+        if hit.footprint > 0.0 {
+            texture.eval_filtered(uv, hit.footprint * self.uv_per_metre(hit.triangle, info))
+        } else {
+            texture.eval(uv)
+        }
+    }
+
+    /// How many units of texture `info`'s lookup coordinates a metre of
+    /// triangle `t` spans: the square root of the ratio of its areas in
+    /// lookup coordinates and in space (ray cones' per-triangle texel
+    /// density, Akenine-Möller et al. 2019); zero for a degenerate one.
+    fn uv_per_metre(&self, t: u32, info: TextureInfo) -> f32 {
+        let corner = |b| info.uv(self.mesh().texcoord_in(info.tex_coord, t, b));
+        let (a, b, c) = (
+            corner([1.0, 0.0, 0.0]),
+            corner([0.0, 1.0, 0.0]),
+            corner([0.0, 0.0, 1.0]),
+        );
+        let uv_area = 0.5 * (b - a).perp_dot(c - a).abs();
+        let area = self.mesh().area(t) as f32;
+        if area > 0.0 && uv_area.is_finite() {
+            (uv_area / area).sqrt()
+        } else {
+            0.0
+        }
     }
 
     /// The base colour at a hit: factor × texture × vertex colour.
@@ -297,15 +332,7 @@ impl Scene {
     fn barycentrics(&self, hit: &SurfaceInteraction) -> [f32; 3] {
         // Recover barycentrics from the point (vertex colours are rare; the
         // hit record stays small without them).
-        let [p0, p1, p2] = self.mesh().vertices(hit.triangle);
-        let n = (p1 - p0).cross(p2 - p0);
-        let d = n.length_squared();
-        if d <= 0.0 {
-            return [1.0 / 3.0; 3];
-        }
-        let b1 = (hit.p - p0).cross(p2 - p0).dot(n) / d;
-        let b2 = (p1 - p0).cross(hit.p - p0).dot(n) / d;
-        [1.0 - b1 - b2, b1, b2]
+        barycentrics(self.mesh().vertices(hit.triangle), hit.p)
     }
 
     /// The BSDF at a hit.

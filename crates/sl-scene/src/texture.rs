@@ -1,5 +1,7 @@
 //! Image textures, stored decoded: linear RGB colour, or one channel
-//! (alpha coverage) as `Texture<f32>`; and how a material reads one
+//! (alpha coverage) as `Texture<f32>`, each with its mip-map pyramid
+//! (box-filtered, built when the texture is made) for lookups over a
+//! footprint wider than a texel; and how a material reads one
 //! ([`TextureInfo`]: which texture-coordinate set, through which
 //! `KHR_texture_transform`).
 
@@ -33,8 +35,8 @@ impl Wrap {
     }
 }
 
-/// How a texture is filtered between texel centres (glTF sampler
-/// `magFilter`; there are no mip-maps, so minification filters the same way).
+/// How a texture is filtered between texel centres inside one level
+/// (glTF sampler `magFilter`, and the first half of `minFilter`).
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Default)]
 pub enum Filter {
     /// The nearest texel.
@@ -42,6 +44,47 @@ pub enum Filter {
     /// Bilinear between the four nearest texels (glTF's default here).
     #[default]
     Linear,
+}
+
+/// How a minified lookup — a footprint wider than a texel of level 0 —
+/// reads the mip-map pyramid (the second half of glTF's `minFilter`).
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Default)]
+pub enum MipFilter {
+    /// No mip-maps: level 0 (glTF minFilter NEAREST or LINEAR), so a
+    /// distant texture aliases as the file asks.
+    None,
+    /// The level nearest the footprint (`*_MIPMAP_NEAREST`).
+    Nearest,
+    /// Blend the two levels around the footprint (`*_MIPMAP_LINEAR`;
+    /// with a bilinear level filter, trilinear — the default here).
+    #[default]
+    Linear,
+}
+
+/// One level of a mip-map pyramid.
+#[derive(Clone, Debug, PartialEq)]
+struct Level<T> {
+    width: usize,
+    height: usize,
+    texels: Vec<T>,
+}
+
+/// The next coarser level of a `width × height` level of `texels`: half
+/// the size (rounded up, at least 1), each texel the mean of the 2 × 2 it
+/// covers (an odd size's last row or column repeats its edge texel),
+/// summed in a fixed order, so the pyramid is the same on every run.
+fn downsample<T: Texel>(width: usize, height: usize, texels: &[T]) -> Level<T> {
+    let (w, h) = (width.div_ceil(2), height.div_ceil(2));
+    let at = |i: usize, j: usize| texels[j.min(height - 1) * width + i.min(width - 1)];
+    let texels = (0..h)
+        .flat_map(|j| (0..w).map(move |i| (2 * i, 2 * j)))
+        .map(|(i, j)| (at(i, j) + at(i + 1, j) + at(i, j + 1) + at(i + 1, j + 1)) * 0.25)
+        .collect();
+    Level {
+        width: w,
+        height: h,
+        texels,
+    }
 }
 
 /// What a texel can be: a value bilinear filtering can blend.
@@ -63,8 +106,15 @@ pub struct Texture<T = Vec3> {
     pub wrap_u: Wrap,
     /// Wrap mode along v.
     pub wrap_v: Wrap,
-    /// Filter between texel centres.
+    /// Filter between texel centres, magnified (a footprint within a texel).
     pub filter: Filter,
+    /// Filter between texel centres inside a level, minified.
+    pub min_filter: Filter,
+    /// How minified lookups choose levels.
+    pub mip_filter: MipFilter,
+    /// Levels 1, 2, … of the mip-map pyramid (level 0 is `texels`), down
+    /// to 1 × 1.
+    mips: Vec<Level<T>>,
 }
 
 impl<T: Texel> Texture<T> {
@@ -75,8 +125,19 @@ impl<T: Texel> Texture<T> {
 
     /// A `width × height` texture of `texels` (row-major from the top),
     /// repeating and bilinearly filtered (glTF's defaults).
+    /// Its mip-map pyramid is built here, trilinear by default.
     pub fn new(width: usize, height: usize, texels: Vec<T>) -> Self {
         assert_eq!(texels.len(), width * height, "one texel per pixel");
+        let mut mips: Vec<Level<T>> = Vec::new();
+        let (mut w, mut h) = (width, height);
+        while w > 1 || h > 1 {
+            let next = match mips.last() {
+                None => downsample(width, height, &texels),
+                Some(l) => downsample(l.width, l.height, &l.texels),
+            };
+            (w, h) = (next.width, next.height);
+            mips.push(next);
+        }
         Self {
             width,
             height,
@@ -84,6 +145,9 @@ impl<T: Texel> Texture<T> {
             wrap_u: Wrap::Repeat,
             wrap_v: Wrap::Repeat,
             filter: Filter::Linear,
+            min_filter: Filter::Linear,
+            mip_filter: MipFilter::Linear,
+            mips,
         }
     }
 
@@ -93,38 +157,96 @@ impl<T: Texel> Texture<T> {
         self
     }
 
-    /// This texture with filter `filter`.
+    /// This texture with filter `filter`, magnified and minified alike.
     pub fn with_filter(mut self, filter: Filter) -> Self {
         self.filter = filter;
+        self.min_filter = filter;
         self
     }
 
-    /// The texel at integer coordinates `(i, j)`, wrapped.
-    #[inline]
-    fn texel(&self, i: i64, j: i64) -> T {
-        let i = self.wrap_u.apply(i, self.width);
-        let j = self.wrap_v.apply(j, self.height);
-        self.texels[j * self.width + i]
+    /// This texture minified with `filter` inside a level and `mip`
+    /// between levels (glTF `minFilter`).
+    pub fn with_min_filter(mut self, filter: Filter, mip: MipFilter) -> Self {
+        (self.min_filter, self.mip_filter) = (filter, mip);
+        self
     }
 
-    /// The filtered value at `uv`; non-finite coordinates give texel 0.
-    /// Coordinates beyond the `i64` range saturate (and are wrapped).
-    pub fn eval(&self, uv: Vec2) -> T {
-        if !uv.is_finite() {
-            return self.texels[0];
+    /// Number of levels in the pyramid (1 for a 1 × 1 texture).
+    pub fn levels(&self) -> usize {
+        1 + self.mips.len()
+    }
+
+    /// Level `l` as (width, height, texels).
+    #[inline]
+    fn level(&self, l: usize) -> (usize, usize, &[T]) {
+        match l {
+            0 => (self.width, self.height, &self.texels),
+            _ => {
+                let m = &self.mips[l - 1];
+                (m.width, m.height, &m.texels)
+            }
         }
-        let x = uv.x * self.width as f32;
-        let y = uv.y * self.height as f32;
-        if self.filter == Filter::Nearest {
-            return self.texel(x.floor() as i64, y.floor() as i64);
+    }
+
+    /// The value at `uv` filtered by the magnification filter at level 0;
+    /// non-finite coordinates give texel 0. Coordinates beyond the `i64`
+    /// range saturate (and are wrapped).
+    pub fn eval(&self, uv: Vec2) -> T {
+        self.eval_level(0, uv, self.filter)
+    }
+
+    /// The value at `uv` filtered over a footprint `width` wide in
+    /// texture coordinates (the larger axis: isotropic, never aliasing,
+    /// blurrier than anisotropic filtering at grazing angles). A
+    /// footprint within a texel of level 0 is magnification — exactly
+    /// [`Texture::eval`] —; a wider one reads the pyramid at level
+    /// `log2(width in texels)` (pbrt-v4's `MIPMap::Filter`), blending
+    /// the two levels around it or taking the nearest, as `mip_filter`
+    /// says, with `min_filter` inside each.
+    pub fn eval_filtered(&self, uv: Vec2, width: f32) -> T {
+        let texels = width * self.width.max(self.height) as f32;
+        if texels.is_nan() || texels <= 1.0 || !uv.is_finite() {
+            return self.eval(uv);
+        }
+        let top = (self.levels() - 1) as f32;
+        let lod = texels.log2().min(top);
+        match self.mip_filter {
+            MipFilter::None => self.eval_level(0, uv, self.min_filter),
+            MipFilter::Nearest => self.eval_level(lod.round() as usize, uv, self.min_filter),
+            MipFilter::Linear => {
+                let l0 = lod.floor();
+                let f = lod - l0;
+                let fine = self.eval_level(l0 as usize, uv, self.min_filter);
+                if f == 0.0 {
+                    return fine;
+                }
+                fine * (1.0 - f) + self.eval_level(l0 as usize + 1, uv, self.min_filter) * f
+            }
+        }
+    }
+
+    /// The value at `uv` of level `l`, filtered by `filter`.
+    fn eval_level(&self, l: usize, uv: Vec2, filter: Filter) -> T {
+        let (width, height, texels) = self.level(l);
+        if !uv.is_finite() {
+            return texels[0];
+        }
+        let texel = |i: i64, j: i64| {
+            let i = self.wrap_u.apply(i, width);
+            let j = self.wrap_v.apply(j, height);
+            texels[j * width + i]
+        };
+        let x = uv.x * width as f32;
+        let y = uv.y * height as f32;
+        if filter == Filter::Nearest {
+            return texel(x.floor() as i64, y.floor() as i64);
         }
         let (x, y) = (x - 0.5, y - 0.5);
         let (x0, y0) = (x.floor(), y.floor());
         let (fx, fy) = (x - x0, y - y0);
         let (x0, y0) = (x0 as i64, y0 as i64);
-        let at = |i: i64, j: i64| self.texel(i, j);
-        let top = at(x0, y0) * (1.0 - fx) + at(x0 + 1, y0) * fx;
-        let bottom = at(x0, y0 + 1) * (1.0 - fx) + at(x0 + 1, y0 + 1) * fx;
+        let top = texel(x0, y0) * (1.0 - fx) + texel(x0 + 1, y0) * fx;
+        let bottom = texel(x0, y0 + 1) * (1.0 - fx) + texel(x0 + 1, y0 + 1) * fx;
         top * (1.0 - fy) + bottom * fy
     }
 }
@@ -224,6 +346,51 @@ mod tests {
         // Inside, nearest returns texels unblended.
         check(Repeat, Nearest, 0.49, 1.0);
         check(Repeat, Linear, 0.5, 1.5);
+    }
+
+    /// The pyramid of a 4 × 2 ramp and of a 3 × 3 one: each level half
+    /// the size (rounded up) down to 1 × 1, each texel the mean of the
+    /// 2 × 2 it covers, an odd edge repeated.
+    #[test]
+    fn mip_pyramid_is_box_filtered_down_to_one_texel() {
+        let t = Texture::new(4, 2, vec![0.0f32, 1.0, 2.0, 3.0, 4.0, 5.0, 6.0, 7.0]);
+        assert_eq!(t.levels(), 3);
+        assert_eq!(t.level(1), (2, 1, &[2.5f32, 4.5][..]));
+        assert_eq!(t.level(2), (1, 1, &[3.5f32][..]));
+        let t = Texture::new(3, 3, (0..9).map(|i| i as f32).collect());
+        assert_eq!(t.levels(), 3);
+        // (0+1+3+4)/4, (2+2+5+5)/4, (6+7+6+7)/4, (8+8+8+8)/4.
+        assert_eq!(t.level(1), (2, 2, &[2.0f32, 3.5, 6.5, 8.0][..]));
+        assert_eq!(t.level(2), (1, 1, &[5.0f32][..]));
+        assert_eq!(Texture::constant(2.0f32).levels(), 1);
+    }
+
+    /// A checker of single texels (64 × 64, 0 and 1): a footprint within
+    /// a texel is magnification — bit for bit `eval` —; one of 4 texels
+    /// reads level 2, whose texels are all ½; one as wide as the texture
+    /// the 1 × 1 top; between two levels the trilinear blend lies between
+    /// them; without mip-maps (minFilter LINEAR) the lookup is level 0's.
+    #[test]
+    fn minified_lookups_read_the_pyramid() {
+        let checker: Vec<f32> = (0..64 * 64).map(|i| ((i % 64 + i / 64) % 2) as f32).collect();
+        let t = Texture::new(64, 64, checker);
+        let uv = Vec2::new(0.3, 0.61);
+        for width in [0.0, 0.5 / 64.0, 1.0 / 64.0] {
+            assert_eq!(t.eval_filtered(uv, width).to_bits(), t.eval(uv).to_bits());
+        }
+        for width in [4.0 / 64.0, 1.0, 100.0] {
+            assert!((t.eval_filtered(uv, width) - 0.5).abs() < 1e-6, "width {width}");
+        }
+        let nearest = t.clone().with_min_filter(Filter::Nearest, MipFilter::Nearest);
+        assert!((nearest.eval_filtered(uv, 3.0 / 64.0) - 0.5).abs() < 1e-6);
+        // Level 0 at lod 0.5 blended with level 1: halfway between them.
+        let ramp = Texture::new(2, 1, vec![0.0f32, 1.0]).with_wrap(Wrap::ClampToEdge, Wrap::ClampToEdge);
+        let at = Vec2::new(0.25, 0.5);
+        let lod_half = ramp.eval_filtered(at, 2f32.sqrt() / 2.0);
+        assert!((lod_half - 0.5 * (ramp.eval(at) + 0.5)).abs() < 1e-6, "{lod_half}");
+        let single = t.with_min_filter(Filter::Linear, MipFilter::None);
+        let texel = Vec2::new(0.5 / 64.0, 0.5 / 64.0);
+        assert_eq!(single.eval_filtered(texel, 1.0), 0.0);
     }
 
     /// KHR_texture_transform on known points: the spec's example (offset

@@ -2605,3 +2605,92 @@ fn bad_normal_textures_are_refused_naming_the_material() {
     doc.json["meshes"][0]["primitives"][0]["attributes"]["TANGENT"] = json!(t);
     load_err(&doc, &["TANGENT", "Vec4"]);
 }
+
+/// Issue 17: a file from sl-testkit's glTF writer with every texture kind
+/// — base colour at TEXCOORD_1 through a KHR_texture_transform, alpha
+/// MASK at 0.3, metallic-roughness, a normal map of scale 0.7, and an
+/// emissive texture — imports with each where the writer put it, its
+/// sampler's filters (magFilter NEAREST, minFilter LINEAR: no mip-maps)
+/// and its texels (an opaque red texel reads as red). With
+/// `SL_TEXTURED_GLTF_DIR` set, the file is also written there, for the
+/// Khronos validator (`node /work/shared/tools/validate-gltf.mjs`).
+#[test]
+fn textured_file_from_the_testkit_writer_imports_every_texture() {
+    use glam::Vec2;
+    use sl_scene::{AlphaMode, Filter, MipFilter};
+    use sl_testkit::gltf_writer::{
+        Alpha, AlphaMode as WrittenAlpha, GltfBuilder, Image, Material, Sampler, TextureRef, TextureTransform,
+        Transform, sampler,
+    };
+    use sl_testkit::mesh::MeshData;
+    let mut b = GltfBuilder::new("textured", "every texture kind");
+    let pixels = vec![[255, 0, 0, 255], [0, 255, 0, 0], [0, 0, 255, 255], [128, 128, 255, 255]];
+    let image = b.add_image(Image::rgba("checker", 2, 2, pixels));
+    let nearest = b.add_sampler(Sampler {
+        mag_filter: Some(sampler::NEAREST),
+        min_filter: Some(sampler::LINEAR),
+        ..Sampler::default()
+    });
+    let texture = b.add_texture(image, nearest);
+    let mut surface = Material::glossy("surface", [1.0; 3], 1.0, 1.0);
+    surface.alpha = Alpha {
+        mode: WrittenAlpha::Mask { cutoff: 0.3 },
+        factor: 1.0,
+    };
+    surface.textures.base_color = Some(TextureRef {
+        tex_coord: 1,
+        transform: Some(TextureTransform {
+            offset: [0.25, 0.0],
+            rotation: 0.0,
+            scale: [0.5, 0.5],
+            tex_coord: None,
+        }),
+        ..TextureRef::new(texture)
+    });
+    surface.textures.metallic_roughness = Some(TextureRef::new(texture));
+    surface.textures.normal = Some((TextureRef::new(texture), 0.7));
+    let surface = b.add_material(surface);
+    let mut lamp = Material::emitter("lamp", [2.0; 3]);
+    lamp.textures.emissive = Some(TextureRef::new(texture));
+    let lamp = b.add_material(lamp);
+    let uv0 = vec![Vec2::ZERO, Vec2::X, Vec2::ONE, Vec2::Y];
+    let uv1 = vec![Vec2::ZERO, Vec2::splat(0.5), Vec2::ONE, Vec2::Y];
+    let quad = |z: f32| MeshData::rect(Vec3::new(0.0, 0.0, z), Vec3::X, Vec3::Y);
+    b.add_textured_object(
+        "surface",
+        (quad(0.0), vec![uv0.clone(), uv1]),
+        surface,
+        Transform::IDENTITY,
+    );
+    b.add_textured_object("lamp", (quad(1.0), vec![uv0]), lamp, Transform::IDENTITY);
+    if let Some(keep) = std::env::var_os("SL_TEXTURED_GLTF_DIR") {
+        b.write(Path::new(&keep)).unwrap();
+    }
+    let dir = TempDir::new();
+    let written = b.write(&dir.0).unwrap();
+    let scene = load_gltf(&written.gltf, &ImportOptions::default()).unwrap_or_else(|e| panic!("{e}"));
+    let m = &scene.materials[0];
+    let base = m.base_color_texture.expect("base colour texture");
+    assert_eq!(base.tex_coord, 1);
+    assert_eq!(base.uv(Vec2::ONE), Vec2::new(0.75, 0.5), "offset + scale");
+    assert!(m.metallic_roughness_texture.is_some());
+    assert_eq!(m.normal_texture.map(|n| n.scale), Some(0.7));
+    assert_eq!(m.alpha.mode, AlphaMode::Mask { cutoff: 0.3 });
+    assert!(m.alpha.texture.is_some(), "the base colour's alpha is the coverage");
+    let emissive = scene.materials[1].emissive_texture.expect("emissive texture");
+    assert_eq!(scene.lights.len(), 2, "the lamp's two triangles are lights");
+    let colour = &scene.textures[base.texture];
+    assert_eq!(
+        (colour.filter, colour.min_filter, colour.mip_filter),
+        (Filter::Nearest, Filter::Linear, MipFilter::None)
+    );
+    assert_eq!(
+        colour.eval(Vec2::new(0.25, 0.25)),
+        Vec3::X,
+        "the red texel, sRGB-decoded"
+    );
+    assert_eq!(
+        scene.textures[emissive.texture], *colour,
+        "emissive and base colour decode alike"
+    );
+}

@@ -1,7 +1,10 @@
 //! A small glTF 2.0 writer for generated scenes: a [`GltfBuilder`] collects
-//! materials, meshes ([`MeshData`]), nodes with TRS transforms, perspective
-//! cameras and KHR_lights_punctual lights, and writes `NAME.gltf` (JSON) with
-//! `NAME.bin` (one buffer shared by all meshes) beside it.
+//! materials (with their textures — base colour, metallic-roughness,
+//! normal, emissive —, alpha modes and `KHR_texture_transform`), images
+//! (embedded as PNG in the buffer), samplers, meshes ([`MeshData`], with
+//! any number of TEXCOORD_n sets), nodes with TRS transforms, perspective
+//! cameras and KHR_lights_punctual lights, and writes `NAME.gltf` (JSON)
+//! with `NAME.bin` (one buffer shared by all meshes and images) beside it.
 //!
 //! Output is deterministic: the same builder gives byte-identical files (no
 //! timestamps, stable ordering, shortest round-trip float printing). Values
@@ -13,7 +16,7 @@ use std::fs;
 use std::io;
 use std::path::{Path, PathBuf};
 
-use glam::{DMat3, DQuat, DVec3, Vec3};
+use glam::{DMat3, DQuat, DVec3, Vec2, Vec3};
 use serde_json::{Map, Value, json};
 
 use crate::mesh::MeshData;
@@ -129,7 +132,244 @@ pub struct Material {
     /// with KHR_materials_ior, and KHR_materials_volume for a solid (none
     /// for a thin wall).
     pub glass: Option<Glass>,
+    /// glTF `alphaMode` (with `alphaCutoff` for MASK) and the alpha of
+    /// `baseColorFactor`.
+    pub alpha: Alpha,
+    /// The material's textures.
+    pub textures: MaterialTextures,
 }
+
+/// How a material's alpha covers it (glTF `alphaMode`).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum AlphaMode {
+    /// Fully opaque (the default; not written).
+    Opaque,
+    /// Cut out where alpha < `cutoff` (`alphaCutoff`, written unless 0.5).
+    Mask {
+        /// `alphaCutoff`.
+        cutoff: f64,
+    },
+    /// Blended (stochastic opacity in a ray tracer).
+    Blend,
+}
+
+/// A material's alpha: its mode and `baseColorFactor`'s fourth component.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Alpha {
+    /// `alphaMode`.
+    pub mode: AlphaMode,
+    /// `baseColorFactor[3]`.
+    pub factor: f64,
+}
+
+impl Default for Alpha {
+    fn default() -> Self {
+        Self {
+            mode: AlphaMode::Opaque,
+            factor: 1.0,
+        }
+    }
+}
+
+/// The textures a material reads (glTF `textureInfo`s).
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct MaterialTextures {
+    /// `baseColorTexture` (sRGB colour, alpha in its fourth channel).
+    pub base_color: Option<TextureRef>,
+    /// `metallicRoughnessTexture` (G roughness, B metallic).
+    pub metallic_roughness: Option<TextureRef>,
+    /// `normalTexture` and its `scale`.
+    pub normal: Option<(TextureRef, f64)>,
+    /// `emissiveTexture` (sRGB colour).
+    pub emissive: Option<TextureRef>,
+}
+
+/// A reference to a texture (glTF `textureInfo`): which texture, which
+/// TEXCOORD_n, and an optional `KHR_texture_transform`.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct TextureRef {
+    /// The texture.
+    pub texture: TextureId,
+    /// `texCoord`.
+    pub tex_coord: u32,
+    /// `KHR_texture_transform`, if any.
+    pub transform: Option<TextureTransform>,
+}
+
+impl TextureRef {
+    /// Texture `texture` at TEXCOORD_0, untransformed.
+    pub fn new(texture: TextureId) -> Self {
+        Self {
+            texture,
+            tex_coord: 0,
+            transform: None,
+        }
+    }
+}
+
+/// A `KHR_texture_transform`: `uv' = offset + rotate(rotation) · scale · uv`.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct TextureTransform {
+    /// `offset`.
+    pub offset: [f64; 2],
+    /// `rotation` (radians).
+    pub rotation: f64,
+    /// `scale`.
+    pub scale: [f64; 2],
+    /// The extension's `texCoord` override, if any.
+    pub tex_coord: Option<u32>,
+}
+
+impl TextureRef {
+    fn to_json(self, extra: Option<(&str, f64)>) -> Value {
+        let mut m = Map::new();
+        m.insert("index".into(), json!(self.texture.0));
+        if self.tex_coord != 0 {
+            m.insert("texCoord".into(), json!(self.tex_coord));
+        }
+        if let Some((key, value)) = extra {
+            m.insert(key.into(), num(value));
+        }
+        if let Some(t) = self.transform {
+            let mut e = Map::new();
+            e.insert("offset".into(), numbers(t.offset));
+            e.insert("rotation".into(), num(t.rotation));
+            e.insert("scale".into(), numbers(t.scale));
+            if let Some(n) = t.tex_coord {
+                e.insert("texCoord".into(), json!(n));
+            }
+            m.insert("extensions".into(), json!({ TEXTURE_TRANSFORM: Value::Object(e) }));
+        }
+        Value::Object(m)
+    }
+}
+
+/// An 8-bit image (grey, grey-alpha, RGB or RGBA), embedded as PNG.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Image {
+    /// Name in the file.
+    pub name: String,
+    /// Width in pixels.
+    pub width: u32,
+    /// Height in pixels.
+    pub height: u32,
+    /// Channels per pixel: 1, 2, 3 or 4.
+    pub channels: u8,
+    /// Samples, row-major from the top, `channels` per pixel.
+    pub pixels: Vec<u8>,
+}
+
+impl Image {
+    /// An RGBA image of `pixels` (row-major from the top).
+    pub fn rgba(name: &str, width: u32, height: u32, pixels: Vec<[u8; 4]>) -> Self {
+        assert_eq!(pixels.len(), (width * height) as usize, "one pixel per texel");
+        Self {
+            name: name.into(),
+            width,
+            height,
+            channels: 4,
+            pixels: pixels.into_iter().flatten().collect(),
+        }
+    }
+
+    /// The PNG file's bytes (deterministic: no time stamp or text chunks).
+    pub fn png(&self) -> Vec<u8> {
+        use png::{BitDepth, ColorType, Encoder};
+        assert_eq!(
+            self.pixels.len(),
+            (self.width * self.height) as usize * self.channels as usize
+        );
+        let mut out = Vec::new();
+        let mut encoder = Encoder::new(&mut out, self.width, self.height);
+        encoder.set_color(match self.channels {
+            1 => ColorType::Grayscale,
+            2 => ColorType::GrayscaleAlpha,
+            3 => ColorType::Rgb,
+            4 => ColorType::Rgba,
+            n => panic!("an image has 1 to 4 channels, not {n}"),
+        });
+        encoder.set_depth(BitDepth::Eight);
+        let mut writer = encoder.write_header().expect("PNG encoding into memory cannot fail");
+        writer
+            .write_image_data(&self.pixels)
+            .expect("the pixel count was checked");
+        writer.finish().expect("PNG encoding into memory cannot fail");
+        out
+    }
+}
+
+/// glTF sampler filter and wrap enums.
+pub mod sampler {
+    /// `NEAREST` (mag and min filter).
+    pub const NEAREST: u32 = 9728;
+    /// `LINEAR` (mag and min filter).
+    pub const LINEAR: u32 = 9729;
+    /// `NEAREST_MIPMAP_NEAREST` (min filter).
+    pub const NEAREST_MIPMAP_NEAREST: u32 = 9984;
+    /// `LINEAR_MIPMAP_NEAREST` (min filter).
+    pub const LINEAR_MIPMAP_NEAREST: u32 = 9985;
+    /// `NEAREST_MIPMAP_LINEAR` (min filter).
+    pub const NEAREST_MIPMAP_LINEAR: u32 = 9986;
+    /// `LINEAR_MIPMAP_LINEAR` (min filter).
+    pub const LINEAR_MIPMAP_LINEAR: u32 = 9987;
+    /// `CLAMP_TO_EDGE` (wrap).
+    pub const CLAMP_TO_EDGE: u32 = 33071;
+    /// `MIRRORED_REPEAT` (wrap).
+    pub const MIRRORED_REPEAT: u32 = 33648;
+    /// `REPEAT` (wrap, the default).
+    pub const REPEAT: u32 = 10497;
+}
+
+/// A glTF sampler: filters (absent: the renderer's choice) and wrap modes.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Sampler {
+    /// `magFilter`.
+    pub mag_filter: Option<u32>,
+    /// `minFilter`.
+    pub min_filter: Option<u32>,
+    /// `wrapS`.
+    pub wrap_s: u32,
+    /// `wrapT`.
+    pub wrap_t: u32,
+}
+
+impl Default for Sampler {
+    fn default() -> Self {
+        Self {
+            mag_filter: None,
+            min_filter: None,
+            wrap_s: sampler::REPEAT,
+            wrap_t: sampler::REPEAT,
+        }
+    }
+}
+
+impl Sampler {
+    fn to_json(self) -> Value {
+        let mut m = Map::new();
+        if let Some(f) = self.mag_filter {
+            m.insert("magFilter".into(), json!(f));
+        }
+        if let Some(f) = self.min_filter {
+            m.insert("minFilter".into(), json!(f));
+        }
+        m.insert("wrapS".into(), json!(self.wrap_s));
+        m.insert("wrapT".into(), json!(self.wrap_t));
+        Value::Object(m)
+    }
+}
+
+/// Index of an image added to a [`GltfBuilder`].
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct ImageId(usize);
+
+/// Index of a sampler added to a [`GltfBuilder`].
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct SamplerId(usize);
+
+/// Index of a texture added to a [`GltfBuilder`].
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct TextureId(usize);
 
 /// The dielectric of a glass [`Material`].
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -154,6 +394,8 @@ impl Material {
             emission: [0.0; 3],
             double_sided: true,
             glass: None,
+            alpha: Alpha::default(),
+            textures: MaterialTextures::default(),
         }
     }
 
@@ -222,14 +464,36 @@ impl Material {
         let mut m = Map::new();
         m.insert("name".into(), json!(self.name));
         m.insert("doubleSided".into(), json!(self.double_sided));
-        m.insert(
-            "pbrMetallicRoughness".into(),
-            json!({
-                "baseColorFactor": numbers([r, g, b, 1.0]),
-                "metallicFactor": num(self.metallic),
-                "roughnessFactor": num(self.roughness),
-            }),
-        );
+        let mut pbr = Map::new();
+        pbr.insert("baseColorFactor".into(), numbers([r, g, b, self.alpha.factor]));
+        pbr.insert("metallicFactor".into(), num(self.metallic));
+        pbr.insert("roughnessFactor".into(), num(self.roughness));
+        let t = &self.textures;
+        if let Some(info) = t.base_color {
+            pbr.insert("baseColorTexture".into(), info.to_json(None));
+        }
+        if let Some(info) = t.metallic_roughness {
+            pbr.insert("metallicRoughnessTexture".into(), info.to_json(None));
+        }
+        m.insert("pbrMetallicRoughness".into(), Value::Object(pbr));
+        if let Some((info, scale)) = t.normal {
+            m.insert("normalTexture".into(), info.to_json(Some(("scale", scale))));
+        }
+        if let Some(info) = t.emissive {
+            m.insert("emissiveTexture".into(), info.to_json(None));
+        }
+        match self.alpha.mode {
+            AlphaMode::Opaque => {}
+            AlphaMode::Mask { cutoff } => {
+                m.insert("alphaMode".into(), json!("MASK"));
+                if cutoff != 0.5 {
+                    m.insert("alphaCutoff".into(), num(cutoff));
+                }
+            }
+            AlphaMode::Blend => {
+                m.insert("alphaMode".into(), json!("BLEND"));
+            }
+        }
         let (factor, strength) = self.emissive_parts();
         if factor != [0.0; 3] {
             m.insert("emissiveFactor".into(), numbers(factor));
@@ -250,9 +514,18 @@ impl Material {
         }
         Value::Object(m)
     }
+
+    /// The texture references of this material.
+    fn texture_refs(&self) -> impl Iterator<Item = TextureRef> + '_ {
+        let t = &self.textures;
+        [t.base_color, t.metallic_roughness, t.normal.map(|(r, _)| r), t.emissive]
+            .into_iter()
+            .flatten()
+    }
 }
 
 const EMISSIVE_STRENGTH: &str = "KHR_materials_emissive_strength";
+const TEXTURE_TRANSFORM: &str = "KHR_texture_transform";
 const LIGHTS_PUNCTUAL: &str = "KHR_lights_punctual";
 const TRANSMISSION: &str = "KHR_materials_transmission";
 const IOR: &str = "KHR_materials_ior";
@@ -417,6 +690,8 @@ struct Node {
 struct Mesh {
     name: String,
     data: MeshData,
+    /// TEXCOORD_0, TEXCOORD_1, … (one coordinate per position each).
+    uv_sets: Vec<Vec<Vec2>>,
     material: MaterialId,
 }
 
@@ -426,6 +701,10 @@ pub struct GltfBuilder {
     name: String,
     description: String,
     materials: Vec<Material>,
+    images: Vec<Image>,
+    samplers: Vec<Sampler>,
+    /// (image, sampler) of each texture.
+    textures: Vec<(ImageId, SamplerId)>,
     meshes: Vec<Mesh>,
     cameras: Vec<Camera>,
     lights: Vec<Light>,
@@ -448,6 +727,9 @@ impl GltfBuilder {
             name: name.into(),
             description: description.into(),
             materials: Vec::new(),
+            images: Vec::new(),
+            samplers: Vec::new(),
+            textures: Vec::new(),
             meshes: Vec::new(),
             cameras: Vec::new(),
             lights: Vec::new(),
@@ -468,16 +750,49 @@ impl GltfBuilder {
 
     /// Adds a mesh of one material and a node named `name` placing it.
     pub fn add_object(&mut self, name: &str, data: MeshData, material: MaterialId, transform: Transform) {
+        self.add_textured_object(name, (data, Vec::new()), material, transform);
+    }
+
+    /// [`GltfBuilder::add_object`] of a mesh with texture-coordinate sets
+    /// (TEXCOORD_0, TEXCOORD_1, …; one coordinate per position each).
+    pub fn add_textured_object(
+        &mut self,
+        name: &str,
+        (data, uv_sets): (MeshData, Vec<Vec<Vec2>>),
+        material: MaterialId,
+        transform: Transform,
+    ) {
         assert!(material.0 < self.materials.len());
         assert_eq!(data.positions.len(), data.normals.len());
         assert!(!data.indices.is_empty() && data.indices.len().is_multiple_of(3));
         assert!(data.indices.iter().all(|&i| (i as usize) < data.positions.len()));
+        assert!(uv_sets.iter().all(|uv| uv.len() == data.positions.len()));
         self.meshes.push(Mesh {
             name: name.into(),
             data,
+            uv_sets,
             material,
         });
         self.push_node(name, transform, NodeContent::Mesh(self.meshes.len() - 1));
+    }
+
+    /// Adds an image (embedded in the buffer as PNG).
+    pub fn add_image(&mut self, image: Image) -> ImageId {
+        self.images.push(image);
+        ImageId(self.images.len() - 1)
+    }
+
+    /// Adds a sampler.
+    pub fn add_sampler(&mut self, sampler: Sampler) -> SamplerId {
+        self.samplers.push(sampler);
+        SamplerId(self.samplers.len() - 1)
+    }
+
+    /// Adds a texture: `image` read through `sampler`.
+    pub fn add_texture(&mut self, image: ImageId, sampler: SamplerId) -> TextureId {
+        assert!(image.0 < self.images.len() && sampler.0 < self.samplers.len());
+        self.textures.push((image, sampler));
+        TextureId(self.textures.len() - 1)
     }
 
     /// Adds a camera and its node. The first camera is the one renderers use.
@@ -546,7 +861,8 @@ impl GltfBuilder {
     /// buffer's bytes.
     pub fn encode(&self, bin_uri: &str) -> (String, Vec<u8>) {
         let mut bin = Vec::new();
-        let (meshes, accessors, views) = self.encode_meshes(&mut bin);
+        let (meshes, accessors, mut views) = self.encode_meshes(&mut bin);
+        let images = self.encode_images(&mut bin, &mut views);
         let nodes = self.encode_nodes();
 
         let mut root = Map::new();
@@ -575,6 +891,15 @@ impl GltfBuilder {
         if !self.cameras.is_empty() {
             root.insert("cameras".into(), self.cameras.iter().map(Camera::to_json).collect());
         }
+        if !self.images.is_empty() {
+            root.insert("images".into(), Value::Array(images));
+            root.insert("samplers".into(), self.samplers.iter().map(|s| s.to_json()).collect());
+            let textures = self
+                .textures
+                .iter()
+                .map(|(i, s)| json!({ "source": i.0, "sampler": s.0 }));
+            root.insert("textures".into(), textures.collect());
+        }
         root.insert("accessors".into(), Value::Array(accessors));
         root.insert("bufferViews".into(), Value::Array(views));
         root.insert("buffers".into(), json!([{ "byteLength": bin.len(), "uri": bin_uri }]));
@@ -601,6 +926,14 @@ impl GltfBuilder {
             .any(|m| m.glass.is_some_and(|g| g.thickness.is_some()))
         {
             extensions_used.push(VOLUME);
+        }
+        let refs = || self.materials.iter().flat_map(Material::texture_refs);
+        assert!(
+            refs().all(|r| r.texture.0 < self.textures.len()),
+            "a material refers to a texture not added"
+        );
+        if refs().any(|r| r.transform.is_some()) {
+            extensions_used.push(TEXTURE_TRANSFORM);
         }
         if !extensions_used.is_empty() {
             root.insert("extensionsUsed".into(), json!(extensions_used));
@@ -659,10 +992,28 @@ impl GltfBuilder {
                 "type": "SCALAR",
             }));
             let first = accessors.len() - 3;
+            let mut attributes = Map::new();
+            attributes.insert("POSITION".into(), json!(first));
+            attributes.insert("NORMAL".into(), json!(first + 1));
+            for (n, uv) in mesh.uv_sets.iter().enumerate() {
+                let bytes = uv
+                    .iter()
+                    .flat_map(|v| v.to_array())
+                    .flat_map(f32::to_le_bytes)
+                    .collect();
+                let view = push_view(bin, bytes, ARRAY_BUFFER);
+                accessors.push(json!({
+                    "bufferView": view,
+                    "componentType": FLOAT,
+                    "count": uv.len(),
+                    "type": "VEC2",
+                }));
+                attributes.insert(format!("TEXCOORD_{n}"), json!(accessors.len() - 1));
+            }
             meshes.push(json!({
                 "name": mesh.name,
                 "primitives": [{
-                    "attributes": { "POSITION": first, "NORMAL": first + 1 },
+                    "attributes": Value::Object(attributes),
                     "indices": first + 2,
                     "material": mesh.material.0,
                     "mode": TRIANGLES,
@@ -670,6 +1021,21 @@ impl GltfBuilder {
             }));
         }
         (meshes, accessors, views)
+    }
+
+    /// The images as PNG in bufferViews appended to `bin` and `views`.
+    fn encode_images(&self, bin: &mut Vec<u8>, views: &mut Vec<Value>) -> Vec<Value> {
+        self.images
+            .iter()
+            .map(|image| {
+                let png = image.png();
+                views.push(json!({ "buffer": 0, "byteOffset": bin.len(), "byteLength": png.len() }));
+                bin.extend_from_slice(&png);
+                // The next view starts 4-byte aligned.
+                bin.resize(bin.len().next_multiple_of(4), 0);
+                json!({ "name": image.name, "bufferView": views.len() - 1, "mimeType": "image/png" })
+            })
+            .collect()
     }
 
     /// The nodes, each with its transform and content.
@@ -827,6 +1193,101 @@ mod tests {
         assert_eq!(v["buffers"][0]["byteLength"], json!(bin.len()));
         // 6 + 1 faces × (4 positions + 4 normals) × 12 bytes + 6 indices × 4 bytes.
         assert_eq!(bin.len(), 7 * (2 * 4 * 12 + 6 * 4));
+    }
+
+    /// A textured material's JSON: every texture info where glTF puts it,
+    /// the transform as the extension (listed as used), the alpha mode,
+    /// TEXCOORD_1 on the mesh, and the image a PNG in the buffer that
+    /// decodes to the pixels given; a file without textures has no images.
+    #[test]
+    fn textures_images_and_samplers_are_written() {
+        let mut b = sample();
+        let pixels = vec![[255, 0, 0, 255], [0, 255, 0, 128], [0, 0, 255, 0], [9, 9, 9, 9]];
+        let image = b.add_image(Image::rgba("img", 2, 2, pixels.clone()));
+        let s = b.add_sampler(Sampler {
+            mag_filter: Some(sampler::NEAREST),
+            min_filter: Some(sampler::LINEAR_MIPMAP_LINEAR),
+            wrap_s: sampler::CLAMP_TO_EDGE,
+            ..Sampler::default()
+        });
+        let t = b.add_texture(image, s);
+        let transform = TextureTransform {
+            offset: [0.5, 0.0],
+            rotation: 0.25,
+            scale: [2.0, 2.0],
+            tex_coord: Some(1),
+        };
+        let mut m = Material::lambertian("textured", [1.0; 3]);
+        m.alpha = Alpha {
+            mode: AlphaMode::Mask { cutoff: 0.25 },
+            factor: 0.5,
+        };
+        m.textures = MaterialTextures {
+            base_color: Some(TextureRef {
+                transform: Some(transform),
+                ..TextureRef::new(t)
+            }),
+            metallic_roughness: Some(TextureRef::new(t)),
+            normal: Some((TextureRef::new(t), 0.5)),
+            emissive: Some(TextureRef {
+                tex_coord: 1,
+                ..TextureRef::new(t)
+            }),
+        };
+        let m = b.add_material(m);
+        let quad = MeshData::rect(Vec3::ZERO, Vec3::X, Vec3::Y);
+        b.add_textured_object(
+            "quad",
+            (quad, vec![vec![Vec2::ZERO; 4], vec![Vec2::ONE; 4]]),
+            m,
+            Transform::IDENTITY,
+        );
+        let (text, bin) = b.encode("x.bin");
+        let v: Value = serde_json::from_str(&text).unwrap();
+        let mat = &v["materials"][2];
+        let pbr = &mat["pbrMetallicRoughness"];
+        assert_eq!(pbr["baseColorFactor"][3], json!(0.5));
+        assert_eq!(
+            pbr["baseColorTexture"]["extensions"][TEXTURE_TRANSFORM]["texCoord"],
+            json!(1)
+        );
+        assert_eq!(
+            pbr["baseColorTexture"]["extensions"][TEXTURE_TRANSFORM]["rotation"],
+            json!(0.25)
+        );
+        assert_eq!(pbr["metallicRoughnessTexture"], json!({ "index": 0 }));
+        assert_eq!(mat["normalTexture"], json!({ "index": 0, "scale": 0.5 }));
+        assert_eq!(mat["emissiveTexture"], json!({ "index": 0, "texCoord": 1 }));
+        assert_eq!((&mat["alphaMode"], &mat["alphaCutoff"]), (&json!("MASK"), &json!(0.25)));
+        assert_eq!(
+            v["samplers"][0],
+            json!({ "magFilter": 9728, "minFilter": 9987, "wrapS": 33071, "wrapT": 10497 })
+        );
+        assert_eq!(v["textures"][0], json!({ "source": 0, "sampler": 0 }));
+        assert!(
+            v["extensionsUsed"]
+                .as_array()
+                .unwrap()
+                .contains(&json!(TEXTURE_TRANSFORM))
+        );
+        let attributes = &v["meshes"][2]["primitives"][0]["attributes"];
+        assert_eq!(
+            v["accessors"][attributes["TEXCOORD_1"].as_u64().unwrap() as usize]["type"],
+            json!("VEC2")
+        );
+        let view = &v["bufferViews"][v["images"][0]["bufferView"].as_u64().unwrap() as usize];
+        let (start, len) = (
+            view["byteOffset"].as_u64().unwrap() as usize,
+            view["byteLength"].as_u64().unwrap() as usize,
+        );
+        let decoder = png::Decoder::new(std::io::Cursor::new(&bin[start..start + len]));
+        let mut reader = decoder.read_info().unwrap();
+        let mut decoded = vec![0; reader.output_buffer_size().unwrap()];
+        reader.next_frame(&mut decoded).unwrap();
+        assert_eq!(decoded, pixels.concat());
+        assert_eq!(v["buffers"][0]["byteLength"], json!(bin.len()));
+        let (plain, _) = sample().encode("x.bin");
+        assert!(!plain.contains("images") && !plain.contains("TEXCOORD"));
     }
 
     #[test]

@@ -12,7 +12,7 @@ use crate::alpha::AlphaMode;
 use crate::material::MaterialKind;
 use crate::normal_map::NormalTexture;
 use crate::spectrum::srgb_to_linear;
-use crate::texture::{Filter, Texture, TextureInfo, Wrap};
+use crate::texture::{Filter, MipFilter, Texture, TextureInfo, Wrap};
 use glam::{Vec2, Vec3};
 
 /// A decoder of an image's pixels into texels, with the sampler's modes.
@@ -308,18 +308,41 @@ fn check_transform(info: &gltf::texture::Info, material: &str, role: &str) -> Re
     ))
 }
 
-/// The sampler's filter: `magFilter`, else the base filter of
-/// `minFilter` (there are no mip-maps), else bilinear.
+/// The sampler's magnification filter: `magFilter`, else the level
+/// filter of `minFilter`, else bilinear.
 fn filter(sampler: &gltf::texture::Sampler) -> Filter {
-    use gltf::texture::{MagFilter, MinFilter};
-    match (sampler.mag_filter(), sampler.min_filter()) {
+    use gltf::texture::MagFilter;
+    match (sampler.mag_filter(), min_filter(sampler)) {
         (Some(MagFilter::Nearest), _) => Filter::Nearest,
         (Some(MagFilter::Linear), _) => Filter::Linear,
-        (None, Some(MinFilter::Nearest | MinFilter::NearestMipmapNearest | MinFilter::NearestMipmapLinear)) => {
-            Filter::Nearest
-        }
-        (None, _) => Filter::Linear,
+        (None, Some((level, _))) => level,
+        (None, None) => Filter::Linear,
     }
+}
+
+/// The sampler's `minFilter` as (filter inside a level, between levels);
+/// `None` when it has none.
+fn min_filter(sampler: &gltf::texture::Sampler) -> Option<(Filter, MipFilter)> {
+    use gltf::texture::MinFilter;
+    Some(match sampler.min_filter()? {
+        MinFilter::Nearest => (Filter::Nearest, MipFilter::None),
+        MinFilter::Linear => (Filter::Linear, MipFilter::None),
+        MinFilter::NearestMipmapNearest => (Filter::Nearest, MipFilter::Nearest),
+        MinFilter::LinearMipmapNearest => (Filter::Linear, MipFilter::Nearest),
+        MinFilter::NearestMipmapLinear => (Filter::Nearest, MipFilter::Linear),
+        MinFilter::LinearMipmapLinear => (Filter::Linear, MipFilter::Linear),
+    })
+}
+
+/// How minified lookups filter: `minFilter`; without one (glTF leaves it
+/// to the renderer) mip-mapped, as magnified inside a level and between
+/// levels — trilinear for a bilinear `magFilter`, nearest throughout for
+/// a NEAREST one, so pixel art stays crisp.
+fn minification(sampler: &gltf::texture::Sampler) -> (Filter, MipFilter) {
+    min_filter(sampler).unwrap_or_else(|| match filter(sampler) {
+        Filter::Nearest => (Filter::Nearest, MipFilter::Nearest),
+        Filter::Linear => (Filter::Linear, MipFilter::Linear),
+    })
 }
 
 fn wrap(mode: gltf::texture::WrappingMode) -> Wrap {
@@ -384,9 +407,11 @@ impl<'a> Pixels<'a> {
 
     /// The texture of `texels` with the sampler's wrap and filter modes.
     fn texture<T: crate::texture::Texel>(&self, texels: Vec<T>, sampler: &gltf::texture::Sampler) -> Texture<T> {
+        let (min, mip) = minification(sampler);
         Texture::new(self.data.width as usize, self.data.height as usize, texels)
             .with_wrap(wrap(sampler.wrap_s()), wrap(sampler.wrap_t()))
             .with_filter(filter(sampler))
+            .with_min_filter(min, mip)
     }
 }
 
