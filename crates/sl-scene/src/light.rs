@@ -487,15 +487,7 @@ impl Light {
                 ref texture,
                 ..
             } => {
-                // Uniform in area, or by the texture's luminance; `relative`
-                // is the area pdf over the uniform one.
-                let (b, relative) = match texture {
-                    None => (sample_uniform_triangle(u), None),
-                    Some(t) => {
-                        let (b, relative) = t.sample_point(u);
-                        (b, Some(relative))
-                    }
-                };
+                let (b, relative) = sample_area_point(texture.as_deref(), u);
                 let (a, c, e) = (vertices[0] * b[0], vertices[1] * b[1], vertices[2] * b[2]);
                 let y = a + c + e;
                 let y_err = (a.abs() + c.abs() + e.abs()) * gamma(6);
@@ -667,6 +659,19 @@ impl Light {
             Light::Environment { map: None, .. } => UNIFORM_SPHERE_PDF,
             Light::Environment { map: Some(ref m), .. } => m.pdf(wi),
             _ => 0.0,
+        }
+    }
+}
+
+/// A point on an emissive triangle for `u` — uniform in area, or by its
+/// texture's luminance — as barycentrics, with its area pdf relative to
+/// the uniform one where it has a texture.
+fn sample_area_point(texture: Option<&EmissiveTexture>, u: Vec2) -> ([f32; 3], Option<f32>) {
+    match texture {
+        None => (sample_uniform_triangle(u), None),
+        Some(t) => {
+            let (b, relative) = t.sample_point(u);
+            (b, Some(relative))
         }
     }
 }
