@@ -2057,6 +2057,19 @@ fn bad_texture_images() {
     let v = doc.view(b"definitely not a png", None);
     doc.json["images"][0]["bufferView"] = json!(v);
     load_err(&doc, &["cannot load image 0 (in bufferView"]);
+    // A PNG cut in half: an error naming the image and the material.
+    let whole = png(4, 4, &[200; 48]);
+    let mut doc = textured(json!({ "mimeType": "image/png" }));
+    let v = doc.view(&whole[..whole.len() / 2], None);
+    doc.json["images"][0]["bufferView"] = json!(v);
+    load_err(&doc, &["cannot load image 0 (in bufferView", "material 0"]);
+    // A sampler enum glTF does not define: the schema error names it.
+    let mut doc = textured(json!({ "mimeType": "image/png" }));
+    let v = doc.view(&whole, None);
+    doc.json["images"][0]["bufferView"] = json!(v);
+    doc.push("samplers", json!({ "magFilter": 1234 }));
+    doc.json["textures"][0]["sampler"] = json!(0);
+    load_err(&doc, &["samplers[0].magFilter", "glTF 2.0 schema"]);
 }
 
 #[test]
