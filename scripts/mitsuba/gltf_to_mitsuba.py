@@ -168,13 +168,17 @@ def material_kind(path, where, m):
             fail(path, where, f"{name} {v} is outside [0, 1]")
     alpha = roughness * roughness
     params = f"metallic {metallic}, roughness {roughness}, base colour {base}"
-    if transmission * (1.0 - metallic) >= 0.5:
+    # KHR_materials_volume's thicknessFactor defaults to 0: thin-walled.
+    thin = ext.get("KHR_materials_volume", {}).get("thicknessFactor", 0.0) == 0.0
+    if thin and transmission > 0.0 and metallic < 0.5:
         if ior == 0.0:
             return ("mirror", [1.0, 1.0, 1.0])
-        # KHR_materials_volume's thicknessFactor defaults to 0: thin-walled.
-        if ext.get("KHR_materials_volume", {}).get("thicknessFactor", 0.0) == 0.0:
-            fail(path, where, "thin-walled transmission (no KHR_materials_volume) has no exact Mitsuba "
-                 "counterpart here (Mitsuba's thindielectric sums the pane's inner reflections)")
+        fail(path, where, "thin-walled transmission (no KHR_materials_volume) has no exact Mitsuba "
+             "counterpart here (Mitsuba's thindielectric sums the pane's inner reflections, and has no "
+             "diffuse base or rough transmission)")
+    if not thin and transmission * (1.0 - metallic) >= 0.5:
+        if ior == 0.0:
+            return ("mirror", [1.0, 1.0, 1.0])
         if transmission < 1.0 or metallic > 0.0:
             fail(path, where, f"{params}, transmission {transmission}: our importer approximates it (see its "
                  "note); only transmission 1, metallic 0 converts")
@@ -182,7 +186,8 @@ def material_kind(path, where, m):
             return ("rough_dielectric", (ior, alpha))
         return ("dielectric", ior)
     if transmission > 0.0 and metallic < 1.0:
-        fail(path, where, f"transmission {transmission} below 0.5 (ignored by our importer) is not converted")
+        fail(path, where, f"transmission {transmission} below 0.5 with a volume, or under metallic {metallic} "
+             "(ignored by our importer), is not converted")
     if metallic == 0.0 and roughness == 1.0:
         return ("lambertian", base)
     if metallic == 1.0 and alpha < ALPHA_MIN:

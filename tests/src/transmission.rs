@@ -10,7 +10,8 @@
 //!   one of ior 1 is invisible.
 //! - The sun room with its window glazed (`sl_testkit::scenes::
 //!   sun_room_glazed`, through the glTF importer): the photon methods agree
-//!   with the path tracer, and so does what the pane takes away.
+//!   with the path tracer, and so does what the pane takes away; also with
+//!   a rough, partly transmissive pane (scattered, not passed straight).
 //! - A slab of attenuating glass passes `exp(−σ d)` along a path of
 //!   length `d` inside.
 
@@ -30,6 +31,7 @@ fn scene(tint: Option<f32>, bounced: bool) -> Scene {
         Material::lambertian("pane", Vec3::splat(t)).with_kind(MaterialKind::ThinDielectric {
             ior: 1.0,
             roughness: 0.0,
+            transmission: 1.0,
         })
     });
     light_over_sheet(pane, bounced, Vec::new())
@@ -96,12 +98,70 @@ fn sun_room(glazed: bool) -> Scene {
             pane.kind,
             MaterialKind::ThinDielectric {
                 ior: 1.5,
-                roughness: 0.0
+                roughness: 0.0,
+                transmission: 1.0,
             }
         );
         assert!(scene.has_pass_through);
     }
     scene
+}
+
+/// The glazed sun room with its pane's `roughnessFactor` and
+/// `transmissionFactor` set to these (the written glTF edited, then
+/// imported): KHR_materials_transmission's partial and rough thin wall.
+fn sun_room_with_pane(roughness: f32, transmission: f32) -> Scene {
+    let dir = std::env::temp_dir().join(format!("sl-rough-pane-{}", std::process::id()));
+    let written = sl_testkit::scenes::sun_room_glazed().write(&dir).unwrap();
+    let text = std::fs::read_to_string(&written.gltf).unwrap();
+    let mut doc: serde_json::Value = serde_json::from_str(&text).unwrap();
+    let pane = doc["materials"]
+        .as_array_mut()
+        .unwrap()
+        .iter_mut()
+        .find(|m| m["name"] == "window_glass")
+        .unwrap();
+    pane["pbrMetallicRoughness"]["roughnessFactor"] = roughness.into();
+    pane["extensions"]["KHR_materials_transmission"]["transmissionFactor"] = transmission.into();
+    std::fs::write(&written.gltf, doc.to_string()).unwrap();
+    let scene = load_gltf(&written.gltf, &ImportOptions::default()).unwrap();
+    let pane = scene.materials.iter().find(|m| m.name == "window_glass").unwrap();
+    assert_eq!(
+        pane.kind,
+        MaterialKind::ThinDielectric {
+            ior: 1.5,
+            roughness,
+            transmission
+        }
+    );
+    assert_eq!(pane.approximation, None, "the extension's model, exactly");
+    scene
+}
+
+/// A rough (0.7), partly transmissive (0.6) pane in the sun room's window:
+/// it scatters what it transmits, so the sun patch is no longer direct
+/// light at the floor (shadow rays stop at the pane) but light sampled at
+/// the pane, and photons through it are caustic photons; its diffuse base
+/// reflects the rest. Each photon method's image mean is within 2 % of
+/// the path tracer's (whose own noise at this budget is about 1 %), and
+/// the pane lets in less than the clear smooth one.
+#[test]
+fn a_rough_partly_transmissive_pane_agrees_across_methods() {
+    let image = "max_depth = 16\n[image]\nwidth = 32\nheight = 24";
+    let path = config("path", &format!("{image}\nspp = 1024"), "");
+    let rough = mean(&render(&path, sun_room_with_pane(0.7, 0.6)));
+    let clear = mean(&render(&path, sun_room(true)));
+    eprintln!("path: rough partial pane {rough:.5}, clear pane {clear:.5}");
+    assert!(rough < 0.9 * clear, "the pane let {rough} in, the clear one {clear}");
+    for sections in [
+        "[photons]\nglobal = 200000\ncaustic = 100000\n[split]\nenabled = false\n[gather]\nstratified = 64\n",
+        "[photons]\nglobal = 200000\ncaustic = 100000\n[split]\nenabled = true\n[gather]\nstratified = 64\nexplicit = 256\n",
+    ] {
+        let cfg = config("photon", &format!("{image}\nspp = 16"), sections);
+        let m = mean(&render(&cfg, sun_room_with_pane(0.7, 0.6)));
+        eprintln!("photon {sections:?}: {m:.5} ({:.4} of path)", m / rough);
+        assert!((m / rough - 1.0).abs() < 0.02, "{sections:?}: mean {m} vs path {rough}");
+    }
 }
 
 /// The glazed sun room: each photon method's image mean within 2 % of the

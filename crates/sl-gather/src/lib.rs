@@ -14,14 +14,16 @@
 //! ([`RadiancePasses`]: direct, caustic, indirect low and high), which add
 //! up to the beauty value.
 //!
-//! Glossy surfaces (the metallic-roughness BSDF) in photon mapping: only a
+//! Glossy surfaces (the metallic-roughness BSDF, a rough thin wall, a thin
+//! wall with a diffuse base) in photon mapping: only a wholly
 //! diffuse surface ([`sl_scene::Bsdf::is_diffuse`], Lambertian) stores
 //! photons and is gathered at, because `ρ/π · E` needs a reflectance that
 //! does not depend on where the light comes from. A glossy surface is
 //! followed like a mirror — by camera rays, gather rays, cache placement
 //! and photons alike — so `L (S|G)+ x` is in the caustic map, `L … D
 //! (S|G)* x` is gathered, and the camera path takes a light sample at each
-//! glossy vertex (MIS against the BSDF ray, whose emission it weights), so
+//! glossy vertex (MIS against the BSDF ray, whose emission it weights
+//! unless a delta lobe of the vertex was sampled), so
 //! `L G… camera` is counted once, by direct sampling or emission. The
 //! irradiance cache holds only diffuse irradiance: glossy parts are
 //! evaluated per camera sample. Cost: a glossy floor's indirect light is

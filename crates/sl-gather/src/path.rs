@@ -154,7 +154,8 @@ const RR_MIN_DEPTH: u32 = 3;
 /// whose throughput fell below 1 survives with that probability and is
 /// reweighted, so its expectation is kept and every path ends — also one
 /// that only meets mirrors and glass, which no diffuse hit would end.
-/// Refraction's 1/η² is undone for the decision (it is not energy loss).
+/// Refraction's 1/η² ([`BsdfSample::radiance_scale`]) is undone for the
+/// decision, for smooth and rough interfaces alike (it is not energy loss).
 #[derive(Clone, Copy, Debug)]
 pub struct Roulette {
     eta_scale: f32,
@@ -180,9 +181,9 @@ impl Roulette {
         depth: u32,
         rng: &mut RandomStream,
     ) -> bool {
-        if bs.specular && bs.wi.dot(ng) * wo.dot(ng) < 0.0 {
-            // Refraction: track η² (the weight holds 1/η²).
-            self.eta_scale /= bs.weight.x.max(1e-12);
+        if bs.wi.dot(ng) * wo.dot(ng) < 0.0 {
+            // Transmission: track η² (a refraction's weight holds 1/η²).
+            self.eta_scale /= bs.radiance_scale.max(1e-12);
         }
         let rr_beta = (*beta * self.eta_scale).max_element();
         if rr_beta <= 0.0 {
@@ -339,6 +340,58 @@ mod tests {
         assert_eq!(power_heuristic(f32::INFINITY, 1.0), 1.0);
         assert!((power_heuristic(1.0, 1.0) - 0.5).abs() < 1e-7);
         assert!((power_heuristic(2.0, 1.0) + power_heuristic(1.0, 2.0) - 1.0).abs() < 1e-6);
+    }
+
+    /// Roulette took a rough refraction's 1/η² for loss (issue 16): a path
+    /// entering rough glass of ior 1.5 was killed about half the time
+    /// though it carries all the light that refracts. Like a smooth one,
+    /// entering (then leaving) must leave its survival chance unchanged.
+    #[test]
+    fn roulette_undoes_the_radiance_scale_of_rough_and_smooth_refraction() {
+        use sl_scene::{Bsdf, RoughDielectric, TrowbridgeReitz};
+        let rough = Bsdf::RoughDielectric(RoughDielectric {
+            ior: 1.5,
+            distribution: TrowbridgeReitz { alpha: 0.01 },
+        });
+        let smooth = Bsdf::Dielectric { ior: 1.5 };
+        let n = Vec3::Z;
+        for (name, bsdf) in [("rough", rough), ("smooth", smooth)] {
+            let mut rng = RandomStream::keyed(4, 5, 6);
+            let (mut refractions, mut killed) = (0, 0);
+            for _ in 0..4000 {
+                let wo = Vec3::new(0.3, 0.1, 1.0).normalize();
+                let Some(enter) = bsdf.sample(wo, n, n, rng.uniform2(), 0.999, TransportMode::Radiance) else {
+                    continue;
+                };
+                assert!(enter.wi.z < 0.0, "{name}: uc 0.999 refracts");
+                let expect = 1.0 / (1.5f32 * 1.5);
+                assert!(
+                    (enter.radiance_scale - expect).abs() < 1e-6,
+                    "{name}: {}",
+                    enter.radiance_scale
+                );
+                // A path past the roulette depth with all its throughput but
+                // the interface's change of units never loses to roulette.
+                let (mut roulette, mut beta) = (Roulette::default(), Vec3::splat(enter.radiance_scale));
+                refractions += 1;
+                killed += !roulette.survive(&mut beta, &enter, wo, n, RR_MIN_DEPTH + 2, &mut rng) as u32;
+                // Leaving again (from inside, back out) restores the units.
+                let wo_inside = -enter.wi;
+                if let Some(leave) = bsdf.sample(wo_inside, n, n, rng.uniform2(), 0.999, TransportMode::Radiance)
+                    && leave.wi.z > 0.0
+                {
+                    assert!(
+                        (leave.radiance_scale - 1.5 * 1.5).abs() < 1e-4,
+                        "{name}: {}",
+                        leave.radiance_scale
+                    );
+                    beta = Vec3::ONE;
+                    killed += !roulette.survive(&mut beta, &leave, wo_inside, n, RR_MIN_DEPTH + 3, &mut rng) as u32;
+                }
+            }
+            assert!(refractions > 3000, "{name}: {refractions} refractions");
+            assert_eq!(killed, 0, "{name}: roulette ended {killed} refracted paths");
+        }
     }
 }
 
@@ -504,6 +557,7 @@ mod thin_wall_tests {
             Material::lambertian("pane", TINT).with_kind(MaterialKind::ThinDielectric {
                 ior: 1.5,
                 roughness: 0.0,
+                transmission: 1.0,
             })
         };
         SceneBuilder {

@@ -203,7 +203,9 @@ pub(crate) fn walk_to_diffuse(
         if depth == last {
             return ended;
         }
-        mis_from = glossy.then_some((hit.p, bs.pdf));
+        // A delta lobe's sample (a mirror beside a diffuse base) has no
+        // density for MIS to weigh: emission found after it counts fully.
+        mis_from = (!bs.specular).then_some((hit.p, bs.pdf));
         ray = next;
         depth += 1;
     }

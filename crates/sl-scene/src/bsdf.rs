@@ -82,6 +82,10 @@ pub struct BsdfSample {
     /// path is then counted once: light sampling through the wall and BSDF
     /// sampling through it are two strategies for the same paths.
     pub pass_through: bool,
+    /// The factor `1/η′²` that `weight` holds for a refraction in radiance
+    /// mode (1 for every other sample): a change of units across the
+    /// interface, not energy lost, so Russian roulette undoes it.
+    pub radiance_scale: f32,
 }
 
 impl BsdfSample {
@@ -93,6 +97,7 @@ impl BsdfSample {
             pdf,
             specular: false,
             pass_through: false,
+            radiance_scale: 1.0,
         }
     }
 
@@ -105,6 +110,7 @@ impl BsdfSample {
             pdf: p,
             specular: true,
             pass_through: false,
+            radiance_scale: 1.0,
         }
     }
 }
@@ -139,23 +145,25 @@ impl Bsdf {
     pub fn is_specular(&self) -> bool {
         match self {
             Bsdf::Mirror { .. } | Bsdf::Dielectric { .. } => true,
-            Bsdf::ThinDielectric(t) => t.distribution.is_none(),
+            Bsdf::ThinDielectric(t) => t.is_specular(),
             Bsdf::Lambertian { .. } | Bsdf::MetallicRoughness(_) | Bsdf::RoughDielectric(_) => false,
         }
     }
 
-    /// True when a ray may pass straight through ([`BsdfSample::pass_through`]).
+    /// True when a ray may pass straight through ([`BsdfSample::pass_through`]):
+    /// a smooth thin wall that transmits.
     pub fn has_pass_through(&self) -> bool {
-        matches!(self, Bsdf::ThinDielectric(_))
+        matches!(self, Bsdf::ThinDielectric(t) if t.passes_straight())
     }
 
     /// What a ray in direction `dir` (either way) carries straight through
-    /// the surface of shading normal `n`: a thin wall's `(1 − F) · tint`,
-    /// zero for every opaque or refracting BSDF (a shadow ray stops there).
+    /// the surface of shading normal `n`: a smooth thin wall's `t · (1 − F)
+    /// · tint`, zero for every opaque, refracting or rough BSDF (a shadow
+    /// ray stops there; a rough pane scatters what it transmits).
     #[inline]
     pub fn pass_through_transmittance(&self, dir: Vec3, n: Vec3) -> Vec3 {
         match self {
-            Bsdf::ThinDielectric(t) => t.transmittance(dir.normalize().dot(n).abs()),
+            Bsdf::ThinDielectric(t) if t.passes_straight() => t.transmittance(dir.normalize().dot(n).abs()),
             _ => Vec3::ZERO,
         }
     }
@@ -172,13 +180,14 @@ impl Bsdf {
         Some((frame.to_local(wo), frame.to_local(wi)))
     }
 
-    /// The local frame of the (one-sided) rough dielectric — `z` the
-    /// outward shading normal — with `wo` and `wi` in it, or `None` when
+    /// The local frame of a surface that transmits — its `z` the shading
+    /// normal given (outward for the one-sided rough dielectric, on `wo`'s
+    /// side for the thin wall) — with `wo` and `wi` in it, or `None` when
     /// the shading frame and the geometric surface disagree on whether
     /// `wi` is reflected or transmitted.
     #[inline]
-    fn interface_local(wo: Vec3, wi: Vec3, n: Vec3, ng: Vec3) -> Option<(Vec3, Vec3)> {
-        let frame = Frame::from_z(n);
+    fn interface_local(wo: Vec3, wi: Vec3, z: Vec3, ng: Vec3) -> Option<(Vec3, Vec3)> {
+        let frame = Frame::from_z(z);
         let (wo_l, wi_l) = (frame.to_local(wo), frame.to_local(wi));
         let geometric = wo.dot(ng) * wi.dot(ng) > 0.0;
         (geometric == (wo_l.z * wi_l.z > 0.0)).then_some((wo_l, wi_l))
@@ -223,7 +232,7 @@ impl Bsdf {
                 Self::two_sided_local(wo, wi, n, ng).map_or(Vec3::ZERO, |(wo, wi)| mr.eval(wo, wi))
             }
             Bsdf::ThinDielectric(t) => {
-                Self::two_sided_local(wo, wi, n, ng).map_or(Vec3::ZERO, |(wo, wi)| t.eval(wo, wi))
+                Self::interface_local(wo, wi, facing(n, wo), ng).map_or(Vec3::ZERO, |(wo, wi)| t.eval(wo, wi))
             }
             Bsdf::RoughDielectric(r) => Self::interface_local(wo, wi, n, ng)
                 .map_or(Vec3::ZERO, |(wo, wi)| r.eval(wo, wi, TransportMode::Radiance)),
@@ -243,7 +252,9 @@ impl Bsdf {
                 cosine_hemisphere_pdf(wi.dot(n))
             }
             Bsdf::MetallicRoughness(mr) => Self::two_sided_local(wo, wi, n, ng).map_or(0.0, |(wo, wi)| mr.pdf(wo, wi)),
-            Bsdf::ThinDielectric(t) => Self::two_sided_local(wo, wi, n, ng).map_or(0.0, |(wo, wi)| t.pdf(wo, wi)),
+            Bsdf::ThinDielectric(t) => {
+                Self::interface_local(wo, wi, facing(n, wo), ng).map_or(0.0, |(wo, wi)| t.pdf(wo, wi))
+            }
             Bsdf::RoughDielectric(r) => Self::interface_local(wo, wi, n, ng).map_or(0.0, |(wo, wi)| r.pdf(wo, wi)),
             _ => 0.0,
         }
@@ -310,23 +321,35 @@ impl Bsdf {
                     TransportMode::Radiance => 1.0 / (eta * eta),
                     TransportMode::Importance => 1.0,
                 };
-                Some(BsdfSample::delta(wi, Vec3::splat(scale), 1.0 - r))
+                Some(BsdfSample {
+                    radiance_scale: scale,
+                    ..BsdfSample::delta(wi, Vec3::splat(scale), 1.0 - r)
+                })
             }
         }
     }
 }
 
+/// `n` flipped to `w`'s side.
+#[inline]
+fn facing(n: Vec3, w: Vec3) -> Vec3 {
+    if w.dot(n) < 0.0 { -n } else { n }
+}
+
 /// [`Bsdf::sample`] of a thin wall, in the shading frame on `wo`'s side;
-/// the pass-through goes on as `−wo` exactly.
+/// the pass-through goes on as `−wo` exactly, and the geometric surface
+/// (`ng`) must agree with the shading frame on reflection against
+/// transmission.
 fn sample_thin(t: &ThinDielectric, wo: Vec3, n: Vec3, ng: Vec3, u: Vec2, uc: f32) -> Option<BsdfSample> {
-    let frame = Frame::from_z(if wo.dot(n) < 0.0 { -n } else { n });
+    let frame = Frame::from_z(facing(n, wo));
     let mut s = t.sample(frame.to_local(wo), u, uc)?;
     if s.pass_through {
         s.wi = -wo;
         return Some(s);
     }
+    let reflected = s.wi.z > 0.0;
     s.wi = frame.to_world(s.wi);
-    (wo.dot(ng) * s.wi.dot(ng) > 0.0).then_some(s)
+    ((wo.dot(ng) * s.wi.dot(ng) > 0.0) == reflected).then_some(s)
 }
 
 /// [`Bsdf::sample`] of the rough interface, in the frame of the outward
@@ -349,11 +372,18 @@ fn sample_rough(
     if pdf <= 0.0 || geometric != (wo_local.z * wi_local.z > 0.0) {
         return None;
     }
-    Some(BsdfSample::scattered(
-        wi,
-        r.eval(wo_local, wi_local, mode) * (wi_local.z.abs() / pdf),
-        pdf,
-    ))
+    // A refraction's weight holds 1/η′² in radiance mode (η′ the relative
+    // index from wo's side), which Russian roulette undoes.
+    let radiance_scale = if geometric || mode == TransportMode::Importance {
+        1.0
+    } else {
+        let eta = if wo_local.z > 0.0 { r.ior } else { 1.0 / r.ior };
+        1.0 / (eta * eta)
+    };
+    Some(BsdfSample {
+        radiance_scale,
+        ..BsdfSample::scattered(wi, r.eval(wo_local, wi_local, mode) * (wi_local.z.abs() / pdf), pdf)
+    })
 }
 
 #[cfg(test)]

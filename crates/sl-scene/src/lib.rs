@@ -11,7 +11,8 @@
 //! from the front face; glTF metallic-roughness as the spec's Appendix B
 //! BSDF (GGX, [`MetallicRoughness`]) where rough, the mirror or smooth
 //! dielectric where smooth or transmissive (a volume), the thin wall
-//! ([`ThinDielectric`]) for transmission without a volume, Lambertian for
+//! ([`ThinDielectric`], KHR_materials_transmission's partial and rough
+//! transmission) for transmission without a volume, Lambertian for
 //! metallic 0 and roughness 1; a note says where a material is
 //! approximated.
 //!

@@ -34,14 +34,18 @@ pub enum MaterialKind {
         roughness: f32,
     },
     /// A thin wall (glTF transmission without a volume; [`ThinDielectric`]):
-    /// Fresnel reflection and straight-through transmission tinted by the
-    /// base colour.
+    /// Fresnel reflection over transmission tinted by the base colour and,
+    /// where the transmission factor is below 1, a diffuse base.
     ThinDielectric {
         /// `KHR_materials_ior` (1.5 without it).
         ior: f32,
-        /// `roughnessFactor` of the reflection (`alpha = roughness²`; a
-        /// smooth mirror below [`ALPHA_MIN`]).
+        /// `roughnessFactor` of the reflection and the transmission
+        /// (`alpha = roughness²`; a smooth mirror and a straight
+        /// pass-through below [`ALPHA_MIN`]).
         roughness: f32,
+        /// `transmissionFactor` in (0, 1]: the share under the Fresnel
+        /// layer that is transmitted, the rest diffuse.
+        transmission: f32,
     },
     /// The glTF metallic-roughness BSDF of a rough surface (GGX lobes over
     /// Lambertian diffuse; [`MetallicRoughness`]), in glTF's parameters.
@@ -111,12 +115,17 @@ impl MaterialKind {
                     alpha: (roughness * roughness).max(ALPHA_MIN),
                 },
             }),
-            MaterialKind::ThinDielectric { ior, roughness } => {
+            MaterialKind::ThinDielectric {
+                ior,
+                roughness,
+                transmission,
+            } => {
                 let alpha = roughness * roughness;
                 Bsdf::ThinDielectric(ThinDielectric {
                     ior,
                     tint: color.clamp(Vec3::ZERO, Vec3::ONE),
                     distribution: (alpha >= ALPHA_MIN).then_some(TrowbridgeReitz { alpha }),
+                    transmission: transmission.clamp(0.0, 1.0),
                 })
             }
             MaterialKind::MetallicRoughness {

@@ -811,7 +811,11 @@ fn materials_exact_kinds() {
     };
     // Without KHR_materials_volume (or with its thicknessFactor 0, the
     // default) transmission is a thin wall; with a volume, the solid.
-    let thin = |ior| MaterialKind::ThinDielectric { ior, roughness: 0.0 };
+    let thin = |ior| MaterialKind::ThinDielectric {
+        ior,
+        roughness: 0.0,
+        transmission: 1.0,
+    };
     check_material(glass(json!({ "ior": 1.33 })), thin(1.33), Vec3::ONE, None);
     check_material(glass(Value::Null), thin(1.5), Vec3::ONE, None);
     check_material(glass(json!({})), thin(1.5), Vec3::ONE, None);
@@ -857,7 +861,8 @@ fn materials_volume_attenuation() {
         thin.kind,
         MaterialKind::ThinDielectric {
             ior: 1.5,
-            roughness: 0.0
+            roughness: 0.0,
+            transmission: 1.0,
         }
     );
     assert_eq!(thin.attenuation, Vec3::ZERO);
@@ -990,37 +995,47 @@ fn materials_approximated_with_a_note() {
         base,
         Some("tint of the transmission is ignored"),
     );
-    // Without a volume, a thin wall: partial transmission rounded up, a
-    // rough wall's reflection rough but its transmission straight.
-    let glass = |t: f32, m: f32, r: f32| with_ext(pbr(m, r), transmission(t));
-    let thin = |roughness| MaterialKind::ThinDielectric { ior: 1.5, roughness };
+    // ... and a little transmission with a volume is dropped.
     check_material(
-        glass(0.8, 0.0, 0.0),
-        thin(0.0),
-        base,
-        Some("transmission 0.8 rendered as a thin wall transmitting all that it does not reflect"),
-    );
-    check_material(
-        glass(1.0, 0.0, 0.3),
-        thin(0.3),
-        base,
-        Some("transmission goes straight through, not blurred by roughness 0.3"),
-    );
-    check_material(
-        glass(1.0, 0.4, 0.0),
-        thin(0.0),
-        base,
-        Some("metallic 0.4, roughness 0, transmission 1 rendered as a thin wall"),
-    );
-    // ... and a little transmission is dropped.
-    check_material(
-        glass(0.3, 0.0, 0.5),
+        solid(0.3, 0.0, 0.5),
         glossy(0.0, 0.5),
         base,
-        Some("transmission below 0.5 is ignored"),
+        Some("transmission below 0.5 with KHR_materials_volume is ignored"),
+    );
+    // Without a volume, a thin wall of the file's transmission factor and
+    // roughness, exactly (KHR_materials_transmission's model: partial
+    // transmission over a diffuse base, rough transmission blurred) ...
+    let glass = |t: f32, m: f32, r: f32| with_ext(pbr(m, r), transmission(t));
+    let thin = |transmission, roughness| MaterialKind::ThinDielectric {
+        ior: 1.5,
+        roughness,
+        transmission,
+    };
+    for (t, r) in [(0.8, 0.0), (0.3, 0.5), (0.01, 1.0), (1.0, 0.3), (0.5, 0.05)] {
+        check_material(glass(t, 0.0, r), thin(t, r), base, None);
+    }
+    // ... smoother than GGX resolves is smooth, and a metallic factor is
+    // dropped below ½ ...
+    check_material(
+        glass(1.0, 0.0, 0.02),
+        thin(1.0, 0.02),
+        base,
+        Some("rendered as a smooth thin wall"),
+    );
+    check_material(
+        glass(0.6, 0.4, 0.0),
+        thin(0.6, 0.0),
+        base,
+        Some("metallic 0.4, roughness 0, transmission 0.6 rendered as a dielectric thin wall"),
     );
     // ... and metal masks transmission (KHR_materials_transmission: metals are opaque).
     check_material(glass(1.0, 1.0, 0.0), Mirror, base, Some("masked by metallic 1"));
+    check_material(
+        glass(1.0, 0.5, 0.4),
+        glossy(0.5, 0.4),
+        base,
+        Some("masked by metallic 0.5"),
+    );
     // ior 0 (allowed by KHR_materials_ior): Fresnel 1, nothing is transmitted.
     let ior0 = with_ext(
         pbr(0.0, 0.0),

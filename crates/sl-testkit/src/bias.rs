@@ -95,6 +95,10 @@ pub const SCENES: &[BiasScene] = &[
         name: "glossy-floor",
         reference_spp: 4096,
     },
+    BiasScene {
+        name: "sun-room-glazed",
+        reference_spp: 4096,
+    },
 ];
 
 /// Photon budgets as multiples of the config's photon counts.

@@ -34,6 +34,10 @@ pub const ALL: &[SceneSpec] = &[
         name: "sun-room",
         build: sun_room,
     },
+    SceneSpec {
+        name: "sun-room-glazed",
+        build: sun_room_glazed,
+    },
     // The bias table's scenes (issue 12): crate::bias_scenes.
     SceneSpec {
         name: "door-gap",
@@ -260,7 +264,8 @@ fn sun_room() -> GltfBuilder {
 /// The sun room with its window glazed: one quad of clear glass (ior 1.5)
 /// in the gap, a thin wall (KHR_materials_transmission without
 /// KHR_materials_volume), so the sun reaches the floor through it by
-/// next-event estimation. Not in [`ALL`]: tests write it where they need it.
+/// next-event estimation. A bias-table scene (issue 16): the photon methods
+/// against the path tracer where the sun reaches the floor through glass.
 pub fn sun_room_glazed() -> GltfBuilder {
     let pane = Material::thin_glass("window_glass", 1.5, [1.0; 3]);
     sun_room_with("sun-room-glazed", "glazed with a thin pane of ior 1.5", Some(pane))

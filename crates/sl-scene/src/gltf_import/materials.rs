@@ -86,7 +86,7 @@ pub(super) fn convert_material(m: &gltf::Material) -> Result<Material, String> {
         &mut base_color,
         &mut notes,
     );
-    if pbr.metallic_roughness_texture().is_some() && transmission * (1.0 - metallic) < 0.5 {
+    if pbr.metallic_roughness_texture().is_some() && !transmits([metallic, transmission], thin) {
         // The texture varies metallic and roughness per hit, where
         // `Material::bsdf_textured` applies the rule above to the textured
         // values: the factors alone must not pick the Lambertian or mirror.
@@ -254,18 +254,33 @@ fn check_factors(
     Ok(())
 }
 
+/// Whether `[metallic, transmission]` make a transmissive BSDF: any
+/// transmission on a thin wall whose metallic factor is below ½ (a
+/// mostly-metal surface is opaque: glTF's metal absorbs what it does not
+/// reflect), and a transmission of the dielectric part, `transmission ·
+/// (1 − metallic)`, of at least ½ with a volume.
+fn transmits([metallic, transmission]: [f32; 2], thin: bool) -> bool {
+    if thin {
+        transmission > 0.0 && metallic < 0.5
+    } else {
+        transmission * (1.0 - metallic) >= 0.5
+    }
+}
+
 /// The BSDF a material's factors map to (`metallic, roughness,
 /// transmission, ior`, whether a transmissive material is `thin`-walled —
 /// no `KHR_materials_volume` or its thicknessFactor 0 — and
 /// `KHR_materials_specular`'s factor and colour), with a note where it is
 /// approximated; a mirror made by `ior` 0 turns `base_color` white.
 ///
-/// - transmission (of the dielectric part) ≥ 0.5 and thin-walled: the thin
-///   wall (Fresnel reflection, smooth or GGX, and straight-through
-///   transmission tinted by the base colour; a rough wall's transmission
-///   is not blurred: noted);
+/// - thin-walled with transmission ([`transmits`]): the thin wall,
+///   KHR_materials_transmission's model — Fresnel reflection, smooth or
+///   GGX, over the transmission factor's mix of transmission tinted by
+///   the base colour (straight through when smooth, the mirrored GGX lobe
+///   when rough) and the diffuse base; a metallic factor is ignored (noted);
 /// - transmission ≥ 0.5 with a volume: the solid dielectric, smooth, or
-///   rough (Walter et al.) when `alpha = roughness² ≥ ALPHA_MIN`;
+///   rough (Walter et al.) when `alpha = roughness² ≥ ALPHA_MIN`; less
+///   is ignored (noted: a partly diffuse solid is not modelled);
 /// - metallic 0, roughness 1, no specular extension: Lambertian. glTF's
 ///   Appendix B adds a 4 % GGX lobe at α = 1 here, itself nearly diffuse;
 ///   dropping it keeps every diffuse scene exactly Lambertian, which the
@@ -284,7 +299,6 @@ fn bsdf_kind(
 ) -> MaterialKind {
     // glTF: transmission replaces the diffuse part of the dielectric BRDF
     // only; a metal is opaque (spec of KHR_materials_transmission).
-    let dielectric_transmission = transmission * (1.0 - metallic);
     let params = || {
         let mut s = format!("metallic {metallic}, roughness {roughness}");
         if transmission > 0.0 {
@@ -292,7 +306,7 @@ fn bsdf_kind(
         }
         s
     };
-    if dielectric_transmission >= 0.5 {
+    if transmits([metallic, transmission], thin) {
         if ior == 0.0 {
             // ior 0: the Fresnel term is 1 everywhere, so all light is
             // reflected by the (white) specular layer and none transmitted.
@@ -323,9 +337,9 @@ fn bsdf_kind(
             MaterialKind::Dielectric { ior }
         };
     }
-    if transmission > 0.0 && metallic < 1.0 {
+    if transmission > 0.0 && !thin && metallic < 1.0 {
         notes.push(format!(
-            "{} rendered opaque (transmission below 0.5 is ignored)",
+            "{} rendered opaque (transmission below 0.5 with KHR_materials_volume is ignored)",
             params()
         ));
     }
@@ -354,17 +368,22 @@ fn thin_wall(
     params: String,
     notes: &mut Vec<String>,
 ) -> MaterialKind {
-    if transmission < 1.0 || metallic > 0.0 {
+    if metallic > 0.0 {
         notes.push(format!(
-            "{params} rendered as a thin wall transmitting all that it does not reflect"
+            "{params} rendered as a dielectric thin wall (the metal lobe is not combined with transmission)"
         ));
     }
-    if roughness > 0.0 {
+    if roughness > 0.0 && roughness * roughness < ALPHA_MIN {
         notes.push(format!(
-            "the thin wall's transmission goes straight through, not blurred by roughness {roughness}"
+            "{params} rendered as a smooth thin wall (a mirror and a straight pass-through below roughness {})",
+            ALPHA_MIN.sqrt()
         ));
     }
-    MaterialKind::ThinDielectric { ior, roughness }
+    MaterialKind::ThinDielectric {
+        ior,
+        roughness,
+        transmission,
+    }
 }
 
 /// Notes for the parts of a material that are not rendered.
