@@ -269,6 +269,19 @@ mod tests {
         b.sample(wo, N, N, u, uf(rng), TransportMode::Radiance)
     }
 
+    /// χ² of the sampled directions that pass `keep`, in `bins`, against
+    /// the pdf (the others are the missing mass).
+    fn check_directions(
+        b: &Bsdf,
+        wo: Vec3,
+        bins: &DirectionBins,
+        keep: impl Fn(&BsdfSample) -> bool,
+        rng: &mut Pcg32,
+    ) -> Result<(), String> {
+        let sampled = |_| sample(b, wo, rng).filter(&keep).map(|s| s.wi);
+        check_direction_sampler(bins, sampled, |wi| b.pdf(wo, wi, N, N), 200_000)
+    }
+
     /// A mean of `n` terms and its standard error, from their sum and sum
     /// of squares.
     fn mean_and_error(s: f64, s2: f64, n: usize) -> (f64, f64) {
@@ -406,12 +419,8 @@ mod tests {
                     assert!(mean <= 1.0 + 5.0 * sigma, "{why}");
                 }
                 // The base's directions are its cosine lobe, by χ².
-                let r = check_direction_sampler(
-                    &DirectionBins::new(N, std::f32::consts::FRAC_PI_2, 8, 16),
-                    |_| sample(&b, wo, &mut rng).filter(|s| !s.specular).map(|s| s.wi),
-                    |wi| b.pdf(wo, wi, N, N),
-                    100_000,
-                );
+                let bins = DirectionBins::new(N, std::f32::consts::FRAC_PI_2, 8, 16);
+                let r = check_directions(&b, wo, &bins, |s| !s.specular, &mut rng);
                 assert!(r.is_ok(), "{why}: {}", r.unwrap_err());
             }
         }
@@ -467,12 +476,8 @@ mod tests {
                     }
                     // Over the whole sphere, where the bins resolve the lobes.
                     if r >= 0.7 {
-                        let result = check_direction_sampler(
-                            &DirectionBins::new(N, std::f32::consts::PI, 10, 20),
-                            |_| sample(&b, wo, &mut rng).map(|s| s.wi),
-                            |wi| b.pdf(wo, wi, N, N),
-                            200_000,
-                        );
+                        let bins = DirectionBins::new(N, std::f32::consts::PI, 10, 20);
+                        let result = check_directions(&b, wo, &bins, |_| true, &mut rng);
                         assert!(result.is_ok(), "{why}, sphere: {}", result.unwrap_err());
                     }
                 }
