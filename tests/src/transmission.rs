@@ -143,8 +143,9 @@ fn sun_room_with_pane(roughness: f32, transmission: f32) -> Scene {
 /// light at the floor (shadow rays stop at the pane) but light sampled at
 /// the pane, and photons through it are caustic photons; its diffuse base
 /// reflects the rest. Each photon method's image mean is within 2 % of
-/// the path tracer's (whose own noise at this budget is about 1 %), and
-/// the pane lets in less than the clear smooth one.
+/// the path tracer's (noisier than with the clear pane, where it is about
+/// 0.5 %: the sun now arrives by light sampling at the pane after a
+/// bounce), and the pane lets in less than the clear smooth one.
 #[test]
 fn a_rough_partly_transmissive_pane_agrees_across_methods() {
     let image = "max_depth = 16\n[image]\nwidth = 32\nheight = 24";
