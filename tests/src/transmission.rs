@@ -107,6 +107,13 @@ fn sun_room(glazed: bool) -> Scene {
     scene
 }
 
+/// Asserts that a photon method's image mean `m` is within 2 % of the path
+/// tracer's `path` (the bias table's bound), after printing both.
+fn assert_agrees(what: &str, m: f64, path: f64) {
+    eprintln!("{what}: mean {m:.5} ({:.4} of path)", m / path);
+    assert!((m / path - 1.0).abs() < 0.02, "{what}: mean {m} vs path {path}");
+}
+
 /// The glazed sun room with its pane's `roughnessFactor` and
 /// `transmissionFactor` set to these (the written glTF edited, then
 /// imported): KHR_materials_transmission's partial and rough thin wall.
@@ -142,26 +149,40 @@ fn sun_room_with_pane(roughness: f32, transmission: f32) -> Scene {
 /// it scatters what it transmits, so the sun patch is no longer direct
 /// light at the floor (shadow rays stop at the pane) but light sampled at
 /// the pane, and photons through it are caustic photons; its diffuse base
-/// reflects the rest. Each photon method's image mean is within 2 % of
-/// the path tracer's (noisier than with the clear pane, where it is about
-/// 0.5 %: the sun now arrives by light sampling at the pane after a
-/// bounce), and the pane lets in less than the clear smooth one.
+/// reflects the rest. Each photon method's image mean, averaged over four
+/// seeds, is within 2 % of the path tracer's, and the pane lets in less
+/// than the clear smooth one. One photon render's mean is noisy by about
+/// 1.2 % here (seeds 1–4), the average by 0.6 %, the path tracer's by
+/// 0.1 %.
 #[test]
 fn a_rough_partly_transmissive_pane_agrees_across_methods() {
-    let image = "max_depth = 16\n[image]\nwidth = 32\nheight = 24";
-    let path = config("path", &format!("{image}\nspp = 1024"), "");
-    let rough = mean(&render(&path, sun_room_with_pane(0.7, 0.6)));
-    let clear = mean(&render(&path, sun_room(true)));
+    let config = |seed: u32, method: &str, spp: u32, sections: &str| {
+        let text = format!(
+            "scene = \"in-memory.gltf\"\nseed = {seed}\n[integrator]\nmethod = \"{method}\"\nmax_depth = 16\n\
+             [image]\nwidth = 32\nheight = 24\nspp = {spp}\n{sections}"
+        );
+        LoadedConfig::from_text(&text, Path::new("/in-memory/config.toml"), &[]).unwrap()
+    };
+    let rough = mean(&render(&config(1, "path", 1024, ""), sun_room_with_pane(0.7, 0.6)));
+    let clear = mean(&render(&config(1, "path", 1024, ""), sun_room(true)));
     eprintln!("path: rough partial pane {rough:.5}, clear pane {clear:.5}");
     assert!(rough < 0.9 * clear, "the pane let {rough} in, the clear one {clear}");
-    for sections in [
-        "[photons]\nglobal = 200000\ncaustic = 100000\n[split]\nenabled = false\n[gather]\nstratified = 64\n",
-        "[photons]\nglobal = 200000\ncaustic = 100000\n[split]\nenabled = true\n[gather]\nstratified = 64\nexplicit = 256\n",
-    ] {
-        let cfg = config("photon", &format!("{image}\nspp = 16"), sections);
-        let m = mean(&render(&cfg, sun_room_with_pane(0.7, 0.6)));
-        eprintln!("photon {sections:?}: {m:.5} ({:.4} of path)", m / rough);
-        assert!((m / rough - 1.0).abs() < 0.02, "{sections:?}: mean {m} vs path {rough}");
+    for split in [false, true] {
+        let sections = format!(
+            "[photons]\nglobal = 400000\ncaustic = 400000\n[split]\nenabled = {split}\n\
+             [gather]\nstratified = 64\nexplicit = 256\n"
+        );
+        let seeds = 1..=4;
+        let means: Vec<f64> = seeds
+            .map(|seed| {
+                mean(&render(
+                    &config(seed, "photon", 16, &sections),
+                    sun_room_with_pane(0.7, 0.6),
+                ))
+            })
+            .collect();
+        let m = means.iter().sum::<f64>() / means.len() as f64;
+        assert_agrees(&format!("photon, split {split}, seeds 1–4 {means:.5?}"), m, rough);
     }
 }
 
@@ -190,13 +211,10 @@ fn the_glazed_sun_room_agrees_across_methods() {
         let cfg = config("photon", &format!("{image}\nspp = 16"), sections);
         let m = mean(&render(&cfg, sun_room(true)));
         let share = m / mean(&render(&cfg, sun_room(false)));
-        eprintln!(
-            "photon {sections:?}: glazed {m:.5} ({:.4} of path), share {share:.4}",
-            m / path_glazed
-        );
-        assert!(
-            (m / path_glazed - 1.0).abs() < 0.02,
-            "{sections:?}: glazed mean {m} vs path {path_glazed}"
+        assert_agrees(
+            &format!("photon {sections:?}: glazed, share {share:.4}"),
+            m,
+            path_glazed,
         );
         assert!(
             (share / path_share - 1.0).abs() < 0.015,
