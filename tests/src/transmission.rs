@@ -10,7 +10,8 @@
 //!   one of ior 1 is invisible.
 //! - The sun room with its window glazed (`sl_testkit::scenes::
 //!   sun_room_glazed`, through the glTF importer): the photon methods agree
-//!   with the path tracer, and so does what the pane takes away.
+//!   with the path tracer, and so does what the pane takes away; also with
+//!   a rough, partly transmissive pane (scattered, not passed straight).
 //! - A slab of attenuating glass passes `exp(−σ d)` along a path of
 //!   length `d` inside.
 
@@ -30,6 +31,7 @@ fn scene(tint: Option<f32>, bounced: bool) -> Scene {
         Material::lambertian("pane", Vec3::splat(t)).with_kind(MaterialKind::ThinDielectric {
             ior: 1.0,
             roughness: 0.0,
+            transmission: 1.0,
         })
     });
     light_over_sheet(pane, bounced, Vec::new())
@@ -96,12 +98,92 @@ fn sun_room(glazed: bool) -> Scene {
             pane.kind,
             MaterialKind::ThinDielectric {
                 ior: 1.5,
-                roughness: 0.0
+                roughness: 0.0,
+                transmission: 1.0,
             }
         );
         assert!(scene.has_pass_through);
     }
     scene
+}
+
+/// Asserts that a photon method's image mean `m` is within 2 % of the path
+/// tracer's `path` (the bias table's bound), after printing both.
+fn assert_agrees(what: &str, m: f64, path: f64) {
+    eprintln!("{what}: mean {m:.5} ({:.4} of path)", m / path);
+    assert!((m / path - 1.0).abs() < 0.02, "{what}: mean {m} vs path {path}");
+}
+
+/// The glazed sun room with its pane's `roughnessFactor` and
+/// `transmissionFactor` set to these (the written glTF edited, then
+/// imported): KHR_materials_transmission's partial and rough thin wall.
+fn sun_room_with_pane(roughness: f32, transmission: f32) -> Scene {
+    let dir = std::env::temp_dir().join(format!("sl-rough-pane-{}", std::process::id()));
+    let written = sl_testkit::scenes::sun_room_glazed().write(&dir).unwrap();
+    let text = std::fs::read_to_string(&written.gltf).unwrap();
+    let mut doc: serde_json::Value = serde_json::from_str(&text).unwrap();
+    let pane = doc["materials"]
+        .as_array_mut()
+        .unwrap()
+        .iter_mut()
+        .find(|m| m["name"] == "window_glass")
+        .unwrap();
+    pane["pbrMetallicRoughness"]["roughnessFactor"] = roughness.into();
+    pane["extensions"]["KHR_materials_transmission"]["transmissionFactor"] = transmission.into();
+    std::fs::write(&written.gltf, doc.to_string()).unwrap();
+    let scene = load_gltf(&written.gltf, &ImportOptions::default()).unwrap();
+    let pane = scene.materials.iter().find(|m| m.name == "window_glass").unwrap();
+    assert_eq!(
+        pane.kind,
+        MaterialKind::ThinDielectric {
+            ior: 1.5,
+            roughness,
+            transmission
+        }
+    );
+    assert_eq!(pane.approximation, None, "the extension's model, exactly");
+    scene
+}
+
+/// A rough (0.7), partly transmissive (0.6) pane in the sun room's window:
+/// it scatters what it transmits, so the sun patch is no longer direct
+/// light at the floor (shadow rays stop at the pane) but light sampled at
+/// the pane, and photons through it are caustic photons; its diffuse base
+/// reflects the rest. Each photon method's image mean, averaged over four
+/// seeds, is within 2 % of the path tracer's, and the pane lets in less
+/// than the clear smooth one. One photon render's mean is noisy by about
+/// 1.2 % here (seeds 1–4), the average by 0.6 %, the path tracer's by
+/// 0.1 %.
+#[test]
+fn a_rough_partly_transmissive_pane_agrees_across_methods() {
+    let config = |seed: u32, method: &str, spp: u32, sections: &str| {
+        let text = format!(
+            "scene = \"in-memory.gltf\"\nseed = {seed}\n[integrator]\nmethod = \"{method}\"\nmax_depth = 16\n\
+             [image]\nwidth = 32\nheight = 24\nspp = {spp}\n{sections}"
+        );
+        LoadedConfig::from_text(&text, Path::new("/in-memory/config.toml"), &[]).unwrap()
+    };
+    let rough = mean(&render(&config(1, "path", 1024, ""), sun_room_with_pane(0.7, 0.6)));
+    let clear = mean(&render(&config(1, "path", 1024, ""), sun_room(true)));
+    eprintln!("path: rough partial pane {rough:.5}, clear pane {clear:.5}");
+    assert!(rough < 0.9 * clear, "the pane let {rough} in, the clear one {clear}");
+    for split in [false, true] {
+        let sections = format!(
+            "[photons]\nglobal = 400000\ncaustic = 400000\n[split]\nenabled = {split}\n\
+             [gather]\nstratified = 64\nexplicit = 256\n"
+        );
+        let seeds = 1..=4;
+        let means: Vec<f64> = seeds
+            .map(|seed| {
+                mean(&render(
+                    &config(seed, "photon", 16, &sections),
+                    sun_room_with_pane(0.7, 0.6),
+                ))
+            })
+            .collect();
+        let m = means.iter().sum::<f64>() / means.len() as f64;
+        assert_agrees(&format!("photon, split {split}, seeds 1–4 {means:.5?}"), m, rough);
+    }
 }
 
 /// The glazed sun room: each photon method's image mean within 2 % of the
@@ -129,13 +211,10 @@ fn the_glazed_sun_room_agrees_across_methods() {
         let cfg = config("photon", &format!("{image}\nspp = 16"), sections);
         let m = mean(&render(&cfg, sun_room(true)));
         let share = m / mean(&render(&cfg, sun_room(false)));
-        eprintln!(
-            "photon {sections:?}: glazed {m:.5} ({:.4} of path), share {share:.4}",
-            m / path_glazed
-        );
-        assert!(
-            (m / path_glazed - 1.0).abs() < 0.02,
-            "{sections:?}: glazed mean {m} vs path {path_glazed}"
+        assert_agrees(
+            &format!("photon {sections:?}: glazed, share {share:.4}"),
+            m,
+            path_glazed,
         );
         assert!(
             (share / path_share - 1.0).abs() < 0.015,
