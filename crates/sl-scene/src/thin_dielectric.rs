@@ -277,7 +277,7 @@ mod tests {
         bins: &DirectionBins,
         keep: impl Fn(&BsdfSample) -> bool,
         rng: &mut Pcg32,
-    ) -> Result<(), String> {
+    ) -> Result<(), sl_testkit::chi2::Chi2Failure> {
         let sampled = |_| sample(b, wo, rng).filter(&keep).map(|s| s.wi);
         check_direction_sampler(bins, sampled, |wi| b.pdf(wo, wi, N, N), 200_000)
     }
