@@ -57,7 +57,22 @@ pub enum VoxelSelection {
     /// pair's — `O(log n)` per ray instead of `O(n)` per gather point
     /// (ours; `tree`).
     Tree,
+    /// `Contribution` over at most [`AUTO_TREE_VOXELS`] high-energy voxels,
+    /// `Tree` over more (`auto`; opt-in until the bias table is rendered
+    /// with it, see sl-render's default): both draw from the same weights
+    /// at the leaves, and below that count the table's `O(n)` per gather
+    /// point costs less than the walk's `O(log n)` per ray.
+    Auto,
 }
+
+/// The voxel count above which `VoxelSelection::Auto` walks the light tree.
+/// Measured (the `scaling` group of `benches/explicit.rs`, issue 14): the
+/// table's time grows as `n^0.49` from 155 ms at 200 voxels, the tree's as
+/// `n^0.23` from 203 ms, so they cross near 570. The bias scenes have 43
+/// (spotlight room), 911 (sun room) and 5,669 (door gap) voxels; the sun
+/// room's config renders in 10 s with the tree against 34 s with the table
+/// at relMSE 2.73e-2 and 2.78e-2 (one run each on the loaded machine).
+pub const AUTO_TREE_VOXELS: usize = 512;
 
 /// Where in the chosen voxel an explicit ray aims.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -81,6 +96,17 @@ impl VoxelSelection {
             VoxelSelection::Contribution => "contribution",
             VoxelSelection::Visibility => "visibility",
             VoxelSelection::Tree => "tree",
+            VoxelSelection::Auto => "auto",
+        }
+    }
+
+    /// The scheme that draws over `voxels` high-energy voxels: `Auto`
+    /// resolved (see [`AUTO_TREE_VOXELS`]), any other itself.
+    pub fn resolve(self, voxels: usize) -> VoxelSelection {
+        match self {
+            VoxelSelection::Auto if voxels > AUTO_TREE_VOXELS => VoxelSelection::Tree,
+            VoxelSelection::Auto => VoxelSelection::Contribution,
+            s => s,
         }
     }
 }
@@ -154,7 +180,9 @@ impl HighEnergy<'_> {
         match self.selection {
             VoxelSelection::Count => v.count as f64,
             VoxelSelection::Fixed => 1.0,
-            VoxelSelection::Contribution | VoxelSelection::Visibility | VoxelSelection::Tree => c.importance(&r, reach),
+            VoxelSelection::Contribution | VoxelSelection::Visibility | VoxelSelection::Tree | VoxelSelection::Auto => {
+                c.importance(&r, reach)
+            }
         }
     }
 }
@@ -839,6 +867,20 @@ mod tests {
         assert_eq!(strata(0), (1, 1));
     }
 
+    /// `auto` is the table up to `AUTO_TREE_VOXELS` voxels and the tree
+    /// beyond; every other scheme stands for itself.
+    #[test]
+    fn auto_walks_the_tree_only_over_many_voxels() {
+        use VoxelSelection::*;
+        assert_eq!(Auto.resolve(0), Contribution);
+        assert_eq!(Auto.resolve(AUTO_TREE_VOXELS), Contribution);
+        assert_eq!(Auto.resolve(AUTO_TREE_VOXELS + 1), Tree);
+        for s in [Count, Fixed, Contribution, Visibility, Tree] {
+            assert_eq!(s.resolve(1), s);
+            assert_eq!(s.resolve(100_000), s);
+        }
+    }
+
     /// issue 14 (3): the light tree's walk estimates the same high part as
     /// the contribution's `O(n)` table — explicit means at three gather
     /// points of a walled room with 24 hot spots on both sides of the wall
@@ -879,5 +921,165 @@ mod tests {
             assert!(s_c < 0.01 * m_c && s_t < 0.01 * m_t, "{s_c} / {m_c}, {s_t} / {m_t}");
             assert!(traced > 0.9, "walks that end at culled children: {}", 1.0 - traced);
         }
+    }
+
+    /// The door gap of the bias table (`configs/bias/door-gap.toml`): its
+    /// scene, its ×1 pass 1 (100,000 photons, photon seed 1, the automatic
+    /// Emax: thousands of voxels, all in the lamp's room) and the camera
+    /// pilot's gather points (64 × 48 rays through the config's camera), in
+    /// both rooms — where the tree read lower than the contribution's
+    /// table (issue 14).
+    fn door_gap() -> (Scene, crate::PhotonPass, Vec<GatherPoint>) {
+        use crate::{Pilot, PilotSettings};
+        let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../../scenes/door-gap.gltf");
+        let aspect = 64.0 / 48.0; // = the settings' default 4:3
+        let scene = sl_scene::load_gltf(&path, &sl_scene::ImportOptions { aspect }).unwrap();
+        // The defaults (k = 50, automatic radius and voxel edge, Emax = 10
+        // Eavg of the camera importance at 4:3, photon seed 1) at its counts.
+        let settings = crate::PhotonSettings {
+            global: 100_000,
+            caustic: 50_000,
+            ..Default::default()
+        };
+        let (pass, _) = crate::PhotonPass::build(&scene, &settings);
+        let pilot = PilotSettings {
+            camera: scene.camera_for_aspect(aspect),
+            aspect,
+            width: crate::PILOT_WIDTH,
+            max_depth: 16,
+            seed: 7,
+        };
+        let points = Pilot::trace(&scene, &pilot).gather_points;
+        (scene, pass, points)
+    }
+
+    /// issue 14: at the door gap's gather points every voxel whose
+    /// contribution weight is positive has a positive tree probability (a
+    /// voxel the walk could never draw would be light lost: a bias), none
+    /// whose weight is zero is drawn, and the probabilities sum to at most
+    /// 1 (the rest: walks that end at two culled children, no ray). Prints
+    /// how far the tree's draws are from the table's: `Σ q²/p` over the
+    /// voxels, `q` the table's probability (1 where they agree; the factor
+    /// by which the tree's draws widen an estimate the table's would make).
+    #[test]
+    fn the_tree_keeps_every_contributing_voxel_at_the_door_gaps_gather_points() {
+        let (_, pass, points) = door_gap();
+        let maps = pass.maps(VoxelSelection::Tree, ExplicitTarget::Photon, None);
+        let high = maps.high.unwrap();
+        let tree = high.tree.unwrap();
+        let voxels = &high.split.voxels;
+        assert!(
+            voxels.len() > 2000,
+            "the door gap splits thousands of voxels: {}",
+            voxels.len()
+        );
+        assert!(points.len() > 3000, "{}", points.len());
+        let mut walk = TreeWalk::default();
+        let (mut kept, mut culled, mut lost) = (0u64, 0u64, 0.0f64);
+        let mut spread = Vec::new();
+        for gp in &points {
+            let (x, n) = (gp.hit.p, gp.n);
+            let weights: Vec<f64> = voxels.iter().map(|v| high.weight(x, n, v)).collect();
+            if tree.begin(&high.receiver(x, n), &mut walk) <= 0.0 {
+                assert!(weights.iter().all(|&w| w == 0.0), "at {x} (n {n}): root culled");
+                culled += voxels.len() as u64;
+                continue;
+            }
+            let sum: f64 = weights.iter().sum();
+            let (mut total, mut chi) = (0.0, 0.0);
+            for (i, &w) in weights.iter().enumerate() {
+                let p = tree.pdf(i, &mut walk);
+                assert_eq!(w > 0.0, p > 0.0, "voxel {i} at {x} (n {n}): weight {w}, tree pdf {p}");
+                if w > 0.0 {
+                    kept += 1;
+                    chi += (w / sum).powi(2) / p;
+                } else {
+                    culled += 1;
+                }
+                total += p;
+            }
+            assert!(total <= 1.0 + 1e-9, "at {x}: Σ p = {total}");
+            lost += 1.0 - total;
+            spread.push(chi);
+        }
+        // Both cases occur at these points, so the check tests something.
+        assert!(kept > 100_000 && culled > 100_000, "{kept} kept, {culled} culled");
+        spread.sort_unstable_by(f64::total_cmp);
+        let quantile = |q: f64| spread[((spread.len() - 1) as f64 * q) as usize];
+        eprintln!(
+            "door gap: {} voxels, {} gather points, {kept} pairs kept, {culled} culled; mass of walks \
+             ending culled {:.3} (mean); Σ q²/p median {:.2}, p90 {:.2}, p99 {:.2}, max {:.2}",
+            voxels.len(),
+            points.len(),
+            lost / points.len() as f64,
+            quantile(0.5),
+            quantile(0.9),
+            quantile(0.99),
+            quantile(1.0)
+        );
+    }
+
+    /// issue 14: at the door gap's gather points, the tree's walk and the
+    /// contribution's table estimate the same high part — the summed
+    /// `E_high` of its 3,072 gather points (1,024 explicit rays each, per
+    /// selection) agrees within 4σ of the per-point differences. Isolates
+    /// the explicit estimator from the image's gather and photon noise,
+    /// which render pairs cannot: there the tree read 1–3 % lower.
+    #[test]
+    fn tree_and_table_agree_on_the_door_gaps_high_part() {
+        use rayon::prelude::*;
+        let (scene, pass, points) = door_gap();
+        let fg = FinalGather {
+            max_depth: 16,
+            gather_rays: 1,
+            explicit_rays: 1024,
+        };
+        let estimate = |selection, gp: &GatherPoint, seed: u64| {
+            let maps = pass.maps(selection, ExplicitTarget::Photon, None);
+            let (mut counts, mut scratch) = (RayCounts::default(), GatherScratch::default());
+            let mut rng = RandomStream::keyed(seed, 0x14, 0);
+            let mut state = SampleState {
+                rng: &mut rng,
+                counts: &mut counts,
+                scratch: &mut scratch,
+            };
+            let mut sum = 0.0f64;
+            fg.explicit_samples(&scene, maps.high.as_ref().unwrap(), gp, &mut state, |s| {
+                sum += sl_scene::luminance(s.irradiance) as f64
+            });
+            sum / fg.explicit_rays as f64
+        };
+        // In point order whatever the threads: the sums are deterministic.
+        let pairs: Vec<(f64, f64)> = points
+            .par_iter()
+            .enumerate()
+            .map(|(i, gp)| {
+                (
+                    estimate(VoxelSelection::Contribution, gp, i as u64),
+                    estimate(VoxelSelection::Tree, gp, i as u64),
+                )
+            })
+            .collect();
+        let n = pairs.len() as f64;
+        let (table, tree) = pairs.iter().fold((0.0, 0.0), |(a, b), (c, t)| (a + c, b + t));
+        let mean_diff = (tree - table) / n;
+        let var = pairs.iter().map(|(c, t)| (t - c - mean_diff).powi(2)).sum::<f64>() / (n - 1.0);
+        let sigma = (var / n).sqrt();
+        eprintln!(
+            "door gap high part over {n} gather points: table {:.5}, tree {:.5}, tree − table {:+.5} ± {sigma:.5} ({:+.2} %)",
+            table / n,
+            tree / n,
+            mean_diff,
+            100.0 * mean_diff * n / table
+        );
+        assert!(table > 0.0, "the lamp's room lights the gather points");
+        assert!(mean_diff.abs() < 4.0 * sigma, "tree − table {mean_diff} ± {sigma}");
+        // 4σ is a bound a lost 6 % of the high part (1.5 % of this image,
+        // what the render pairs suggested) breaks.
+        assert!(
+            4.0 * sigma < 0.06 * table / n,
+            "σ {sigma} against the mean {}",
+            table / n
+        );
     }
 }

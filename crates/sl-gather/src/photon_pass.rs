@@ -408,8 +408,9 @@ impl PhotonPass {
     }
 
     /// The maps pass 2 reads, borrowed from this pass, with explicit rays
-    /// spread by `selection` (over what `visibility` learned, with
-    /// `VoxelSelection::Visibility`) and aimed at `target`.
+    /// spread by `selection` (`Auto` resolved by the voxel count; over what
+    /// `visibility` learned, with `VoxelSelection::Visibility`) and aimed
+    /// at `target`.
     pub fn maps<'a>(
         &'a self,
         selection: VoxelSelection,
@@ -426,7 +427,7 @@ impl PhotonPass {
                 .map(|(h, irradiance)| HighEnergy {
                     split: &h.split,
                     irradiance,
-                    selection,
+                    selection: selection.resolve(h.split.voxels.len()),
                     target,
                     near_distance: 2.0 * h.split.grid.map_or(0.0, |g| g.edge),
                     visibility,

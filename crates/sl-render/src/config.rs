@@ -314,7 +314,9 @@ pub struct GatherConfig {
     /// Explicit rays per pixel towards high-energy voxels (shared by its
     /// camera samples like `stratified`).
     pub explicit: u32,
-    /// How explicit rays are spread over voxels: `"contribution"` (ours),
+    /// How explicit rays are spread over voxels: `"contribution"` (ours,
+    /// the default), `"auto"` (`"contribution"` over at most
+    /// `sl_gather::AUTO_TREE_VOXELS` voxels, `"tree"` over more),
     /// `"visibility"` (the contribution times the visibility learned per
     /// region of gather points, ours), `"tree"` (the contribution's bounds
     /// down a light tree over the voxels, ours), `"count"` or `"fixed"`
@@ -333,7 +335,10 @@ impl Default for GatherConfig {
             explicit: 230,
             // "visibility" stays opt-in: its region-wide defensive part
             // leaves a heavy tail (the glossy spotlight test's mean 1.5 %
-            // low at 32×24, 4 spp; issue 14's report).
+            // low at 32×24, 4 spp; issue 14's report). So does "auto" (the
+            // tree over many voxels) until the bias table is regenerated
+            // with it: the tree's explicit estimate is unbiased at the door
+            // gap's gather points but has a heavier tail there (issue 14).
             selection: VoxelSelection::Contribution,
             target: ExplicitTarget::Photon,
         }
@@ -1009,6 +1014,10 @@ mod tests {
             .unwrap()
             .config;
         assert_eq!(c.gather.selection, VoxelSelection::Tree);
+        let c = LoadedConfig::load(&p, &["gather.selection=\"auto\"".into()])
+            .unwrap()
+            .config;
+        assert_eq!(c.gather.selection, VoxelSelection::Auto);
     }
 
     /// A value of the wrong type was reported by line and value only

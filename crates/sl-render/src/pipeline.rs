@@ -322,11 +322,18 @@ fn gather_plan(cfg: &Config, pass: &PhotonPass, plan: &mut Vec<PlanItem>) {
     plan.push(PlanItem {
         part: PlanPart::ExplicitSampling,
         built: high.is_some(),
-        reason: if high.is_some() {
+        reason: if let Some(h) = high {
+            let (asked, voxels) = (cfg.gather.selection, h.split.voxels.len());
+            let drawn = asked.resolve(voxels);
             format!(
-                "{} rays per pixel, selection \"{}\", target \"{}\"",
+                "{} rays per pixel, selection \"{}\"{}, target \"{}\"",
                 cfg.image.spp * (cfg.gather.explicit / cfg.image.spp).max(1),
-                cfg.gather.selection.name(),
+                asked.name(),
+                if drawn == asked {
+                    String::new()
+                } else {
+                    format!(" (\"{}\" over {voxels} voxels)", drawn.name())
+                },
                 cfg.gather.target.name()
             )
         } else {
