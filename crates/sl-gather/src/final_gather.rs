@@ -1000,12 +1000,12 @@ mod tests {
             }
             assert!(total <= 1.0 + 1e-9, "at {x}: Σ p = {total}");
             lost += 1.0 - total;
-            spread.push(chi);
+            spread.push((chi, x, n));
         }
         // Both cases occur at these points, so the check tests something.
         assert!(kept > 100_000 && culled > 100_000, "{kept} kept, {culled} culled");
-        spread.sort_unstable_by(f64::total_cmp);
-        let quantile = |q: f64| spread[((spread.len() - 1) as f64 * q) as usize];
+        spread.sort_unstable_by(|a, b| a.0.total_cmp(&b.0));
+        let quantile = |q: f64| spread[((spread.len() - 1) as f64 * q) as usize].0;
         eprintln!(
             "door gap: {} voxels, {} gather points, {kept} pairs kept, {culled} culled; mass of walks \
              ending culled {:.3} (mean); Σ q²/p median {:.2}, p90 {:.2}, p99 {:.2}, max {:.2}",
@@ -1017,6 +1017,9 @@ mod tests {
             quantile(0.99),
             quantile(1.0)
         );
+        for (chi, x, n) in spread.iter().rev().take(3) {
+            eprintln!("  Σ q²/p {chi:.1} at {x} (n {n})");
+        }
     }
 
     /// issue 14: at the door gap's gather points, the tree's walk and the
