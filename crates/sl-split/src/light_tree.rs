@@ -143,7 +143,21 @@ impl Cluster {
     #[inline]
     fn importance_with(&self, r: &Receiver, reach: f32, slack: Slack) -> f64 {
         let to = self.bounds.center() - r.x;
-        let l2 = to.length_squared().max(r.edge * r.edge);
+        // A node's distance² is at least (a quarter of its diagonal)², as
+        // pbrt-v4's `LightBounds::Importance` clamps it by the bounds'
+        // extent: from a point near a big node its centre's distance says
+        // little, and an importance ∝ 1/d² there swings the walk's
+        // probabilities far from its voxels' sum (the door gap's door leaf:
+        // Σ q²/p, the spread against the table's draws, p99 41 → 17,
+        // max 691 → 44). A quarter, not pbrt's half: measured on the door
+        // gap (½: p99 32, ⅛: 28). Leaves keep the contribution weight.
+        let l2 = if slack.reach {
+            to.length_squared()
+                .max(r.edge * r.edge)
+                .max(0.0625 * self.bounds.diagonal().length_squared())
+        } else {
+            to.length_squared().max(r.edge * r.edge)
+        };
         let l = l2.sqrt();
         let cos_x = (reach / l).clamp(0.05, 1.0);
         let cos_v = if self.normal == Vec3::ZERO || self.cone_cos <= -1.0 {
