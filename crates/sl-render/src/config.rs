@@ -333,13 +333,16 @@ impl Default for GatherConfig {
             mode: GatherMode::Final,
             stratified: 48,
             explicit: 230,
-            // "visibility" stays opt-in: its region-wide defensive part
-            // leaves a heavy tail (the glossy spotlight test's mean 1.5 %
-            // low at 32×24, 4 spp; issue 14's report). So does "auto" (the
-            // tree over many voxels) until the bias table is regenerated
-            // with it: the tree's explicit estimate is unbiased at the door
-            // gap's gather points but has a heavier tail there (issue 14).
-            selection: VoxelSelection::Contribution,
+            // "auto": the contribution table over few voxels, the light
+            // tree over many, where the table's O(n) per gather point made
+            // the split slower than the path tracer at equal error (the door
+            // gap: 12.6 s against 1.1 s at the same relMSE, issue 12). The
+            // tree's explicit estimate is unbiased at the door gap's gather
+            // points, with a heavier tail (issue 14); the bias table holds
+            // it to the contract. "visibility" stays opt-in: its region-wide
+            // defensive part leaves a heavy tail (the glossy spotlight
+            // test's mean 1.5 % low at 32×24, 4 spp; issue 14's report).
+            selection: VoxelSelection::Auto,
             target: ExplicitTarget::Photon,
         }
     }
