@@ -207,14 +207,7 @@ impl Scene {
         let bvh2 = Bvh::build_with(mesh.clone(), BvhKind::Bvh2);
         let cwbvh = Bvh::build_with(mesh, BvhKind::Cwbvh);
         let (_, leaf) = cwbvh.raw_cwbvh().expect("a CWBVH");
-        let obvhs_tris = leaf
-            .iter()
-            .map(|v| Triangle {
-                v0: v[0].into(),
-                v1: v[1].into(),
-                v2: v[2].into(),
-            })
-            .collect();
+        let obvhs_tris = leaf.iter().map(|&[v0, v1, v2]| Triangle { v0, v1, v2 }).collect();
         let s = Self {
             triangles,
             cwbvh,

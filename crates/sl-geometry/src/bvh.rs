@@ -5,15 +5,20 @@ use crate::mesh::TriangleMesh;
 use crate::ray::Ray;
 use crate::triangle::{ShearedRay, SurfaceInteraction, TriangleHit, interpolate_point};
 use glam::{UVec2, Vec3, Vec3A, Vec4};
+use obvhs::BvhBuildParams;
 use obvhs::aabb::Aabb;
 use obvhs::bvh2::Bvh2;
+use obvhs::bvh2::leaf_collapser::collapse;
 use obvhs::bvh2::node::Bvh2Node;
+use obvhs::bvh2::reinsertion::ReinsertionOptimizer;
 use obvhs::cwbvh::CwBvh;
+use obvhs::cwbvh::bvh2_to_cwbvh::bvh2_to_cwbvh;
 use obvhs::cwbvh::node::CwBvhNode;
+use obvhs::ploc::PlocBuilder;
 use obvhs::ray::RayHit;
-use obvhs::{Boundable, BvhBuildParams};
+use obvhs::splits::split_aabbs_preset;
+use obvhs::triangle::Triangle;
 use std::cmp::Ordering;
-use std::time::Duration;
 
 /// Which obvhs hierarchy backs a [`Bvh`]. CWBVH is the default: on the
 /// benchmark `cargo bench -p sl-geometry` it traverses incoherent rays
@@ -58,8 +63,11 @@ pub trait AnyHit: Send + Sync {
 pub struct Bvh {
     mesh: TriangleMesh,
     hierarchy: Hierarchy,
-    /// Vertices in hierarchy leaf order, so a leaf reads contiguous memory.
-    leaf_vertices: Vec<[Vec3; 3]>,
+    /// Vertices in hierarchy leaf order, so a leaf reads contiguous memory;
+    /// 16-byte aligned, so a leaf's vertices load whole into SIMD registers
+    /// (as 12-byte `Vec3`s they were copied through the stack, and the
+    /// overlapping reloads stalled: 8 % of a path tracer's time).
+    leaf_vertices: Vec<[Vec3A; 3]>,
     /// Mesh triangle index and material id of each leaf entry (together,
     /// so a hit reads one cache line for both).
     leaf_triangles: Vec<[u32; 2]>,
@@ -70,23 +78,46 @@ pub struct Bvh {
     leaf_filtered: Vec<bool>,
 }
 
-/// A triangle's box, widened by a few ulps so that the quantised boxes of
-/// the CWBVH and the slab test's own rounding cannot lose a hit on a
-/// triangle that lies exactly in an axis plane (a zero-thickness box).
-struct PaddedBox(Aabb);
-
-impl Boundable for PaddedBox {
-    fn aabb(&self) -> Aabb {
-        self.0
-    }
-}
-
-fn padded_box(v: &[Vec3; 3]) -> Aabb {
+/// How far a triangle's boxes are widened beyond it: a few ulps of its
+/// largest coordinate, so that the quantised boxes of the CWBVH and the
+/// slab test's own rounding cannot lose a hit on a triangle that lies
+/// exactly in an axis plane (a zero-thickness box), nor the rounding of a
+/// split box's clipped corners a hit near the split plane.
+fn box_padding(v: &[Vec3; 3]) -> Vec3A {
     let min = v[0].min(v[1]).min(v[2]);
     let max = v[0].max(v[1]).max(v[2]);
     let scale = min.abs().max(max.abs()).max_element().max((max - min).max_element());
-    let pad = Vec3::splat(scale * 1e-6);
-    Aabb::new(Vec3A::from(min - pad), Vec3A::from(max + pad))
+    Vec3A::splat(scale * 1e-6)
+}
+
+/// The boxes the hierarchy is built over and the triangle (index into
+/// `usable`) each bounds. A large triangle gets several boxes, each tight
+/// around the part of it in one slab (obvhs's `split_aabbs_preset`, after
+/// Embree's pre-splits): the walls of a room are a few large triangles
+/// whose single boxes span the room, so every ray met most of them. Its
+/// leaf entries then name the same triangle more than once; a hit found
+/// from either is the same hit.
+fn leaf_boxes(mesh: &TriangleMesh, usable: &[u32]) -> (Vec<Aabb>, Vec<u32>) {
+    let triangles: Vec<Triangle> = usable
+        .iter()
+        .map(|&i| {
+            let [v0, v1, v2] = mesh.vertices(i).map(Vec3A::from);
+            Triangle { v0, v1, v2 }
+        })
+        .collect();
+    let mut boxes: Vec<Aabb> = triangles.iter().map(Triangle::aabb).collect();
+    let mut entries: Vec<u32> = (0..usable.len() as u32).collect();
+    if !boxes.is_empty() {
+        let areas = boxes.iter().map(Aabb::half_area);
+        let (sum, largest) = areas.fold((0.0f32, 0.0f32), |(s, l), a| (s + a, l.max(a)));
+        let mean = sum / boxes.len() as f32;
+        split_aabbs_preset(&mut boxes, &mut entries, &triangles, mean, largest);
+    }
+    for (b, &k) in boxes.iter_mut().zip(&entries) {
+        let pad = box_padding(&mesh.vertices(usable[k as usize]));
+        *b = Aabb::new(b.min - pad, b.max + pad);
+    }
+    (boxes, entries)
 }
 
 impl Bvh {
@@ -103,25 +134,41 @@ impl Bvh {
                 v.iter().all(|p| p.is_finite()) && mesh.area_vector(i).length_squared() > 0.0
             })
             .collect();
-        let boxes: Vec<PaddedBox> = usable
-            .iter()
-            .map(|&i| PaddedBox(padded_box(&mesh.vertices(i))))
-            .collect();
+        let (boxes, entries) = leaf_boxes(&mesh, &usable);
         let params = BvhBuildParams::medium_build();
-        let mut build_time = Duration::ZERO;
         let (hierarchy, order) = if boxes.is_empty() {
             (Hierarchy::Cwbvh(CwBvh::default()), Vec::new())
         } else {
+            // obvhs's own builders (`build_cwbvh`, `build_bvh2`) take one box
+            // per primitive; with split boxes several name one triangle, so
+            // the same steps run here on (box, triangle) pairs.
+            let mut bvh2 = PlocBuilder::with_capacity(boxes.len()).build(
+                params.ploc_search_distance,
+                &boxes,
+                entries,
+                params.sort_precision,
+                params.search_depth_threshold,
+            );
+            bvh2.uses_spatial_splits = boxes.len() > usable.len();
+            let mut reinsertion = ReinsertionOptimizer::default();
+            reinsertion.run(&mut bvh2, params.reinsertion_batch_ratio, None);
             match kind {
                 BvhKind::Cwbvh => {
-                    let b = obvhs::cwbvh::builder::build_cwbvh(&boxes, params, &mut build_time);
+                    let b = bvh2_to_cwbvh(&bvh2, params.max_prims_per_leaf.clamp(1, 3), true, false);
                     let order = b.primitive_indices.clone();
                     (Hierarchy::Cwbvh(b), order)
                 }
                 BvhKind::Bvh2 => {
-                    let b = obvhs::bvh2::builder::build_bvh2(&boxes, params, &mut build_time);
-                    let order = b.primitive_indices.clone();
-                    (Hierarchy::Bvh2(b), order)
+                    collapse(
+                        &mut bvh2,
+                        params.max_prims_per_leaf.clamp(1, 255),
+                        params.collapse_traversal_cost,
+                    );
+                    let ratio =
+                        params.reinsertion_batch_ratio * params.post_collapse_reinsertion_batch_ratio_multiplier;
+                    reinsertion.run(&mut bvh2, ratio, None);
+                    let order = bvh2.primitive_indices.clone();
+                    (Hierarchy::Bvh2(bvh2), order)
                 }
             }
         };
@@ -132,7 +179,10 @@ impl Bvh {
                 [i, mesh.material_ids[i as usize]]
             })
             .collect();
-        let leaf_vertices = leaf_triangles.iter().map(|&[i, _]| mesh.vertices(i)).collect();
+        let leaf_vertices = leaf_triangles
+            .iter()
+            .map(|&[i, _]| mesh.vertices(i).map(Vec3A::from))
+            .collect();
         Self {
             mesh,
             hierarchy,
@@ -254,6 +304,17 @@ impl Bvh {
         }
     }
 
+    /// The per-ray state of the triangle tests at the leaves.
+    #[inline(always)]
+    fn leaf_tests(&self, ray: &Ray) -> LeafTests<'_> {
+        LeafTests {
+            sheared: ShearedRay::new(ray),
+            leaf_vertices: &self.leaf_vertices,
+            leaf_triangles: &self.leaf_triangles,
+            last: u32::MAX,
+        }
+    }
+
     /// The closest hit with `0 < t < t_max` as a leaf entry and its hit.
     #[inline(always)]
     fn closest(&self, ray: &Ray, t_max: f32) -> Option<(usize, TriangleHit)> {
@@ -272,8 +333,7 @@ impl Bvh {
     #[inline(always)]
     fn closest_with(&self, ray: &Ray, t_max: f32, filter: impl LeafFilter) -> Option<(usize, TriangleHit)> {
         let mut v = ClosestHit {
-            sheared: ShearedRay::new(ray),
-            leaf_vertices: &self.leaf_vertices,
+            leaves: self.leaf_tests(ray),
             best: None,
             filter,
         };
@@ -295,7 +355,7 @@ impl Bvh {
         // The leaf copy of the vertices is in cache already; the mesh's
         // index and position arrays would be two more random reads.
         let [tri, material_id] = self.leaf_triangles[id];
-        Some(self.interaction_with(tri, material_id, self.leaf_vertices[id], h))
+        Some(self.interaction_with(tri, material_id, self.leaf_vertices[id].map(Vec3::from), h))
     }
 
     /// The surface interaction of a known hit on triangle `tri`.
@@ -359,8 +419,7 @@ impl Bvh {
     #[inline(always)]
     fn any_hit_with(&self, ray: &Ray, t_max: f32, guard_origin: bool, filter: impl LeafFilter) -> bool {
         let mut v = FirstHit {
-            sheared: ShearedRay::new(ray),
-            leaf_vertices: &self.leaf_vertices,
+            leaves: self.leaf_tests(ray),
             blocked: false,
             guard_origin,
             filter,
@@ -371,7 +430,7 @@ impl Bvh {
 
     /// The obvhs CWBVH and the leaf-ordered vertices, for benchmarking bare
     /// obvhs traversal against [`Bvh::intersect`] on the same hierarchy.
-    pub fn raw_cwbvh(&self) -> Option<(&CwBvh, &[[Vec3; 3]])> {
+    pub fn raw_cwbvh(&self) -> Option<(&CwBvh, &[[Vec3A; 3]])> {
         match &self.hierarchy {
             Hierarchy::Cwbvh(b) => Some((b, &self.leaf_vertices)),
             Hierarchy::Bvh2(_) => None,
@@ -421,10 +480,35 @@ impl LeafFilter for Filtered<'_> {
     }
 }
 
+/// The triangle tests of one walk: the sheared ray, and which triangle
+/// the last test was on. A split triangle has several leaf entries; when
+/// the walk meets one right after another, the second test could only
+/// repeat the first one's answer (a miss misses again, and a hit is no
+/// longer closer than itself), so it is skipped: no result changes.
+struct LeafTests<'a> {
+    sheared: ShearedRay,
+    leaf_vertices: &'a [[Vec3A; 3]],
+    leaf_triangles: &'a [[u32; 2]],
+    last: u32,
+}
+
+impl LeafTests<'_> {
+    /// The vertices of leaf entry `id`, or `None` when its triangle is the
+    /// one just tested.
+    #[inline(always)]
+    fn untested(&mut self, id: usize) -> Option<[Vec3A; 3]> {
+        let triangle = self.leaf_triangles[id][0];
+        if triangle == self.last {
+            return None;
+        }
+        self.last = triangle;
+        Some(self.leaf_vertices[id])
+    }
+}
+
 /// Closest hit: every hit shortens the ray.
 struct ClosestHit<'a, F> {
-    sheared: ShearedRay,
-    leaf_vertices: &'a [[Vec3; 3]],
+    leaves: LeafTests<'a>,
     best: Option<(usize, TriangleHit)>,
     filter: F,
 }
@@ -432,8 +516,10 @@ struct ClosestHit<'a, F> {
 impl<F: LeafFilter> Visitor for ClosestHit<'_, F> {
     #[inline(always)]
     fn visit(&mut self, id: usize, t_max: f32) -> Option<f32> {
-        let [p0, p1, p2] = self.leaf_vertices[id];
-        Some(match self.sheared.intersect(p0, p1, p2, t_max) {
+        let Some([p0, p1, p2]) = self.leaves.untested(id) else {
+            return Some(t_max);
+        };
+        Some(match self.leaves.sheared.intersect(p0, p1, p2, t_max) {
             Some(h) if !self.filter.rejects(id, &h) => {
                 self.best = Some((id, h));
                 h.t
@@ -445,8 +531,7 @@ impl<F: LeafFilter> Visitor for ClosestHit<'_, F> {
 
 /// Any hit: the first one that counts ends the walk.
 struct FirstHit<'a, F> {
-    sheared: ShearedRay,
-    leaf_vertices: &'a [[Vec3; 3]],
+    leaves: LeafTests<'a>,
     blocked: bool,
     /// Reject hits the error bound cannot place in front of the origin.
     guard_origin: bool,
@@ -456,8 +541,11 @@ struct FirstHit<'a, F> {
 impl<F: LeafFilter> Visitor for FirstHit<'_, F> {
     #[inline(always)]
     fn visit(&mut self, id: usize, t_max: f32) -> Option<f32> {
-        let [p0, p1, p2] = self.leaf_vertices[id];
+        let Some([p0, p1, p2]) = self.leaves.untested(id) else {
+            return Some(t_max);
+        };
         if self
+            .leaves
             .sheared
             .intersect_guarded(p0, p1, p2, t_max, self.guard_origin)
             .is_some_and(|h| !self.filter.rejects(id, &h))
@@ -756,6 +844,44 @@ mod tests {
                     "scale {scale}: false occlusion"
                 );
                 tested += 1;
+            }
+        }
+    }
+
+    /// A room of a few large walls around small boxes: the walls' boxes
+    /// are split (more leaf entries than triangles, a wall in several
+    /// leaves), and every query still agrees with brute force, rays
+    /// grazing along the walls included.
+    #[test]
+    fn split_boxes_of_large_triangles_keep_every_hit() {
+        let mut mesh = cube(10.0, Vec3::ZERO);
+        for k in 0..8 {
+            mesh.append(&cube(0.3, Vec3::new(k as f32 - 3.5, -4.8, (k % 3) as f32 - 1.0)));
+        }
+        for kind in [BvhKind::Cwbvh, BvhKind::Bvh2] {
+            let bvh = Bvh::build_with(mesh.clone(), kind);
+            assert!(
+                bvh.leaf_triangles.len() > mesh.len() + 12,
+                "{kind:?}: {} leaf entries for {} triangles",
+                bvh.leaf_triangles.len(),
+                mesh.len()
+            );
+            let mut rng = Pcg32::new(3, 8);
+            for i in 0..4000 {
+                let mut o = (Vec3::new(uf(&mut rng), uf(&mut rng), uf(&mut rng)) - 0.5) * 9.9;
+                let mut d = sample_uniform_sphere(Vec2::new(uf(&mut rng), uf(&mut rng)));
+                if i % 2 == 0 {
+                    // Just inside the floor, nearly parallel to it.
+                    o.y = -4.999;
+                    d = Vec3::new(d.x, -1e-3 * uf(&mut rng), d.z).normalize();
+                }
+                let ray = Ray::new(o, d);
+                let brute = (0..mesh.len() as u32)
+                    .filter_map(|t| crate::intersect_triangle(&ray, f32::INFINITY, mesh.vertices(t)).map(|h| h.t))
+                    .min_by(f32::total_cmp);
+                let got = bvh.intersect(&ray, f32::INFINITY).map(|s| s.t);
+                assert_eq!(got, brute, "{kind:?} ray {i}");
+                assert_eq!(bvh.occluded(&ray, f32::INFINITY), brute.is_some(), "{kind:?} ray {i}");
             }
         }
     }

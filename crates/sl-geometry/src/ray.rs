@@ -63,7 +63,10 @@ impl SurfacePoint {
 
 /// pbrt-v4 `OffsetRayOrigin`: `p` moved along `±n` (the side `w` leaves by)
 /// far enough to be outside its error box, then rounded away from it.
-#[inline]
+/// Always inlined: out of line, the caller's freshly stored `SurfacePoint`
+/// was reloaded in wider pieces than it was written, a store-forwarding
+/// stall that made this 6 % of a path tracer's time.
+#[inline(always)]
 pub fn offset_ray_origin(sp: &SurfacePoint, w: Vec3) -> Vec3 {
     let d = sp.n.abs().dot(sp.p_error);
     let mut offset = sp.n * d;
@@ -82,14 +85,14 @@ pub fn offset_ray_origin(sp: &SurfacePoint, w: Vec3) -> Vec3 {
 }
 
 /// A ray leaving surface point `sp` in direction `dir` (any length).
-#[inline]
+#[inline(always)]
 pub fn spawn_ray(sp: &SurfacePoint, dir: Vec3) -> Ray {
     Ray::new(offset_ray_origin(sp, dir), dir)
 }
 
 /// A shadow ray from surface point `from` to an exactly known point `to` (a
 /// point light). Trace it with `t_max = 1 − SHADOW_EPSILON`.
-#[inline]
+#[inline(always)]
 pub fn spawn_ray_to_point(from: &SurfacePoint, to: Vec3) -> Ray {
     let o = offset_ray_origin(from, to - from.p);
     Ray::new(o, to - o)
@@ -98,7 +101,7 @@ pub fn spawn_ray_to_point(from: &SurfacePoint, to: Vec3) -> Ray {
 /// A shadow ray between two surface points, both ends offset off their
 /// surfaces, so neither surface occludes it. Trace it with
 /// `t_max = 1 − SHADOW_EPSILON`.
-#[inline]
+#[inline(always)]
 pub fn spawn_ray_to(from: &SurfacePoint, to: &SurfacePoint) -> Ray {
     let pf = offset_ray_origin(from, to.p - from.p);
     let pt = offset_ray_origin(to, pf - to.p);

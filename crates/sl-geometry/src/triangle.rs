@@ -3,7 +3,7 @@
 
 use crate::float::{difference_of_products, gamma};
 use crate::ray::{Ray, SurfacePoint};
-use glam::{Vec2, Vec3};
+use glam::{Vec2, Vec3, Vec3A, Vec3Swizzles};
 
 /// Where a ray meets a triangle: the ray parameter and barycentrics
 /// (`p = b0·p0 + b1·p1 + b2·p2`).
@@ -23,14 +23,14 @@ pub struct TriangleHit {
 /// that map the ray onto +z. Computed once per ray, used for every triangle.
 #[derive(Clone, Copy, Debug)]
 pub(crate) struct ShearedRay {
-    origin: Vec3,
+    origin: Vec3A,
     /// The ray's direction, for the exact plane test of hits near the origin.
     dir: Vec3,
     /// The axis the ray is mapped onto (its largest direction component);
     /// `kx = kz + 1`, `ky = kz + 2` (mod 3), so the permutation is a rotation.
     kz: usize,
-    sx: f32,
-    sy: f32,
+    /// The shear of x and y by z: `(sx, sy, 0)`.
+    shear: Vec3A,
     sz: f32,
 }
 
@@ -49,30 +49,35 @@ impl ShearedRay {
         let ky = if kx == 2 { 0 } else { kx + 1 };
         let d = Vec3::new(ray.dir[kx], ray.dir[ky], ray.dir[kz]);
         Self {
-            origin: ray.origin,
+            origin: Vec3A::from(ray.origin),
             dir: ray.dir,
             kz,
-            sx: -d.x / d.z,
-            sy: -d.y / d.z,
+            shear: Vec3A::new(-d.x / d.z, -d.y / d.z, 0.0),
             sz: 1.0 / d.z,
         }
     }
 
-    /// The axis permutation `(kx, ky, kz)`: a rotation of `v`'s components.
+    /// A vertex in the ray's frame: moved to the origin, permuted `(kx,
+    /// ky, kz)` (a rotation of the components) and sheared in x and y, z
+    /// kept (pbrt's `p0t.x += sx * p0t.z`, lane by lane).
     #[inline(always)]
-    fn permute(&self, v: Vec3) -> Vec3 {
-        match self.kz {
-            0 => Vec3::new(v.y, v.z, v.x),
-            1 => Vec3::new(v.z, v.x, v.y),
+    fn transform(&self, p: Vec3A) -> Vec3A {
+        let v = p - self.origin;
+        let v = match self.kz {
+            0 => v.yzx(),
+            1 => v.zxy(),
             _ => v,
-        }
+        };
+        let mut t = v + self.shear * Vec3A::splat(v.z);
+        t.z = v.z;
+        t
     }
 
     /// pbrt-v4 `IntersectTriangle`: the hit with `0 < t < t_max`, if any.
     /// Edges shared by two triangles are never missed by both (watertight),
     /// from either side.
     #[inline(always)]
-    pub(crate) fn intersect(&self, p0: Vec3, p1: Vec3, p2: Vec3, t_max: f32) -> Option<TriangleHit> {
+    pub(crate) fn intersect(&self, p0: Vec3A, p1: Vec3A, p2: Vec3A, t_max: f32) -> Option<TriangleHit> {
         self.intersect_guarded(p0, p1, p2, t_max, true)
     }
 
@@ -86,22 +91,19 @@ impl ShearedRay {
     #[inline(always)]
     pub(crate) fn intersect_guarded(
         &self,
-        p0: Vec3,
-        p1: Vec3,
-        p2: Vec3,
+        p0: Vec3A,
+        p1: Vec3A,
+        p2: Vec3A,
         t_max: f32,
         guard_origin: bool,
     ) -> Option<TriangleHit> {
-        let mut p0t = self.permute(p0 - self.origin);
-        let mut p1t = self.permute(p1 - self.origin);
-        let mut p2t = self.permute(p2 - self.origin);
-        p0t.x += self.sx * p0t.z;
-        p0t.y += self.sy * p0t.z;
-        p1t.x += self.sx * p1t.z;
-        p1t.y += self.sy * p1t.z;
-        p2t.x += self.sx * p2t.z;
-        p2t.y += self.sy * p2t.z;
+        let mut p0t = self.transform(p0);
+        let mut p1t = self.transform(p1);
+        let mut p2t = self.transform(p2);
 
+        if certainly_outside(p0t, p1t, p2t) {
+            return None;
+        }
         // Edge functions with exact signs (`difference_of_products` works in
         // f64), so pbrt's f64 re-evaluation of zero edge values is already
         // done: a shared edge gets opposite signs in its two triangles, or
@@ -149,11 +151,33 @@ impl ShearedRay {
         let delta_e = 2.0 * (gamma(2) * max_xt * max_yt + delta_y * max_xt + delta_x * max_yt);
         let max_e = e0.abs().max(e1.abs()).max(e2.abs());
         let delta_t = 3.0 * (gamma(3) * max_e * max_zt + delta_e * max_zt + delta_z * max_e) * inv_det.abs();
-        if t <= delta_t && !plane_ahead(self.origin, self.dir, p0, p1, p2) {
+        if t <= delta_t && !plane_ahead(self.origin.into(), self.dir, p0.into(), p1.into(), p2.into()) {
             return None;
         }
         Some(TriangleHit { t, b0, b1, b2 })
     }
+}
+
+/// True when the three edge functions of the transformed triangle, each
+/// computed in f32 with its rounding error bounded, certainly have opposite
+/// signs: the exact (f64) test would reject the ray too. Most triangles a
+/// walk tests are such misses, and this skips their f64 work; every other
+/// case goes on to the exact test, so no hit changes by a bit.
+#[inline(always)]
+fn certainly_outside(p0t: Vec3A, p1t: Vec3A, p2t: Vec3A) -> bool {
+    // Lane i holds edge i's `a·b − c·d` (as in the exact test below).
+    let a = Vec3A::new(p1t.x, p2t.x, p0t.x);
+    let b = Vec3A::new(p2t.y, p0t.y, p1t.y);
+    let c = Vec3A::new(p1t.y, p2t.y, p0t.y);
+    let d = Vec3A::new(p2t.x, p0t.x, p1t.x);
+    let (ab, cd) = (a * b, c * d);
+    let e = ab - cd;
+    // |e − exact| ≤ γ(2)(|a·b| + |c·d|) for the three roundings; γ(3) on
+    // the rounded products covers that and the bound's own rounding, and
+    // the absolute term products that underflow. NaN compares false: no
+    // rejection.
+    let bound = (ab.abs() + cd.abs()) * gamma(3) + Vec3A::splat(f32::MIN_POSITIVE);
+    e.cmplt(-bound).any() && e.cmpgt(bound).any()
 }
 
 /// Whether the plane of triangle `p0 p1 p2` is certainly crossed ahead of
@@ -178,7 +202,8 @@ fn plane_ahead(o: Vec3, d: Vec3, p0: Vec3, p1: Vec3, p2: Vec3) -> bool {
 /// Intersects one ray with one triangle (watertight, `0 < t < t_max`).
 /// For many triangles use [`crate::Bvh`], which shears the ray once.
 pub fn intersect_triangle(ray: &Ray, t_max: f32, p: [Vec3; 3]) -> Option<TriangleHit> {
-    ShearedRay::new(ray).intersect(p[0], p[1], p[2], t_max)
+    let [p0, p1, p2] = p.map(Vec3A::from);
+    ShearedRay::new(ray).intersect(p0, p1, p2, t_max)
 }
 
 /// What a renderer needs to know about a ray's hit (pbrt's
@@ -289,5 +314,64 @@ mod tests {
                 assert!(h1 || h2, "ray through edge point {s} fell through");
             }
         }
+    }
+
+    /// The f32 prefilter rejects a ray only where the exact (f64) edge
+    /// test rejects it too, also for rays aimed exactly at edges and
+    /// vertices, where f32 edge values have the wrong sign: without its
+    /// error bound it would reject some of those (counted, so the test can
+    /// tell), and it still rejects most clear misses.
+    #[test]
+    fn the_f32_prefilter_rejects_only_what_the_exact_test_rejects() {
+        use rand_pcg::Pcg32;
+        use rand_pcg::rand_core::Rng;
+        let mut rng = Pcg32::new(12, 34);
+        let mut u = || (rng.next_u32() >> 8) as f32 / (1u32 << 24) as f32;
+        let (mut naive_wrong, mut misses, mut prefiltered) = (0, 0, 0);
+        for case in 0..200_000 {
+            let scale = [1e-3f32, 1.0, 1e3][case % 3];
+            let mut p = || (Vec3::new(u(), u(), u()) - 0.5) * scale;
+            let v = [p(), p(), p()];
+            let o = p() * 4.0;
+            // Aim at a random point, on an edge, or at a vertex.
+            let (a, b) = (u(), u());
+            let target = match case % 4 {
+                0 => v[0] + (v[1] - v[0]) * a + (v[2] - v[0]) * b,
+                1 => v[0] + (v[1] - v[0]) * a,
+                2 => v[2] + (v[1] - v[2]) * a,
+                _ => v[case % 3],
+            };
+            let ray = Ray::new(o, target - o);
+            let sheared = ShearedRay::new(&ray);
+            let [p0t, p1t, p2t] = v.map(|x| sheared.transform(Vec3A::from(x)));
+            let exact = [
+                difference_of_products(p1t.x, p2t.y, p1t.y, p2t.x),
+                difference_of_products(p2t.x, p0t.y, p2t.y, p0t.x),
+                difference_of_products(p0t.x, p1t.y, p0t.y, p1t.x),
+            ];
+            let opposite = |e: [f32; 3]| e.iter().any(|&x| x < 0.0) && e.iter().any(|&x| x > 0.0);
+            let naive = [
+                p1t.x * p2t.y - p1t.y * p2t.x,
+                p2t.x * p0t.y - p2t.y * p0t.x,
+                p0t.x * p1t.y - p0t.y * p1t.x,
+            ];
+            naive_wrong += usize::from(opposite(naive) && !opposite(exact));
+            misses += usize::from(opposite(exact));
+            if certainly_outside(p0t, p1t, p2t) {
+                prefiltered += 1;
+                assert!(
+                    opposite(exact),
+                    "case {case}: the prefilter rejected a ray the exact test accepts"
+                );
+            }
+        }
+        assert!(
+            naive_wrong > 100,
+            "only {naive_wrong} naive f32 sign errors: the test lost its edge cases"
+        );
+        assert!(
+            prefiltered * 10 > misses * 9,
+            "prefiltered {prefiltered} of {misses} misses"
+        );
     }
 }
