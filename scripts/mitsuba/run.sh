@@ -5,7 +5,7 @@
 set -euo pipefail
 here=$(cd "$(dirname "$0")" && pwd)
 if [ $# -lt 1 ] || [ ! -f "$here/$1.py" ]; then
-    echo "usage: $0 {gltf_to_mitsuba|render|check_spot|check_masking|glossy|bias_references|compare} [ARGS...]" >&2
+    echo "usage: $0 {gltf_to_mitsuba|render|check_spot|check_masking|glossy|bias_references|compare|timing} [ARGS...]" >&2
     exit 2
 fi
 if [ ! -x "$here/.venv/bin/python" ]; then
