@@ -93,10 +93,11 @@ fn box_padding(v: &[Vec3; 3]) -> Vec3A {
 /// The boxes the hierarchy is built over and the triangle (index into
 /// `usable`) each bounds. A large triangle gets several boxes, each tight
 /// around the part of it in one slab (obvhs's `split_aabbs_preset`, after
-/// Embree's pre-splits): the walls of a room are a few large triangles
-/// whose single boxes span the room, so every ray met most of them. Its
-/// leaf entries then name the same triangle more than once; a hit found
-/// from either is the same hit.
+/// Embree's pre-splits): a long diagonal triangle's one box spans far more
+/// space than the triangle, so rays far from it would still test it. The
+/// preset splits only where halving a box saves much (an axis-aligned
+/// wall's right triangles stay whole). Leaf entries then name the same
+/// triangle more than once; a hit found from either is the same hit.
 fn leaf_boxes(mesh: &TriangleMesh, usable: &[u32]) -> (Vec<Aabb>, Vec<u32>) {
     let triangles: Vec<Triangle> = usable
         .iter()
@@ -848,20 +849,37 @@ mod tests {
         }
     }
 
-    /// A room of a few large walls around small boxes: the walls' boxes
-    /// are split (more leaf entries than triangles, a wall in several
-    /// leaves), and every query still agrees with brute force, rays
-    /// grazing along the walls included.
+    /// Long thin triangles across a room's diagonals (whose one box would
+    /// be the whole room) get split boxes: more leaf entries than
+    /// triangles. Every query still agrees with brute force, rays grazing
+    /// along the floor included. (obvhs's preset leaves axis-aligned walls
+    /// whole: halving a right triangle's box saves too little.)
     #[test]
     fn split_boxes_of_large_triangles_keep_every_hit() {
         let mut mesh = cube(10.0, Vec3::ZERO);
         for k in 0..8 {
             mesh.append(&cube(0.3, Vec3::new(k as f32 - 3.5, -4.8, (k % 3) as f32 - 1.0)));
         }
+        let slivers = [
+            [Vec3::splat(-4.9), Vec3::splat(4.9), Vec3::new(-4.7, -4.9, -4.9)],
+            [
+                Vec3::new(-4.9, 4.9, -4.9),
+                Vec3::new(4.9, -4.9, 4.9),
+                Vec3::new(-4.9, 4.7, -4.9),
+            ],
+            [
+                Vec3::new(4.9, 4.9, -4.9),
+                Vec3::new(-4.9, -4.9, 4.9),
+                Vec3::new(4.9, 4.9, -4.7),
+            ],
+        ];
+        for v in slivers {
+            mesh.append(&TriangleMesh::from_triangles(v.to_vec(), vec![[0, 1, 2]], vec![2]));
+        }
         for kind in [BvhKind::Cwbvh, BvhKind::Bvh2] {
             let bvh = Bvh::build_with(mesh.clone(), kind);
             assert!(
-                bvh.leaf_triangles.len() > mesh.len() + 12,
+                bvh.leaf_triangles.len() >= mesh.len() + slivers.len(),
                 "{kind:?}: {} leaf entries for {} triangles",
                 bvh.leaf_triangles.len(),
                 mesh.len()

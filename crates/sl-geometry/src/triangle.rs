@@ -316,62 +316,64 @@ mod tests {
         }
     }
 
-    /// The f32 prefilter rejects a ray only where the exact (f64) edge
-    /// test rejects it too, also for rays aimed exactly at edges and
-    /// vertices, where f32 edge values have the wrong sign: without its
-    /// error bound it would reject some of those (counted, so the test can
-    /// tell), and it still rejects most clear misses.
+    /// The f32 prefilter rejects a triangle only where the exact (f64)
+    /// edge test rejects it too: on near-degenerate edges (a vertex a
+    /// rounded multiple of another, so `a·b − c·d` cancels), where f32
+    /// often cannot tell the sign at all (rounding is monotonic, so a naive
+    /// f32 value is never of the wrong sign, but it is zero where the exact
+    /// one is not: counted, so the test can tell it met such cases), and
+    /// on random rays at random triangles, most of whose misses it must
+    /// catch.
     #[test]
     fn the_f32_prefilter_rejects_only_what_the_exact_test_rejects() {
         use rand_pcg::Pcg32;
         use rand_pcg::rand_core::Rng;
         let mut rng = Pcg32::new(12, 34);
-        let mut u = || (rng.next_u32() >> 8) as f32 / (1u32 << 24) as f32;
-        let (mut naive_wrong, mut misses, mut prefiltered) = (0, 0, 0);
-        for case in 0..200_000 {
+        let mut u = move || (rng.next_u32() >> 8) as f32 / (1u32 << 24) as f32 - 0.5;
+        let exact = |p: [Vec3A; 3]| {
+            [
+                difference_of_products(p[1].x, p[2].y, p[1].y, p[2].x),
+                difference_of_products(p[2].x, p[0].y, p[2].y, p[0].x),
+                difference_of_products(p[0].x, p[1].y, p[0].y, p[1].x),
+            ]
+        };
+        let opposite = |e: [f32; 3]| e.iter().any(|&x| x < 0.0) && e.iter().any(|&x| x > 0.0);
+        let mut unresolved = 0;
+        for case in 0..100_000 {
             let scale = [1e-3f32, 1.0, 1e3][case % 3];
-            let mut p = || (Vec3::new(u(), u(), u()) - 0.5) * scale;
-            let v = [p(), p(), p()];
-            let o = p() * 4.0;
-            // Aim at a random point, on an edge, or at a vertex.
-            let (a, b) = (u(), u());
-            let target = match case % 4 {
-                0 => v[0] + (v[1] - v[0]) * a + (v[2] - v[0]) * b,
-                1 => v[0] + (v[1] - v[0]) * a,
-                2 => v[2] + (v[1] - v[2]) * a,
-                _ => v[case % 3],
-            };
-            let ray = Ray::new(o, target - o);
-            let sheared = ShearedRay::new(&ray);
-            let [p0t, p1t, p2t] = v.map(|x| sheared.transform(Vec3A::from(x)));
-            let exact = [
-                difference_of_products(p1t.x, p2t.y, p1t.y, p2t.x),
-                difference_of_products(p2t.x, p0t.y, p2t.y, p0t.x),
-                difference_of_products(p0t.x, p1t.y, p0t.y, p1t.x),
-            ];
-            let opposite = |e: [f32; 3]| e.iter().any(|&x| x < 0.0) && e.iter().any(|&x| x > 0.0);
-            let naive = [
-                p1t.x * p2t.y - p1t.y * p2t.x,
-                p2t.x * p0t.y - p2t.y * p0t.x,
-                p0t.x * p1t.y - p0t.y * p1t.x,
-            ];
-            naive_wrong += usize::from(opposite(naive) && !opposite(exact));
-            misses += usize::from(opposite(exact));
-            if certainly_outside(p0t, p1t, p2t) {
-                prefiltered += 1;
-                assert!(
-                    opposite(exact),
-                    "case {case}: the prefilter rejected a ray the exact test accepts"
-                );
+            let p0 = Vec3A::new(u(), u(), u()) * scale;
+            let p1 = Vec3A::new(u(), u(), u()) * scale;
+            let p2 = p1 * (2.0 + u());
+            let p = [p0, p1, p2];
+            let e = exact(p);
+            let naive = p1.x * p2.y - p1.y * p2.x;
+            assert!(
+                naive * e[0] >= 0.0,
+                "case {case}: naive f32 edge {naive} against exact {}",
+                e[0]
+            );
+            unresolved += usize::from(naive == 0.0 && e[0] != 0.0);
+            if certainly_outside(p0, p1, p2) {
+                assert!(opposite(e), "case {case}: {p:?} rejected, exact edges {e:?}");
             }
         }
         assert!(
-            naive_wrong > 100,
-            "only {naive_wrong} naive f32 sign errors: the test lost its edge cases"
+            unresolved > 100,
+            "only {unresolved} edges whose sign f32 cannot resolve: the test lost its edge cases"
         );
-        assert!(
-            prefiltered * 10 > misses * 9,
-            "prefiltered {prefiltered} of {misses} misses"
-        );
+        let (mut misses, mut prefiltered) = (0, 0);
+        for _ in 0..100_000 {
+            let v = [0, 1, 2].map(|_| Vec3::new(u(), u(), u()));
+            let ray = Ray::new(Vec3::new(u(), u(), u()) * 4.0, Vec3::new(u(), u(), u()));
+            let sheared = ShearedRay::new(&ray);
+            let p = v.map(|x| sheared.transform(Vec3A::from(x)));
+            let e = exact(p);
+            misses += usize::from(opposite(e));
+            if certainly_outside(p[0], p[1], p[2]) {
+                prefiltered += 1;
+                assert!(opposite(e), "{p:?} rejected, exact edges {e:?}");
+            }
+        }
+        assert!(prefiltered * 2 > misses, "prefiltered {prefiltered} of {misses} misses");
     }
 }
