@@ -172,11 +172,12 @@ fn photons_pass_a_checkerboard_mask_half_the_time() {
                 seed: 3,
                 max_depth: 0,
                 kind: MapKind::Global,
+                pilot: 0,
             },
         );
         // The floor's photons (y = 0): the sheet keeps the ones it stops.
         let on_floor = traced.photons.iter().filter(|p| p.position.y < 0.5);
-        on_floor.map(|p| p.flux.x as f64).sum::<f64>()
+        on_floor.map(|p| p.flux().x as f64).sum::<f64>()
     };
     for between in [Between::Checkerboard, Between::HalfOpaque] {
         let share = floor_flux(between) / floor_flux(Between::Nothing);

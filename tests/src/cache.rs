@@ -92,6 +92,7 @@ fn gradients_lower_the_error_at_an_equal_record_count() {
             seed: 3,
             max_depth: 8,
             kind: sl_photon::MapKind::Global,
+            pilot: 0,
         },
     );
     let map = sl_photon::PhotonMap::new(traced.photons, traced.emitted);

@@ -84,6 +84,7 @@ fn first_hit_photons_carry_the_emitted_power() {
             seed: 9,
             max_depth: 10,
             kind: MapKind::Global,
+            pilot: 0,
         },
     );
     let power: glam::DVec3 = scene.lights.iter().map(|l| l.power(scene.radius()).as_dvec3()).sum();
@@ -95,6 +96,40 @@ fn first_hit_photons_carry_the_emitted_power() {
             "channel {c}: stored {} vs emitted {}",
             traced.first_hit_flux[c],
             power[c]
+        );
+    }
+}
+
+/// Photons keep no index (issue 15's 24-byte photon): the split's pilot,
+/// the first emitted photons, is counted while tracing. The photons the
+/// first `m` of 300,000 emitted photons store are exactly those a trace of
+/// `m` photons stores (their streams are keyed by index, roulette does not
+/// depend on the flux's scale), at a block's start, inside one, in the
+/// second wave of blocks and at the end.
+#[test]
+fn the_pilot_count_is_where_the_pilot_photons_end() {
+    let scene = sl_render::load_scene(&workspace_root().join("scenes/spotlight-room.gltf"), 8, 6).unwrap();
+    let trace = |emitted: u64, pilot: u64| {
+        trace_photons(
+            &scene,
+            &TraceSettings {
+                emitted,
+                seed: 4,
+                max_depth: 6,
+                kind: MapKind::Global,
+                pilot,
+            },
+        )
+    };
+    let positions = |ps: &[sl_photon::Photon]| ps.iter().map(|p| p.position).collect::<Vec<_>>();
+    for m in [0, 4096, 5_000, 270_000, 300_000, 400_000] {
+        let all = trace(300_000, m);
+        let first = trace(m.min(300_000), 0);
+        assert_eq!(all.pilot_stored, first.photons.len(), "pilot of {m}");
+        assert_eq!(
+            positions(&all.photons[..all.pilot_stored]),
+            positions(&first.photons),
+            "pilot of {m}"
         );
     }
 }
@@ -389,15 +424,15 @@ fn importance_emission_puts_most_sun_photons_inside_the_sun_room() {
         let (pass, stats) = PhotonPass::build(&scene, &settings);
         let photons = &pass.irradiance.as_ref().unwrap().map().photons;
         let is_inside = |p: &&sl_photon::Photon| {
-            let q = p.position + 0.01 * p.normal;
+            let q = p.position + 0.01 * p.normal();
             q.cmpgt(min).all() && q.cmplt(max).all()
         };
         let inside = photons.iter().filter(is_inside).count();
         let share = inside as f64 / photons.len() as f64;
         let (mut flux, mut flux2) = (0.0f64, 0.0f64);
-        for p in photons.iter().filter(is_inside).filter(|p| p.depth == 0) {
-            flux += f64::from(p.flux.x);
-            flux2 += f64::from(p.flux.x).powi(2);
+        for p in photons.iter().filter(is_inside).filter(|p| p.depth() == 0) {
+            flux += f64::from(p.flux().x);
+            flux2 += f64::from(p.flux().x).powi(2);
         }
         let sigma = (flux2 - flux * flux / emitted as f64).max(0.0).sqrt();
         eprintln!(

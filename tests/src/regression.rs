@@ -74,23 +74,18 @@ fn unlit_huge_geometry_does_not_inflate_the_automatic_radius() {
 fn a_bright_spot_record_does_not_serve_points_outside_its_disc() {
     // A dim floor photon every 10 cm, and 1000 photons on one point.
     let mut photons: Vec<Photon> = (0..100u32)
-        .map(|i| Photon {
-            position: Vec3::new((i % 10) as f32 * 0.1, 0.0, (i / 10) as f32 * 0.1),
-            wi: Vec3::Y,
-            flux: Vec3::splat(1e-3),
-            normal: Vec3::Y,
-            index: i,
-            depth: 0,
+        .map(|i| {
+            Photon::new(
+                Vec3::new((i % 10) as f32 * 0.1, 0.0, (i / 10) as f32 * 0.1),
+                Vec3::Y,
+                Vec3::splat(1e-3),
+                Vec3::Y,
+                0,
+            )
         })
         .collect();
-    photons.extend((0..1000u32).map(|i| Photon {
-        position: Vec3::new(0.55, 0.0, 0.55),
-        wi: Vec3::Y,
-        flux: Vec3::splat(1e-3),
-        normal: Vec3::Y,
-        index: 100 + i,
-        depth: 0,
-    }));
+    photons
+        .extend((0..1000u32).map(|_| Photon::new(Vec3::new(0.55, 0.0, 0.55), Vec3::Y, Vec3::splat(1e-3), Vec3::Y, 0)));
     let map = PhotonMap::new(photons, 1100);
     let pre = PrecomputedIrradiance::build(map, 1, &Estimate { k: 10, max_radius: 0.5 });
     let mut s = Vec::new();

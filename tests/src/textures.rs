@@ -142,6 +142,7 @@ fn emissive_textured_quad_emits_the_texture_average_times_area_times_pi() {
             seed: 4,
             max_depth: 10,
             kind: MapKind::Global,
+            pilot: 0,
         },
     );
     assert_eq!(traced.escaped, 0);

@@ -97,15 +97,18 @@ fn auto_radius(k: u32, stored: usize, scene: &Scene) -> f32 {
     if r > 0.0 { r.min(cap) } else { cap }
 }
 
-fn trace(scene: &Scene, kind: MapKind) -> PhotonMap {
+/// A map of `kind` and how many of its photons the split's pilot (the
+/// first tenth of the emitted ones) stored.
+fn trace(scene: &Scene, kind: MapKind) -> (PhotonMap, usize) {
     let settings = TraceSettings {
         emitted: EMITTED,
         seed: SEED,
         max_depth: MAX_DEPTH,
         kind,
+        pilot: sl_split::pilot_photons(EMITTED, 0.1),
     };
     let traced = trace_photons(scene, &settings);
-    PhotonMap::new(traced.photons, traced.emitted)
+    (PhotonMap::new(traced.photons, traced.emitted), traced.pilot_stored)
 }
 
 /// Benchmarks `run` as `group/name` in `g`, keeping each sample's seconds
@@ -151,12 +154,12 @@ fn main() {
 
     // Pass 1, as `photon_pass` builds it.
     let t = Instant::now();
-    let global = trace(&scene, MapKind::Global);
+    let (global, pilot) = trace(&scene, MapKind::Global);
     let estimate = Estimate {
         k: K as usize,
         max_radius: auto_radius(K, global.len(), &scene),
     };
-    let caustic = has_specular_paths(&scene).then(|| trace(&scene, MapKind::Caustic));
+    let caustic = has_specular_paths(&scene).then(|| trace(&scene, MapKind::Caustic).0);
     let area = scene.mesh().total_area();
     let settings = SplitSettings {
         voxel_edge: sl_split::auto_voxel_edge(K as usize, global.len(), area).max(1e-6 * scene.radius()),
@@ -164,7 +167,7 @@ fn main() {
         emax: EmaxRule::Factor(10.0),
         eavg: None,
     };
-    let split = split_photons(&global.photons, global.emitted, area, &settings);
+    let split = split_photons(&global.photons, pilot, area, &settings);
     assert!(
         !split.voxels.is_empty(),
         "the spotlight room must have high-energy voxels"
@@ -343,7 +346,11 @@ fn cell_order(k: &VoxelKey) -> u64 {
 /// The passes of the scaling group (module doc), at voxel edge `edge`.
 fn scaling_passes(global: &PhotonMap, estimate: &Estimate, edge: f32) -> Vec<ScaledPass> {
     let grid = VoxelGrid { edge };
-    let keys: Vec<VoxelKey> = global.photons.iter().map(|p| grid.key(p.position, p.normal)).collect();
+    let keys: Vec<VoxelKey> = global
+        .photons
+        .iter()
+        .map(|p| grid.key(p.position, p.normal()))
+        .collect();
     let mut cells = keys.clone();
     cells.sort_unstable();
     cells.dedup();
@@ -371,7 +378,7 @@ fn scaling_passes(global: &PhotonMap, estimate: &Estimate, edge: f32) -> Vec<Sca
                 emax: EmaxRule::Absolute(0.0),
                 eavg: None,
             };
-            let split = split_photons(&photons, global.emitted, 1.0, &settings);
+            let split = split_photons(&photons, photons.len(), 1.0, &settings);
             assert_eq!(split.voxels.len(), n);
             let map = PhotonMap::new(photons, global.emitted);
             let irradiance = PrecomputedIrradiance::build_split(map, split.is_high.clone(), PRECOMPUTE_EVERY, estimate);

@@ -619,8 +619,8 @@ impl FinalGather {
             }
             let sample = match high.target {
                 ExplicitTarget::Photon => {
-                    let p = high.split.sample_photon(v, state.rng);
-                    if p.depth as u32 > budget || below(p.position - x.p) || high.is_near(x.p, p.position) {
+                    let p = high.split.sample_photon(v, &high.irradiance.map().photons, state.rng);
+                    if p.depth() as u32 > budget || below(p.position - x.p) || high.is_near(x.p, p.position) {
                         continue; // no contribution, but not a miss
                     }
                     photon_sample(scene, &sp, x.p, n, p, v.count, p_v)
@@ -697,16 +697,16 @@ pub(crate) fn photon_sample(
     // The hit's side facing x must be the side the photon arrived on: the
     // distance test alone took the outside of a wall for a photon just
     // inside it (light leaked out of a closed box).
-    if n_y.dot(p.normal) < PHOTON_SURFACE_COS_MIN {
+    if n_y.dot(p.normal()) < PHOTON_SURFACE_COS_MIN {
         return None;
     }
     let (cos_x, cos_y) = (n.dot(w), n_y.dot(-w));
-    if cos_x <= 0.0 || cos_y <= 0.0 || p.normal.dot(-w) <= 0.0 {
+    if cos_x <= 0.0 || cos_y <= 0.0 || p.normal().dot(-w) <= 0.0 {
         return None;
     }
     // ρ(y)/π · Φ_v in place of Li · A (Φ_v ≈ count · the photon's flux).
     Some(ExplicitSample {
-        irradiance: rho_y * FRAC_1_PI * p.flux * count as f32 * (cos_x * cos_y / (l2 * p_v)),
+        irradiance: rho_y * FRAC_1_PI * p.flux() * count as f32 * (cos_x * cos_y / (l2 * p_v)),
         dir: w,
         distance: l2.sqrt(),
         n_y,
@@ -821,7 +821,7 @@ fn caustic_irradiance(
         hit.p,
         facing(hit.n_geom, wo),
         est,
-        |p| (p.depth as u32) <= budget,
+        |p| (p.depth() as u32) <= budget,
         &mut state.scratch.neighbours,
     ))
 }

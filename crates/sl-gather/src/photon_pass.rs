@@ -38,7 +38,7 @@ use sl_photon::{
     has_specular_paths, photon_depth_budget, trace_photons, trace_photons_guided,
 };
 use sl_scene::Scene;
-use sl_split::{EmaxRule, LightTree, Split, SplitSettings, scene_eavg, split_photons};
+use sl_split::{EmaxRule, LightTree, Split, SplitSettings, pilot_photons, scene_eavg, split_photons};
 use std::time::Instant;
 
 /// A length that pass 1 may choose itself.
@@ -351,12 +351,12 @@ impl PhotonPass {
         let caustic = trace_map(scene, s, MapKind::Caustic, s.caustic, None, || {
             has_specular_paths(scene)
         });
-        let (global, global_stats) = global;
+        let (global, global_stats, pilot_stored) = global;
         let emission = emission.map(|(importance, stats)| EmissionStats {
             received_share: global.as_ref().map_or(0.0, |m| importance.received_share(&m.photons)),
             ..stats
         });
-        let (caustic, caustic_stats) = caustic;
+        let (caustic, caustic_stats, _) = caustic;
         let typical = global.as_ref().map_or(0.0, |m| m.typical_radius(s.k as usize));
         let estimate = Estimate {
             k: s.k as usize,
@@ -370,7 +370,12 @@ impl PhotonPass {
         let t = Instant::now();
         let (mut high, mut split_stats) = (None, None);
         if let (Some(map), Some(rule)) = (&global, &s.split) {
-            let (h, stats) = split_map(scene, (map, &estimate), (rule, s, pilot.as_ref()), typical);
+            let (h, stats) = split_map(
+                scene,
+                (map, pilot_stored, &estimate),
+                (rule, s, pilot.as_ref()),
+                typical,
+            );
             split_stats = Some(stats);
             high = h;
         }
@@ -490,7 +495,8 @@ fn learn_emission(
 
 /// One photon map of `kind` from `emitted` photons (emitted as `guide`
 /// learned, if given), or why not: `reachable` says whether light can
-/// reach where the map stores.
+/// reach where the map stores; with how many of its photons the split's
+/// pilot (the first photons emitted) stored.
 fn trace_map(
     scene: &Scene,
     s: &PhotonSettings,
@@ -498,7 +504,7 @@ fn trace_map(
     emitted: u64,
     guide: Option<&EmissionGuide>,
     reachable: impl FnOnce() -> bool,
-) -> (Option<PhotonMap>, MapStats) {
+) -> (Option<PhotonMap>, MapStats, usize) {
     let skipped = if s.max_depth < 2 {
         Some(MapSkipped::TooShallow)
     } else if !reachable() {
@@ -512,7 +518,7 @@ fn trace_map(
         None
     };
     if let Some(why) = skipped {
-        return (None, MapStats::Skipped(why));
+        return (None, MapStats::Skipped(why), 0);
     }
     let settings = TraceSettings {
         emitted,
@@ -520,14 +526,16 @@ fn trace_map(
         // Paths of at most max_depth bounces, as the path tracer's.
         max_depth: photon_depth_budget(kind, s.max_depth).unwrap_or(0),
         kind,
+        pilot: s.split.map_or(0, |rule| pilot_photons(emitted, rule.pilot_fraction)),
     };
     let traced = match guide {
         Some(g) => trace_photons_guided(scene, &settings, g),
         None => trace_photons(scene, &settings),
     };
+    let pilot = traced.pilot_stored;
     let map = PhotonMap::new(traced.photons, traced.emitted);
     let stored = map.len();
-    (Some(map), MapStats::Traced { emitted, stored })
+    (Some(map), MapStats::Traced { emitted, stored }, pilot)
 }
 
 /// The split of the global map (paper §3): its figures, and — when some
@@ -536,7 +544,7 @@ fn trace_map(
 /// (with `pilot`, the camera pilot already traced for an aspect).
 fn split_map(
     scene: &Scene,
-    (map, estimate): (&PhotonMap, &Estimate),
+    (map, pilot_stored, estimate): (&PhotonMap, usize, &Estimate),
     (rule, s, pilot): (&SplitRule, &PhotonSettings, Option<&(f32, Pilot)>),
     typical: f32,
 ) -> (Option<HighPass>, SplitStats) {
@@ -545,7 +553,7 @@ fn split_map(
         Length::Auto => 2.0 * typical,
     };
     let area = scene.mesh().total_area();
-    let eavg_scene = scene_eavg(&map.photons, map.emitted, area, rule.pilot_fraction);
+    let eavg_scene = scene_eavg(&map.photons[..pilot_stored], area, rule.pilot_fraction);
     let eavg_importance = match rule.eavg {
         EavgRule::Scene => None,
         EavgRule::Importance { aspect } => match pilot {
@@ -559,7 +567,7 @@ fn split_map(
         emax: rule.emax,
         eavg: Some(eavg_importance.unwrap_or(eavg_scene)),
     };
-    let split = split_photons(&map.photons, map.emitted, area, &settings);
+    let split = split_photons(&map.photons, pilot_stored, area, &settings);
     let stats = SplitStats {
         voxel_edge: settings.voxel_edge,
         eavg: split.eavg,

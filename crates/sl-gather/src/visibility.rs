@@ -253,12 +253,15 @@ impl Learner<'_> {
         let Some(budget) = self.max_depth.checked_sub(x.depth + 2) else {
             return w;
         };
-        let p = self.high.split.sample_photon(v, rng);
+        let p = self
+            .high
+            .split
+            .sample_photon(v, &self.high.irradiance.map().photons, rng);
         t.1 += 1;
         let (sp, to) = (x.hit.surface_point(), p.position - x.hit.p);
         // The tests explicit_samples makes before tracing: a ray that fails
         // them brings nothing, as one that misses.
-        if p.depth as u32 > budget
+        if p.depth() as u32 > budget
             || to.dot(x.hit.n_geom) * x.n.dot(x.hit.n_geom) <= 0.0
             || self.high.is_near(x.hit.p, p.position)
         {
@@ -336,14 +339,13 @@ pub(crate) mod tests {
             .map(|i| {
                 let (s, j) = ((i % centres.len() as u32) as usize, i / centres.len() as u32);
                 let jitter = Vec3::new((j % 10) as f32, 0.0, (j / 10) as f32) * 4e-3;
-                Photon {
-                    position: centres[s] + jitter,
-                    wi: Vec3::Y,
-                    flux: Vec3::splat(1e-3 * (1 + s) as f32),
-                    normal: Vec3::Y,
-                    index: i,
-                    depth: 0,
-                }
+                Photon::new(
+                    centres[s] + jitter,
+                    Vec3::Y,
+                    Vec3::splat(1e-3 * (1 + s) as f32),
+                    Vec3::Y,
+                    0,
+                )
             })
             .collect();
         let settings = SplitSettings {
@@ -352,7 +354,7 @@ pub(crate) mod tests {
             emax: EmaxRule::Absolute(0.0),
             eavg: None,
         };
-        let split = split_photons(&photons, n as u64, 1.0, &settings);
+        let split = split_photons(&photons, photons.len(), 1.0, &settings);
         assert_eq!(split.voxels.len(), centres.len(), "one voxel per spot");
         let estimate = Estimate { k: 10, max_radius: 0.1 };
         let irradiance =

@@ -232,14 +232,14 @@ fn room_photons(rects: &[Rect], n: usize) -> Vec<Photon> {
     let mut rng = RandomStream::keyed(7, 2, 0);
     surface_points(rects, n, 1)
         .into_iter()
-        .enumerate()
-        .map(|(i, (position, normal))| Photon {
-            position,
-            wi: hemisphere(normal, &mut rng),
-            flux: Vec3::splat(1.0 / n as f32),
-            normal,
-            index: i as u32,
-            depth: 0,
+        .map(|(position, normal)| {
+            Photon::new(
+                position,
+                hemisphere(normal, &mut rng),
+                Vec3::splat(1.0 / n as f32),
+                normal,
+                0,
+            )
         })
         .collect()
 }
@@ -280,7 +280,7 @@ fn gather_accept(photons: &[Photon], x: Vec3, n: Vec3, r: f32) -> impl Fn(u32) -
     let thickness = 0.25 * r;
     move |i| {
         let p = &photons[i as usize];
-        p.normal.dot(n) > 0.5 && p.wi.dot(n) > 0.0 && (p.position - x).dot(n).abs() <= thickness
+        p.normal().dot(n) > 0.5 && p.wi().dot(n) > 0.0 && (p.position - x).dot(n).abs() <= thickness
     }
 }
 
@@ -475,6 +475,7 @@ fn settings(emitted: u64, seed: u64) -> TraceSettings {
         seed,
         max_depth: MAX_DEPTH,
         kind: MapKind::Global,
+        pilot: 0,
     }
 }
 
@@ -528,7 +529,7 @@ fn precompute_benches(c: &mut Criterion) {
     let full = sites
         .iter()
         .filter(|p| {
-            map.gather(p.position, p.normal, &est, &mut scratch);
+            map.gather(p.position, p.normal(), &est, &mut scratch);
             scratch.len() == K
         })
         .count();
@@ -557,7 +558,7 @@ fn precompute_benches(c: &mut Criterion) {
 
     // Lookups at the hits of another photon set (other seed), as gather rays would.
     let other = trace_photons(&scene, &settings(100_000, 2)).photons;
-    let queries: Vec<(Vec3, Vec3)> = other.iter().take(LOOKUPS).map(|p| (p.position, p.normal)).collect();
+    let queries: Vec<(Vec3, Vec3)> = other.iter().take(LOOKUPS).map(|p| (p.position, p.normal())).collect();
     let found = queries
         .iter()
         .filter(|(x, n)| pre.lookup(*x, *n, &mut scratch) != Vec3::ZERO)

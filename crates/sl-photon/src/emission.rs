@@ -132,7 +132,7 @@ impl ImportancePoints {
         }
         let received = photons
             .par_iter()
-            .filter(|p| self.receives(p.position, p.normal))
+            .filter(|p| self.receives(p.position, p.normal()))
             .count();
         received as f64 / photons.len() as f64
     }
@@ -396,6 +396,7 @@ impl EmissionGuide {
             seed: s.seed,
             max_depth: s.max_depth,
             kind: crate::MapKind::Global,
+            pilot: 0,
         };
         // Per block: per cell its score, its received photons (pilot
         // photons with a received hit) and its pilot photons; stored
@@ -413,11 +414,11 @@ impl EmissionGuide {
                     };
                     let cell = grids[e.light].map(|(disc, dir)| offset[e.light] + cell_of(disc, dir, e.u1, e.u2));
                     path.photons.clear();
-                    trace_path(scene, &trace, e, i, &mut rng, &mut path);
+                    trace_path(scene, &trace, e, &mut rng, &mut path);
                     let mut score = 0.0f64;
                     for p in &path.photons {
-                        if importance.receives(p.position, p.normal) {
-                            score += luminance(p.flux).max(0.0) as f64;
+                        if importance.receives(p.position, p.normal()) {
+                            score += luminance(p.flux()).max(0.0) as f64;
                             received += 1;
                         }
                     }
@@ -531,6 +532,7 @@ mod tests {
             seed: 3,
             max_depth: 0,
             kind: MapKind::Global,
+            pilot: 0,
         }
     }
 
@@ -615,8 +617,8 @@ mod tests {
         let expect_floor = SUN as f64 * cos * (2.0 * FLOOR as f64).powi(2);
         let traced = trace_photons_guided(&scene, &settings(n), &guide);
         let (mut patch, mut patch2, mut floor, mut floor2, mut in_patch_count) = (0.0, 0.0, 0.0, 0.0, 0usize);
-        for p in traced.photons.iter().filter(|p| p.depth == 0) {
-            let f = p.flux.x as f64;
+        for p in traced.photons.iter().filter(|p| p.depth() == 0) {
+            let f = p.flux().x as f64;
             floor += f;
             floor2 += f * f;
             if in_patch(p.position) {
@@ -637,7 +639,7 @@ mod tests {
                 "{what}: flux {got} W vs {expect} W (σ {sd})"
             );
         }
-        let share = in_patch_count as f64 / traced.photons.iter().filter(|p| p.depth == 0).count() as f64;
+        let share = in_patch_count as f64 / traced.photons.iter().filter(|p| p.depth() == 0).count() as f64;
         assert!(share > 0.5, "only {share} of the first hits in the received patch");
         // Emitted flux in total: the sun's power through its disc, within 4 σ.
         let mut rng_sum = (0.0f64, 0.0f64);
@@ -721,7 +723,7 @@ mod tests {
                 traced
                     .photons
                     .iter()
-                    .map(|p| (p.position.to_array().map(f32::to_bits), p.flux.x.to_bits()))
+                    .map(|p| (p.position.to_array().map(f32::to_bits), p.flux().x.to_bits()))
                     .collect::<Vec<_>>()
             })
         };

@@ -42,6 +42,46 @@ struct SiteEstimate {
     radius2: f32,
 }
 
+/// Records per page of [`Estimates`].
+const PAGE: usize = 1024;
+
+/// The records' memoised estimates, in pages allocated when a lookup first
+/// needs one of their records: 32 bytes a record only where lookups go
+/// (issue 15: at 10 M photons the slots for every record were a fifth of
+/// pass 1's memory, most of them never filled in a tile or a small image).
+#[derive(Clone, Debug, Default)]
+struct Estimates {
+    pages: Vec<OnceLock<Box<[OnceLock<SiteEstimate>]>>>,
+    len: usize,
+}
+
+impl Estimates {
+    fn new(len: usize) -> Self {
+        Self {
+            pages: (0..len.div_ceil(PAGE)).map(|_| OnceLock::new()).collect(),
+            len,
+        }
+    }
+
+    /// Record `j`'s estimate, `estimate()` at its first use.
+    fn get_or_init(&self, j: usize, estimate: impl FnOnce() -> SiteEstimate) -> &SiteEstimate {
+        let page = self.pages[j / PAGE].get_or_init(|| {
+            let first = j / PAGE * PAGE;
+            (first..(first + PAGE).min(self.len)).map(|_| OnceLock::new()).collect()
+        });
+        page[j % PAGE].get_or_init(estimate)
+    }
+
+    /// How many are estimated.
+    fn estimated(&self) -> usize {
+        self.pages
+            .iter()
+            .filter_map(OnceLock::get)
+            .map(|page| page.iter().filter(|e| e.get().is_some()).count())
+            .sum()
+    }
+}
+
 /// Records of precomputed irradiance with a kd-tree for lookups, and the
 /// photon map they are estimated from: where no record may serve a query,
 /// the map's own density estimate does (DESIGN.md: a missing record is a
@@ -51,7 +91,7 @@ pub struct PrecomputedIrradiance {
     /// Record `j` sits at photon `j · every` of the map.
     every: usize,
     /// The records' estimates, computed at first use.
-    estimates: Vec<OnceLock<SiteEstimate>>,
+    estimates: Estimates,
     /// Over the record sites' positions (indices are record numbers).
     tree: KdTree,
     map: PhotonMap,
@@ -117,11 +157,11 @@ impl PrecomputedIrradiance {
     pub fn build_split(map: PhotonMap, high: Vec<bool>, every: usize, est: &Estimate) -> Self {
         assert!(high.is_empty() || high.len() == map.len(), "one class per photon");
         let every = every.max(1);
-        let positions: Vec<Vec3> = map.photons.iter().step_by(every).map(|p| p.position).collect();
+        let sites = map.len().div_ceil(every);
         Self {
             every,
-            estimates: (0..positions.len()).map(|_| OnceLock::new()).collect(),
-            tree: KdTree::build(&positions),
+            estimates: Estimates::new(sites),
+            tree: KdTree::from_points(map.photons.iter().step_by(every).map(|p| p.position)),
             map_max_depth: map.max_depth(),
             map,
             estimate: *est,
@@ -132,14 +172,14 @@ impl PrecomputedIrradiance {
     /// Estimates every record now, in parallel (a benchmark's or a test's
     /// eager baseline; lookups estimate what they need by themselves).
     pub fn estimate_all(&self) {
-        (0..self.estimates.len() as u32).into_par_iter().for_each(|j| {
+        (0..self.len() as u32).into_par_iter().for_each(|j| {
             self.site_estimate(j);
         });
     }
 
     /// Records estimated so far.
     pub fn estimated(&self) -> usize {
-        self.estimates.iter().filter(|e| e.get().is_some()).count()
+        self.estimates.estimated()
     }
 
     /// Record `j` (estimated now if no lookup needed it yet).
@@ -151,7 +191,7 @@ impl PrecomputedIrradiance {
         let e = self.site_estimate(j as u32);
         IrradianceRecord {
             position: p.position,
-            normal: p.normal,
+            normal: p.normal(),
             irradiance: e.parts.all,
             high: e.parts.high,
             radius2: e.radius2,
@@ -170,7 +210,7 @@ impl PrecomputedIrradiance {
 
     /// Record `j`'s estimate, computed on first use.
     fn site_estimate(&self, j: u32) -> &SiteEstimate {
-        self.estimates[j as usize].get_or_init(|| {
+        self.estimates.get_or_init(j as usize, || {
             let classes = (!self.high.is_empty()).then_some(self.high.as_slice());
             let mut scratch = Vec::with_capacity(self.estimate.k);
             let (parts, radius2) = self.map.irradiance_at_photon(
@@ -211,12 +251,12 @@ impl PrecomputedIrradiance {
 
     /// Number of records.
     pub fn len(&self) -> usize {
-        self.estimates.len()
+        self.estimates.len
     }
 
     /// True without records.
     pub fn is_empty(&self) -> bool {
-        self.estimates.is_empty()
+        self.estimates.len == 0
     }
 
     /// Irradiance at `x` (normal `n`, on the side of interest): the nearest
@@ -251,7 +291,7 @@ impl PrecomputedIrradiance {
     fn lookup_visible_part(&self, x: Vec3, n: Vec3, part: Part, bvh: &Bvh, scratch: &mut Vec<Neighbour>) -> Vec3 {
         let in_view = |nb: &Neighbour| {
             let r = self.site(nb.index);
-            visible(x, n, r.position, r.normal, bvh)
+            visible(x, n, r.position, r.normal(), bvh)
         };
         // The nearest record alone first: k = 1 prunes the search hardest,
         // and it is nearly always in view.
@@ -285,7 +325,7 @@ impl PrecomputedIrradiance {
                 }),
             };
         }
-        let in_view = |p: &Photon| bvh.is_none_or(|bvh| visible(x, n, p.position, p.normal, bvh));
+        let in_view = |p: &Photon| bvh.is_none_or(|bvh| visible(x, n, p.position, p.normal(), bvh));
         let classes = (!self.high.is_empty()).then_some(self.high.as_slice());
         let scale = self.map.gather_non_sites(x, n, &self.estimate, self.every, scratch);
         let (e, _) = self.map.disc_estimate(&self.estimate, None, in_view, classes, scratch);
@@ -310,7 +350,7 @@ impl PrecomputedIrradiance {
         if max_depth >= self.map_max_depth as u32 {
             return self.lookup_visible_part(x, n, part, bvh, scratch);
         }
-        self.visible_estimate(x, n, part, bvh, |p| (p.depth as u32) <= max_depth, scratch)
+        self.visible_estimate(x, n, part, bvh, |p| (p.depth() as u32) <= max_depth, scratch)
     }
 
     /// The map's density estimate at `x` of `part` over the photons
@@ -330,7 +370,7 @@ impl PrecomputedIrradiance {
             x,
             n,
             &self.estimate,
-            |p| accept(p) && visible(x, n, p.position, p.normal, bvh),
+            |p| accept(p) && visible(x, n, p.position, p.normal(), bvh),
             classes,
             scratch,
         );
@@ -350,7 +390,7 @@ impl PrecomputedIrradiance {
                 // The normal test first: it is cheap, and a record that
                 // fails it need not be estimated.
                 let site = self.site(i);
-                site.normal.dot(n) > LOOKUP_NORMAL_COS_MIN
+                site.normal().dot(n) > LOOKUP_NORMAL_COS_MIN
                     && site.position.distance_squared(x) <= self.site_estimate(i).radius2
             },
             scratch,
@@ -397,13 +437,14 @@ mod tests {
     fn poisson_floor(n: u32, side: f32, seed: u64) -> Vec<Photon> {
         let mut rng = sl_geometry::sampling::RandomStream::keyed(seed, 0, 0);
         (0..n)
-            .map(|i| Photon {
-                position: Vec3::new(rng.uniform() * side, 0.0, rng.uniform() * side),
-                wi: Vec3::Y,
-                flux: Vec3::splat(1e-3),
-                normal: Vec3::Y,
-                index: i,
-                depth: 0,
+            .map(|_| {
+                Photon::new(
+                    Vec3::new(rng.uniform() * side, 0.0, rng.uniform() * side),
+                    Vec3::Y,
+                    Vec3::splat(1e-3),
+                    Vec3::Y,
+                    0,
+                )
             })
             .collect()
     }
@@ -413,14 +454,13 @@ mod tests {
         let mut photons = Vec::new();
         for i in 0..400u32 {
             let (x, z) = ((i % 20) as f32 * 0.05, (i / 20) as f32 * 0.05);
-            photons.push(Photon {
-                position: Vec3::new(x, 0.0, z),
-                wi: Vec3::Y,
-                flux: Vec3::splat(0.01),
-                normal: Vec3::Y,
-                index: i,
-                depth: 0,
-            });
+            photons.push(Photon::new(
+                Vec3::new(x, 0.0, z),
+                Vec3::Y,
+                Vec3::splat(0.01),
+                Vec3::Y,
+                0,
+            ));
         }
         let map = PhotonMap::new(photons, 400);
         let est = Estimate { k: 20, max_radius: 0.3 };
@@ -440,13 +480,14 @@ mod tests {
     #[test]
     fn lookup_visible_does_not_see_through_a_wall() {
         let photons: Vec<Photon> = (0..400u32)
-            .map(|i| Photon {
-                position: Vec3::new(-0.01 - (i % 20) as f32 * 0.01, 0.0, (i / 20) as f32 * 0.01),
-                wi: Vec3::Y,
-                flux: Vec3::splat(0.01),
-                normal: Vec3::Y,
-                index: i,
-                depth: 0,
+            .map(|i| {
+                Photon::new(
+                    Vec3::new(-0.01 - (i % 20) as f32 * 0.01, 0.0, (i / 20) as f32 * 0.01),
+                    Vec3::Y,
+                    Vec3::splat(0.01),
+                    Vec3::Y,
+                    0,
+                )
             })
             .collect();
         let map = PhotonMap::new(photons, 400);
@@ -558,13 +599,14 @@ mod tests {
     #[test]
     fn lookup_within_a_bounce_budget_counts_only_photons_within_it() {
         let photons: Vec<Photon> = (0..400u32)
-            .map(|i| Photon {
-                position: Vec3::new((i % 20) as f32 * 0.05, 0.0, (i / 20) as f32 * 0.05),
-                wi: Vec3::Y,
-                flux: Vec3::splat(0.01),
-                normal: Vec3::Y,
-                index: i,
-                depth: (i % 2) as u16,
+            .map(|i| {
+                Photon::new(
+                    Vec3::new((i % 20) as f32 * 0.05, 0.0, (i / 20) as f32 * 0.05),
+                    Vec3::Y,
+                    Vec3::splat(0.01),
+                    Vec3::Y,
+                    (i % 2) as u16,
+                )
             })
             .collect();
         let pre = PrecomputedIrradiance::build(PhotonMap::new(photons, 400), 1, &Estimate { k: 40, max_radius: 0.3 });
@@ -590,13 +632,14 @@ mod tests {
         // uniformly random points); x < 1 is high.
         let mut rng = sl_geometry::sampling::RandomStream::keyed(7, 0, 0);
         let photons: Vec<Photon> = (0..1600u32)
-            .map(|i| Photon {
-                position: Vec3::new(4.0 * rng.uniform(), 0.0, 4.0 * rng.uniform()),
-                wi: Vec3::Y,
-                flux: Vec3::splat(0.01),
-                normal: Vec3::Y,
-                index: i,
-                depth: 0,
+            .map(|_| {
+                Photon::new(
+                    Vec3::new(4.0 * rng.uniform(), 0.0, 4.0 * rng.uniform()),
+                    Vec3::Y,
+                    Vec3::splat(0.01),
+                    Vec3::Y,
+                    0,
+                )
             })
             .collect();
         let high: Vec<bool> = photons.iter().map(|p| p.position.x < 1.0).collect();

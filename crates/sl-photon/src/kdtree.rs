@@ -10,6 +10,14 @@
 //! descent touches a few cache lines, not one per level. Built with
 //! `rayon::join` on big ranges.
 //!
+//! Two stores of the points, one build order and one search: [`KdTree`]
+//! copies them (16 bytes a point, leaves scanned in one cache-friendly
+//! run: the precomputed-irradiance records, looked up by every gather
+//! ray), [`IndexedKdTree`] keeps only their indices (4 bytes a point) and
+//! reads positions from the caller's array (a photon map: the photons are
+//! not copied, issue 15's memory target). Both give the same neighbours
+//! in the same order.
+//!
 //! Queries descend to the leaf on the query's side first and visit a far
 //! subtree only while the distance from the query to its cell (a box,
 //! tracked per axis as in Arya & Mount's incremental search) is within
@@ -58,6 +66,17 @@ pub struct KdTree {
     nodes: Vec<Node>,
 }
 
+/// A kd-tree like [`KdTree`] over points the caller keeps: only their
+/// indices, in tree order; every call takes `point(index)`, the same
+/// function of the index the tree was built with.
+#[derive(Clone, Debug, Default)]
+pub struct IndexedKdTree {
+    /// Point indices in tree order.
+    order: Vec<u32>,
+    /// Split planes, as [`KdTree`]'s.
+    nodes: Vec<Node>,
+}
+
 /// One neighbour found by a query.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Neighbour {
@@ -79,14 +98,7 @@ fn build_range(entries: &mut [Entry], nodes: &[AtomicU64], id: usize) {
         .fold((Vec3::INFINITY, Vec3::NEG_INFINITY), |(lo, hi), e| {
             (lo.min(e.p), hi.max(e.p))
         });
-    let ext = hi - lo;
-    let axis = if ext.x >= ext.y && ext.x >= ext.z {
-        0
-    } else if ext.y >= ext.z {
-        1
-    } else {
-        2
-    };
+    let axis = widest_axis(hi - lo);
     let mid = n / 2;
     // The order of `total_cmp` on the axis, ties by index, as one integer
     // (one compare instead of two chained ones: the build's hot loop).
@@ -101,6 +113,81 @@ fn build_range(entries: &mut [Entry], nodes: &[AtomicU64], id: usize) {
         build_range(el, nodes, 2 * id);
         build_range(er, nodes, 2 * id + 1);
     }
+}
+
+/// [`build_range`] over indices into the caller's points: each level sorts
+/// a scratch copy of the range's keys (the key holds the index in its low
+/// bits), so selection compares plain integers instead of fetching a
+/// point per comparison; the same keys give the same partition.
+fn build_indexed_range(order: &mut [u32], nodes: &[AtomicU64], id: usize, point: &(impl Fn(u32) -> Vec3 + Sync)) {
+    let n = order.len();
+    if n <= LEAF {
+        return;
+    }
+    let (lo, hi) = order.iter().fold((Vec3::INFINITY, Vec3::NEG_INFINITY), |(lo, hi), &i| {
+        let p = point(i);
+        (lo.min(p), hi.max(p))
+    });
+    let axis = widest_axis(hi - lo);
+    let mid = n / 2;
+    let mut keys: Vec<u64> = order
+        .iter()
+        .map(|&i| (ordered_bits(point(i)[axis]) << 32) | i as u64)
+        .collect();
+    keys.select_nth_unstable(mid);
+    for (o, k) in order.iter_mut().zip(&keys) {
+        *o = *k as u32;
+    }
+    drop(keys);
+    let split = point(order[mid])[axis];
+    nodes[id].store(((split.to_bits() as u64) << 32) | axis as u64, Relaxed);
+    let (el, er) = order.split_at_mut(mid);
+    if n >= PARALLEL_BUILD_MIN {
+        rayon::join(
+            || build_indexed_range(el, nodes, 2 * id, point),
+            || build_indexed_range(er, nodes, 2 * id + 1, point),
+        );
+    } else {
+        build_indexed_range(el, nodes, 2 * id, point);
+        build_indexed_range(er, nodes, 2 * id + 1, point);
+    }
+}
+
+/// The axis of a box's largest extent (x before y before z on ties).
+fn widest_axis(ext: Vec3) -> usize {
+    if ext.x >= ext.y && ext.x >= ext.z {
+        0
+    } else if ext.y >= ext.z {
+        1
+    } else {
+        2
+    }
+}
+
+/// Split planes for `n` points: the inner nodes' slots, zeroed, for
+/// `build_range` to fill. Ranges at depth d hold at most ⌈n / 2^d⌉
+/// points: inner nodes are at depths below the first where that is at
+/// most `LEAF`.
+fn node_slots(n: usize) -> Vec<AtomicU64> {
+    let mut levels = 0;
+    while n.div_ceil(1 << levels) > LEAF {
+        levels += 1;
+    }
+    (0..1usize << levels).map(|_| AtomicU64::new(0)).collect()
+}
+
+/// The split planes `build_range` wrote.
+fn into_nodes(slots: Vec<AtomicU64>) -> Vec<Node> {
+    slots
+        .into_iter()
+        .map(|a| {
+            let v = a.into_inner();
+            Node {
+                split: f32::from_bits((v >> 32) as u32),
+                axis: (v & 3) as u32,
+            }
+        })
+        .collect()
 }
 
 /// `x`'s bits as an unsigned integer in the order of `f32::total_cmp`:
@@ -229,31 +316,23 @@ fn heap_offer(heap: &mut Vec<Neighbour>, k: usize, n: Neighbour) -> Option<f32> 
 impl KdTree {
     /// Builds the tree over `points` (non-finite points are left out).
     pub fn build(points: &[Vec3]) -> Self {
+        Self::from_points(points.iter().copied())
+    }
+
+    /// [`build`](Self::build) over points as they come (the `i`-th has
+    /// index `i`), without collecting them first.
+    pub fn from_points(points: impl Iterator<Item = Vec3>) -> Self {
         let mut entries: Vec<Entry> = points
-            .iter()
             .enumerate()
             .filter(|(_, p)| p.is_finite())
-            .map(|(i, p)| Entry { p: *p, index: i as u32 })
+            .map(|(i, p)| Entry { p, index: i as u32 })
             .collect();
-        // Ranges at depth d hold at most ⌈n / 2^d⌉ points: inner nodes are
-        // at depths below the first where that is at most `LEAF`.
-        let mut levels = 0;
-        while entries.len().div_ceil(1 << levels) > LEAF {
-            levels += 1;
-        }
-        let nodes: Vec<AtomicU64> = (0..1usize << levels).map(|_| AtomicU64::new(0)).collect();
+        let nodes = node_slots(entries.len());
         build_range(&mut entries, &nodes, 1);
-        let nodes = nodes
-            .into_iter()
-            .map(|a| {
-                let v = a.into_inner();
-                Node {
-                    split: f32::from_bits((v >> 32) as u32),
-                    axis: (v & 3) as u32,
-                }
-            })
-            .collect();
-        Self { entries, nodes }
+        Self {
+            entries,
+            nodes: into_nodes(nodes),
+        }
     }
 
     /// Number of points.
@@ -272,82 +351,154 @@ impl KdTree {
     /// points in range and keeping the first `k`). `out` is cleared first;
     /// its capacity is reused.
     pub fn knn(&self, x: Vec3, k: usize, r2_max: f32, accept: impl Fn(u32) -> bool, out: &mut Vec<Neighbour>) {
-        out.clear();
-        if k == 0 || self.entries.is_empty() || r2_max.is_nan() || r2_max <= 0.0 {
-            return;
-        }
-        if k <= SORTED_MAX_K {
-            self.search::<false>(x, k, r2_max, accept, out);
-        } else {
-            self.search::<true>(x, k, r2_max, accept, out);
-            out.sort_unstable_by(|a, b| a.d2.total_cmp(&b.d2).then(a.index.cmp(&b.index)));
+        let entries = &self.entries[..];
+        let q = Query {
+            nodes: &self.nodes,
+            len: entries.len(),
+            x,
+            k,
+            r2_max,
+        };
+        knn(&q, |s| (entries[s].p, entries[s].index), accept, out);
+    }
+}
+
+impl IndexedKdTree {
+    /// Builds the tree over the points `point(0), …, point(n − 1)`
+    /// (non-finite ones are left out).
+    pub fn build(n: usize, point: impl Fn(u32) -> Vec3 + Sync) -> Self {
+        let mut order: Vec<u32> = (0..n as u32).filter(|&i| point(i).is_finite()).collect();
+        let nodes = node_slots(order.len());
+        build_indexed_range(&mut order, &nodes, 1, &point);
+        Self {
+            order,
+            nodes: into_nodes(nodes),
         }
     }
 
-    /// The search of `knn`, the neighbours kept in a sorted list or, with
-    /// `HEAP`, in a heap. Out of line, one per strategy (and filter).
-    #[inline(never)]
-    fn search<const HEAP: bool>(
+    /// Number of points.
+    pub fn len(&self) -> usize {
+        self.order.len()
+    }
+
+    /// True when empty.
+    pub fn is_empty(&self) -> bool {
+        self.order.is_empty()
+    }
+
+    /// [`KdTree::knn`] over the points `point` gives (the function the tree
+    /// was built with).
+    pub fn knn(
         &self,
+        point: impl Fn(u32) -> Vec3,
         x: Vec3,
         k: usize,
         r2_max: f32,
         accept: impl Fn(u32) -> bool,
         out: &mut Vec<Neighbour>,
     ) {
-        let mut best = Best::<HEAP> {
-            list: out,
-            k,
-            bound: r2_max,
+        let order = &self.order[..];
+        let at = |s: usize| {
+            let i = order[s];
+            (point(i), i)
         };
-        let entries = &self.entries[..];
-        let nodes = &self.nodes[..];
-        // Far subtrees still to visit: node, range, and per-axis gaps from
-        // the query to the subtree's cell (zero on axes where it holds x).
-        let mut stack = [(0u32, 0u32, 0u32, Vec3::ZERO); STACK];
-        let mut sp = 0usize;
-        let (mut id, mut lo, mut hi) = (1usize, 0usize, entries.len());
-        let mut gap = Vec3::ZERO;
+        let q = Query {
+            nodes: &self.nodes,
+            len: order.len(),
+            x,
+            k,
+            r2_max,
+        };
+        knn(&q, at, accept, out);
+    }
+}
+
+/// The query of both trees: slot `s` (in tree order) at `at(s)`
+/// (position and index).
+fn knn(q: &Query, at: impl Fn(usize) -> (Vec3, u32), accept: impl Fn(u32) -> bool, out: &mut Vec<Neighbour>) {
+    out.clear();
+    if q.k == 0 || q.len == 0 || q.r2_max.is_nan() || q.r2_max <= 0.0 {
+        return;
+    }
+    if q.k <= SORTED_MAX_K {
+        search::<false>(q, at, accept, out);
+    } else {
+        search::<true>(q, at, accept, out);
+        out.sort_unstable_by(|a, b| a.d2.total_cmp(&b.d2).then(a.index.cmp(&b.index)));
+    }
+}
+
+/// A query against a tree of `len` points with split planes `nodes`: the
+/// `k` nearest to `x` within squared distance `r2_max`.
+struct Query<'a> {
+    nodes: &'a [Node],
+    len: usize,
+    x: Vec3,
+    k: usize,
+    r2_max: f32,
+}
+
+/// The search of `knn`, the neighbours kept in a sorted list or, with
+/// `HEAP`, in a heap. Out of line, one per strategy (and filter).
+#[inline(never)]
+fn search<const HEAP: bool>(
+    q: &Query,
+    at: impl Fn(usize) -> (Vec3, u32),
+    accept: impl Fn(u32) -> bool,
+    out: &mut Vec<Neighbour>,
+) {
+    let (nodes, x) = (q.nodes, q.x);
+    let mut best = Best::<HEAP> {
+        list: out,
+        k: q.k,
+        bound: q.r2_max,
+    };
+    // Far subtrees still to visit: node, range, and per-axis gaps from
+    // the query to the subtree's cell (zero on axes where it holds x).
+    let mut stack = [(0u32, 0u32, 0u32, Vec3::ZERO); STACK];
+    let mut sp = 0usize;
+    let (mut id, mut lo, mut hi) = (1usize, 0usize, q.len);
+    let mut gap = Vec3::ZERO;
+    loop {
+        // Descend to the leaf on the query's side.
+        while hi - lo > LEAF {
+            let mid = lo + (hi - lo) / 2;
+            let node = nodes[id];
+            let axis = node.axis as usize;
+            let delta = x[axis] - node.split;
+            let (near, far) = if delta < 0.0 {
+                ((2 * id, lo, mid), (2 * id + 1, mid, hi))
+            } else {
+                ((2 * id + 1, mid, hi), (2 * id, lo, mid))
+            };
+            // No point of the far cell is nearer: each of its per-axis
+            // gaps is at least the cell's, and the rounded sums of
+            // squares (in the same order) are monotonic.
+            let mut far_gap = gap;
+            far_gap[axis] = delta;
+            if far_gap.length_squared() < best.bound && sp < STACK {
+                stack[sp] = (far.0 as u32, far.1 as u32, far.2 as u32, far_gap);
+                sp += 1;
+            }
+            (id, lo, hi) = near;
+        }
+        for s in lo..hi {
+            let (p, index) = at(s);
+            let d2 = (x - p).length_squared();
+            if d2 < best.bound && accept(index) {
+                best.offer(Neighbour { d2, index });
+            }
+        }
+        // Pop the next far subtree still within the bound.
         loop {
-            // Descend to the leaf on the query's side.
-            while hi - lo > LEAF {
-                let mid = lo + (hi - lo) / 2;
-                let node = nodes[id];
-                let axis = node.axis as usize;
-                let delta = x[axis] - node.split;
-                let (near, far) = if delta < 0.0 {
-                    ((2 * id, lo, mid), (2 * id + 1, mid, hi))
-                } else {
-                    ((2 * id + 1, mid, hi), (2 * id, lo, mid))
-                };
-                // No point of the far cell is nearer: each of its per-axis
-                // gaps is at least the cell's, and the rounded sums of
-                // squares (in the same order) are monotonic.
-                let mut far_gap = gap;
-                far_gap[axis] = delta;
-                if far_gap.length_squared() < best.bound && sp < STACK {
-                    stack[sp] = (far.0 as u32, far.1 as u32, far.2 as u32, far_gap);
-                    sp += 1;
-                }
-                (id, lo, hi) = near;
+            if sp == 0 {
+                return;
             }
-            for e in &entries[lo..hi] {
-                let d2 = (x - e.p).length_squared();
-                if d2 < best.bound && accept(e.index) {
-                    best.offer(Neighbour { d2, index: e.index });
-                }
-            }
-            // Pop the next far subtree still within the bound.
-            loop {
-                if sp == 0 {
-                    return;
-                }
-                sp -= 1;
-                let (i, l, h, g) = stack[sp];
-                if g.length_squared() < best.bound {
-                    (id, lo, hi, gap) = (i as usize, l as usize, h as usize, g);
-                    break;
-                }
+            sp -= 1;
+            let (i, l, h, g) = stack[sp];
+            if g.length_squared() < best.bound {
+                (id, lo, hi, gap) = (i as usize, l as usize, h as usize, g);
+                break;
             }
         }
     }
@@ -429,6 +580,7 @@ mod tests {
             });
         }
         let tree = KdTree::build(&points);
+        let indexed = IndexedKdTree::build(points.len(), |i| points[i as usize]);
         let mut out = Vec::new();
         for q in 0..400 {
             let x = if q % 2 == 0 {
@@ -441,6 +593,8 @@ mod tests {
             let accept = |i: u32| !i.is_multiple_of(5);
             tree.knn(x, k, r2, accept, &mut out);
             assert_eq!(out, brute(&points, x, k, r2, accept), "query {q}");
+            indexed.knn(|i| points[i as usize], x, k, r2, accept, &mut out);
+            assert_eq!(out, brute(&points, x, k, r2, accept), "indexed, query {q}");
             tree.knn(x, k, r2, |_| true, &mut out);
             assert_eq!(out, brute(&points, x, k, r2, |_| true), "query {q}");
         }
@@ -471,5 +625,20 @@ mod tests {
         assert_eq!(with_nan.len(), 1);
         with_nan.knn(Vec3::ONE, 5, f32::INFINITY, |_| true, &mut out);
         assert_eq!(out, vec![Neighbour { d2: 3.0, index: 1 }]);
+        let nan_points = [Vec3::NAN, Vec3::ZERO];
+        let indexed = IndexedKdTree::build(2, |i| nan_points[i as usize]);
+        assert_eq!(indexed.len(), 1);
+        indexed.knn(
+            |i| nan_points[i as usize],
+            Vec3::ONE,
+            5,
+            f32::INFINITY,
+            |_| true,
+            &mut out,
+        );
+        assert_eq!(out, vec![Neighbour { d2: 3.0, index: 1 }]);
+        let coincident = IndexedKdTree::build(points.len(), |i| points[i as usize]);
+        coincident.knn(|i| points[i as usize], Vec3::ONE, 500, 1.0, |i| i % 3 == 1, &mut out);
+        assert_eq!(out, brute(&points, Vec3::ONE, 500, 1.0, |i| i % 3 == 1));
     }
 }

@@ -35,7 +35,7 @@
 //!     ..Default::default()
 //! }
 //! .build(1.0);
-//! let traced = trace_photons(&scene, &TraceSettings { emitted: 200_000, seed: 1, max_depth: 4, kind: MapKind::Global });
+//! let traced = trace_photons(&scene, &TraceSettings { emitted: 200_000, seed: 1, max_depth: 4, kind: MapKind::Global, pilot: 0 });
 //! let map = PhotonMap::new(traced.photons, traced.emitted);
 //! let e = map.irradiance(Vec3::ZERO, Vec3::Y, &Estimate { k: 500, max_radius: 0.3 }, &mut Vec::new());
 //! assert!((e.x - 10.0).abs() < 1.0, "{e}");
@@ -49,8 +49,8 @@ mod trace;
 
 pub use emission::{DEFENSIVE_FLOOR, EmissionGuide, GuideSettings, GuideStats, ImportancePoints, LightGuide, MIN_GAIN};
 pub use irradiance::{IrradianceRecord, Part, PrecomputedIrradiance};
-pub use kdtree::{KdTree, Neighbour};
-pub use photon::{Estimate, Parts, Photon, PhotonMap};
+pub use kdtree::{IndexedKdTree, KdTree, Neighbour};
+pub use photon::{DIRECTION_ERROR_DEG, Estimate, FLUX_RELATIVE_ERROR, Parts, Photon, PhotonMap};
 pub use trace::{
     MapKind, TraceResult, TraceSettings, has_specular_paths, photon_depth_budget, radius_for_density, trace_photons,
     trace_photons_guided,

@@ -1,26 +1,194 @@
 //! Photons and photon maps (plain data) with density estimation.
 
-use crate::kdtree::{KdTree, Neighbour};
+use crate::kdtree::{IndexedKdTree, Neighbour};
 use glam::Vec3;
 
-/// One stored photon: where it landed, where it came from, what it carries.
+/// One stored photon in 24 bytes (issue 15: a third of the memory of
+/// pass 1 at 10 M photons). Layout, and what the encoding loses:
+///
+/// | field | bytes | encoding | error |
+/// |---|---|---|---|
+/// | position | 12 | `f32` × 3 | none |
+/// | flux | 6 | shared-exponent RGB: 13-bit mantissas, one 9-bit exponent | relative to the largest channel ≤ 2⁻¹³ ≈ 1.2·10⁻⁴ |
+/// | incident direction | 2 | octahedral, 8 + 8 bits | ≤ [`DIRECTION_ERROR_DEG`] |
+/// | normal | 2 | octahedral, 8 + 8 bits | ≤ [`DIRECTION_ERROR_DEG`]; the six axis directions exact |
+/// | depth | 2 | `u16` | none |
+///
+/// The flux keeps every `f32` magnitude (the exponent spans 2⁻²⁵⁵…2²⁵⁶,
+/// so scene units and light powers need no scale); rounding is to
+/// nearest, so a channel's absolute error is at most 2⁻¹⁴ of a power of
+/// two above the largest channel. Axis-aligned walls keep exact normals,
+/// so their photons fall in the same voxels and pass the same normal
+/// tests as before the encoding. The photon's path index is not stored:
+/// maps are in photon-index order, and the one use of the index (the
+/// split's pilot, the first emitted photons) counts where it ends while
+/// tracing (`TraceResult::pilot_stored`).
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Photon {
     /// Hit point on a diffuse surface.
     pub position: Vec3,
+    flux: [u16; 3],
+    wi: u16,
+    normal: u16,
+    depth: u16,
+}
+
+/// A bound on the angle (degrees) between a unit vector and its octahedral
+/// 16-bit encoding, decoded: the largest measured over the sphere is about
+/// 0.95° (mean 0.34°), which `directions_round_trip_within_their_bound`
+/// checks.
+pub const DIRECTION_ERROR_DEG: f32 = 1.0;
+
+impl Photon {
+    /// A photon at `position` arriving from unit direction `wi` with flux
+    /// `flux` (W per RGB channel, not negative) on a surface of unit
+    /// geometric normal `normal` (on `wi`'s side), stored after `depth`
+    /// bounces (0: straight from the light). A path that reads this photon
+    /// at a gather hit has `depth + 1` more vertices on the light's side,
+    /// which `max_depth` budgets (DESIGN.md: the same path length in every
+    /// method).
+    pub fn new(position: Vec3, wi: Vec3, flux: Vec3, normal: Vec3, depth: u16) -> Self {
+        Self {
+            position,
+            flux: encode_flux(flux),
+            wi: encode_direction(wi),
+            normal: encode_direction(normal),
+            depth,
+        }
+    }
+
     /// Unit direction towards where the photon came from.
-    pub wi: Vec3,
+    #[inline]
+    pub fn wi(&self) -> Vec3 {
+        decode_direction(self.wi)
+    }
+
     /// Flux (W) per RGB channel.
-    pub flux: Vec3,
+    #[inline]
+    pub fn flux(&self) -> Vec3 {
+        decode_flux(self.flux)
+    }
+
     /// Unit geometric normal at the hit, on the side the photon arrived from.
-    pub normal: Vec3,
-    /// Index of the emitted photon (path) that stored it.
-    pub index: u32,
-    /// Bounces before it was stored: 0 straight from the light. A path
-    /// that reads this photon at a gather hit has `depth + 1` more vertices
-    /// on the light's side, which `max_depth` budgets (DESIGN.md: the same
-    /// path length in every method).
-    pub depth: u16,
+    #[inline]
+    pub fn normal(&self) -> Vec3 {
+        decode_direction(self.normal)
+    }
+
+    /// Bounces before it was stored: 0 straight from the light.
+    #[inline]
+    pub fn depth(&self) -> u16 {
+        self.depth
+    }
+
+    /// The encoded fields as plain integers (flux words, direction, normal,
+    /// depth), for files that store photons exactly as they are in memory.
+    pub fn bits(&self) -> ([u16; 3], u16, u16, u16) {
+        (self.flux, self.wi, self.normal, self.depth)
+    }
+
+    /// The photon whose encoded fields are `bits` ([`bits`](Self::bits)).
+    pub fn from_bits(position: Vec3, (flux, wi, normal, depth): ([u16; 3], u16, u16, u16)) -> Self {
+        Self {
+            position,
+            flux,
+            wi,
+            normal,
+            depth,
+        }
+    }
+}
+
+/// The largest error of a stored photon's flux, relative to its largest
+/// channel: half a unit in the 13th bit of a mantissa that has at least
+/// 12 (2⁻¹³).
+pub const FLUX_RELATIVE_ERROR: f32 = 1.0 / 8192.0;
+
+/// Mantissa bits of each flux channel.
+const FLUX_MANTISSA: u32 = 13;
+/// The shared exponent's bias: stored `e + FLUX_BIAS` in 9 bits, three in
+/// the top of each channel's word.
+const FLUX_BIAS: i32 = 255;
+
+/// `2^e` as an `f64` (exact for the exponents a flux encoding uses).
+#[inline]
+fn pow2(e: i32) -> f64 {
+    f64::from_bits(((e + 1023) as u64) << 52)
+}
+
+/// Shared-exponent RGB (like rgb9e5, with 13-bit mantissas and a 9-bit
+/// exponent): `e` is the exponent with `max < 2^e ≤ 2·max`, each channel
+/// is `round(c · 2^(13 − e))`, so the largest has at least 12 significant
+/// bits. Zero, negative and non-finite values encode as zero (photons
+/// with such flux are never stored).
+fn encode_flux(flux: Vec3) -> [u16; 3] {
+    let c = flux
+        .to_array()
+        .map(|v| if v > 0.0 && v.is_finite() { v as f64 } else { 0.0 });
+    let max = c[0].max(c[1]).max(c[2]);
+    if max <= 0.0 {
+        return [0; 3];
+    }
+    // max = f · 2^e with f in [0.5, 1): the f64 exponent field, unbiased.
+    let mut e = ((max.to_bits() >> 52) & 0x7ff) as i32 - 1022;
+    let mut q = c.map(|v| (v * pow2(FLUX_MANTISSA as i32 - e)).round() as u32);
+    if q.iter().any(|&m| m >> FLUX_MANTISSA != 0) {
+        // The largest rounded up to 2^13: one exponent more.
+        e += 1;
+        q = c.map(|v| (v * pow2(FLUX_MANTISSA as i32 - e)).round() as u32);
+    }
+    let stored = (e + FLUX_BIAS) as u32;
+    debug_assert!(stored < 512, "an f32 flux has an exponent in range");
+    std::array::from_fn(|i| (q[i] | ((stored >> (3 * i)) & 7) << FLUX_MANTISSA) as u16)
+}
+
+#[inline]
+fn decode_flux(words: [u16; 3]) -> Vec3 {
+    let mask = (1u16 << FLUX_MANTISSA) - 1;
+    let stored = (0..3).fold(0i32, |e, i| e | (((words[i] >> FLUX_MANTISSA) as i32) << (3 * i)));
+    let scale = pow2(stored - FLUX_BIAS - FLUX_MANTISSA as i32);
+    Vec3::new(
+        ((words[0] & mask) as f64 * scale) as f32,
+        ((words[1] & mask) as f64 * scale) as f32,
+        ((words[2] & mask) as f64 * scale) as f32,
+    )
+}
+
+/// Steps of each octahedral coordinate on each side of zero: `q / 127`
+/// represents −1, 0 and 1 exactly, so axis directions round-trip.
+const OCT_STEPS: f32 = 127.0;
+
+#[inline]
+fn sign_not_zero(v: f32) -> f32 {
+    if v >= 0.0 { 1.0 } else { -1.0 }
+}
+
+/// The octahedral encoding (Cigolle et al. 2014) of a direction, 8 bits a
+/// coordinate; a zero or non-finite vector encodes as +z.
+fn encode_direction(v: Vec3) -> u16 {
+    let l1 = v.x.abs() + v.y.abs() + v.z.abs();
+    if !(l1 > 0.0 && l1.is_finite()) {
+        return encode_direction(Vec3::Z);
+    }
+    let (mut x, mut y) = (v.x / l1, v.y / l1);
+    if v.z < 0.0 {
+        (x, y) = ((1.0 - y.abs()) * sign_not_zero(x), (1.0 - x.abs()) * sign_not_zero(y));
+    }
+    let q = |c: f32| ((c.clamp(-1.0, 1.0) * OCT_STEPS).round() as i8) as u8 as u16;
+    q(x) | q(y) << 8
+}
+
+#[inline]
+fn decode_direction(code: u16) -> Vec3 {
+    let (mut x, mut y) = (
+        (code as u8 as i8) as f32 / OCT_STEPS,
+        ((code >> 8) as u8 as i8) as f32 / OCT_STEPS,
+    );
+    let z = 1.0 - x.abs() - y.abs();
+    if z < 0.0 {
+        (x, y) = ((1.0 - y.abs()) * sign_not_zero(x), (1.0 - x.abs()) * sign_not_zero(y));
+    }
+    Vec3::new(x, y, z).normalize()
 }
 
 /// Parameters of a density estimate.
@@ -82,15 +250,15 @@ pub struct PhotonMap {
     pub photons: Vec<Photon>,
     /// Photons emitted to build this map (flux normalisation already applied).
     pub emitted: u64,
-    tree: KdTree,
+    /// Over the photons' positions, read from `photons` (no copy).
+    tree: IndexedKdTree,
 }
 
 impl PhotonMap {
     /// A map over `photons` (in photon-index order) from `emitted` emitted photons.
     pub fn new(photons: Vec<Photon>, emitted: u64) -> Self {
-        let positions: Vec<Vec3> = photons.iter().map(|p| p.position).collect();
         Self {
-            tree: KdTree::build(&positions),
+            tree: IndexedKdTree::build(photons.len(), |i| photons[i as usize].position),
             photons,
             emitted,
         }
@@ -119,14 +287,15 @@ impl PhotonMap {
         let r = est.max_radius;
         let thickness = DISC_THICKNESS * r;
         self.tree.knn(
+            |i| self.photons[i as usize].position,
             x,
             est.k,
             r * r,
             |i| {
                 let p = &self.photons[i as usize];
                 take(i)
-                    && p.normal.dot(n) > NORMAL_COS_MIN
-                    && p.wi.dot(n) > 0.0
+                    && p.normal().dot(n) > NORMAL_COS_MIN
+                    && p.wi().dot(n) > 0.0
                     && (p.position - x).dot(n).abs() <= thickness
             },
             out,
@@ -153,6 +322,7 @@ impl PhotonMap {
             .step_by(step)
             .map(|i| {
                 self.tree.knn(
+                    |j| self.photons[j as usize].position,
                     self.photons[i].position,
                     k.max(1),
                     f32::INFINITY,
@@ -213,7 +383,7 @@ impl PhotonMap {
     ) -> (Parts, f32) {
         let p = &self.photons[site];
         if every >= 2 && self.photons.len() > 1 {
-            let scale = self.gather_non_sites(p.position, p.normal, est, every, scratch);
+            let scale = self.gather_non_sites(p.position, p.normal(), est, every, scratch);
             let (e, r2) = self.disc_estimate(est, None, |_| true, high, scratch);
             // No other photon in range is an estimate too — zero over the
             // largest disc — and the record serves that disc like any
@@ -227,7 +397,7 @@ impl PhotonMap {
             };
             return (e.scaled(scale), r2);
         }
-        self.gather(p.position, p.normal, est, scratch);
+        self.gather(p.position, p.normal(), est, scratch);
         self.disc_estimate(est, Some(site as u32), |_| true, high, scratch)
     }
 
@@ -318,9 +488,10 @@ impl PhotonMap {
         for nb in inside {
             let p = &self.photons[nb.index as usize];
             if Some(nb.index) != site && accept(p) {
-                flux += p.flux.as_dvec3();
+                let f = p.flux().as_dvec3();
+                flux += f;
                 if high.is_some_and(|h| h[nb.index as usize]) {
-                    flux_high += p.flux.as_dvec3();
+                    flux_high += f;
                 }
             }
         }
@@ -345,27 +516,19 @@ mod tests {
     use super::*;
     use sl_geometry::sampling::RandomStream;
 
-    fn photon(position: Vec3, normal: Vec3, flux: f32, index: u32) -> Photon {
-        Photon {
-            position,
-            wi: normal,
-            flux: Vec3::splat(flux),
-            normal,
-            index,
-            depth: 0,
-        }
+    fn photon(position: Vec3, normal: Vec3, flux: f32) -> Photon {
+        Photon::new(position, normal, Vec3::splat(flux), normal, 0)
     }
 
     /// `n` photons uniform on the 2 m × 2 m square of y = 0, 1 W in all:
     /// E = 0.25 W/m².
     fn uniform_square(n: u32, r: &mut RandomStream) -> PhotonMap {
         let photons: Vec<Photon> = (0..n)
-            .map(|i| {
+            .map(|_| {
                 photon(
                     Vec3::new(r.uniform() * 2.0, 0.0, r.uniform() * 2.0),
                     Vec3::Y,
                     1.0 / n as f32,
-                    i,
                 )
             })
             .collect();
@@ -423,8 +586,8 @@ mod tests {
         let mut photons = Vec::new();
         for i in 0..1000 {
             let f = i as f32 / 1000.0;
-            photons.push(photon(Vec3::new(f, -0.001, f * 0.7), -Vec3::Y, 1.0, i));
-            photons.push(photon(Vec3::new(0.0, f * 0.1, f), Vec3::X, 1.0, 1000 + i));
+            photons.push(photon(Vec3::new(f, -0.001, f * 0.7), -Vec3::Y, 1.0));
+            photons.push(photon(Vec3::new(0.0, f * 0.1, f), Vec3::X, 1.0));
         }
         let map = PhotonMap::new(photons, 2000);
         let est = Estimate { k: 50, max_radius: 0.2 };
@@ -439,7 +602,7 @@ mod tests {
 
     #[test]
     fn stiff_neighbourhoods_stay_finite() {
-        let photons: Vec<Photon> = (0..5000).map(|i| photon(Vec3::ONE, Vec3::Y, 1.0, i)).collect();
+        let photons: Vec<Photon> = (0..5000).map(|_| photon(Vec3::ONE, Vec3::Y, 1.0)).collect();
         let map = PhotonMap::new(photons, 5000);
         let est = Estimate { k: 50, max_radius: 0.1 };
         let mut s = Vec::new();
@@ -462,16 +625,66 @@ mod tests {
                     Vec3::new((i % 100) as f32 / 100.0, 0.0, (i / 100) as f32 / 100.0),
                     Vec3::Y,
                     1.0,
-                    i,
                 )
             })
             .collect();
         let r = PhotonMap::new(photons.clone(), 10_000).typical_radius(50);
         assert!((r - 0.04).abs() < 0.005, "{r}");
         let mut spot = photons;
-        spot.extend((0..10_000u32).map(|i| photon(Vec3::splat(0.5), Vec3::Y, 1.0, 10_000 + i)));
+        spot.extend((0..10_000u32).map(|_| photon(Vec3::splat(0.5), Vec3::Y, 1.0)));
         let r_spot = PhotonMap::new(spot, 20_000).typical_radius(50);
         assert!(r_spot > 0.6 * r && r_spot <= r, "{r_spot} vs {r}");
         assert_eq!(PhotonMap::new(Vec::new(), 0).typical_radius(50), 0.0);
+    }
+
+    /// Flux round-trips within 2⁻¹³ of its largest channel, at every
+    /// magnitude an f32 holds (subnormal to huge), and zero stays zero.
+    #[test]
+    fn flux_round_trips_within_its_bound() {
+        let mut r = RandomStream::keyed(9, 9, 9);
+        let mut worst = 0.0f64;
+        for i in 0..200_000 {
+            let scale = 2f32.powi(i % 250 - 140);
+            let f = Vec3::new(r.uniform(), r.uniform(), r.uniform()) * scale;
+            let back = Photon::new(Vec3::ZERO, Vec3::Y, f, Vec3::Y, 0).flux();
+            let max = f.max_element() as f64;
+            if max > 0.0 && max > f32::MIN_POSITIVE as f64 {
+                let err = (back - f).abs().max_element() as f64 / max;
+                worst = worst.max(err);
+            }
+        }
+        assert!(worst <= FLUX_RELATIVE_ERROR as f64 * 1.0001, "{worst}");
+        assert!(worst > 2f64.powi(-15), "rounding happens: {worst}");
+        for f in [Vec3::ZERO, Vec3::new(-1.0, 0.0, 0.0), Vec3::splat(f32::NAN)] {
+            assert_eq!(Photon::new(Vec3::ZERO, Vec3::Y, f, Vec3::Y, 0).flux(), Vec3::ZERO);
+        }
+        // Values with few bits round-trip exactly (equal-flux photons of
+        // a round light power keep it).
+        for f in [Vec3::splat(0.25), Vec3::new(3.0, 1.5, 0.0), Vec3::splat(2f32.powi(100))] {
+            assert_eq!(Photon::new(Vec3::ZERO, Vec3::Y, f, Vec3::Y, 0).flux(), f);
+        }
+        assert_eq!(std::mem::size_of::<Photon>(), 24);
+    }
+
+    /// Directions round-trip within `DIRECTION_ERROR_DEG` everywhere on the
+    /// sphere, the six axis directions exactly.
+    #[test]
+    fn directions_round_trip_within_their_bound() {
+        let mut r = RandomStream::keyed(10, 10, 10);
+        let mut worst = 0.0f32;
+        for _ in 0..400_000 {
+            let v = sl_geometry::sampling::sample_uniform_sphere(r.uniform2());
+            let p = Photon::new(Vec3::ZERO, v, Vec3::ONE, v, 0);
+            for back in [p.wi(), p.normal()] {
+                assert!((back.length() - 1.0).abs() < 1e-6);
+                worst = worst.max(back.dot(v).clamp(-1.0, 1.0).acos().to_degrees());
+            }
+        }
+        assert!(worst <= DIRECTION_ERROR_DEG, "{worst}°");
+        assert!(worst > 0.5 * DIRECTION_ERROR_DEG, "the bound is tight: {worst}°");
+        for a in [Vec3::X, Vec3::Y, Vec3::Z, -Vec3::X, -Vec3::Y, -Vec3::Z] {
+            let p = Photon::new(Vec3::ZERO, a, Vec3::ONE, a, 3);
+            assert_eq!((p.wi(), p.normal(), p.depth()), (a, a, 3));
+        }
     }
 }

@@ -42,6 +42,10 @@ pub struct TraceSettings {
     pub max_depth: u32,
     /// Which map is filled.
     pub kind: MapKind,
+    /// The first this many emitted photons (by index) are a pilot whose
+    /// stored photons [`TraceResult::pilot_stored`] counts (the split's
+    /// `Eavg`, eq. 2); photons keep no index of their own.
+    pub pilot: u64,
 }
 
 /// What a pass produced.
@@ -55,11 +59,19 @@ pub struct TraceResult {
     pub first_hit_flux: DVec3,
     /// Photons that left the scene without any hit.
     pub escaped: u64,
+    /// How many of `photons` (the first ones) the first
+    /// [`TraceSettings::pilot`] emitted photons stored.
+    pub pilot_stored: usize,
 }
 
 /// Photons per parallel work item: results are concatenated in block
 /// order, so the map does not depend on the thread count.
 pub(crate) const BLOCK: u64 = 4096;
+/// Blocks traced at once. Each wave's photons are appended to the map
+/// before the next is traced, so besides the map only one wave's photons
+/// are alive (issue 15: concatenating every block at the end held the
+/// photons twice at the peak).
+const WAVE: u64 = 64;
 
 /// Emits `settings.emitted` photons from the scene's lights (chosen by
 /// power, so all photons carry equal flux) and traces them.
@@ -84,29 +96,39 @@ fn trace_guided(scene: &Scene, settings: &TraceSettings, guide: Option<&Emission
             ..Default::default()
         };
     }
-    let blocks: Vec<u64> = (0..n.div_ceil(BLOCK)).collect();
-    let parts: Vec<TraceResult> = blocks
-        .par_iter()
-        .map(|&b| {
-            let mut part = TraceResult::default();
-            for i in b * BLOCK..((b + 1) * BLOCK).min(n) {
-                let mut rng = RandomStream::keyed(settings.seed, settings.kind.purpose(), i);
-                if let Some(e) = emit(scene, n, guide, &mut rng) {
-                    trace_path(scene, settings, e, i, &mut rng, &mut part);
-                }
-            }
-            part
-        })
-        .collect();
     let mut out = TraceResult {
         emitted: n,
         ..Default::default()
     };
-    out.photons.reserve(parts.iter().map(|p| p.photons.len()).sum());
-    for p in parts {
-        out.photons.extend(p.photons);
-        out.first_hit_flux += p.first_hit_flux;
-        out.escaped += p.escaped;
+    let blocks = n.div_ceil(BLOCK);
+    for wave in (0..blocks).step_by(WAVE as usize) {
+        let parts: Vec<TraceResult> = (wave..(wave + WAVE).min(blocks))
+            .into_par_iter()
+            .map(|b| {
+                let mut part = TraceResult::default();
+                for i in b * BLOCK..((b + 1) * BLOCK).min(n) {
+                    if i == settings.pilot {
+                        part.pilot_stored = part.photons.len();
+                    }
+                    let mut rng = RandomStream::keyed(settings.seed, settings.kind.purpose(), i);
+                    if let Some(e) = emit(scene, n, guide, &mut rng) {
+                        trace_path(scene, settings, e, &mut rng, &mut part);
+                    }
+                }
+                part
+            })
+            .collect();
+        for (b, p) in (wave..).zip(parts) {
+            if (b * BLOCK..(b + 1) * BLOCK).contains(&settings.pilot) {
+                out.pilot_stored = out.photons.len() + p.pilot_stored;
+            }
+            out.photons.extend_from_slice(&p.photons);
+            out.first_hit_flux += p.first_hit_flux;
+            out.escaped += p.escaped;
+        }
+    }
+    if settings.pilot >= n {
+        out.pilot_stored = out.photons.len();
     }
     out
 }
@@ -161,13 +183,12 @@ pub(crate) fn emit(
     })
 }
 
-/// Traces emitted photon `index` (drawing from `rng`) and stores its
-/// diffuse hits in `out`.
+/// Traces an emitted photon (drawing from `rng`) and stores its diffuse
+/// hits in `out`.
 pub(crate) fn trace_path(
     scene: &Scene,
     s: &TraceSettings,
     emitted: Emitted,
-    index: u64,
     rng: &mut RandomStream,
     out: &mut TraceResult,
 ) {
@@ -198,14 +219,13 @@ pub(crate) fn trace_path(
                 } else {
                     hit.n_geom
                 };
-                out.photons.push(Photon {
-                    position: hit.p,
+                out.photons.push(Photon::new(
+                    hit.p,
                     wi,
-                    flux: flux * shading_cosine_ratio(wi, hit.n_shading, hit.n_geom), // per geometric area
+                    flux * shading_cosine_ratio(wi, hit.n_shading, hit.n_geom), // per geometric area
                     normal,
-                    index: index as u32,
-                    depth: depth as u16,
-                });
+                    depth as u16,
+                ));
                 if depth == 0 {
                     out.first_hit_flux += flux.as_dvec3();
                 }

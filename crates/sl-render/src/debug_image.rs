@@ -8,13 +8,14 @@ use sl_photon::Photon;
 use sl_scene::{Scene, linear_to_srgb, luminance};
 use std::path::Path;
 
-/// Writes the debug PNG: `film` as a grey background, high photons seen by
-/// the camera (unoccluded) in red.
+/// Writes the debug PNG: `film` as a grey background, high photons (their
+/// places `high` among the global map's `photons`) seen by the camera
+/// (unoccluded) in red.
 pub fn write_high_photons(
     path: &Path,
     film: &Film,
     scene: &Scene,
-    high: &[Photon],
+    (high, photons): (&[u32], &[Photon]),
 ) -> Result<(), crate::error::RenderError> {
     let (w, h) = (film.width, film.height);
     // Grey background normalised to the image's mean brightness.
@@ -30,7 +31,7 @@ pub fn write_high_photons(
     let aspect = w as f32 / h as f32;
     // At most ~200k dots: a debug picture, not a census.
     let step = (high.len() / 200_000).max(1);
-    for p in high.iter().step_by(step) {
+    for p in high.iter().step_by(step).map(|&i| &photons[i as usize]) {
         let d = p.position - cam.position;
         let z = d.dot(cam.forward);
         if z <= 0.0 {
@@ -44,7 +45,7 @@ pub fn write_high_photons(
         let from = SurfacePoint {
             p: p.position,
             p_error: p.position.abs() * 1e-6,
-            n: p.normal,
+            n: p.normal(),
         };
         if scene
             .bvh

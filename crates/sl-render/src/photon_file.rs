@@ -7,14 +7,17 @@
 //! spacing of the precomputed-irradiance records, the split's high-energy
 //! photons by voxel (as their places in the global map), its voxels,
 //! `Eavg`, `Emax`, threshold, `cmax`, the estimate's `k` and radius, and
-//! pass 1's part of the report. Photons are written losslessly in about
-//! half their size in memory ([`put_photons`]). Neither kd-trees nor the
+//! pass 1's part of the report. Photons are written as they are in memory,
+//! 23 bytes each ([`put_photons`]). Neither kd-trees nor the
 //! records' estimates are stored: trees are rebuilt from the stored
 //! positions by the same deterministic build and records are estimated at
 //! their first lookup, as in the pass that wrote the file, so a loaded
 //! pass 1 renders the same image bit for bit, and the file stays plain
-//! data. Version 5 (this layout) replaced version 4, which stored every
-//! photon at 54 bytes, the records and a copy of each high-energy photon.
+//! data. Version 6 (this layout) stores the 24-byte photon of issue 15
+//! (quantised flux and directions, no path index); version 5 stored the
+//! earlier 54-byte photons losslessly, with palettes and index steps.
+//! Older files are refused with the fix (re-create them): their photons
+//! are not the ones this build traces.
 //!
 //! Layout: the `keyed_file` container — `SLPHOTON` · format version · the
 //! key ([`Pass1Key::text`]: the scene's digest and every setting pass 1
@@ -30,16 +33,14 @@ use crate::keyed_file::{
 use crate::pipeline::{PlanItem, PlanPart};
 use crate::report::{Pass1Counts, Pass1Seconds};
 use crate::stages::{Pass1, Pass1Key};
-use glam::Vec3;
 use serde_json::json;
 use sl_gather::{HighPass, PhotonPass};
 use sl_photon::{Estimate, Photon, PhotonMap, PrecomputedIrradiance};
 use sl_split::{HighVoxel, Split, VoxelGrid, VoxelKey};
-use std::collections::HashMap;
 use std::path::Path;
 
 /// The format version this build writes and reads.
-pub const VERSION: u32 = 5;
+pub const VERSION: u32 = 6;
 
 const KIND: Kind = Kind {
     magic: b"SLPHOTON",
@@ -112,48 +113,20 @@ fn decode_report(bytes: &[u8]) -> Option<(Vec<PlanItem>, Pass1Counts, Pass1Secon
 
 // ---- encoding ----
 
-/// Photons are written in the map's order, each as its position and
-/// incident direction (the only values that differ from photon to photon)
-/// and small numbers: the index of its flux and of its normal in a palette
-/// of the distinct values (a photon's flux changes only by the albedos it
-/// bounced off, and flat walls share one normal), the step from the
-/// previous photon's index and its bounce count, all as varints — about
-/// 28 bytes a photon instead of 54, and lossless, so a loaded pass renders
-/// the same image bit for bit.
+/// Photons are written in the map's order, each as it is in memory
+/// ([`Photon::bits`]): position, the three flux words, the encoded
+/// direction and normal, and the bounce count as a varint — 23 bytes a
+/// photon, and exact, so a loaded pass renders the same image bit for bit.
 fn put_photons(out: &mut Vec<u8>, photons: &[Photon]) {
     put_u64(out, photons.len() as u64);
-    let (flux_palette, flux_ids) = palette(photons.iter().map(|p| p.flux));
-    let (normal_palette, normal_ids) = palette(photons.iter().map(|p| p.normal));
-    for palette in [&flux_palette, &normal_palette] {
-        put_u64(out, palette.len() as u64);
-        palette.iter().for_each(|&v| put_vec3(out, v));
-    }
-    let mut previous = 0u32;
-    for ((p, flux), normal) in photons.iter().zip(flux_ids).zip(normal_ids) {
+    for p in photons {
+        let (flux, wi, normal, depth) = p.bits();
         put_vec3(out, p.position);
-        put_vec3(out, p.wi);
-        put_varint(out, flux as u64);
-        put_varint(out, normal as u64);
-        put_varint(out, zigzag(p.index as i64 - previous as i64));
-        put_varint(out, p.depth as u64);
-        previous = p.index;
+        for w in [flux[0], flux[1], flux[2], wi, normal] {
+            out.extend_from_slice(&w.to_le_bytes());
+        }
+        put_varint(out, depth as u64);
     }
-}
-
-/// The distinct values of `values` (by their bits: −0 and 0 stay apart)
-/// in order of first appearance, and each value's place among them.
-fn palette(values: impl Iterator<Item = Vec3>) -> (Vec<Vec3>, Vec<u32>) {
-    let mut places: HashMap<[u32; 3], u32> = HashMap::new();
-    let mut distinct = Vec::new();
-    let ids = values
-        .map(|v| {
-            *places.entry(v.to_array().map(f32::to_bits)).or_insert_with(|| {
-                distinct.push(v);
-                distinct.len() as u32 - 1
-            })
-        })
-        .collect();
-    (distinct, ids)
 }
 
 /// A signed step as an unsigned varint value: 0, −1, 1, −2, … → 0, 1, 2, 3, …
@@ -174,26 +147,21 @@ fn put_classes(out: &mut Vec<u8>, high: &[bool]) {
     );
 }
 
-/// The split's high-energy photons as their places in the global map (they
-/// are copies of its photons, grouped by voxel): a map's photons are in
-/// order of (photon index, bounce), and no path stores twice at one bounce.
-fn put_high_places(out: &mut Vec<u8>, high: &[Photon], global: &PhotonMap) -> Result<(), &'static str> {
+/// The split's high-energy photons: their places in the global map, as
+/// steps from the previous one.
+fn put_high_places(out: &mut Vec<u8>, high: &[u32]) {
     put_u64(out, high.len() as u64);
     let mut previous = 0i64;
-    for h in high {
-        let place = global
-            .photons
-            .binary_search_by_key(&(h.index, h.depth), |p| (p.index, p.depth))
-            .ok()
-            .filter(|&i| global.photons[i] == *h)
-            .ok_or("a high-energy photon is not one of the global map's (a bug in pass 1)")?;
+    for &place in high {
         put_varint(out, zigzag(place as i64 - previous));
         previous = place as i64;
     }
-    Ok(())
 }
 
 fn encode(out: &mut Vec<u8>, pass: &PhotonPass) -> Result<(), &'static str> {
+    if pass.high.is_some() && pass.irradiance.is_none() {
+        return Err("a split without a global map (a bug in pass 1)");
+    }
     put_u64(out, pass.estimate.k as u64);
     put_f32(out, pass.estimate.max_radius);
     // The records are not stored: they are estimated from the map at
@@ -208,15 +176,11 @@ fn encode(out: &mut Vec<u8>, pass: &PhotonPass) -> Result<(), &'static str> {
         put_u64(out, map.emitted);
         put_photons(out, &map.photons);
     });
-    let mut high_places = Ok(());
     put_option(out, pass.high.as_ref(), |out, high| {
         let s = &high.split;
         put_option(out, s.grid.as_ref(), |out, g| put_f32(out, g.edge));
         // Which photons are high is written with the global map above.
-        high_places = match &pass.irradiance {
-            Some(pre) => put_high_places(out, &s.high, pre.map()),
-            None => Err("a split without a global map (a bug in pass 1)"),
-        };
+        put_high_places(out, &s.high);
         put_u64(out, s.voxels.len() as u64);
         for v in &s.voxels {
             for c in v.key.cell {
@@ -235,7 +199,7 @@ fn encode(out: &mut Vec<u8>, pass: &PhotonPass) -> Result<(), &'static str> {
             put_u64(out, x.to_bits());
         }
     });
-    high_places
+    Ok(())
 }
 
 // ---- decoding ----
@@ -243,32 +207,25 @@ fn encode(out: &mut Vec<u8>, pass: &PhotonPass) -> Result<(), &'static str> {
 // Photon-file values over the shared reader.
 
 /// The smallest a photon can be written in (see [`put_photons`]).
-const MIN_PHOTON_BYTES: usize = 28;
+const MIN_PHOTON_BYTES: usize = 23;
 
 fn photons(r: &mut Reader) -> Result<Vec<Photon>, Malformed> {
     let n = r.count(MIN_PHOTON_BYTES)?;
-    let mut palette = || {
-        let m = r.count(12)?;
-        (0..m).map(|_| r.vec3()).collect::<Result<Vec<_>, _>>()
-    };
-    let (fluxes, normals) = (palette()?, palette()?);
-    let pick = |palette: &[Vec3], id: u64| usize::try_from(id).ok().and_then(|i| palette.get(i).copied());
-    let mut previous = 0i64;
     (0..n)
         .map(|_| {
-            let (position, wi) = (r.vec3()?, r.vec3()?);
-            let flux = pick(&fluxes, r.varint()?).ok_or(Malformed)?;
-            let normal = pick(&normals, r.varint()?).ok_or(Malformed)?;
-            let index = previous.checked_add(unzigzag(r.varint()?)).ok_or(Malformed)?;
-            previous = index;
-            Ok(Photon {
-                position,
-                wi,
-                flux,
-                normal,
-                index: u32::try_from(index).map_err(|_| Malformed)?,
-                depth: u16::try_from(r.varint()?).map_err(|_| Malformed)?,
-            })
+            let position = r.vec3()?;
+            let w = r.take(10)?;
+            let word = |i: usize| u16::from_le_bytes([w[2 * i], w[2 * i + 1]]);
+            let depth = u16::try_from(r.varint()?).map_err(|_| Malformed)?;
+            // Every code the encoder writes: no octahedral coordinate of
+            // −128 (it writes −127…127), a finite flux.
+            let direction = |code: u16| code.to_le_bytes().iter().all(|&b| b != 0x80);
+            let (wi, normal) = (word(3), word(4));
+            let photon = Photon::from_bits(position, ([word(0), word(1), word(2)], wi, normal, depth));
+            if !(direction(wi) && direction(normal) && photon.flux().is_finite()) {
+                return Err(Malformed);
+            }
+            Ok(photon)
         })
         .collect()
 }
@@ -282,9 +239,9 @@ fn classes(r: &mut Reader, photons: usize) -> Result<Vec<bool>, Malformed> {
     Ok((0..n).map(|i| (bytes[i / 8] >> (i % 8)) & 1 == 1).collect())
 }
 
-/// The high-energy photons [`put_high_places`] wrote, from the global map
-/// and its classes.
-fn high_photons(r: &mut Reader, global: &PhotonMap, is_high: &[bool]) -> Result<Vec<Photon>, Malformed> {
+/// The high-energy photons' places [`put_high_places`] wrote, checked
+/// against the global map's classes.
+fn high_places(r: &mut Reader, is_high: &[bool]) -> Result<Vec<u32>, Malformed> {
     let n = r.count(1)?;
     if is_high.iter().filter(|&&h| h).count() != n {
         return Err(Malformed);
@@ -294,9 +251,9 @@ fn high_photons(r: &mut Reader, global: &PhotonMap, is_high: &[bool]) -> Result<
         .map(|_| {
             let place = previous.checked_add(unzigzag(r.varint()?)).ok_or(Malformed)?;
             previous = place;
-            let place = usize::try_from(place).map_err(|_| Malformed)?;
-            match is_high.get(place) {
-                Some(true) => Ok(global.photons[place]),
+            let place = u32::try_from(place).map_err(|_| Malformed)?;
+            match is_high.get(place as usize) {
+                Some(true) => Ok(place),
                 _ => Err(Malformed),
             }
         })
@@ -344,7 +301,7 @@ fn decode(r: &mut Reader) -> Result<PhotonPass, Malformed> {
         let grid = r.option(|r| Ok(VoxelGrid { edge: r.f32()? }))?;
         let pre = irradiance.as_ref().ok_or(Malformed)?;
         let is_high = pre.high_classes().to_vec();
-        let high = high_photons(r, pre.map(), &is_high)?;
+        let high = high_places(r, &is_high)?;
         let n = r.count(77)?;
         let voxels = (0..n).map(|_| voxel(r)).collect::<Result<Vec<_>, _>>()?;
         if voxels
@@ -377,19 +334,13 @@ fn decode(r: &mut Reader) -> Result<PhotonPass, Malformed> {
 mod tests {
     use super::*;
     use crate::stages::tests::key;
+    use glam::Vec3;
     use sl_split::{EmaxRule, SplitSettings, split_photons};
 
     /// A pass 1 by hand: a caustic map, a split with one hot spot, and
     /// precomputed irradiance of both maps.
     fn pass1() -> Pass1 {
-        let photon = |i: u32, p: Vec3| Photon {
-            position: p,
-            wi: Vec3::Y,
-            flux: Vec3::new(1e-3, 2e-3, 0.5e-3),
-            normal: Vec3::Y,
-            index: i,
-            depth: (i % 3) as u16,
-        };
+        let photon = |i: u32, p: Vec3| Photon::new(p, Vec3::Y, Vec3::new(1e-3, 2e-3, 0.5e-3), Vec3::Y, (i % 3) as u16);
         let mut photons: Vec<Photon> = (0..2000u32)
             .map(|i| photon(i, Vec3::new((i % 40) as f32 / 40.0, 0.0, (i / 40) as f32 / 50.0)))
             .collect();
@@ -401,7 +352,7 @@ mod tests {
             emax: EmaxRule::Factor(5.0),
             eavg: None,
         };
-        let split = split_photons(&photons, 3000, 1.0, &settings);
+        let split = split_photons(&photons, photons.len(), 1.0, &settings);
         assert!(!split.voxels.is_empty());
         let global = PhotonMap::new(photons.clone(), 3000);
         let irradiance = PrecomputedIrradiance::build_split(global, split.is_high.clone(), 2, &estimate);
@@ -488,10 +439,8 @@ mod tests {
         assert!(e.contains("photons.k = 50, but the config has photons.k = 7"), "{e}");
     }
 
-    /// The file holds the photons losslessly in well under their 54 bytes
-    /// of version 4: 28 bytes each for these (two fluxes and one normal in
-    /// the palettes, index steps and bounces below 128), and version-4
-    /// files are refused with the fix.
+    /// The file holds each photon in 23 bytes (bounces below 128), and
+    /// version-5 files are refused with the fix.
     #[test]
     fn photons_are_written_compactly_and_old_versions_are_refused() {
         let dir = std::env::temp_dir().join(format!("sl-photon-file-v-{}", std::process::id()));
@@ -500,13 +449,13 @@ mod tests {
         let size = write(&path, &key(&[]), &original).unwrap();
         let pass = &original.pass;
         let photons = pass.irradiance.as_ref().unwrap().map().len() + pass.caustic.as_ref().unwrap().len();
-        assert!(size < (photons * 30) as u64, "{size} bytes for {photons} photons");
+        assert!(size < (photons * 24) as u64, "{size} bytes for {photons} photons");
         let mut bytes = std::fs::read(&path).unwrap();
-        bytes[8..12].copy_from_slice(&4u32.to_le_bytes());
+        bytes[8..12].copy_from_slice(&5u32.to_le_bytes());
         std::fs::write(&path, &bytes).unwrap();
         let e = read(&path, &key(&[])).err().unwrap().to_string();
         assert!(
-            e.contains("photon file format version 4, but this secondlight reads version 5")
+            e.contains("photon file format version 5, but this secondlight reads version 6")
                 && e.contains("Re-create it"),
             "{e}"
         );

@@ -1039,8 +1039,11 @@ fn render_scene(
                 }
                 r.1.add(c);
             }
-            if let (Some(path), Some(h), None) = (&cfg.split.debug_image, &pass1.high, job.tile) {
-                crate::debug_image::write_high_photons(path, &r.0, scene, &h.split.high)?;
+            if let (Some(path), Some(h), Some(global), None) =
+                (&cfg.split.debug_image, &pass1.high, &pass1.irradiance, job.tile)
+            {
+                let photons = &global.map().photons[..];
+                crate::debug_image::write_high_photons(path, &r.0, scene, (&h.split.high, photons))?;
             }
             r
         }

@@ -19,13 +19,13 @@
 //! use sl_split::{EmaxRule, SplitSettings, split_photons};
 //!
 //! // 1000 photons spread over a 1 m² floor, 1000 more on one spot.
+//! let photon = |p: Vec3| Photon::new(p, Vec3::Y, Vec3::splat(1e-3), Vec3::Y, 0);
 //! let mut photons: Vec<Photon> = (0..1000u32)
-//!     .map(|i| Photon { position: Vec3::new((i % 32) as f32 / 32.0, 0.0, (i / 32) as f32 / 32.0),
-//!                       wi: Vec3::Y, flux: Vec3::splat(1e-3), normal: Vec3::Y, index: 2 * i, depth: 0 })
+//!     .map(|i| photon(Vec3::new((i % 32) as f32 / 32.0, 0.0, (i / 32) as f32 / 32.0)))
 //!     .collect();
-//! photons.extend((0..1000u32).map(|i| Photon { position: Vec3::new(0.5, 0.0, 0.5), wi: Vec3::Y,
-//!     flux: Vec3::splat(1e-3), normal: Vec3::Y, index: 2 * i + 1, depth: 0 }));
-//! let s = split_photons(&photons, 2000, 1.0, &SplitSettings {
+//! photons.extend((0..1000u32).map(|_| photon(Vec3::new(0.5, 0.0, 0.5))));
+//! // Every photon is a pilot one (pilot_fraction 1).
+//! let s = split_photons(&photons, photons.len(), 1.0, &SplitSettings {
 //!     voxel_edge: 0.1, pilot_fraction: 1.0, emax: EmaxRule::Factor(10.0), eavg: None });
 //! assert!(s.high.len() > 800 && s.voxels.len() == 1);       // the spot is a strong secondary light
 //! assert_eq!(s.low_count() + s.high.len(), photons.len());    // a partition
@@ -36,6 +36,7 @@ mod light_tree;
 pub use light_tree::{Cluster, LightTree, Receiver, TreeWalk};
 
 use glam::{IVec3, Vec3};
+use rayon::prelude::*;
 use rustc_hash::FxHashMap;
 use sl_geometry::Bounds3;
 use sl_geometry::sampling::RandomStream;
@@ -188,9 +189,10 @@ pub struct Split {
     /// map; the others are the low-energy map. The photons stay in one
     /// map, so density estimates of both parts share their neighbours.
     pub is_high: Vec<bool>,
-    /// High-energy photons, grouped by voxel (voxels in cell order), each
-    /// group in photon-index order.
-    pub high: Vec<Photon>,
+    /// High-energy photons as their places in the map that was split,
+    /// grouped by voxel (voxels in key order), each group in photon-index
+    /// order: a partition of the one photon array, no copies.
+    pub high: Vec<u32>,
     /// The high-energy voxels, in key order.
     pub voxels: Vec<HighVoxel>,
     /// `Eavg` (W/m², luminance).
@@ -214,10 +216,11 @@ impl Split {
         self.voxels.iter().enumerate().map(|(i, v)| (v.key, i as u32)).collect()
     }
 
-    /// A random stored high-energy photon of voxel `v`, uniformly (photons
-    /// carry equal flux, so this is in proportion to flux).
-    pub fn sample_photon(&self, v: &HighVoxel, rng: &mut RandomStream) -> &Photon {
-        &self.high[(v.first + rng.below(v.count)) as usize]
+    /// A random stored high-energy photon of voxel `v` among `photons`
+    /// (the map that was split), uniformly (photons carry equal flux, so
+    /// this is in proportion to flux).
+    pub fn sample_photon<'a>(&self, v: &HighVoxel, photons: &'a [Photon], rng: &mut RandomStream) -> &'a Photon {
+        &photons[self.high[(v.first + rng.below(v.count)) as usize] as usize]
     }
 
     /// A uniformly random point in voxel `v`'s cube (the paper's target).
@@ -228,16 +231,18 @@ impl Split {
     }
 }
 
-/// The paper's `Eavg` (eq. 2): the luminance flux of the photons of the
-/// first `pilot_fraction` of the `emitted` ones (by index) over
+/// The first this many of `emitted` photons (by index) are the pilot of
+/// `Eavg` (eq. 2) at `pilot_fraction`.
+pub fn pilot_photons(emitted: u64, pilot_fraction: f64) -> u64 {
+    (pilot_fraction * emitted as f64).ceil() as u64
+}
+
+/// The paper's `Eavg` (eq. 2): the luminance flux of `pilot`, the photons
+/// the first `pilot_fraction` of the emitted ones stored ([`pilot_photons`];
+/// the first photons of a map in photon-index order), over
 /// `pilot_fraction · total_area`, i.e. normalised to the full budget.
-pub fn scene_eavg(photons: &[Photon], emitted: u64, total_area: f64, pilot_fraction: f64) -> f64 {
-    let pilot_end = (pilot_fraction * emitted as f64).ceil() as u64;
-    let pilot_flux: f64 = photons
-        .iter()
-        .filter(|p| (p.index as u64) < pilot_end)
-        .map(|p| luminance(p.flux) as f64)
-        .sum();
+pub fn scene_eavg(pilot: &[Photon], total_area: f64, pilot_fraction: f64) -> f64 {
+    let pilot_flux: f64 = pilot.iter().map(|p| luminance(p.flux()) as f64).sum();
     if total_area > 0.0 {
         pilot_flux / (pilot_fraction * total_area)
     } else {
@@ -245,22 +250,48 @@ pub fn scene_eavg(photons: &[Photon], emitted: u64, total_area: f64, pilot_fract
     }
 }
 
-/// Splits `photons` (the global map, in photon-index order, from `emitted`
-/// emitted photons over scene area `total_area` m²) into low and high.
-pub fn split_photons(photons: &[Photon], emitted: u64, total_area: f64, s: &SplitSettings) -> Split {
+/// Splits `photons` (the global map, in photon-index order, over scene
+/// area `total_area` m², its first `pilot` photons stored by the pilot's
+/// emitted photons: [`scene_eavg`]) into low and high.
+pub fn split_photons(photons: &[Photon], pilot: usize, total_area: f64, s: &SplitSettings) -> Split {
     let grid = VoxelGrid { edge: s.voxel_edge };
     let eavg = s
         .eavg
-        .unwrap_or_else(|| scene_eavg(photons, emitted, total_area, s.pilot_fraction));
+        .unwrap_or_else(|| scene_eavg(&photons[..pilot.min(photons.len())], total_area, s.pilot_fraction));
     let emax = match s.emax {
         EmaxRule::Factor(f) => f * eavg,
         EmaxRule::Absolute(e) => e,
     };
     let threshold = emax * grid.surface_area(); // eq. 1, in flux
+
+    let mut shards: Vec<Shard> = (0..SHARDS).map(|_| Shard::default()).collect();
+    let mut classified: Vec<(VoxelKey, f32, u8)> = Vec::with_capacity(CHUNK);
+    let mut flux_sum = 0.0f64;
+    for (c, chunk) in photons.chunks(CHUNK).enumerate() {
+        // Classification: each photon's voxel, luminance and shard.
+        chunk
+            .par_iter()
+            .map(|p| {
+                let key = grid.key(p.position, p.normal());
+                (key, luminance(p.flux()), shard_of(&key))
+            })
+            .collect_into_vec(&mut classified);
+        flux_sum = classified.iter().fold(flux_sum, |sum, c| sum + c.1 as f64);
+        // Partition: every shard walks the chunk in photon-index order.
+        let first = (c * CHUNK) as u32;
+        shards.par_iter_mut().enumerate().for_each(|(s, shard)| {
+            for (i, &(key, lum, of)) in (first..).zip(&classified) {
+                if of as usize == s {
+                    shard.visit(key, lum, i, threshold);
+                }
+            }
+        });
+    }
+    drop(classified);
     let mean_flux = if photons.is_empty() {
         0.0
     } else {
-        photons.iter().map(|p| luminance(p.flux) as f64).sum::<f64>() / photons.len() as f64
+        flux_sum / photons.len() as f64
     };
     let cmax = if mean_flux > 0.0 {
         threshold / mean_flux
@@ -268,39 +299,33 @@ pub fn split_photons(photons: &[Photon], emitted: u64, total_area: f64, s: &Spli
         f64::INFINITY
     };
 
-    // Photon-index order: each voxel keeps its first `threshold` of flux
-    // low. Voxels are numbered as they are first met (one FxHash lookup a
-    // photon) and their high photons kept as indices; they are copied out,
-    // grouped by voxel in key order, once every photon is classed.
-    let mut slot_of: FxHashMap<VoxelKey, u32> = FxHashMap::default();
-    let mut accumulated: Vec<f64> = Vec::new();
-    let mut high_of: Vec<Vec<u32>> = Vec::new();
-    let mut is_high = Vec::with_capacity(photons.len());
-    for (i, p) in photons.iter().enumerate() {
-        let slot = *slot_of.entry(grid.key(p.position, p.normal)).or_insert_with(|| {
-            accumulated.push(0.0);
-            high_of.push(Vec::new());
-            accumulated.len() as u32 - 1
-        }) as usize;
-        let high = accumulated[slot] >= threshold && threshold.is_finite();
-        if high {
-            high_of[slot].push(i as u32);
-        } else {
-            accumulated[slot] += luminance(p.flux) as f64;
-        }
-        is_high.push(high);
-    }
-    let mut cells: Vec<(VoxelKey, u32)> = slot_of
-        .into_iter()
-        .filter(|&(_, slot)| !high_of[slot as usize].is_empty())
+    // The high photons, grouped by voxel in key order.
+    let mut cells: Vec<(VoxelKey, &[u32])> = shards
+        .iter()
+        .flat_map(|shard| {
+            shard
+                .slot_of
+                .iter()
+                .map(|(&key, &slot)| (key, &shard.high_of[slot as usize][..]))
+                .filter(|(_, high)| !high.is_empty())
+        })
         .collect();
-    cells.sort_unstable();
-    let mut high = Vec::with_capacity(high_of.iter().map(Vec::len).sum());
-    let mut voxels = Vec::with_capacity(cells.len());
-    for (cell, slot) in cells {
-        let first = high.len();
-        high.extend(high_of[slot as usize].iter().map(|&i| photons[i as usize]));
-        voxels.push(high_voxel(cell, first, &high[first..]));
+    cells.sort_unstable_by_key(|&(key, _)| key);
+    let high: Vec<u32> = cells.iter().flat_map(|&(_, h)| h.iter().copied()).collect();
+    let firsts = cells.iter().scan(0, |first, &(_, h)| {
+        let f = *first;
+        *first += h.len();
+        Some(f)
+    });
+    let firsts: Vec<usize> = firsts.collect();
+    let voxels: Vec<HighVoxel> = cells
+        .par_iter()
+        .zip(firsts)
+        .map(|(&(key, h), first)| high_voxel(key, first, h.iter().map(|&i| &photons[i as usize])))
+        .collect();
+    let mut is_high = vec![false; photons.len()];
+    for &i in &high {
+        is_high[i as usize] = true;
     }
     Split {
         grid: Some(grid),
@@ -314,29 +339,73 @@ pub fn split_photons(photons: &[Photon], emitted: u64, total_area: f64, s: &Spli
     }
 }
 
+/// Shards of the partition. A voxel belongs to one shard (by its cell and
+/// side, [`shard_of`]), and each shard walks every photon in photon-index
+/// order, visiting those of its voxels: each voxel sees its photons in the
+/// order of one sequential walk, so its running flux sums, and which of its
+/// photons are high, are those of that walk bit for bit, however many
+/// threads run the shards.
+const SHARDS: usize = 16;
+/// Photons classified at once (in parallel) before the shards walk them.
+const CHUNK: usize = 1 << 16;
+
+/// The shard of a voxel: a mix of its cell and side (neighbouring cells
+/// land in different shards, so a bright spot's voxels spread out).
+fn shard_of(key: &VoxelKey) -> u8 {
+    let [x, y, z] = key.cell.map(|c| c as u32);
+    let h = x.wrapping_mul(0x9e37_79b1) ^ y.wrapping_mul(0x85eb_ca77) ^ z.wrapping_mul(0xc2b2_ae3d) ^ key.side as u32;
+    (h.wrapping_mul(0x27d4_eb2f) >> 28) as u8 % SHARDS as u8
+}
+
+/// One shard's voxels: numbered as they are first met (one FxHash lookup
+/// a photon), each with its accumulated low flux and its high photons.
+#[derive(Default)]
+struct Shard {
+    slot_of: FxHashMap<VoxelKey, u32>,
+    accumulated: Vec<f64>,
+    high_of: Vec<Vec<u32>>,
+}
+
+impl Shard {
+    /// Photon `i` of voxel `key` with luminance flux `lum`: each voxel keeps
+    /// its first `threshold` of flux low, the rest is high.
+    fn visit(&mut self, key: VoxelKey, lum: f32, i: u32, threshold: f64) {
+        let slot = *self.slot_of.entry(key).or_insert_with(|| {
+            self.accumulated.push(0.0);
+            self.high_of.push(Vec::new());
+            self.accumulated.len() as u32 - 1
+        }) as usize;
+        if self.accumulated[slot] >= threshold && threshold.is_finite() {
+            self.high_of[slot].push(i);
+        } else {
+            self.accumulated[slot] += lum as f64;
+        }
+    }
+}
+
 /// The high-energy voxel `key` whose photons `ps` (in photon-index order)
 /// start at `first` in [`Split::high`].
-fn high_voxel(key: VoxelKey, first: usize, ps: &[Photon]) -> HighVoxel {
+fn high_voxel<'a>(key: VoxelKey, first: usize, ps: impl Iterator<Item = &'a Photon> + Clone) -> HighVoxel {
     let flux = ps
-        .iter()
-        .fold(glam::DVec3::ZERO, |a, p| a + p.flux.as_dvec3())
+        .clone()
+        .fold(glam::DVec3::ZERO, |a, p| a + p.flux().as_dvec3())
         .as_vec3();
-    let normal = ps.iter().fold(Vec3::ZERO, |a, p| a + p.normal).normalize_or_zero();
+    let normal = ps.clone().fold(Vec3::ZERO, |a, p| a + p.normal()).normalize_or_zero();
     let cone_cos = if normal == Vec3::ZERO {
         -1.0
     } else {
-        ps.iter()
-            .map(|p| p.normal.dot(normal))
+        ps.clone()
+            .map(|p| p.normal().dot(normal))
             .fold(1.0f32, f32::min)
             .clamp(-1.0, 1.0)
     };
     HighVoxel {
         key,
         first: first as u32,
-        count: ps.len() as u32,
+        count: ps.clone().count() as u32,
         flux,
         normal,
-        bounds: Bounds3::from_points(ps.iter().map(|p| p.position)),
+        bounds: Bounds3::from_points(ps.map(|p| p.position)),
         cone_cos,
         cone_sin: (1.0 - cone_cos * cone_cos).max(0.0).sqrt(),
     }
@@ -353,22 +422,16 @@ pub fn auto_voxel_edge(k: usize, stored: usize, total_area: f64) -> f32 {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use sl_geometry::sampling::RandomStream;
 
-    fn ph(p: Vec3, index: u32) -> Photon {
-        Photon {
-            position: p,
-            wi: Vec3::Y,
-            flux: Vec3::splat(0.01),
-            normal: Vec3::Y,
-            index,
-            depth: 0,
-        }
+    fn ph(p: Vec3) -> Photon {
+        Photon::new(p, Vec3::Y, Vec3::splat(0.01), Vec3::Y, 0)
     }
 
     #[test]
     fn extremes_and_partition() {
         let photons: Vec<Photon> = (0..500)
-            .map(|i| ph(Vec3::new((i % 25) as f32 * 0.04, 0.0, (i / 25) as f32 * 0.05), i))
+            .map(|i| ph(Vec3::new((i % 25) as f32 * 0.04, 0.0, (i / 25) as f32 * 0.05)))
             .collect();
         let base = SplitSettings {
             voxel_edge: 0.2,
@@ -377,12 +440,13 @@ mod tests {
             eavg: None,
         };
         // Emax = 0: everything is high.
-        let all_high = split_photons(&photons, 500, 1.0, &base);
+        // One photon an emitted one: the pilot's 10 % are the first 50.
+        let all_high = split_photons(&photons, 50, 1.0, &base);
         assert_eq!((all_high.low_count(), all_high.high.len()), (0, 500));
         // Emax = ∞: everything low (= traditional).
         let none = split_photons(
             &photons,
-            500,
+            50,
             1.0,
             &SplitSettings {
                 emax: EmaxRule::Absolute(f64::INFINITY),
@@ -404,7 +468,7 @@ mod tests {
 
     #[test]
     fn all_photons_in_one_voxel_and_one_photon_voxels() {
-        let photons: Vec<Photon> = (0..100).map(|i| ph(Vec3::splat(0.5), i)).collect();
+        let photons: Vec<Photon> = (0..100).map(|_| ph(Vec3::splat(0.5))).collect();
         let s = split_photons(
             &photons,
             100,
@@ -463,5 +527,83 @@ mod tests {
                 .max_element()
                 < 1e-6
         );
+    }
+
+    /// The partition as one sequential walk in photon-index order: each
+    /// voxel keeps its first `threshold` of flux low (the definition the
+    /// sharded, parallel walk must reproduce).
+    fn sequential_classes(photons: &[Photon], grid: VoxelGrid, threshold: f64) -> Vec<bool> {
+        let mut accumulated: HashMap<VoxelKey, f64> = HashMap::new();
+        photons
+            .iter()
+            .map(|p| {
+                let acc = accumulated.entry(grid.key(p.position, p.normal())).or_insert(0.0);
+                let high = *acc >= threshold && threshold.is_finite();
+                if !high {
+                    *acc += luminance(p.flux()) as f64;
+                }
+                high
+            })
+            .collect()
+    }
+
+    /// issue 15: the split runs in parallel and gives the same result at 1,
+    /// 2 and 3 threads as one sequential walk — 300,000 photons (more than
+    /// a classification chunk) over a floor with bright spots and a wall,
+    /// fluxes of three magnitudes, so thousands of voxels cross their
+    /// threshold at different photons.
+    #[test]
+    fn the_parallel_split_is_the_sequential_walk_at_any_thread_count() {
+        let mut rng = RandomStream::keyed(5, 5, 5);
+        let photons: Vec<Photon> = (0..300_000u32)
+            .map(|i| {
+                let (u, v) = (rng.uniform(), rng.uniform());
+                let (position, normal) = match i % 5 {
+                    0 => (Vec3::new(0.3 + 0.05 * u, 0.0, 0.6 + 0.05 * v), Vec3::Y),
+                    1 => (Vec3::new(2.0, u, v), -Vec3::X),
+                    _ => (Vec3::new(2.0 * u, 0.0, 2.0 * v), Vec3::Y),
+                };
+                let flux = Vec3::new(1.0, 0.5 + u, 0.25) * [1e-3, 2e-3, 4e-4][(i % 3) as usize];
+                Photon::new(position, normal, flux, normal, 0)
+            })
+            .collect();
+        let settings = SplitSettings {
+            voxel_edge: 0.05,
+            pilot_fraction: 0.1,
+            emax: EmaxRule::Factor(3.0),
+            eavg: None,
+        };
+        let pilot = photons.len() / 10;
+        let run = |threads: usize| {
+            let pool = rayon::ThreadPoolBuilder::new().num_threads(threads).build().unwrap();
+            // Eavg over 50 m² (far more than the 5 m² lit): most voxels
+            // cross their threshold.
+            pool.install(|| split_photons(&photons, pilot, 50.0, &settings))
+        };
+        let one = run(1);
+        assert!(
+            one.voxels.len() > 100 && one.high.len() > 10_000,
+            "{} voxels",
+            one.voxels.len()
+        );
+        let grid = one.grid.unwrap();
+        assert_eq!(one.is_high, sequential_classes(&photons, grid, one.threshold));
+        for threads in [2, 3] {
+            let other = run(threads);
+            assert_eq!(other.is_high, one.is_high, "{threads} threads");
+            assert_eq!(other.high, one.high, "{threads} threads");
+            assert_eq!(other.voxels, one.voxels, "{threads} threads");
+            assert_eq!(other.cmax.to_bits(), one.cmax.to_bits());
+        }
+        // Grouped by voxel in key order, each group in photon-index order.
+        for v in &one.voxels {
+            let group = &one.high[v.first as usize..(v.first + v.count) as usize];
+            assert!(group.windows(2).all(|w| w[0] < w[1]));
+            assert!(group.iter().all(|&i| {
+                let p = &photons[i as usize];
+                grid.key(p.position, p.normal()) == v.key
+            }));
+        }
+        assert!(one.voxels.windows(2).all(|w| w[0].key < w[1].key));
     }
 }

@@ -378,9 +378,18 @@ fn linear_in_power(m: &MethodSpec, power: f32) -> Result<String, String> {
         .zip(&high.pixels)
         .map(|(a, b)| (*a * 1e6 - *b).abs().max_element() as f64)
         .fold(0.0, f64::max);
+    // Photon methods store each photon's flux to FLUX_RELATIVE_ERROR of
+    // its largest channel (issue 15's 24-byte photon), and ×1e6 rounds each
+    // photon differently: the two images may differ by twice that more.
+    let photon = m.overrides.contains(&"integrator.method=\"photon\"");
+    let encoding = if photon {
+        2.0 * sl_photon::FLUX_RELATIVE_ERROR as f64
+    } else {
+        0.0
+    };
     all(&[
-        within("max |1e6·I(P) − I(1e6·P)| / mean", dev / mu, 1e-4),
-        within("mean ratio rel. error", rel(mu, 1e6 * mean(&low)), 1e-5),
+        within("max |1e6·I(P) − I(1e6·P)| / mean", dev / mu, 1e-4 + encoding),
+        within("mean ratio rel. error", rel(mu, 1e6 * mean(&low)), 1e-5 + encoding),
     ])
 }
 
