@@ -30,6 +30,9 @@ use std::sync::atomic::{AtomicU64, Ordering::Relaxed};
 
 /// Ranges below this size are built on the calling thread.
 const PARALLEL_BUILD_MIN: usize = 1 << 14;
+/// [`IndexedKdTree`] builds subtrees of at most this many points in a
+/// local copy of their points (16 bytes a point, 1 MiB per thread).
+const LOCAL_BUILD_MAX: usize = 1 << 16;
 /// Ranges of at most this many points are leaves: scanned in one pass,
 /// cheaper than descending the last levels.
 const LEAF: usize = 16;
@@ -115,13 +118,26 @@ fn build_range(entries: &mut [Entry], nodes: &[AtomicU64], id: usize) {
     }
 }
 
-/// [`build_range`] over indices into the caller's points: each level sorts
-/// a scratch copy of the range's keys (the key holds the index in its low
-/// bits), so selection compares plain integers instead of fetching a
-/// point per comparison; the same keys give the same partition.
+/// [`build_range`] over indices into the caller's points: each level above
+/// `LOCAL_BUILD_MAX` points sorts a scratch copy of the range's keys (the
+/// key holds the index in its low bits), so selection compares plain
+/// integers instead of fetching a point per comparison; smaller subtrees
+/// are built in a local copy of their points. The same keys give the same
+/// partition as [`KdTree`]'s.
 fn build_indexed_range(order: &mut [u32], nodes: &[AtomicU64], id: usize, point: &(impl Fn(u32) -> Vec3 + Sync)) {
     let n = order.len();
     if n <= LEAF {
+        return;
+    }
+    if n <= LOCAL_BUILD_MAX {
+        // A small subtree: its points copied once into a local buffer and
+        // built there as `KdTree` builds (the same keys, so the same
+        // partition), instead of fetching each point again at every level.
+        let mut entries: Vec<Entry> = order.iter().map(|&i| Entry { p: point(i), index: i }).collect();
+        build_range(&mut entries, nodes, id);
+        for (o, e) in order.iter_mut().zip(&entries) {
+            *o = e.index;
+        }
         return;
     }
     let (lo, hi) = order.iter().fold((Vec3::INFINITY, Vec3::NEG_INFINITY), |(lo, hi), &i| {
@@ -597,6 +613,35 @@ mod tests {
             assert_eq!(out, brute(&points, x, k, r2, accept), "indexed, query {q}");
             tree.knn(x, k, r2, |_| true, &mut out);
             assert_eq!(out, brute(&points, x, k, r2, |_| true), "query {q}");
+        }
+    }
+
+    /// Above `LOCAL_BUILD_MAX` points the indexed build partitions by
+    /// sorted keys, below it in local copies: its answers are the copying
+    /// tree's, on points with many ties (a coarse grid on a plane).
+    #[test]
+    fn a_large_indexed_tree_answers_as_the_copying_tree() {
+        let mut r = RandomStream::keyed(3, 3, 3);
+        let points: Vec<Vec3> = (0..3 * LOCAL_BUILD_MAX)
+            .map(|i| {
+                let (u, v) = (r.uniform(), r.uniform());
+                if i % 2 == 0 {
+                    Vec3::new((u * 64.0).floor() / 64.0, 0.0, (v * 64.0).floor() / 64.0)
+                } else {
+                    Vec3::new(u, v * 0.1, r.uniform())
+                }
+            })
+            .collect();
+        let tree = KdTree::build(&points);
+        let indexed = IndexedKdTree::build(points.len(), |i| points[i as usize]);
+        let (mut a, mut b) = (Vec::new(), Vec::new());
+        for q in 0..300 {
+            let x = Vec3::new(r.uniform(), r.uniform() * 0.1, r.uniform());
+            let k = [1, 20, 50, 100][q % 4];
+            tree.knn(x, k, 0.01, |i| i % 3 != 0, &mut a);
+            indexed.knn(|i| points[i as usize], x, k, 0.01, |i| i % 3 != 0, &mut b);
+            assert_eq!(a, b, "query {q}");
+            assert_eq!(a.len(), k);
         }
     }
 
