@@ -31,8 +31,8 @@ use std::sync::atomic::{AtomicU64, Ordering::Relaxed};
 /// Ranges below this size are built on the calling thread.
 const PARALLEL_BUILD_MIN: usize = 1 << 14;
 /// [`IndexedKdTree`] builds subtrees of at most this many points in a
-/// local copy of their points (16 bytes a point, 1 MiB per thread).
-const LOCAL_BUILD_MAX: usize = 1 << 16;
+/// local copy of their points (16 bytes a point, 16 MiB per thread).
+const LOCAL_BUILD_MAX: usize = 1 << 20;
 /// Ranges of at most this many points are leaves: scanned in one pass,
 /// cheaper than descending the last levels.
 const LEAF: usize = 16;
