@@ -38,7 +38,7 @@ use sl_photon::{
     PrecomputedIrradiance, TraceSettings, has_specular_paths, photon_depth_budget, trace_photons_until,
 };
 use sl_scene::Scene;
-use sl_split::{EmaxRule, LightTree, Split, SplitSettings, scene_eavg, split_photons};
+use sl_split::{EmaxRule, LightTree, Split, SplitSettings, pilot_photons, scene_eavg, split_photons};
 use std::time::Instant;
 
 /// A length that pass 1 may choose itself.
@@ -368,12 +368,12 @@ impl PhotonPass {
         let caustic = trace_map(scene, s, (MapKind::Caustic, s.caustic), (None, cancel), || {
             has_specular_paths(scene)
         })?;
-        let (global, global_stats) = global;
+        let (global, global_stats, pilot_stored) = global;
         let emission = emission.map(|(importance, stats)| EmissionStats {
             received_share: global.as_ref().map_or(0.0, |m| importance.received_share(&m.photons)),
             ..stats
         });
-        let (caustic, caustic_stats) = caustic;
+        let (caustic, caustic_stats, _) = caustic;
         let typical = global.as_ref().map_or(0.0, |m| m.typical_radius(s.k as usize));
         let estimate = Estimate {
             k: s.k as usize,
@@ -388,7 +388,12 @@ impl PhotonPass {
         let (mut high, mut split_stats) = (None, None);
         if let (Some(map), Some(rule)) = (&global, &s.split) {
             cancel.check()?;
-            let (h, stats) = split_map(scene, (map, &estimate), (rule, s, pilot.as_ref()), typical);
+            let (h, stats) = split_map(
+                scene,
+                (map, pilot_stored, &estimate),
+                (rule, s, pilot.as_ref()),
+                typical,
+            );
             split_stats = Some(stats);
             high = h;
         }
@@ -511,14 +516,15 @@ fn learn_emission(
 
 /// One photon map of `kind` from `emitted` photons (emitted as `guide`
 /// learned, if given, until `cancel` is raised), or why not: `reachable`
-/// says whether light can reach where the map stores.
+/// says whether light can reach where the map stores; with how many of
+/// its photons the split's pilot (the first photons emitted) stored.
 fn trace_map(
     scene: &Scene,
     s: &PhotonSettings,
     (kind, emitted): (MapKind, u64),
     (guide, cancel): (Option<&EmissionGuide>, Cancel),
     reachable: impl FnOnce() -> bool,
-) -> Result<(Option<PhotonMap>, MapStats), Cancelled> {
+) -> Result<(Option<PhotonMap>, MapStats, usize), Cancelled> {
     let skipped = if s.max_depth < 2 {
         Some(MapSkipped::TooShallow)
     } else if !reachable() {
@@ -532,7 +538,7 @@ fn trace_map(
         None
     };
     if let Some(why) = skipped {
-        return Ok((None, MapStats::Skipped(why)));
+        return Ok((None, MapStats::Skipped(why), 0));
     }
     let settings = TraceSettings {
         emitted,
@@ -540,11 +546,13 @@ fn trace_map(
         // Paths of at most max_depth bounces, as the path tracer's.
         max_depth: photon_depth_budget(kind, s.max_depth).unwrap_or(0),
         kind,
+        pilot: s.split.map_or(0, |rule| pilot_photons(emitted, rule.pilot_fraction)),
     };
     let traced = trace_photons_until(scene, &settings, guide, cancel)?;
+    let pilot = traced.pilot_stored;
     let map = PhotonMap::new(traced.photons, traced.emitted);
     let stored = map.len();
-    Ok((Some(map), MapStats::Traced { emitted, stored }))
+    Ok((Some(map), MapStats::Traced { emitted, stored }, pilot))
 }
 
 /// The split of the global map (paper §3): its figures, and — when some
@@ -553,7 +561,7 @@ fn trace_map(
 /// (with `pilot`, the camera pilot already traced for an aspect).
 fn split_map(
     scene: &Scene,
-    (map, estimate): (&PhotonMap, &Estimate),
+    (map, pilot_stored, estimate): (&PhotonMap, usize, &Estimate),
     (rule, s, pilot): (&SplitRule, &PhotonSettings, Option<&(f32, Pilot)>),
     typical: f32,
 ) -> (Option<HighPass>, SplitStats) {
@@ -562,7 +570,7 @@ fn split_map(
         Length::Auto => 2.0 * typical,
     };
     let area = scene.mesh().total_area();
-    let eavg_scene = scene_eavg(&map.photons, map.emitted, area, rule.pilot_fraction);
+    let eavg_scene = scene_eavg(&map.photons[..pilot_stored], area, rule.pilot_fraction);
     let eavg_importance = match rule.eavg {
         EavgRule::Scene => None,
         EavgRule::Importance { aspect } => match pilot {
@@ -576,7 +584,7 @@ fn split_map(
         emax: rule.emax,
         eavg: Some(eavg_importance.unwrap_or(eavg_scene)),
     };
-    let split = split_photons(&map.photons, map.emitted, area, &settings);
+    let split = split_photons(&map.photons, pilot_stored, area, &settings);
     let stats = SplitStats {
         voxel_edge: settings.voxel_edge,
         eavg: split.eavg,
