@@ -87,7 +87,9 @@ fn a_bright_spot_record_does_not_serve_points_outside_its_disc() {
     photons
         .extend((0..1000u32).map(|_| Photon::new(Vec3::new(0.55, 0.0, 0.55), Vec3::Y, Vec3::splat(1e-3), Vec3::Y, 0)));
     let map = PhotonMap::new(photons, 1100);
-    let pre = PrecomputedIrradiance::build(map, 1, &Estimate { k: 10, max_radius: 0.5 });
+    // Records at every other photon (with one at every photon there are
+    // none: a lookup is the density estimate at its own point).
+    let pre = PrecomputedIrradiance::build(map, 2, &Estimate { k: 10, max_radius: 0.5 });
     let mut s = Vec::new();
     let spot = pre.lookup(Vec3::new(0.55, 0.0, 0.55), Vec3::Y, &mut s).x;
     // 2 cm from the spot: the floor's irradiance, not the spot's.

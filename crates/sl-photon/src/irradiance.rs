@@ -129,6 +129,18 @@ impl Part {
     }
 }
 
+/// The smallest `every` that places records. A record at every photon
+/// would be estimated from the very photons whose positions shape its
+/// Voronoi cell: where photons happen to crowd, its cell is small and its
+/// estimate high, and where they are sparse, large and low, so the
+/// nearest-record lookup weights the low estimates up (issue 12: the
+/// glazed sun room read 4 % dark in the mean and 27 % in its dim corner
+/// with `precompute_every = 1`, against +0.7 % with 4). Records need an
+/// independent thinning ([`PhotonMap::irradiance_at_photon`]); with
+/// `every = 1` every lookup is the density estimate at its own point
+/// (Jensen's final gathering, without Christensen's precomputation).
+const RECORDS_NEED_THINNING: usize = 2;
+
 /// A record serves a point when their normals are within ~37°.
 const LOOKUP_NORMAL_COS_MIN: f32 = 0.8;
 /// Records [`PrecomputedIrradiance::lookup_visible`] tries when the
@@ -141,8 +153,9 @@ const VISIBILITY_LIFT: f32 = 0.25;
 impl PrecomputedIrradiance {
     /// Records at every `every`-th photon of `map` (in photon order) with
     /// estimate `est`, each estimated — at its first lookup — from the
-    /// photons that are not records when `every ≥ 2`
-    /// ([`PhotonMap::irradiance_at_photon`] says why).
+    /// photons that are not records ([`PhotonMap::irradiance_at_photon`]
+    /// says why). With `every = 1` there are none, and every lookup is the
+    /// density estimate at its own point (see `RECORDS_NEED_THINNING`).
     pub fn build(map: PhotonMap, every: usize, est: &Estimate) -> Self {
         Self::build_split(map, Vec::new(), every, est)
     }
@@ -157,11 +170,16 @@ impl PrecomputedIrradiance {
     pub fn build_split(map: PhotonMap, high: Vec<bool>, every: usize, est: &Estimate) -> Self {
         assert!(high.is_empty() || high.len() == map.len(), "one class per photon");
         let every = every.max(1);
-        let sites = map.len().div_ceil(every);
+        // With `every = 1` there are no records: see `RECORDS_NEED_THINNING`.
+        let sites = if every < RECORDS_NEED_THINNING {
+            0
+        } else {
+            map.len().div_ceil(every)
+        };
         Self {
             every,
             estimates: Estimates::new(sites),
-            tree: KdTree::from_points(map.photons.iter().step_by(every).map(|p| p.position)),
+            tree: KdTree::from_points(map.photons.iter().step_by(every).take(sites).map(|p| p.position)),
             map_max_depth: map.max_depth(),
             map,
             estimate: *est,
@@ -590,6 +608,46 @@ mod tests {
             assert!(
                 (ratio - 1.0).abs() < 0.02,
                 "{in_disc} photons per disc, records at every {every}: mean lookup {ratio} of the irradiance"
+            );
+        }
+    }
+
+    /// issue 12 (`photons.precompute_every = 1` read the glazed sun room 4 %
+    /// dark, its dim corner 27 %): records at every photon were estimated
+    /// from the photons that shape their own Voronoi cells, so the
+    /// nearest-record lookup weighted the low estimates up. With
+    /// `every = 1` a lookup is now the density estimate at its point: at
+    /// random points of a Poisson floor, sparse (about 3 photons in the
+    /// largest disc) and denser (about 12), the mean lookup is the
+    /// irradiance within 2 % (the records read −25 % in the sparse case).
+    #[test]
+    fn precompute_every_one_is_not_biased_low_where_photons_are_sparse() {
+        use sl_geometry::sampling::RandomStream;
+        let (side, n) = (10.0f32, 100_000u32);
+        let map = PhotonMap::new(poisson_floor(n, side, 8), n as u64);
+        let truth = (n as f64 * 1e-3) / (side * side) as f64;
+        let density = n as f32 / (side * side);
+        let bvh = far_away_bvh();
+        for in_disc in [3.0f32, 12.0] {
+            let est = Estimate {
+                k: 50,
+                max_radius: (in_disc / (std::f32::consts::PI * density)).sqrt(),
+            };
+            let pre = PrecomputedIrradiance::build(map.clone(), 1, &est);
+            assert!(pre.is_empty(), "no records at every photon");
+            let mut s = Vec::new();
+            let mut q = RandomStream::keyed(9, 0, in_disc as u64);
+            let m = 40_000;
+            let sum: f64 = (0..m)
+                .map(|_| {
+                    let x = Vec3::new(1.0 + q.uniform() * (side - 2.0), 0.0, 1.0 + q.uniform() * (side - 2.0));
+                    pre.lookup_visible(x, Vec3::Y, &bvh, &mut s).x as f64
+                })
+                .sum();
+            let ratio = sum / m as f64 / truth;
+            assert!(
+                (ratio - 1.0).abs() < 0.02,
+                "{in_disc} photons per disc: mean lookup {ratio} of the irradiance"
             );
         }
     }

@@ -372,7 +372,9 @@ impl PhotonMap {
     /// density. With `every = 1` the site's own photon is left out (the
     /// others form a Poisson process, Slivnyak: `E[(k−2)/(π r²)] = λ`;
     /// counting it and the boundary photon too gave `λ·k/(k−2)`, +4 % at
-    /// k = 50), and the Voronoi bias remains.
+    /// k = 50), and the Voronoi bias remains — so
+    /// [`PrecomputedIrradiance`](crate::PrecomputedIrradiance) places no
+    /// records at `every = 1`.
     pub fn irradiance_at_photon(
         &self,
         site: usize,

@@ -161,7 +161,9 @@ pub struct PhotonsConfig {
     /// Largest radius of a density estimate: `"auto"` (from photon density
     /// and scene size) or metres.
     pub radius: Length,
-    /// Precomputed irradiance at every Nth stored global photon (Christensen).
+    /// Precomputed irradiance at every Nth stored global photon
+    /// (Christensen); 1 places none: every lookup is the density estimate
+    /// at its own point (records need photons that are not records).
     pub precompute_every: u32,
     /// Seed of the photon streams; defaults to the config's `seed`. Fixing
     /// it while varying `seed` re-renders pass 2 over the same photons.

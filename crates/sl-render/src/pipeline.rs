@@ -230,6 +230,9 @@ fn pass1_report(cfg: &Config, pass: &PhotonPass, stats: &PhotonStats) -> (Vec<Pl
             PlanPart::PrecomputedIrradiance,
             pass.irradiance.is_some(),
             match &pass.irradiance {
+                Some(_) if cfg.photons.precompute_every < 2 => {
+                    "none: photons.precompute_every = 1, every lookup is the density estimate at its point".into()
+                }
                 Some(p) => format!(
                     "{} records, at every {}th global photon, each estimated at its first lookup",
                     p.len(),
