@@ -22,7 +22,13 @@
 //! probabilities along its path — exact, so the explicit estimator (eq.
 //! 3–5) divides by the probability the voxel was drawn with. A gather point
 //! draws many rays from the same tree: [`TreeWalk`] keeps the importances
-//! it has computed for the gather point, so each node is weighed once.
+//! of the pairs of children it has weighed for the gather point in a small
+//! direct-mapped memo (a level's two children in one slot, the slots
+//! bounded so they stay in the first-level cache at any voxel count), so
+//! the top levels, which every walk crosses, are weighed once. What
+//! bounds the walk at tens of thousands of voxels is the weighing of the
+//! nodes below, where walks part: one pair a level, the reach and the
+//! importance computed together (`Cluster::weigh`).
 //!
 //! Deterministic: the build first parts voxels of different sides
 //! ([`crate::VoxelKey::side`]: the dominant axis of their normals) at the
@@ -66,6 +72,15 @@ pub struct Cluster {
     pub cone_sin: f32,
 }
 
+/// What a cluster's importance reuses of its reach test.
+#[derive(Clone, Copy)]
+struct Reused {
+    /// `centre − x`.
+    to: Vec3,
+    /// The box's diagonal.
+    diagonal: Vec3,
+}
+
 /// How much stricter than a voxel's a node's culling tests are: a node's
 /// reach and angles are computed in floating point like its voxels', so a
 /// test at the boundary must not cull a node whose voxel is not culled.
@@ -105,17 +120,21 @@ impl Cluster {
     /// (coplanar voxels — the sun patch seen from the floor it lies on).
     #[inline]
     pub fn reach(&self, r: &Receiver) -> Option<f32> {
-        self.reach_with(r, EXACT)
+        self.reach_with(r, EXACT).map(|(reach, _)| reach)
     }
 
+    /// The reach and what the importance reuses of it: `centre − x` and
+    /// the box's diagonal (computed once per weighing: the tree's walk is
+    /// bound by this arithmetic at tens of thousands of voxels).
     #[inline]
-    fn reach_with(&self, r: &Receiver, slack: Slack) -> Option<f32> {
+    fn reach_with(&self, r: &Receiver, slack: Slack) -> Option<(f32, Reused)> {
         let far = (self.bounds.min - r.x).abs().max((self.bounds.max - r.x).abs());
         if far.length_squared() < r.near_distance * r.near_distance {
             return None;
         }
-        let (center, half) = (self.bounds.center(), self.bounds.diagonal() * 0.5);
-        let reach = r.n.dot(center - r.x) + r.n.abs().dot(half);
+        let (center, diagonal) = (self.bounds.center(), self.bounds.diagonal());
+        let (to, half) = (center - r.x, diagonal * 0.5);
+        let reach = r.n.dot(to) + r.n.abs().dot(half);
         // The reach of a box inside this one is at most this one's, exactly;
         // computed, each is off by the rounding of the centre (relative to
         // |centre|), of `center − x` and `half` and of the sums (relative to
@@ -124,11 +143,11 @@ impl Cluster {
         // floor's nodes still cull at a point on the floor.
         let tolerance = if slack.reach {
             let (e, an) = (f32::EPSILON, r.n.abs());
-            6.0 * e * an.dot((center - r.x).abs() + 2.0 * half) + 1.5 * e * an.dot(center.abs() + half)
+            6.0 * e * an.dot(to.abs() + 2.0 * half) + 1.5 * e * an.dot(center.abs() + half)
         } else {
             0.0
         };
-        (reach + tolerance > 1e-4 * r.edge).then_some(reach)
+        (reach + tolerance > 1e-4 * r.edge).then_some((reach, Reused { to, diagonal }))
     }
 
     /// The importance of the cluster at `r` given its [`Cluster::reach`]:
@@ -137,12 +156,23 @@ impl Cluster {
     /// above a ceiling).
     #[inline]
     pub fn importance(&self, r: &Receiver, reach: f32) -> f64 {
-        self.importance_with(r, reach, EXACT)
+        let reused = Reused {
+            to: self.bounds.center() - r.x,
+            diagonal: self.bounds.diagonal(),
+        };
+        self.importance_with(r, (reach, reused), EXACT)
+    }
+
+    /// [`Cluster::reach`] and [`Cluster::importance`] in one (0 where it
+    /// culls), with `slack`'s margins.
+    #[inline]
+    fn weigh(&self, r: &Receiver, slack: Slack) -> f64 {
+        self.reach_with(r, slack)
+            .map_or(0.0, |reached| self.importance_with(r, reached, slack))
     }
 
     #[inline]
-    fn importance_with(&self, r: &Receiver, reach: f32, slack: Slack) -> f64 {
-        let to = self.bounds.center() - r.x;
+    fn importance_with(&self, r: &Receiver, (reach, Reused { to, diagonal }): (f32, Reused), slack: Slack) -> f64 {
         // A node's distance² is at least (a quarter of its diagonal)², as
         // pbrt-v4's `LightBounds::Importance` clamps it by the bounds'
         // extent: from a point near a big node its centre's distance says
@@ -151,14 +181,16 @@ impl Cluster {
         // Σ q²/p, the spread against the table's draws, p99 41 → 17,
         // max 691 → 44). A quarter, not pbrt's half: measured on the door
         // gap (½: p99 32, ⅛: 28). Leaves keep the contribution weight.
+        let d2 = to.length_squared();
         let l2 = if slack.reach {
-            to.length_squared()
-                .max(r.edge * r.edge)
-                .max(0.0625 * self.bounds.diagonal().length_squared())
+            d2.max(r.edge * r.edge).max(0.0625 * diagonal.length_squared())
         } else {
-            to.length_squared().max(r.edge * r.edge)
+            d2.max(r.edge * r.edge)
         };
-        let l = l2.sqrt();
+        // `to.length()` is `√d2`: one square root where the clamps leave
+        // the distance alone.
+        let d = d2.sqrt();
+        let l = if l2 == d2 { d } else { l2.sqrt() };
         let cos_x = (reach / l).clamp(0.05, 1.0);
         let cos_v = if self.normal == Vec3::ZERO || self.cone_cos <= -1.0 {
             1.0
@@ -166,7 +198,7 @@ impl Cluster {
             // θ = angle(normal, cluster → x) − cone angle − the angle the
             // photons' ball subtends, in cos/sin form (no trig): cull when
             // θ ≥ 90°, else weight by cos(max(θ, 0)).
-            let d = to.length().max(1e-30);
+            let d = d.max(1e-30);
             let (cos_n, se) = (-self.normal.dot(to) / d, (self.radius / d).min(1.0));
             let sin_n = (1.0 - cos_n * cos_n).max(0.0).sqrt();
             let ce = (1.0 - se * se).sqrt();
@@ -402,20 +434,21 @@ impl LightTree {
     /// importance (0: no voxel can light `r`, nothing to sample).
     pub fn begin(&self, r: &Receiver, walk: &mut TreeWalk) -> f64 {
         walk.begin(*r, self.nodes.len());
-        if self.nodes.is_empty() {
-            return 0.0;
-        }
-        self.kept(0, walk)
+        walk.root = if self.nodes.is_empty() { 0.0 } else { self.weigh(0, r) };
+        walk.root
     }
 
     /// The voxel `u ∈ [0, 1)` draws for the gather point of `walk` (see
     /// [`LightTree::begin`]) and its probability: the product of the
     /// branch probabilities, each child's importance over the pair's.
-    /// `None` where the walk ends at two children of importance 0 (an
-    /// interior node's margins kept it and its children, the voxels under
-    /// them all cull): no ray.
+    /// `None` where the walk reaches two children of importance 0 (an
+    /// interior node's margins kept it, the voxels under it all cull): no
+    /// ray. No look-ahead guards against that: it is rare (0.3 % of the
+    /// walks in the 20,000-voxel room of the tests' timing, 0.6 % without
+    /// the look-ahead), and weighing the grandchildren on every level cost
+    /// a third of the walk.
     pub fn sample(&self, mut u: f64, walk: &mut TreeWalk) -> Option<(usize, f64)> {
-        if self.nodes.is_empty() || self.kept(0, walk) <= 0.0 {
+        if self.nodes.is_empty() || walk.root.partial_cmp(&0.0) != Some(std::cmp::Ordering::Greater) {
             return None;
         }
         let (mut node, mut pdf) = (0usize, 1.0f64);
@@ -424,17 +457,16 @@ impl LightTree {
             if leaf {
                 return Some((child as usize, pdf));
             }
-            let (left, right) = (child as usize, child as usize + 1);
-            let (il, ir) = (self.kept(left, walk), self.kept(right, walk));
+            let (il, ir) = self.children(child as usize, walk);
             let total = il + ir;
             if total.partial_cmp(&0.0) != Some(std::cmp::Ordering::Greater) {
                 return None;
             }
             let (pl, pr) = (il / total, ir / total);
             if u < pl {
-                (u, pdf, node) = (u / pl, pdf * pl, left);
+                (u, pdf, node) = (u / pl, pdf * pl, child as usize);
             } else {
-                (u, pdf, node) = ((u - pl) / pr, pdf * pr, right);
+                (u, pdf, node) = ((u - pl) / pr, pdf * pr, child as usize + 1);
             }
             // Rounding must not push u out of [0, 1).
             u = u.clamp(0.0, 1.0 - f64::EPSILON);
@@ -444,54 +476,72 @@ impl LightTree {
     /// The probability that [`LightTree::sample`] draws `voxel` for the
     /// gather point of `walk`.
     pub fn pdf(&self, voxel: usize, walk: &mut TreeWalk) -> f64 {
-        if self.nodes.is_empty() || self.kept(0, walk) <= 0.0 {
+        if self.nodes.is_empty() || walk.root.partial_cmp(&0.0) != Some(std::cmp::Ordering::Greater) {
             return 0.0;
         }
         let mut node = self.leaf_of[voxel] as usize;
         let mut pdf = 1.0;
         while node != 0 {
             let first = self.nodes[self.parent[node] as usize].child as usize;
-            let total = self.kept(first, walk) + self.kept(first + 1, walk);
-            if total <= 0.0 {
+            let (il, ir) = self.children(first, walk);
+            let total = il + ir;
+            if total.partial_cmp(&0.0) != Some(std::cmp::Ordering::Greater) {
                 return 0.0;
             }
-            pdf *= self.kept(node, walk) / total;
+            pdf *= if node == first { il } else { ir } / total;
             node = self.parent[node] as usize;
         }
         pdf
     }
 
-    /// Node `i`'s importance as the walk weighs it: 0 also for an interior
-    /// node whose two children have importance 0 — one level of look-ahead,
-    /// so a walk does not enter a node only to find both its children
-    /// culled (a voxel that can contribute keeps every ancestor, and so
-    /// `p > 0`, since its ancestors' children on its path keep theirs).
+    /// The importances of the pair of children at `first` and `first + 1`
+    /// at the walk's gather point. A walk weighs both at every level, so
+    /// the memo holds pairs: one look-up a level. A slot shared by two
+    /// pairs is overwritten, and the pair weighed again gives the same
+    /// bits (a pure function of the nodes and the receiver), so the
+    /// probabilities stay exact whatever the memo forgets.
     #[inline]
-    fn kept(&self, i: usize, walk: &mut TreeWalk) -> f64 {
-        let value = self.importance(i, walk);
-        let Node { child, leaf, .. } = self.nodes[i];
-        if leaf || value <= 0.0 {
-            return value;
+    fn children(&self, first: usize, walk: &mut TreeWalk) -> (f64, f64) {
+        // Children come in pairs at odd indices (the root is 0).
+        let pair = (first >> 1) as u32;
+        let slot = pair as usize & (walk.memo.len() - 1);
+        let memo = walk.memo[slot];
+        if memo.stamp == walk.stamp && memo.pair == pair {
+            return memo.importance;
         }
-        let children = self.importance(child as usize, walk) + self.importance(child as usize + 1, walk);
-        if children > 0.0 { value } else { 0.0 }
+        let importance = (self.weigh(first, &walk.receiver), self.weigh(first + 1, &walk.receiver));
+        walk.memo[slot] = PairMemo {
+            stamp: walk.stamp,
+            pair,
+            importance,
+        };
+        importance
     }
 
-    /// Node `i`'s importance at the walk's gather point, computed once.
+    /// Node `i`'s importance at `r`: a leaf's is the voxel's contribution
+    /// weight, an interior node's takes its margins.
     #[inline]
-    fn importance(&self, i: usize, walk: &mut TreeWalk) -> f64 {
-        let (mark, memo) = walk.memo[i];
-        if mark == walk.stamp {
-            return memo;
-        }
+    fn weigh(&self, i: usize, r: &Receiver) -> f64 {
         let Node { cluster, leaf, .. } = &self.nodes[i];
-        let slack = if *leaf { EXACT } else { NODE };
-        let value = cluster
-            .reach_with(&walk.receiver, slack)
-            .map_or(0.0, |reach| cluster.importance_with(&walk.receiver, reach, slack));
-        walk.memo[i] = (walk.stamp, value);
-        value
+        cluster.weigh(r, if *leaf { EXACT } else { NODE })
     }
+}
+
+/// How many pairs of node importances a [`TreeWalk`] keeps: 24 bytes each,
+/// so the memo stays in the first-level cache (48 KiB) however many voxels
+/// the tree holds — a memo over every node (40,000 at 20,000 voxels) left
+/// the walk waiting on memory.
+const MEMO_SLOTS: usize = 2048;
+
+/// A memo slot: the importances of one pair of children at one gather point.
+#[derive(Clone, Copy, Debug, Default)]
+struct PairMemo {
+    /// The gather point's stamp.
+    stamp: u32,
+    /// The pair (its first child's index / 2).
+    pair: u32,
+    /// Both children's importances.
+    importance: (f64, f64),
 }
 
 /// One worker's memory of the node importances at the current gather
@@ -500,9 +550,10 @@ impl LightTree {
 pub struct TreeWalk {
     receiver: Receiver,
     stamp: u32,
-    /// Per node: the stamp of the gather point it was weighed for, and
-    /// its importance there (side by side: one cache line for siblings).
-    memo: Vec<(u32, f64)>,
+    /// The root's importance.
+    root: f64,
+    /// Pairs of children's importances, direct-mapped by pair index.
+    memo: Vec<PairMemo>,
 }
 
 impl Default for TreeWalk {
@@ -515,6 +566,7 @@ impl Default for TreeWalk {
                 edge: 0.0,
             },
             stamp: 0,
+            root: 0.0,
             memo: Vec::new(),
         }
     }
@@ -524,13 +576,14 @@ impl TreeWalk {
     /// Forgets the last gather point's importances: walks from `receiver`
     /// in a tree of `nodes` nodes follow.
     fn begin(&mut self, receiver: Receiver, nodes: usize) {
-        if self.memo.len() != nodes {
-            self.memo = vec![(0, 0.0); nodes];
+        let slots = (nodes / 2).next_power_of_two().clamp(1, MEMO_SLOTS);
+        if self.memo.len() != slots {
+            self.memo = vec![PairMemo::default(); slots];
             self.stamp = 0;
         }
         self.stamp = self.stamp.wrapping_add(1);
         if self.stamp == 0 {
-            self.memo.fill((0, 0.0));
+            self.memo.fill(PairMemo::default());
             self.stamp = 1;
         }
         self.receiver = receiver;
