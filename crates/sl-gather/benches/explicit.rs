@@ -31,7 +31,9 @@
 //! camera ray, for the contribution's `O(n)` table per gather point and
 //! the light tree's walk per ray. Its summary gives each time, the growth
 //! from 200 to 20,000 voxels per scheme and the tree's time over the
-//! table's.
+//! table's, from criterion's wall-clock medians and from the thread's CPU
+//! time (total over criterion's samples; the figure to read on a shared
+//! machine, where the wall clock counts other processes' turns too).
 //!
 //! Run: `cargo bench -p sl-gather --bench explicit` (`-- scaling`: the
 //! scaling group alone).
@@ -74,6 +76,41 @@ const EXPLICIT: u32 = 64;
 /// Seconds per iteration of every timed call, per benchmark (the last
 /// `SAMPLES` are criterion's measurement samples, the earlier ones warm-up).
 static CALLS: Mutex<BTreeMap<String, Vec<f64>>> = Mutex::new(BTreeMap::new());
+
+/// The thread's CPU seconds and iterations of every timed call, per
+/// benchmark (as `CALLS`): on a shared machine the wall time also counts
+/// the other processes' turns on this core, the thread's CPU time does not.
+static CPU: Mutex<BTreeMap<String, Vec<(f64, u64)>>> = Mutex::new(BTreeMap::new());
+
+/// The calling thread's user + system CPU seconds, from
+/// `/proc/thread-self/stat` (clock ticks of 1/100 s, Linux's `USER_HZ`;
+/// summed over a benchmark's samples, seconds of them, the tick is fine
+/// enough). 0 where there is no such file.
+fn thread_cpu_seconds() -> f64 {
+    let Ok(stat) = std::fs::read_to_string("/proc/thread-self/stat") else {
+        return 0.0;
+    };
+    // Fields after the command's closing parenthesis start at field 3;
+    // utime and stime are fields 14 and 15.
+    let rest = stat.rsplit_once(')').map_or("", |(_, r)| r);
+    let ticks: u64 = rest
+        .split_whitespace()
+        .skip(11)
+        .take(2)
+        .filter_map(|t| t.parse::<u64>().ok())
+        .sum();
+    ticks as f64 / 100.0
+}
+
+/// CPU seconds per iteration of `name` over criterion's samples (total
+/// CPU over total iterations), `None` without them or without a clock.
+fn cpu_seconds(name: &str) -> Option<f64> {
+    let cpu = CPU.lock().unwrap();
+    let c = cpu.get(name)?;
+    let samples = &c[c.len().saturating_sub(SAMPLES)..];
+    let (seconds, iters) = samples.iter().fold((0.0, 0), |(s, i), &(a, b)| (s + a, i + b));
+    (seconds > 0.0 && iters > 0).then(|| seconds / iters as f64)
+}
 
 /// Median seconds per iteration over criterion's samples of `name`.
 fn median_seconds(name: &str) -> Option<f64> {
@@ -120,11 +157,16 @@ fn bench_timed(g: &mut BenchmarkGroup<WallTime>, group: &str, name: &str, mut ru
         .measurement_time(Duration::from_secs(2));
     g.bench_function(name, |b| {
         b.iter_custom(|iters| {
-            let t = Instant::now();
+            let (t, cpu) = (Instant::now(), thread_cpu_seconds());
             for _ in 0..iters {
                 run();
             }
             let d = t.elapsed();
+            CPU.lock()
+                .unwrap()
+                .entry(format!("{group}/{name}"))
+                .or_default()
+                .push((thread_cpu_seconds() - cpu, iters));
             let mut calls = CALLS.lock().unwrap();
             calls
                 .entry(format!("{group}/{name}"))
@@ -451,6 +493,22 @@ fn scaling_summary() {
     for s in [VoxelSelection::Contribution, VoxelSelection::Tree] {
         if let (Some(a), Some(b)) = (time(s, lo), time(s, hi)) {
             eprintln!("{:<12} growth {lo} → {hi} voxels: {:.2}×", s.name(), b / a);
+        }
+    }
+    // The same from the thread's CPU time (the shared machine's view).
+    let cpu = |s: VoxelSelection, n: usize| cpu_seconds(&format!("scaling/{}_{n}", s.name()));
+    for n in SCALING_VOXELS {
+        if let (Some(c), Some(t)) = (cpu(VoxelSelection::Contribution, n), cpu(VoxelSelection::Tree, n)) {
+            eprintln!(
+                "{n:>6} voxels, thread CPU: contribution {:>9.2} ms, tree {:>9.2} ms",
+                c * 1e3,
+                t * 1e3
+            );
+        }
+    }
+    for s in [VoxelSelection::Contribution, VoxelSelection::Tree] {
+        if let (Some(a), Some(b)) = (cpu(s, lo), cpu(s, hi)) {
+            eprintln!("{:<12} growth {lo} → {hi} voxels, thread CPU: {:.2}×", s.name(), b / a);
         }
     }
 }
