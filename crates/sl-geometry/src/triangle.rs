@@ -3,7 +3,7 @@
 
 use crate::float::{difference_of_products, gamma};
 use crate::ray::{Ray, SurfacePoint};
-use glam::{Vec2, Vec3, Vec3A, Vec3Swizzles};
+use glam::{Mat3A, Vec2, Vec3, Vec3A, Vec3Swizzles};
 
 /// Where a ray meets a triangle: the ray parameter and barycentrics
 /// (`p = b0·p0 + b1·p1 + b2·p2`).
@@ -32,6 +32,23 @@ pub(crate) struct ShearedRay {
     /// The shear of x and y by z: `(sx, sy, 0)`.
     shear: Vec3A,
     sz: f32,
+    /// The origin permuted `(kx, ky, kz)`, each component in every lane:
+    /// [`ShearedTriangle`] moves three vertices' x (y, z) at once.
+    origin_lanes: [Vec3A; 3],
+}
+
+/// A triangle in the ray's frame, one vector per coordinate (lane `i` is
+/// vertex `i`): x and y sheared, z not yet scaled by `sz`. Built with the
+/// same operations as [`ShearedRay::transform`] of each vertex, so every
+/// lane holds that vertex's coordinate bit for bit; the edge functions
+/// then read their operands as lane rotations instead of gathering twelve
+/// scalars (the gathers and per-vertex shuffles were a fifth of a triangle
+/// test).
+#[derive(Clone, Copy, Debug)]
+struct ShearedTriangle {
+    x: Vec3A,
+    y: Vec3A,
+    z: Vec3A,
 }
 
 impl ShearedRay {
@@ -48,19 +65,46 @@ impl ShearedRay {
         let kx = if kz == 2 { 0 } else { kz + 1 };
         let ky = if kx == 2 { 0 } else { kx + 1 };
         let d = Vec3::new(ray.dir[kx], ray.dir[ky], ray.dir[kz]);
+        // `(−dx/dz, −dy/dz, 1/dz)` in one vector division (IEEE division
+        // lane by lane: the same bits as three scalar ones).
+        let q = Vec3A::new(-d.x, -d.y, 1.0) / Vec3A::splat(d.z);
+        let o = ray.origin;
         Self {
-            origin: Vec3A::from(ray.origin),
+            origin: Vec3A::from(o),
             dir: ray.dir,
             kz,
-            shear: Vec3A::new(-d.x / d.z, -d.y / d.z, 0.0),
-            sz: 1.0 / d.z,
+            shear: Vec3A::new(q.x, q.y, 0.0),
+            sz: q.z,
+            origin_lanes: [o[kx], o[ky], o[kz]].map(Vec3A::splat),
+        }
+    }
+
+    /// The triangle `p0 p1 p2` in the ray's frame ([`ShearedTriangle`]):
+    /// per lane `p[k] − o[k]` permuted to `(kx, ky, kz)`, then `x + sx·z`
+    /// and `y + sy·z` — [`ShearedRay::transform`]'s operations.
+    #[inline(always)]
+    fn shear_triangle(&self, p0: Vec3A, p1: Vec3A, p2: Vec3A) -> ShearedTriangle {
+        let t = Mat3A::from_cols(p0, p1, p2).transpose();
+        let (px, py, pz) = (t.x_axis, t.y_axis, t.z_axis);
+        // The permutation `transform` applies as `yzx` / `zxy` swizzles.
+        let (vx, vy, vz) = match self.kz {
+            0 => (py, pz, px),
+            1 => (pz, px, py),
+            _ => (px, py, pz),
+        };
+        let [ox, oy, oz] = self.origin_lanes;
+        let (vx, vy, vz) = (vx - ox, vy - oy, vz - oz);
+        ShearedTriangle {
+            x: vx + Vec3A::splat(self.shear.x) * vz,
+            y: vy + Vec3A::splat(self.shear.y) * vz,
+            z: vz,
         }
     }
 
     /// A vertex in the ray's frame: moved to the origin, permuted `(kx,
     /// ky, kz)` (a rotation of the components) and sheared in x and y, z
     /// kept (pbrt's `p0t.x += sx * p0t.z`, lane by lane).
-    #[inline(always)]
+    #[cfg(test)]
     fn transform(&self, p: Vec3A) -> Vec3A {
         let v = p - self.origin;
         let v = match self.kz {
@@ -97,20 +141,19 @@ impl ShearedRay {
         t_max: f32,
         guard_origin: bool,
     ) -> Option<TriangleHit> {
-        let mut p0t = self.transform(p0);
-        let mut p1t = self.transform(p1);
-        let mut p2t = self.transform(p2);
-
-        if certainly_outside(p0t, p1t, p2t) {
+        let st = self.shear_triangle(p0, p1, p2);
+        let (xt, yt) = (st.x, st.y);
+        if certainly_outside_lanes(xt, yt) {
             return None;
         }
         // Edge functions with exact signs (`difference_of_products` works in
         // f64), so pbrt's f64 re-evaluation of zero edge values is already
         // done: a shared edge gets opposite signs in its two triangles, or
         // zero in both, and zero counts as inside. No ray falls through.
-        let e0 = difference_of_products(p1t.x, p2t.y, p1t.y, p2t.x);
-        let e1 = difference_of_products(p2t.x, p0t.y, p2t.y, p0t.x);
-        let e2 = difference_of_products(p0t.x, p1t.y, p0t.y, p1t.x);
+        // (Lane i of `xt`, `yt` is pbrt's `pit.x`, `pit.y`.)
+        let e0 = difference_of_products(xt.y, yt.z, yt.y, xt.z);
+        let e1 = difference_of_products(xt.z, yt.x, yt.z, xt.x);
+        let e2 = difference_of_products(xt.x, yt.y, yt.x, xt.y);
         if (e0 < 0.0 || e1 < 0.0 || e2 < 0.0) && (e0 > 0.0 || e1 > 0.0 || e2 > 0.0) {
             return None;
         }
@@ -119,10 +162,8 @@ impl ShearedRay {
             return None;
         }
 
-        p0t.z *= self.sz;
-        p1t.z *= self.sz;
-        p2t.z *= self.sz;
-        let t_scaled = e0 * p0t.z + e1 * p1t.z + e2 * p2t.z;
+        let zt = st.z * Vec3A::splat(self.sz);
+        let t_scaled = e0 * zt.x + e1 * zt.y + e2 * zt.z;
         if det < 0.0 && (t_scaled >= 0.0 || t_scaled < t_max * det) {
             return None;
         }
@@ -142,10 +183,10 @@ impl ShearedRay {
 
         // Conservative bound on t's error: reject hits that may be behind
         // the origin (pbrt-v4 §6.8.7). This is what makes spawned rays safe.
-        let max_zt = p0t.z.abs().max(p1t.z.abs()).max(p2t.z.abs());
+        let max_zt = zt.x.abs().max(zt.y.abs()).max(zt.z.abs());
         let delta_z = gamma(3) * max_zt;
-        let max_xt = p0t.x.abs().max(p1t.x.abs()).max(p2t.x.abs());
-        let max_yt = p0t.y.abs().max(p1t.y.abs()).max(p2t.y.abs());
+        let max_xt = xt.x.abs().max(xt.y.abs()).max(xt.z.abs());
+        let max_yt = yt.x.abs().max(yt.y.abs()).max(yt.z.abs());
         let delta_x = gamma(5) * (max_xt + max_zt);
         let delta_y = gamma(5) * (max_yt + max_zt);
         let delta_e = 2.0 * (gamma(2) * max_xt * max_yt + delta_y * max_xt + delta_x * max_yt);
@@ -163,13 +204,20 @@ impl ShearedRay {
 /// signs: the exact (f64) test would reject the ray too. Most triangles a
 /// walk tests are such misses, and this skips their f64 work; every other
 /// case goes on to the exact test, so no hit changes by a bit.
-#[inline(always)]
+#[cfg(test)]
 fn certainly_outside(p0t: Vec3A, p1t: Vec3A, p2t: Vec3A) -> bool {
-    // Lane i holds edge i's `a·b − c·d` (as in the exact test below).
-    let a = Vec3A::new(p1t.x, p2t.x, p0t.x);
-    let b = Vec3A::new(p2t.y, p0t.y, p1t.y);
-    let c = Vec3A::new(p1t.y, p2t.y, p0t.y);
-    let d = Vec3A::new(p2t.x, p0t.x, p1t.x);
+    let xt = Vec3A::new(p0t.x, p1t.x, p2t.x);
+    let yt = Vec3A::new(p0t.y, p1t.y, p2t.y);
+    certainly_outside_lanes(xt, yt)
+}
+
+/// [`certainly_outside`] of a triangle given as lanes: vertex `i`'s x and
+/// y in lane `i` of `xt` and `yt`.
+#[inline(always)]
+fn certainly_outside_lanes(xt: Vec3A, yt: Vec3A) -> bool {
+    // Lane i holds edge i's `a·b − c·d` (as in the exact test below):
+    // a = (x1, x2, x0), b = (y2, y0, y1), c = (y1, y2, y0), d = (x2, x0, x1).
+    let (a, b, c, d) = (xt.yzx(), yt.zxy(), yt.yzx(), xt.zxy());
     let (ab, cd) = (a * b, c * d);
     let e = ab - cd;
     // |e − exact| ≤ γ(2)(|a·b| + |c·d|) for the three roundings; γ(3) on
@@ -329,6 +377,37 @@ mod tests {
     /// one is not: counted, so the test can tell it met such cases), and
     /// on random rays at random triangles, most of whose misses it must
     /// catch.
+    /// The lane-wise shear is the per-vertex transform bit for bit, for
+    /// every axis the ray can be mapped onto and for origins and vertices
+    /// far from each other (where rounding would show a reordering).
+    #[test]
+    fn sheared_lanes_are_the_per_vertex_transform_bit_for_bit() {
+        let mut rng = rand_pcg::Pcg32::new(3, 7);
+        let mut u = move || {
+            use rand_pcg::rand_core::Rng;
+            (rng.next_u32() >> 8) as f32 / (1u32 << 24) as f32 - 0.5
+        };
+        let mut axes = [0usize; 3];
+        for case in 0..30_000 {
+            let scale = [1e-3f32, 1.0, 1e4][case % 3];
+            let v = [0, 1, 2].map(|_| Vec3A::new(u(), u(), u()) * scale);
+            let ray = Ray::new(Vec3::new(u(), u(), u()) * 3.0 * scale, Vec3::new(u(), u(), u()));
+            let sheared = ShearedRay::new(&ray);
+            axes[sheared.kz] += 1;
+            let lanes = sheared.shear_triangle(v[0], v[1], v[2]);
+            for (i, p) in v.into_iter().enumerate() {
+                let t = sheared.transform(p);
+                let got = [lanes.x[i], lanes.y[i], lanes.z[i]];
+                assert_eq!(
+                    got.map(f32::to_bits),
+                    [t.x, t.y, t.z].map(f32::to_bits),
+                    "case {case} vertex {i}"
+                );
+            }
+        }
+        assert!(axes.iter().all(|&n| n > 5_000), "every axis tested: {axes:?}");
+    }
+
     #[test]
     fn the_f32_prefilter_rejects_only_what_the_exact_test_rejects() {
         use rand_pcg::Pcg32;

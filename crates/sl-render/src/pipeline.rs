@@ -592,7 +592,8 @@ fn render_camera_rays<V: PassSample>(
     let (w, h) = (cfg.image.width, cfg.image.height);
     let tile_rows = rows.end.div_ceil(crate::film::TILE) - rows.start / crate::film::TILE;
     let t_render = Instant::now();
-    let sample = |film, rng: &mut _, counts: &mut _| li(&camera.generate_ray(film, w, h), rng, counts);
+    let primary = camera.primary_rays(w, h);
+    let sample = |film, rng: &mut _, counts: &mut _| li(&primary.generate(film), rng, counts);
     let r = pool.install(|| match progressive {
         Some((p, setup)) => {
             crate::progressive::render(p, setup, |film, rng, counts| sample(film, rng, counts).beauty())

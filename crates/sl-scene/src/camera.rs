@@ -64,15 +64,52 @@ impl Camera {
     /// The primary ray through film position `film` (in pixels, origin at the
     /// top-left corner, y down) of a `width × height` image, of unit
     /// direction, its cone spread one pixel's angle at the image centre
-    /// (`2 tan(yfov/2) / height`: texture filtering's footprint).
+    /// (`2 tan(yfov/2) / height`: texture filtering's footprint). For many
+    /// rays of one image, [`Camera::primary_rays`] computes the per-image
+    /// part once.
     #[inline]
     pub fn generate_ray(&self, film: Vec2, width: u32, height: u32) -> Ray {
-        let aspect = width as f32 / height as f32;
+        self.primary_rays(width, height).generate(film)
+    }
+
+    /// [`Camera::generate_ray`] for a `width × height` image with the
+    /// tangent of the half field of view and the image's aspect computed
+    /// once (a `tan` per ray was about 1 % of a path tracer's time).
+    #[inline]
+    pub fn primary_rays(&self, width: u32, height: u32) -> PrimaryRays {
         let tan_half = (self.yfov * 0.5).tan();
-        let ndc_x = 2.0 * film.x / width as f32 - 1.0;
-        let ndc_y = 1.0 - 2.0 * film.y / height as f32;
-        let dir = self.forward + self.right * (ndc_x * tan_half * aspect) + self.up * (ndc_y * tan_half);
-        Ray::new(self.position, dir.normalize()).with_spread(2.0 * tan_half / height as f32)
+        PrimaryRays {
+            camera: *self,
+            width: width as f32,
+            height: height as f32,
+            aspect: width as f32 / height as f32,
+            tan_half,
+            spread: 2.0 * tan_half / height as f32,
+        }
+    }
+}
+
+/// A camera's primary rays for one image size ([`Camera::primary_rays`]).
+#[derive(Clone, Copy, Debug)]
+pub struct PrimaryRays {
+    camera: Camera,
+    width: f32,
+    height: f32,
+    aspect: f32,
+    tan_half: f32,
+    spread: f32,
+}
+
+impl PrimaryRays {
+    /// The primary ray through film position `film`, exactly
+    /// [`Camera::generate_ray`]'s (the same operations in the same order).
+    #[inline]
+    pub fn generate(&self, film: Vec2) -> Ray {
+        let c = &self.camera;
+        let ndc_x = 2.0 * film.x / self.width - 1.0;
+        let ndc_y = 1.0 - 2.0 * film.y / self.height;
+        let dir = c.forward + c.right * (ndc_x * self.tan_half * self.aspect) + c.up * (ndc_y * self.tan_half);
+        Ray::new(c.position, dir.normalize()).with_spread(self.spread)
     }
 }
 

@@ -58,7 +58,7 @@ mod thin_dielectric;
 
 pub use alpha::{Alpha, AlphaMode};
 pub use bsdf::{Bsdf, BsdfSample, MAX_PASS_THROUGH, TransportMode, fresnel_dielectric, reflect};
-pub use camera::Camera;
+pub use camera::{Camera, PrimaryRays};
 pub use environment::EnvironmentMap;
 #[cfg(feature = "gltf")]
 pub use gltf_import::{ImportOptions, load_gltf, percent_decode};
