@@ -42,8 +42,7 @@ pub(crate) struct ShearedRay {
 /// same operations as [`ShearedRay::transform`] of each vertex, so every
 /// lane holds that vertex's coordinate bit for bit; the edge functions
 /// then read their operands as lane rotations instead of gathering twelve
-/// scalars (the gathers and per-vertex shuffles were a fifth of a triangle
-/// test).
+/// scalars from three per-vertex vectors.
 #[derive(Clone, Copy, Debug)]
 struct ShearedTriangle {
     x: Vec3A,
@@ -199,11 +198,8 @@ impl ShearedRay {
     }
 }
 
-/// True when the three edge functions of the transformed triangle, each
-/// computed in f32 with its rounding error bounded, certainly have opposite
-/// signs: the exact (f64) test would reject the ray too. Most triangles a
-/// walk tests are such misses, and this skips their f64 work; every other
-/// case goes on to the exact test, so no hit changes by a bit.
+/// [`certainly_outside_lanes`] of three transformed vertices (the tests'
+/// form).
 #[cfg(test)]
 fn certainly_outside(p0t: Vec3A, p1t: Vec3A, p2t: Vec3A) -> bool {
     let xt = Vec3A::new(p0t.x, p1t.x, p2t.x);
@@ -211,8 +207,12 @@ fn certainly_outside(p0t: Vec3A, p1t: Vec3A, p2t: Vec3A) -> bool {
     certainly_outside_lanes(xt, yt)
 }
 
-/// [`certainly_outside`] of a triangle given as lanes: vertex `i`'s x and
-/// y in lane `i` of `xt` and `yt`.
+/// True when the three edge functions of the transformed triangle (vertex
+/// `i`'s x and y in lane `i` of `xt` and `yt`), each computed in f32 with
+/// its rounding error bounded, certainly have opposite signs: the exact
+/// (f64) test would reject the ray too. Most triangles a walk tests are
+/// such misses, and this skips their f64 work; every other case goes on
+/// to the exact test, so no hit changes by a bit.
 #[inline(always)]
 fn certainly_outside_lanes(xt: Vec3A, yt: Vec3A) -> bool {
     // Lane i holds edge i's `a·b − c·d` (as in the exact test below):
