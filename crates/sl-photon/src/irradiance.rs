@@ -573,6 +573,21 @@ mod tests {
         assert!((mean - 0.1).abs() < 0.006, "mean {mean} W/m² vs 0.1");
     }
 
+    /// The mean visible lookup at 40,000 random points of the floor square
+    /// `[1, side − 1]²` (a disc radius from its edges), stream `seed`.
+    fn mean_lookup(pre: &PrecomputedIrradiance, side: f32, seed: u64) -> f64 {
+        let (bvh, mut s) = (far_away_bvh(), Vec::new());
+        let mut q = sl_geometry::sampling::RandomStream::keyed(seed, 0, 0);
+        let m = 40_000;
+        let sum: f64 = (0..m)
+            .map(|_| {
+                let x = Vec3::new(1.0 + q.uniform() * (side - 2.0), 0.0, 1.0 + q.uniform() * (side - 2.0));
+                pre.lookup_visible(x, Vec3::Y, &bvh, &mut s).x as f64
+            })
+            .sum();
+        sum / m as f64
+    }
+
     /// issue 12 (the sun room 1–4 % dark, more so at small k): a lookup
     /// falls back to the map's estimate exactly where no record is near,
     /// and records are photons, so an estimate over every photon there
@@ -583,28 +598,17 @@ mod tests {
     /// fallback over all photons read −15 % in the sparse case).
     #[test]
     fn lookups_where_no_record_serves_are_not_biased_low() {
-        use sl_geometry::sampling::RandomStream;
         let (side, n) = (10.0f32, 200_000u32);
         let map = PhotonMap::new(poisson_floor(n, side, 5), n as u64);
         let truth = (n as f64 * 1e-3) / (side * side) as f64;
         let density = n as f32 / (side * side);
-        let bvh = far_away_bvh();
         for (in_disc, every) in [(2.0f32, 4usize), (2.0, 2), (60.0, 4)] {
             let est = Estimate {
                 k: 20,
                 max_radius: (in_disc / (std::f32::consts::PI * density)).sqrt(),
             };
             let pre = PrecomputedIrradiance::build(map.clone(), every, &est);
-            let mut s = Vec::new();
-            let mut q = RandomStream::keyed(6, 0, every as u64);
-            let m = 40_000;
-            let sum: f64 = (0..m)
-                .map(|_| {
-                    let x = Vec3::new(1.0 + q.uniform() * (side - 2.0), 0.0, 1.0 + q.uniform() * (side - 2.0));
-                    pre.lookup_visible(x, Vec3::Y, &bvh, &mut s).x as f64
-                })
-                .sum();
-            let ratio = sum / m as f64 / truth;
+            let ratio = mean_lookup(&pre, side, 6 + every as u64) / truth;
             assert!(
                 (ratio - 1.0).abs() < 0.02,
                 "{in_disc} photons per disc, records at every {every}: mean lookup {ratio} of the irradiance"
@@ -622,12 +626,10 @@ mod tests {
     /// irradiance within 2 % (the records read −25 % in the sparse case).
     #[test]
     fn precompute_every_one_is_not_biased_low_where_photons_are_sparse() {
-        use sl_geometry::sampling::RandomStream;
         let (side, n) = (10.0f32, 100_000u32);
         let map = PhotonMap::new(poisson_floor(n, side, 8), n as u64);
         let truth = (n as f64 * 1e-3) / (side * side) as f64;
         let density = n as f32 / (side * side);
-        let bvh = far_away_bvh();
         for in_disc in [3.0f32, 12.0] {
             let est = Estimate {
                 k: 50,
@@ -635,16 +637,7 @@ mod tests {
             };
             let pre = PrecomputedIrradiance::build(map.clone(), 1, &est);
             assert!(pre.is_empty(), "no records at every photon");
-            let mut s = Vec::new();
-            let mut q = RandomStream::keyed(9, 0, in_disc as u64);
-            let m = 40_000;
-            let sum: f64 = (0..m)
-                .map(|_| {
-                    let x = Vec3::new(1.0 + q.uniform() * (side - 2.0), 0.0, 1.0 + q.uniform() * (side - 2.0));
-                    pre.lookup_visible(x, Vec3::Y, &bvh, &mut s).x as f64
-                })
-                .sum();
-            let ratio = sum / m as f64 / truth;
+            let ratio = mean_lookup(&pre, side, 9 + in_disc as u64) / truth;
             assert!(
                 (ratio - 1.0).abs() < 0.02,
                 "{in_disc} photons per disc: mean lookup {ratio} of the irradiance"
