@@ -369,14 +369,6 @@ mod tests {
         }
     }
 
-    /// The f32 prefilter rejects a triangle only where the exact (f64)
-    /// edge test rejects it too: on near-degenerate edges (a vertex a
-    /// rounded multiple of another, so `a·b − c·d` cancels), where f32
-    /// often cannot tell the sign at all (rounding is monotonic, so a naive
-    /// f32 value is never of the wrong sign, but it is zero where the exact
-    /// one is not: counted, so the test can tell it met such cases), and
-    /// on random rays at random triangles, most of whose misses it must
-    /// catch.
     /// The lane-wise shear is the per-vertex transform bit for bit, for
     /// every axis the ray can be mapped onto and for origins and vertices
     /// far from each other (where rounding would show a reordering).
@@ -408,6 +400,14 @@ mod tests {
         assert!(axes.iter().all(|&n| n > 5_000), "every axis tested: {axes:?}");
     }
 
+    /// The f32 prefilter rejects a triangle only where the exact (f64)
+    /// edge test rejects it too: on near-degenerate edges (a vertex a
+    /// rounded multiple of another, so `a·b − c·d` cancels), where f32
+    /// often cannot tell the sign at all (rounding is monotonic, so a naive
+    /// f32 value is never of the wrong sign, but it is zero where the exact
+    /// one is not: counted, so the test can tell it met such cases), and
+    /// on random rays at random triangles, most of whose misses it must
+    /// catch.
     #[test]
     fn the_f32_prefilter_rejects_only_what_the_exact_test_rejects() {
         use rand_pcg::Pcg32;

@@ -443,10 +443,12 @@ impl LightTree {
     /// branch probabilities, each child's importance over the pair's.
     /// `None` where the walk reaches two children of importance 0 (an
     /// interior node's margins kept it, the voxels under it all cull): no
-    /// ray. No look-ahead guards against that: it is rare (0.3 % of the
-    /// walks in the 20,000-voxel room of the tests' timing, 0.6 % without
-    /// the look-ahead), and weighing the grandchildren on every level cost
-    /// a third of the walk.
+    /// ray. No look-ahead guards against that: weighing the grandchildren
+    /// on every level cost a third of the walk, and it saved little (0.3 %
+    /// → 0.6 % of the walks in the 20,000-voxel room of the tests' timing
+    /// end so without it; at the door gap's gather points 27 % → 31 % of
+    /// the walk probability, where the nodes' margins keep what their
+    /// voxels cull).
     pub fn sample(&self, mut u: f64, walk: &mut TreeWalk) -> Option<(usize, f64)> {
         if self.nodes.is_empty() || walk.root.partial_cmp(&0.0) != Some(std::cmp::Ordering::Greater) {
             return None;
