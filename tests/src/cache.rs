@@ -60,7 +60,7 @@ fn the_cache_agrees_with_final_gathering_at_every_pixel() {
 /// lower the error against a dense final gather.
 #[test]
 fn gradients_lower_the_error_at_an_equal_record_count() {
-    use sl_gather::{CacheSettings, FinalGather, GatherScratch, RayCounts, SampleState};
+    use sl_gather::{CacheSettings, FinalGather, GatherScratch, RayCounts, SECONDARY_WITHIN, SampleState};
     // A floor lit by a point light: the indirect light from a bright wall
     // beside it falls off across the floor, smoothly — what gradients are for.
     let mut mesh = floor(2.0, 0);
@@ -108,6 +108,7 @@ fn gradients_lower_the_error_at_an_equal_record_count() {
         max_depth: 8,
         gather_rays: 256,
         explicit_rays: 1,
+        secondary_within: SECONDARY_WITHIN,
     };
     let settings = CacheSettings {
         accuracy: 0.4,

@@ -456,3 +456,73 @@ fn importance_emission_puts_most_sun_photons_inside_the_sun_room() {
     );
     assert!(guided >= 0.5, "importance emission: only {guided} inside");
 }
+
+/// A wall standing on a floor beside the patch a spot light makes there:
+/// the wall receives only the patch's reflected light, and the camera sees
+/// the wall's foot, whose gather rays land on the floor within a few disc
+/// radii of their origin. Sparse photons (large discs) make the blur show.
+fn wall_beside_a_patch() -> Scene {
+    let mut mesh = floor(3.0, 0);
+    // The wall x = 0 (z in [-3, 3], y in [0, 2]), facing +x.
+    mesh.append(&TriangleMesh::from_triangles(
+        vec![
+            Vec3::new(0.0, 0.0, -3.0),
+            Vec3::new(0.0, 0.0, 3.0),
+            Vec3::new(0.0, 2.0, 3.0),
+            Vec3::new(0.0, 2.0, -3.0),
+        ],
+        vec![[0, 1, 2], [0, 2, 3]],
+        vec![1, 1],
+    ));
+    SceneBuilder {
+        mesh,
+        materials: vec![
+            Material::lambertian("floor", Vec3::splat(0.8)),
+            Material::lambertian("wall", Vec3::splat(0.5)),
+        ],
+        // A 0.2 m patch whose edge passes 5 cm from the wall.
+        lights: vec![Light::spot(
+            Vec3::new(0.25, 2.0, 0.0),
+            -Vec3::Y,
+            Vec3::splat(40.0),
+            0.09,
+            0.1,
+        )],
+        camera: Some(Camera::look_at(
+            Vec3::new(1.2, 0.2, 0.0),
+            Vec3::new(0.0, 0.2, 0.0),
+            Vec3::Y,
+            0.25,
+        )),
+        ..Default::default()
+    }
+    .build(1.0)
+}
+
+/// The mean of the wall's foot (`wall_beside_a_patch`) by final gathering
+/// with short gather rays bounced on (`secondary_within` lookup radii) or
+/// not (0), against the path tracer's.
+fn wall_foot_ratio(secondary_within: f32, reference: f64) -> f64 {
+    let cfg = photon_config(&format!(
+        "max_depth = 16\n[image]\nwidth = 16\nheight = 16\nspp = 4\n[photons]\nglobal = 3000\ncaustic = 0\n[split]\nenabled = false\n[gather]\nstratified = 256\nsecondary_within = {secondary_within}\n"
+    ));
+    mean(&render(&cfg, wall_beside_a_patch())) / reference
+}
+
+/// Short gather rays: where `x` is within a few disc radii of a bright
+/// patch, the density estimate's blur spreads the patch towards `x` and
+/// the gather does not average it out (the glazed sun room's worst block
+/// read +15 %). Bounced once more (the default), the wall's foot agrees
+/// with the path tracer; read where they land, it is too bright.
+#[test]
+fn short_gather_rays_do_not_spread_a_patch_onto_the_wall_beside_it() {
+    let reference = mean(&path_trace(&wall_beside_a_patch(), 16, 16, 4096, 3, 16));
+    let bounced = wall_foot_ratio(sl_gather::SECONDARY_WITHIN, reference);
+    let read = wall_foot_ratio(0.0, reference);
+    eprintln!("wall foot / path tracer: bounced {bounced:.4}, read {read:.4}");
+    assert!((bounced - 1.0).abs() < 0.04, "bounced on: {bounced}");
+    assert!(
+        (read - 1.0).abs() > 0.1,
+        "read where they land: {read} (the witness: the blur must show)"
+    );
+}

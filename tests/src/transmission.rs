@@ -18,7 +18,7 @@
 use crate::alpha::light_over_sheet;
 use crate::photon::render;
 use crate::*;
-use sl_gather::{FinalGather, GatherScratch, PhotonMaps};
+use sl_gather::{FinalGather, GatherScratch, PhotonMaps, SECONDARY_WITHIN};
 use sl_render::LoadedConfig;
 use sl_scene::{ImportOptions, MaterialKind, load_gltf};
 use std::path::Path;
@@ -277,6 +277,7 @@ fn a_slab_passes_beer_lambert() {
             max_depth: 8,
             gather_rays: 1,
             explicit_rays: 0,
+            secondary_within: SECONDARY_WITHIN,
         };
         let maps = PhotonMaps {
             global: None,

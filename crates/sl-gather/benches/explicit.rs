@@ -41,7 +41,9 @@
 use criterion::measurement::WallTime;
 use criterion::{BenchmarkGroup, Criterion, SamplingMode, Throughput};
 use glam::Vec2;
-use sl_gather::{ExplicitTarget, FinalGather, GatherScratch, HighEnergy, PhotonMaps, RayCounts, VoxelSelection};
+use sl_gather::{
+    ExplicitTarget, FinalGather, GatherScratch, HighEnergy, PhotonMaps, RayCounts, SECONDARY_WITHIN, VoxelSelection,
+};
 use sl_geometry::Ray;
 use sl_geometry::sampling::RandomStream;
 use sl_photon::{
@@ -260,6 +262,7 @@ fn main() {
         max_depth: MAX_DEPTH,
         gather_rays: 1,
         explicit_rays,
+        secondary_within: SECONDARY_WITHIN,
     };
     // (name, integrator, maps); the baseline keeps the high part so that
     // gather rays landing in near voxels do the same lookups.
@@ -441,6 +444,7 @@ fn scaling(c: &mut Criterion, (scene, rays): (&Scene, &[Ray]), passes: &[ScaledP
         max_depth: MAX_DEPTH,
         gather_rays: 1,
         explicit_rays: EXPLICIT,
+        secondary_within: SECONDARY_WITHIN,
     };
     let mut g = c.benchmark_group("scaling");
     for p in passes {

@@ -8,8 +8,8 @@
 use glam::{DVec3, Vec2, Vec3};
 use rayon::prelude::*;
 use sl_gather::{
-    EavgRule, ExplicitTarget, FinalGather, GatherScratch, PhotonPass, PhotonSettings, RayCounts, SplitRule,
-    VoxelSelection,
+    EavgRule, ExplicitTarget, FinalGather, GatherScratch, PhotonPass, PhotonSettings, RayCounts, SECONDARY_WITHIN,
+    SplitRule, VoxelSelection,
 };
 use sl_geometry::sampling::RandomStream;
 use sl_scene::{ImportOptions, load_gltf};
@@ -44,6 +44,7 @@ pub fn render(scene: &Path, (width, height): (u32, u32), global: u64) -> Result<
         max_depth: settings.max_depth,
         gather_rays: (STRATIFIED / SPP).max(1),
         explicit_rays: (EXPLICIT / SPP).max(1),
+        secondary_within: SECONDARY_WITHIN,
     };
     // One random stream per pixel, keyed by its index (purpose 1: camera
     // samples), each sample jittered in the pixel; means summed in f64.

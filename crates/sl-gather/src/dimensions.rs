@@ -56,6 +56,16 @@ impl VertexDimensions {
         }
     }
 
+    /// The same layout from `vertex` on: a walk that starts there (its
+    /// vertex 0 is this one's `vertex`).
+    pub(crate) const fn from_vertex(self, vertex: u32) -> Self {
+        let skipped = if vertex < self.vertices { vertex } else { self.vertices };
+        VertexDimensions {
+            start: self.start + skipped * (LIGHT + SCATTER),
+            vertices: self.vertices - skipped,
+        }
+    }
+
     /// Before the light sample at `vertex`.
     pub(crate) fn light(self, rng: &mut RandomStream, vertex: u32) {
         rng.use_dimensions(self.at(vertex, 0, LIGHT));

@@ -311,7 +311,25 @@ pub struct FinalGather {
     pub gather_rays: u32,
     /// Explicit rays per camera sample towards high-energy voxels.
     pub explicit_rays: u32,
+    /// Gather rays that land within this many lookup radii of `x` bounce
+    /// once more instead of reading the photon map there (Jensen's
+    /// secondary gather for short rays; 0: never). See
+    /// [`SECONDARY_WITHIN`].
+    pub secondary_within: f32,
 }
+
+/// Default [`FinalGather::secondary_within`]: 2 lookup radii. A density
+/// estimate blurs over its disc, and where the gather ray is short its
+/// landing `y` is so close to `x` that the blur is not averaged out: next
+/// to a bright patch `x` reads the patch spread towards it (the glazed sun
+/// room's traditional ×1 worst block +15 %), in a corner the disc's part
+/// beyond the seam holds no photon (dark). One bounce on — direct light
+/// sampled at `y`, its caustics, one cosine ray reading the map where it
+/// lands — is unbiased and removes both; rays landing farther see the blur
+/// averaged over many `y`. Measured on the glazed sun room (trad ×1, 6
+/// seeds): the worst block 1.154 ± 0.015 → 1.054 ± 0.017 at 2 radii
+/// (1 radius 1.062, 4 radii 1.076 with more noise) for ~5 % more time.
+pub const SECONDARY_WITHIN: f32 = 2.0;
 
 /// Splits `n` samples into an `nx × ny` grid with `nx·ny = n`, `nx` the
 /// largest divisor of `n` not above `√n` (48 → 6×8, 768 → 24×32).
@@ -458,7 +476,7 @@ impl FinalGather {
             }
             let x = GatherPoint { hit, n, depth };
             if let Some(global) = maps.global {
-                let l = self.gather(scene, global, maps.high.as_ref(), &x, state);
+                let l = self.gather(scene, (global, maps.caustic, maps.high.as_ref()), &x, state);
                 radiance.add(Pass::IndirectLow, beta * albedo * l);
             }
             if let Some(high) = &maps.high {
@@ -475,8 +493,11 @@ impl FinalGather {
     fn gather(
         &self,
         scene: &Scene,
-        global: &PrecomputedIrradiance,
-        high: Option<&HighEnergy>,
+        maps: (
+            &PrecomputedIrradiance,
+            Option<(&PhotonMap, Estimate)>,
+            Option<&HighEnergy>,
+        ),
         gp: &GatherPoint,
         state: &mut SampleState,
     ) -> Vec3 {
@@ -503,7 +524,7 @@ impl FinalGather {
                 if dir.dot(x.n_geom) * n.dot(x.n_geom) <= 0.0 {
                     continue; // below the geometric surface: no light from there
                 }
-                let (l, _) = self.gather_ray(scene, global, high, gp, spawn_ray(&sp, dir), state);
+                let (l, _) = self.gather_ray(scene, maps, gp, spawn_ray(&sp, dir), state);
                 sum += l.as_dvec3();
             }
         }
@@ -523,8 +544,11 @@ impl FinalGather {
     pub(crate) fn gather_ray(
         &self,
         scene: &Scene,
-        global: &PrecomputedIrradiance,
-        high: Option<&HighEnergy>,
+        (global, caustic, high): (
+            &PrecomputedIrradiance,
+            Option<(&PhotonMap, Estimate)>,
+            Option<&HighEnergy>,
+        ),
         gp: &GatherPoint,
         ray: Ray,
         state: &mut SampleState,
@@ -557,7 +581,7 @@ impl FinalGather {
             depth: bounce,
             beta,
             passed_wall,
-            ..
+            vertex,
         }) = walk.end
         else {
             return (Vec3::ZERO, first_distance);
@@ -570,8 +594,75 @@ impl FinalGather {
             Some(h) if bounce == 0 && !passed_wall && !h.is_near(x, hit.p) => Part::Low,
             _ => Part::All,
         };
+        // Short rays bounce once more (see `SECONDARY_WITHIN`); only where
+        // the gather reads every photon at `y`: where it reads the low part,
+        // explicit rays take the rest and `y`'s whole light would count twice.
+        let short = bounce == 0 && !passed_wall && first_distance < self.secondary_within * global.max_radius();
+        if short && part == Part::All {
+            let l = self.radiance_one_bounce_on(scene, global, caustic, (&hit, wo, &bsdf, vertex), budget, state);
+            return (beta * l, first_distance);
+        }
         let e = global.lookup_visible_within(hit.p, n, budget, part, &scene.bvh, &mut state.scratch.neighbours);
         (beta * bsdf.diffuse_albedo() * FRAC_1_PI * e, first_distance)
+    }
+
+    /// Radiance leaving diffuse `y` towards `wo` one bounce on:
+    /// direct light sampled, caustics from the caustic map, and one cosine
+    /// gather ray whose landing reads the global map, instead of the
+    /// density estimate at `y` (photons of at most `budget` bounces at `y`).
+    fn radiance_one_bounce_on(
+        &self,
+        scene: &Scene,
+        global: &PrecomputedIrradiance,
+        caustic: Option<(&PhotonMap, Estimate)>,
+        (y, wo, bsdf, vertex): (&SurfaceInteraction, Vec3, &sl_scene::Bsdf, u32),
+        budget: u32,
+        state: &mut SampleState,
+    ) -> Vec3 {
+        let rho = bsdf.diffuse_albedo();
+        let n = facing(y.n_geom, wo);
+        GATHER_WALK.light(state.rng, vertex);
+        let mut l = direct_light(scene, y, wo, bsdf, state.rng, state.counts, DirectMis::None);
+        if let Some((map, est)) = caustic {
+            let e = map.irradiance_filtered(
+                y.p,
+                n,
+                &est,
+                |p| (p.depth() as u32) <= budget,
+                &mut state.scratch.neighbours,
+            );
+            l += rho * FRAC_1_PI * e;
+        }
+        let Some(last) = budget.checked_sub(1) else {
+            return l;
+        };
+        GATHER_WALK.scatter(state.rng, vertex);
+        let ns = facing(y.n_shading, wo);
+        let dir = Frame::from_z(ns).to_world(sample_cosine_hemisphere(state.rng.uniform2()));
+        if dir.dot(y.n_geom) * ns.dot(y.n_geom) <= 0.0 {
+            return l;
+        }
+        let walk = walk_to_diffuse(
+            scene,
+            (spawn_ray(&y.surface_point(), dir), GATHER_WALK.from_vertex(vertex + 1)),
+            WalkLimit::Vertices(last),
+            state.rng,
+            |_| {},
+        );
+        state.counts.gather += u64::from(walk.rays);
+        if let WalkEnd::Diffuse(z) = walk.end {
+            let nz = facing(z.hit.n_geom, z.wo);
+            let e = global.lookup_visible_within(
+                z.hit.p,
+                nz,
+                last - z.depth,
+                Part::All,
+                &scene.bvh,
+                &mut state.scratch.neighbours,
+            );
+            l += rho * z.beta * z.bsdf.diffuse_albedo() * FRAC_1_PI * e;
+        }
+        l
     }
 }
 
@@ -899,6 +990,7 @@ mod tests {
             max_depth: 16,
             gather_rays: 1,
             explicit_rays: 4000,
+            secondary_within: SECONDARY_WITHIN,
         };
         for x in [points[0], points[27], points[60]] {
             let run = |selection| {
@@ -1036,6 +1128,7 @@ mod tests {
             max_depth: 16,
             gather_rays: 1,
             explicit_rays: 1024,
+            secondary_within: SECONDARY_WITHIN,
         };
         let estimate = |selection, gp: &GatherPoint, seed: u64| {
             let maps = pass.maps(selection, ExplicitTarget::Photon, None);

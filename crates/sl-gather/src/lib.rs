@@ -75,8 +75,8 @@ mod walk;
 
 pub use aov::{SurfaceFeatures, surface_features};
 pub use final_gather::{
-    AUTO_TREE_VOXELS, ExplicitTarget, FinalGather, GatherPoint, GatherScratch, HighEnergy, PhotonMaps, SampleState,
-    VoxelSelection, strata,
+    AUTO_TREE_VOXELS, ExplicitTarget, FinalGather, GatherPoint, GatherScratch, HighEnergy, PhotonMaps,
+    SECONDARY_WITHIN, SampleState, VoxelSelection, strata,
 };
 pub use irradiance_cache::{CacheRecord, CacheSettings, IrradianceCache};
 pub use passes::{Pass, RadiancePasses};

@@ -316,7 +316,7 @@ impl Learner<'_> {
 #[cfg(test)]
 pub(crate) mod tests {
     use super::*;
-    use crate::final_gather::{FinalGather, GatherScratch, SampleState};
+    use crate::final_gather::{FinalGather, GatherScratch, SECONDARY_WITHIN, SampleState};
     use crate::{ExplicitTarget, RayCounts, VoxelSelection};
     use glam::Vec3;
     use sl_geometry::{Ray, TriangleMesh};
@@ -568,6 +568,7 @@ pub(crate) mod tests {
             max_depth: 16,
             gather_rays: 1,
             explicit_rays: 4000,
+            secondary_within: SECONDARY_WITHIN,
         };
         let x = points[27];
         let run = |selection| {

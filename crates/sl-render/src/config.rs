@@ -327,6 +327,10 @@ pub struct GatherConfig {
     /// What explicit rays aim at: `"photon"` (a stored high-energy photon)
     /// or `"voxel"` (a random point of the voxel, the paper's).
     pub target: ExplicitTarget,
+    /// Gather rays that land within this many lookup radii bounce once
+    /// more instead of reading the photon map there (0: never;
+    /// `sl_gather::SECONDARY_WITHIN`).
+    pub secondary_within: f32,
 }
 
 impl Default for GatherConfig {
@@ -346,6 +350,7 @@ impl Default for GatherConfig {
             // test's mean 1.5 % low at 32×24, 4 spp; issue 14's report).
             selection: VoxelSelection::Auto,
             target: ExplicitTarget::Photon,
+            secondary_within: sl_gather::SECONDARY_WITHIN,
         }
     }
 }
@@ -775,6 +780,13 @@ impl Config {
                 return bad(key, &format!("is {m}: give \"auto\" or a length > 0 in metres"));
             }
         }
+        let sw = self.gather.secondary_within;
+        if !(sw.is_finite() && sw >= 0.0) {
+            return bad(
+                "gather.secondary_within",
+                &format!("is {sw}: give a number of lookup radii ≥ 0 (0: never bounce short gather rays; default 2)"),
+            );
+        }
         if self.photons.precompute_every == 0 {
             return bad(
                 "photons.precompute_every",
@@ -908,6 +920,19 @@ mod tests {
         let c = LoadedConfig::load(&p, &o).unwrap().config;
         assert_eq!(c.image.width, 64);
         assert_eq!(c.seed, 7);
+    }
+
+    #[test]
+    fn secondary_within_is_checked() {
+        for set in ["gather.secondary_within=-1", "gather.secondary_within=nan"] {
+            check_err(
+                "scene = \"s.gltf\"\n",
+                &[set],
+                &["gather.secondary_within", "lookup radii"],
+            );
+        }
+        let p = write("sw.toml", "scene = \"s.gltf\"\n[gather]\nsecondary_within = 0\n");
+        assert_eq!(LoadedConfig::load(&p, &[]).unwrap().config.gather.secondary_within, 0.0);
     }
 
     #[test]

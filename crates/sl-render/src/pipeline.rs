@@ -349,10 +349,17 @@ fn gather_plan(cfg: &Config, pass: &PhotonPass, plan: &mut Vec<PlanItem>) {
         part: PlanPart::FinalGather,
         built: irradiance.is_some(),
         reason: match &irradiance {
-            Some(_) => format!(
-                "{} stratified rays per pixel ({} per camera sample)",
+            Some(global) => format!(
+                "{} stratified rays per pixel ({} per camera sample); {}",
                 cfg.image.spp * (cfg.gather.stratified / cfg.image.spp).max(1),
-                (cfg.gather.stratified / cfg.image.spp).max(1)
+                (cfg.gather.stratified / cfg.image.spp).max(1),
+                match cfg.gather.secondary_within {
+                    0.0 => "every ray reads the photon map where it lands".to_owned(),
+                    c => format!(
+                        "rays landing within {c} lookup radii ({:.3} m) bounce once more",
+                        c * global.max_radius()
+                    ),
+                }
             ),
             None => "no global photon map: no indirect light".into(),
         },
@@ -410,6 +417,7 @@ fn irradiance_cache_pass(
         max_depth: cfg.integrator.max_depth,
         gather_rays: ic.stratified.max(1),
         explicit_rays: ic.explicit.max(1),
+        secondary_within: cfg.gather.secondary_within,
     };
     let (w, h) = (cfg.image.width, cfg.image.height);
     let bar = crate::progress::stage(
@@ -1016,6 +1024,7 @@ fn render_scene(
                 max_depth: cfg.integrator.max_depth,
                 gather_rays: (cfg.gather.stratified / spp).max(1),
                 explicit_rays: (cfg.gather.explicit / spp).max(1),
+                secondary_within: cfg.gather.secondary_within,
             };
             let cache_view = CacheView {
                 cfg,

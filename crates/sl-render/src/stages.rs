@@ -381,6 +381,7 @@ impl CacheKey {
             explicit,
             selection,
             target,
+            secondary_within,
         } = cfg.gather;
         let IrradianceCacheConfig {
             accuracy,
@@ -404,6 +405,7 @@ impl CacheKey {
             ("gather.explicit", explicit.to_string()),
             ("gather.selection", selection.name().to_owned()),
             ("gather.target", target.name().to_owned()),
+            ("gather.secondary_within", format!("{secondary_within:?}")),
             ("irradiance_cache.accuracy", format!("{accuracy:?}")),
             ("irradiance_cache.min_spacing", format!("{min_spacing:?}")),
             ("irradiance_cache.max_spacing", format!("{max_spacing:?}")),

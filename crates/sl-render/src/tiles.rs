@@ -146,6 +146,7 @@ pub fn render_identity(cfg: &Config, scene_digest: u64) -> String {
         explicit,
         selection,
         target,
+        secondary_within,
     } = gather;
     // `load` stays in, as before: a tile that read its cache and one that
     // built it do not assemble together.
@@ -160,7 +161,7 @@ pub fn render_identity(cfg: &Config, scene_digest: u64) -> String {
     } = irradiance_cache;
     let text = format!(
         "{} {pass1} seed={seed} image={width}x{height} spp={spp} time={time:?} sampler={} method={method:?} \
-         gather={},{stratified},{explicit},{},{} cache={accuracy:?},{min_spacing:?},{max_spacing:?},{gradients},\
+         gather={},{stratified},{explicit},{},{},{secondary_within:?} cache={accuracy:?},{min_spacing:?},{max_spacing:?},{gradients},\
          {record_stratified},{record_explicit},{load:?}",
         env!("CARGO_PKG_VERSION"),
         sampler.name(),
