@@ -1,7 +1,8 @@
 //! Photon mapping with final gathering (Jensen; paper §2): at a camera
 //! ray's first diffuse hit `x`, direct light by light sampling, caustics
 //! from the caustic map, and indirect diffuse light by stratified cosine
-//! gather rays that read precomputed irradiance where they land. Specular
+//! gather rays that read precomputed irradiance where they land (or, where
+//! they land close, bounce once more: [`SECONDARY_WITHIN`]). Specular
 //! surfaces are followed, from the camera and along gather rays.
 //!
 //! Every light path is counted once: `L x` by direct sampling, `L S+ x` by
