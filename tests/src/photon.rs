@@ -509,20 +509,27 @@ fn wall_foot_ratio(secondary_within: f32, reference: f64) -> f64 {
     mean(&render(&cfg, wall_beside_a_patch())) / reference
 }
 
-/// Short gather rays: where `x` is within a few disc radii of a bright
+/// Short gather rays: where `x` is within a few lookup radii of a bright
 /// patch, the density estimate's blur spreads the patch towards `x` and
 /// the gather does not average it out (the glazed sun room's worst block
-/// read +15 %). Bounced once more (the default), the wall's foot agrees
-/// with the path tracer; read where they land, it is too bright.
+/// read +15 %). Bounced once more they are unbiased: bouncing every ray
+/// shorter than 3 radii, the wall's foot agrees with the path tracer;
+/// read where they land, it is too bright; the default (1 radius, for
+/// less variance) removes at least half of it.
 #[test]
 fn short_gather_rays_do_not_spread_a_patch_onto_the_wall_beside_it() {
     let reference = mean(&path_trace(&wall_beside_a_patch(), 16, 16, 4096, 3, 16));
-    let bounced = wall_foot_ratio(sl_gather::SECONDARY_WITHIN, reference);
     let read = wall_foot_ratio(0.0, reference);
-    eprintln!("wall foot / path tracer: bounced {bounced:.4}, read {read:.4}");
-    assert!((bounced - 1.0).abs() < 0.04, "bounced on: {bounced}");
+    let default = wall_foot_ratio(sl_gather::SECONDARY_WITHIN, reference);
+    let bounced = wall_foot_ratio(3.0, reference);
+    eprintln!("wall foot / path tracer: read {read:.4}, default {default:.4}, within 3 radii {bounced:.4}");
     assert!(
-        (read - 1.0).abs() > 0.1,
+        read > 1.1,
         "read where they land: {read} (the witness: the blur must show)"
     );
+    assert!(
+        (default - 1.0).abs() < (read - 1.0) / 2.0,
+        "default: {default} against {read}"
+    );
+    assert!((bounced - 1.0).abs() < 0.025, "bounced within 3 radii: {bounced}");
 }

@@ -312,25 +312,30 @@ pub struct FinalGather {
     pub gather_rays: u32,
     /// Explicit rays per camera sample towards high-energy voxels.
     pub explicit_rays: u32,
-    /// Gather rays that land within this many lookup radii of `x` bounce
-    /// once more instead of reading the photon map there (Jensen's
-    /// secondary gather for short rays; 0: never). See
-    /// [`SECONDARY_WITHIN`].
+    /// A gather ray shorter than this many lookup radii (the density
+    /// estimate's largest disc) bounces once more instead of reading the
+    /// estimate where it lands (Jensen's secondary gather for short rays;
+    /// 0: never). See [`SECONDARY_WITHIN`].
     pub secondary_within: f32,
 }
 
-/// Default [`FinalGather::secondary_within`]: 2 lookup radii. A density
-/// estimate blurs over its disc, and where the gather ray is short its
-/// landing `y` is so close to `x` that the blur is not averaged out: next
-/// to a bright patch `x` reads the patch spread towards it (the glazed sun
-/// room's traditional ×1 worst block +15 %), in a corner the disc's part
-/// beyond the seam holds no photon (dark). One bounce on — direct light
-/// sampled at `y`, its caustics, one cosine ray reading the map where it
-/// lands — is unbiased and removes both; rays landing farther see the blur
-/// averaged over many `y`. Measured on the glazed sun room (trad ×1, 6
-/// seeds): the worst block 1.154 ± 0.015 → 1.054 ± 0.017 at 2 radii
-/// (1 radius 1.062, 4 radii 1.076 with more noise) for ~5 % more time.
-pub const SECONDARY_WITHIN: f32 = 2.0;
+/// Default [`FinalGather::secondary_within`]: one lookup radius. A density
+/// estimate blurs over its disc, and where a gather ray is short its
+/// landing `y` is so close to `x` that the blur is not averaged out:
+/// beside a bright patch, `x` reads the patch spread towards it. One bounce
+/// on — direct light sampled at `y`, its caustics, one cosine ray reading
+/// the map where it lands — is unbiased, at the variance of that one ray.
+/// Measured (`seed = photons.seed`, 6 seeds; regress 4): the glazed sun
+/// room's traditional ×1 worst block, beside the sun patch, 1.154 ± 0.015
+/// of the path tracer with no bounce, 1.062 ± 0.016 at 1 radius, 1.054 ±
+/// 0.017 at 2; the wall test of `secondlight-tests` (a spot's patch beside
+/// a wall) 1.167 / 1.073 / 1.025 (0.998 at 3); the regression case
+/// spotlight-split's relMSE 3.45e-2 / 3.71e-2 / 4.43e-2 (its short rays'
+/// one bounce sees the bright ceiling patch without explicit sampling).
+/// The radius is the lookup's largest, not the disc a lookup read: a
+/// record at a patch's edge serves the dark beside it with its small disc
+/// (the wall test: 1.164 at 1 such radius).
+pub const SECONDARY_WITHIN: f32 = 1.0;
 
 /// Splits `n` samples into an `nx × ny` grid with `nx·ny = n`, `nx` the
 /// largest divisor of `n` not above `√n` (48 → 6×8, 768 → 24×32).
@@ -595,11 +600,12 @@ impl FinalGather {
             Some(h) if bounce == 0 && !passed_wall && !h.is_near(x, hit.p) => Part::Low,
             _ => Part::All,
         };
-        // Short rays bounce once more (see `SECONDARY_WITHIN`); only where
-        // the gather reads every photon at `y`: where it reads the low part,
-        // explicit rays take the rest and `y`'s whole light would count twice.
-        let short = bounce == 0 && !passed_wall && first_distance < self.secondary_within * global.max_radius();
-        if short && part == Part::All {
+        // A ray shorter than a few lookup radii bounces once more (see
+        // `SECONDARY_WITHIN`); only where the gather reads every photon at
+        // `y`: where it reads the low part, explicit rays take the rest, and
+        // `y`'s whole light would count twice.
+        let short = first_distance < self.secondary_within * global.max_radius();
+        if short && part == Part::All && bounce == 0 && !passed_wall {
             let l = self.radiance_one_bounce_on(scene, global, caustic, (&hit, wo, &bsdf, vertex), budget, state);
             return (beta * l, first_distance);
         }

@@ -327,9 +327,9 @@ pub struct GatherConfig {
     /// What explicit rays aim at: `"photon"` (a stored high-energy photon)
     /// or `"voxel"` (a random point of the voxel, the paper's).
     pub target: ExplicitTarget,
-    /// Gather rays that land within this many lookup radii bounce once
-    /// more instead of reading the photon map there (0: never;
-    /// `sl_gather::SECONDARY_WITHIN`).
+    /// A gather ray shorter than this many lookup radii (the density
+    /// estimate's largest disc) bounces once more instead of reading the
+    /// photon map where it lands (0: never; `sl_gather::SECONDARY_WITHIN`).
     pub secondary_within: f32,
 }
 
@@ -784,7 +784,7 @@ impl Config {
         if !(sw.is_finite() && sw >= 0.0) {
             return bad(
                 "gather.secondary_within",
-                &format!("is {sw}: give a number of lookup radii ≥ 0 (0: never bounce short gather rays; default 2)"),
+                &format!("is {sw}: give a number of lookup radii ≥ 0 (0: never bounce short gather rays; default 1)"),
             );
         }
         if self.photons.precompute_every == 0 {

@@ -356,7 +356,7 @@ fn gather_plan(cfg: &Config, pass: &PhotonPass, plan: &mut Vec<PlanItem>) {
                 match cfg.gather.secondary_within {
                     0.0 => "every ray reads the photon map where it lands".to_owned(),
                     c => format!(
-                        "rays landing within {c} lookup radii ({:.3} m) bounce once more",
+                        "rays shorter than {c} lookup radii ({:.3} m) bounce once more",
                         c * global.max_radius()
                     ),
                 }
