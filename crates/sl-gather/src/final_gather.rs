@@ -12,7 +12,7 @@ use crate::IrradianceCache;
 use crate::dimensions::{self, CAMERA_PATH, GATHER_WALK};
 use crate::passes::{Pass, RadiancePasses};
 use crate::path::{DirectMis, RayCounts, direct_light, emission_mis_weight};
-use crate::visibility::{DEFENSIVE_FRACTION, Region, VisibilityTable};
+use crate::visibility::{DEFENSIVE_FRACTION, VisibilityTable};
 use crate::walk::{DiffuseHit, WalkEnd, WalkEvent, WalkLimit, walk_to_diffuse};
 use glam::{Vec2, Vec3};
 use sl_geometry::sampling::{RandomStream, sample_cosine_hemisphere};
@@ -158,7 +158,7 @@ impl HighEnergy<'_> {
 
     /// What the selection's bounds see of gather point `x` (normal `n`).
     #[inline]
-    fn receiver(&self, x: Vec3, n: Vec3) -> Receiver {
+    pub(crate) fn receiver(&self, x: Vec3, n: Vec3) -> Receiver {
         Receiver {
             x,
             n,
@@ -197,14 +197,15 @@ pub(crate) enum VoxelSampler<'a> {
         total: f64,
     },
     /// `VoxelSelection::Visibility` in a learned region (the `visibility`
-    /// module): `p_v = α q_R(v) + (1 − α) w_v(x) v̂_v / S(x)`, the
-    /// cumulative `w_u(x) v̂_u` over the region's seen voxels in
-    /// `GatherScratch::seen_cdf`; `S = 0`: `p_v = q_R(v)`.
+    /// module): `p_v = α p_tree + (1 − α) p_f`, the plain walk's
+    /// probability mixed with the walk's whose node importances are scaled
+    /// by the region's learned factors `f`; the node importances at `x` in
+    /// `GatherScratch::tree_walk`.
     Learned {
-        /// The region's table.
-        region: Region<'a>,
-        /// `S(x)`.
-        seen: f64,
+        /// The light tree.
+        tree: &'a LightTree,
+        /// The region's factors, one per node.
+        factor: &'a [f32],
     },
     /// `VoxelSelection::Tree`: `p_v` the product of the branch
     /// probabilities of the walk down the tree, its node importances at `x`
@@ -219,8 +220,10 @@ impl VoxelSampler<'_> {
     #[inline]
     pub(crate) fn uniform(&self, rng: &mut RandomStream) -> f64 {
         match self {
-            VoxelSampler::Tree(_) => rng.uniform() as f64 + rng.uniform() as f64 / (1u64 << 24) as f64,
-            _ => rng.uniform() as f64,
+            VoxelSampler::Tree(_) | VoxelSampler::Learned { .. } => {
+                rng.uniform() as f64 + rng.uniform() as f64 / (1u64 << 24) as f64
+            }
+            VoxelSampler::Weighted { .. } => rng.uniform() as f64,
         }
     }
 }
@@ -230,22 +233,15 @@ impl HighEnergy<'_> {
     /// `scratch`; `None` when no voxel can contribute.
     pub(crate) fn voxel_sampler(&self, x: Vec3, n: Vec3, scratch: &mut GatherScratch) -> Option<VoxelSampler<'_>> {
         let voxels = &self.split.voxels;
-        if self.selection == VoxelSelection::Tree
+        if matches!(self.selection, VoxelSelection::Tree | VoxelSelection::Visibility)
             && let Some(tree) = self.tree
         {
             let root = tree.begin(&self.receiver(x, n), &mut scratch.tree_walk);
-            return (root > 0.0).then_some(VoxelSampler::Tree(tree));
-        }
-        if self.selection == VoxelSelection::Visibility
-            && let Some(region) = self.visibility.and_then(|t| t.region(x, n))
-        {
-            scratch.seen_cdf.clear();
-            let mut seen = 0.0f64;
-            for &i in region.seen {
-                seen += self.weight(x, n, &voxels[i as usize]) * region.visibility[i as usize] as f64;
-                scratch.seen_cdf.push(seen);
-            }
-            return Some(VoxelSampler::Learned { region, seen });
+            let learned = self.visibility.filter(|_| self.selection == VoxelSelection::Visibility);
+            return (root > 0.0).then(|| match learned.and_then(|t| t.region(x, n)) {
+                Some(factor) => VoxelSampler::Learned { tree, factor },
+                None => VoxelSampler::Tree(tree),
+            });
         }
         scratch.cdf.clear();
         let mut total = 0.0f64;
@@ -257,39 +253,28 @@ impl HighEnergy<'_> {
     }
 
     /// The voxel `u ∈ [0, 1)` (from [`VoxelSampler::uniform`]) draws from
-    /// `sampler` at `x` (normal `n`) and its probability `p_v` (see
-    /// [`VoxelSampler`]); `None` when it drew a voxel that cannot contribute
-    /// at `x` (a defensive draw, or a tree walk that ends at two culled
-    /// children: no ray).
+    /// `sampler` (made for the gather point) and its probability `p_v` (see
+    /// [`VoxelSampler`]); `None` when a tree walk ends at two culled
+    /// children: no ray.
     pub(crate) fn sample_voxel(
         &self,
         sampler: &VoxelSampler,
-        (x, n): (Vec3, Vec3),
         u: f64,
         scratch: &mut GatherScratch,
     ) -> Option<(usize, f64)> {
-        let (region, seen) = match *sampler {
+        let (tree, factor) = match *sampler {
             VoxelSampler::Weighted { total } => return Some(pick(&scratch.cdf, total, u)),
             VoxelSampler::Tree(tree) => return tree.sample(u, &mut scratch.tree_walk),
-            VoxelSampler::Learned { region, seen } => (region, seen),
+            VoxelSampler::Learned { tree, factor } => (tree, factor),
         };
-        let a = if seen > 0.0 { DEFENSIVE_FRACTION } else { 1.0 };
-        let i = if u < 1.0 - a {
-            region.seen[pick(&scratch.seen_cdf, seen, u / (1.0 - a)).0] as usize
+        let a = DEFENSIVE_FRACTION;
+        let (i, _) = if u < a {
+            tree.sample((u / a).min(1.0 - f64::EPSILON), &mut scratch.tree_walk)
         } else {
-            pick(region.defensive, 1.0, (u - (1.0 - a)) / a).0
-        };
-        let w = self.weight(x, n, &self.split.voxels[i]);
-        if w <= 0.0 {
-            return None;
-        }
-        let q = region.defensive[i] - if i == 0 { 0.0 } else { region.defensive[i - 1] };
-        let chosen = if seen > 0.0 {
-            w * region.visibility[i] as f64 / seen
-        } else {
-            0.0
-        };
-        Some((i, a * q + (1.0 - a) * chosen))
+            tree.sample_scaled(((u - a) / (1.0 - a)).min(1.0 - f64::EPSILON), &mut scratch.tree_walk, factor)
+        }?;
+        let (plain, scaled) = tree.pdfs(i, &mut scratch.tree_walk, factor);
+        Some((i, a * plain + (1.0 - a) * scaled))
     }
 }
 
@@ -330,9 +315,8 @@ pub struct GatherScratch {
     neighbours: Vec<Neighbour>,
     /// The voxels' cumulative selection weights (`VoxelSampler::Weighted`).
     pub(crate) cdf: Vec<f64>,
-    /// The seen voxels' cumulative weights (`VoxelSampler::Learned`).
-    pub(crate) seen_cdf: Vec<f64>,
-    /// The tree's node importances at the gather point (`VoxelSampler::Tree`).
+    /// The tree's node importances at the gather point (`VoxelSampler::Tree`
+    /// and `Learned`).
     pub(crate) tree_walk: TreeWalk,
 }
 
@@ -635,7 +619,7 @@ impl FinalGather {
         for k in 0..self.explicit_rays {
             dimensions::explicit_ray(state.rng, k, self.explicit_rays);
             let u = sampler.uniform(state.rng);
-            let Some((i, p_v)) = high.sample_voxel(&sampler, (x.p, n), u, state.scratch) else {
+            let Some((i, p_v)) = high.sample_voxel(&sampler, u, state.scratch) else {
                 continue; // a voxel that cannot contribute here: no ray
             };
             state.counts.explicit += 1;

@@ -467,13 +467,7 @@ impl PhotonPass {
         let maps = self.maps(VoxelSelection::Visibility, ExplicitTarget::Photon, None);
         let high = maps.high?;
         let points = Pilot::trace(scene, pilot).gather_points;
-        Some(VisibilityTable::learn(
-            &high,
-            scene,
-            &points,
-            pilot.max_depth,
-            pilot.seed,
-        ))
+        VisibilityTable::learn(&high, scene, &points, pilot.max_depth, pilot.seed)
     }
 }
 

@@ -1,31 +1,37 @@
 //! Visibility-aware selection of the high-energy voxels (`VoxelSelection::
-//! Visibility`): which voxels each region of gather points can see,
-//! learned before pass 2 from explicit rays of the camera pilot's gather
-//! points, so that explicit rays are not spent on voxels behind walls (a
-//! lamp behind a door: 88 % of the contribution-weighted rays missed) and
-//! a gather point weighs only the voxels its region saw, not all of them.
+//! Visibility`): how much of each node of the light tree each region of
+//! gather points can see, learned before pass 2 from explicit rays of the
+//! camera pilot's gather points and folded into the tree's walk (Vévoda,
+//! Kondapaneni and Křivánek 2018 learn light-tree nodes' visibility per
+//! region the same way), so that explicit rays are not spent on voxels
+//! behind walls (a lamp behind a door: 93 % of the tree's rays missed)
+//! and a gather point still draws in `O(log n)`.
 //!
 //! A region is a cell of a grid of edge [`REGION_EDGE_IN_VOXELS`] voxel
 //! edges, keyed like a voxel by the side its gather normals face (a floor
-//! and the wall beside it see different voxels). For each region `R` and
-//! voxel `v`, `T` pilot rays run from random pilot gather points of `R` to
-//! random photons of `v`, accepted exactly as an explicit photon sample
-//! is. The region keeps, per voxel, the hit fraction `v̂_v` of those that
-//! could contribute (a voxel none could test: the region's mean), the
-//! list of seen voxels (`v̂ > 0`), and a fixed defensive distribution
-//! `q_R(v)` ∝ the mean contribution weight over the rays (plus a floor of
-//! a thousandth of the mean, so `q_R(v) > 0` for every voxel). Pass 2 at
-//! `x` in `R` samples, with `α` = [`DEFENSIVE_FRACTION`],
+//! and the wall beside it see different voxels). Each region traces
+//! learning rays: from a random pilot gather point of the region, the
+//! plain tree walk draws a voxel and a random photon of it, accepted
+//! exactly as an explicit photon sample is. Every node the walk entered
+//! tallies the ray, and a hit if it reached its photon; a walk that ends
+//! at two culled children, or a photon the tests before tracing reject,
+//! is a ray that brought nothing (the waste counted, not hidden). A
+//! node's factor is its hit fraction shrunk towards its parent's,
+//! `f_c = (hits_c + κ f_parent) / (rays_c + κ)` ([`PRIOR_RAYS`] = κ; the
+//! root's parent ½), so a node few rays entered takes its parent's and
+//! every factor is positive (at least [`FACTOR_MIN`]). Pass 2 at `x` in `R` samples, with `α` =
+//! [`DEFENSIVE_FRACTION`],
 //!
-//! `p_v(x) = α q_R(v) + (1 − α) w_v(x) v̂_v / S(x)`,  `S(x) = Σ_seen w_u(x) v̂_u`
+//! `p_v(x) = α p_tree(v | x) + (1 − α) p_f(v | x)`,
 //!
-//! (`w_v` the contribution weight; `S = 0`: `p_v = q_R(v)`). Every voxel
-//! that may contribute keeps `p_v ≥ α q_R(v) > 0` — also one the few
-//! learning rays all missed — and the estimator divides by this `p_v`, so
-//! it stays unbiased. A defensive draw of a voxel with `w_v(x) = 0` traces
-//! no ray. The cost per gather point is the seen list plus `log N` per ray,
-//! not all `N` voxels. Where `x` lies in no learned region,
-//! `p_v = w_v / Σ w` (the contribution scheme).
+//! `p_tree` the plain walk's probability (the product of `I_c / (I_l + I_r)`
+//! along the path, `I` the importance at `x`) and `p_f` the walk's with
+//! every child's importance times its factor (`I_c f_c / (I_l f_l + I_r
+//! f_r)`). Both are positive exactly where the tree's is, so every voxel
+//! that may contribute keeps `p_v ≥ α p_tree > 0` — also one that every
+//! learning ray missed — and the estimator divides by this `p_v`, so it
+//! stays unbiased; the defensive part bounds the weight `1/p_v` by `1/α`
+//! times the tree's. Where `x` lies in no learned region, `p_v = p_tree`.
 //!
 //! Deterministic: regions are visited in key order, region `j` draws from
 //! the stream `(seed, PURPOSE_VISIBILITY, j)`, and the table is complete
@@ -34,7 +40,7 @@
 use crate::final_gather::{GatherPoint, HighEnergy, photon_sample};
 use rayon::prelude::*;
 use sl_geometry::sampling::RandomStream;
-use sl_split::{HighVoxel, VoxelGrid, VoxelKey};
+use sl_split::{LightTree, TreeWalk, VoxelGrid, VoxelKey};
 use std::collections::HashMap;
 
 /// Purpose of the learning rays' random streams.
@@ -49,53 +55,43 @@ pub const REGION_EDGE_IN_VOXELS: f32 = 4.0;
 /// follows the aspect): 128 × 96 gather points at 4:3.
 pub const VISIBILITY_PILOT_WIDTH: u32 = 128;
 
-/// Share of explicit rays drawn from the defensive distribution (the
-/// floor of the mixture, see the module doc).
+/// Share of explicit rays drawn by the plain tree walk (the defensive
+/// part of the mixture, see the module doc).
 pub const DEFENSIVE_FRACTION: f64 = 0.1;
 
-/// Learning rays per region and voxel: as many as fit this budget, 1 to 4.
+/// Learning rays in all, shared by the regions ...
 const LEARNING_BUDGET: u64 = 1 << 21;
 
-/// More learning rays to each voxel the first ones saw: the few that see a
-/// voxel through a door gap are told from the many that see it whole.
-const REFINE_RAYS: u32 = 8;
+/// ... each taking at least this many and at most [`MAX_REGION_RAYS`].
+const MIN_REGION_RAYS: u32 = 1024;
+/// See [`MIN_REGION_RAYS`].
+const MAX_REGION_RAYS: u32 = 16384;
+
+/// Learning rays from one pilot gather point (its tree weighings shared).
+const RAYS_PER_POINT: u32 = 8;
+
+/// κ: the pseudo-rays by which a node's factor leans on its parent's.
+pub const PRIOR_RAYS: f32 = 2.0;
+
+/// The smallest factor: a chain of nodes that every ray missed shrinks
+/// each by `κ / (rays + κ)`, which must not underflow to a pair of zeros.
+const FACTOR_MIN: f32 = 1e-6;
 
 /// What learning cost and found.
 #[derive(Clone, Copy, Debug, Default, PartialEq)]
 pub struct VisibilityStats {
     /// Regions with pilot gather points.
     pub regions: usize,
-    /// Learning samples: pilot explicit rays that could contribute (those
-    /// that fail the tests before tracing count too, as in pass 2).
+    /// Learning draws: walks that ended at culled children, photons the
+    /// tests before tracing reject, and rays traced.
     pub rays: u64,
     /// Of those, how many reached their photon.
     pub hits: u64,
-    /// Rays per region and voxel.
-    pub rays_per_voxel: u32,
-    /// Seen voxels summed over the regions.
-    pub seen: u64,
+    /// Draws per region.
+    pub rays_per_region: u32,
 }
 
-/// One region's part of the table (see the module doc).
-#[derive(Clone, Copy, Debug)]
-pub(crate) struct Region<'a> {
-    /// `v̂` of every voxel.
-    pub visibility: &'a [f32],
-    /// The voxels with `v̂ > 0`, in voxel order.
-    pub seen: &'a [u32],
-    /// The cumulative `q_R` over every voxel, ending at exactly 1.
-    pub defensive: &'a [f64],
-}
-
-/// One region's learned row.
-struct Row {
-    visibility: Vec<f32>,
-    defensive: Vec<f64>,
-    rays: u64,
-    hits: u64,
-}
-
-/// Learned visibility of every high-energy voxel from every region of
+/// Learned visibility of every node of the light tree from every region of
 /// pilot gather points.
 #[derive(Clone, Debug)]
 pub struct VisibilityTable {
@@ -103,30 +99,26 @@ pub struct VisibilityTable {
     grid: VoxelGrid,
     /// Region key → its row.
     rows: HashMap<VoxelKey, u32>,
-    /// `v̂`, row-major: one row of `voxels` values per region.
-    visibility: Vec<f32>,
-    /// Cumulative `q_R`, row-major like `visibility`.
-    defensive: Vec<f64>,
-    /// The seen voxels of all rows, row `j`'s at `seen_at[j]..seen_at[j + 1]`.
-    seen: Vec<u32>,
-    seen_at: Vec<usize>,
-    /// Voxels per row.
-    voxels: usize,
+    /// The factors `f`, row-major: one row of `nodes` values per region.
+    factor: Vec<f32>,
+    /// Nodes of the tree (values per row).
+    nodes: usize,
     /// What learning cost and found.
     pub stats: VisibilityStats,
 }
 
 impl VisibilityTable {
-    /// Learns the table for `high`'s voxels from the pilot's gather points
-    /// `points` (in the current rayon pool), with paths of at most
-    /// `max_depth` bounces.
+    /// Learns the table for `high`'s light tree from the pilot's gather
+    /// points `points` (in the current rayon pool), with paths of at most
+    /// `max_depth` bounces; `None` without a tree.
     pub fn learn(
         high: &HighEnergy,
         scene: &sl_scene::Scene,
         points: &[GatherPoint],
         max_depth: u32,
         seed: u64,
-    ) -> Self {
+    ) -> Option<Self> {
+        let tree = high.tree?;
         let edge = high.split.grid.map_or(1.0, |g| g.edge) * REGION_EDGE_IN_VOXELS;
         let grid = VoxelGrid { edge };
         let mut by_region: HashMap<VoxelKey, Vec<&GatherPoint>> = HashMap::new();
@@ -135,16 +127,16 @@ impl VisibilityTable {
         }
         let mut keys: Vec<VoxelKey> = by_region.keys().copied().collect();
         keys.sort();
-        let voxels = high.split.voxels.len();
-        let cells = (keys.len() * voxels).max(1) as u64;
-        let rays_per_voxel = (LEARNING_BUDGET / cells).clamp(1, 4) as u32;
+        let rays_per_region =
+            (LEARNING_BUDGET / keys.len().max(1) as u64).clamp(MIN_REGION_RAYS as u64, MAX_REGION_RAYS as u64) as u32;
         let learner = Learner {
             high,
+            tree,
             scene,
             max_depth,
-            rays_per_voxel,
+            rays: rays_per_region,
         };
-        let rows: Vec<Row> = keys
+        let rows: Vec<(Vec<f32>, u64, u64)> = keys
             .par_iter()
             .enumerate()
             .map(|(j, key)| {
@@ -152,164 +144,109 @@ impl VisibilityTable {
                 learner.region(&by_region[key], &mut rng)
             })
             .collect();
-        let mut stats = VisibilityStats {
-            regions: keys.len(),
-            rays_per_voxel,
-            ..Default::default()
-        };
         let mut table = VisibilityTable {
             grid,
-            rows: keys.into_iter().enumerate().map(|(j, k)| (k, j as u32)).collect(),
-            visibility: Vec::with_capacity(rows.len() * voxels),
-            defensive: Vec::with_capacity(rows.len() * voxels),
-            seen: Vec::new(),
-            seen_at: vec![0],
-            voxels,
-            stats,
+            rows: keys.iter().enumerate().map(|(j, k)| (*k, j as u32)).collect(),
+            factor: Vec::with_capacity(rows.len() * tree.len()),
+            nodes: tree.len(),
+            stats: VisibilityStats {
+                regions: keys.len(),
+                rays_per_region,
+                ..Default::default()
+            },
         };
-        for row in rows {
-            stats.rays += row.rays;
-            stats.hits += row.hits;
-            table.push_row(row.visibility, row.defensive);
+        for (factor, rays, hits) in rows {
+            table.stats.rays += rays;
+            table.stats.hits += hits;
+            table.factor.extend(factor);
         }
-        stats.seen = table.seen.len() as u64;
-        table.stats = stats;
-        table
+        Some(table)
     }
 
-    /// Appends a region's `v̂` and (unnormalised, positive) `q_R` weights.
-    fn push_row(&mut self, visibility: Vec<f32>, q: Vec<f64>) {
-        let seen = visibility.iter().enumerate().filter(|(_, v)| **v > 0.0);
-        self.seen.extend(seen.map(|(i, _)| i as u32));
-        self.seen_at.push(self.seen.len());
-        let total: f64 = q.iter().sum();
-        let mut cdf = 0.0;
-        let start = self.defensive.len();
-        self.defensive.extend(q.iter().map(|w| {
-            cdf += w / total;
-            cdf
-        }));
-        if let Some(last) = self.defensive[start..].last_mut() {
-            *last = 1.0;
-        }
-        self.visibility.extend(visibility);
-    }
-
-    /// The learned region of gather point `x` (normal `n`), `None` where no
-    /// pilot gather point fell.
-    pub(crate) fn region(&self, x: glam::Vec3, n: glam::Vec3) -> Option<Region<'_>> {
+    /// The factors of the learned region of gather point `x` (normal `n`),
+    /// one per tree node; `None` where no pilot gather point fell.
+    pub(crate) fn region(&self, x: glam::Vec3, n: glam::Vec3) -> Option<&[f32]> {
         let j = *self.rows.get(&self.grid.key(x, n))? as usize;
-        let row = j * self.voxels..(j + 1) * self.voxels;
-        Some(Region {
-            visibility: &self.visibility[row.clone()],
-            seen: &self.seen[self.seen_at[j]..self.seen_at[j + 1]],
-            defensive: &self.defensive[row],
-        })
+        Some(&self.factor[j * self.nodes..(j + 1) * self.nodes])
     }
 
-    /// A table of one region around `(x, n)` with the given `v̂` and `q_R`
-    /// weights per voxel (tests of the selection's pdf).
+    /// A table of one region around `(x, n)` with the given factors, one
+    /// per tree node (tests of the selection's pdf).
     #[cfg(test)]
-    pub(crate) fn single(
-        region_edge: f32,
-        (x, n): (glam::Vec3, glam::Vec3),
-        visibility: Vec<f32>,
-        q: Vec<f64>,
-    ) -> Self {
+    pub(crate) fn single(region_edge: f32, (x, n): (glam::Vec3, glam::Vec3), factor: Vec<f32>) -> Self {
         let grid = VoxelGrid { edge: region_edge };
-        let mut table = VisibilityTable {
+        VisibilityTable {
             grid,
             rows: [(grid.key(x, n), 0)].into_iter().collect(),
-            visibility: Vec::new(),
-            defensive: Vec::new(),
-            seen: Vec::new(),
-            seen_at: vec![0],
-            voxels: visibility.len(),
+            nodes: factor.len(),
+            factor,
             stats: VisibilityStats::default(),
-        };
-        table.push_row(visibility, q);
-        table
+        }
     }
 }
 
 /// What every region's learning shares.
 struct Learner<'a> {
     high: &'a HighEnergy<'a>,
+    tree: &'a LightTree,
     scene: &'a sl_scene::Scene,
     max_depth: u32,
-    rays_per_voxel: u32,
+    /// Draws per region.
+    rays: u32,
 }
 
 impl Learner<'_> {
-    /// One learning ray from a random point of `points` to a random photon
-    /// of `v`, tallied in `t` (hits, rays that could contribute); returns
-    /// the contribution weight of `v` at that point.
-    fn try_ray(&self, points: &[&GatherPoint], v: &HighVoxel, t: &mut (u32, u32, f64), rng: &mut RandomStream) -> f64 {
-        let x = points[rng.below(points.len() as u32) as usize];
-        let w = self.high.weight(x.hit.p, x.n, v);
-        if w <= 0.0 {
-            return w; // p_v = 0 from here: no ray of pass 2 goes there
-        }
+    /// Whether the explicit sample of the voxel the walk drew from `x`, at
+    /// a random photon of it, reaches its photon (the tests
+    /// `explicit_samples` makes before tracing: a photon that fails them
+    /// brings nothing, as a ray that misses).
+    fn reaches(&self, x: &GatherPoint, voxel: usize, rng: &mut RandomStream) -> bool {
         let Some(budget) = self.max_depth.checked_sub(x.depth + 2) else {
-            return w;
+            return false;
         };
-        let p = self
-            .high
-            .split
-            .sample_photon(v, &self.high.irradiance.map().photons, rng);
-        t.1 += 1;
+        let v = &self.high.split.voxels[voxel];
+        let p = self.high.split.sample_photon(v, &self.high.irradiance.map().photons, rng);
         let (sp, to) = (x.hit.surface_point(), p.position - x.hit.p);
-        // The tests explicit_samples makes before tracing: a ray that fails
-        // them brings nothing, as one that misses.
         if p.depth() as u32 > budget
             || to.dot(x.hit.n_geom) * x.n.dot(x.hit.n_geom) <= 0.0
             || self.high.is_near(x.hit.p, p.position)
         {
-            return w;
+            return false;
         }
-        if photon_sample(self.scene, &sp, x.hit.p, x.n, p, v.count, 1.0).is_some() {
-            t.0 += 1;
-        }
-        w
+        photon_sample(self.scene, &sp, x.hit.p, x.n, p, v.count, 1.0).is_some()
     }
 
-    /// One region's row: `v̂` and the `q_R` weights, its rays and hits.
-    fn region(&self, points: &[&GatherPoint], rng: &mut RandomStream) -> Row {
-        let voxels = &self.high.split.voxels;
-        // (hits, rays that could contribute, summed weight) per voxel.
-        let mut tally = vec![(0u32, 0u32, 0.0f64); voxels.len()];
-        for (v, t) in voxels.iter().zip(&mut tally) {
-            for _ in 0..self.rays_per_voxel {
-                t.2 += self.try_ray(points, v, t, rng);
+    /// One region's factors (module doc), its draws and hits.
+    fn region(&self, points: &[&GatherPoint], rng: &mut RandomStream) -> (Vec<f32>, u64, u64) {
+        let nodes = self.tree.len();
+        // (rays, hits) per node.
+        let mut tally = vec![(0u32, 0u32); nodes];
+        let (mut walk, mut path) = (TreeWalk::default(), Vec::new());
+        let (mut rays, mut hits) = (0u64, 0u64);
+        for _ in 0..self.rays.div_ceil(RAYS_PER_POINT) {
+            let x = points[rng.below(points.len() as u32) as usize];
+            if self.tree.begin(&self.high.receiver(x.hit.p, x.n), &mut walk) <= 0.0 {
+                continue; // nothing to draw from here, in pass 2 neither
             }
-            // The weights of the refining rays stay out of q_R: every voxel
-            // is weighed by the same number of rays.
-            for _ in 0..if t.0 > 0 { REFINE_RAYS } else { 0 } {
-                self.try_ray(points, v, t, rng);
+            for _ in 0..RAYS_PER_POINT {
+                let u = rng.uniform() as f64 + rng.uniform() as f64 / (1u64 << 24) as f64;
+                let drawn = self.tree.sample_path(u, &mut walk, &mut path);
+                let hit = drawn.is_some_and(|(v, _)| self.reaches(x, v, rng));
+                for &i in &path {
+                    tally[i as usize].0 += 1;
+                    tally[i as usize].1 += u32::from(hit);
+                }
+                rays += 1;
+                hits += u64::from(hit);
             }
         }
-        let (hits, rays, weight) = tally.iter().fold((0u64, 0u64, 0.0f64), |(h, r, w), t| {
-            (h + t.0 as u64, r + t.1 as u64, w + t.2)
-        });
-        let mean = if rays > 0 { hits as f32 / rays as f32 } else { 0.0 };
-        let visibility = tally
-            .iter()
-            .map(|&(h, r, _)| if r > 0 { h as f32 / r as f32 } else { mean })
-            .collect();
-        // q_R > 0 everywhere: a thousandth of the mean weight (1 when no
-        // ray saw any weight: uniform).
-        let floor = if weight > 0.0 {
-            1e-3 * weight / voxels.len() as f64
-        } else {
-            1.0
-        };
-        let defensive = tally.iter().map(|t| t.2 + floor).collect();
-        Row {
-            visibility,
-            defensive,
-            rays,
-            hits,
+        let mut factor = vec![0.0f32; nodes];
+        for i in 0..nodes {
+            let prior = if i == 0 { 0.5 } else { factor[self.tree.parent(i)] };
+            let (r, h) = tally[i];
+            factor[i] = ((h as f32 + PRIOR_RAYS * prior) / (r as f32 + PRIOR_RAYS)).max(FACTOR_MIN);
         }
+        (factor, rays, hits)
     }
 }
 
@@ -380,71 +317,65 @@ pub(crate) mod tests {
 
     /// issue 14: the visibility-aware selection draws each voxel with the
     /// probability it returns, and that is the module's defensive mixture
-    /// (χ² over 200,000 draws); every voxel keeps `p_v ≥ α q_R(v) > 0`, also
-    /// the unseen ones; outside the learned region the scheme is the
-    /// contribution's.
+    /// `α p_tree + (1 − α) p_f` (χ² over 200,000 draws; the same draws
+    /// fail against `p_f` alone); every voxel keeps `p_v ≥ α p_tree > 0`,
+    /// also those under nodes of the smallest factor; outside the learned
+    /// region the scheme is the plain tree's.
     #[test]
     fn selection_pdf_is_the_defensive_mixture() {
         let centres: Vec<Vec3> = (0..8)
             .map(|s| Vec3::new((s % 4) as f32 * 0.5, 0.0, (s / 4) as f32 * 0.5))
             .collect();
         let pass = hot_spots(&centres);
+        let tree = LightTree::build(&pass.0.voxels);
         let (x, n) = (Vec3::new(0.7, 1.0, 0.2), -Vec3::Y);
-        let vis = vec![0.9, 0.0, 0.5, 0.02, 1.0, 0.3, 0.0, 0.7];
-        let q = vec![3.0, 1.0, 2.0, 0.5, 4.0, 1.0, 0.25, 2.0];
-        let table = VisibilityTable::single(0.8, (x, n), vis.clone(), q.clone());
-        let h = high(&pass, VoxelSelection::Visibility, Some(&table));
-        let w: Vec<f64> = pass.0.voxels.iter().map(|v| h.weight(x, n, v)).collect();
-        assert!(w.iter().all(|&w| w > 0.0), "{w:?}");
-        let sum_q: f64 = q.iter().sum();
-        let sum_wv: f64 = w.iter().zip(&vis).map(|(w, v)| w * *v as f64).sum();
-        let a = DEFENSIVE_FRACTION;
-        let claimed: Vec<f64> = (0..w.len())
-            .map(|i| a * q[i] / sum_q + (1.0 - a) * w[i] * vis[i] as f64 / sum_wv)
+        let factor: Vec<f32> = (0..tree.len())
+            .map(|i| [0.9, FACTOR_MIN, 0.5, 0.02, 1.0, 0.3, FACTOR_MIN][i % 7])
             .collect();
-        assert!((claimed.iter().sum::<f64>() - 1.0).abs() < 1e-12);
+        let table = VisibilityTable::single(0.8, (x, n), factor.clone());
+        let h = HighEnergy {
+            tree: Some(&tree),
+            ..high(&pass, VoxelSelection::Visibility, Some(&table))
+        };
         let mut scratch = GatherScratch::default();
         let sampler = h.voxel_sampler(x, n, &mut scratch).unwrap();
+        assert!(matches!(sampler, crate::final_gather::VoxelSampler::Learned { .. }));
+        let a = DEFENSIVE_FRACTION;
+        let pdfs: Vec<(f64, f64)> = (0..centres.len())
+            .map(|i| tree.pdfs(i, &mut scratch.tree_walk, &factor))
+            .collect();
+        let claimed: Vec<f64> = pdfs.iter().map(|(p, f)| a * p + (1.0 - a) * f).collect();
+        assert!((claimed.iter().sum::<f64>() - 1.0).abs() < 1e-9, "{claimed:?}");
+        assert!(pdfs.iter().all(|&(p, _)| p > 0.0), "{pdfs:?}");
         let mut rng = RandomStream::keyed(1, 2, 3);
         let draws = 200_000;
         let mut observed = vec![0.0; centres.len()];
         for _ in 0..draws {
-            let (i, p_v) = h
-                .sample_voxel(&sampler, (x, n), rng.uniform() as f64, &mut scratch)
-                .unwrap();
+            let u = sampler.uniform(&mut rng);
+            let (i, p_v) = h.sample_voxel(&sampler, u, &mut scratch).unwrap();
             assert!(
-                (p_v - claimed[i]).abs() <= 1e-9,
+                (p_v - claimed[i]).abs() <= 1e-9 * claimed[i],
                 "voxel {i}: p_v {p_v} claimed {}",
                 claimed[i]
             );
+            assert!(p_v >= a * pdfs[i].0 * (1.0 - 1e-12), "the defensive floor of voxel {i}");
             observed[i] += 1.0;
-        }
-        for i in [1, 6] {
-            assert!(
-                claimed[i] >= a * q[i] / sum_q * (1.0 - 1e-12),
-                "the defensive floor of unseen voxel {i}"
-            );
-            assert!(observed[i] > 0.0, "unseen voxel {i} is drawn");
         }
         let expected: Vec<f64> = claimed.iter().map(|p| p * draws as f64).collect();
         chi2_test(&observed, &expected).unwrap();
-        // Another region (none learned) or another scheme: w_v / Σ w.
+        let scaled_only: Vec<f64> = pdfs.iter().map(|p| p.1 * draws as f64).collect();
+        assert!(chi2_test(&observed, &scaled_only).is_err(), "the test can fail");
+        // Another region (none learned) or another scheme: the plain tree.
         for (y, sel) in [
             (x + Vec3::X * 5.0, VoxelSelection::Visibility),
-            (x, VoxelSelection::Contribution),
+            (x, VoxelSelection::Tree),
         ] {
-            let other = high(&pass, sel, Some(&table));
+            let other = HighEnergy {
+                tree: Some(&tree),
+                ..high(&pass, sel, Some(&table))
+            };
             let sampler = other.voxel_sampler(y, n, &mut scratch).unwrap();
-            let w_y: Vec<f64> = pass.0.voxels.iter().map(|v| other.weight(y, n, v)).collect();
-            let total: f64 = w_y.iter().sum();
-            let mut below = 0.0;
-            for (i, w) in w_y.iter().enumerate() {
-                let (j, p) = other
-                    .sample_voxel(&sampler, (y, n), (below + 0.5 * w) / total, &mut scratch)
-                    .unwrap();
-                assert!(j == i && (p - w / total).abs() < 1e-12, "{sel:?} voxel {i}");
-                below += w;
-            }
+            assert!(matches!(sampler, crate::final_gather::VoxelSampler::Tree(_)), "{sel:?}");
         }
     }
 
@@ -527,9 +458,10 @@ pub(crate) mod tests {
     }
 
     /// issue 14: behind a wall. The learned table sees the two spots on the
-    /// gather points' side and not the two behind the wall, whatever the
-    /// thread count; explicit rays then miss far less than with the
-    /// contribution alone, and the high part's mean is the same (unbiased).
+    /// gather points' side and not the two behind the wall (their leaves'
+    /// factors), whatever the thread count; explicit rays then miss far
+    /// less than with the plain tree, and the high part's mean is the same
+    /// (unbiased).
     #[test]
     fn learns_what_a_wall_hides_and_stays_unbiased() {
         let centres = [
@@ -539,28 +471,29 @@ pub(crate) mod tests {
             Vec3::new(1.3, 0.0, 0.5),
         ];
         let pass = hot_spots(&centres);
+        let tree = LightTree::build(&pass.0.voxels);
         let (scene, points) = walled_room();
         assert_eq!(points.len(), 64);
-        let plain = high(&pass, VoxelSelection::Visibility, None);
+        let plain = HighEnergy {
+            tree: Some(&tree),
+            ..high(&pass, VoxelSelection::Visibility, None)
+        };
         let learn = |threads| {
             rayon::ThreadPoolBuilder::new()
                 .num_threads(threads)
                 .build()
                 .unwrap()
-                .install(|| VisibilityTable::learn(&plain, &scene, &points, 16, 7))
+                .install(|| VisibilityTable::learn(&plain, &scene, &points, 16, 7).unwrap())
         };
         let table = learn(1);
         let again = learn(3);
-        assert_eq!(
-            (&table.visibility, &table.defensive, &table.seen),
-            (&again.visibility, &again.defensive, &again.seen),
-            "the same table at any thread count"
-        );
+        assert_eq!(table.factor, again.factor, "the same table at any thread count");
         assert!(table.stats.regions >= 2, "{:?}", table.stats);
-        for row in table.visibility.chunks(centres.len()) {
+        for row in table.factor.chunks(tree.len()) {
             // Voxels are in key order: the two left spots first (lower x cells).
-            assert!(row[0] > 0.6 && row[1] > 0.6, "left spots seen: {row:?}");
-            assert!(row[2] == 0.0 && row[3] == 0.0, "right spots hidden: {row:?}");
+            let leaf = |v: usize| row[tree.leaf(v)];
+            assert!(leaf(0) > 0.6 && leaf(1) > 0.6, "left spots seen: {row:?}");
+            assert!(leaf(2) < 0.05 && leaf(3) < 0.05, "right spots hidden: {row:?}");
         }
         // Explicit rays from one gather point: misses and the mean of the
         // high part under both schemes (4,000 rays each, 50 batches).
@@ -571,16 +504,22 @@ pub(crate) mod tests {
         };
         let x = points[27];
         let run = |selection| {
-            let (mean, sigma, counts) = explicit_batches(&fg, (&scene, &x), &high(&pass, selection, Some(&table)), 9);
+            let h = HighEnergy {
+                tree: Some(&tree),
+                ..high(&pass, selection, Some(&table))
+            };
+            let (mean, sigma, counts) = explicit_batches(&fg, (&scene, &x), &h, 9);
             (mean, sigma, counts.explicit_missed as f64 / counts.explicit as f64)
         };
-        let (m_c, s_c, miss_c) = run(VoxelSelection::Contribution);
+        let (m_c, s_c, miss_c) = run(VoxelSelection::Tree);
         let (m_v, s_v, miss_v) = run(VoxelSelection::Visibility);
-        assert!(miss_c > 0.3, "the contribution alone aims behind the wall: {miss_c}");
-        assert!(miss_v < 0.15, "the learned visibility does not: {miss_v}");
+        assert!(miss_c > 0.3, "the tree alone aims behind the wall: {miss_c}");
+        assert!(miss_v < 0.1, "the learned visibility does not: {miss_v}");
         assert!(
             m_c > 0.0 && (m_c - m_v).abs() < 4.0 * (s_c * s_c + s_v * s_v).sqrt(),
             "{m_c} ± {s_c} vs {m_v} ± {s_v}"
         );
+        // The learned draws are the better ones: a smaller spread.
+        assert!(s_v < s_c, "{s_v} vs {s_c}");
     }
 }

@@ -506,15 +506,15 @@ fn learn_visibility(
         part: PlanPart::Visibility,
         built: true,
         reason: format!(
-            "learned in {} regions of gather points, {} rays per region and voxel ({} of {} reached their photon)",
-            s.regions, s.rays_per_voxel, s.hits, s.rays
+            "learned for the light tree's nodes in {} regions of gather points, {} draws each ({} of {} reached their photon)",
+            s.regions, s.rays_per_region, s.hits, s.rays
         ),
     });
     report.counts.visibility = Some(VisibilityCounts {
         regions: s.regions,
         rays: s.rays,
         hits: s.hits,
-        rays_per_voxel: s.rays_per_voxel,
+        rays_per_region: s.rays_per_region,
     });
     Some(table)
 }

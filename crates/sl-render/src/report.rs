@@ -507,12 +507,13 @@ pub struct CacheCounts {
 pub struct VisibilityCounts {
     /// Regions of gather points.
     pub regions: usize,
-    /// Pilot explicit rays traced.
+    /// Learning draws (walks that ended at culled children and photons
+    /// rejected before tracing included).
     pub rays: u64,
     /// Of those, rays that reached their photon.
     pub hits: u64,
-    /// Rays per region and voxel.
-    pub rays_per_voxel: u32,
+    /// Draws per region.
+    pub rays_per_region: u32,
 }
 
 #[cfg(test)]

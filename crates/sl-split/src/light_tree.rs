@@ -449,17 +449,49 @@ impl LightTree {
     /// end so without it; at the door gap's gather points 27 % → 31 % of
     /// the walk probability, where the nodes' margins keep what their
     /// voxels cull).
-    pub fn sample(&self, mut u: f64, walk: &mut TreeWalk) -> Option<(usize, f64)> {
+    pub fn sample(&self, u: f64, walk: &mut TreeWalk) -> Option<(usize, f64)> {
+        self.descend(u, walk, |_| 1.0, |_| {})
+    }
+
+    /// [`LightTree::sample`] with every node's importance multiplied by
+    /// `factor[node]` (positive: a learned visibility, Vévoda et al. 2018's
+    /// per-node estimate folded into the walk), so `p_v` is the product of
+    /// `I_c f_c / (I_l f_l + I_r f_r)` along the path; see
+    /// [`LightTree::pdfs`].
+    pub fn sample_scaled(&self, u: f64, walk: &mut TreeWalk, factor: &[f32]) -> Option<(usize, f64)> {
+        self.descend(u, walk, |i| factor[i] as f64, |_| {})
+    }
+
+    /// [`LightTree::sample`], pushing every node the walk enters (the root
+    /// first) onto `path`: what learning tallies.
+    pub fn sample_path(&self, u: f64, walk: &mut TreeWalk, path: &mut Vec<u32>) -> Option<(usize, f64)> {
+        path.clear();
+        self.descend(u, walk, |_| 1.0, |i| path.push(i as u32))
+    }
+
+    /// The walk of `u`: each child's importance scaled by `scale(child)`,
+    /// every node entered passed to `enter`. A scale of 1 multiplies
+    /// exactly, so [`LightTree::sample`]'s draws are the unscaled walk's.
+    #[inline]
+    fn descend(
+        &self,
+        mut u: f64,
+        walk: &mut TreeWalk,
+        scale: impl Fn(usize) -> f64,
+        mut enter: impl FnMut(usize),
+    ) -> Option<(usize, f64)> {
         if self.nodes.is_empty() || walk.root.partial_cmp(&0.0) != Some(std::cmp::Ordering::Greater) {
             return None;
         }
         let (mut node, mut pdf) = (0usize, 1.0f64);
         loop {
+            enter(node);
             let Node { child, leaf, .. } = self.nodes[node];
             if leaf {
                 return Some((child as usize, pdf));
             }
             let (il, ir) = self.children(child as usize, walk);
+            let (il, ir) = (il * scale(child as usize), ir * scale(child as usize + 1));
             let total = il + ir;
             if total.partial_cmp(&0.0) != Some(std::cmp::Ordering::Greater) {
                 return None;
@@ -473,6 +505,41 @@ impl LightTree {
             // Rounding must not push u out of [0, 1).
             u = u.clamp(0.0, 1.0 - f64::EPSILON);
         }
+    }
+
+    /// The probabilities that [`LightTree::sample`] and
+    /// [`LightTree::sample_scaled`] (with `factor`) draw `voxel` for the
+    /// gather point of `walk`, in one climb from its leaf.
+    pub fn pdfs(&self, voxel: usize, walk: &mut TreeWalk, factor: &[f32]) -> (f64, f64) {
+        if self.nodes.is_empty() || walk.root.partial_cmp(&0.0) != Some(std::cmp::Ordering::Greater) {
+            return (0.0, 0.0);
+        }
+        let mut node = self.leaf_of[voxel] as usize;
+        let (mut plain, mut scaled) = (1.0, 1.0);
+        while node != 0 {
+            let first = self.nodes[self.parent[node] as usize].child as usize;
+            let (il, ir) = self.children(first, walk);
+            let (sl, sr) = (il * factor[first] as f64, ir * factor[first + 1] as f64);
+            if (il + ir).partial_cmp(&0.0) != Some(std::cmp::Ordering::Greater) {
+                return (0.0, 0.0);
+            }
+            let (i, s) = if node == first { (il, sl) } else { (ir, sr) };
+            plain *= i / (il + ir);
+            scaled *= s / (sl + sr);
+            node = self.parent[node] as usize;
+        }
+        (plain, scaled)
+    }
+
+    /// The parent of node `i` (the root's is itself): nodes follow their
+    /// parents, so a pass in index order meets every parent first.
+    pub fn parent(&self, i: usize) -> usize {
+        self.parent[i] as usize
+    }
+
+    /// The leaf node of `voxel`.
+    pub fn leaf(&self, voxel: usize) -> usize {
+        self.leaf_of[voxel] as usize
     }
 
     /// The probability that [`LightTree::sample`] draws `voxel` for the
@@ -804,6 +871,57 @@ mod tests {
             }
             assert!(chi2_test(&observed, &wrong).is_err(), "the test can fail");
         }
+    }
+
+    /// issue 14 (1): the walk with learned per-node factors draws each
+    /// voxel with the probability [`LightTree::pdfs`] returns for it (χ²
+    /// over 400,000 draws), which is not the unscaled walk's (the same
+    /// draws fail against it); the unscaled probability `pdfs` returns is
+    /// `pdf`'s bit for bit, and the unscaled walk draws what `sample_path`
+    /// draws, along the path it records.
+    #[test]
+    fn scaled_walk_frequencies_match_the_returned_pdf() {
+        let voxels = room_voxels(300, 7);
+        let tree = LightTree::build(&voxels);
+        let mut rng = RandomStream::keyed(8, 8, 8);
+        // Factors over two decades, as a learned visibility.
+        let factor: Vec<f32> = (0..tree.len()).map(|_| 10f32.powf(-2.0 * rng.uniform())).collect();
+        let mut walk = TreeWalk::default();
+        let r = receiver(Vec3::new(2.0, 1.0, 2.0), Vec3::Y);
+        assert!(tree.begin(&r, &mut walk) > 0.0);
+        let pdfs: Vec<(f64, f64)> = (0..voxels.len()).map(|v| tree.pdfs(v, &mut walk, &factor)).collect();
+        for (v, (plain, _)) in pdfs.iter().enumerate() {
+            assert_eq!(plain.to_bits(), tree.pdf(v, &mut walk).to_bits(), "voxel {v}");
+        }
+        let total: f64 = pdfs.iter().map(|p| p.1).sum();
+        assert!(total > 0.5 && total <= 1.0 + 1e-9, "{total}");
+        let draws = 400_000;
+        let (mut observed, mut none) = (vec![0.0; voxels.len()], 0.0);
+        let mut path = Vec::new();
+        for _ in 0..draws {
+            let u = rng.uniform() as f64 + rng.uniform() as f64 / (1u64 << 24) as f64;
+            match tree.sample_scaled(u, &mut walk, &factor) {
+                Some((v, p)) => {
+                    assert!((p - pdfs[v].1).abs() <= 1e-9 * p, "voxel {v}: {p} vs {:?}", pdfs[v]);
+                    observed[v] += 1.0;
+                }
+                None => none += 1.0,
+            }
+            let plain = tree.sample(u, &mut walk);
+            assert_eq!(plain, tree.sample_path(u, &mut walk, &mut path));
+            if let Some((v, _)) = plain {
+                assert_eq!(*path.last().unwrap() as usize, tree.leaf(v));
+                assert!(path.windows(2).all(|w| tree.parent(w[1] as usize) == w[0] as usize));
+            }
+        }
+        let mut expected: Vec<f64> = pdfs.iter().map(|p| p.1 * draws as f64).collect();
+        observed.push(none);
+        expected.push((1.0 - total).max(0.0) * draws as f64);
+        chi2_test(&observed, &expected).unwrap();
+        let plain_total: f64 = pdfs.iter().map(|p| p.0).sum();
+        let mut unscaled: Vec<f64> = pdfs.iter().map(|p| p.0 * draws as f64).collect();
+        unscaled.push((1.0 - plain_total).max(0.0) * draws as f64);
+        assert!(chi2_test(&observed, &unscaled).is_err(), "the test can fail");
     }
 
     /// issue 14 (3): no voxel that can contribute gets probability 0 — at
