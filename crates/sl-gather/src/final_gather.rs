@@ -271,7 +271,11 @@ impl HighEnergy<'_> {
         let (i, _) = if u < a {
             tree.sample((u / a).min(1.0 - f64::EPSILON), &mut scratch.tree_walk)
         } else {
-            tree.sample_scaled(((u - a) / (1.0 - a)).min(1.0 - f64::EPSILON), &mut scratch.tree_walk, factor)
+            tree.sample_scaled(
+                ((u - a) / (1.0 - a)).min(1.0 - f64::EPSILON),
+                &mut scratch.tree_walk,
+                factor,
+            )
         }?;
         let (plain, scaled) = tree.pdfs(i, &mut scratch.tree_walk, factor);
         Some((i, a * plain + (1.0 - a) * scaled))
@@ -939,8 +943,10 @@ mod tests {
 
     /// issue 14: at the door gap's gather points every voxel whose
     /// contribution weight is positive has a positive tree probability (a
-    /// voxel the walk could never draw would be light lost: a bias), none
-    /// whose weight is zero is drawn, and the probabilities sum to at most
+    /// voxel the walk could never draw would be light lost: a bias) unless
+    /// every photon of it faces away from the point (the tree's box-and-cone
+    /// test; such a voxel brings nothing), none whose weight is zero is
+    /// drawn, and the probabilities sum to at most
     /// 1 (the rest: walks that end at two culled children, no ray). Prints
     /// how far the tree's draws are from the table's: `Σ q²/p` over the
     /// voxels, `q` the table's probability (1 where they agree; the factor
@@ -958,22 +964,42 @@ mod tests {
             voxels.len()
         );
         assert!(points.len() > 3000, "{}", points.len());
+        let photons = &high.irradiance.map().photons;
         let mut walk = TreeWalk::default();
         let (mut kept, mut culled, mut lost) = (0u64, 0u64, 0.0f64);
         let mut spread = Vec::new();
         for gp in &points {
             let (x, n) = (gp.hit.p, gp.n);
-            let weights: Vec<f64> = voxels.iter().map(|v| high.weight(x, n, v)).collect();
+            // A voxel the tree culls where the weight does not must face
+            // away with every photon (its box and cone say so; checked on
+            // the photons themselves): it brings nothing.
+            let faces_away = |v: &sl_split::HighVoxel| {
+                high.split.high[v.first as usize..(v.first + v.count) as usize]
+                    .iter()
+                    .all(|&k| photons[k as usize].normal().dot(x - photons[k as usize].position) < 0.0)
+            };
+            let weights: Vec<f64> = voxels
+                .iter()
+                .map(|v| {
+                    let w = high.weight(x, n, v);
+                    if w > 0.0 && faces_away(v) { -w } else { w }
+                })
+                .collect();
             if tree.begin(&high.receiver(x, n), &mut walk) <= 0.0 {
-                assert!(weights.iter().all(|&w| w == 0.0), "at {x} (n {n}): root culled");
+                assert!(weights.iter().all(|&w| w <= 0.0), "at {x} (n {n}): root culled");
                 culled += voxels.len() as u64;
                 continue;
             }
-            let sum: f64 = weights.iter().sum();
+            // The table's probabilities over the voxels that can contribute.
+            let sum: f64 = weights.iter().filter(|&&w| w > 0.0).sum();
             let (mut total, mut chi) = (0.0, 0.0);
             for (i, &w) in weights.iter().enumerate() {
                 let p = tree.pdf(i, &mut walk);
-                assert_eq!(w > 0.0, p > 0.0, "voxel {i} at {x} (n {n}): weight {w}, tree pdf {p}");
+                assert!(
+                    p == 0.0 || w != 0.0,
+                    "voxel {i} at {x} (n {n}): weight {w}, tree pdf {p}"
+                );
+                assert!(p > 0.0 || w <= 0.0, "voxel {i} at {x} (n {n}) is lost: weight {w}");
                 if w > 0.0 {
                     kept += 1;
                     chi += (w / sum).powi(2) / p;

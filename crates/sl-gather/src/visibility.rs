@@ -205,7 +205,10 @@ impl Learner<'_> {
             return false;
         };
         let v = &self.high.split.voxels[voxel];
-        let p = self.high.split.sample_photon(v, &self.high.irradiance.map().photons, rng);
+        let p = self
+            .high
+            .split
+            .sample_photon(v, &self.high.irradiance.map().photons, rng);
         let (sp, to) = (x.hit.surface_point(), p.position - x.hit.p);
         if p.depth() as u32 > budget
             || to.dot(x.hit.n_geom) * x.n.dot(x.hit.n_geom) <= 0.0

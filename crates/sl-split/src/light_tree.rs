@@ -16,6 +16,11 @@
 //! node those three culls are taken with a margin and from bounds that hold
 //! every child's (the box, the ball and the cone), so a node is culled only
 //! when each voxel under it is — a voxel that can contribute keeps `p > 0`.
+//! Nodes and leaves also cull where the box and the cone alone prove that
+//! every photon faces away (`Cluster::faces_away`: a half-space test that
+//! the ball's angle misses near a big node): such a voxel brings nothing,
+//! so culling it keeps the estimator unbiased and saves the walks that
+//! ended there.
 //!
 //! The walk ([`LightTree::sample`]) chooses a child in proportion to its
 //! importance, and the voxel's probability is the product of the branch
@@ -91,12 +96,26 @@ struct Slack {
     reach: bool,
     /// On the facing-away test, in cosine.
     cos: f32,
+    /// Whether the box-and-cone facing-away test is also taken (see
+    /// [`Cluster::faces_away`]).
+    plane: bool,
 }
 
-/// A voxel's (leaf's) tests: exactly the contribution weight's.
-const EXACT: Slack = Slack { reach: false, cos: 0.0 };
+/// The contribution weight's tests.
+const EXACT: Slack = Slack {
+    reach: false,
+    cos: 0.0,
+    plane: false,
+};
+/// A leaf's: the contribution weight's and the box-and-cone test, which
+/// culls only voxels whose every photon faces away (they bring nothing).
+const LEAF: Slack = Slack { plane: true, ..EXACT };
 /// A node's.
-const NODE: Slack = Slack { reach: true, cos: 1e-3 };
+const NODE: Slack = Slack {
+    reach: true,
+    cos: 1e-3,
+    plane: true,
+};
 /// Added to a merged cone's half-angle (radians) and, relatively, to a
 /// merged ball's radius: the merge's rounding stays inside.
 const MERGE_MARGIN: f64 = 1e-5;
@@ -192,6 +211,9 @@ impl Cluster {
         let d = d2.sqrt();
         let l = if l2 == d2 { d } else { l2.sqrt() };
         let cos_x = (reach / l).clamp(0.05, 1.0);
+        if slack.plane && self.faces_away(r, to) {
+            return 0.0;
+        }
         let cos_v = if self.normal == Vec3::ZERO || self.cone_cos <= -1.0 {
             1.0
         } else {
@@ -219,6 +241,33 @@ impl Cluster {
             }
         };
         self.flux as f64 * (cos_x * cos_v / l2) as f64
+    }
+
+    /// Whether every photon of the cluster faces away from `r.x` by the box
+    /// and the cone (`to` = centre − x), where the ball's angle says
+    /// nothing: a photon at `p` with normal `m` within `θ` of the cone's
+    /// axis `N` faces away when `N·(x − p) + sin θ |x − p| ≤ 0`, and over
+    /// the box that is at most `s + sin θ · far`, `s = max N·(x − p)` (the
+    /// box's support) and `far` the farthest corner's distance. A node
+    /// spanning a wall seen from a point before the wall's back face
+    /// subtends a wide ball, so the angle test keeps it, and walks into it
+    /// ended at culled leaves: at the door gap's gather points a third of
+    /// the walk probability. The margin, `2·10⁻³ far`, is the explicit
+    /// ray's: its hit may lie `10⁻³ l` from the photon
+    /// (`photon_sample`), so only photons facing away from every such hit
+    /// are culled.
+    #[inline]
+    fn faces_away(&self, r: &Receiver, to: Vec3) -> bool {
+        if self.cone_cos <= 0.0 {
+            return false; // θ ≥ 90°: no half-space holds the normals
+        }
+        let half = self.bounds.diagonal() * 0.5;
+        let support = -self.normal.dot(to) + self.normal.abs().dot(half);
+        let far = (self.bounds.min - r.x)
+            .abs()
+            .max((self.bounds.max - r.x).abs())
+            .length();
+        support + self.cone_sin * far <= -(2e-3 * far + 1e-4 * r.edge)
     }
 
     /// The cluster holding both: the union of the boxes, a ball around the
@@ -592,7 +641,7 @@ impl LightTree {
     #[inline]
     fn weigh(&self, i: usize, r: &Receiver) -> f64 {
         let Node { cluster, leaf, .. } = &self.nodes[i];
-        cluster.weigh(r, if *leaf { EXACT } else { NODE })
+        cluster.weigh(r, if *leaf { LEAF } else { NODE })
     }
 }
 
@@ -924,17 +973,34 @@ mod tests {
         assert!(chi2_test(&observed, &unscaled).is_err(), "the test can fail");
     }
 
+    /// Whether every photon a voxel's box and cone allow faces away from
+    /// `x`: `N·(x − p) + sin θ |x − p| < 0` at each of the box's corners (a
+    /// convex function of `p`: its maximum over the box is at a corner).
+    fn faces_away_at_every_corner(v: &HighVoxel, x: Vec3) -> bool {
+        (0..8).all(|k| {
+            let (lo, hi) = (v.bounds.min, v.bounds.max);
+            let c = Vec3::new(
+                if k & 1 == 0 { lo.x } else { hi.x },
+                if k & 2 == 0 { lo.y } else { hi.y },
+                if k & 4 == 0 { lo.z } else { hi.z },
+            );
+            v.cone_cos > 0.0 && v.normal.dot(x - c) + v.cone_sin * (x - c).length() < 0.0
+        })
+    }
+
     /// issue 14 (3): no voxel that can contribute gets probability 0 — at
     /// gather points all over the room, on every face and in the air, with
-    /// any normal — and none that cannot is drawn (a leaf weighs exactly
-    /// the contribution weight).
+    /// any normal — and none that cannot is drawn: a leaf weighs the
+    /// contribution weight, or 0 where its box and cone say every photon
+    /// faces away (checked at the box's corners), which the weight's ball
+    /// angle does not see.
     #[test]
     fn every_voxel_that_can_contribute_keeps_a_positive_pdf() {
         let voxels = room_voxels(500, 4);
         let tree = LightTree::build(&voxels);
         let mut walk = TreeWalk::default();
         let mut rng = RandomStream::keyed(6, 6, 6);
-        let (mut culled, mut kept) = (0, 0);
+        let (mut culled, mut kept, mut faced_away) = (0, 0, 0);
         for _ in 0..400 {
             let x = Vec3::new(rng.uniform(), rng.uniform(), rng.uniform()) * 4.4 - 0.2;
             let n = sample_uniform_sphere(rng.uniform2());
@@ -942,15 +1008,19 @@ mod tests {
             tree.begin(&r, &mut walk);
             for (i, v) in voxels.iter().enumerate() {
                 let (w, p) = (weight(v, &r), tree.pdf(i, &mut walk));
-                assert_eq!(w > 0.0, p > 0.0, "voxel {i} at {x} (n {n}): weight {w}, pdf {p}");
-                if w > 0.0 {
+                assert!(p == 0.0 || w > 0.0, "voxel {i} at {x} (n {n}): weight {w}, pdf {p}");
+                if w > 0.0 && p == 0.0 {
+                    assert!(faces_away_at_every_corner(v, x), "voxel {i} at {x} (n {n}) is lost");
+                    faced_away += 1;
+                } else if w > 0.0 {
                     kept += 1;
                 } else {
                     culled += 1;
                 }
             }
         }
-        // Both cases occur (a third to two thirds of the voxels cull).
+        // All cases occur (a third to two thirds of the voxels cull).
         assert!(culled > 30_000 && kept > 30_000, "{culled} culled, {kept} kept");
+        assert!(faced_away > 1000, "{faced_away} culled by the box and cone alone");
     }
 }
