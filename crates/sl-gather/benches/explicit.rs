@@ -24,7 +24,7 @@
 //! Then the scaling of the selection with the number of voxels (issue 14,
 //! item 3): the map's photons at a third of the automatic voxel edge fall
 //! in tens of thousands of cells; `scaling/<selection>_<n>` keeps the
-//! photons of `n` ∈ {200, 2,000, 20,000} of those cells (chosen by a hash
+//! photons of `n` ∈ {200, 500, 1,000, 2,000, 20,000} of those cells (chosen by a hash
 //! of the cell, the same cells first for every `n`) as the global map,
 //! splits them with `Emax = 0` (every one high: exactly `n` voxels) and
 //! renders the same camera rays with 1 gather ray and 64 explicit rays per
@@ -364,8 +364,10 @@ fn explicit_summary(variants: &[(&str, FinalGather, PhotonMaps)], counts: &[RayC
     }
 }
 
-/// The voxel counts of the scaling group.
-const SCALING_VOXELS: [usize; 3] = [200, 2_000, 20_000];
+/// The voxel counts of the scaling group: 200 → 20,000 for the tree's
+/// growth, 500 and 1,000 around `AUTO_TREE_VOXELS`, where the table and
+/// the tree cost the same.
+const SCALING_VOXELS: [usize; 5] = [200, 500, 1_000, 2_000, 20_000];
 
 /// One voxel count's pass 1: its split, the precomputed irradiance of its
 /// photons, the light tree.

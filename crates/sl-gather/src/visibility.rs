@@ -59,13 +59,15 @@ pub const VISIBILITY_PILOT_WIDTH: u32 = 128;
 /// part of the mixture, see the module doc).
 pub const DEFENSIVE_FRACTION: f64 = 0.1;
 
-/// Learning rays in all, shared by the regions ...
-const LEARNING_BUDGET: u64 = 1 << 21;
+/// Learning draws in all, shared by the regions (a quarter of a million
+/// cost about what pass 2 of the door gap's 64×48 bias render does; at 4×
+/// this budget its misses fell only from 41 % to 37 %) ...
+const LEARNING_BUDGET: u64 = 1 << 19;
 
 /// ... each taking at least this many and at most [`MAX_REGION_RAYS`].
-const MIN_REGION_RAYS: u32 = 1024;
+const MIN_REGION_RAYS: u32 = 256;
 /// See [`MIN_REGION_RAYS`].
-const MAX_REGION_RAYS: u32 = 16384;
+const MAX_REGION_RAYS: u32 = 8192;
 
 /// Learning rays from one pilot gather point (its tree weighings shared).
 const RAYS_PER_POINT: u32 = 8;
