@@ -47,8 +47,10 @@ pub enum VoxelSelection {
     /// In proportion to an estimate of the voxel's contribution at the
     /// gather point: flux × bounds of both cosines / distance² (ours).
     Contribution,
-    /// The contribution times the visibility learned per region of gather
-    /// points, with a defensive floor (ours; `visibility`).
+    /// The light tree's walk with each node's importance times the
+    /// visibility learned for it per region of gather points, mixed with
+    /// the plain walk as a defensive part (ours; `visibility`; the
+    /// contribution's table where no tree is built).
     Visibility,
     /// A stochastic walk down the light tree over the voxels
     /// ([`sl_split::LightTree`], Conty Estevez & Kulla 2018): `p_v` is the
@@ -66,13 +68,19 @@ pub enum VoxelSelection {
 }
 
 /// The voxel count above which `VoxelSelection::Auto` walks the light tree.
-/// Measured (the `scaling` group of `benches/explicit.rs`, issue 14): the
-/// table's time grows as `n^0.49` from 155 ms at 200 voxels, the tree's as
-/// `n^0.23` from 203 ms, so they cross near 570. The bias scenes have 43
-/// (spotlight room), 911 (sun room) and 5,669 (door gap) voxels; the sun
-/// room's config renders in 10 s with the tree against 34 s with the table
-/// at relMSE 2.73e-2 and 2.78e-2 (one run each on the loaded machine).
-pub const AUTO_TREE_VOXELS: usize = 512;
+/// Measured (issue 14) in renders at the configs' own density of four
+/// explicit rays per gather point, where the table's `O(n)` per gather
+/// point is shared by four rays only: `render configs/bias/{door-gap,
+/// sun-room}.toml --set split.emax_factor=F --set gather.selection=S`
+/// (16 spp, one thread, CPU s, two interleaved rounds) — at 55 and 116
+/// voxels table and tree cost the same (0.48/0.35 against 0.33/0.38 s;
+/// 0.53/0.45 against 0.42/0.44 s), at 143 the tree 1.3× less, at 396 1.9×,
+/// at 631 2.8×; at 64 spp over 4 seeds, relMSE × CPU s of the tree against
+/// the table's 0.075 / 0.102 (143 voxels, sun room), 0.0176 / 0.0200 (396,
+/// door gap), 0.056 / 0.180 (631, sun room). The `scaling` group of
+/// `benches/explicit.rs` crosses near 1,000 instead, because it draws 64
+/// explicit rays per gather point, over which the table's cost is shared.
+pub const AUTO_TREE_VOXELS: usize = 128;
 
 /// Where in the chosen voxel an explicit ray aims.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]

@@ -319,8 +319,9 @@ pub struct GatherConfig {
     /// How explicit rays are spread over voxels: `"contribution"` (ours,
     /// the default), `"auto"` (`"contribution"` over at most
     /// `sl_gather::AUTO_TREE_VOXELS` voxels, `"tree"` over more),
-    /// `"visibility"` (the contribution times the visibility learned per
-    /// region of gather points, ours), `"tree"` (the contribution's bounds
+    /// `"visibility"` (the light tree's walk with its nodes' importances
+    /// times the visibility learned per region of gather points, mixed with
+    /// the plain walk; ours), `"tree"` (the contribution's bounds
     /// down a light tree over the voxels, ours), `"count"` or `"fixed"`
     /// (the paper's).
     pub selection: VoxelSelection,
@@ -341,9 +342,9 @@ impl Default for GatherConfig {
             // gap: 12.6 s against 1.1 s at the same relMSE, issue 12). The
             // tree's explicit estimate is unbiased at the door gap's gather
             // points, with a heavier tail (issue 14); the bias table holds
-            // it to the contract. "visibility" stays opt-in: its region-wide
-            // defensive part leaves a heavy tail (the glossy spotlight
-            // test's mean 1.5 % low at 32×24, 4 spp; issue 14's report).
+            // it to the contract. "visibility" stays opt-in: its learning
+            // costs more than its fewer misses save, and its tail is
+            // heavier than the tree's at the door gap (issue 14's report).
             selection: VoxelSelection::Auto,
             target: ExplicitTarget::Photon,
         }
