@@ -13,7 +13,7 @@ use crate::IrradianceCache;
 use crate::dimensions::{self, CAMERA_PATH, GATHER_WALK};
 use crate::passes::{Pass, RadiancePasses};
 use crate::path::{DirectMis, RayCounts, direct_light, emission_mis_weight};
-use crate::visibility::{DEFENSIVE_FRACTION, Region, VisibilityTable};
+use crate::visibility::{DEFENSIVE_FRACTION, VisibilityTable};
 use crate::walk::{DiffuseHit, WalkEnd, WalkEvent, WalkLimit, walk_to_diffuse};
 use glam::{Vec2, Vec3};
 use sl_geometry::sampling::{RandomStream, sample_cosine_hemisphere};
@@ -48,8 +48,10 @@ pub enum VoxelSelection {
     /// In proportion to an estimate of the voxel's contribution at the
     /// gather point: flux × bounds of both cosines / distance² (ours).
     Contribution,
-    /// The contribution times the visibility learned per region of gather
-    /// points, with a defensive floor (ours; `visibility`).
+    /// The light tree's walk with each node's importance times the
+    /// visibility learned for it per region of gather points, mixed with
+    /// the plain walk as a defensive part (ours; `visibility`; the
+    /// contribution's table where no tree is built).
     Visibility,
     /// A stochastic walk down the light tree over the voxels
     /// ([`sl_split::LightTree`], Conty Estevez & Kulla 2018): `p_v` is the
@@ -67,13 +69,19 @@ pub enum VoxelSelection {
 }
 
 /// The voxel count above which `VoxelSelection::Auto` walks the light tree.
-/// Measured (the `scaling` group of `benches/explicit.rs`, issue 14): the
-/// table's time grows as `n^0.49` from 155 ms at 200 voxels, the tree's as
-/// `n^0.23` from 203 ms, so they cross near 570. The bias scenes have 43
-/// (spotlight room), 911 (sun room) and 5,669 (door gap) voxels; the sun
-/// room's config renders in 10 s with the tree against 34 s with the table
-/// at relMSE 2.73e-2 and 2.78e-2 (one run each on the loaded machine).
-pub const AUTO_TREE_VOXELS: usize = 512;
+/// Measured (issue 14) in renders at the configs' own density of four
+/// explicit rays per gather point, where the table's `O(n)` per gather
+/// point is shared by four rays only: `render configs/bias/{door-gap,
+/// sun-room}.toml --set split.emax_factor=F --set gather.selection=S`
+/// (16 spp, one thread, CPU s, two interleaved rounds) — at 55 and 116
+/// voxels table and tree cost the same (0.48/0.35 against 0.33/0.38 s;
+/// 0.53/0.45 against 0.42/0.44 s), at 143 the tree 1.3× less, at 396 1.9×,
+/// at 631 2.8×; at 64 spp over 4 seeds, relMSE × CPU s of the tree against
+/// the table's 0.075 / 0.102 (143 voxels, sun room), 0.0176 / 0.0200 (396,
+/// door gap), 0.056 / 0.180 (631, sun room). The `scaling` group of
+/// `benches/explicit.rs` crosses near 1,000 instead, because it draws 64
+/// explicit rays per gather point, over which the table's cost is shared.
+pub const AUTO_TREE_VOXELS: usize = 128;
 
 /// Where in the chosen voxel an explicit ray aims.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -159,7 +167,7 @@ impl HighEnergy<'_> {
 
     /// What the selection's bounds see of gather point `x` (normal `n`).
     #[inline]
-    fn receiver(&self, x: Vec3, n: Vec3) -> Receiver {
+    pub(crate) fn receiver(&self, x: Vec3, n: Vec3) -> Receiver {
         Receiver {
             x,
             n,
@@ -198,14 +206,15 @@ pub(crate) enum VoxelSampler<'a> {
         total: f64,
     },
     /// `VoxelSelection::Visibility` in a learned region (the `visibility`
-    /// module): `p_v = α q_R(v) + (1 − α) w_v(x) v̂_v / S(x)`, the
-    /// cumulative `w_u(x) v̂_u` over the region's seen voxels in
-    /// `GatherScratch::seen_cdf`; `S = 0`: `p_v = q_R(v)`.
+    /// module): `p_v = α p_tree + (1 − α) p_f`, the plain walk's
+    /// probability mixed with the walk's whose node importances are scaled
+    /// by the region's learned factors `f`; the node importances at `x` in
+    /// `GatherScratch::tree_walk`.
     Learned {
-        /// The region's table.
-        region: Region<'a>,
-        /// `S(x)`.
-        seen: f64,
+        /// The light tree.
+        tree: &'a LightTree,
+        /// The region's factors, one per node.
+        factor: &'a [f32],
     },
     /// `VoxelSelection::Tree`: `p_v` the product of the branch
     /// probabilities of the walk down the tree, its node importances at `x`
@@ -220,8 +229,10 @@ impl VoxelSampler<'_> {
     #[inline]
     pub(crate) fn uniform(&self, rng: &mut RandomStream) -> f64 {
         match self {
-            VoxelSampler::Tree(_) => rng.uniform() as f64 + rng.uniform() as f64 / (1u64 << 24) as f64,
-            _ => rng.uniform() as f64,
+            VoxelSampler::Tree(_) | VoxelSampler::Learned { .. } => {
+                rng.uniform() as f64 + rng.uniform() as f64 / (1u64 << 24) as f64
+            }
+            VoxelSampler::Weighted { .. } => rng.uniform() as f64,
         }
     }
 }
@@ -231,22 +242,15 @@ impl HighEnergy<'_> {
     /// `scratch`; `None` when no voxel can contribute.
     pub(crate) fn voxel_sampler(&self, x: Vec3, n: Vec3, scratch: &mut GatherScratch) -> Option<VoxelSampler<'_>> {
         let voxels = &self.split.voxels;
-        if self.selection == VoxelSelection::Tree
+        if matches!(self.selection, VoxelSelection::Tree | VoxelSelection::Visibility)
             && let Some(tree) = self.tree
         {
             let root = tree.begin(&self.receiver(x, n), &mut scratch.tree_walk);
-            return (root > 0.0).then_some(VoxelSampler::Tree(tree));
-        }
-        if self.selection == VoxelSelection::Visibility
-            && let Some(region) = self.visibility.and_then(|t| t.region(x, n))
-        {
-            scratch.seen_cdf.clear();
-            let mut seen = 0.0f64;
-            for &i in region.seen {
-                seen += self.weight(x, n, &voxels[i as usize]) * region.visibility[i as usize] as f64;
-                scratch.seen_cdf.push(seen);
-            }
-            return Some(VoxelSampler::Learned { region, seen });
+            let learned = self.visibility.filter(|_| self.selection == VoxelSelection::Visibility);
+            return (root > 0.0).then(|| match learned.and_then(|t| t.region(x, n)) {
+                Some(factor) => VoxelSampler::Learned { tree, factor },
+                None => VoxelSampler::Tree(tree),
+            });
         }
         scratch.cdf.clear();
         let mut total = 0.0f64;
@@ -258,39 +262,32 @@ impl HighEnergy<'_> {
     }
 
     /// The voxel `u ∈ [0, 1)` (from [`VoxelSampler::uniform`]) draws from
-    /// `sampler` at `x` (normal `n`) and its probability `p_v` (see
-    /// [`VoxelSampler`]); `None` when it drew a voxel that cannot contribute
-    /// at `x` (a defensive draw, or a tree walk that ends at two culled
-    /// children: no ray).
+    /// `sampler` (made for the gather point) and its probability `p_v` (see
+    /// [`VoxelSampler`]); `None` when a tree walk ends at two culled
+    /// children: no ray.
     pub(crate) fn sample_voxel(
         &self,
         sampler: &VoxelSampler,
-        (x, n): (Vec3, Vec3),
         u: f64,
         scratch: &mut GatherScratch,
     ) -> Option<(usize, f64)> {
-        let (region, seen) = match *sampler {
+        let (tree, factor) = match *sampler {
             VoxelSampler::Weighted { total } => return Some(pick(&scratch.cdf, total, u)),
             VoxelSampler::Tree(tree) => return tree.sample(u, &mut scratch.tree_walk),
-            VoxelSampler::Learned { region, seen } => (region, seen),
+            VoxelSampler::Learned { tree, factor } => (tree, factor),
         };
-        let a = if seen > 0.0 { DEFENSIVE_FRACTION } else { 1.0 };
-        let i = if u < 1.0 - a {
-            region.seen[pick(&scratch.seen_cdf, seen, u / (1.0 - a)).0] as usize
+        let a = DEFENSIVE_FRACTION;
+        let (i, _) = if u < a {
+            tree.sample((u / a).min(1.0 - f64::EPSILON), &mut scratch.tree_walk)
         } else {
-            pick(region.defensive, 1.0, (u - (1.0 - a)) / a).0
-        };
-        let w = self.weight(x, n, &self.split.voxels[i]);
-        if w <= 0.0 {
-            return None;
-        }
-        let q = region.defensive[i] - if i == 0 { 0.0 } else { region.defensive[i - 1] };
-        let chosen = if seen > 0.0 {
-            w * region.visibility[i] as f64 / seen
-        } else {
-            0.0
-        };
-        Some((i, a * q + (1.0 - a) * chosen))
+            tree.sample_scaled(
+                ((u - a) / (1.0 - a)).min(1.0 - f64::EPSILON),
+                &mut scratch.tree_walk,
+                factor,
+            )
+        }?;
+        let (plain, scaled) = tree.pdfs(i, &mut scratch.tree_walk, factor);
+        Some((i, a * plain + (1.0 - a) * scaled))
     }
 }
 
@@ -354,9 +351,8 @@ pub struct GatherScratch {
     neighbours: Vec<Neighbour>,
     /// The voxels' cumulative selection weights (`VoxelSampler::Weighted`).
     pub(crate) cdf: Vec<f64>,
-    /// The seen voxels' cumulative weights (`VoxelSampler::Learned`).
-    pub(crate) seen_cdf: Vec<f64>,
-    /// The tree's node importances at the gather point (`VoxelSampler::Tree`).
+    /// The tree's node importances at the gather point (`VoxelSampler::Tree`
+    /// and `Learned`).
     pub(crate) tree_walk: TreeWalk,
 }
 
@@ -733,7 +729,7 @@ impl FinalGather {
         for k in 0..self.explicit_rays {
             dimensions::explicit_ray(state.rng, k, self.explicit_rays);
             let u = sampler.uniform(state.rng);
-            let Some((i, p_v)) = high.sample_voxel(&sampler, (x.p, n), u, state.scratch) else {
+            let Some((i, p_v)) = high.sample_voxel(&sampler, u, state.scratch) else {
                 continue; // a voxel that cannot contribute here: no ray
             };
             state.counts.explicit += 1;
@@ -1054,8 +1050,10 @@ mod tests {
 
     /// issue 14: at the door gap's gather points every voxel whose
     /// contribution weight is positive has a positive tree probability (a
-    /// voxel the walk could never draw would be light lost: a bias), none
-    /// whose weight is zero is drawn, and the probabilities sum to at most
+    /// voxel the walk could never draw would be light lost: a bias) unless
+    /// every photon of it faces away from the point (the tree's box-and-cone
+    /// test; such a voxel brings nothing), none whose weight is zero is
+    /// drawn, and the probabilities sum to at most
     /// 1 (the rest: walks that end at two culled children, no ray). Prints
     /// how far the tree's draws are from the table's: `Σ q²/p` over the
     /// voxels, `q` the table's probability (1 where they agree; the factor
@@ -1073,22 +1071,42 @@ mod tests {
             voxels.len()
         );
         assert!(points.len() > 3000, "{}", points.len());
+        let photons = &high.irradiance.map().photons;
         let mut walk = TreeWalk::default();
         let (mut kept, mut culled, mut lost) = (0u64, 0u64, 0.0f64);
         let mut spread = Vec::new();
         for gp in &points {
             let (x, n) = (gp.hit.p, gp.n);
-            let weights: Vec<f64> = voxels.iter().map(|v| high.weight(x, n, v)).collect();
+            // A voxel the tree culls where the weight does not must face
+            // away with every photon (its box and cone say so; checked on
+            // the photons themselves): it brings nothing.
+            let faces_away = |v: &sl_split::HighVoxel| {
+                high.split.high[v.first as usize..(v.first + v.count) as usize]
+                    .iter()
+                    .all(|&k| photons[k as usize].normal().dot(x - photons[k as usize].position) < 0.0)
+            };
+            let weights: Vec<f64> = voxels
+                .iter()
+                .map(|v| {
+                    let w = high.weight(x, n, v);
+                    if w > 0.0 && faces_away(v) { -w } else { w }
+                })
+                .collect();
             if tree.begin(&high.receiver(x, n), &mut walk) <= 0.0 {
-                assert!(weights.iter().all(|&w| w == 0.0), "at {x} (n {n}): root culled");
+                assert!(weights.iter().all(|&w| w <= 0.0), "at {x} (n {n}): root culled");
                 culled += voxels.len() as u64;
                 continue;
             }
-            let sum: f64 = weights.iter().sum();
+            // The table's probabilities over the voxels that can contribute.
+            let sum: f64 = weights.iter().filter(|&&w| w > 0.0).sum();
             let (mut total, mut chi) = (0.0, 0.0);
             for (i, &w) in weights.iter().enumerate() {
                 let p = tree.pdf(i, &mut walk);
-                assert_eq!(w > 0.0, p > 0.0, "voxel {i} at {x} (n {n}): weight {w}, tree pdf {p}");
+                assert!(
+                    p == 0.0 || w != 0.0,
+                    "voxel {i} at {x} (n {n}): weight {w}, tree pdf {p}"
+                );
+                assert!(p > 0.0 || w <= 0.0, "voxel {i} at {x} (n {n}) is lost: weight {w}");
                 if w > 0.0 {
                     kept += 1;
                     chi += (w / sum).powi(2) / p;
