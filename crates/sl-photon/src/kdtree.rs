@@ -104,8 +104,15 @@ fn build_range(entries: &mut [Entry], nodes: &[AtomicU64], id: usize) {
     let axis = widest_axis(hi - lo);
     let mid = n / 2;
     // The order of `total_cmp` on the axis, ties by index, as one integer
-    // (one compare instead of two chained ones: the build's hot loop).
-    entries.select_nth_unstable_by_key(mid, |e| (ordered_bits(e.p[axis]) << 32) | e.index as u64);
+    // (one compare instead of two chained ones: the build's hot loop),
+    // with the axis fixed per call: `p[axis]` inside the key was an
+    // index match in every comparison.
+    let key = |x: f32, e: &Entry| (ordered_bits(x) << 32) | e.index as u64;
+    match axis {
+        0 => entries.select_nth_unstable_by_key(mid, |e| key(e.p.x, e)),
+        1 => entries.select_nth_unstable_by_key(mid, |e| key(e.p.y, e)),
+        _ => entries.select_nth_unstable_by_key(mid, |e| key(e.p.z, e)),
+    };
     // Everything before `mid` is ≤ the split, everything from it on ≥.
     let split = entries[mid].p[axis];
     nodes[id].store(((split.to_bits() as u64) << 32) | axis as u64, Relaxed);
@@ -212,7 +219,10 @@ fn into_nodes(slots: Vec<AtomicU64>) -> Vec<Node> {
 #[inline(always)]
 fn ordered_bits(x: f32) -> u64 {
     let b = x.to_bits();
-    u64::from(if b >> 31 == 1 { !b } else { b | 1 << 31 })
+    // A negative float's bits all flipped, a positive one's sign bit set:
+    // as one mask, so the comparator has no branch on the sign.
+    let flip = ((b as i32 >> 31) as u32) | 1 << 31;
+    u64::from(b ^ flip)
 }
 
 /// True when `a` ranks before `b`: nearer, or as near with a smaller index
