@@ -58,7 +58,7 @@ impl VertexDimensions {
 
     /// The same layout from `vertex` on: a walk that starts there (its
     /// vertex 0 is this one's `vertex`).
-    pub(crate) const fn from_vertex(self, vertex: u32) -> Self {
+    pub(crate) const fn starting_at(self, vertex: u32) -> Self {
         let skipped = if vertex < self.vertices { vertex } else { self.vertices };
         VertexDimensions {
             start: self.start + skipped * (LIGHT + SCATTER),

@@ -647,7 +647,7 @@ impl FinalGather {
         }
         let walk = walk_to_diffuse(
             scene,
-            (spawn_ray(&y.surface_point(), dir), GATHER_WALK.from_vertex(vertex + 1)),
+            (spawn_ray(&y.surface_point(), dir), GATHER_WALK.starting_at(vertex + 1)),
             WalkLimit::Vertices(last),
             state.rng,
             |_| {},
