@@ -461,7 +461,7 @@ impl FinalGather {
         }
         if remaining >= 2 {
             let n = facing(hit.n_shading, wo);
-            if let Some(e) = caustic_irradiance(maps, &hit, wo, remaining, state) {
+            if let Some(e) = caustic_irradiance(maps, &hit, wo, remaining - 1, state) {
                 radiance.add(Pass::Caustic, beta * albedo * FRAC_1_PI * e);
             }
             let cached = maps.global.and(cache).and_then(|c| {
@@ -478,7 +478,7 @@ impl FinalGather {
             }
             let x = GatherPoint { hit, n, depth };
             if let Some(global) = maps.global {
-                let l = self.gather(scene, (global, maps.caustic, maps.high.as_ref()), &x, state);
+                let l = self.gather(scene, (maps, global), &x, state);
                 radiance.add(Pass::IndirectLow, beta * albedo * l);
             }
             if let Some(high) = &maps.high {
@@ -495,11 +495,7 @@ impl FinalGather {
     fn gather(
         &self,
         scene: &Scene,
-        maps: (
-            &PrecomputedIrradiance,
-            Option<(&PhotonMap, Estimate)>,
-            Option<&HighEnergy>,
-        ),
+        maps: (&PhotonMaps, &PrecomputedIrradiance),
         gp: &GatherPoint,
         state: &mut SampleState,
     ) -> Vec3 {
@@ -546,11 +542,7 @@ impl FinalGather {
     pub(crate) fn gather_ray(
         &self,
         scene: &Scene,
-        (global, caustic, high): (
-            &PrecomputedIrradiance,
-            Option<(&PhotonMap, Estimate)>,
-            Option<&HighEnergy>,
-        ),
+        (maps, global): (&PhotonMaps, &PrecomputedIrradiance),
         gp: &GatherPoint,
         ray: Ray,
         state: &mut SampleState,
@@ -592,7 +584,7 @@ impl FinalGather {
         let n = facing(hit.n_geom, wo);
         // Explicit rays cover the high photons far from x and in its direct
         // view (they stop at a thin wall); the gather covers the rest.
-        let part = match high {
+        let part = match maps.high.as_ref() {
             Some(h) if bounce == 0 && !passed_wall && !h.is_near(x, hit.p) => Part::Low,
             _ => Part::All,
         };
@@ -602,7 +594,7 @@ impl FinalGather {
         // `y`'s whole light would count twice.
         let short = first_distance < self.secondary_within * global.max_radius();
         if short && part == Part::All && bounce == 0 && !passed_wall {
-            let l = self.radiance_one_bounce_on(scene, global, caustic, (&hit, wo, &bsdf, vertex), budget, state);
+            let l = self.radiance_one_bounce_on(scene, (maps, global), (&hit, wo, &bsdf, vertex), budget, state);
             return (beta * l, first_distance);
         }
         let e = global.lookup_visible_within(hit.p, n, budget, part, &scene.bvh, &mut state.scratch.neighbours);
@@ -616,24 +608,15 @@ impl FinalGather {
     fn radiance_one_bounce_on(
         &self,
         scene: &Scene,
-        global: &PrecomputedIrradiance,
-        caustic: Option<(&PhotonMap, Estimate)>,
+        (maps, global): (&PhotonMaps, &PrecomputedIrradiance),
         (y, wo, bsdf, vertex): (&SurfaceInteraction, Vec3, &sl_scene::Bsdf, u32),
         budget: u32,
         state: &mut SampleState,
     ) -> Vec3 {
         let rho = bsdf.diffuse_albedo();
-        let n = facing(y.n_geom, wo);
         GATHER_WALK.light(state.rng, vertex);
         let mut l = direct_light(scene, y, wo, bsdf, state.rng, state.counts, DirectMis::None);
-        if let Some((map, est)) = caustic {
-            let e = map.irradiance_filtered(
-                y.p,
-                n,
-                &est,
-                |p| (p.depth() as u32) <= budget,
-                &mut state.scratch.neighbours,
-            );
+        if let Some(e) = caustic_irradiance(maps, y, wo, budget, state) {
             l += rho * FRAC_1_PI * e;
         }
         let Some(last) = budget.checked_sub(1) else {
@@ -925,20 +908,18 @@ pub(crate) fn facing(n: Vec3, w: Vec3) -> Vec3 {
     if n.dot(w) < 0.0 { -n } else { n }
 }
 
-/// Irradiance from the caustic map at the camera path's diffuse hit, with
-/// `remaining` bounces of the budget left there (`None`: no caustic map).
-/// L S+ x: the photon's bounces, x and the camera path fit the budget
-/// (traced with max_depth − 1, so only paths behind a specular chain drop
-/// some).
+/// Irradiance from the caustic map at a diffuse hit, over the photons of
+/// at most `budget` bounces (`None`: no caustic map). L S+ x: the photon's
+/// bounces, x and the path to the camera fit `max_depth` (the map is traced
+/// with max_depth − 1, so only paths behind a specular chain drop some).
 fn caustic_irradiance(
     maps: &PhotonMaps,
     hit: &SurfaceInteraction,
     wo: Vec3,
-    remaining: u32,
+    budget: u32,
     state: &mut SampleState,
 ) -> Option<Vec3> {
     let (map, est) = maps.caustic.as_ref()?;
-    let budget = remaining - 1;
     Some(map.irradiance_filtered(
         hit.p,
         facing(hit.n_geom, wo),

@@ -401,13 +401,7 @@ impl FinalGather {
                     if dir.dot(x.n_geom) * n.dot(x.n_geom) <= 0.0 {
                         continue; // below the geometric surface
                     }
-                    let (l, r) = self.gather_ray(
-                        scene,
-                        (global, maps.caustic, maps.high.as_ref()),
-                        gp,
-                        spawn_ray(&sp, dir),
-                        state,
-                    );
+                    let (l, r) = self.gather_ray(scene, (maps, global), gp, spawn_ray(&sp, dir), state);
                     radiance[j * nphi + k] = l;
                     distance[j * nphi + k] = r;
                     sum += l.as_dvec3();

@@ -588,6 +588,25 @@ mod tests {
         sum / m as f64
     }
 
+    /// `n` photons of 1 mW scattered on the floor `[0, side]²` (a Poisson
+    /// process, stream `seed`) as a map, and their irradiance.
+    fn poisson_floor_map(n: u32, side: f32, seed: u64) -> (PhotonMap, f64) {
+        let map = PhotonMap::new(poisson_floor(n, side, seed), n as u64);
+        (map, (n as f64 * 1e-3) / (side * side) as f64)
+    }
+
+    /// Records at every `every`-th photon of a floor map over `[0, side]²`,
+    /// estimated from `k` photons within the disc that holds `in_disc`
+    /// photons on average.
+    fn records_holding(map: &PhotonMap, side: f32, k: usize, in_disc: f32, every: usize) -> PrecomputedIrradiance {
+        let density = map.len() as f32 / (side * side);
+        let est = Estimate {
+            k,
+            max_radius: (in_disc / (std::f32::consts::PI * density)).sqrt(),
+        };
+        PrecomputedIrradiance::build(map.clone(), every, &est)
+    }
+
     /// issue 12 (the sun room 1–4 % dark, more so at small k): a lookup
     /// falls back to the map's estimate exactly where no record is near,
     /// and records are photons, so an estimate over every photon there
@@ -598,16 +617,10 @@ mod tests {
     /// fallback over all photons read −15 % in the sparse case).
     #[test]
     fn lookups_where_no_record_serves_are_not_biased_low() {
-        let (side, n) = (10.0f32, 200_000u32);
-        let map = PhotonMap::new(poisson_floor(n, side, 5), n as u64);
-        let truth = (n as f64 * 1e-3) / (side * side) as f64;
-        let density = n as f32 / (side * side);
+        let side = 10.0f32;
+        let (map, truth) = poisson_floor_map(200_000, side, 5);
         for (in_disc, every) in [(2.0f32, 4usize), (2.0, 2), (60.0, 4)] {
-            let est = Estimate {
-                k: 20,
-                max_radius: (in_disc / (std::f32::consts::PI * density)).sqrt(),
-            };
-            let pre = PrecomputedIrradiance::build(map.clone(), every, &est);
+            let pre = records_holding(&map, side, 20, in_disc, every);
             let ratio = mean_lookup(&pre, side, 6 + every as u64) / truth;
             assert!(
                 (ratio - 1.0).abs() < 0.02,
@@ -626,16 +639,10 @@ mod tests {
     /// irradiance within 2 % (the records read −25 % in the sparse case).
     #[test]
     fn precompute_every_one_is_not_biased_low_where_photons_are_sparse() {
-        let (side, n) = (10.0f32, 100_000u32);
-        let map = PhotonMap::new(poisson_floor(n, side, 8), n as u64);
-        let truth = (n as f64 * 1e-3) / (side * side) as f64;
-        let density = n as f32 / (side * side);
+        let side = 10.0f32;
+        let (map, truth) = poisson_floor_map(100_000, side, 8);
         for in_disc in [3.0f32, 12.0] {
-            let est = Estimate {
-                k: 50,
-                max_radius: (in_disc / (std::f32::consts::PI * density)).sqrt(),
-            };
-            let pre = PrecomputedIrradiance::build(map.clone(), 1, &est);
+            let pre = records_holding(&map, side, 50, in_disc, 1);
             assert!(pre.is_empty(), "no records at every photon");
             let ratio = mean_lookup(&pre, side, 9 + in_disc as u64) / truth;
             assert!(
