@@ -13,7 +13,7 @@
 //! [`check_listed`] asserts the committed file lists each with the same
 //! result and figures.
 //!
-//! Each row is at least two independent renders (the config's `seed` and
+//! Each row is at least four independent renders (the config's `seed` and
 //! `photons.seed`, then both plus one, plus two, …), so a row measures the
 //! method's bias with its own noise known, as the reference's is: photon
 //! noise is low-frequency (one photon map shifts a whole region), and one
@@ -244,13 +244,20 @@ impl HalvesNoise {
     }
 }
 
-/// Renders a row takes at least: two independent ones (`seed` and
-/// `photons.seed` as configured, then one higher), because photon noise
-/// moves whole regions and one render cannot tell it from bias.
-pub const MIN_RENDERS: usize = 2;
+/// Renders a row takes at least: four independent ones (`seed` and
+/// `photons.seed` as configured, then one higher each time), because photon
+/// noise moves whole regions and one render cannot tell it from bias — and
+/// two cannot tell their own spread: one time in five, two renders put it
+/// below a quarter of its true size (the door gap's traditional ×4 row read
+/// ± 0.07 % from two renders whose spread is ± 1.5 %).
+pub const MIN_RENDERS: usize = 4;
 /// Renders a row takes at most; more pairs are added while the image mean
 /// is still noisier than a quarter of the row's bound ([`renders_suffice`]).
-pub const MAX_RENDERS: usize = 6;
+/// Sixteen, not six: traditional gathering of the narrow spot's patch
+/// spreads its renders' means by ±3 % (how many of a render's gather rays
+/// hit the patch), and six such renders leave a standard error above the
+/// 4× bound itself, so the row could neither pass nor fail on its bias.
+pub const MAX_RENDERS: usize = 16;
 
 /// The standard error of the mean of `ratios` (each render's image-mean
 /// ratio): their sample standard deviation over √n (0 for fewer than two).
@@ -718,18 +725,22 @@ mod tests {
     }
 
     /// More renders are taken while the image mean is noisier than a
-    /// quarter of the bound, whatever the mean; never fewer than two or
+    /// quarter of the bound, whatever the mean; never fewer than four or
     /// more than the cap.
     #[test]
     fn noisy_rows_take_more_renders_and_the_mean_does_not_decide() {
         assert!((standard_error(&[0.99, 1.01]) - 0.01).abs() < 1e-12);
         assert!(!renders_suffice(1, &[1.0]), "one render never suffices");
-        assert!(renders_suffice(1, &[1.001, 0.999]), "quiet at ×1");
+        assert!(!renders_suffice(1, &[1.001, 0.999]), "two renders never suffice");
+        assert!(renders_suffice(1, &[1.001, 0.999, 1.001, 0.999]), "quiet at ×1");
         // 5 % apart: a 2.5 % standard error, above a quarter of 2 %.
-        assert!(!renders_suffice(1, &[1.025, 0.975]));
+        assert!(!renders_suffice(1, &[1.025, 0.975, 1.025, 0.975]));
         // The same spread around a mean 30 % off: the same answer.
-        assert!(!renders_suffice(1, &[1.325, 1.275]));
-        assert!(renders_suffice(1, &[1.025, 0.975, 1.0, 1.0, 1.0, 1.0]), "the cap");
+        assert!(!renders_suffice(1, &[1.325, 1.275, 1.325, 1.275]));
+        let mut capped = vec![1.025, 0.975];
+        capped.resize(MAX_RENDERS, 1.0);
+        assert!(!renders_suffice(1, &capped[..6]), "a 2.5 % render keeps six above the bound");
+        assert!(renders_suffice(1, &capped), "the cap");
         // The bound at 4× is half as wide: what suffices at ×1 may not.
         let r = [1.006, 0.994, 1.006, 0.994];
         assert!(renders_suffice(1, &r) && !renders_suffice(4, &r));
