@@ -14,6 +14,11 @@
 //! Only the `secondlight` binary installs a signal handler (one that calls
 //! [`request`]); a library user keeps the default signal behaviour and may
 //! call [`request`] to cancel a render from another thread.
+//!
+//! A request stays raised until [`reset`]: every render and batch job
+//! started after it stops at once, so a Ctrl-C between two jobs of a batch
+//! still stops the batch. A library user who cancelled one render and wants
+//! to start another calls [`reset`] first; the binary never does (it exits).
 
 use crate::error::{Partial, RenderError};
 use sl_photon::{Cancel, Cancelled};
@@ -24,6 +29,14 @@ static REQUESTED: AtomicBool = AtomicBool::new(false);
 /// Asks the running render to stop (what the handler does).
 pub fn request() {
     REQUESTED.store(true, Ordering::SeqCst);
+}
+
+/// Lowers the flag [`request`] raised, so the next render runs: for a
+/// library user who cancelled one render and starts another in the same
+/// process. Call it only when no render is running, or that render may miss
+/// the stop.
+pub fn reset() {
+    REQUESTED.store(false, Ordering::SeqCst);
 }
 
 /// Whether a stop was asked for.

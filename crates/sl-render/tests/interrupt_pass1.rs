@@ -5,7 +5,7 @@
 //! interrupt was noticed only at the first check after it.
 //!
 //! Its own test binary: the flag is process-wide and, once raised, stays
-//! raised, so no other test may share the process.
+//! raised until `interrupt::reset`, so no other test may share the process.
 
 use sl_render::progress::{Observer, StageProgress, Warning, install};
 use sl_render::{LoadedConfig, Partial, RenderError, render};
@@ -94,5 +94,17 @@ fn ctrl_c_during_pass_1_returns_interrupted_well_before_pass_1_would_end() {
     assert!(
         stopped < tracing_big / 10.0,
         "stopped {stopped:.3} s after the interrupt; pass 1's tracing alone takes about {tracing_big:.2} s"
+    );
+    // The request stays raised: the next render stops at once, until a
+    // library user lowers it; then the same process renders again.
+    assert!(matches!(
+        render(&spotlight(SMALL), None),
+        Err(RenderError::Interrupted { .. })
+    ));
+    sl_render::interrupt::reset();
+    let again = render(&spotlight(SMALL), None).expect("renders again after reset");
+    assert!(
+        again.film.pixels == small.film.pixels,
+        "the same config renders the same image"
     );
 }

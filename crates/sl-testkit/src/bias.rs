@@ -739,7 +739,10 @@ mod tests {
         assert!(!renders_suffice(1, &[1.325, 1.275, 1.325, 1.275]));
         let mut capped = vec![1.025, 0.975];
         capped.resize(MAX_RENDERS, 1.0);
-        assert!(!renders_suffice(1, &capped[..6]), "a 2.5 % render keeps six above the bound");
+        assert!(
+            !renders_suffice(1, &capped[..6]),
+            "a 2.5 % render keeps six above the bound"
+        );
         assert!(renders_suffice(1, &capped), "the cap");
         // The bound at 4× is half as wide: what suffices at ×1 may not.
         let r = [1.006, 0.994, 1.006, 0.994];
