@@ -91,8 +91,18 @@ fn a_bright_spot_record_does_not_serve_points_outside_its_disc() {
     // none: a lookup is the density estimate at its own point).
     let pre = PrecomputedIrradiance::build(map, 2, &Estimate { k: 10, max_radius: 0.5 });
     let mut s = Vec::new();
-    let spot = pre.lookup(Vec3::new(0.55, 0.0, 0.55), Vec3::Y, &mut s).x;
+    // A bare floor: nothing bounds the discs.
+    let bvh = sl_geometry::Bvh::build(sl_geometry::TriangleMesh::from_triangles(
+        vec![
+            Vec3::new(-1.0, 0.0, -1.0),
+            Vec3::new(2.0, 0.0, -1.0),
+            Vec3::new(-1.0, 0.0, 2.0),
+        ],
+        vec![[0, 2, 1]],
+        vec![0],
+    ));
+    let spot = pre.lookup(Vec3::new(0.55, 0.0, 0.55), Vec3::Y, &bvh, &mut s).x;
     // 2 cm from the spot: the floor's irradiance, not the spot's.
-    let beside = pre.lookup(Vec3::new(0.57, 0.0, 0.55), Vec3::Y, &mut s).x;
+    let beside = pre.lookup(Vec3::new(0.57, 0.0, 0.55), Vec3::Y, &bvh, &mut s).x;
     assert!(spot > 1e3 * beside, "spot {spot}, beside {beside}");
 }

@@ -71,7 +71,7 @@ fn main() {
                 for _ in 0..iters {
                     let (pass, _) = PhotonPass::build(&scene, &settings);
                     if let (true, Some(pre)) = (every_record, &pass.irradiance) {
-                        pre.estimate_all();
+                        pre.estimate_all(&scene.bvh);
                     }
                     black_box(pass);
                 }

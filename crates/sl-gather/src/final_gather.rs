@@ -461,7 +461,7 @@ impl FinalGather {
         }
         if remaining >= 2 {
             let n = facing(hit.n_shading, wo);
-            if let Some(e) = caustic_irradiance(maps, &hit, wo, remaining - 1, state) {
+            if let Some(e) = caustic_irradiance(scene, maps, &hit, wo, remaining - 1, state) {
                 radiance.add(Pass::Caustic, beta * albedo * FRAC_1_PI * e);
             }
             let cached = maps.global.and(cache).and_then(|c| {
@@ -616,7 +616,7 @@ impl FinalGather {
         let rho = bsdf.diffuse_albedo();
         GATHER_WALK.light(state.rng, vertex);
         let mut l = direct_light(scene, y, wo, bsdf, state.rng, state.counts, DirectMis::None);
-        if let Some(e) = caustic_irradiance(maps, y, wo, budget, state) {
+        if let Some(e) = caustic_irradiance(scene, maps, y, wo, budget, state) {
             l += rho * FRAC_1_PI * e;
         }
         let Some(last) = budget.checked_sub(1) else {
@@ -912,7 +912,10 @@ pub(crate) fn facing(n: Vec3, w: Vec3) -> Vec3 {
 /// at most `budget` bounces (`None`: no caustic map). L S+ x: the photon's
 /// bounces, x and the path to the camera fit `max_depth` (the map is traced
 /// with max_depth − 1, so only paths behind a specular chain drop some).
+/// Over the part of the disc in front of the surfaces that bound it, as
+/// the global map's records ([`sl_photon::DiscRegion`]).
 fn caustic_irradiance(
+    scene: &Scene,
     maps: &PhotonMaps,
     hit: &SurfaceInteraction,
     wo: Vec3,
@@ -920,13 +923,16 @@ fn caustic_irradiance(
     state: &mut SampleState,
 ) -> Option<Vec3> {
     let (map, est) = maps.caustic.as_ref()?;
-    Some(map.irradiance_filtered(
+    let parts = map.irradiance_filtered_parts(
         hit.p,
         facing(hit.n_geom, wo),
         est,
         |p| (p.depth() as u32) <= budget,
+        None,
+        Some(&scene.bvh),
         &mut state.scratch.neighbours,
-    ))
+    );
+    Some(parts.all)
 }
 
 #[cfg(test)]

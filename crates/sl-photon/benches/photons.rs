@@ -548,7 +548,7 @@ fn precompute_benches(c: &mut Criterion) {
     // estimated on demand), and the build alone (what it does now).
     g.bench("cornell_500k_every4_2t", pre.len() as u64, || {
         let pre = pool2.install(|| PrecomputedIrradiance::build(map.clone(), 4, &est));
-        pool2.install(|| pre.estimate_all());
+        pool2.install(|| pre.estimate_all(&scene.bvh));
         black_box(pre);
     });
     g.bench("cornell_500k_every4_build_only_2t", pre.len() as u64, || {
@@ -561,13 +561,13 @@ fn precompute_benches(c: &mut Criterion) {
     let queries: Vec<(Vec3, Vec3)> = other.iter().take(LOOKUPS).map(|p| (p.position, p.normal())).collect();
     let found = queries
         .iter()
-        .filter(|(x, n)| pre.lookup(*x, *n, &mut scratch) != Vec3::ZERO)
+        .filter(|(x, n)| pre.lookup(*x, *n, &scene.bvh, &mut scratch) != Vec3::ZERO)
         .count();
     eprintln!("lookup: {} queries, {found} find a record", queries.len());
     let mut g = group(c, "lookup", Duration::from_secs(2));
     g.bench("cornell_1t", queries.len() as u64, || {
         for &(x, n) in &queries {
-            black_box(pre.lookup(black_box(x), n, &mut scratch));
+            black_box(pre.lookup(black_box(x), n, &scene.bvh, &mut scratch));
         }
     });
     g.finish();

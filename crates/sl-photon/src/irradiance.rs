@@ -189,9 +189,9 @@ impl PrecomputedIrradiance {
 
     /// Estimates every record now, in parallel (a benchmark's or a test's
     /// eager baseline; lookups estimate what they need by themselves).
-    pub fn estimate_all(&self) {
+    pub fn estimate_all(&self, bvh: &Bvh) {
         (0..self.len() as u32).into_par_iter().for_each(|j| {
-            self.site_estimate(j);
+            self.site_estimate(j, bvh);
         });
     }
 
@@ -204,9 +204,9 @@ impl PrecomputedIrradiance {
     ///
     /// # Panics
     /// If `j` is not below [`len`](Self::len).
-    pub fn record(&self, j: usize) -> IrradianceRecord {
+    pub fn record(&self, j: usize, bvh: &Bvh) -> IrradianceRecord {
         let p = self.site(j as u32);
-        let e = self.site_estimate(j as u32);
+        let e = self.site_estimate(j as u32, bvh);
         IrradianceRecord {
             position: p.position,
             normal: p.normal(),
@@ -226,8 +226,10 @@ impl PrecomputedIrradiance {
         &self.map.photons[j as usize * self.every]
     }
 
-    /// Record `j`'s estimate, computed on first use.
-    fn site_estimate(&self, j: u32) -> &SiteEstimate {
+    /// Record `j`'s estimate, computed on first use: over the region of
+    /// its disc in front of the surfaces of `bvh` that bound it (the same
+    /// scene for every lookup, so the memo is a pure function of the site).
+    fn site_estimate(&self, j: u32, bvh: &Bvh) -> &SiteEstimate {
         self.estimates.get_or_init(j as usize, || {
             let classes = (!self.high.is_empty()).then_some(self.high.as_slice());
             let mut scratch = Vec::with_capacity(self.estimate.k);
@@ -236,6 +238,7 @@ impl PrecomputedIrradiance {
                 self.every,
                 &self.estimate,
                 classes,
+                Some(bvh),
                 &mut scratch,
             );
             SiteEstimate { parts, radius2 }
@@ -243,8 +246,8 @@ impl PrecomputedIrradiance {
     }
 
     /// `part` of record `j`.
-    fn part_of_record(&self, j: u32, part: Part) -> Vec3 {
-        part.of(self.site_estimate(j).parts)
+    fn part_of_record(&self, j: u32, part: Part, bvh: &Bvh) -> Vec3 {
+        part.of(self.site_estimate(j, bvh).parts)
     }
 
     /// Which photons of the map are high-energy ones (empty: no split).
@@ -285,11 +288,11 @@ impl PrecomputedIrradiance {
     /// where no photon is near. The disc test keeps a record inside a small
     /// bright spot (coincident photons, a tiny disc and a huge irradiance)
     /// from serving points outside it.
-    pub fn lookup(&self, x: Vec3, n: Vec3, scratch: &mut Vec<Neighbour>) -> Vec3 {
-        self.nearest(x, n, 1, scratch);
+    pub fn lookup(&self, x: Vec3, n: Vec3, bvh: &Bvh, scratch: &mut Vec<Neighbour>) -> Vec3 {
+        self.nearest(x, n, 1, bvh, scratch);
         match scratch.first() {
-            Some(nb) => self.part_of_record(nb.index, Part::All),
-            None => self.fallback(x, n, Part::All, None, scratch),
+            Some(nb) => self.part_of_record(nb.index, Part::All, bvh),
+            None => self.fallback(x, n, Part::All, bvh, false, scratch),
         }
     }
 
@@ -313,40 +316,45 @@ impl PrecomputedIrradiance {
         };
         // The nearest record alone first: k = 1 prunes the search hardest,
         // and it is nearly always in view.
-        self.nearest(x, n, 1, scratch);
+        self.nearest(x, n, 1, bvh, scratch);
         match scratch.first() {
-            Some(nb) if in_view(nb) => return self.part_of_record(nb.index, part),
+            Some(nb) if in_view(nb) => return self.part_of_record(nb.index, part, bvh),
             Some(_) => {
-                self.nearest(x, n, VISIBLE_CANDIDATES, scratch);
+                self.nearest(x, n, VISIBLE_CANDIDATES, bvh, scratch);
                 if let Some(nb) = scratch.iter().skip(1).find(|nb| in_view(nb)) {
-                    return self.part_of_record(nb.index, part);
+                    return self.part_of_record(nb.index, part, bvh);
                 }
             }
             None => {}
         }
-        self.fallback(x, n, part, Some(bvh), scratch)
+        self.fallback(x, n, part, bvh, true, scratch)
     }
 
     /// The estimate a lookup that no record serves reads at `x`: over the
-    /// photons that are not records (in view of `x` when `bvh` is given),
-    /// scaled to the density of all. Over all photons it would be low by
-    /// `1/every`: a lookup falls back where no record is near, and a
+    /// photons that are not records (in view of `x` when `in_view_only`),
+    /// scaled to the density of all, over the region of the disc in front
+    /// of the surfaces of `bvh` that bound it. Over all photons it would be
+    /// low by `1/every`: a lookup falls back where no record is near, and a
     /// record is a photon (see [`PhotonMap::gather_non_sites`]). With a
     /// record at every photon, the estimate over all photons.
-    fn fallback(&self, x: Vec3, n: Vec3, part: Part, bvh: Option<&Bvh>, scratch: &mut Vec<Neighbour>) -> Vec3 {
+    fn fallback(
+        &self,
+        x: Vec3,
+        n: Vec3,
+        part: Part,
+        bvh: &Bvh,
+        in_view_only: bool,
+        scratch: &mut Vec<Neighbour>,
+    ) -> Vec3 {
+        let in_view = |p: &Photon| !in_view_only || visible(x, n, p.position, p.normal(), bvh);
         if self.every < 2 {
-            return match bvh {
-                Some(bvh) => self.visible_estimate(x, n, part, bvh, |_| true, scratch),
-                None => part.of(Parts {
-                    all: self.map.irradiance(x, n, &self.estimate, scratch),
-                    high: Vec3::ZERO,
-                }),
-            };
+            return self.region_estimate(x, n, part, bvh, in_view, scratch);
         }
-        let in_view = |p: &Photon| bvh.is_none_or(|bvh| visible(x, n, p.position, p.normal(), bvh));
         let classes = (!self.high.is_empty()).then_some(self.high.as_slice());
         let scale = self.map.gather_non_sites(x, n, &self.estimate, self.every, scratch);
-        let (e, _) = self.map.disc_estimate(&self.estimate, None, in_view, classes, scratch);
+        let (e, _) = self
+            .map
+            .disc_estimate(&self.estimate, None, in_view, classes, Some((bvh, x, n)), scratch);
         part.of(e.scaled(scale))
     }
 
@@ -383,20 +391,31 @@ impl PrecomputedIrradiance {
         mut accept: impl FnMut(&Photon) -> bool,
         scratch: &mut Vec<Neighbour>,
     ) -> Vec3 {
+        let in_view = |p: &Photon| accept(p) && visible(x, n, p.position, p.normal(), bvh);
+        self.region_estimate(x, n, part, bvh, in_view, scratch)
+    }
+
+    /// The map's density estimate at `x` of `part` over the photons
+    /// `accept` takes, over the region of the disc in front of the surfaces
+    /// of `bvh` that bound it.
+    fn region_estimate(
+        &self,
+        x: Vec3,
+        n: Vec3,
+        part: Part,
+        bvh: &Bvh,
+        accept: impl FnMut(&Photon) -> bool,
+        scratch: &mut Vec<Neighbour>,
+    ) -> Vec3 {
         let classes = (!self.high.is_empty()).then_some(self.high.as_slice());
-        let e = self.map.irradiance_filtered_parts(
-            x,
-            n,
-            &self.estimate,
-            |p| accept(p) && visible(x, n, p.position, p.normal(), bvh),
-            classes,
-            scratch,
-        );
+        let e = self
+            .map
+            .irradiance_filtered_parts(x, n, &self.estimate, accept, classes, Some(bvh), scratch);
         part.of(e)
     }
 
     /// The `k` nearest records that may serve `x` (normal `n`) into `scratch`.
-    fn nearest(&self, x: Vec3, n: Vec3, k: usize, scratch: &mut Vec<Neighbour>) {
+    fn nearest(&self, x: Vec3, n: Vec3, k: usize, bvh: &Bvh, scratch: &mut Vec<Neighbour>) {
         let r = self.estimate.max_radius;
         self.tree.knn(
             x,
@@ -409,7 +428,7 @@ impl PrecomputedIrradiance {
                 // fails it need not be estimated.
                 let site = self.site(i);
                 site.normal().dot(n) > LOOKUP_NORMAL_COS_MIN
-                    && site.position.distance_squared(x) <= self.site_estimate(i).radius2
+                    && site.position.distance_squared(x) <= self.site_estimate(i, bvh).radius2
             },
             scratch,
         );
@@ -484,17 +503,19 @@ mod tests {
         let est = Estimate { k: 20, max_radius: 0.3 };
         let pre = PrecomputedIrradiance::build(map, 4, &est);
         assert_eq!(pre.len(), 100);
-        let mut s = Vec::new();
-        let e = pre.lookup(Vec3::new(0.5, 0.0, 0.5), Vec3::Y, &mut s);
+        let (mut s, bvh) = (Vec::new(), far_away_bvh());
+        let e = pre.lookup(Vec3::new(0.5, 0.0, 0.5), Vec3::Y, &bvh, &mut s);
         // 0.01 W per 0.0025 m² = 4 W/m² in the interior.
         assert!((e.x - 4.0).abs() < 1.5, "{e}");
         // The other side of the surface has no record: zero, not a leak.
-        assert_eq!(pre.lookup(Vec3::new(0.5, 0.0, 0.5), -Vec3::Y, &mut s), Vec3::ZERO);
-        assert_eq!(pre.lookup(Vec3::new(5.0, 0.0, 5.0), Vec3::Y, &mut s), Vec3::ZERO);
+        assert_eq!(pre.lookup(Vec3::new(0.5, 0.0, 0.5), -Vec3::Y, &bvh, &mut s), Vec3::ZERO);
+        assert_eq!(pre.lookup(Vec3::new(5.0, 0.0, 5.0), Vec3::Y, &bvh, &mut s), Vec3::ZERO);
     }
 
     /// A one-polygon wall standing on a floor: records on its lit side
-    /// must not serve the floor behind it (same plane, same normal).
+    /// must not serve the floor behind it (same plane, same normal), and
+    /// an estimate behind it must not count their photons: its disc ends
+    /// at the wall ([`crate::DiscRegion`]).
     #[test]
     fn lookup_visible_does_not_see_through_a_wall() {
         let photons: Vec<Photon> = (0..400u32)
@@ -523,12 +544,17 @@ mod tests {
         let bvh = Bvh::build(wall);
         let mut s = Vec::new();
         let behind = Vec3::new(0.005, 0.0, 0.1);
-        assert!(pre.lookup(behind, Vec3::Y, &mut s).x > 0.0, "the plain lookup leaks");
+        let blind = far_away_bvh();
+        assert!(
+            pre.lookup(behind, Vec3::Y, &blind, &mut s).x > 0.0,
+            "a lookup blind to the wall leaks"
+        );
+        assert_eq!(pre.lookup(behind, Vec3::Y, &bvh, &mut s), Vec3::ZERO);
         assert_eq!(pre.lookup_visible(behind, Vec3::Y, &bvh, &mut s), Vec3::ZERO);
         let front = Vec3::new(-0.05, 0.0, 0.1);
         assert_eq!(
             pre.lookup_visible(front, Vec3::Y, &bvh, &mut s),
-            pre.lookup(front, Vec3::Y, &mut s)
+            pre.lookup(front, Vec3::Y, &bvh, &mut s)
         );
     }
 

@@ -4,8 +4,10 @@
 //! the learned pdf, still unbiased), traced through the scene with Russian
 //! roulette, stored at diffuse hits in the global and caustic photon maps;
 //! k-nearest-neighbour search in a balanced kd-tree, density estimation
-//! with a disc kernel and a normal test, and precomputed irradiance
-//! (Christensen 1999).
+//! with a disc kernel and a normal test — the disc cut, where a wall or a
+//! step crosses it, to the region on the query's side (`DiscRegion`), so
+//! photons of the next room do not leak in and a corner's disc is not
+//! counted as half empty — and precomputed irradiance (Christensen 1999).
 //!
 //! A photon map is plain data (positions, incident directions, RGB flux,
 //! normals, photon indices) that sl-split and sl-gather read. Depends on
@@ -43,6 +45,7 @@
 //! assert!((e.x - 10.0).abs() < 1.0, "{e}");
 //! ```
 
+mod boundary;
 mod cancel;
 mod emission;
 mod irradiance;
@@ -50,6 +53,7 @@ mod kdtree;
 mod photon;
 mod trace;
 
+pub use boundary::DiscRegion;
 pub use cancel::{Cancel, Cancelled};
 pub use emission::{DEFENSIVE_FLOOR, EmissionGuide, GuideSettings, GuideStats, ImportancePoints, LightGuide, MIN_GAIN};
 pub use irradiance::{IrradianceRecord, Part, PrecomputedIrradiance};

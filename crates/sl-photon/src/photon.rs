@@ -1,7 +1,9 @@
 //! Photons and photon maps (plain data) with density estimation.
 
+use crate::boundary::DiscRegion;
 use crate::kdtree::{IndexedKdTree, Neighbour};
 use glam::Vec3;
+use sl_geometry::Bvh;
 
 /// One stored photon in 24 bytes (issue 15: a third of the memory of
 /// pass 1 at 10 M photons). Layout, and what the encoding loses:
@@ -353,7 +355,7 @@ impl PhotonMap {
     /// every photon in it counts.
     pub fn irradiance_and_radius(&self, x: Vec3, n: Vec3, est: &Estimate, scratch: &mut Vec<Neighbour>) -> (Vec3, f32) {
         self.gather(x, n, est, scratch);
-        let (e, r2) = self.disc_estimate(est, None, |_| true, None, scratch);
+        let (e, r2) = self.disc_estimate(est, None, |_| true, None, None, scratch);
         (e.all, r2)
     }
 
@@ -381,12 +383,14 @@ impl PhotonMap {
         every: usize,
         est: &Estimate,
         high: Option<&[bool]>,
+        bvh: Option<&Bvh>,
         scratch: &mut Vec<Neighbour>,
     ) -> (Parts, f32) {
         let p = &self.photons[site];
+        let boundary = bvh.map(|bvh| (bvh, p.position, p.normal()));
         if every >= 2 && self.photons.len() > 1 {
             let scale = self.gather_non_sites(p.position, p.normal(), est, every, scratch);
-            let (e, r2) = self.disc_estimate(est, None, |_| true, high, scratch);
+            let (e, r2) = self.disc_estimate(est, None, |_| true, high, boundary, scratch);
             // No other photon in range is an estimate too — zero over the
             // largest disc — and the record serves that disc like any
             // other: were it left out, lookups would skip exactly the
@@ -400,7 +404,7 @@ impl PhotonMap {
             return (e.scaled(scale), r2);
         }
         self.gather(p.position, p.normal(), est, scratch);
-        self.disc_estimate(est, Some(site as u32), |_| true, high, scratch)
+        self.disc_estimate(est, Some(site as u32), |_| true, high, boundary, scratch)
     }
 
     /// The photons near `x` (normal `n`) that are not sites of precomputed
@@ -445,12 +449,15 @@ impl PhotonMap {
         accept: impl FnMut(&Photon) -> bool,
         scratch: &mut Vec<Neighbour>,
     ) -> Vec3 {
-        self.irradiance_filtered_parts(x, n, est, accept, None, scratch).all
+        self.irradiance_filtered_parts(x, n, est, accept, None, None, scratch)
+            .all
     }
 
     /// [`irradiance_filtered`](Self::irradiance_filtered) with the part
     /// from the photons `high` marks (map positions) beside the whole: one
     /// disc for both, so the parts add up to the whole estimate exactly.
+    /// With `bvh`, over the part of the disc in front of the surfaces that
+    /// bound it ([`DiscRegion`]).
     pub fn irradiance_filtered_parts(
         &self,
         x: Vec3,
@@ -458,22 +465,27 @@ impl PhotonMap {
         est: &Estimate,
         accept: impl FnMut(&Photon) -> bool,
         high: Option<&[bool]>,
+        bvh: Option<&Bvh>,
         scratch: &mut Vec<Neighbour>,
     ) -> Parts {
         self.gather(x, n, est, scratch);
-        self.disc_estimate(est, None, accept, high, scratch).0
+        self.disc_estimate(est, None, accept, high, bvh.map(|bvh| (bvh, x, n)), scratch)
+            .0
     }
 
     /// The disc estimate over the neighbours in `scratch` (as [`gather`]
     /// found them, nearest first): the boundary photon and `site` excluded,
     /// the rest counted where `accept` takes them; the photons `high` marks
-    /// also counted apart.
+    /// also counted apart. With a `boundary` (the scene, the disc's centre
+    /// and normal), over the region of the disc in front of the surfaces
+    /// that bound it: the photons in it over its area ([`DiscRegion`]).
     pub(crate) fn disc_estimate(
         &self,
         est: &Estimate,
         site: Option<u32>,
         mut accept: impl FnMut(&Photon) -> bool,
         high: Option<&[bool]>,
+        boundary: Option<(&Bvh, Vec3, Vec3)>,
         scratch: &[Neighbour],
     ) -> (Parts, f32) {
         if scratch.is_empty() {
@@ -486,10 +498,11 @@ impl PhotonMap {
             (est.max_radius * est.max_radius, scratch)
         };
         let r2 = r2.max(est.min_radius() * est.min_radius());
+        let region = boundary.and_then(|(bvh, x, n)| DiscRegion::probe(bvh, x, n, r2.sqrt(), NORMAL_COS_MIN));
         let (mut flux, mut flux_high) = (glam::DVec3::ZERO, glam::DVec3::ZERO);
         for nb in inside {
             let p = &self.photons[nb.index as usize];
-            if Some(nb.index) != site && accept(p) {
+            if Some(nb.index) != site && region.as_ref().is_none_or(|r| r.contains(p.position)) && accept(p) {
                 let f = p.flux().as_dvec3();
                 flux += f;
                 if high.is_some_and(|h| h[nb.index as usize]) {
@@ -497,7 +510,7 @@ impl PhotonMap {
                 }
             }
         }
-        let area = std::f64::consts::PI * r2 as f64;
+        let area = std::f64::consts::PI * r2 as f64 * region.map_or(1.0, |r| r.share());
         (
             Parts {
                 all: (flux / area).as_vec3(),
@@ -569,8 +582,8 @@ mod tests {
                 continue;
             }
             m += 1;
-            at_sites += map.irradiance_at_photon(i, 1, &est, None, &mut s).0.all.x as f64;
-            at_sites4 += map.irradiance_at_photon(i - i % 4, 4, &est, None, &mut s).0.all.x as f64;
+            at_sites += map.irradiance_at_photon(i, 1, &est, None, None, &mut s).0.all.x as f64;
+            at_sites4 += map.irradiance_at_photon(i - i % 4, 4, &est, None, None, &mut s).0.all.x as f64;
             let q = Vec3::new(0.5 + r.uniform(), 0.0, 0.5 + r.uniform());
             at_points += map.irradiance(q, Vec3::Y, &est, &mut s).x as f64;
         }

@@ -393,7 +393,17 @@ mod tests {
         let (ai, bi) = (a.irradiance.as_ref().unwrap(), b.irradiance.as_ref().unwrap());
         assert_eq!((ai.len(), ai.every()), (bi.len(), bi.every()));
         assert_eq!(bi.estimated(), 0, "a loaded pass estimates records on demand");
-        let records = |p: &PrecomputedIrradiance| (0..p.len()).map(|j| p.record(j)).collect::<Vec<_>>();
+        // Nothing near the photons bounds their discs.
+        let bvh = sl_geometry::Bvh::build(sl_geometry::TriangleMesh::from_triangles(
+            vec![
+                Vec3::splat(-9.0),
+                Vec3::new(-9.0, -9.0, -8.9),
+                Vec3::new(-8.9, -9.0, -9.0),
+            ],
+            vec![[0, 1, 2]],
+            vec![0],
+        ));
+        let records = |p: &PrecomputedIrradiance| (0..p.len()).map(|j| p.record(j, &bvh)).collect::<Vec<_>>();
         assert_eq!(records(ai), records(bi));
         assert!(
             records(ai).iter().any(|r| r.high != Vec3::ZERO),
@@ -412,7 +422,7 @@ mod tests {
         let mut s = Vec::new();
         for i in 0..200 {
             let x = Vec3::new(i as f32 / 200.0, 0.0, 0.5);
-            assert_eq!(ai.lookup(x, Vec3::Y, &mut s), bi.lookup(x, Vec3::Y, &mut s));
+            assert_eq!(ai.lookup(x, Vec3::Y, &bvh, &mut s), bi.lookup(x, Vec3::Y, &bvh, &mut s));
             let est = &a.estimate;
             assert_eq!(
                 ac.irradiance(x, Vec3::Y, est, &mut s),

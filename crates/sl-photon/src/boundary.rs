@@ -1,0 +1,357 @@
+//! The part of a density estimate's disc that lies on its own surface.
+//!
+//! The disc estimate `E = Σ Φ_p / (π r²)` assumes the receiving surface
+//! fills the disc. Where a wall stands on a floor, a table leg on it, or the
+//! floor of the next room lies behind a thin wall, part of the disc holds
+//! no photon of the surface — or photons it cannot see — and the estimate
+//! reads dark (the glazed sun room's table corner 6–12 %, issue 12's
+//! "seam loss"), or bright through the wall. [`DiscRegion`] finds those
+//! boundaries with rays in the disc's plane: the estimate then counts the
+//! photons in front of them over the area in front of them. For a Poisson
+//! density that is unbiased like the whole disc (the k-th neighbour's
+//! radius is a stopping time of the whole search; the photons inside it
+//! fall in the region in proportion to its share of the expected count).
+//!
+//! The rays stand for equal sectors of the disc; a hit on a surface that
+//! photons of the disc's own cannot lie on (normal more than the gather's
+//! ~60° off) is a boundary line for its sector only, so a thin leg clips a
+//! wedge, not a half-plane. Surfaces that end in the air (a table's edge)
+//! are not found: no ray hits them.
+
+use glam::{Vec2, Vec3};
+use sl_geometry::{Bvh, Frame, Ray};
+
+/// Directions the disc is probed in, each standing for an equal sector.
+const SECTORS: usize = 8;
+/// Angles per sector over which its clipped radius is integrated.
+const STEPS: usize = 16;
+/// The region never counts for less than this share of the disc: an
+/// estimate hemmed in on every side (a record in a slot narrower than
+/// the disc's lift) keeps a finite area.
+const MIN_SHARE: f64 = 0.05;
+/// The probe rays run this far above the disc's plane, relative to its
+/// radius, so the surface the disc lies on is not hit.
+const LIFT: f32 = 1e-3;
+
+/// One sector's boundary: the line `q · a = d` of the disc's plane (local
+/// coordinates), `a` the unit vector from the centre towards it.
+#[derive(Clone, Copy, Debug)]
+struct Line {
+    a: Vec2,
+    d: f32,
+}
+
+impl Line {
+    /// How far along unit direction `w` the line is (infinite when `w`
+    /// runs parallel to it or away from it).
+    fn distance_along(&self, w: Vec2) -> f32 {
+        let c = w.dot(self.a);
+        if c > 0.0 { self.d / c } else { f32::INFINITY }
+    }
+}
+
+/// The region of a disc (centre `x`, normal `n`, radius `r`) in front of
+/// the boundaries its probe rays met.
+#[derive(Clone, Debug)]
+pub struct DiscRegion {
+    x: Vec3,
+    frame: Frame,
+    /// Per sector, its own boundary and its neighbours' that apply to it.
+    lines: [[Option<Line>; 3]; SECTORS],
+    share: f64,
+}
+
+impl DiscRegion {
+    /// Probes the disc with [`SECTORS`] rays in its plane; `None` when none
+    /// meets a boundary within `r` (the whole disc: the estimate as
+    /// before, bit for bit). `normal_cos_min` is the density estimate's
+    /// normal test: a surface whose photons would pass it continues the
+    /// disc's (a ramp), one whose photons fail it bounds it (a wall).
+    pub fn probe(bvh: &Bvh, x: Vec3, n: Vec3, r: f32, normal_cos_min: f32) -> Option<Self> {
+        if !(r > 0.0) {
+            return None;
+        }
+        let frame = Frame::from_z(n);
+        // Above the position's own rounding, as the visibility tests lift.
+        let eps = 64.0 * f32::EPSILON * x.abs().max_element();
+        let origin = x + n * (LIFT * r).max(eps);
+        let mut found = [None; SECTORS];
+        let mut reach = [r; SECTORS];
+        for k in 0..SECTORS {
+            let w = sector_direction(k);
+            let dir = frame.to_world(Vec3::new(w.x, w.y, 0.0));
+            let Some(hit) = bvh.intersect(&Ray::new(origin, dir), r) else {
+                continue;
+            };
+            if hit.n_geom.dot(n).abs() > normal_cos_min {
+                continue; // the disc's surface goes on (or one parallel to it)
+            }
+            let m = frame.to_local(hit.n_geom);
+            let mut a = Vec2::new(m.x, m.y).normalize_or_zero();
+            if a == Vec2::ZERO {
+                continue;
+            }
+            let q = w * hit.t;
+            if a.dot(q) < 0.0 {
+                a = -a;
+            }
+            found[k] = Some(Line {
+                a,
+                d: a.dot(q).max(0.0),
+            });
+            reach[k] = hit.t;
+        }
+        if found.iter().all(Option::is_none) {
+            return None;
+        }
+        // A sector bounded by its own line and by its neighbours' where
+        // they do not contradict its own ray (a neighbour's line that would
+        // cut that ray shorter than it went is another, smaller obstacle,
+        // such as a post): a straight wall then bounds the sectors whose
+        // rays ran parallel to it or missed it within `r`, a post only its
+        // own wedge.
+        let mut lines = [[None; 3]; SECTORS];
+        for (k, sector) in lines.iter_mut().enumerate() {
+            let w = sector_direction(k);
+            let own = found[k];
+            let beside = [found[(k + SECTORS - 1) % SECTORS], found[(k + 1) % SECTORS]]
+                .map(|l| l.filter(|l| l.distance_along(w) >= reach[k] * (1.0 - 1e-3)));
+            *sector = [own, beside[0], beside[1]];
+        }
+        let mut area = 0.0f64;
+        for (sector, steps) in lines.iter().zip(DIRECTIONS.steps.chunks_exact(STEPS)) {
+            for &w in steps {
+                let rho = radial_extent(sector, w, r) as f64;
+                area += 0.5 * rho * rho;
+            }
+        }
+        let whole = 0.5 * (r as f64) * (r as f64) * (SECTORS * STEPS) as f64;
+        Some(Self {
+            x,
+            frame,
+            lines,
+            share: (area / whole).max(MIN_SHARE),
+        })
+    }
+
+    /// The region's share of the disc's area (in `(0, 1]`).
+    pub fn share(&self) -> f64 {
+        self.share
+    }
+
+    /// Whether `p` (a photon near the disc) lies in front of its sector's
+    /// boundary, seen from the centre along the disc's plane.
+    pub fn contains(&self, p: Vec3) -> bool {
+        let l = self.frame.to_local(p - self.x);
+        let q = Vec2::new(l.x, l.y);
+        let len = q.length();
+        if len == 0.0 {
+            return true;
+        }
+        let w = q / len;
+        let angle = w.y.atan2(w.x) + std::f32::consts::PI / SECTORS as f32;
+        let k = (angle.rem_euclid(std::f32::consts::TAU) / std::f32::consts::TAU * SECTORS as f32) as usize;
+        len <= radial_extent(&self.lines[k.min(SECTORS - 1)], w, f32::INFINITY)
+    }
+}
+
+/// How far the region reaches along unit direction `w` within a sector
+/// bounded by `lines` (at most `r`).
+fn radial_extent(lines: &[Option<Line>; 3], w: Vec2, r: f32) -> f32 {
+    lines.iter().flatten().fold(r, |rho, l| rho.min(l.distance_along(w)))
+}
+
+/// The centre direction of sector `k`, in the disc's plane.
+fn sector_direction(k: usize) -> Vec2 {
+    DIRECTIONS.sectors[k]
+}
+
+/// The probe directions and, sector by sector, the angles the area is
+/// integrated over (computed once: sines and cosines per estimate were a
+/// tenth of its cost).
+struct Directions {
+    sectors: [Vec2; SECTORS],
+    steps: [Vec2; SECTORS * STEPS],
+}
+
+static DIRECTIONS: std::sync::LazyLock<Directions> = std::sync::LazyLock::new(|| {
+    let sector = std::f32::consts::TAU / SECTORS as f32;
+    let step = sector / STEPS as f32;
+    Directions {
+        sectors: std::array::from_fn(|k| Vec2::from_angle(k as f32 * sector)),
+        steps: std::array::from_fn(|i| Vec2::from_angle((i as f32 + 0.5) * step - 0.5 * sector)),
+    }
+});
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use sl_geometry::TriangleMesh;
+
+    /// A floor (y = 0) with a wall standing on it along x = `wall_x`,
+    /// facing −x (the floor at x < `wall_x` is the room).
+    fn floor_and_wall(wall_x: f32) -> Bvh {
+        let s = 5.0;
+        Bvh::build(TriangleMesh::from_triangles(
+            vec![
+                Vec3::new(-s, 0.0, -s),
+                Vec3::new(s, 0.0, -s),
+                Vec3::new(s, 0.0, s),
+                Vec3::new(-s, 0.0, s),
+                Vec3::new(wall_x, 0.0, -s),
+                Vec3::new(wall_x, s, -s),
+                Vec3::new(wall_x, s, s),
+                Vec3::new(wall_x, 0.0, s),
+            ],
+            vec![[0, 2, 1], [0, 3, 2], [4, 5, 6], [4, 6, 7]],
+            vec![0; 4],
+        ))
+    }
+
+    /// The exact share of a disc of radius `r` on the side of a line at
+    /// distance `d` from its centre.
+    fn segment_share(d: f32, r: f32) -> f64 {
+        let (d, r) = (d as f64, r as f64);
+        if d >= r {
+            return 1.0;
+        }
+        let cut = r * r * (d / r).acos() - d * (r * r - d * d).sqrt();
+        1.0 - cut / (std::f64::consts::PI * r * r)
+    }
+
+    #[test]
+    fn open_floor_is_the_whole_disc() {
+        let bvh = floor_and_wall(3.0);
+        assert!(DiscRegion::probe(&bvh, Vec3::new(0.0, 0.0, 0.0), Vec3::Y, 0.5, 0.5).is_none());
+    }
+
+    /// Beside a wall the region is the disc cut by the wall's line, within
+    /// 0.5 % of the exact segment area, and photons beyond the wall (the
+    /// next room's floor) are not in it.
+    #[test]
+    fn a_wall_cuts_the_disc_along_its_line() {
+        let r = 0.2;
+        for d in [0.005f32, 0.02, 0.05, 0.1, 0.15, 0.19] {
+            let bvh = floor_and_wall(d);
+            let region = DiscRegion::probe(&bvh, Vec3::ZERO, Vec3::Y, r, 0.5).expect("the wall is within r");
+            let exact = segment_share(d, r);
+            assert!(
+                (region.share() - exact).abs() < 0.005,
+                "d = {d}: share {} against {exact}",
+                region.share()
+            );
+            assert!(region.contains(Vec3::new(d - 0.01, 0.0, 0.05)));
+            assert!(
+                !region.contains(Vec3::new(d + 0.01, 0.0, 0.0)),
+                "d = {d}: behind the wall"
+            );
+            assert!(region.contains(Vec3::new(-0.15, 0.0, 0.1)));
+        }
+    }
+
+    /// In a room's corner (walls along x = a and z = b) the region is the
+    /// disc less both cuts, within 1 % of its exact area (counted on a fine
+    /// grid), whatever the walls' angle to the probe rays.
+    #[test]
+    fn a_corner_cuts_the_disc_along_both_walls() {
+        let r = 0.2f32;
+        for (a, b) in [(0.05f32, 0.05f32), (0.02, 0.12), (0.1, 0.15), (0.0051, 0.19)] {
+            let s = 5.0;
+            let bvh = Bvh::build(TriangleMesh::from_triangles(
+                vec![
+                    Vec3::new(a, 0.0, -s),
+                    Vec3::new(a, s, -s),
+                    Vec3::new(a, s, s),
+                    Vec3::new(a, 0.0, s),
+                    Vec3::new(-s, 0.0, b),
+                    Vec3::new(-s, s, b),
+                    Vec3::new(s, s, b),
+                    Vec3::new(s, 0.0, b),
+                ],
+                vec![[0, 1, 2], [0, 2, 3], [4, 5, 6], [4, 6, 7]],
+                vec![0; 4],
+            ));
+            let region = DiscRegion::probe(&bvh, Vec3::ZERO, Vec3::Y, r, 0.5).expect("walls within r");
+            let cells = 1000;
+            let (mut inside, mut all) = (0u64, 0u64);
+            for i in 0..cells {
+                for j in 0..cells {
+                    let (x, z) = (
+                        ((i as f32 + 0.5) / cells as f32 * 2.0 - 1.0) * r,
+                        ((j as f32 + 0.5) / cells as f32 * 2.0 - 1.0) * r,
+                    );
+                    if x * x + z * z <= r * r {
+                        all += 1;
+                        inside += u64::from(x < a && z < b);
+                    }
+                }
+            }
+            let exact = inside as f64 / all as f64;
+            assert!(
+                (region.share() - exact).abs() < 0.01,
+                "walls at x = {a}, z = {b}: share {} against {exact}",
+                region.share()
+            );
+            assert!(!region.contains(Vec3::new(a + 0.01, 0.0, 0.0)) && !region.contains(Vec3::new(0.0, 0.0, b + 0.01)));
+            assert!(region.contains(Vec3::new(-0.1, 0.0, -0.1)));
+        }
+    }
+
+    /// A ramp whose photons pass the normal test continues the disc; a
+    /// steeper one bounds it.
+    #[test]
+    fn a_shallow_ramp_is_surface_and_a_steep_one_a_boundary() {
+        let ramp = |deg: f32| {
+            let (c, s) = (deg.to_radians().cos(), deg.to_radians().sin());
+            Bvh::build(TriangleMesh::from_triangles(
+                vec![
+                    Vec3::new(0.1, 0.0, -1.0),
+                    Vec3::new(0.1 + c, s, -1.0),
+                    Vec3::new(0.1 + c, s, 1.0),
+                    Vec3::new(0.1, 0.0, 1.0),
+                ],
+                vec![[0, 2, 1], [0, 3, 2]],
+                vec![0; 2],
+            ))
+        };
+        assert!(DiscRegion::probe(&ramp(30.0), Vec3::ZERO, Vec3::Y, 0.3, 0.5).is_none());
+        let steep = DiscRegion::probe(&ramp(80.0), Vec3::ZERO, Vec3::Y, 0.3, 0.5).expect("a boundary");
+        assert!(steep.share() < 0.9, "{}", steep.share());
+    }
+
+    /// A thin post (a table leg) clips the wedge behind it, not the half
+    /// of the disc beyond it.
+    #[test]
+    fn a_thin_post_clips_a_wedge() {
+        // The post stands on sector 0's ray, 0.1 from the centre.
+        let frame = Frame::from_z(Vec3::Y);
+        let along = |angle: f32, len: f32| {
+            let w = Vec2::from_angle(angle) * len;
+            frame.to_world(Vec3::new(w.x, w.y, 0.0))
+        };
+        let (c, w) = (along(0.0, 0.1), 0.01);
+        let (u, v) = (frame.x * w, frame.y * w);
+        let mut positions = Vec::new();
+        for p in [c - u - v, c + u - v, c + u + v, c - u + v] {
+            positions.push(p);
+            positions.push(p + Vec3::Y);
+        }
+        // Four faces of a square post (no floor: the probe only sees the post).
+        let faces = [
+            [0, 2, 3],
+            [0, 3, 1],
+            [2, 4, 5],
+            [2, 5, 3],
+            [4, 6, 7],
+            [4, 7, 5],
+            [6, 0, 1],
+            [6, 1, 7],
+        ];
+        let bvh = Bvh::build(TriangleMesh::from_triangles(positions, faces.to_vec(), vec![0; 8]));
+        let region = DiscRegion::probe(&bvh, Vec3::ZERO, Vec3::Y, 0.2, 0.5).expect("the post is hit");
+        assert!(region.share() > 0.9 && region.share() < 0.99, "{}", region.share());
+        assert!(!region.contains(along(0.0, 0.15)), "behind the post");
+        assert!(region.contains(along(0.7, 0.15)), "beside it");
+        assert!(region.contains(along(0.0, 0.08)), "before it");
+    }
+}
