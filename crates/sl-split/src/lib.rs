@@ -266,6 +266,7 @@ pub fn split_photons(photons: &[Photon], pilot: usize, total_area: f64, s: &Spli
 
     let mut shards: Vec<Shard> = (0..SHARDS).map(|_| Shard::default()).collect();
     let mut classified: Vec<(VoxelKey, f32, u8)> = Vec::with_capacity(CHUNK);
+    let mut by_shard = ShardBuckets::default();
     let mut flux_sum = 0.0f64;
     for (c, chunk) in photons.chunks(CHUNK).enumerate() {
         // Classification: each photon's voxel, luminance and shard.
@@ -277,17 +278,17 @@ pub fn split_photons(photons: &[Photon], pilot: usize, total_area: f64, s: &Spli
             })
             .collect_into_vec(&mut classified);
         flux_sum = classified.iter().fold(flux_sum, |sum, c| sum + c.1 as f64);
-        // Partition: every shard walks the chunk in photon-index order.
-        let first = (c * CHUNK) as u32;
+        // Partition: every shard walks its own photons of the chunk in
+        // photon-index order (bucketed once, stably, instead of every shard
+        // scanning the whole chunk for its sixteenth).
+        by_shard.fill(&classified, (c * CHUNK) as u32);
         shards.par_iter_mut().enumerate().for_each(|(s, shard)| {
-            for (i, &(key, lum, of)) in (first..).zip(&classified) {
-                if of as usize == s {
-                    shard.visit(key, lum, i, threshold);
-                }
+            for &(key, lum, i) in by_shard.shard(s) {
+                shard.visit(key, lum, i, threshold);
             }
         });
     }
-    drop(classified);
+    drop((classified, by_shard));
     let mean_flux = if photons.is_empty() {
         0.0
     } else {
@@ -355,6 +356,45 @@ fn shard_of(key: &VoxelKey) -> u8 {
     let [x, y, z] = key.cell.map(|c| c as u32);
     let h = x.wrapping_mul(0x9e37_79b1) ^ y.wrapping_mul(0x85eb_ca77) ^ z.wrapping_mul(0xc2b2_ae3d) ^ key.side as u32;
     (h.wrapping_mul(0x27d4_eb2f) >> 28) as u8 % SHARDS as u8
+}
+
+/// A chunk's classified photons grouped by shard: a stable counting sort,
+/// so each shard's photons keep photon-index order.
+#[derive(Default)]
+struct ShardBuckets {
+    /// `(voxel, luminance flux, photon index)`, shard by shard.
+    photons: Vec<(VoxelKey, f32, u32)>,
+    /// Where each shard's photons start in `photons` (and where the last ends).
+    starts: [usize; SHARDS + 1],
+}
+
+impl ShardBuckets {
+    /// Groups `classified` (photons `first`, `first + 1`, … with their
+    /// voxel, luminance and shard) by shard.
+    fn fill(&mut self, classified: &[(VoxelKey, f32, u8)], first: u32) {
+        let mut counts = [0usize; SHARDS];
+        for c in classified {
+            counts[c.2 as usize] += 1;
+        }
+        self.starts[0] = 0;
+        for s in 0..SHARDS {
+            self.starts[s + 1] = self.starts[s] + counts[s];
+        }
+        let mut next = self.starts;
+        let filler = (VoxelKey { cell: [0; 3], side: 0 }, 0.0, 0);
+        self.photons.clear();
+        self.photons.resize(classified.len(), filler);
+        for (i, &(key, lum, of)) in (first..).zip(classified) {
+            let at = &mut next[of as usize];
+            self.photons[*at] = (key, lum, i);
+            *at += 1;
+        }
+    }
+
+    /// Shard `s`'s photons, in photon-index order.
+    fn shard(&self, s: usize) -> &[(VoxelKey, f32, u32)] {
+        &self.photons[self.starts[s]..self.starts[s + 1]]
+    }
 }
 
 /// One shard's voxels: numbered as they are first met (one FxHash lookup
