@@ -105,6 +105,9 @@ fn decode_report(bytes: &[u8]) -> Option<(Vec<PlanItem>, Pass1Counts, Pass1Secon
 /// direction and normal, and the bounce count as a varint — 23 bytes a
 /// photon, and exact, so a loaded pass renders the same image bit for bit.
 fn put_photons(out: &mut Vec<u8>, photons: &[Photon]) {
+    // Room for them all at once (a depth below 128 is one varint byte):
+    // growing by doubling would copy the map's bytes several times over.
+    out.reserve(8 + 23 * photons.len());
     put_u64(out, photons.len() as u64);
     for p in photons {
         let (flux, wi, normal, depth) = p.bits();
