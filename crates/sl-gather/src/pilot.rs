@@ -148,15 +148,54 @@ fn pilot_ray(
 /// pilot reached no diffuse surface. The estimates are independent and
 /// summed in landing order (f64): the same at any thread count.
 pub fn importance_eavg(pilot: &Pilot, map: &PhotonMap, est: &Estimate) -> Option<f64> {
-    if pilot.landings.is_empty() {
+    let landings = &pilot.landings;
+    if landings.is_empty() {
         return None;
     }
-    let irradiance: Vec<f64> = pilot
-        .landings
+    // Estimated in Morton order, so queries in a row search nearby photons
+    // (a photon map's positions lie in emission order: every candidate a
+    // search tests is a cache miss unless a query near it came just
+    // before; in pilot order each gather point is followed by its gather
+    // rays' landings anywhere in the room). Each estimate is a pure
+    // function of its landing, so the order changes no bit of any.
+    let order = morton_order(landings);
+    let mut irradiance = vec![0.0f64; landings.len()];
+    let estimated: Vec<f64> = order
         .par_iter()
-        .map_init(Vec::new, |scratch, l| {
+        .map_init(Vec::new, |scratch, &i| {
+            let l = &landings[i as usize];
             luminance(map.irradiance(l.p, l.n, est, scratch)) as f64
         })
         .collect();
+    for (&i, e) in order.iter().zip(estimated) {
+        irradiance[i as usize] = e;
+    }
     Some(irradiance.iter().sum::<f64>() / irradiance.len() as f64)
+}
+
+/// The landings' indices sorted along a Z-order curve through their
+/// bounding box (1024 cells an axis; ties by index: deterministic).
+fn morton_order(landings: &[Landing]) -> Vec<u32> {
+    let (lo, hi) = landings
+        .iter()
+        .fold((Vec3::INFINITY, Vec3::NEG_INFINITY), |(lo, hi), l| {
+            (lo.min(l.p), hi.max(l.p))
+        });
+    let scale = 1023.0 / (hi - lo).max(Vec3::splat(f32::MIN_POSITIVE));
+    // Spreads 10 bits to every third bit.
+    let spread = |v: u32| -> u64 {
+        let mut x = u64::from(v & 0x3ff);
+        x = (x | x << 16) & 0x0300_00ff;
+        x = (x | x << 8) & 0x0300_f00f;
+        x = (x | x << 4) & 0x030c_30c3;
+        (x | x << 2) & 0x0924_9249
+    };
+    let code = |p: Vec3| {
+        // Non-finite points (none from a hit) land in cell 0.
+        let c = ((p - lo) * scale).clamp(Vec3::ZERO, Vec3::splat(1023.0)).as_uvec3();
+        spread(c.x) | spread(c.y) << 1 | spread(c.z) << 2
+    };
+    let mut keys: Vec<(u64, u32)> = (0u32..).zip(landings).map(|(i, l)| (code(l.p), i)).collect();
+    keys.sort_unstable();
+    keys.into_iter().map(|(_, i)| i).collect()
 }
