@@ -199,3 +199,62 @@ fn morton_order(landings: &[Landing]) -> Vec<u32> {
     keys.sort_unstable();
     keys.into_iter().map(|(_, i)| i).collect()
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use sl_geometry::sampling::RandomStream;
+    use sl_photon::Photon;
+
+    /// Estimating in Morton order changes no bit of the mean: each estimate
+    /// is the one taken alone in landing order (one scratch buffer reused
+    /// across queries in another order must not leak into the next), and
+    /// the order visits every landing once.
+    #[test]
+    fn importance_eavg_is_the_landing_order_mean_bit_for_bit() {
+        let mut rng = RandomStream::keyed(7, 1, 0);
+        // Photons on a floor and a wall, landings on both, out of order.
+        let mut point = |wall: bool| {
+            let (u, v) = (rng.uniform(), rng.uniform());
+            if wall {
+                (Vec3::new(u, v, 0.0), Vec3::Z)
+            } else {
+                (Vec3::new(u, 0.0, v), Vec3::Y)
+            }
+        };
+        let photons: Vec<Photon> = (0..20_000)
+            .map(|i| {
+                let (p, n) = point(i % 3 == 0);
+                Photon::new(p, n, Vec3::splat(1e-3 * (1 + i % 7) as f32), n, 0)
+            })
+            .collect();
+        let landings: Vec<Landing> = (0..2_000)
+            .map(|i| {
+                let (p, n) = point(i % 2 == 0);
+                Landing { p, n }
+            })
+            .collect();
+        let map = PhotonMap::new(photons, 20_000);
+        let est = Estimate {
+            k: 20,
+            max_radius: 0.05,
+        };
+        let mut scratch = Vec::new();
+        let in_order: Vec<f64> = landings
+            .iter()
+            .map(|l| luminance(map.irradiance(l.p, l.n, &est, &mut scratch)) as f64)
+            .collect();
+        let expected = in_order.iter().sum::<f64>() / in_order.len() as f64;
+        let pilot = Pilot {
+            gather_points: Vec::new(),
+            landings,
+        };
+        let got = importance_eavg(&pilot, &map, &est).expect("landings");
+        assert!(expected > 0.0);
+        assert_eq!(got.to_bits(), expected.to_bits());
+        // The order is a permutation of the landings.
+        let mut order = morton_order(&pilot.landings);
+        order.sort_unstable();
+        assert!(order.iter().copied().eq(0..pilot.landings.len() as u32));
+    }
+}
