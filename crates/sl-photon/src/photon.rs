@@ -131,15 +131,24 @@ fn encode_flux(flux: Vec3) -> [u16; 3] {
     }
     // max = f · 2^e with f in [0.5, 1): the f64 exponent field, unbiased.
     let mut e = ((max.to_bits() >> 52) & 0x7ff) as i32 - 1022;
-    let mut q = c.map(|v| (v * pow2(FLUX_MANTISSA as i32 - e)).round() as u32);
+    let mut q = c.map(|v| round_mantissa(v * pow2(FLUX_MANTISSA as i32 - e)));
     if q.iter().any(|&m| m >> FLUX_MANTISSA != 0) {
         // The largest rounded up to 2^13: one exponent more.
         e += 1;
-        q = c.map(|v| (v * pow2(FLUX_MANTISSA as i32 - e)).round() as u32);
+        q = c.map(|v| round_mantissa(v * pow2(FLUX_MANTISSA as i32 - e)));
     }
     let stored = (e + FLUX_BIAS) as u32;
     debug_assert!(stored < 512, "an f32 flux has an exponent in range");
     std::array::from_fn(|i| (q[i] | ((stored >> (3 * i)) & 7) << FLUX_MANTISSA) as u16)
+}
+
+/// `x.round() as u32` for `0 ≤ x ≤ 2^14` (a scaled flux channel), without
+/// the libm call `round` is on x86-64's baseline (no SSE4.1): the
+/// truncation is exact and so is `x − t`, the fraction below 2^14.
+#[inline(always)]
+fn round_mantissa(x: f64) -> u32 {
+    let t = x as u32;
+    t + u32::from(x - f64::from(t) >= 0.5)
 }
 
 #[inline]
@@ -174,8 +183,18 @@ fn encode_direction(v: Vec3) -> u16 {
     if v.z < 0.0 {
         (x, y) = ((1.0 - y.abs()) * sign_not_zero(x), (1.0 - x.abs()) * sign_not_zero(y));
     }
-    let q = |c: f32| ((c.clamp(-1.0, 1.0) * OCT_STEPS).round() as i8) as u8 as u16;
+    let q = |c: f32| (round_octahedral(c.clamp(-1.0, 1.0) * OCT_STEPS) as i8) as u8 as u16;
     q(x) | q(y) << 8
+}
+
+/// `x.round() as i32` (halves away from zero) for `|x| ≤ 127`, inline (see
+/// [`round_mantissa`]): the truncation towards zero is exact, and so is
+/// the fraction `x − t`.
+#[inline(always)]
+fn round_octahedral(x: f32) -> i32 {
+    let t = x as i32;
+    let f = x - t as f32;
+    t + i32::from(f >= 0.5) - i32::from(f <= -0.5)
 }
 
 #[inline]
@@ -517,6 +536,36 @@ impl PhotonMap {
 mod tests {
     use super::*;
     use sl_geometry::sampling::RandomStream;
+
+    /// The inline roundings are std's `round` bit for bit over their
+    /// ranges: every halfway point, its neighbours one ulp away, and
+    /// random values.
+    #[test]
+    fn inline_roundings_are_std_round() {
+        let mut rng = RandomStream::keyed(3, 9, 0);
+        for i in -254i32..=254 {
+            let half = i as f32 * 0.5;
+            for x in [half, half.next_down(), half.next_up()] {
+                if x.abs() <= 127.0 {
+                    assert_eq!(round_octahedral(x), x.round() as i32, "{x}");
+                }
+            }
+        }
+        for _ in 0..100_000 {
+            let x = (rng.uniform() * 2.0 - 1.0) * 127.0;
+            assert_eq!(round_octahedral(x), x.round() as i32, "{x}");
+            let y = f64::from(rng.uniform()) * 8192.0;
+            assert_eq!(round_mantissa(y), y.round() as u32, "{y}");
+        }
+        for i in 0..=16_384u32 {
+            let half = f64::from(i) * 0.5;
+            for y in [half, half.next_down(), half.next_up()] {
+                if y >= 0.0 {
+                    assert_eq!(round_mantissa(y), y.round() as u32, "{y}");
+                }
+            }
+        }
+    }
 
     fn photon(position: Vec3, normal: Vec3, flux: f32) -> Photon {
         Photon::new(position, normal, Vec3::splat(flux), normal, 0)

@@ -105,6 +105,16 @@ pub struct VoxelGrid {
     pub edge: f32,
 }
 
+/// `x.floor() as i32` (saturating; NaN gives 0), without the libm call
+/// `floor` is on x86-64's baseline (no SSE4.1; one per axis of every
+/// photon the split classifies): the truncation towards zero, one less
+/// where it rounded a negative number up.
+#[inline(always)]
+fn floor_to_i32(x: f32) -> i32 {
+    let t = x as i32;
+    if t as f32 > x { t.saturating_sub(1) } else { t }
+}
+
 /// The grid origin in units of the edge: fractional parts of multiples of
 /// the golden ratio, far from every simple fraction.
 pub const GRID_OFFSET: Vec3 = Vec3::new(0.381_966_02, 0.763_932_04, 0.145_898_03);
@@ -119,7 +129,8 @@ impl VoxelGrid {
     /// The cell holding `p`.
     #[inline]
     pub fn cell(&self, p: Vec3) -> IVec3 {
-        ((p - self.origin()) / self.edge).floor().as_ivec3()
+        let c = (p - self.origin()) / self.edge;
+        IVec3::new(floor_to_i32(c.x), floor_to_i32(c.y), floor_to_i32(c.z))
     }
 
     /// The lowest corner of a cell.
@@ -463,6 +474,33 @@ pub fn auto_voxel_edge(k: usize, stored: usize, total_area: f64) -> f32 {
 mod tests {
     use super::*;
     use sl_geometry::sampling::RandomStream;
+
+    /// The inline floor is std's `floor` then the saturating cast, over
+    /// integers and their neighbours, both signs, huge values, infinities
+    /// and NaN.
+    #[test]
+    fn floor_to_i32_is_std_floor() {
+        let mut xs = vec![
+            0.0f32,
+            -0.0,
+            f32::NAN,
+            f32::INFINITY,
+            f32::NEG_INFINITY,
+            3e9,
+            -3e9,
+            2147483648.0,
+            -2147483648.0,
+        ];
+        for i in -1000..=1000 {
+            let x = i as f32 * 0.25;
+            xs.extend([x, x.next_down(), x.next_up()]);
+        }
+        let mut rng = RandomStream::keyed(5, 2, 0);
+        xs.extend((0..100_000).map(|_| (rng.uniform() - 0.5) * 1e6));
+        for x in xs {
+            assert_eq!(floor_to_i32(x), x.floor() as i32, "{x}");
+        }
+    }
 
     fn ph(p: Vec3) -> Photon {
         Photon::new(p, Vec3::Y, Vec3::splat(0.01), Vec3::Y, 0)
