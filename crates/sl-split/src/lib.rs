@@ -388,8 +388,8 @@ impl ShardBuckets {
             counts[c.2 as usize] += 1;
         }
         self.starts[0] = 0;
-        for s in 0..SHARDS {
-            self.starts[s + 1] = self.starts[s] + counts[s];
+        for (s, count) in counts.into_iter().enumerate() {
+            self.starts[s + 1] = self.starts[s] + count;
         }
         let mut next = self.starts;
         let filler = (VoxelKey { cell: [0; 3], side: 0 }, 0.0, 0);
