@@ -148,15 +148,113 @@ fn pilot_ray(
 /// pilot reached no diffuse surface. The estimates are independent and
 /// summed in landing order (f64): the same at any thread count.
 pub fn importance_eavg(pilot: &Pilot, map: &PhotonMap, est: &Estimate) -> Option<f64> {
-    if pilot.landings.is_empty() {
+    let landings = &pilot.landings;
+    if landings.is_empty() {
         return None;
     }
-    let irradiance: Vec<f64> = pilot
-        .landings
+    // Estimated in Morton order, so queries in a row search nearby photons
+    // (a photon map's positions lie in emission order: every candidate a
+    // search tests is a cache miss unless a query near it came just
+    // before; in pilot order each gather point is followed by its gather
+    // rays' landings anywhere in the room). Each estimate is a pure
+    // function of its landing, so the order changes no bit of any.
+    let order = morton_order(landings);
+    let mut irradiance = vec![0.0f64; landings.len()];
+    let estimated: Vec<f64> = order
         .par_iter()
-        .map_init(Vec::new, |scratch, l| {
+        .map_init(Vec::new, |scratch, &i| {
+            let l = &landings[i as usize];
             luminance(map.irradiance(l.p, l.n, est, scratch)) as f64
         })
         .collect();
+    for (&i, e) in order.iter().zip(estimated) {
+        irradiance[i as usize] = e;
+    }
     Some(irradiance.iter().sum::<f64>() / irradiance.len() as f64)
+}
+
+/// The landings' indices sorted along a Z-order curve through their
+/// bounding box (1024 cells an axis; ties by index: deterministic).
+fn morton_order(landings: &[Landing]) -> Vec<u32> {
+    let (lo, hi) = landings
+        .iter()
+        .fold((Vec3::INFINITY, Vec3::NEG_INFINITY), |(lo, hi), l| {
+            (lo.min(l.p), hi.max(l.p))
+        });
+    let scale = 1023.0 / (hi - lo).max(Vec3::splat(f32::MIN_POSITIVE));
+    // Spreads 10 bits to every third bit.
+    let spread = |v: u32| -> u64 {
+        let mut x = u64::from(v & 0x3ff);
+        x = (x | x << 16) & 0x0300_00ff;
+        x = (x | x << 8) & 0x0300_f00f;
+        x = (x | x << 4) & 0x030c_30c3;
+        (x | x << 2) & 0x0924_9249
+    };
+    let code = |p: Vec3| {
+        // Non-finite points (none from a hit) land in cell 0.
+        let c = ((p - lo) * scale).clamp(Vec3::ZERO, Vec3::splat(1023.0)).as_uvec3();
+        spread(c.x) | spread(c.y) << 1 | spread(c.z) << 2
+    };
+    let mut keys: Vec<(u64, u32)> = (0u32..).zip(landings).map(|(i, l)| (code(l.p), i)).collect();
+    keys.sort_unstable();
+    keys.into_iter().map(|(_, i)| i).collect()
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use sl_geometry::sampling::RandomStream;
+    use sl_photon::Photon;
+
+    /// Estimating in Morton order changes no bit of the mean: each estimate
+    /// is the one taken alone in landing order (one scratch buffer reused
+    /// across queries in another order must not leak into the next), and
+    /// the order visits every landing once.
+    #[test]
+    fn importance_eavg_is_the_landing_order_mean_bit_for_bit() {
+        let mut rng = RandomStream::keyed(7, 1, 0);
+        // Photons on a floor and a wall, landings on both, out of order.
+        let mut point = |wall: bool| {
+            let (u, v) = (rng.uniform(), rng.uniform());
+            if wall {
+                (Vec3::new(u, v, 0.0), Vec3::Z)
+            } else {
+                (Vec3::new(u, 0.0, v), Vec3::Y)
+            }
+        };
+        let photons: Vec<Photon> = (0..20_000)
+            .map(|i| {
+                let (p, n) = point(i % 3 == 0);
+                Photon::new(p, n, Vec3::splat(1e-3 * (1 + i % 7) as f32), n, 0)
+            })
+            .collect();
+        let landings: Vec<Landing> = (0..2_000)
+            .map(|i| {
+                let (p, n) = point(i % 2 == 0);
+                Landing { p, n }
+            })
+            .collect();
+        let map = PhotonMap::new(photons, 20_000);
+        let est = Estimate {
+            k: 20,
+            max_radius: 0.05,
+        };
+        let mut scratch = Vec::new();
+        let in_order: Vec<f64> = landings
+            .iter()
+            .map(|l| luminance(map.irradiance(l.p, l.n, &est, &mut scratch)) as f64)
+            .collect();
+        let expected = in_order.iter().sum::<f64>() / in_order.len() as f64;
+        let pilot = Pilot {
+            gather_points: Vec::new(),
+            landings,
+        };
+        let got = importance_eavg(&pilot, &map, &est).expect("landings");
+        assert!(expected > 0.0);
+        assert_eq!(got.to_bits(), expected.to_bits());
+        // The order is a permutation of the landings.
+        let mut order = morton_order(&pilot.landings);
+        order.sort_unstable();
+        assert!(order.iter().copied().eq(0..pilot.landings.len() as u32));
+    }
 }

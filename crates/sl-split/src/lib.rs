@@ -105,6 +105,16 @@ pub struct VoxelGrid {
     pub edge: f32,
 }
 
+/// `x.floor() as i32` (saturating; NaN gives 0), without the libm call
+/// `floor` is on x86-64's baseline (no SSE4.1; one per axis of every
+/// photon the split classifies): the truncation towards zero, one less
+/// where it rounded a negative number up.
+#[inline(always)]
+fn floor_to_i32(x: f32) -> i32 {
+    let t = x as i32;
+    if t as f32 > x { t.saturating_sub(1) } else { t }
+}
+
 /// The grid origin in units of the edge: fractional parts of multiples of
 /// the golden ratio, far from every simple fraction.
 pub const GRID_OFFSET: Vec3 = Vec3::new(0.381_966_02, 0.763_932_04, 0.145_898_03);
@@ -119,7 +129,8 @@ impl VoxelGrid {
     /// The cell holding `p`.
     #[inline]
     pub fn cell(&self, p: Vec3) -> IVec3 {
-        ((p - self.origin()) / self.edge).floor().as_ivec3()
+        let c = (p - self.origin()) / self.edge;
+        IVec3::new(floor_to_i32(c.x), floor_to_i32(c.y), floor_to_i32(c.z))
     }
 
     /// The lowest corner of a cell.
@@ -266,6 +277,7 @@ pub fn split_photons(photons: &[Photon], pilot: usize, total_area: f64, s: &Spli
 
     let mut shards: Vec<Shard> = (0..SHARDS).map(|_| Shard::default()).collect();
     let mut classified: Vec<(VoxelKey, f32, u8)> = Vec::with_capacity(CHUNK);
+    let mut by_shard = ShardBuckets::default();
     let mut flux_sum = 0.0f64;
     for (c, chunk) in photons.chunks(CHUNK).enumerate() {
         // Classification: each photon's voxel, luminance and shard.
@@ -277,17 +289,17 @@ pub fn split_photons(photons: &[Photon], pilot: usize, total_area: f64, s: &Spli
             })
             .collect_into_vec(&mut classified);
         flux_sum = classified.iter().fold(flux_sum, |sum, c| sum + c.1 as f64);
-        // Partition: every shard walks the chunk in photon-index order.
-        let first = (c * CHUNK) as u32;
+        // Partition: every shard walks its own photons of the chunk in
+        // photon-index order (bucketed once, stably, instead of every shard
+        // scanning the whole chunk for its sixteenth).
+        by_shard.fill(&classified, (c * CHUNK) as u32);
         shards.par_iter_mut().enumerate().for_each(|(s, shard)| {
-            for (i, &(key, lum, of)) in (first..).zip(&classified) {
-                if of as usize == s {
-                    shard.visit(key, lum, i, threshold);
-                }
+            for &(key, lum, i) in by_shard.shard(s) {
+                shard.visit(key, lum, i, threshold);
             }
         });
     }
-    drop(classified);
+    drop((classified, by_shard));
     let mean_flux = if photons.is_empty() {
         0.0
     } else {
@@ -357,6 +369,45 @@ fn shard_of(key: &VoxelKey) -> u8 {
     (h.wrapping_mul(0x27d4_eb2f) >> 28) as u8 % SHARDS as u8
 }
 
+/// A chunk's classified photons grouped by shard: a stable counting sort,
+/// so each shard's photons keep photon-index order.
+#[derive(Default)]
+struct ShardBuckets {
+    /// `(voxel, luminance flux, photon index)`, shard by shard.
+    photons: Vec<(VoxelKey, f32, u32)>,
+    /// Where each shard's photons start in `photons` (and where the last ends).
+    starts: [usize; SHARDS + 1],
+}
+
+impl ShardBuckets {
+    /// Groups `classified` (photons `first`, `first + 1`, … with their
+    /// voxel, luminance and shard) by shard.
+    fn fill(&mut self, classified: &[(VoxelKey, f32, u8)], first: u32) {
+        let mut counts = [0usize; SHARDS];
+        for c in classified {
+            counts[c.2 as usize] += 1;
+        }
+        self.starts[0] = 0;
+        for (s, count) in counts.into_iter().enumerate() {
+            self.starts[s + 1] = self.starts[s] + count;
+        }
+        let mut next = self.starts;
+        let filler = (VoxelKey { cell: [0; 3], side: 0 }, 0.0, 0);
+        self.photons.clear();
+        self.photons.resize(classified.len(), filler);
+        for (i, &(key, lum, of)) in (first..).zip(classified) {
+            let at = &mut next[of as usize];
+            self.photons[*at] = (key, lum, i);
+            *at += 1;
+        }
+    }
+
+    /// Shard `s`'s photons, in photon-index order.
+    fn shard(&self, s: usize) -> &[(VoxelKey, f32, u32)] {
+        &self.photons[self.starts[s]..self.starts[s + 1]]
+    }
+}
+
 /// One shard's voxels: numbered as they are first met (one FxHash lookup
 /// a photon), each with its accumulated low flux and its high photons.
 #[derive(Default)]
@@ -423,6 +474,33 @@ pub fn auto_voxel_edge(k: usize, stored: usize, total_area: f64) -> f32 {
 mod tests {
     use super::*;
     use sl_geometry::sampling::RandomStream;
+
+    /// The inline floor is std's `floor` then the saturating cast, over
+    /// integers and their neighbours, both signs, huge values, infinities
+    /// and NaN.
+    #[test]
+    fn floor_to_i32_is_std_floor() {
+        let mut xs = vec![
+            0.0f32,
+            -0.0,
+            f32::NAN,
+            f32::INFINITY,
+            f32::NEG_INFINITY,
+            3e9,
+            -3e9,
+            2147483648.0,
+            -2147483648.0,
+        ];
+        for i in -1000..=1000 {
+            let x = i as f32 * 0.25;
+            xs.extend([x, x.next_down(), x.next_up()]);
+        }
+        let mut rng = RandomStream::keyed(5, 2, 0);
+        xs.extend((0..100_000).map(|_| (rng.uniform() - 0.5) * 1e6));
+        for x in xs {
+            assert_eq!(floor_to_i32(x), x.floor() as i32, "{x}");
+        }
+    }
 
     fn ph(p: Vec3) -> Photon {
         Photon::new(p, Vec3::Y, Vec3::splat(0.01), Vec3::Y, 0)
