@@ -253,11 +253,18 @@ impl HalvesNoise {
 pub const MIN_RENDERS: usize = 4;
 /// Renders a row takes at most; more pairs are added while the image mean
 /// is still noisier than a quarter of the row's bound ([`renders_suffice`]).
-/// Sixteen, not six: traditional gathering of the narrow spot's patch
-/// spreads its renders' means by ±3 % (how many of a render's gather rays
-/// hit the patch), and six such renders leave a standard error above the
-/// 4× bound itself, so the row could neither pass nor fail on its bias.
-pub const MAX_RENDERS: usize = 16;
+/// Sixty-four, not sixteen: traditional gathering of the narrow spot's
+/// patch spreads its renders' means by ±2.8 % (how many of a render's
+/// gather rays hit the patch: with the photon seed fixed and the camera
+/// seed varied the spread is the same, with the camera seed fixed ±0.5 %),
+/// and sixteen such renders leave a standard error of 0.7 %, so the 4× row
+/// failed its 1 % bound by noise about one run in six. Sixty-four bring it
+/// to 0.35 %; only such rows pay for them, and more renders cut photon
+/// noise too, which more samples per render would not.
+pub const MAX_RENDERS: usize = 64;
+/// A row's mean-ratio cell lists each render's ratio up to this many
+/// renders, and their range beyond.
+const LISTED_RENDERS: usize = 16;
 
 /// The standard error of the mean of `ratios` (each render's image-mean
 /// ratio): their sample standard deviation over √n (0 for fewer than two).
@@ -398,12 +405,19 @@ impl Row {
     /// The mean-ratio column: the row's with its standard error, then
     /// each render's.
     pub fn mean_text(&self) -> String {
-        let each: Vec<String> = self.render_ratios.iter().map(|r| format!("{r:.4}")).collect();
+        let ratios = &self.render_ratios;
+        let each = if ratios.len() <= LISTED_RENDERS {
+            ratios.iter().map(|r| format!("{r:.4}")).collect::<Vec<_>>().join(", ")
+        } else {
+            let (lo, hi) = ratios.iter().fold((f64::INFINITY, f64::NEG_INFINITY), |(lo, hi), &r| {
+                (lo.min(r), hi.max(r))
+            });
+            format!("{} renders, {lo:.4} to {hi:.4}", ratios.len())
+        };
         format!(
-            "{:.4} ± {:.4} ({})",
+            "{:.4} ± {:.4} ({each})",
             self.measures.mean_ratio,
-            standard_error(&self.render_ratios),
-            each.join(", ")
+            standard_error(ratios),
         )
     }
 
@@ -737,13 +751,14 @@ mod tests {
         assert!(!renders_suffice(1, &[1.025, 0.975, 1.025, 0.975]));
         // The same spread around a mean 30 % off: the same answer.
         assert!(!renders_suffice(1, &[1.325, 1.275, 1.325, 1.275]));
-        let mut capped = vec![1.025, 0.975];
-        capped.resize(MAX_RENDERS, 1.0);
-        assert!(
-            !renders_suffice(1, &capped[..6]),
-            "a 2.5 % render keeps six above the bound"
-        );
-        assert!(renders_suffice(1, &capped), "the cap");
+        // Renders spread by ±2.8 % (the narrow spot's traditional rows)
+        // are still above a quarter of the 4× bound at sixteen, not at the cap.
+        let spread: Vec<f64> = (0..MAX_RENDERS)
+            .map(|i| if i % 2 == 0 { 1.028 } else { 0.972 })
+            .collect();
+        assert!(!renders_suffice(4, &spread[..16]), "sixteen ±2.8 % renders");
+        assert!(renders_suffice(4, &spread), "the cap");
+        assert!(!renders_suffice(4, &spread[..MAX_RENDERS - 2]));
         // The bound at 4× is half as wide: what suffices at ×1 may not.
         let r = [1.006, 0.994, 1.006, 0.994];
         assert!(renders_suffice(1, &r) && !renders_suffice(4, &r));
