@@ -15,8 +15,13 @@
 //! The rays stand for equal sectors of the disc; a hit on a surface that
 //! photons of the disc's own cannot lie on (normal more than the gather's
 //! ~60° off) is a boundary line for its sector only, so a thin leg clips a
-//! wedge, not a half-plane. Surfaces that end in the air (a table's edge)
-//! are not found: no ray hits them.
+//! wedge, not a half-plane. A surface that ends in the air (a table's or a
+//! shelf's edge) is found by rays along `−n` from above the disc's plane:
+//! where one meets no surface that would hold the disc's photons within
+//! the search sphere's depth (`√(r² − ρ²)` below the plane at distance
+//! `ρ`, so a step down whose photons the search finds still counts), the
+//! surface has ended, and the edge is found by bisection along the
+//! sector's ray — a line across it there, its sector's boundary.
 
 use glam::{Vec2, Vec3};
 use sl_geometry::{Bvh, Frame, Ray};
@@ -32,6 +37,12 @@ const MIN_SHARE: f64 = 0.05;
 /// The probe rays run this far above the disc's plane, relative to its
 /// radius, so the surface the disc lies on is not hit.
 const LIFT: f32 = 1e-3;
+/// Bisection steps that place a surface's edge along a sector's ray: to
+/// 1/256 of the span searched.
+const EDGE_STEPS: usize = 8;
+/// A sector's boundary lines: its wall, its neighbours' walls, its two
+/// edge chords and its neighbours' four.
+type SectorLines = [Option<Line>; 9];
 
 /// One sector's boundary: the line `q · a = d` of the disc's plane (local
 /// coordinates), `a` the unit vector from the centre towards it.
@@ -42,6 +53,23 @@ struct Line {
 }
 
 impl Line {
+    /// The line through plane points `p` and `q`, its normal away from the
+    /// centre (`None` when they coincide).
+    fn through(p: Vec2, q: Vec2) -> Option<Self> {
+        let along = (q - p).normalize_or_zero();
+        if along == Vec2::ZERO {
+            return None;
+        }
+        let mut a = along.perp();
+        if a.dot(p) < 0.0 {
+            a = -a;
+        }
+        Some(Self {
+            a,
+            d: a.dot(p).max(0.0),
+        })
+    }
+
     /// How far along unit direction `w` the line is (infinite when `w`
     /// runs parallel to it or away from it).
     fn distance_along(&self, w: Vec2) -> f32 {
@@ -56,8 +84,12 @@ impl Line {
 pub struct DiscRegion {
     x: Vec3,
     frame: Frame,
-    /// Per sector, its own boundary and its neighbours' that apply to it.
-    lines: [[Option<Line>; 3]; SECTORS],
+    /// Per sector, its own boundary, its neighbours' that apply to it and
+    /// the edges where its surface ends.
+    lines: [SectorLines; SECTORS],
+    /// Per sector, the arc it ends on where its surface curves away
+    /// (infinite elsewhere).
+    rims: [f32; SECTORS],
     share: f64,
 }
 
@@ -77,12 +109,17 @@ impl DiscRegion {
         let origin = x + n * (LIFT * r).max(eps);
         let mut found = [None; SECTORS];
         let mut reach = [r; SECTORS];
+        // How far each sector's ray runs over open space: to its hit,
+        // whichever surface it is (beyond a ramp the surface under the ray
+        // is the ramp's, not the disc's).
+        let mut open = [r; SECTORS];
         for k in 0..SECTORS {
             let w = sector_direction(k);
             let dir = frame.to_world(Vec3::new(w.x, w.y, 0.0));
             let Some(hit) = bvh.intersect(&Ray::new(origin, dir), r) else {
                 continue;
             };
+            open[k] = hit.t;
             if hit.n_geom.dot(n).abs() > normal_cos_min {
                 continue; // the disc's surface goes on (or one parallel to it)
             }
@@ -101,27 +138,89 @@ impl DiscRegion {
             });
             reach[k] = hit.t;
         }
-        if found.iter().all(Option::is_none) {
+        let under = Underside {
+            bvh,
+            origin,
+            frame: &frame,
+            n,
+            r,
+            lift: origin.distance(x),
+            normal_cos_min,
+        };
+        // Only where the scene holds the disc's own surface under its
+        // centre: a BVH without it (a caller's stand-in) cuts no edge.
+        let ends: [Option<Vec2>; SECTORS] = if under.holds_surface(Vec2::ZERO) {
+            std::array::from_fn(|k| under.edge(sector_direction(k), open[k] * (1.0 - 1e-3)))
+        } else {
+            [None; SECTORS]
+        };
+        // How far each sector's ray ran over its own surface, short of
+        // walls and edges.
+        let held: [f32; SECTORS] = std::array::from_fn(|k| ends[k].map_or(reach[k], |q| q.length().min(reach[k])));
+        if found.iter().all(Option::is_none) && ends.iter().all(Option::is_none) {
             return None;
         }
-        // A sector bounded by its own line and by its neighbours' where
+        // An edge runs through its sector's end point and on to a
+        // neighbour's: the chord between them (a straight edge is found
+        // exactly, whatever its angle to the rays) — unless the surface
+        // goes on beyond the chord's middle, where two ends lie on a curve
+        // round the centre (a step down the search reaches only near its
+        // rim, a rounded top): the sector then ends on the arc through its
+        // end. A sector whose neighbours found no end takes the line across
+        // its ray.
+        let chords: [Option<Option<Line>>; SECTORS] = std::array::from_fn(|k| {
+            let (p, q) = (ends[k]?, ends[(k + 1) % SECTORS]?);
+            let line = Line::through(p, q)?;
+            let middle = (p.normalize_or_zero() + q.normalize_or_zero()).normalize_or_zero();
+            let beyond = 1.02 * line.distance_along(middle);
+            Some((beyond >= r || !under.holds_surface(middle * beyond)).then_some(line))
+        });
+        let mut rims = [f32::INFINITY; SECTORS];
+        let edges: [[Option<Line>; 2]; SECTORS] = std::array::from_fn(|k| {
+            let Some(q) = ends[k] else {
+                return [None; 2];
+            };
+            let mine = [chords[(k + SECTORS - 1) % SECTORS], chords[k]];
+            if mine.iter().all(Option::is_none) {
+                let w = sector_direction(k);
+                return [Some(Line { a: w, d: q.dot(w) }), None];
+            }
+            if !mine.iter().any(|c| matches!(c, Some(Some(_)))) {
+                rims[k] = q.length();
+            }
+            mine.map(Option::flatten)
+        });
+        // A sector bounded by its own lines and by its neighbours' where
         // they do not contradict its own ray (a neighbour's line that would
         // cut that ray shorter than it went is another, smaller obstacle,
-        // such as a post): a straight wall then bounds the sectors whose
-        // rays ran parallel to it or missed it within `r`, a post only its
-        // own wedge.
-        let mut lines = [[None; 3]; SECTORS];
+        // such as a post): a straight wall or edge then bounds the sectors
+        // whose rays ran parallel to it or missed it within `r`, a post
+        // only its own wedge.
+        let mut lines = [[None; 9]; SECTORS];
         for (k, sector) in lines.iter_mut().enumerate() {
             let w = sector_direction(k);
-            let own = found[k];
-            let beside = [found[(k + SECTORS - 1) % SECTORS], found[(k + 1) % SECTORS]]
-                .map(|l| l.filter(|l| l.distance_along(w) >= reach[k] * (1.0 - 1e-3)));
-            *sector = [own, beside[0], beside[1]];
+            let agrees = |l: &Line| l.distance_along(w) >= held[k] * (1.0 - 1e-3);
+            let (before, after) = ((k + SECTORS - 1) % SECTORS, (k + 1) % SECTORS);
+            let beside = [found[before], found[after]].map(|l| l.filter(agrees));
+            let [b0, b1] = edges[before];
+            let [a0, a1] = edges[after];
+            let edges_beside = [b0, b1, a0, a1].map(|l| l.filter(agrees));
+            *sector = [
+                found[k],
+                beside[0],
+                beside[1],
+                edges[k][0],
+                edges[k][1],
+                edges_beside[0],
+                edges_beside[1],
+                edges_beside[2],
+                edges_beside[3],
+            ];
         }
         let mut area = 0.0f64;
-        for (sector, steps) in lines.iter().zip(DIRECTIONS.steps.chunks_exact(STEPS)) {
+        for ((sector, steps), rim) in lines.iter().zip(DIRECTIONS.steps.chunks_exact(STEPS)).zip(rims) {
             for &w in steps {
-                let rho = radial_extent(sector, w, r) as f64;
+                let rho = radial_extent(sector, w, r.min(rim)) as f64;
                 area += 0.5 * rho * rho;
             }
         }
@@ -130,6 +229,7 @@ impl DiscRegion {
             x,
             frame,
             lines,
+            rims,
             share: (area / whole).max(MIN_SHARE),
         })
     }
@@ -151,14 +251,58 @@ impl DiscRegion {
         let w = q / len;
         let angle = w.y.atan2(w.x) + std::f32::consts::PI / SECTORS as f32;
         let k = (angle.rem_euclid(std::f32::consts::TAU) / std::f32::consts::TAU * SECTORS as f32) as usize;
-        len <= radial_extent(&self.lines[k.min(SECTORS - 1)], w, f32::INFINITY)
+        let k = k.min(SECTORS - 1);
+        len <= radial_extent(&self.lines[k], w, self.rims[k])
     }
 }
 
 /// How far the region reaches along unit direction `w` within a sector
 /// bounded by `lines` (at most `r`).
-fn radial_extent(lines: &[Option<Line>; 3], w: Vec2, r: f32) -> f32 {
+fn radial_extent(lines: &SectorLines, w: Vec2, r: f32) -> f32 {
     lines.iter().flatten().fold(r, |rho, l| rho.min(l.distance_along(w)))
+}
+
+/// What lies under the disc's plane: rays along `−n` from the probes'
+/// height.
+struct Underside<'a> {
+    bvh: &'a Bvh,
+    origin: Vec3,
+    frame: &'a Frame,
+    n: Vec3,
+    r: f32,
+    lift: f32,
+    normal_cos_min: f32,
+}
+
+impl Underside<'_> {
+    /// Whether a surface that would hold the disc's photons lies under the
+    /// plane point `q` (local coordinates) within the search sphere.
+    fn holds_surface(&self, q: Vec2) -> bool {
+        let depth = (self.r * self.r - q.length_squared()).max(0.0).sqrt() + 2.0 * self.lift;
+        let from = self.origin + self.frame.to_world(Vec3::new(q.x, q.y, 0.0));
+        self.bvh
+            .intersect(&Ray::new(from, -self.n), depth)
+            .is_some_and(|hit| hit.n_geom.dot(self.n).abs() > self.normal_cos_min)
+    }
+
+    /// Where the surface ends along unit direction `w` within `span`, if
+    /// it does: the point half-way between the last distance it holds and
+    /// the first it does not.
+    fn edge(&self, w: Vec2, span: f32) -> Option<Vec2> {
+        if self.holds_surface(w * span) {
+            return None;
+        }
+        let (mut held, mut gone) = (0.0f32, span);
+        for _ in 0..EDGE_STEPS {
+            let mid = 0.5 * (held + gone);
+            if self.holds_surface(w * mid) {
+                held = mid;
+            } else {
+                gone = mid;
+            }
+        }
+        Some(w * (0.5 * (held + gone)))
+    }
 }
 
 /// The centre direction of sector `k`, in the disc's plane.
@@ -295,6 +439,49 @@ mod tests {
             assert!(!region.contains(Vec3::new(a + 0.01, 0.0, 0.0)) && !region.contains(Vec3::new(0.0, 0.0, b + 0.01)));
             assert!(region.contains(Vec3::new(-0.1, 0.0, -0.1)));
         }
+    }
+
+    /// A table top (y = 0.7, ending at x = `edge`) over a floor: the
+    /// region is the disc cut along the edge, within 0.5 % of the exact
+    /// segment; a step down the search still reaches is no edge.
+    #[test]
+    fn a_table_edge_cuts_the_disc_and_a_low_step_does_not() {
+        let slab = |edge: f32, below: f32| {
+            let (s, h) = (5.0, 0.7);
+            Bvh::build(TriangleMesh::from_triangles(
+                vec![
+                    Vec3::new(-s, h, -s),
+                    Vec3::new(edge, h, -s),
+                    Vec3::new(edge, h, s),
+                    Vec3::new(-s, h, s),
+                    Vec3::new(-s, h - below, -s),
+                    Vec3::new(s, h - below, -s),
+                    Vec3::new(s, h - below, s),
+                    Vec3::new(-s, h - below, s),
+                ],
+                vec![[0, 2, 1], [0, 3, 2], [4, 6, 5], [4, 7, 6]],
+                vec![0; 4],
+            ))
+        };
+        let (r, x) = (0.2f32, Vec3::new(0.0, 0.7, 0.0));
+        for d in [0.0f32, 0.02, 0.05, 0.1, 0.15, 0.19] {
+            let region = DiscRegion::probe(&slab(d, 0.7), x, Vec3::Y, r, 0.5).expect("the edge is within r");
+            let exact = segment_share(d, r);
+            assert!(
+                (region.share() - exact).abs() < 0.005,
+                "edge at {d}: share {} against {exact}",
+                region.share()
+            );
+        }
+        assert!(DiscRegion::probe(&slab(0.05, 0.7), x, Vec3::Y, r, 0.5).is_some());
+        // A 2 cm step down: the search finds its photons but at the rim
+        // (where the step lies more than r away).
+        let step = DiscRegion::probe(&slab(0.05, 0.02), x, Vec3::Y, r, 0.5).map_or(1.0, |g| g.share());
+        assert!(step > 0.99, "a 2 cm step: share {step}");
+        assert!(
+            DiscRegion::probe(&slab(0.3, 0.7), x, Vec3::Y, r, 0.5).is_none(),
+            "an edge beyond r"
+        );
     }
 
     /// A ramp whose photons pass the normal test continues the disc; a

@@ -558,6 +558,57 @@ mod tests {
         );
     }
 
+    /// A table top's edge (issue 12's seam loss at surfaces that end in the
+    /// air): Poisson photons on the top `[0, side]²`, which ends at
+    /// `x = side`; within a lookup radius of the edge the estimate's disc
+    /// half overhangs the air. Records whose region ends at the edge read
+    /// the irradiance there within 3 % (the photons' noise in this mean of
+    /// four maps is about 1.5 %); a BVH that does not hold the top (no edge found) reads
+    /// the overhang as empty, more than 10 % dark.
+    #[test]
+    fn records_at_a_table_edge_are_not_dark() {
+        let side = 4.0f32;
+        let est_radius = (50.0 / (std::f32::consts::PI * 4000.0)).sqrt();
+        let top = Bvh::build(sl_geometry::TriangleMesh::from_triangles(
+            vec![
+                Vec3::new(-1.0, 0.0, -1.0),
+                Vec3::new(side, 0.0, -1.0),
+                Vec3::new(side, 0.0, side + 1.0),
+                Vec3::new(-1.0, 0.0, side + 1.0),
+            ],
+            vec![[0, 2, 1], [0, 3, 2]],
+            vec![0, 0],
+        ));
+        // Records memoise their estimate at the first lookup, so each BVH
+        // gets its own records; four photon maps, as one's mean near the
+        // edge is noisy by about 3 %.
+        let seeds = 20..24u64;
+        let mean_near_edge = |bvh: &Bvh| {
+            let ratios = seeds.clone().map(|seed| {
+                let (map, truth) = poisson_floor_map(64_000, side, seed);
+                let pre = records_holding(&map, side, 50, 150.0, 4);
+                let (mut s, mut q) = (Vec::new(), sl_geometry::sampling::RandomStream::keyed(seed, 0, 0));
+                let m = 20_000;
+                let sum: f64 = (0..m)
+                    .map(|_| {
+                        let x = Vec3::new(
+                            side - q.uniform() * 0.5 * est_radius,
+                            0.0,
+                            0.5 + q.uniform() * (side - 1.0),
+                        );
+                        pre.lookup_visible(x, Vec3::Y, bvh, &mut s).x as f64
+                    })
+                    .sum();
+                sum / m as f64 / truth
+            });
+            ratios.sum::<f64>() / seeds.clone().count() as f64
+        };
+        let ratio = mean_near_edge(&top);
+        assert!((ratio - 1.0).abs() < 0.03, "at the edge: {ratio} of the irradiance");
+        let blind = mean_near_edge(&far_away_bvh());
+        assert!(blind < 0.9, "blind to the edge: {blind}");
+    }
+
     /// issue 12 (holes in precomputed irradiance): where photons are so
     /// sparse that fewer than `every` land within the lookup radius, most
     /// points have no record in range; the lookup read black there and the

@@ -5,9 +5,10 @@
 //! roulette, stored at diffuse hits in the global and caustic photon maps;
 //! k-nearest-neighbour search in a balanced kd-tree, density estimation
 //! with a disc kernel and a normal test — the disc cut, where a wall or a
-//! step crosses it, to the region on the query's side (`DiscRegion`), so
-//! photons of the next room do not leak in and a corner's disc is not
-//! counted as half empty — and precomputed irradiance (Christensen 1999).
+//! step crosses it or its surface ends (a table's edge), to the region on
+//! the query's side (`DiscRegion`), so photons of the next room do not
+//! leak in and a corner's or an edge's disc is not counted as half empty
+//! — and precomputed irradiance (Christensen 1999).
 //!
 //! A photon map is plain data (positions, incident directions, RGB flux,
 //! normals, photon indices) that sl-split and sl-gather read. Depends on
