@@ -38,8 +38,8 @@ const MIN_SHARE: f64 = 0.05;
 /// radius, so the surface the disc lies on is not hit.
 const LIFT: f32 = 1e-3;
 /// Bisection steps that place a surface's edge along a sector's ray: to
-/// 1/256 of the span searched.
-const EDGE_STEPS: usize = 8;
+/// 1/128 of the span searched.
+const EDGE_STEPS: usize = 7;
 /// A sector's boundary lines: its wall, its neighbours' walls, its two
 /// edge chords and its neighbours' four.
 type SectorLines = [Option<Line>; 9];
@@ -150,7 +150,14 @@ impl DiscRegion {
         // Only where the scene holds the disc's own surface under its
         // centre: a BVH without it (a caller's stand-in) cuts no edge.
         let ends: [Option<Vec2>; SECTORS] = if under.holds_surface(Vec2::ZERO) {
-            std::array::from_fn(|k| under.edge(sector_direction(k), open[k] * (1.0 - 1e-3)))
+            // A sector a wall bounds is not searched for an edge (the
+            // surface runs on to the wall's foot, or a wall stands on it).
+            std::array::from_fn(|k| {
+                if found[k].is_some() {
+                    return None;
+                }
+                under.edge(sector_direction(k), open[k] * (1.0 - 1e-3))
+            })
         } else {
             [None; SECTORS]
         };
@@ -280,9 +287,10 @@ impl Underside<'_> {
     fn holds_surface(&self, q: Vec2) -> bool {
         let depth = (self.r * self.r - q.length_squared()).max(0.0).sqrt() + 2.0 * self.lift;
         let from = self.origin + self.frame.to_world(Vec3::new(q.x, q.y, 0.0));
+        // The hit's triangle alone: its normal, not a full interaction.
         self.bvh
-            .intersect(&Ray::new(from, -self.n), depth)
-            .is_some_and(|hit| hit.n_geom.dot(self.n).abs() > self.normal_cos_min)
+            .intersect_triangle_hit(&Ray::new(from, -self.n), depth)
+            .is_some_and(|(tri, _)| self.bvh.mesh().geometric_normal(tri).dot(self.n).abs() > self.normal_cos_min)
     }
 
     /// Where the surface ends along unit direction `w` within `span`, if

@@ -517,11 +517,17 @@ impl PhotonMap {
             (est.max_radius * est.max_radius, scratch)
         };
         let r2 = r2.max(est.min_radius() * est.min_radius());
+        // No photon the estimate would count: zero, whatever the region
+        // (the probe's rays are most of a sparse estimate's cost).
+        let mut counts = |nb: &Neighbour| Some(nb.index) != site && accept(&self.photons[nb.index as usize]);
+        if !inside.iter().any(&mut counts) {
+            return (Parts::default(), r2);
+        }
         let region = boundary.and_then(|(bvh, x, n)| DiscRegion::probe(bvh, x, n, r2.sqrt(), NORMAL_COS_MIN));
         let (mut flux, mut flux_high) = (glam::DVec3::ZERO, glam::DVec3::ZERO);
         for nb in inside {
             let p = &self.photons[nb.index as usize];
-            if Some(nb.index) != site && region.as_ref().is_none_or(|r| r.contains(p.position)) && accept(p) {
+            if region.as_ref().is_none_or(|r| r.contains(p.position)) && counts(nb) {
                 let f = p.flux().as_dvec3();
                 flux += f;
                 if high.is_some_and(|h| h[nb.index as usize]) {
