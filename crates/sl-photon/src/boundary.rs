@@ -38,8 +38,9 @@ const MIN_SHARE: f64 = 0.05;
 /// radius, so the surface the disc lies on is not hit.
 const LIFT: f32 = 1e-3;
 /// Bisection steps that place a surface's edge along a sector's ray: to
-/// 1/128 of the span searched.
-const EDGE_STEPS: usize = 7;
+/// 1/256 of the span searched (seven left a straight edge's share 1.2 %
+/// off near the centre).
+const EDGE_STEPS: usize = 8;
 /// A sector's boundary lines: its wall, its neighbours' walls, its two
 /// edge chords and its neighbours' four.
 type SectorLines = [Option<Line>; 9];
