@@ -928,8 +928,10 @@ fn caustic_irradiance(
         facing(hit.n_geom, wo),
         est,
         |p| (p.depth() as u32) <= budget,
-        None,
-        Some(&scene.bvh),
+        sl_photon::EstimateScope {
+            high: None,
+            bounds: Some(&scene.bvh),
+        },
         &mut state.scratch.neighbours,
     );
     Some(parts.all)

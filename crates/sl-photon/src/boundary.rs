@@ -101,7 +101,7 @@ impl DiscRegion {
     /// normal test: a surface whose photons would pass it continues the
     /// disc's (a ramp), one whose photons fail it bounds it (a wall).
     pub fn probe(bvh: &Bvh, x: Vec3, n: Vec3, r: f32, normal_cos_min: f32) -> Option<Self> {
-        if !(r > 0.0) {
+        if r.is_nan() || r <= 0.0 {
             return None;
         }
         let frame = Frame::from_z(n);

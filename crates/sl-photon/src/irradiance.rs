@@ -12,7 +12,7 @@
 //! closed room, surfaces behind the camera in a tile) are never estimated.
 
 use crate::kdtree::{KdTree, Neighbour};
-use crate::photon::{Estimate, Parts, Photon, PhotonMap};
+use crate::photon::{Estimate, EstimateScope, Parts, Photon, PhotonMap};
 use glam::Vec3;
 use rayon::prelude::*;
 use sl_geometry::Bvh;
@@ -408,9 +408,17 @@ impl PrecomputedIrradiance {
         scratch: &mut Vec<Neighbour>,
     ) -> Vec3 {
         let classes = (!self.high.is_empty()).then_some(self.high.as_slice());
-        let e = self
-            .map
-            .irradiance_filtered_parts(x, n, &self.estimate, accept, classes, Some(bvh), scratch);
+        let e = self.map.irradiance_filtered_parts(
+            x,
+            n,
+            &self.estimate,
+            accept,
+            EstimateScope {
+                high: classes,
+                bounds: Some(bvh),
+            },
+            scratch,
+        );
         part.of(e)
     }
 

@@ -59,7 +59,7 @@ pub use cancel::{Cancel, Cancelled};
 pub use emission::{DEFENSIVE_FLOOR, EmissionGuide, GuideSettings, GuideStats, ImportancePoints, LightGuide, MIN_GAIN};
 pub use irradiance::{IrradianceRecord, Part, PrecomputedIrradiance};
 pub use kdtree::{IndexedKdTree, KdTree, Neighbour};
-pub use photon::{DIRECTION_ERROR_DEG, Estimate, FLUX_RELATIVE_ERROR, Parts, Photon, PhotonMap};
+pub use photon::{DIRECTION_ERROR_DEG, Estimate, EstimateScope, FLUX_RELATIVE_ERROR, Parts, Photon, PhotonMap};
 pub use trace::{
     MapKind, TraceResult, TraceSettings, has_specular_paths, photon_depth_budget, radius_for_density, trace_photons,
     trace_photons_guided, trace_photons_until,

@@ -237,6 +237,16 @@ const DISC_THICKNESS: f32 = 0.25;
 /// ~60° (other side of a thin wall, a perpendicular face) do not count.
 const NORMAL_COS_MIN: f32 = 0.5;
 
+/// What a disc estimate counts apart and what bounds its disc.
+#[derive(Clone, Copy, Default)]
+pub struct EstimateScope<'a> {
+    /// The photons (by map position) whose part is counted apart.
+    pub high: Option<&'a [bool]>,
+    /// The scene, whose surfaces cut the disc to the query's region
+    /// ([`DiscRegion`]).
+    pub bounds: Option<&'a Bvh>,
+}
+
 /// A density estimate and the part of it that the photons of one class
 /// (the split's high-energy photons) contribute, over the same disc: the
 /// rest is the low-energy part, and the two add up to the whole, as the
@@ -468,28 +478,27 @@ impl PhotonMap {
         accept: impl FnMut(&Photon) -> bool,
         scratch: &mut Vec<Neighbour>,
     ) -> Vec3 {
-        self.irradiance_filtered_parts(x, n, est, accept, None, None, scratch)
+        self.irradiance_filtered_parts(x, n, est, accept, EstimateScope::default(), scratch)
             .all
     }
 
     /// [`irradiance_filtered`](Self::irradiance_filtered) with the part
-    /// from the photons `high` marks (map positions) beside the whole: one
-    /// disc for both, so the parts add up to the whole estimate exactly.
-    /// With `bvh`, over the part of the disc in front of the surfaces that
-    /// bound it ([`DiscRegion`]).
+    /// from the photons `scope.high` marks (map positions) beside the
+    /// whole: one disc for both, so the parts add up to the whole estimate
+    /// exactly. With `scope.bounds`, over the part of the disc in front of
+    /// the surfaces that bound it ([`DiscRegion`]).
     pub fn irradiance_filtered_parts(
         &self,
         x: Vec3,
         n: Vec3,
         est: &Estimate,
         accept: impl FnMut(&Photon) -> bool,
-        high: Option<&[bool]>,
-        bvh: Option<&Bvh>,
+        scope: EstimateScope,
         scratch: &mut Vec<Neighbour>,
     ) -> Parts {
         self.gather(x, n, est, scratch);
-        self.disc_estimate(est, None, accept, high, bvh.map(|bvh| (bvh, x, n)), scratch)
-            .0
+        let boundary = scope.bounds.map(|bvh| (bvh, x, n));
+        self.disc_estimate(est, None, accept, scope.high, boundary, scratch).0
     }
 
     /// The disc estimate over the neighbours in `scratch` (as [`gather`]
