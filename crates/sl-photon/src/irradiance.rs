@@ -463,18 +463,9 @@ fn visible(x: Vec3, n: Vec3, y: Vec3, ny: Vec3, bvh: &Bvh) -> bool {
 mod tests {
     use super::*;
 
-    /// A scene that occludes nothing near the origin: one tiny triangle
-    /// far away.
+    /// A scene that occludes nothing and bounds no disc: empty.
     fn far_away_bvh() -> Bvh {
-        Bvh::build(sl_geometry::TriangleMesh::from_triangles(
-            vec![
-                Vec3::splat(-9.0),
-                Vec3::new(-9.0, -9.0, -8.9),
-                Vec3::new(-8.9, -9.0, -9.0),
-            ],
-            vec![[0, 1, 2]],
-            vec![0],
-        ))
+        Bvh::build(sl_geometry::TriangleMesh::default())
     }
 
     /// `n` photons of 1 mW from straight above, uniform at random on the

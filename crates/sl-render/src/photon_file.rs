@@ -396,16 +396,8 @@ mod tests {
         let (ai, bi) = (a.irradiance.as_ref().unwrap(), b.irradiance.as_ref().unwrap());
         assert_eq!((ai.len(), ai.every()), (bi.len(), bi.every()));
         assert_eq!(bi.estimated(), 0, "a loaded pass estimates records on demand");
-        // Nothing near the photons bounds their discs.
-        let bvh = sl_geometry::Bvh::build(sl_geometry::TriangleMesh::from_triangles(
-            vec![
-                Vec3::splat(-9.0),
-                Vec3::new(-9.0, -9.0, -8.9),
-                Vec3::new(-8.9, -9.0, -9.0),
-            ],
-            vec![[0, 1, 2]],
-            vec![0],
-        ));
+        // An empty scene: nothing bounds the photons' discs.
+        let bvh = sl_geometry::Bvh::build(sl_geometry::TriangleMesh::default());
         let records = |p: &PrecomputedIrradiance| (0..p.len()).map(|j| p.record(j, &bvh)).collect::<Vec<_>>();
         assert_eq!(records(ai), records(bi));
         assert!(
