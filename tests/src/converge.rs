@@ -50,14 +50,24 @@ fn path_tracer_error_falls_as_one_over_time_and_photon_mapping_flattens_at_its_b
         "16× the samples took {:.1}× the time: {points:?}",
         t1 / t0
     );
-    // 1000 photons, 500 per estimate within up to 1 m: a strongly blurred,
-    // biased estimate; doubling the rays of pass 2 no longer helps once its
-    // noise is below the bias.
+    // 20 photons, 15 per estimate within up to 3 m: a map so coarse that
+    // its error is frozen into every render; doubling the rays of pass 2
+    // (from 8 spp and 128 gather rays a pixel) no longer helps once their
+    // noise is below it. (1000 photons, 500 per estimate within 1 m
+    // flattened here until estimates were cut at walls, `DiscRegion`:
+    // since then its blur costs so little that the curve still falls,
+    // slope −0.70 over five points.)
     let photon = run(
         "cornell-photon.toml",
-        &["photons.global=1000", "photons.k=500", "photons.radius=1.0"],
+        &[
+            "photons.global=20",
+            "photons.k=15",
+            "photons.radius=3.0",
+            "image.spp=8",
+            "gather.stratified=128",
+        ],
         Vec::new(),
-        3,
+        4,
     );
     let (slope, tail) = (photon.slope().unwrap(), photon.tail_slope().unwrap());
     assert!(

@@ -108,37 +108,7 @@ impl DiscRegion {
         // Above the position's own rounding, as the visibility tests lift.
         let eps = 64.0 * f32::EPSILON * x.abs().max_element();
         let origin = x + n * (LIFT * r).max(eps);
-        let mut found = [None; SECTORS];
-        let mut reach = [r; SECTORS];
-        // How far each sector's ray runs over open space: to its hit,
-        // whichever surface it is (beyond a ramp the surface under the ray
-        // is the ramp's, not the disc's).
-        let mut open = [r; SECTORS];
-        for k in 0..SECTORS {
-            let w = sector_direction(k);
-            let dir = frame.to_world(Vec3::new(w.x, w.y, 0.0));
-            let Some(hit) = bvh.intersect(&Ray::new(origin, dir), r) else {
-                continue;
-            };
-            open[k] = hit.t;
-            if hit.n_geom.dot(n).abs() > normal_cos_min {
-                continue; // the disc's surface goes on (or one parallel to it)
-            }
-            let m = frame.to_local(hit.n_geom);
-            let mut a = Vec2::new(m.x, m.y).normalize_or_zero();
-            if a == Vec2::ZERO {
-                continue;
-            }
-            let q = w * hit.t;
-            if a.dot(q) < 0.0 {
-                a = -a;
-            }
-            found[k] = Some(Line {
-                a,
-                d: a.dot(q).max(0.0),
-            });
-            reach[k] = hit.t;
-        }
+        let walls = Walls::probe(bvh, origin, &frame, n, r, normal_cos_min);
         let under = Underside {
             bvh,
             origin,
@@ -154,77 +124,23 @@ impl DiscRegion {
             // A sector a wall bounds is not searched for an edge (the
             // surface runs on to the wall's foot, or a wall stands on it).
             std::array::from_fn(|k| {
-                if found[k].is_some() {
+                if walls.found[k].is_some() {
                     return None;
                 }
-                under.edge(sector_direction(k), open[k] * (1.0 - 1e-3))
+                under.edge(sector_direction(k), walls.open[k] * (1.0 - 1e-3))
             })
         } else {
             [None; SECTORS]
         };
-        // How far each sector's ray ran over its own surface, short of
-        // walls and edges.
-        let held: [f32; SECTORS] = std::array::from_fn(|k| ends[k].map_or(reach[k], |q| q.length().min(reach[k])));
-        if found.iter().all(Option::is_none) && ends.iter().all(Option::is_none) {
+        if walls.found.iter().all(Option::is_none) && ends.iter().all(Option::is_none) {
             return None;
         }
-        // An edge runs through its sector's end point and on to a
-        // neighbour's: the chord between them (a straight edge is found
-        // exactly, whatever its angle to the rays) — unless the surface
-        // goes on beyond the chord's middle, where two ends lie on a curve
-        // round the centre (a step down the search reaches only near its
-        // rim, a rounded top): the sector then ends on the arc through its
-        // end. A sector whose neighbours found no end takes the line across
-        // its ray.
-        let chords: [Option<Option<Line>>; SECTORS] = std::array::from_fn(|k| {
-            let (p, q) = (ends[k]?, ends[(k + 1) % SECTORS]?);
-            let line = Line::through(p, q)?;
-            let middle = (p.normalize_or_zero() + q.normalize_or_zero()).normalize_or_zero();
-            let beyond = 1.02 * line.distance_along(middle);
-            Some((beyond >= r || !under.holds_surface(middle * beyond)).then_some(line))
-        });
-        let mut rims = [f32::INFINITY; SECTORS];
-        let edges: [[Option<Line>; 2]; SECTORS] = std::array::from_fn(|k| {
-            let Some(q) = ends[k] else {
-                return [None; 2];
-            };
-            let mine = [chords[(k + SECTORS - 1) % SECTORS], chords[k]];
-            if mine.iter().all(Option::is_none) {
-                let w = sector_direction(k);
-                return [Some(Line { a: w, d: q.dot(w) }), None];
-            }
-            if !mine.iter().any(|c| matches!(c, Some(Some(_)))) {
-                rims[k] = q.length();
-            }
-            mine.map(Option::flatten)
-        });
-        // A sector bounded by its own lines and by its neighbours' where
-        // they do not contradict its own ray (a neighbour's line that would
-        // cut that ray shorter than it went is another, smaller obstacle,
-        // such as a post): a straight wall or edge then bounds the sectors
-        // whose rays ran parallel to it or missed it within `r`, a post
-        // only its own wedge.
-        let mut lines = [[None; 9]; SECTORS];
-        for (k, sector) in lines.iter_mut().enumerate() {
-            let w = sector_direction(k);
-            let agrees = |l: &Line| l.distance_along(w) >= held[k] * (1.0 - 1e-3);
-            let (before, after) = ((k + SECTORS - 1) % SECTORS, (k + 1) % SECTORS);
-            let beside = [found[before], found[after]].map(|l| l.filter(agrees));
-            let [b0, b1] = edges[before];
-            let [a0, a1] = edges[after];
-            let edges_beside = [b0, b1, a0, a1].map(|l| l.filter(agrees));
-            *sector = [
-                found[k],
-                beside[0],
-                beside[1],
-                edges[k][0],
-                edges[k][1],
-                edges_beside[0],
-                edges_beside[1],
-                edges_beside[2],
-                edges_beside[3],
-            ];
-        }
+        // How far each sector's ray ran over its own surface, short of
+        // walls and edges.
+        let held: [f32; SECTORS] =
+            std::array::from_fn(|k| ends[k].map_or(walls.reach[k], |q| q.length().min(walls.reach[k])));
+        let (edges, rims) = edge_lines(&ends, &under);
+        let lines = sector_lines(&walls.found, &edges, &held);
         let mut area = 0.0f64;
         for ((sector, steps), rim) in lines.iter().zip(DIRECTIONS.steps.chunks_exact(STEPS)).zip(rims) {
             for &w in steps {
@@ -262,6 +178,126 @@ impl DiscRegion {
         let k = k.min(SECTORS - 1);
         len <= radial_extent(&self.lines[k], w, self.rims[k])
     }
+}
+
+/// What the probe rays in the disc's plane met, per sector.
+struct Walls {
+    /// The boundary line of a wall or step the sector's ray hit.
+    found: [Option<Line>; SECTORS],
+    /// How far the ray ran before a wall (`r` without one).
+    reach: [f32; SECTORS],
+    /// How far it ran over open space: to its hit, whichever surface it
+    /// is (beyond a ramp the surface under the ray is the ramp's, not the
+    /// disc's).
+    open: [f32; SECTORS],
+}
+
+impl Walls {
+    /// The sectors' rays from `origin` (the disc's centre, lifted) along
+    /// the plane of `frame` (normal `n`) within `r`: a hit whose normal
+    /// fails the normal test is a wall.
+    fn probe(bvh: &Bvh, origin: Vec3, frame: &Frame, n: Vec3, r: f32, normal_cos_min: f32) -> Self {
+        let mut walls = Self {
+            found: [None; SECTORS],
+            reach: [r; SECTORS],
+            open: [r; SECTORS],
+        };
+        for k in 0..SECTORS {
+            let w = sector_direction(k);
+            let dir = frame.to_world(Vec3::new(w.x, w.y, 0.0));
+            let Some(hit) = bvh.intersect(&Ray::new(origin, dir), r) else {
+                continue;
+            };
+            walls.open[k] = hit.t;
+            if hit.n_geom.dot(n).abs() > normal_cos_min {
+                continue; // the disc's surface goes on (or one parallel to it)
+            }
+            let m = frame.to_local(hit.n_geom);
+            let mut a = Vec2::new(m.x, m.y).normalize_or_zero();
+            if a == Vec2::ZERO {
+                continue;
+            }
+            let q = w * hit.t;
+            if a.dot(q) < 0.0 {
+                a = -a;
+            }
+            walls.found[k] = Some(Line {
+                a,
+                d: a.dot(q).max(0.0),
+            });
+            walls.reach[k] = hit.t;
+        }
+        walls
+    }
+}
+
+/// The edge lines of each sector from the sectors' end points, and the
+/// arc a sector ends on where its surface curves away.
+///
+/// An edge runs through its sector's end point and on to a neighbour's:
+/// the chord between them (a straight edge is found exactly, whatever its
+/// angle to the rays) — unless the surface goes on beyond the chord's
+/// middle, where two ends lie on a curve round the centre (a step down the
+/// search reaches only near its rim, a rounded top): the sector then ends
+/// on the arc through its end. A sector whose neighbours found no end
+/// takes the line across its ray.
+fn edge_lines(ends: &[Option<Vec2>; SECTORS], under: &Underside) -> ([[Option<Line>; 2]; SECTORS], [f32; SECTORS]) {
+    let chords: [Option<Option<Line>>; SECTORS] = std::array::from_fn(|k| {
+        let (p, q) = (ends[k]?, ends[(k + 1) % SECTORS]?);
+        let line = Line::through(p, q)?;
+        let middle = (p.normalize_or_zero() + q.normalize_or_zero()).normalize_or_zero();
+        let beyond = 1.02 * line.distance_along(middle);
+        Some((beyond >= under.r || !under.holds_surface(middle * beyond)).then_some(line))
+    });
+    let mut rims = [f32::INFINITY; SECTORS];
+    let edges = std::array::from_fn(|k| {
+        let Some(q) = ends[k] else {
+            return [None; 2];
+        };
+        let mine = [chords[(k + SECTORS - 1) % SECTORS], chords[k]];
+        if mine.iter().all(Option::is_none) {
+            let w = sector_direction(k);
+            return [Some(Line { a: w, d: q.dot(w) }), None];
+        }
+        if !mine.iter().any(|c| matches!(c, Some(Some(_)))) {
+            rims[k] = q.length();
+        }
+        mine.map(Option::flatten)
+    });
+    (edges, rims)
+}
+
+/// Each sector's boundary lines: its own wall and edges, and its
+/// neighbours' where they do not contradict its own ray (a neighbour's
+/// line that would cut that ray shorter than `held` is another, smaller
+/// obstacle, such as a post): a straight wall or edge then bounds the
+/// sectors whose rays ran parallel to it or missed it within `r`, a post
+/// only its own wedge.
+fn sector_lines(
+    found: &[Option<Line>; SECTORS],
+    edges: &[[Option<Line>; 2]; SECTORS],
+    held: &[f32; SECTORS],
+) -> [SectorLines; SECTORS] {
+    std::array::from_fn(|k| {
+        let w = sector_direction(k);
+        let agrees = |l: &Line| l.distance_along(w) >= held[k] * (1.0 - 1e-3);
+        let (before, after) = ((k + SECTORS - 1) % SECTORS, (k + 1) % SECTORS);
+        let beside = [found[before], found[after]].map(|l| l.filter(agrees));
+        let [b0, b1] = edges[before];
+        let [a0, a1] = edges[after];
+        let edges_beside = [b0, b1, a0, a1].map(|l| l.filter(agrees));
+        [
+            found[k],
+            beside[0],
+            beside[1],
+            edges[k][0],
+            edges[k][1],
+            edges_beside[0],
+            edges_beside[1],
+            edges_beside[2],
+            edges_beside[3],
+        ]
+    })
 }
 
 /// How far the region reaches along unit direction `w` within a sector
