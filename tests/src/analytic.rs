@@ -76,3 +76,79 @@ fn point_light_over_plane_matches_the_analytic_radiance() {
         );
     }
 }
+
+/// The furnace's photon map (issue 12's seam loss): the incident
+/// irradiance is `π·Le/(1 − ρ)` on every wall, up to its edges and into its
+/// corners. Records within half a lookup radius of a face's edge — where
+/// the neighbouring face stands across their discs — read it within 2.5 %
+/// (their mean over 40,000 lookups; the photons' noise there is about 1 %);
+/// the face's middle within 1.5 %. Blind to the walls (an empty BVH), the
+/// same bands read more than 10 % dark: half of an edge's disc holds no
+/// photon of its face.
+#[test]
+fn furnace_records_read_its_irradiance_up_to_the_walls() {
+    use sl_geometry::Bvh;
+    let (rho, le) = (0.5f32, 1.0f32);
+    let scene = furnace(rho, le);
+    let expect = std::f64::consts::PI * (le / (1.0 - rho)) as f64;
+    let settings = sl_gather::PhotonSettings {
+        global: 1_000_000,
+        caustic: 0,
+        max_depth: 1000,
+        ..Default::default()
+    };
+    let (pass, _) = sl_gather::PhotonPass::build(&scene, &settings);
+    let r = pass.estimate.max_radius;
+    // The box is [−1, 1]³: a point on face `f` (axis f / 2, side f % 2) at
+    // in-face coordinates (u, v) ∈ [−1, 1]², and the inward normal.
+    let on_face = |f: usize, u: f32, v: f32| {
+        let (axis, side) = (f / 2, if f % 2 == 0 { -1.0 } else { 1.0 });
+        let mut p = [0.0f32; 3];
+        p[axis] = side;
+        p[(axis + 1) % 3] = u;
+        p[(axis + 2) % 3] = v;
+        let mut n = [0.0f32; 3];
+        n[axis] = -side;
+        (Vec3::from(p), Vec3::from(n))
+    };
+    // Mean lookup over points within `band` of a face's edge (`near`) or
+    // at least 2r from every edge, with fresh records for each BVH (they
+    // memoise their estimates at the first lookup).
+    let mean_ratio = |bvh: &Bvh, near: bool| {
+        let (pass, _) = sl_gather::PhotonPass::build(&scene, &settings);
+        let pre = pass.irradiance.as_ref().expect("records");
+        let mut q = sl_geometry::sampling::RandomStream::keyed(3, 1, 0);
+        let (mut s, m, band) = (Vec::new(), 40_000, 0.5 * r);
+        let sum: f64 = (0..m)
+            .map(|_| {
+                let f = ((q.uniform() * 6.0) as usize).min(5);
+                let (mut u, mut v) = (q.uniform() * 2.0 - 1.0, q.uniform() * 2.0 - 1.0);
+                if near {
+                    // Onto one of the four edges' bands.
+                    let d = 1.0 - q.uniform() * band;
+                    match ((q.uniform() * 4.0) as usize).min(3) {
+                        0 => u = d,
+                        1 => u = -d,
+                        2 => v = d,
+                        _ => v = -d,
+                    }
+                } else {
+                    let inner = 1.0 - 2.0 * r;
+                    (u, v) = (u * inner, v * inner);
+                }
+                let (x, n) = on_face(f, u, v);
+                pre.lookup_visible(x, n, bvh, &mut s).x as f64
+            })
+            .sum();
+        sum / m as f64 / expect
+    };
+    let middle = mean_ratio(&scene.bvh, false);
+    let edges = mean_ratio(&scene.bvh, true);
+    assert!(
+        (middle - 1.0).abs() < 0.015,
+        "a face's middle: {middle} of π·Le/(1 − ρ)"
+    );
+    assert!((edges - 1.0).abs() < 0.025, "a face's edges: {edges} of π·Le/(1 − ρ)");
+    let blind = mean_ratio(&Bvh::build(TriangleMesh::default()), true);
+    assert!(blind < 0.9, "blind to the walls, a face's edges: {blind}");
+}
