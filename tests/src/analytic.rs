@@ -102,7 +102,7 @@ fn furnace_records_read_its_irradiance_up_to_the_walls() {
     // The box is [−1, 1]³: a point on face `f` (axis f / 2, side f % 2) at
     // in-face coordinates (u, v) ∈ [−1, 1]², and the inward normal.
     let on_face = |f: usize, u: f32, v: f32| {
-        let (axis, side) = (f / 2, if f % 2 == 0 { -1.0 } else { 1.0 });
+        let (axis, side) = (f / 2, if f.is_multiple_of(2) { -1.0 } else { 1.0 });
         let mut p = [0.0f32; 3];
         p[axis] = side;
         p[(axis + 1) % 3] = u;
