@@ -137,27 +137,14 @@ fn furnace_records_read_its_irradiance_up_to_walls_and_edges() {
     let (rho, le) = (0.5f32, 1.0f32);
     let expect = std::f64::consts::PI * (le / (1.0 - rho)) as f64;
     let blind = Bvh::build(TriangleMesh::default());
-    let mut mesh = box_inward(Vec3::splat(-1.0), Vec3::splat(1.0), 0);
     // The slab, wound outwards: x ∈ [−0.5, 0.5], y ∈ [−0.4, 0.4], z ∈ ±0.02.
     let slab = box_inward(Vec3::new(-0.5, -0.4, -0.02), Vec3::new(0.5, 0.4, 0.02), 0);
     let outward: Vec<[u32; 3]> = slab.indices.iter().map(|t| [t[0], t[2], t[1]]).collect();
-    mesh.append(&TriangleMesh::from_triangles(
-        slab.positions.clone(),
-        outward,
-        vec![0; slab.len()],
-    ));
-    let scene = SceneBuilder {
-        mesh,
-        materials: vec![Material::lambertian("wall", Vec3::splat(rho)).with_emission(Vec3::splat(le))],
-        camera: Some(Camera::look_at(
-            Vec3::new(0.1, 0.05, 0.9),
-            Vec3::new(0.3, -0.2, -1.0),
-            Vec3::Y,
-            1.5,
-        )),
-        ..Default::default()
-    }
-    .build(1.0);
+    let scene = furnace_around(
+        rho,
+        le,
+        &TriangleMesh::from_triangles(slab.positions.clone(), outward, vec![0; slab.len()]),
+    );
     for global in [1_000_000u64, 200_000] {
         let settings = sl_gather::PhotonSettings {
             global,

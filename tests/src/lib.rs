@@ -140,7 +140,15 @@ pub fn path_trace(scene: &Scene, width: u32, height: u32, spp: u32, seed: u64, m
 /// The furnace: a closed box whose walls all have albedo `rho` and emit
 /// `le`, seen from its centre. Radiance is `le / (1 − rho)` everywhere.
 pub fn furnace(rho: f32, le: f32) -> Scene {
-    let mesh = box_inward(Vec3::splat(-1.0), Vec3::splat(1.0), 0);
+    furnace_around(rho, le, &TriangleMesh::default())
+}
+
+/// [`furnace`] with `inside` (of the walls' material: it emits and
+/// reflects alike, so the radiance is still `le / (1 − rho)` everywhere)
+/// in the box `[−1, 1]³`, clear of the camera at (0.1, 0.05, 0.2).
+pub fn furnace_around(rho: f32, le: f32, inside: &TriangleMesh) -> Scene {
+    let mut mesh = box_inward(Vec3::splat(-1.0), Vec3::splat(1.0), 0);
+    mesh.append(inside);
     SceneBuilder {
         mesh,
         materials: vec![Material::lambertian("wall", Vec3::splat(rho)).with_emission(Vec3::splat(le))],
