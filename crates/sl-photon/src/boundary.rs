@@ -24,7 +24,7 @@
 //! sector's ray — a line across it there, its sector's boundary.
 
 use glam::{Vec2, Vec3};
-use sl_geometry::{Bvh, Frame, Ray};
+use sl_geometry::{Bvh, Frame, Ray, intersect_triangle};
 
 /// Directions the disc is probed in, each standing for an equal sector.
 const SECTORS: usize = 8;
@@ -109,7 +109,7 @@ impl DiscRegion {
         let eps = 64.0 * f32::EPSILON * x.abs().max_element();
         let origin = x + n * (LIFT * r).max(eps);
         let walls = Walls::probe(bvh, origin, &frame, n, r, normal_cos_min);
-        let under = Underside {
+        let mut under = Underside {
             bvh,
             origin,
             frame: &frame,
@@ -117,10 +117,12 @@ impl DiscRegion {
             r,
             lift: origin.distance(x),
             normal_cos_min,
+            home: None,
         };
+        under.home = under.surface_under(Vec2::ZERO).map(|tri| bvh.mesh().vertices(tri));
         // Only where the scene holds the disc's own surface under its
         // centre: a BVH without it (a caller's stand-in) cuts no edge.
-        let ends: [Option<Vec2>; SECTORS] = if under.holds_surface(Vec2::ZERO) {
+        let ends: [Option<Vec2>; SECTORS] = if under.home.is_some() {
             // A sector a wall bounds is not searched for an edge (the
             // surface runs on to the wall's foot, or a wall stands on it).
             std::array::from_fn(|k| {
@@ -316,18 +318,40 @@ struct Underside<'a> {
     r: f32,
     lift: f32,
     normal_cos_min: f32,
+    /// The vertices of the triangle under the disc's centre, once found.
+    home: Option<[Vec3; 3]>,
 }
 
 impl Underside<'_> {
-    /// Whether a surface that would hold the disc's photons lies under the
-    /// plane point `q` (local coordinates) within the search sphere.
-    fn holds_surface(&self, q: Vec2) -> bool {
+    /// The ray along `−n` from above plane point `q` (local coordinates)
+    /// and how far it may run: to the search sphere's depth there.
+    fn ray_under(&self, q: Vec2) -> (Ray, f32) {
         let depth = (self.r * self.r - q.length_squared()).max(0.0).sqrt() + 2.0 * self.lift;
         let from = self.origin + self.frame.to_world(Vec3::new(q.x, q.y, 0.0));
+        (Ray::new(from, -self.n), depth)
+    }
+
+    /// The triangle that would hold the disc's photons under plane point
+    /// `q` within the search sphere, if any.
+    fn surface_under(&self, q: Vec2) -> Option<u32> {
+        let (ray, depth) = self.ray_under(q);
         // The hit's triangle alone: its normal, not a full interaction.
         self.bvh
-            .intersect_triangle_hit(&Ray::new(from, -self.n), depth)
-            .is_some_and(|(tri, _)| self.bvh.mesh().geometric_normal(tri).dot(self.n).abs() > self.normal_cos_min)
+            .intersect_triangle_hit(&ray, depth)
+            .map(|(tri, _)| tri)
+            .filter(|&tri| self.bvh.mesh().geometric_normal(tri).dot(self.n).abs() > self.normal_cos_min)
+    }
+
+    /// Whether a surface that would hold the disc's photons lies under
+    /// plane point `q`. The triangle under the centre mostly lies under the
+    /// rest of the disc too: one (watertight, as the BVH's) triangle test
+    /// before a traversal.
+    fn holds_surface(&self, q: Vec2) -> bool {
+        let under_home = self.home.is_some_and(|v| {
+            let (ray, depth) = self.ray_under(q);
+            intersect_triangle(&ray, depth, v).is_some()
+        });
+        under_home || self.surface_under(q).is_some()
     }
 
     /// Where the surface ends along unit direction `w` within `span`, if
