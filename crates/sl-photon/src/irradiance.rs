@@ -237,8 +237,10 @@ impl PrecomputedIrradiance {
                 j as usize * self.every,
                 self.every,
                 &self.estimate,
-                classes,
-                Some(bvh),
+                EstimateScope {
+                    high: classes,
+                    bounds: Some(bvh),
+                },
                 &mut scratch,
             );
             SiteEstimate { parts, radius2 }
@@ -463,8 +465,8 @@ fn visible(x: Vec3, n: Vec3, y: Vec3, ny: Vec3, bvh: &Bvh) -> bool {
 mod tests {
     use super::*;
 
-    /// A scene that occludes nothing and bounds no disc: empty.
-    fn far_away_bvh() -> Bvh {
+    /// A scene that occludes nothing and bounds no disc.
+    fn empty_bvh() -> Bvh {
         Bvh::build(sl_geometry::TriangleMesh::default())
     }
 
@@ -502,7 +504,7 @@ mod tests {
         let est = Estimate { k: 20, max_radius: 0.3 };
         let pre = PrecomputedIrradiance::build(map, 4, &est);
         assert_eq!(pre.len(), 100);
-        let (mut s, bvh) = (Vec::new(), far_away_bvh());
+        let (mut s, bvh) = (Vec::new(), empty_bvh());
         let e = pre.lookup(Vec3::new(0.5, 0.0, 0.5), Vec3::Y, &bvh, &mut s);
         // 0.01 W per 0.0025 m² = 4 W/m² in the interior.
         assert!((e.x - 4.0).abs() < 1.5, "{e}");
@@ -543,7 +545,7 @@ mod tests {
         let bvh = Bvh::build(wall);
         let mut s = Vec::new();
         let behind = Vec3::new(0.005, 0.0, 0.1);
-        let blind = far_away_bvh();
+        let blind = empty_bvh();
         assert!(
             pre.lookup(behind, Vec3::Y, &blind, &mut s).x > 0.0,
             "a lookup blind to the wall leaks"
@@ -604,7 +606,7 @@ mod tests {
         };
         let ratio = mean_near_edge(&top);
         assert!((ratio - 1.0).abs() < 0.03, "at the edge: {ratio} of the irradiance");
-        let blind = mean_near_edge(&far_away_bvh());
+        let blind = mean_near_edge(&empty_bvh());
         assert!(blind < 0.9, "blind to the edge: {blind}");
     }
 
@@ -652,7 +654,7 @@ mod tests {
     /// The mean visible lookup at 40,000 random points of the floor square
     /// `[1, side − 1]²` (a disc radius from its edges), stream `seed`.
     fn mean_lookup(pre: &PrecomputedIrradiance, side: f32, seed: u64) -> f64 {
-        let (bvh, mut s) = (far_away_bvh(), Vec::new());
+        let (bvh, mut s) = (empty_bvh(), Vec::new());
         let mut q = sl_geometry::sampling::RandomStream::keyed(seed, 0, 0);
         let m = 40_000;
         let sum: f64 = (0..m)
@@ -744,7 +746,7 @@ mod tests {
             })
             .collect();
         let pre = PrecomputedIrradiance::build(PhotonMap::new(photons, 400), 1, &Estimate { k: 40, max_radius: 0.3 });
-        let bvh = far_away_bvh();
+        let bvh = empty_bvh();
         let mut s = Vec::new();
         let x = Vec3::new(0.5, 0.0, 0.5);
         let all = pre.lookup_visible_within(x, Vec3::Y, 1, Part::All, &bvh, &mut s).x;
@@ -780,7 +782,7 @@ mod tests {
         let est = Estimate { k: 30, max_radius: 0.5 };
         let map = PhotonMap::new(photons.clone(), 1600);
         let pre = PrecomputedIrradiance::build_split(map.clone(), high.clone(), 4, &est);
-        let bvh = far_away_bvh();
+        let bvh = empty_bvh();
         let traditional = PrecomputedIrradiance::build(map, 4, &est);
         let low_only: Vec<Photon> = photons
             .iter()

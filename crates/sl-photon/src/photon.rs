@@ -411,12 +411,11 @@ impl PhotonMap {
         site: usize,
         every: usize,
         est: &Estimate,
-        high: Option<&[bool]>,
-        bvh: Option<&Bvh>,
+        scope: EstimateScope,
         scratch: &mut Vec<Neighbour>,
     ) -> (Parts, f32) {
         let p = &self.photons[site];
-        let boundary = bvh.map(|bvh| (bvh, p.position, p.normal()));
+        let (high, boundary) = (scope.high, scope.bounds.map(|bvh| (bvh, p.position, p.normal())));
         if every >= 2 && self.photons.len() > 1 {
             let scale = self.gather_non_sites(p.position, p.normal(), est, every, scratch);
             let (e, r2) = self.disc_estimate(est, None, |_| true, high, boundary, scratch);
@@ -526,17 +525,20 @@ impl PhotonMap {
             (est.max_radius * est.max_radius, scratch)
         };
         let r2 = r2.max(est.min_radius() * est.min_radius());
-        // No photon the estimate would count: zero, whatever the region
-        // (the probe's rays are most of a sparse estimate's cost).
-        let mut counts = |nb: &Neighbour| Some(nb.index) != site && accept(&self.photons[nb.index as usize]);
-        if !inside.iter().any(&mut counts) {
-            return (Parts::default(), r2);
-        }
-        let region = boundary.and_then(|(bvh, x, n)| DiscRegion::probe(bvh, x, n, r2.sqrt(), NORMAL_COS_MIN));
+        // The region is probed at the first photon that counts: an estimate
+        // with none is zero whatever its region, and the probe's rays are
+        // most of a sparse estimate's cost.
+        let mut region: Option<Option<DiscRegion>> = None;
         let (mut flux, mut flux_high) = (glam::DVec3::ZERO, glam::DVec3::ZERO);
         for nb in inside {
             let p = &self.photons[nb.index as usize];
-            if region.as_ref().is_none_or(|r| r.contains(p.position)) && counts(nb) {
+            if Some(nb.index) == site || !accept(p) {
+                continue;
+            }
+            let region = region.get_or_insert_with(|| {
+                boundary.and_then(|(bvh, x, n)| DiscRegion::probe(bvh, x, n, r2.sqrt(), NORMAL_COS_MIN))
+            });
+            if region.as_ref().is_none_or(|r| r.contains(p.position)) {
                 let f = p.flux().as_dvec3();
                 flux += f;
                 if high.is_some_and(|h| h[nb.index as usize]) {
@@ -544,7 +546,7 @@ impl PhotonMap {
                 }
             }
         }
-        let area = std::f64::consts::PI * r2 as f64 * region.map_or(1.0, |r| r.share());
+        let area = std::f64::consts::PI * r2 as f64 * region.flatten().map_or(1.0, |r| r.share());
         (
             Parts {
                 all: (flux / area).as_vec3(),
@@ -646,8 +648,16 @@ mod tests {
                 continue;
             }
             m += 1;
-            at_sites += map.irradiance_at_photon(i, 1, &est, None, None, &mut s).0.all.x as f64;
-            at_sites4 += map.irradiance_at_photon(i - i % 4, 4, &est, None, None, &mut s).0.all.x as f64;
+            at_sites += map
+                .irradiance_at_photon(i, 1, &est, EstimateScope::default(), &mut s)
+                .0
+                .all
+                .x as f64;
+            at_sites4 += map
+                .irradiance_at_photon(i - i % 4, 4, &est, EstimateScope::default(), &mut s)
+                .0
+                .all
+                .x as f64;
             let q = Vec3::new(0.5 + r.uniform(), 0.0, 0.5 + r.uniform());
             at_points += map.irradiance(q, Vec3::Y, &est, &mut s).x as f64;
         }
