@@ -518,16 +518,47 @@ impl FinalGather {
                         (j as f32 + state.rng.uniform()) / ny as f32,
                     )
                 };
-                let dir = frame.to_world(sample_cosine_hemisphere(u));
-                if dir.dot(x.n_geom) * n.dot(x.n_geom) <= 0.0 {
-                    continue; // below the geometric surface: no light from there
-                }
-                let (l, _) = self.gather_ray(scene, maps, gp, spawn_ray(&sp, dir), state);
-                sum += l.as_dvec3();
+                sum += self
+                    .gather_direction(scene, maps, gp, (&sp, &frame, u), state)
+                    .as_dvec3();
             }
         }
         state.rng.end_sub_samples();
         (sum / (nx * ny) as f64).as_vec3()
+    }
+
+    /// One gather ray's radiance at `gp` from a uniform cosine direction:
+    /// one term of [`FinalGather::gather`]'s mean, unstratified (the
+    /// allocation pilot's samples).
+    pub(crate) fn gather_sample(
+        &self,
+        scene: &Scene,
+        maps: (&PhotonMaps, &PrecomputedIrradiance),
+        gp: &GatherPoint,
+        state: &mut SampleState,
+    ) -> Vec3 {
+        let (sp, frame) = (gp.hit.surface_point(), Frame::from_z(gp.n));
+        let u = state.rng.uniform2();
+        self.gather_direction(scene, maps, gp, (&sp, &frame, u), state)
+    }
+
+    /// The radiance of the gather ray of `gp` along the cosine-hemisphere
+    /// direction of `u` in `frame` (around `gp.n`), spawned at `sp`; zero
+    /// below the geometric surface.
+    fn gather_direction(
+        &self,
+        scene: &Scene,
+        maps: (&PhotonMaps, &PrecomputedIrradiance),
+        gp: &GatherPoint,
+        (sp, frame, u): (&sl_geometry::SurfacePoint, &Frame, Vec2),
+        state: &mut SampleState,
+    ) -> Vec3 {
+        let (x, n) = (&gp.hit, gp.n);
+        let dir = frame.to_world(sample_cosine_hemisphere(u));
+        if dir.dot(x.n_geom) * n.dot(x.n_geom) <= 0.0 {
+            return Vec3::ZERO; // below the geometric surface: no light from there
+        }
+        self.gather_ray(scene, maps, gp, spawn_ray(sp, dir), state).0
     }
 
     /// Radiance a gather ray brings back: the precomputed irradiance at its
@@ -938,7 +969,7 @@ fn caustic_irradiance(
 }
 
 #[cfg(test)]
-mod tests {
+pub(crate) mod tests {
     use super::*;
 
     #[test]
@@ -1013,7 +1044,7 @@ mod tests {
     /// pilot's gather points (64 × 48 rays through the config's camera), in
     /// both rooms — where the tree read lower than the contribution's
     /// table (issue 14).
-    fn door_gap() -> (Scene, crate::PhotonPass, Vec<GatherPoint>) {
+    pub(crate) fn door_gap() -> (Scene, crate::PhotonPass, Vec<GatherPoint>) {
         use crate::{Pilot, PilotSettings};
         let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../../scenes/door-gap.gltf");
         let aspect = 64.0 / 48.0; // = the settings' default 4:3

@@ -62,6 +62,7 @@
 //! assert!((l.x - 0.5 / std::f32::consts::PI * 10.0).abs() < 1e-4);
 //! ```
 
+mod allocation;
 mod aov;
 mod dimensions;
 mod final_gather;
@@ -73,6 +74,9 @@ mod pilot;
 mod visibility;
 mod walk;
 
+pub use allocation::{
+    ALLOCATION_PILOT_WIDTH, ALLOCATION_RAYS, ExplicitShare, GATHER_COST_IN_EXPLICIT_RAYS, MAX_EXPLICIT_PER_GATHER_RAY,
+};
 pub use aov::{SurfaceFeatures, surface_features};
 pub use final_gather::{
     AUTO_TREE_VOXELS, ExplicitTarget, FinalGather, GatherPoint, GatherScratch, HighEnergy, PhotonMaps,

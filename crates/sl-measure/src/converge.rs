@@ -21,9 +21,10 @@
 use crate::MeasureError;
 use crate::plot::{Curve, LogLogPlot, write_plot};
 use sl_render::RenderError;
-use sl_render::config::LoadedConfig;
+use sl_render::config::{Config, LoadedConfig};
 use sl_render::metrics::ImageError;
 use sl_render::pipeline::{load_scene, read_reference, render_prepared};
+use sl_render::report::Report;
 use std::collections::BTreeMap;
 use std::fmt::Write as _;
 use std::path::{Path, PathBuf};
@@ -194,10 +195,29 @@ fn budgets(settings: &ConvergeSettings, base: &LoadedConfig) -> Result<Vec<Vec<S
             vec![
                 format!("image.spp={}", c.image.spp.saturating_mul(f)),
                 format!("gather.stratified={}", c.gather.stratified.saturating_mul(f)),
-                format!("gather.explicit={}", c.gather.explicit.saturating_mul(f)),
             ]
+            .into_iter()
+            // "auto" keeps its share per gather ray as the gather rays grow.
+            .chain(
+                c.gather
+                    .explicit
+                    .per_pixel()
+                    .map(|n| format!("gather.explicit={}", n.saturating_mul(f))),
+            )
+            .collect()
         })
         .collect())
+}
+
+/// The explicit rays per pixel a render of `c` took: the config's, or
+/// what `"auto"` chose (0 without a split).
+fn explicit_per_pixel(c: &Config, report: &Report) -> u32 {
+    c.gather.explicit.per_pixel().unwrap_or_else(|| {
+        report.counts.explicit_share.map_or(0, |s| {
+            let spp = c.image.spp.max(1);
+            s.per_gather_ray * (c.gather.stratified / spp).max(1) * spp
+        })
+    })
 }
 
 /// A config with the budget applied and its output files switched off
@@ -254,7 +274,7 @@ pub fn converge(
             let point = ConvergePoint {
                 index,
                 overrides,
-                counts: [c.image.spp, c.gather.stratified, c.gather.explicit],
+                counts: [c.image.spp, c.gather.stratified, explicit_per_pixel(c, &outcome.report)],
                 seconds,
                 error: outcome.error.expect("rendered with a reference"),
             };

@@ -313,9 +313,12 @@ pub struct GatherConfig {
     /// Stratified final-gather rays per pixel (shared among its `spp`
     /// camera samples: each gathers `max(1, stratified / spp)`).
     pub stratified: u32,
-    /// Explicit rays per pixel towards high-energy voxels (shared by its
-    /// camera samples like `stratified`).
-    pub explicit: u32,
+    /// Explicit rays towards high-energy voxels: `"auto"` (the default:
+    /// each camera sample takes the share per gather ray that a pilot of
+    /// the view finds least noisy for its cost, `sl_gather::ExplicitShare`)
+    /// or so many per pixel (shared by its camera samples like
+    /// `stratified`).
+    pub explicit: ExplicitRays,
     /// How explicit rays are spread over voxels: `"contribution"` (ours,
     /// the default), `"auto"` (`"contribution"` over at most
     /// `sl_gather::AUTO_TREE_VOXELS` voxels, `"tree"` over more),
@@ -339,7 +342,7 @@ impl Default for GatherConfig {
         Self {
             mode: GatherMode::Final,
             stratified: 48,
-            explicit: 230,
+            explicit: ExplicitRays::Auto,
             // "auto": the contribution table over few voxels, the light
             // tree over many, where the table's O(n) per gather point made
             // the split slower than the path tracer at equal error (the door
@@ -353,6 +356,68 @@ impl Default for GatherConfig {
             target: ExplicitTarget::Photon,
             secondary_within: sl_gather::SECONDARY_WITHIN,
         }
+    }
+}
+
+/// `gather.explicit`: how many explicit rays a camera sample takes.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum ExplicitRays {
+    /// The share per gather ray that the allocation pilot chooses
+    /// (`sl_gather::ExplicitShare`).
+    Auto,
+    /// So many per pixel, shared by its camera samples (each takes
+    /// `max(1, n / spp)`); the paper's Fig. 3 takes 230 with 48 gather rays.
+    PerPixel(u32),
+}
+
+impl ExplicitRays {
+    /// The rays per pixel, when fixed.
+    pub fn per_pixel(self) -> Option<u32> {
+        match self {
+            ExplicitRays::Auto => None,
+            ExplicitRays::PerPixel(n) => Some(n),
+        }
+    }
+}
+
+impl std::fmt::Display for ExplicitRays {
+    /// As a config writes it: `auto` or the number.
+    fn fmt(&self, f: &mut std::fmt::Formatter) -> std::fmt::Result {
+        match self {
+            ExplicitRays::Auto => f.write_str("auto"),
+            ExplicitRays::PerPixel(n) => write!(f, "{n}"),
+        }
+    }
+}
+
+/// A config's `"auto"` or a whole number of rays; anything else is an
+/// error that lists both.
+impl<'de> Deserialize<'de> for ExplicitRays {
+    fn deserialize<D: serde::Deserializer<'de>>(d: D) -> Result<Self, D::Error> {
+        struct RaysVisitor;
+        impl serde::de::Visitor<'_> for RaysVisitor {
+            type Value = ExplicitRays;
+            fn expecting(&self, f: &mut std::fmt::Formatter) -> std::fmt::Result {
+                f.write_str("\"auto\" or a whole number of rays per pixel")
+            }
+            fn visit_i64<E: serde::de::Error>(self, n: i64) -> Result<ExplicitRays, E> {
+                u32::try_from(n)
+                    .map(ExplicitRays::PerPixel)
+                    .map_err(|_| E::invalid_value(serde::de::Unexpected::Signed(n), &self))
+            }
+            fn visit_u64<E: serde::de::Error>(self, n: u64) -> Result<ExplicitRays, E> {
+                u32::try_from(n)
+                    .map(ExplicitRays::PerPixel)
+                    .map_err(|_| E::invalid_value(serde::de::Unexpected::Unsigned(n), &self))
+            }
+            fn visit_str<E: serde::de::Error>(self, s: &str) -> Result<ExplicitRays, E> {
+                match s {
+                    "auto" => Ok(ExplicitRays::Auto),
+                    _ => Err(E::invalid_value(serde::de::Unexpected::Str(s), &self)),
+                }
+            }
+        }
+        d.deserialize_any(RaysVisitor)
     }
 }
 
@@ -1011,6 +1076,16 @@ mod tests {
                 "`photons.radius`",
                 "\"auto\" or a length in metres",
             ),
+            (
+                "[gather]\nexplicit = \"many\"\n",
+                "`gather.explicit`",
+                "\"auto\" or a whole number of rays per pixel",
+            ),
+            (
+                "[gather]\nexplicit = -3\n",
+                "`gather.explicit`",
+                "\"auto\" or a whole number of rays per pixel",
+            ),
         ];
         for (text, key, allowed) in cases {
             check_err(
@@ -1049,6 +1124,20 @@ mod tests {
             .unwrap()
             .config;
         assert_eq!(c.gather.selection, VoxelSelection::Auto);
+        // gather.explicit: "auto" by default, a bare or quoted word, or a count.
+        assert_eq!(c.gather.explicit, ExplicitRays::Auto);
+        for (set, rays) in [
+            ("gather.explicit=auto", ExplicitRays::Auto),
+            ("gather.explicit=\"auto\"", ExplicitRays::Auto),
+            ("gather.explicit=230", ExplicitRays::PerPixel(230)),
+        ] {
+            let c = LoadedConfig::load(&p, &[set.into()]).unwrap().config;
+            assert_eq!(c.gather.explicit, rays, "{set}");
+            assert_eq!(
+                c.gather.explicit.to_string(),
+                set.split('=').nth(1).unwrap().trim_matches('"')
+            );
+        }
     }
 
     /// A value of the wrong type was reported by line and value only

@@ -10,13 +10,14 @@ use crate::output::{ExrLayer, read_exr, write_exr_layers, write_json, write_png}
 use crate::passes::{PassImage, PassSample};
 use crate::report::{
     CacheCounts, Counts, EmissionCounts, ErrorReport, ImageReport, MapCounts, Pass1Counts, Pass1Seconds, PassCounts,
-    PhotonCounts, RayReport, Report, Seconds, SplitCounts, TileReport, VisibilityCounts,
+    PhotonCounts, RayReport, Report, Seconds, ShareCounts, SplitCounts, TileReport, VisibilityCounts,
 };
 use crate::stages::{CacheSource, Pass1, Pass1Source, Stages, job_camera, prepare_scene};
 use crate::tiles::Tile;
 use sl_gather::{
-    EavgRule, EmissionRule, FinalGather, GatherScratch, MapSkipped, MapStats, PathTracer, PhotonMaps, PhotonPass,
-    PhotonSettings, PhotonStats, PilotSettings, RayCounts, SampleState, SplitRule, VisibilityTable, VoxelSelection,
+    EavgRule, EmissionRule, ExplicitShare, FinalGather, GatherScratch, MapSkipped, MapStats, PathTracer, PhotonMaps,
+    PhotonPass, PhotonSettings, PhotonStats, Pilot, PilotSettings, RayCounts, SampleState, SplitRule, VisibilityTable,
+    VoxelSelection,
 };
 use sl_scene::{Camera, ImportOptions, Scene, load_gltf};
 use sl_split::EmaxRule;
@@ -322,7 +323,7 @@ fn eavg_words(cfg: &Config, s: &sl_gather::SplitStats) -> String {
 }
 
 /// The plan items of pass 2's gathering over `pass`.
-fn gather_plan(cfg: &Config, pass: &PhotonPass, plan: &mut Vec<PlanItem>) {
+fn gather_plan(cfg: &Config, pass: &PhotonPass, explicit: &ExplicitPerSample, plan: &mut Vec<PlanItem>) {
     let (high, irradiance) = (&pass.high, &pass.irradiance);
     plan.push(PlanItem {
         part: PlanPart::ExplicitSampling,
@@ -331,8 +332,9 @@ fn gather_plan(cfg: &Config, pass: &PhotonPass, plan: &mut Vec<PlanItem>) {
             let (asked, voxels) = (cfg.gather.selection, h.split.voxels.len());
             let drawn = asked.resolve(voxels);
             format!(
-                "{} rays per pixel, selection \"{}\"{}, target \"{}\"",
-                cfg.image.spp * (cfg.gather.explicit / cfg.image.spp).max(1),
+                "{} rays per pixel{}, selection \"{}\"{}, target \"{}\"",
+                cfg.image.spp * explicit.rays,
+                explicit.why,
                 asked.name(),
                 if drawn == asked {
                     String::new()
@@ -525,6 +527,64 @@ fn learn_visibility(
         rays_per_region: s.rays_per_region,
     });
     Some(table)
+}
+
+/// The explicit rays a camera sample takes, and why (the plan's words).
+struct ExplicitPerSample {
+    rays: u32,
+    why: String,
+}
+
+/// `gather.explicit` per camera sample: `max(1, n / spp)` of a fixed `n`;
+/// with `"auto"` the allocation pilot's share per gather ray times
+/// `gather`'s gather rays (`sl_gather::ExplicitShare`, traced from
+/// `camera` with cfg's seed: part of pass 2), with its counts and seconds.
+fn explicit_per_sample(
+    cfg: &Config,
+    (scene, camera): (&Scene, &Camera),
+    (gather, maps): (&FinalGather, &PhotonMaps),
+    report: &mut ReportParts,
+) -> ExplicitPerSample {
+    let fixed = match cfg.gather.explicit.per_pixel() {
+        Some(n) => Some((n / cfg.image.spp).max(1)),
+        None => maps.high.is_none().then_some(1), // no high part: nothing to share
+    };
+    if let Some(rays) = fixed {
+        return ExplicitPerSample {
+            rays,
+            why: String::new(),
+        };
+    }
+    let t = Instant::now();
+    let pilot = PilotSettings {
+        camera: *camera,
+        aspect: cfg.image.width as f32 / cfg.image.height as f32,
+        width: sl_gather::ALLOCATION_PILOT_WIDTH,
+        max_depth: cfg.integrator.max_depth,
+        seed: cfg.seed,
+    };
+    let points = Pilot::trace(scene, &pilot).gather_points;
+    let Some(share) = ExplicitShare::measure(gather, scene, maps, &points, cfg.seed) else {
+        return ExplicitPerSample {
+            rays: 1,
+            why: " (\"auto\": no pilot gather point gathers)".into(),
+        };
+    };
+    report.seconds.explicit_share = Some(t.elapsed().as_secs_f64());
+    report.counts.explicit_share = Some(ShareCounts {
+        points: share.points,
+        low_sigma: share.low_sigma,
+        high_sigma: share.high_sigma,
+        optimum: share.optimum.is_finite().then_some(share.optimum),
+        per_gather_ray: share.per_gather_ray,
+    });
+    ExplicitPerSample {
+        rays: share.per_gather_ray * gather.gather_rays,
+        why: format!(
+            " (\"auto\": {} per gather ray; at {} pilot points one gather ray's deviation {:.3e}, one explicit ray's {:.3e}: optimum {:.2})",
+            share.per_gather_ray, share.points, share.low_sigma, share.high_sigma, share.optimum
+        ),
+    }
 }
 
 /// The `[irradiance_cache]` settings of `cfg` as sl-gather takes them.
@@ -1016,16 +1076,19 @@ fn render_scene(
         Method::Photon => {
             let shared = shared_pass1(stages, cfg, (scene, digest), pool, &mut report)?;
             let pass1 = &shared.pass;
-            gather_plan(cfg, pass1, &mut report.plan);
             crate::interrupt::check()?;
             let table = pool.install(|| learn_visibility(cfg, (scene, &camera), pass1, &mut report));
             let maps = photon_maps(cfg, pass1, table.as_ref());
-            let integrator = FinalGather {
+            let mut integrator = FinalGather {
                 max_depth: cfg.integrator.max_depth,
                 gather_rays: (cfg.gather.stratified / spp).max(1),
-                explicit_rays: (cfg.gather.explicit / spp).max(1),
+                explicit_rays: 1,
                 secondary_within: cfg.gather.secondary_within,
             };
+            let explicit =
+                pool.install(|| explicit_per_sample(cfg, (scene, &camera), (&integrator, &maps), &mut report));
+            integrator.explicit_rays = explicit.rays;
+            gather_plan(cfg, pass1, &explicit, &mut report.plan);
             let cache_view = CacheView {
                 cfg,
                 digest,

@@ -186,6 +186,9 @@ pub struct Seconds {
     /// Learning the visibility table (`gather.selection = "visibility"`).
     #[serde(skip_serializing_if = "Option::is_none")]
     pub visibility: Option<f64>,
+    /// The allocation pilot of `gather.explicit = "auto"`.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub explicit_share: Option<f64>,
     /// Building the irradiance cache (0 when reused or read).
     #[serde(skip_serializing_if = "Option::is_none")]
     pub cache: Option<f64>,
@@ -210,6 +213,7 @@ impl Seconds {
             pass1,
             pass1_load,
             visibility,
+            explicit_share,
             cache,
             cache_load,
             render,
@@ -227,6 +231,7 @@ impl Seconds {
         for (a, b) in [
             (&mut self.pass1_load, pass1_load),
             (&mut self.visibility, visibility),
+            (&mut self.explicit_share, explicit_share),
             (&mut self.cache, cache),
             (&mut self.cache_load, cache_load),
         ] {
@@ -288,6 +293,9 @@ pub struct Counts {
     /// The visibility table (`gather.selection = "visibility"`).
     #[serde(skip_serializing_if = "Option::is_none")]
     pub visibility: Option<VisibilityCounts>,
+    /// The explicit rays' share (`gather.explicit = "auto"`).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub explicit_share: Option<ShareCounts>,
 }
 
 impl Counts {
@@ -307,6 +315,7 @@ impl Counts {
             records_estimated,
             irradiance_cache,
             visibility: _,
+            explicit_share: _,
         } = other;
         self.rays.by_kind.add(&rays.by_kind);
         self.rays.total += rays.total;
@@ -500,6 +509,23 @@ pub struct CacheCounts {
     /// Gather and explicit rays per pixel, records' and fallbacks' together.
     #[serde(skip_serializing_if = "Option::is_none")]
     pub gather_rays_per_pixel: Option<f64>,
+}
+
+/// `counts.explicit_share`: what the allocation pilot measured and chose
+/// (`sl_gather::ExplicitShare`).
+#[derive(Clone, Copy, Debug, Serialize, Deserialize)]
+pub struct ShareCounts {
+    /// Pilot gather points that gathered.
+    pub points: usize,
+    /// One gather ray's standard deviation (luminance).
+    pub low_sigma: f64,
+    /// One explicit ray's.
+    pub high_sigma: f64,
+    /// The optimal explicit rays per gather ray, unrounded (none: the low
+    /// part had no variance, so no share is too large).
+    pub optimum: Option<f64>,
+    /// Explicit rays per gather ray, as taken.
+    pub per_gather_ray: u32,
 }
 
 /// `counts.visibility`: the visibility table.
