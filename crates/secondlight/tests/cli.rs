@@ -325,9 +325,10 @@ fn converge_writes_csv_plots_and_summary() {
     assert_eq!(lines.len(), 4, "{csv}");
     assert!(lines[0].starts_with("config,label,point,overrides,spp,stratified,explicit,seconds_total"));
     assert!(lines[0].ends_with("relmse,rmse,ssim") && lines[0].contains("seconds_render"));
-    // The default series doubles the sample counts: 1, 2, 4 spp.
+    // The default series doubles the sample counts: 1, 2, 4 spp; the
+    // explicit rays are "auto" (no override) and a path tracer takes none.
     assert!(
-        lines[3].contains("image.spp=4") && lines[3].contains(",4,192,920,"),
+        lines[3].contains("image.spp=4") && lines[3].contains(",4,192,0,") && !lines[3].contains("gather.explicit"),
         "{csv}"
     );
     assert!(String::from_utf8_lossy(&out.stdout).contains("| c | 3 |"));
