@@ -279,6 +279,93 @@ pub fn sample_uniform_triangle(u: Vec2) -> [f32; 3] {
     [b0, b1, 1.0 - b0 - b1]
 }
 
+/// A triangle seen from a point as a spherical triangle of the unit
+/// directions to its vertices, for sampling directions uniform in the
+/// solid angle it subtends (Arvo 1995, "Stratified sampling of spherical
+/// triangles"). Computed in f64: the angles' excess over π is the area,
+/// and in f32 it would be rounding noise below a few millisteradians.
+#[derive(Clone, Copy, Debug)]
+pub struct SphericalTriangle {
+    /// The triangle.
+    v: [Vec3; 3],
+    /// The point it is seen from.
+    p: Vec3,
+    /// Unit directions from `p` to the vertices.
+    dirs: [glam::DVec3; 3],
+    /// The angle at the first vertex.
+    alpha: f64,
+    /// The solid angle (sr).
+    pub area: f64,
+}
+
+impl SphericalTriangle {
+    /// Triangle `v` seen from `p`; `None` when it subtends no solid angle
+    /// (seen edge-on, degenerate, or `p` on a vertex).
+    pub fn new(v: [Vec3; 3], p: Vec3) -> Option<Self> {
+        let [a, b, c] = v.map(|x| (x - p).as_dvec3().normalize_or_zero());
+        let unit = |x: glam::DVec3| (x.length_squared() > 0.0).then(|| x.normalize());
+        // The great circles through each pair of vertices, by their normals.
+        let (n_ab, n_bc, n_ca) = (unit(a.cross(b))?, unit(b.cross(c))?, unit(c.cross(a))?);
+        let angle = |x: glam::DVec3, y: glam::DVec3| x.cross(y).length().atan2(x.dot(y));
+        // The angles at a, b and c; the area is their excess over π (Girard).
+        let alpha = angle(n_ab, -n_ca);
+        let area = alpha + angle(n_bc, -n_ab) + angle(n_ca, -n_bc) - std::f64::consts::PI;
+        (area > 0.0).then_some(SphericalTriangle {
+            v,
+            p,
+            dirs: [a, b, c],
+            alpha,
+            area,
+        })
+    }
+
+    /// The barycentrics of the point on the triangle's plane that the
+    /// direction of `u` meets (uniform in solid angle: pdf `1/area`). The
+    /// sub-triangle of area `u.x · area` fixes its third vertex `c'` on the
+    /// arc from `a` to `c` (its angle at `c'` by Girard), and `u.y` places
+    /// the direction on the arc from `b` to `c'` so that area stays uniform.
+    pub fn sample(&self, u: Vec2) -> [f32; 3] {
+        use glam::DVec3;
+        let [a, b, c] = self.dirs;
+        let unit = |x: DVec3| x.try_normalize().unwrap_or(DVec3::ZERO);
+        let (sin_alpha, cos_alpha) = self.alpha.sin_cos();
+        let (sin_sub, cos_sub) = (std::f64::consts::PI + u.x as f64 * self.area).sin_cos();
+        let sin_phi = sin_sub * cos_alpha - cos_sub * sin_alpha;
+        let cos_phi = cos_sub * cos_alpha + sin_sub * sin_alpha;
+        let k1 = cos_phi + cos_alpha;
+        let k2 = sin_phi - sin_alpha * a.dot(b);
+        let denominator = (k2 * sin_phi + k1 * cos_phi) * sin_alpha;
+        let cos_arc = if denominator == 0.0 {
+            1.0
+        } else {
+            ((k2 + (k2 * cos_phi - k1 * sin_phi) * cos_alpha) / denominator).clamp(-1.0, 1.0)
+        };
+        let sin_arc = (1.0 - cos_arc * cos_arc).max(0.0).sqrt();
+        let c_sub = cos_arc * a + sin_arc * unit(c - c.dot(a) * a);
+        let cos_theta = 1.0 - u.y as f64 * (1.0 - c_sub.dot(b));
+        let sin_theta = (1.0 - cos_theta * cos_theta).max(0.0).sqrt();
+        let w = cos_theta * b + sin_theta * unit(c_sub - c_sub.dot(b) * b);
+        // Where w meets the triangle's plane (Möller–Trumbore), clamped
+        // into the triangle against rounding.
+        let v = self.v.map(Vec3::as_dvec3);
+        let (e1, e2) = (v[1] - v[0], v[2] - v[0]);
+        let s1 = w.cross(e2);
+        let divisor = s1.dot(e1);
+        if divisor == 0.0 {
+            return [1.0 / 3.0; 3];
+        }
+        let o = self.p.as_dvec3() - v[0];
+        let b1 = (o.dot(s1) / divisor).clamp(0.0, 1.0);
+        let b2 = (w.dot(o.cross(e1)) / divisor).clamp(0.0, 1.0);
+        let (b1, b2) = if b1 + b2 > 1.0 {
+            (b1 / (b1 + b2), b2 / (b1 + b2))
+        } else {
+            (b1, b2)
+        };
+        [(1.0 - b1 - b2) as f32, b1 as f32, b2 as f32]
+    }
+}
+
 /// A point on the unit disc, uniform in area (Shirley–Chiu concentric map).
 #[inline]
 pub fn sample_uniform_disk_concentric(u: Vec2) -> Vec2 {

@@ -10,7 +10,7 @@ use crate::spectrum::luminance;
 use crate::texture::Texture;
 use glam::{DVec3, Vec2, Vec3};
 use sl_geometry::sampling::{
-    Distribution1d, UNIFORM_SPHERE_PDF, sample_cosine_hemisphere, sample_uniform_disk_concentric,
+    Distribution1d, SphericalTriangle, UNIFORM_SPHERE_PDF, sample_cosine_hemisphere, sample_uniform_disk_concentric,
     sample_uniform_sphere, sample_uniform_triangle,
 };
 use sl_geometry::{Bounds3, Frame, SurfacePoint, gamma};
@@ -487,7 +487,11 @@ impl Light {
                 ref texture,
                 ..
             } => {
-                let (b, relative) = sample_area_point(texture.as_deref(), u);
+                let spherical = texture.is_none().then(|| by_solid_angle(vertices, p)).flatten();
+                let (b, relative) = match &spherical {
+                    Some(t) => (t.sample(u), None),
+                    None => sample_area_point(texture.as_deref(), u),
+                };
                 let (a, c, e) = (vertices[0] * b[0], vertices[1] * b[1], vertices[2] * b[2]);
                 let y = a + c + e;
                 let y_err = (a.abs() + c.abs() + e.abs()) * gamma(6);
@@ -501,9 +505,10 @@ impl Light {
                 if cos_l <= 0.0 {
                     return None; // p is behind the emitting face
                 }
-                let pdf = match relative {
-                    None => d2 / (cos_l * area),
-                    Some(r) => d2 * r / (cos_l * area),
+                let pdf = match (&spherical, relative) {
+                    (Some(t), _) => (1.0 / t.area) as f32,
+                    (None, None) => d2 / (cos_l * area),
+                    (None, Some(r)) => d2 * r / (cos_l * area),
                 };
                 Some(LightSample {
                     wi,
@@ -649,7 +654,7 @@ impl Light {
                     return 0.0;
                 }
                 match texture {
-                    None => d2 / (cos_l * area),
+                    None => by_solid_angle(vertices, p).map_or(d2 / (cos_l * area), |t| (1.0 / t.area) as f32),
                     Some(t) => {
                         let [_, b1, b2] = barycentrics(vertices, y);
                         d2 * t.relative_pdf(b1, b2) / (cos_l * area)
@@ -661,6 +666,22 @@ impl Light {
             _ => 0.0,
         }
     }
+}
+
+/// Solid angles (sr) within which an untextured emissive triangle is
+/// sampled uniformly in the solid angle it subtends (pbrt-v4's bounds): a
+/// light sample's weight `Le cos θ_x / pdf` is then at most `Le · Ω`,
+/// where area sampling's `Le cos θ_x cos θ_y A / d²` grows without bound
+/// for a point beside the triangle (a wall beside an emitting one: its
+/// variance is infinite, and the photon furnace's direct light drew
+/// 15× fireflies at its edges). Below the range the arcs are lost to
+/// rounding, above it (close to a hemisphere) the sampling is unstable;
+/// area sampling takes both.
+const SOLID_ANGLE_SAMPLING: std::ops::RangeInclusive<f64> = 3e-4..=6.22;
+
+/// Triangle `v` seen from `p`, when it is sampled by solid angle there.
+fn by_solid_angle(v: [Vec3; 3], p: Vec3) -> Option<SphericalTriangle> {
+    SphericalTriangle::new(v, p).filter(|t| SOLID_ANGLE_SAMPLING.contains(&t.area))
 }
 
 /// A point on an emissive triangle for `u` — uniform in area, or by its
@@ -854,6 +875,113 @@ mod tests {
         let s = l.sample_li(p, Vec2::new(0.4, 0.1)).unwrap();
         let ShadowTarget::Surface(y) = s.target else { panic!() };
         assert!((l.pdf_li(p, y.p, s.wi) - s.pdf).abs() < 1e-4 * s.pdf);
+    }
+
+    /// Lambert's irradiance from a uniform emitter `v` of radiance 1 at `p`
+    /// for a receiver facing `n`, wholly above its plane: `n · Φ`, the
+    /// vector irradiance `Φ = ½ Σ θᵢ ĝᵢ` over the edges (θᵢ the angle the
+    /// edge subtends, ĝᵢ the unit normal of its plane through `p`).
+    fn lambert_irradiance(v: [Vec3; 3], p: Vec3, n: Vec3) -> f64 {
+        let u = v.map(|x| (x - p).as_dvec3().normalize());
+        let phi: DVec3 = (0..3)
+            .map(|i| {
+                let (a, b) = (u[i], u[(i + 1) % 3]);
+                a.cross(b).normalize() * a.cross(b).length().atan2(a.dot(b))
+            })
+            .sum::<DVec3>()
+            * 0.5;
+        n.as_dvec3().dot(phi).abs()
+    }
+
+    /// An untextured emitter is sampled by the solid angle it subtends
+    /// where that is in range: the sample's pdf is `pdf_li`'s, the
+    /// estimate of the irradiance matches Lambert's formula at points
+    /// above, beside and far from the triangle (the far one sampled by
+    /// area), directions are uniform in solid angle (the four midpoint
+    /// sub-triangles draw their share of the angle), and beside an edge a
+    /// sample's weight stays below `Le · Ω` where area sampling's runs
+    /// thousands of times the irradiance.
+    #[test]
+    fn solid_angle_sampling_is_unbiased_uniform_and_bounded() {
+        let v = [Vec3::ZERO, Vec3::X, Vec3::Y];
+        let l = Light::area(0, v, Vec3::ONE);
+        let area_only = |p: Vec3, u: Vec2| {
+            let [b0, b1, b2] = sample_uniform_triangle(u);
+            let y = v[0] * b0 + v[1] * b1 + v[2] * b2;
+            let d = y - p;
+            (d.normalize(), d.length_squared() / (d.normalize().z.abs() * 0.5))
+        };
+        let cases = [
+            (Vec3::new(0.2, 0.2, 1.0), true),
+            (Vec3::new(1.1, 0.4, 0.02), true), // beside the hypotenuse, just above the plane
+            (Vec3::new(0.3, 0.3, 0.05), true), // close above
+            (Vec3::new(30.0, 20.0, 40.0), false), // far: ~2e-4 sr, by area
+        ];
+        for (p, spherical) in cases {
+            let t = SphericalTriangle::new(v, p).unwrap();
+            assert_eq!(by_solid_angle(v, p).is_some(), spherical, "{p}");
+            let n = Vec3::NEG_Z; // the receiver faces the triangle, wholly above its plane
+            let exact = lambert_irradiance(v, p, n);
+            let mut r = sl_geometry::sampling::RandomStream::keyed(5, 1, 2);
+            let (count, mut sum, mut max, mut area_max) = (200_000, 0.0f64, 0.0f64, 0.0f64);
+            let mut quarters = [0u32; 4];
+            for _ in 0..count {
+                let u = r.uniform2();
+                let s = l.sample_li(p, u).expect("p is in front");
+                let ShadowTarget::Surface(y) = s.target else { panic!() };
+                assert!((l.pdf_li(p, y.p, s.wi) - s.pdf).abs() <= 1e-4 * s.pdf, "{p}");
+                let e = (n.dot(s.wi).max(0.0) / s.pdf) as f64;
+                (sum, max) = (sum + e, max.max(e));
+                let (w, pdf) = area_only(p, u);
+                area_max = area_max.max((n.dot(w).max(0.0) / pdf) as f64);
+                // Which midpoint sub-triangle the point lies in.
+                let [_, b1, b2] = barycentrics(v, y.p);
+                let q = if b1 > 0.5 {
+                    1
+                } else if b2 > 0.5 {
+                    2
+                } else if b1 + b2 < 0.5 {
+                    0
+                } else {
+                    3
+                };
+                quarters[q] += 1;
+            }
+            let mean = sum / count as f64;
+            assert!((mean - exact).abs() < 0.01 * exact, "{p}: {mean} vs Lambert {exact}");
+            if spherical {
+                let [a, b, c] = v;
+                let (ab, bc, ca) = ((a + b) * 0.5, (b + c) * 0.5, (c + a) * 0.5);
+                let subs = [[a, ab, ca], [ab, b, bc], [ca, bc, c], [ab, bc, ca]];
+                for (k, sub) in subs.iter().enumerate() {
+                    let share = SphericalTriangle::new(*sub, p).unwrap().area / t.area;
+                    let drawn = quarters[k] as f64 / count as f64;
+                    let sigma = (share * (1.0 - share) / count as f64).sqrt();
+                    assert!(
+                        (drawn - share).abs() < 5.0 * sigma,
+                        "{p}: sub-triangle {k} {drawn} vs {share}"
+                    );
+                }
+                assert!(max <= t.area * (1.0 + 1e-5), "{p}: weight {max} above Ω = {}", t.area);
+            }
+            eprintln!(
+                "{p}: Ω {:.3e}, mean {mean:.5} vs {exact:.5}, largest weight {max:.3} (by area {area_max:.3})",
+                t.area
+            );
+        }
+        // Close to the triangle, area sampling's weights grow as 1/d²:
+        // 200 where the irradiance is 3.08 (solid angle: at most Ω = 5.42).
+        let p = Vec3::new(0.3, 0.3, 0.05);
+        let n = Vec3::NEG_Z;
+        let exact = lambert_irradiance(v, p, n);
+        let mut r = sl_geometry::sampling::RandomStream::keyed(5, 1, 2);
+        let area_max = (0..200_000)
+            .map(|_| {
+                let (w, pdf) = area_only(p, r.uniform2());
+                (n.dot(w).max(0.0) / pdf) as f64
+            })
+            .fold(0.0, f64::max);
+        assert!(area_max > 30.0 * exact, "{area_max} vs {exact}");
     }
 
     /// A textured emissive triangle: its mean radiance (hence power) by the
