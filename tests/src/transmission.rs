@@ -191,7 +191,8 @@ fn a_rough_partly_transmissive_pane_agrees_across_methods() {
 /// every method (sunlight at 50° from the pane's normal keeps
 /// `1 − F ≈ 0.95` of itself; the indirect light is cut once more on the
 /// way out through the window, which nothing reflects back in). The
-/// path tracer's mean is noisy by about 0.5 % at this budget.
+/// path tracer's mean is noisy by about 0.5 % at this budget, the photon
+/// methods' mean of four seeds by about 0.5 %.
 #[test]
 fn the_glazed_sun_room_agrees_across_methods() {
     let image = "max_depth = 16\n[image]\nwidth = 32\nheight = 24";
@@ -207,10 +208,27 @@ fn the_glazed_sun_room_agrees_across_methods() {
         "[photons]\nglobal = 200000\ncaustic = 50000\n[split]\nenabled = false\n[gather]\nstratified = 64\n",
         "[photons]\nglobal = 200000\ncaustic = 50000\n[split]\nenabled = true\nemax = 20.0\n[gather]\nstratified = 64\nexplicit = 256\n",
     ];
+    // One photon render's mean is noisy by about 1 % here, on top of the
+    // traditional estimate's +1.1–1.7 % in this room (records beside the
+    // sun patch, tests/BIAS.md): a mean over seeds 1–4, as the rough
+    // pane's test takes.
+    let mean_over_seeds = |sections: &str, glazed: bool| {
+        let seeds = 1..=4u32;
+        let n = seeds.clone().count() as f64;
+        seeds
+            .map(|seed| {
+                let text = format!(
+                    "scene = \"in-memory.gltf\"\nseed = {seed}\n[integrator]\nmethod = \"photon\"\n{image}\nspp = 16\n{sections}"
+                );
+                let cfg = LoadedConfig::from_text(&text, Path::new("/in-memory/config.toml"), &[]).unwrap();
+                mean(&render(&cfg, sun_room(glazed)))
+            })
+            .sum::<f64>()
+            / n
+    };
     for sections in photon_methods {
-        let cfg = config("photon", &format!("{image}\nspp = 16"), sections);
-        let m = mean(&render(&cfg, sun_room(true)));
-        let share = m / mean(&render(&cfg, sun_room(false)));
+        let m = mean_over_seeds(sections, true);
+        let share = m / mean_over_seeds(sections, false);
         assert_agrees(
             &format!("photon {sections:?}: glazed, share {share:.4}"),
             m,
