@@ -76,50 +76,9 @@ pub struct ImageConfig {
     /// A time budget in seconds: render progressive passes of `spp`
     /// samples until it is spent (`render --time`; see `progressive`).
     pub time: Option<f64>,
-    /// Where the camera samples draw their numbers: `"auto"` (default),
-    /// `"sobol"` or `"independent"` (see [`SamplerRule`]).
-    pub sampler: SamplerRule,
-}
-
-/// `image.sampler`: which `film::Sampler` the camera samples draw from.
-#[derive(Clone, Copy, Debug, Default, Deserialize, PartialEq, Eq)]
-#[serde(rename_all = "lowercase")]
-pub enum SamplerRule {
-    /// Sobol for photon mapping, independent for the path tracer. Measured
-    /// on the bias scenes (`configs/bias/`, 2 seeds each, CPU seconds, one
-    /// run): the split's relMSE is 17–70 % lower with Sobol at the same
-    /// time (Cornell box 2.76e-3 → 0.84e-3, spotlight room −17 %, sun room
-    /// −35 %, door gap −23 % and −41 %; the glass ball's the same), as its
-    /// gather and explicit rays are stratified over the pixel's samples;
-    /// the path tracer's is 11–50 % lower outside the glass ball and the
-    /// door gap, but Sobol raises its time per sample by 25–35 %, more than
-    /// that gain everywhere but the Cornell box.
-    #[default]
-    Auto,
-    /// Owen-scrambled Sobol points for every method.
-    Sobol,
-    /// Independent PCG streams for every method.
-    Independent,
-}
-
-impl SamplerRule {
-    /// The config's name for it.
-    pub fn name(self) -> &'static str {
-        match self {
-            SamplerRule::Auto => "auto",
-            SamplerRule::Sobol => "sobol",
-            SamplerRule::Independent => "independent",
-        }
-    }
-
-    /// The sampler a render by `method` draws from.
-    pub fn resolve(self, method: Method) -> crate::film::Sampler {
-        use crate::film::Sampler;
-        match (self, method) {
-            (SamplerRule::Sobol, _) | (SamplerRule::Auto, Method::Photon) => Sampler::Sobol,
-            (SamplerRule::Independent, _) | (SamplerRule::Auto, Method::Path) => Sampler::Independent,
-        }
-    }
+    /// Where the camera samples draw their numbers: `"independent"`
+    /// (default) or `"sobol"` (see `film::Sampler`).
+    pub sampler: crate::film::Sampler,
 }
 
 impl Default for ImageConfig {
@@ -129,7 +88,7 @@ impl Default for ImageConfig {
             height: 240,
             spp: 4,
             time: None,
-            sampler: SamplerRule::Auto,
+            sampler: crate::film::Sampler::default(),
         }
     }
 }

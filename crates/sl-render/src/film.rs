@@ -38,8 +38,11 @@ pub const TILE: u32 = 16;
 /// Random-stream purpose of camera samples (see [`RandomStream::keyed`]).
 pub const PURPOSE_CAMERA: u64 = 1;
 
-/// Where a pixel's samples draw their numbers (`image.sampler` chooses by
-/// method: `config::SamplerRule`).
+/// Where a pixel's samples draw their numbers (`image.sampler`).
+/// Independent is the default: the Sobol sampler lowers relMSE by 11–68 %
+/// on the bias scenes, but the tests' photon furnace (ρ = 0.5, seed 1,
+/// tests/src/photon.rs) renders 10 % bright with it — not yet explained
+/// (another closed-box furnace shows no bias with either sampler).
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq, serde::Deserialize, serde::Serialize)]
 #[serde(rename_all = "lowercase")]
 pub enum Sampler {

@@ -687,7 +687,7 @@ fn render_camera_rays<V: PassSample>(
 fn pixel_streams(cfg: &Config) -> crate::film::PixelStreams {
     crate::film::PixelStreams {
         seed: cfg.seed,
-        sampler: cfg.image.sampler.resolve(cfg.integrator.method),
+        sampler: cfg.image.sampler,
     }
 }
 

@@ -164,7 +164,7 @@ pub fn render_identity(cfg: &Config, scene_digest: u64) -> String {
          gather={},{stratified},{explicit},{},{},{secondary_within:?} cache={accuracy:?},{min_spacing:?},{max_spacing:?},{gradients},\
          {record_stratified},{record_explicit},{load:?}",
         env!("CARGO_PKG_VERSION"),
-        sampler.resolve(*method).name(),
+        sampler.name(),
         mode.name(),
         selection.name(),
         target.name(),
