@@ -46,15 +46,13 @@ pub fn render(scene: &Path, (width, height): (u32, u32), global: u64) -> Result<
         explicit_rays: (EXPLICIT / SPP).max(1),
         secondary_within: SECONDARY_WITHIN,
     };
-    // One Sobol sampler per pixel (the config's `image.sampler = "auto"`
-    // for photon mapping), keyed by its index (purpose 1: camera samples),
-    // each sample jittered in the pixel; means summed in f64.
+    // One random stream per pixel, keyed by its index (purpose 1: camera
+    // samples), each sample jittered in the pixel; means summed in f64.
     let pixel = |i: u32| {
-        let mut rng = RandomStream::sobol(settings.seed, 1, i as u64, (0, SPP));
+        let mut rng = RandomStream::keyed(settings.seed, 1, i as u64);
         let mut scratch = GatherScratch::default();
         let mut sum = DVec3::ZERO;
-        for s in 0..SPP {
-            rng.start_pixel_sample(s);
+        for _ in 0..SPP {
             let film = Vec2::new((i % width) as f32, (i / width) as f32) + rng.uniform2();
             let ray = scene.camera.generate_ray(film, width, height);
             let l = gather.li(&scene, &maps, &ray, &mut rng, &mut RayCounts::default(), &mut scratch);

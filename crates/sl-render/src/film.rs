@@ -39,10 +39,15 @@ pub const TILE: u32 = 16;
 pub const PURPOSE_CAMERA: u64 = 1;
 
 /// Where a pixel's samples draw their numbers (`image.sampler`).
-/// Independent is the default: the Sobol sampler lowers relMSE by 11–68 %
-/// on the bias scenes, but the tests' photon furnace (ρ = 0.5, seed 1,
-/// tests/src/photon.rs) renders 10 % bright with it — not yet explained
-/// (another closed-box furnace shows no bias with either sampler).
+/// Independent is the default. The Sobol sampler lowers the split's relMSE
+/// by 17–70 % at equal time on the bias scenes (2 seeds each), and the
+/// photon furnace's 10 % excess with it was NEE fireflies beside its
+/// emitting walls (gone with emitters sampled by solid angle). But the
+/// bias table's narrow-spot traditional rows read 1.0157 ± 0.0049 (×1, 58
+/// renders) and 1.0125 ± 0.0046 (×4, 64 renders) with Sobol against 0.995
+/// ± 0.005 and 0.996 ± 0.004 independent — 3σ, not explained — and its
+/// renders' image means spread wider there (12 camera seeds at one photon
+/// seed: 0.036 against 0.030), as if pixels' samples were correlated.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq, serde::Deserialize, serde::Serialize)]
 #[serde(rename_all = "lowercase")]
 pub enum Sampler {

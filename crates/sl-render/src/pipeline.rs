@@ -502,13 +502,7 @@ fn learn_visibility(
         return None;
     }
     let t = Instant::now();
-    let pilot = PilotSettings {
-        camera: *camera,
-        aspect: cfg.image.width as f32 / cfg.image.height as f32,
-        width: sl_gather::VISIBILITY_PILOT_WIDTH,
-        max_depth: cfg.integrator.max_depth,
-        seed: cfg.seed,
-    };
+    let pilot = view_pilot(cfg, camera, sl_gather::VISIBILITY_PILOT_WIDTH);
     let table = pass1.learn_visibility(scene, &pilot)?;
     let s = table.stats;
     report.seconds.visibility = Some(t.elapsed().as_secs_f64());
@@ -527,6 +521,18 @@ fn learn_visibility(
         rays_per_region: s.rays_per_region,
     });
     Some(table)
+}
+
+/// A pass-2 pilot of `camera` at `width` rays across (cfg's aspect, bounce
+/// budget and seed: a part of pass 2, so the render identity holds it).
+fn view_pilot(cfg: &Config, camera: &Camera, width: u32) -> PilotSettings {
+    PilotSettings {
+        camera: *camera,
+        aspect: cfg.image.width as f32 / cfg.image.height as f32,
+        width,
+        max_depth: cfg.integrator.max_depth,
+        seed: cfg.seed,
+    }
 }
 
 /// The explicit rays a camera sample takes, and why (the plan's words).
@@ -556,13 +562,7 @@ fn explicit_per_sample(
         };
     }
     let t = Instant::now();
-    let pilot = PilotSettings {
-        camera: *camera,
-        aspect: cfg.image.width as f32 / cfg.image.height as f32,
-        width: sl_gather::ALLOCATION_PILOT_WIDTH,
-        max_depth: cfg.integrator.max_depth,
-        seed: cfg.seed,
-    };
+    let pilot = view_pilot(cfg, camera, sl_gather::ALLOCATION_PILOT_WIDTH);
     let points = Pilot::trace(scene, &pilot).gather_points;
     let Some(share) = ExplicitShare::measure(gather, scene, maps, &points, cfg.seed) else {
         return ExplicitPerSample {
