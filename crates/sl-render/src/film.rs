@@ -45,9 +45,11 @@ pub const PURPOSE_CAMERA: u64 = 1;
 /// emitting walls (gone with emitters sampled by solid angle). But the
 /// bias table's narrow-spot traditional rows read 1.0157 ± 0.0049 (×1, 58
 /// renders) and 1.0125 ± 0.0046 (×4, 64 renders) with Sobol against 0.995
-/// ± 0.005 and 0.996 ± 0.004 independent — 3σ, not explained — and its
-/// renders' image means spread wider there (12 camera seeds at one photon
-/// seed: 0.036 against 0.030), as if pixels' samples were correlated.
+/// ± 0.005 and 0.996 ± 0.004 independent — 3σ, not explained. At one
+/// photon map and 16 camera seeds its per-pixel variance there is the
+/// larger (1.34e-2 against 1.24e-2), pixels are not correlated (the image
+/// mean's variance is 1.10 of the pixels' sum over N², independent 1.02),
+/// and without the short gather rays' second bounce the gap stays.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq, serde::Deserialize, serde::Serialize)]
 #[serde(rename_all = "lowercase")]
 pub enum Sampler {
