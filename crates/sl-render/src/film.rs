@@ -42,14 +42,15 @@ pub const PURPOSE_CAMERA: u64 = 1;
 /// Independent is the default. The Sobol sampler lowers the split's relMSE
 /// by 17–70 % at equal time on the bias scenes (2 seeds each), and the
 /// photon furnace's 10 % excess with it was NEE fireflies beside its
-/// emitting walls (gone with emitters sampled by solid angle). But the
-/// bias table's narrow-spot traditional rows read 1.0157 ± 0.0049 (×1, 58
-/// renders) and 1.0125 ± 0.0046 (×4, 64 renders) with Sobol against 0.995
-/// ± 0.005 and 0.996 ± 0.004 independent — 3σ, not explained. At one
-/// photon map and 16 camera seeds its per-pixel variance there is the
-/// larger (1.34e-2 against 1.24e-2), pixels are not correlated (the image
-/// mean's variance is 1.10 of the pixels' sum over N², independent 1.02),
-/// and without the short gather rays' second bounce the gap stays.
+/// emitting walls (gone with emitters sampled by solid angle). But with
+/// Sobol the bias table's narrow-spot traditional ×4 row fails, 1.0125 ±
+/// 0.0046 at its cap of 64 renders (independent: 0.9957 ± 0.0040). That is
+/// noise, not bias: at one photon map, camera seeds 101–124 give the same
+/// image mean with either sampler (0.06122 ± 0.00032 against 0.06123 ±
+/// 0.00036), where seeds 1–16, the table's, gave 0.06193 against 0.06034;
+/// a render there is noisy by ±3.6 %, and every row of a scene takes the
+/// same camera seeds. A default that fails a row of the table by its
+/// seeds' luck waits for a quieter gather of small bright patches.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq, serde::Deserialize, serde::Serialize)]
 #[serde(rename_all = "lowercase")]
 pub enum Sampler {
