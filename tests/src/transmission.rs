@@ -145,6 +145,16 @@ fn sun_room_with_pane(roughness: f32, transmission: f32) -> Scene {
     scene
 }
 
+/// The sun-room tests' config in memory: 32×24 at `spp`, `max_depth` 16,
+/// `seed` (photons too), `method` and further `sections`.
+fn sun_room_config(seed: u32, method: &str, spp: u32, sections: &str) -> LoadedConfig {
+    let text = format!(
+        "scene = \"in-memory.gltf\"\nseed = {seed}\n[integrator]\nmethod = \"{method}\"\nmax_depth = 16\n\
+         [image]\nwidth = 32\nheight = 24\nspp = {spp}\n{sections}"
+    );
+    LoadedConfig::from_text(&text, Path::new("/in-memory/config.toml"), &[]).unwrap()
+}
+
 /// A rough (0.7), partly transmissive (0.6) pane in the sun room's window:
 /// it scatters what it transmits, so the sun patch is no longer direct
 /// light at the floor (shadow rays stop at the pane) but light sampled at
@@ -156,13 +166,7 @@ fn sun_room_with_pane(roughness: f32, transmission: f32) -> Scene {
 /// 0.1 %.
 #[test]
 fn a_rough_partly_transmissive_pane_agrees_across_methods() {
-    let config = |seed: u32, method: &str, spp: u32, sections: &str| {
-        let text = format!(
-            "scene = \"in-memory.gltf\"\nseed = {seed}\n[integrator]\nmethod = \"{method}\"\nmax_depth = 16\n\
-             [image]\nwidth = 32\nheight = 24\nspp = {spp}\n{sections}"
-        );
-        LoadedConfig::from_text(&text, Path::new("/in-memory/config.toml"), &[]).unwrap()
-    };
+    let config = sun_room_config;
     let rough = mean(&render(&config(1, "path", 1024, ""), sun_room_with_pane(0.7, 0.6)));
     let clear = mean(&render(&config(1, "path", 1024, ""), sun_room(true)));
     eprintln!("path: rough partial pane {rough:.5}, clear pane {clear:.5}");
@@ -217,11 +221,10 @@ fn the_glazed_sun_room_agrees_across_methods() {
         let n = seeds.clone().count() as f64;
         seeds
             .map(|seed| {
-                let text = format!(
-                    "scene = \"in-memory.gltf\"\nseed = {seed}\n[integrator]\nmethod = \"photon\"\n{image}\nspp = 16\n{sections}"
-                );
-                let cfg = LoadedConfig::from_text(&text, Path::new("/in-memory/config.toml"), &[]).unwrap();
-                mean(&render(&cfg, sun_room(glazed)))
+                mean(&render(
+                    &sun_room_config(seed, "photon", 16, sections),
+                    sun_room(glazed),
+                ))
             })
             .sum::<f64>()
             / n

@@ -487,7 +487,7 @@ impl Light {
                 ref texture,
                 ..
             } => {
-                let spherical = texture.is_none().then(|| by_solid_angle(vertices, p)).flatten();
+                let spherical = texture.is_none().then(|| by_solid_angle(vertices, normal, p)).flatten();
                 let (b, relative) = match &spherical {
                     Some(t) => (t.sample(u), None),
                     None => sample_area_point(texture.as_deref(), u),
@@ -654,7 +654,7 @@ impl Light {
                     return 0.0;
                 }
                 match texture {
-                    None => by_solid_angle(vertices, p).map_or(d2 / (cos_l * area), |t| (1.0 / t.area) as f32),
+                    None => by_solid_angle(vertices, normal, p).map_or(d2 / (cos_l * area), |t| (1.0 / t.area) as f32),
                     Some(t) => {
                         let [_, b1, b2] = barycentrics(vertices, y);
                         d2 * t.relative_pdf(b1, b2) / (cos_l * area)
@@ -679,8 +679,13 @@ impl Light {
 /// area sampling takes both.
 const SOLID_ANGLE_SAMPLING: std::ops::RangeInclusive<f64> = 3e-4..=6.22;
 
-/// Triangle `v` seen from `p`, when it is sampled by solid angle there.
-fn by_solid_angle(v: [Vec3; 3], p: Vec3) -> Option<SphericalTriangle> {
+/// Triangle `v` (emitting towards `normal`) seen from `p`, when it is
+/// sampled by solid angle there. A point behind the face is never lit
+/// (its light sample is dropped), so its spherical triangle is not built.
+fn by_solid_angle(v: [Vec3; 3], normal: Vec3, p: Vec3) -> Option<SphericalTriangle> {
+    if normal.dot(p - v[0]) <= 0.0 {
+        return None;
+    }
     SphericalTriangle::new(v, p).filter(|t| SOLID_ANGLE_SAMPLING.contains(&t.area))
 }
 
@@ -905,6 +910,9 @@ mod tests {
     fn solid_angle_sampling_is_unbiased_uniform_and_bounded() {
         let v = [Vec3::ZERO, Vec3::X, Vec3::Y];
         let l = Light::area(0, v, Vec3::ONE);
+        let Light::Area { normal: l_normal, .. } = l else {
+            unreachable!("an area light")
+        };
         let area_only = |p: Vec3, u: Vec2| {
             let [b0, b1, b2] = sample_uniform_triangle(u);
             let y = v[0] * b0 + v[1] * b1 + v[2] * b2;
@@ -919,7 +927,7 @@ mod tests {
         ];
         for (p, spherical) in cases {
             let t = SphericalTriangle::new(v, p).unwrap();
-            assert_eq!(by_solid_angle(v, p).is_some(), spherical, "{p}");
+            assert_eq!(by_solid_angle(v, l_normal, p).is_some(), spherical, "{p}");
             let n = Vec3::NEG_Z; // the receiver faces the triangle, wholly above its plane
             let exact = lambert_irradiance(v, p, n);
             let mut r = sl_geometry::sampling::RandomStream::keyed(5, 1, 2);
